@@ -1,0 +1,13 @@
+//! myopilot: fly a robot with your forearm.
+//!
+//! A Myo armband's EMG and IMU (live over Bluetooth LE, or replayed from a session file) go
+//! through the paper's signal pipeline ([`signal`]) into a user-specific Deep Q-Network that
+//! recognises six gestures; a console turns them into platform setpoints. See
+//! `docs/ARCHITECTURE.md` for how the modules fit together.
+
+#![warn(missing_docs)]
+
+pub mod gesture;
+pub mod session;
+pub mod signal;
+pub mod synth;

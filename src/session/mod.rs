@@ -1,0 +1,131 @@
+//! Session files: what the console saw and did, as append-only JSON Lines, plus the sidecar
+//! labels file and EPN JSON import/export.
+//!
+//! Layout of a session file (see `docs/ARCHITECTURE.md`): the first line is a
+//! [`SessionHeader`] (`"type": "header"`), every later line one [`Record`] with a time `t` in
+//! seconds from the session's start and a `type`. Labels (annotated time spans) live in
+//! `<name>.labels.jsonl` beside it, so a recording is never rewritten.
+
+mod epn;
+mod format;
+mod info;
+mod labels;
+mod reader;
+mod time;
+mod writer;
+
+pub use epn::{
+    export_epn, import_epn, read_epn, read_epn_bytes, session_from_epn_sample, EpnSample, EpnUser, Split,
+    MAX_EPN_BYTES,
+};
+pub use format::{DeviceInfo, ImuKind, Record, SessionHeader, FORMAT_NAME, FORMAT_VERSION};
+pub use info::{SessionInfo, TimeGap};
+pub use labels::{labels_path, read_labels, write_labels, Label};
+pub use reader::{read_session, Session, TimedFrame, MAX_SESSION_BYTES};
+pub use time::rfc3339_utc_now;
+pub use writer::{SessionWriter, FLUSH_INTERVAL_MS};
+
+use std::path::{Path, PathBuf};
+
+/// What can go wrong reading or writing a session, labels or EPN file. Every variant names the
+/// file, and where it applies the line, so the one-line message says what and where.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// The operating system refused (missing file, permission, disk full).
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// One line of a JSON Lines file is wrong.
+    #[error("{}: line {line}: {msg}", path.display())]
+    Line {
+        /// The file concerned.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// The file as a whole is wrong (empty, too large, not the expected format).
+    #[error("{}: {msg}", path.display())]
+    File {
+        /// The file concerned.
+        path: PathBuf,
+        /// What is wrong with it.
+        msg: String,
+    },
+}
+
+impl SessionError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> SessionError {
+        SessionError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+    pub(crate) fn file(path: &Path, msg: impl Into<String>) -> SessionError {
+        SessionError::File {
+            path: path.to_path_buf(),
+            msg: msg.into(),
+        }
+    }
+    pub(crate) fn line(path: &Path, line: usize, msg: impl Into<String>) -> SessionError {
+        SessionError::Line {
+            path: path.to_path_buf(),
+            line,
+            msg: msg.into(),
+        }
+    }
+}
+
+/// Refuses files larger than `max` bytes before reading them, with a message in GiB/MiB.
+pub(crate) fn check_size(path: &Path, max: u64) -> Result<u64, SessionError> {
+    let meta = std::fs::metadata(path).map_err(|e| SessionError::io(path, e))?;
+    if meta.is_dir() {
+        return Err(SessionError::file(path, "is a directory, not a file"));
+    }
+    let len = meta.len();
+    if len > max {
+        return Err(SessionError::file(
+            path,
+            format!(
+                "file is {:.1} GB, larger than the {} MiB this reader accepts",
+                len as f64 / 1e9,
+                max >> 20
+            ),
+        ));
+    }
+    Ok(len)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over.
+/// A crash leaves either the old file or the new one, never half of one.
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SessionError> {
+    use std::io::Write;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| SessionError::file(path, "has no file name"))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(SessionError::io(path, e));
+    }
+    Ok(())
+}
