@@ -128,7 +128,11 @@ pub fn synthetic_sample(
         .collect();
     let imu_samples = if imu {
         let axis = rotation_axis(gesture);
-        let max_angle = if gesture == Gesture::NoGesture { 0.0 } else { 0.6 };
+        let max_angle = if gesture == Gesture::NoGesture {
+            0.0
+        } else {
+            0.6
+        };
         let n = points / 4;
         let mut prev_angle = 0.0;
         (0..n)
@@ -222,7 +226,10 @@ mod tests {
                     .filter(|(i, _)| gt.map(|g| g[*i]).unwrap_or(false) == inside)
                     .map(|(_, e)| e)
                     .collect();
-                pts.iter().flat_map(|e| e.iter()).map(|v| f64::from(v.abs())).sum::<f64>()
+                pts.iter()
+                    .flat_map(|e| e.iter())
+                    .map(|v| f64::from(v.abs()))
+                    .sum::<f64>()
                     / pts.len().max(1) as f64
             };
             if s.gesture != Some(Gesture::NoGesture) {

@@ -49,11 +49,13 @@ fn rel_err(a: f64, b: f64) -> f64 {
 
 /// The excerpt's EMG with the fixture's quaternion track, as pipeline frames.
 fn case_frames(case: &Case) -> Vec<Frame> {
-    let user = read_epn(Path::new(
-        "tests/data/myo-readings/user-12345-excerpt.json",
-    ))
-    .expect("excerpt loads");
-    let split = if case.split == "trainingSamples" { "training" } else { "testing" };
+    let user = read_epn(Path::new("tests/data/myo-readings/user-12345-excerpt.json"))
+        .expect("excerpt loads");
+    let split = if case.split == "trainingSamples" {
+        "training"
+    } else {
+        "testing"
+    };
     let sample = user
         .find(&format!("{split}/{}", case.sample))
         .expect("sample in excerpt");
@@ -83,9 +85,15 @@ fn butterworth_coefficients_match_scipy() {
         if d.order % 2 == 0 {
             // Even orders: the same sections in the same order, coefficient by coefficient.
             for (mine, theirs) in sos.iter().zip(&d.sos) {
-                let m = [mine.b[0], mine.b[1], mine.b[2], mine.a[0], mine.a[1], mine.a[2]];
+                let m = [
+                    mine.b[0], mine.b[1], mine.b[2], mine.a[0], mine.a[1], mine.a[2],
+                ];
                 for (a, b) in m.iter().zip(theirs) {
-                    assert!(rel_err(*a, *b) < 1e-12, "order {}: {m:?} vs {theirs:?}", d.order);
+                    assert!(
+                        rel_err(*a, *b) < 1e-12,
+                        "order {}: {m:?} vs {theirs:?}",
+                        d.order
+                    );
                 }
             }
         }
@@ -104,7 +112,11 @@ fn butterworth_coefficients_match_scipy() {
         for i in 0..400 {
             let x = if i == 0 { 1.0 } else { 0.0 };
             let (a, b) = (mine.push(x), theirs.push(x));
-            assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-6), "order {} step {i}", d.order);
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1e-6),
+                "order {} step {i}",
+                d.order
+            );
         }
     }
 }
@@ -126,7 +138,12 @@ fn causal_filter_of_real_emg_matches_scipy_sosfilt() {
                 worst = worst.max((y - expected[c]).abs() / scale);
             }
         }
-        assert!(worst < 1e-9, "{} {}: worst relative error {worst:e}", case.split, case.sample);
+        assert!(
+            worst < 1e-9,
+            "{} {}: worst relative error {worst:e}",
+            case.split,
+            case.sample
+        );
     }
 }
 
@@ -148,7 +165,10 @@ fn observations_of_real_windows_match_scipy_spectrogram() {
                 // Below 1e-12 of the channel's peak power both implementations are rounding
                 // noise (the DFT sums terms up to the peak's size), so the comparison there is
                 // absolute at that floor; everywhere else it is relative per element.
-                let peak = per_channel.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                let peak = per_channel
+                    .iter()
+                    .flatten()
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
                 let floor = 1e-12 * peak;
                 for (b, per_bin) in per_channel.iter().enumerate() {
                     for (t, &v) in per_bin.iter().enumerate() {

@@ -293,7 +293,9 @@ fn convert_sample(split: Split, id: &str, s: RawSample) -> Result<EpnSample, Str
         channels.push(ch);
     }
     if let Some(extra) = emg_map.keys().find(|k| key_number(k) > EMG_CHANNELS as u64) {
-        return Err(format!("emg has an extra channel {extra} (expected ch1..ch8)"));
+        return Err(format!(
+            "emg has an extra channel {extra} (expected ch1..ch8)"
+        ));
     }
     let len = channels[0].len();
     if len == 0 {
@@ -333,8 +335,8 @@ fn convert_sample(split: Split, id: &str, s: RawSample) -> Result<EpnSample, Str
             for (i, b) in bits.into_iter().enumerate() {
                 gt.push(match b {
                     RawBit::Bool(b) => b,
-                    RawBit::Num(x) if x == 0.0 => false,
-                    RawBit::Num(x) if x == 1.0 => true,
+                    RawBit::Num(0.0) => false,
+                    RawBit::Num(1.0) => true,
                     RawBit::Num(x) => {
                         return Err(format!("groundTruth point {} is {x}, not 0 or 1", i + 1))
                     }
@@ -393,9 +395,9 @@ fn convert_imu(
         Some(RawQuaternions::Keyed(map)) => {
             let mut out = Vec::with_capacity(map.len());
             for (k, q) in sorted_entries(map) {
-                let q: [f64; 4] = q
-                    .try_into()
-                    .map_err(|v: Vec<f64>| format!("quaternion {k} has {} values, not 4", v.len()))?;
+                let q: [f64; 4] = q.try_into().map_err(|v: Vec<f64>| {
+                    format!("quaternion {k} has {} values, not 4", v.len())
+                })?;
                 out.push(q);
             }
             out
@@ -561,7 +563,13 @@ pub fn import_epn(path: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, SessionEr
     let safe_name: String = user
         .name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     // Check everything first, so a bad sample leaves no half-imported folder behind.
     let mut planned = Vec::new();
@@ -699,7 +707,9 @@ fn sample_json(
         return Err("has no emg records to export".into());
     }
     let t0 = frames[0].t;
-    let mut emg: Vec<Vec<f64>> = vec![Vec::with_capacity(frames.len()); EMG_CHANNELS];
+    let mut emg: Vec<Vec<f64>> = (0..EMG_CHANNELS)
+        .map(|_| Vec::with_capacity(frames.len()))
+        .collect();
     for f in &frames {
         for (c, ch) in emg.iter_mut().enumerate() {
             ch.push(f64::from(f.frame.emg[c]));

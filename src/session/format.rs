@@ -99,7 +99,9 @@ impl SessionHeader {
             ("imu_rate_hz", self.imu_rate_hz),
         ] {
             if !(v.is_finite() && v > 0.0 && v <= 100_000.0) {
-                return Err(format!("header {name} = {v} is not a rate in (0, 100000] Hz"));
+                return Err(format!(
+                    "header {name} = {v} is not a rate in (0, 100000] Hz"
+                ));
             }
         }
         Ok(())
@@ -244,7 +246,7 @@ impl Record {
     /// negative, frame counts other than 1–2, non-finite or out-of-range floats.
     pub fn validate(&self) -> Result<(), String> {
         let Some(t) = self.t() else { return Ok(()) };
-        if !t.is_finite() || t < 0.0 || t > 1.0e7 {
+        if !t.is_finite() || !(0.0..=1.0e7).contains(&t) {
             return Err(format!("time {t} s is not in [0, 1e7] s"));
         }
         let finite = |name: &str, vs: &[f64], max: f64| -> Result<(), String> {

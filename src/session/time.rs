@@ -37,7 +37,13 @@ mod tests {
     #[test]
     fn known_instants() {
         assert_eq!(super::rfc3339_from_unix(0), "1970-01-01T00:00:00Z");
-        assert_eq!(super::rfc3339_from_unix(951_782_400), "2000-02-29T00:00:00Z");
-        assert_eq!(super::rfc3339_from_unix(1_797_120_000), "2026-12-13T00:00:00Z");
+        assert_eq!(
+            super::rfc3339_from_unix(951_782_400),
+            "2000-02-29T00:00:00Z"
+        );
+        assert_eq!(
+            super::rfc3339_from_unix(1_797_120_000),
+            "2026-12-13T00:00:00Z"
+        );
     }
 }

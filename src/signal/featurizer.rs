@@ -200,7 +200,10 @@ impl Featurizer {
     }
 
     /// Pushes many frames, collecting every observation that falls due.
-    pub fn push_all<'a>(&mut self, frames: impl IntoIterator<Item = &'a Frame>) -> Vec<Observation> {
+    pub fn push_all<'a>(
+        &mut self,
+        frames: impl IntoIterator<Item = &'a Frame>,
+    ) -> Vec<Observation> {
         frames.into_iter().filter_map(|f| self.push(f)).collect()
     }
 

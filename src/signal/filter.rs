@@ -250,7 +250,9 @@ mod tests {
 
     #[test]
     fn streaming_in_chunks_equals_one_stream() {
-        let xs: Vec<f64> = (0..500).map(|i| ((i * 37 % 101) as f64 / 50.0) - 1.0).collect();
+        let xs: Vec<f64> = (0..500)
+            .map(|i| ((i * 37 % 101) as f64 / 50.0) - 1.0)
+            .collect();
         let mut one = SosFilter::from_spec(FilterSpec::PAPER).unwrap();
         let whole: Vec<f64> = xs.iter().map(|&x| one.push(x)).collect();
         let mut chunked = SosFilter::from_spec(FilterSpec::PAPER).unwrap();

@@ -14,8 +14,7 @@ pub use featurizer::{ChannelSet, Featurizer, FeaturizerConfig, Observation, Padd
 pub use filter::{butterworth_lowpass_sos, Biquad, FilterSpec, SosFilter};
 pub use imu::{hold_imu_onto_emg, ImuSample};
 pub use spectrogram::{
-    hamming_symmetric, power_spectrogram, power_spectrogram_fft, SpectrogramConfig,
-    SpectrogramPlan,
+    hamming_symmetric, power_spectrogram, power_spectrogram_fft, SpectrogramConfig, SpectrogramPlan,
 };
 
 /// EMG sampling rate of the Myo armband, in Hz. Frames are on this clock.

@@ -248,7 +248,10 @@ mod tests {
         for i in 0..direct.len() {
             let scale = direct[i].abs().max(1e-12);
             assert!((direct[i] - fft[i]).abs() / scale < 1e-9, "fft at {i}");
-            assert!((direct[i] - f64::from(fast[i])).abs() / scale < 1e-6, "plan at {i}");
+            assert!(
+                (direct[i] - f64::from(fast[i])).abs() / scale < 1e-6,
+                "plan at {i}"
+            );
         }
     }
 
