@@ -424,7 +424,7 @@ fn convert_imu(
         }
         let v: Vec<[f64; 3]> = (0..n).map(|i| [r.x[i], r.y[i], r.z[i]]).collect();
         if let Some(bad) = v.iter().flatten().find(|x| !x.is_finite() || x.abs() > max) {
-            return Err(format!("{what} value {bad} is not finite within ±{max}"));
+            return Err(format!("{what} value {bad:e} is not finite within ±{max}"));
         }
         Ok(v)
     };

@@ -251,7 +251,7 @@ impl Record {
         }
         let finite = |name: &str, vs: &[f64], max: f64| -> Result<(), String> {
             match vs.iter().find(|v| !v.is_finite() || v.abs() > max) {
-                Some(v) => Err(format!("{name} value {v} is not finite within ±{max}")),
+                Some(v) => Err(format!("{name} value {v:e} is not finite within ±{max}")),
                 None => Ok(()),
             }
         };

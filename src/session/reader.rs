@@ -160,6 +160,15 @@ fn parse_header(
     text: &str,
     complete: bool,
 ) -> Result<SessionHeader, SessionError> {
+    if let Ok(TypeOnly { kind }) = serde_json::from_str::<TypeOnly>(text) {
+        if kind != "header" {
+            return Err(SessionError::line(
+                path,
+                line_no,
+                format!("the first record is of type {kind:?}; a session starts with its header"),
+            ));
+        }
+    }
     let line: HeaderLine = serde_json::from_str(text).map_err(|e| {
         if complete {
             SessionError::line(

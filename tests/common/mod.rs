@@ -1,0 +1,36 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::io::Write;
+use std::path::PathBuf;
+
+/// `../shared/data` beside the checkout (or `$MYOPILOT_SHARED_DATA`), when present.
+///
+/// When it is absent (a user's clone), says so on the terminal — written straight to stderr,
+/// past the test harness's capture, so the skip is never silent — and returns `None`.
+pub fn shared_data(test: &str) -> Option<PathBuf> {
+    let dir = std::env::var_os("MYOPILOT_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED {test}: {} not found (it is beside the checkout in CI; set MYOPILOT_SHARED_DATA to run it)",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// A fresh temporary folder for one test.
+pub fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("myopilot-it-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The committed real excerpt (myo-readings, MIT).
+pub const EXCERPT: &str = "tests/data/myo-readings/user-12345-excerpt.json";
