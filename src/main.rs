@@ -341,6 +341,8 @@ fn features(out: &mut impl Write, args: &FeaturesArgs) -> Result<()> {
         },
         ..FeaturizerConfig::default()
     };
+    let mut featurizer = Featurizer::new(config)
+        .with_context(|| format!("--window-len {} --stride {}", args.window_len, args.stride))?;
     let padding = if args.pad {
         Padding::Zero
     } else {
@@ -361,7 +363,6 @@ fn features(out: &mut impl Write, args: &FeaturesArgs) -> Result<()> {
             }
         );
     }
-    let mut featurizer = Featurizer::new(config)?;
     let obs = featurizer
         .featurize_recording(&recording.frames, padding)
         .into_iter()

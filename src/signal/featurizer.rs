@@ -5,7 +5,7 @@
 //! last `window` filtered points. The same struct serves training, evaluation and the live
 //! console.
 
-use super::filter::{FilterSpec, SosFilter};
+use super::filter::{butterworth_lowpass_sos, FilterSpec, SosBank};
 use super::spectrogram::{SpectrogramConfig, SpectrogramPlan};
 use super::{Frame, SignalError, EMG_CHANNELS, FRAME_CHANNELS};
 use serde::{Deserialize, Serialize};
@@ -83,6 +83,9 @@ impl FeaturizerConfig {
 
     /// Windows a recording of `len` frames yields under `padding`.
     pub fn windows_in(&self, len: usize, padding: Padding) -> usize {
+        if self.stride == 0 {
+            return 0; // not a valid configuration; Featurizer::new refuses it
+        }
         match padding {
             Padding::None if len >= self.window => (len - self.window) / self.stride + 1,
             Padding::None => 0,
@@ -128,13 +131,19 @@ impl Observation {
 pub struct Featurizer {
     config: FeaturizerConfig,
     plan: SpectrogramPlan,
-    filters: Vec<SosFilter>,
-    /// Filtered history, channel-major rings: `ring[c * window + i]`.
+    filters: SosBank,
+    /// Scratch: one frame's channel values.
+    values: Vec<f64>,
+    /// Filtered history, frame-major ring: `ring[i * channels + c]` (one contiguous write per
+    /// frame; the gather into per-channel windows happens once per observation).
     ring: Vec<f64>,
     /// Next write position in each ring.
     head: usize,
     /// Frames pushed since the start (or the last reset).
     seen: u64,
+    /// Frames still to push before the next observation is due (a countdown, so the hot path
+    /// has no division).
+    until_due: usize,
     /// Scratch: one channel's window, oldest first.
     scratch: Vec<f64>,
 }
@@ -149,15 +158,17 @@ impl Featurizer {
             )));
         }
         let plan = SpectrogramPlan::new(config.spectrogram, config.window)?;
-        let filter = SosFilter::from_spec(config.filter)?;
+        let sections = butterworth_lowpass_sos(config.filter)?;
         let channels = config.channels.count();
         Ok(Featurizer {
             config,
             plan,
-            filters: vec![filter; channels],
+            filters: SosBank::new(sections, channels),
+            values: vec![0.0; channels],
             ring: vec![0.0; channels * config.window],
             head: 0,
             seen: 0,
+            until_due: config.window,
             scratch: vec![0.0; config.window],
         })
     }
@@ -174,25 +185,32 @@ impl Featurizer {
 
     /// Back to rest: filters at zero state, history forgotten.
     pub fn reset(&mut self) {
-        self.filters.iter_mut().for_each(SosFilter::reset);
+        self.filters.reset();
         self.ring.iter_mut().for_each(|v| *v = 0.0);
         self.head = 0;
         self.seen = 0;
+        self.until_due = self.config.window;
     }
 
     /// Pushes one frame; returns the observation of the window ending at this frame when one is
     /// due (every `stride` frames after the first `window`).
     pub fn push(&mut self, frame: &Frame) -> Option<Observation> {
-        let values = frame.channels();
+        let all = frame.channels();
         let w = self.config.window;
-        for (c, filter) in self.filters.iter_mut().enumerate() {
-            let y = filter.push(f64::from(values[c]).abs());
-            self.ring[c * w + self.head] = y;
+        for (v, x) in self.values.iter_mut().zip(all) {
+            *v = f64::from(x).abs();
         }
-        self.head = (self.head + 1) % w;
+        self.filters.push(&mut self.values);
+        let n = self.values.len();
+        self.ring[self.head * n..(self.head + 1) * n].copy_from_slice(&self.values);
+        self.head += 1;
+        if self.head == w {
+            self.head = 0;
+        }
         self.seen += 1;
-        let w64 = w as u64;
-        if self.seen >= w64 && (self.seen - w64) % self.config.stride as u64 == 0 {
+        self.until_due -= 1;
+        if self.until_due == 0 {
+            self.until_due = self.config.stride;
             Some(self.observe())
         } else {
             None
@@ -232,11 +250,15 @@ impl Featurizer {
         let per_channel = bins * frames;
         let mut data = vec![0.0f32; channels * per_channel];
         for c in 0..channels {
-            // The ring's oldest sample sits at `head` (it was about to be overwritten).
-            let ring = &self.ring[c * w..(c + 1) * w];
-            let (newer, older) = ring.split_at(self.head);
-            self.scratch[..older.len()].copy_from_slice(older);
-            self.scratch[older.len()..].copy_from_slice(newer);
+            // The ring's oldest frame sits at `head` (it was about to be overwritten).
+            for (i, x) in self.scratch.iter_mut().enumerate() {
+                let slot = if self.head + i < w {
+                    self.head + i
+                } else {
+                    self.head + i - w
+                };
+                *x = self.ring[slot * channels + c];
+            }
             self.plan.power_into(
                 &self.scratch,
                 &mut data[c * per_channel..(c + 1) * per_channel],

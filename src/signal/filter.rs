@@ -205,6 +205,62 @@ impl SosFilter {
     }
 }
 
+/// The same cascade run over several channels at once, one shared set of coefficients and a
+/// state per channel: the per-channel loop is innermost, so it runs as SIMD across channels.
+/// Output is identical, bit for bit, to one [`SosFilter`] per channel.
+#[derive(Debug, Clone)]
+pub struct SosBank {
+    sections: Vec<Biquad>,
+    channels: usize,
+    /// `state[(s * 2 + i) * channels + c]`: state i of section s for channel c.
+    state: Vec<f64>,
+}
+
+impl SosBank {
+    /// A bank of `channels` filters at rest.
+    pub fn new(sections: Vec<Biquad>, channels: usize) -> SosBank {
+        let state = vec![0.0; sections.len() * 2 * channels];
+        SosBank {
+            sections,
+            channels,
+            state,
+        }
+    }
+
+    /// Channels in the bank.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Filters one sample per channel in place: `x[c]` in, filtered `x[c]` out.
+    #[inline]
+    pub fn push(&mut self, x: &mut [f64]) {
+        let n = self.channels;
+        assert_eq!(x.len(), n, "one value per channel");
+        for (s, st) in self.sections.iter().zip(self.state.chunks_exact_mut(2 * n)) {
+            // Coefficients in locals and slices of one known length: the loop below has no
+            // bounds checks and no reloads, so it vectorises across channels.
+            let [b0, b1, b2] = s.b;
+            let [_, a1, a2] = s.a;
+            let (z0, z1) = st.split_at_mut(n);
+            let x = &mut x[..n];
+            let z1 = &mut z1[..n];
+            for c in 0..n {
+                let v = x[c];
+                let y = b0 * v + z0[c];
+                z0[c] = b1 * v - a1 * y + z1[c];
+                z1[c] = b2 * v - a2 * y;
+                x[c] = y;
+            }
+        }
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.state.iter_mut().for_each(|v| *v = 0.0);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -261,5 +317,22 @@ mod tests {
             parts.extend(chunk.iter().map(|&x| chunked.push(x)));
         }
         assert_eq!(whole, parts);
+    }
+
+    #[test]
+    fn a_bank_equals_one_filter_per_channel_bit_for_bit() {
+        let sos = butterworth_lowpass_sos(FilterSpec::PAPER).unwrap();
+        let mut bank = SosBank::new(sos.clone(), 3);
+        let mut singles: Vec<SosFilter> = (0..3).map(|_| SosFilter::new(sos.clone())).collect();
+        for i in 0..300 {
+            let mut x: Vec<f64> = (0..3).map(|c| ((i * (c + 2)) % 11) as f64 / 7.0).collect();
+            let expected: Vec<f64> = x
+                .iter()
+                .zip(&mut singles)
+                .map(|(v, f)| f.push(*v))
+                .collect();
+            bank.push(&mut x);
+            assert_eq!(x, expected);
+        }
     }
 }

@@ -11,7 +11,7 @@ mod imu;
 mod spectrogram;
 
 pub use featurizer::{ChannelSet, Featurizer, FeaturizerConfig, Observation, Padding};
-pub use filter::{butterworth_lowpass_sos, Biquad, FilterSpec, SosFilter};
+pub use filter::{butterworth_lowpass_sos, Biquad, FilterSpec, SosBank, SosFilter};
 pub use imu::{hold_imu_onto_emg, ImuSample};
 pub use spectrogram::{
     hamming_symmetric, power_spectrogram, power_spectrogram_fft, SpectrogramConfig, SpectrogramPlan,

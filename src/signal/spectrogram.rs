@@ -84,6 +84,8 @@ pub fn hamming_symmetric(n: usize) -> Vec<f64> {
 
 /// Lanes the bin axis is padded to, so the inner loop runs over whole SIMD vectors.
 const LANES: usize = 16;
+/// One row of the windowed DFT table: LANES cosine terms, then LANES sine terms.
+const ROW: usize = 2 * LANES;
 
 /// A precomputed windowed DFT for one window length: turns `len` points into `bins × frames`
 /// powers. Build once, reuse for every window and channel.
@@ -92,10 +94,11 @@ pub struct SpectrogramPlan {
     config: SpectrogramConfig,
     len: usize,
     frames: usize,
-    /// `cos_w[n * LANES + k] = w[n]·cos(2πkn/nfft)` for k < bins, zero-padded to LANES.
-    cos_w: Vec<f64>,
-    /// `sin_w[n * LANES + k] = w[n]·sin(2πkn/nfft)`.
-    sin_w: Vec<f64>,
+    /// `table[n * ROW + k] = w[n]·cos(2πkn/nfft)` and `table[n * ROW + LANES + k] =
+    /// w[n]·sin(2πkn/nfft)` for k < bins, zero for the padding lanes.
+    table: Vec<f64>,
+    /// Whether this CPU runs the AVX2 + FMA kernel (checked once, at planning).
+    avx2_fma: bool,
 }
 
 impl SpectrogramPlan {
@@ -109,22 +112,21 @@ impl SpectrogramPlan {
             )));
         }
         let w = hamming_symmetric(config.segment);
-        let mut cos_w = vec![0.0; config.segment * LANES];
-        let mut sin_w = vec![0.0; config.segment * LANES];
+        let mut table = vec![0.0; config.segment * ROW];
         for (n, wn) in w.iter().enumerate() {
             for k in 0..config.bins {
                 // Reduce k·n modulo nfft first so the angle stays exact for large products.
                 let phase = 2.0 * PI * ((k * n) % config.nfft) as f64 / config.nfft as f64;
-                cos_w[n * LANES + k] = wn * phase.cos();
-                sin_w[n * LANES + k] = wn * phase.sin();
+                table[n * ROW + k] = wn * phase.cos();
+                table[n * ROW + LANES + k] = wn * phase.sin();
             }
         }
         Ok(SpectrogramPlan {
             config,
             len,
             frames: config.frames(len),
-            cos_w,
-            sin_w,
+            table,
+            avx2_fma: has_avx2_fma(),
         })
     }
 
@@ -150,24 +152,55 @@ impl SpectrogramPlan {
     pub fn power_into(&self, x: &[f64], out: &mut [f32]) {
         assert_eq!(x.len(), self.len, "window length");
         assert_eq!(out.len(), self.config.bins * self.frames, "output length");
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            // SAFETY: the CPU was checked for AVX2 and FMA when this plan was made.
+            unsafe { self.power_avx2_fma(x, out) };
+            return;
+        }
+        self.power_kernel::<false>(x, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn power_avx2_fma(&self, x: &[f64], out: &mut [f32]) {
+        self.power_kernel::<true>(x, out);
+    }
+
+    /// The windowed DFT of every segment at the kept bins: for each point, one multiply-add
+    /// across all 2 × LANES accumulators, which the compiler turns into whole SIMD vectors.
+    #[inline(always)]
+    fn power_kernel<const FMA: bool>(&self, x: &[f64], out: &mut [f32]) {
         let seg = self.config.segment;
+        let hop = self.config.hop;
         for t in 0..self.frames {
-            let start = t * self.config.hop;
-            let mut re = [0.0f64; LANES];
-            let mut im = [0.0f64; LANES];
-            for (n, &xn) in x[start..start + seg].iter().enumerate() {
-                let c = &self.cos_w[n * LANES..(n + 1) * LANES];
-                let s = &self.sin_w[n * LANES..(n + 1) * LANES];
-                for k in 0..LANES {
-                    re[k] += c[k] * xn;
-                    im[k] += s[k] * xn;
+            let mut acc = [0.0f64; ROW];
+            for (n, &xn) in x[t * hop..t * hop + seg].iter().enumerate() {
+                let row = &self.table[n * ROW..(n + 1) * ROW];
+                for k in 0..ROW {
+                    acc[k] = if FMA {
+                        row[k].mul_add(xn, acc[k])
+                    } else {
+                        acc[k] + row[k] * xn
+                    };
                 }
             }
             for k in 0..self.config.bins {
-                out[k * self.frames + t] = (re[k] * re[k] + im[k] * im[k]) as f32;
+                let (re, im) = (acc[k], acc[LANES + k]);
+                out[k * self.frames + t] = (re * re + im * im) as f32;
             }
         }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+fn has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn has_avx2_fma() -> bool {
+    false
 }
 
 /// The power spectrogram of one channel's window, frequency-major (`[bin][frame]`), in `f64`.
@@ -252,6 +285,21 @@ mod tests {
                 (direct[i] - f64::from(fast[i])).abs() / scale < 1e-6,
                 "plan at {i}"
             );
+        }
+    }
+
+    #[test]
+    fn portable_and_simd_kernels_agree() {
+        let x: Vec<f64> = (0..300)
+            .map(|i| ((i * 7919) % 613) as f64 / 613.0)
+            .collect();
+        let plan = SpectrogramPlan::new(SpectrogramConfig::default(), 300).unwrap();
+        let mut a = vec![0.0f32; 13 * 24];
+        let mut b = vec![0.0f32; 13 * 24];
+        plan.power_into(&x, &mut a);
+        plan.power_kernel::<false>(&x, &mut b);
+        for (p, q) in a.iter().zip(&b) {
+            assert!((p - q).abs() <= 1e-6 * p.abs().max(1e-9), "{p} vs {q}");
         }
     }
 

@@ -1,0 +1,164 @@
+//! The command line as a user meets it: the commands work, bad input is one line on stderr
+//! naming the file and the problem, with a non-zero exit code, and never a panic.
+
+mod common;
+
+use common::{tmpdir, EXCERPT};
+use std::process::{Command, Output};
+
+fn myopilot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_myopilot"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn bare_command_runs_the_pipeline_on_bundled_data() {
+    let out = myopilot(&[]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("participant 12345"));
+    assert_eq!(s.matches(" 18  |").count(), 12, "{s}");
+}
+
+#[test]
+fn features_prints_the_13_by_24_by_12_observation() {
+    let out = myopilot(&[
+        "features", EXCERPT, "--sample", "idx_19", "--window", "5", "--json",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["shape"], serde_json::json!([13, 24, 12]));
+    assert_eq!(v["start_frame"], 200);
+    let data = v["data"].as_array().unwrap();
+    assert_eq!(data.len(), 13);
+    assert_eq!(data[0].as_array().unwrap().len(), 24);
+    assert_eq!(data[0][0].as_array().unwrap().len(), 12);
+    // No IMU in this data: the quaternion channels are zero, EMG channels are not.
+    assert_eq!(data[0][0][8], 0.0);
+    assert!(data[0][0][0].as_f64().unwrap() > 0.0);
+    let out = myopilot(&[
+        "features",
+        EXCERPT,
+        "--sample",
+        "testing/idx_7",
+        "--window",
+        "0",
+    ]);
+    assert!(out.status.success());
+    let s = text(&out.stdout);
+    assert!(s.contains("testingSamples/idx_7 (waveIn"));
+    assert_eq!(s.lines().filter(|l| l.contains(" Hz ")).count(), 13 * 12);
+}
+
+#[test]
+fn import_info_export_from_the_command_line() {
+    let dir = tmpdir("cli-import");
+    let sessions = dir.join("sessions");
+    let out = myopilot(&[
+        "import",
+        "epn",
+        EXCERPT,
+        "--out",
+        sessions.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("imported 12 sample(s)"));
+    let one = sessions.join("12345-training-idx_19.jsonl");
+    let out = myopilot(&["session", "info", one.to_str().unwrap()]);
+    assert!(out.status.success());
+    let s = text(&out.stdout);
+    assert!(s.contains("1000 frames, 200.0/s measured"), "{s}");
+    assert!(s.contains("gaps      none"));
+    let out = myopilot(&["features", one.to_str().unwrap(), "--window", "17"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let back = dir.join("back.json");
+    let out = myopilot(&[
+        "export",
+        "epn",
+        sessions.to_str().unwrap(),
+        "--out",
+        back.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("exported 12 session(s)"));
+}
+
+#[test]
+fn bad_input_is_one_line_naming_what_and_where() {
+    let dir = tmpdir("cli-bad");
+    let garbage = dir.join("garbage.json");
+    std::fs::write(&garbage, [0u8, 159, 146, 150, 1, 2, 3]).unwrap();
+    let empty = dir.join("empty.jsonl");
+    std::fs::write(&empty, "").unwrap();
+    let none = dir.join("none");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "features",
+                garbage.to_str().unwrap(),
+                "--sample",
+                "idx_1",
+                "--window",
+                "0",
+            ],
+            "garbage.json",
+        ),
+        (
+            vec!["features", EXCERPT, "--sample", "idx_2", "--window", "0"],
+            "no sample \"idx_2\"",
+        ),
+        (vec!["features", EXCERPT, "--window", "0"], "--sample"),
+        (
+            vec!["features", EXCERPT, "--sample", "idx_7", "--window", "18"],
+            "window 18 does not exist",
+        ),
+        (
+            vec![
+                "features", EXCERPT, "--sample", "idx_7", "--window", "0", "--stride", "0",
+            ],
+            "stride",
+        ),
+        (
+            vec!["session", "info", empty.to_str().unwrap()],
+            "empty.jsonl: empty",
+        ),
+        (
+            vec!["session", "info", "/nonexistent/x.jsonl"],
+            "/nonexistent/x.jsonl",
+        ),
+        (
+            vec![
+                "import",
+                "epn",
+                garbage.to_str().unwrap(),
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            "garbage.json",
+        ),
+        (
+            vec![
+                "export",
+                "epn",
+                none.to_str().unwrap(),
+                "--out",
+                "/tmp/x.json",
+            ],
+            "none",
+        ),
+    ];
+    for (args, expect) in cases {
+        let out = myopilot(&args);
+        let err = text(&out.stderr);
+        assert!(!out.status.success(), "{args:?} should fail");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(expect), "{args:?}: {err}");
+    }
+}
