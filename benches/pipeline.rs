@@ -2,9 +2,9 @@
 //! Run with `cargo bench --bench pipeline`; figures go in the README's performance table.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use std::hint::black_box;
 use myopilot::signal::{Featurizer, FeaturizerConfig, Frame};
 use myopilot::synth::{synthetic_sample, Rng};
+use std::hint::black_box;
 
 fn frames(n: usize) -> Vec<Frame> {
     let mut rng = Rng::new(3);
