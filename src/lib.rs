@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod gesture;
+pub mod hgr;
 pub mod session;
 pub mod signal;
 pub mod synth;

@@ -1,0 +1,206 @@
+//! The Q-network of the paper's Fig. 3: six inception-style parallel-convolution blocks with two
+//! residual additions, then a fully connected head with one Q-value per gesture.
+//!
+//! Each block runs, side by side, a 1×1 convolution, 1×1 → 3×3, 1×1 → 5×5 and 3×3 max-pool →
+//! 1×1, each with F filters and ReLU, concatenated to 4F channels. Residuals: block 1's output is
+//! added to block 3's, and that sum to block 5's. Activations are channel-last (NHWC) inside the
+//! network so that every convolution is one matrix multiplication over all pixels of the batch
+//! (1×1 directly, 3×3 and 5×5 through [`Im2Col`]); the three 1×1 convolutions that read the
+//! block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6).
+
+use super::ops::{Im2Col, MaxPool3};
+use crate::gesture::GESTURE_COUNT;
+use candle_core::{DType, Device, Module, Result, Tensor, D};
+use candle_nn::{Init, VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+
+/// Shape of the network: input channels (12, or 8 without IMU) and filters per branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NetConfig {
+    /// Observation channels: 12 (EMG + quaternion) or 8 (EMG only).
+    pub in_channels: usize,
+    /// Filters per branch F; a block outputs 4F channels.
+    pub filters: usize,
+    /// Frequency bins of the observation (13).
+    pub bins: usize,
+    /// Time frames of the observation (24).
+    pub frames: usize,
+}
+
+impl Default for NetConfig {
+    fn default() -> Self {
+        NetConfig {
+            in_channels: 12,
+            filters: 8,
+            bins: 13,
+            frames: 24,
+        }
+    }
+}
+
+/// A convolution with "same" padding and stride 1 on NHWC input, as one matrix product.
+#[derive(Debug, Clone)]
+struct Conv {
+    /// `[out, k·k·in]`, rows laid out (dy, dx, c) like [`Im2Col`]'s columns.
+    weight: Tensor,
+    bias: Tensor,
+    k: usize,
+    out: usize,
+}
+
+impl Conv {
+    fn new(k: usize, inp: usize, out: usize, vb: VarBuilder) -> Result<Conv> {
+        let fan_in = (k * k * inp) as f64;
+        // He-normal initialisation for ReLU layers.
+        let weight = vb.get_with_hints(
+            (out, k * k * inp),
+            "weight",
+            Init::Randn {
+                mean: 0.0,
+                stdev: (2.0 / fan_in).sqrt(),
+            },
+        )?;
+        let bias = vb.get_with_hints(out, "bias", Init::Const(0.0))?;
+        Ok(Conv {
+            weight,
+            bias,
+            k,
+            out,
+        })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let (n, h, w, c) = x.dims4()?;
+        let x = x.contiguous()?;
+        let cols = if self.k == 1 {
+            x.reshape((n * h * w, c))?
+        } else {
+            x.apply_op1(Im2Col { k: self.k })?
+        };
+        cols.matmul(&self.weight.t()?)?
+            .broadcast_add(&self.bias)?
+            .reshape((n, h, w, self.out))
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Inception {
+    /// The three 1×1 convolutions reading the block input, fused: [branch 1 | 3×3 reduce | 5×5 reduce].
+    reduce: Conv,
+    conv3: Conv,
+    conv5: Conv,
+    pool_proj: Conv,
+    filters: usize,
+}
+
+impl Inception {
+    fn new(inp: usize, f: usize, vb: VarBuilder) -> Result<Inception> {
+        Ok(Inception {
+            reduce: Conv::new(1, inp, 3 * f, vb.pp("reduce"))?,
+            conv3: Conv::new(3, f, f, vb.pp("conv3"))?,
+            conv5: Conv::new(5, f, f, vb.pp("conv5"))?,
+            pool_proj: Conv::new(1, inp, f, vb.pp("pool_proj"))?,
+            filters: f,
+        })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let f = self.filters;
+        let r = self.reduce.forward(x)?.relu()?;
+        let b1 = r.narrow(3, 0, f)?;
+        let b2 = self.conv3.forward(&r.narrow(3, f, f)?)?.relu()?;
+        let b3 = self.conv5.forward(&r.narrow(3, 2 * f, f)?)?.relu()?;
+        let b4 = self
+            .pool_proj
+            .forward(&x.contiguous()?.apply_op1(MaxPool3)?)?
+            .relu()?;
+        Tensor::cat(&[&b1, &b2, &b3, &b4], 3)
+    }
+}
+
+/// The CNN Q-network: observations `[N, C, 13, 24]` (the Featurizer's channel-major layout) in,
+/// Q-values `[N, 6]` out.
+#[derive(Debug, Clone)]
+pub struct QNetwork {
+    config: NetConfig,
+    blocks: Vec<Inception>,
+    head: candle_nn::Linear,
+}
+
+impl QNetwork {
+    /// Builds the network's variables through `vb` (fresh, or to be overwritten by a load).
+    pub fn new(config: NetConfig, vb: VarBuilder) -> Result<QNetwork> {
+        let width = 4 * config.filters;
+        let mut blocks = Vec::with_capacity(6);
+        for i in 0..6 {
+            let inp = if i == 0 { config.in_channels } else { width };
+            blocks.push(Inception::new(inp, config.filters, vb.pp(format!("block{}", i + 1)))?);
+        }
+        let features = config.bins * config.frames * width;
+        let head = candle_nn::linear(features, GESTURE_COUNT, vb.pp("head"))?;
+        Ok(QNetwork {
+            config,
+            blocks,
+            head,
+        })
+    }
+
+    /// A fresh network with its own variable map on the CPU.
+    pub fn fresh(config: NetConfig) -> Result<(QNetwork, VarMap)> {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let net = QNetwork::new(config, vb)?;
+        Ok((net, varmap))
+    }
+
+    /// The configuration it was built with.
+    pub fn config(&self) -> NetConfig {
+        self.config
+    }
+
+    /// Q-values for a batch of observations `[N, C, bins, frames]`.
+    pub fn forward(&self, obs: &Tensor) -> Result<Tensor> {
+        let x = obs.permute((0, 2, 3, 1))?.contiguous()?;
+        let o1 = self.blocks[0].forward(&x)?;
+        let o2 = self.blocks[1].forward(&o1)?;
+        let o3 = (self.blocks[2].forward(&o2)? + &o1)?;
+        let o4 = self.blocks[3].forward(&o3)?;
+        let o5 = (self.blocks[4].forward(&o4)? + &o3)?;
+        let o6 = self.blocks[5].forward(&o5)?.relu()?;
+        let n = o6.dim(0)?;
+        let flat = o6.reshape((n, ()))?;
+        self.head.forward(&flat)
+    }
+
+    /// Greedy gesture indices for a batch: argmax of the Q-values.
+    pub fn greedy(&self, obs: &Tensor) -> Result<Vec<u32>> {
+        self.forward(obs)?.argmax(D::Minus1)?.to_vec1::<u32>()
+    }
+}
+
+/// Number of trainable values in a variable map.
+pub fn parameter_count(varmap: &VarMap) -> usize {
+    varmap.all_vars().iter().map(|v| v.elem_count()).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_and_parameter_count() {
+        let cfg = NetConfig {
+            in_channels: 8,
+            filters: 4,
+            ..NetConfig::default()
+        };
+        let (net, varmap) = QNetwork::fresh(cfg).unwrap();
+        let x = Tensor::zeros((3, 8, 13, 24), DType::F32, &Device::Cpu).unwrap();
+        let q = net.forward(&x).unwrap();
+        assert_eq!(q.dims(), &[3, 6]);
+        // 6 blocks + head; the head alone is 13·24·16·6 + 6.
+        let n = parameter_count(&varmap);
+        assert!(n > 13 * 24 * 16 * 6, "{n}");
+        assert_eq!(varmap.all_vars().len(), 6 * 4 * 2 + 2);
+    }
+}
