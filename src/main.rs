@@ -2,6 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use myopilot::hgr::{self, Hyper, Method, TimePoint};
 use myopilot::session::{
     export_epn, import_epn, read_epn, read_epn_bytes, read_session, EpnUser, SessionInfo,
 };
@@ -44,6 +45,116 @@ enum Command {
     /// Print one observation (13 × 24 × channels) of a recording, to check the pipeline
     /// against other tools.
     Features(FeaturesArgs),
+    /// Train a user's gesture model (DQN as the paper, or supervised) into a profile.
+    Train(TrainArgs),
+    /// Score a profile on a user's testing samples, or run the paper's user-specific protocol
+    /// over many users (--train-each).
+    Eval(EvalArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    /// The paper's Deep Q-Network agent.
+    Dqn,
+    /// Cross-entropy on the window labels.
+    Supervised,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TimePointArg {
+    /// The window's first point (EPN's DQN code).
+    First,
+    /// The window's last point (causal).
+    Last,
+}
+
+/// Training settings: a preset, then any value overridden.
+#[derive(Args, Clone)]
+struct HyperArgs {
+    /// paper (Table 2, one update per window), fast (DQN in about a minute), supervised.
+    #[arg(long)]
+    preset: Option<String>,
+    /// dqn or supervised (overrides the preset's).
+    #[arg(long, value_enum)]
+    method: Option<MethodArg>,
+    /// Passes over the training samples.
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Filters per inception branch.
+    #[arg(long)]
+    filters: Option<usize>,
+    /// Adam learning rate.
+    #[arg(long)]
+    learning_rate: Option<f64>,
+    /// Minibatch size.
+    #[arg(long)]
+    batch: Option<usize>,
+    /// DQN: one update every N window steps.
+    #[arg(long)]
+    train_every: Option<usize>,
+    /// DQN: discount factor γ.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// DQN: target smooth factor τ.
+    #[arg(long)]
+    tau: Option<f64>,
+    /// DQN: experience buffer length.
+    #[arg(long)]
+    buffer: Option<usize>,
+    /// DQN: ε decay per step.
+    #[arg(long)]
+    epsilon_decay: Option<f64>,
+    /// L2 regularisation factor.
+    #[arg(long)]
+    l2: Option<f64>,
+    /// Seed: the same seed and data give the same model.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// The user's EPN JSON file (trains on its trainingSamples).
+    #[arg(long)]
+    data: PathBuf,
+    /// The profile folder to write (profile.toml, model.safetensors, report.json). An existing
+    /// profile.toml's [training] table is the starting point when no --preset is given.
+    #[arg(long)]
+    profile: PathBuf,
+    #[command(flatten)]
+    hyper: HyperArgs,
+    /// Time point of each window for the report's recognition score.
+    #[arg(long, value_enum, default_value = "first")]
+    time_point: TimePointArg,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// A trained profile folder to score (with --data).
+    #[arg(long, conflicts_with = "train_each")]
+    profile: Option<PathBuf>,
+    /// The user's EPN JSON file whose testingSamples are scored (with --profile).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// EPN files or folders of them: train on each user's trainingSamples, score their
+    /// testingSamples, and print the per-user table with mean ± std.
+    #[arg(long, num_args = 1..)]
+    train_each: Vec<PathBuf>,
+    #[command(flatten)]
+    hyper: HyperArgs,
+    /// Write EPN evaluator responses: {"<user>": {"testing": {"idx_N": {...}}}}.
+    #[arg(long)]
+    responses: Option<PathBuf>,
+    /// Time point of each window in the responses and the recognition score.
+    #[arg(long, value_enum, default_value = "first")]
+    time_point: TimePointArg,
+    /// Print the results as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Users trained at once with --train-each (default: one per core). Each trains on one
+    /// thread; results do not depend on this.
+    #[arg(long)]
+    jobs: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -123,6 +234,13 @@ struct FeaturesArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // candle's CPU kernels gain nothing from a second thread on this network's small
+        // matrices (measured: the same epoch time, one core spinning); one thread per job
+        // lets `eval --train-each` train users side by side instead. Set before candle starts
+        // its pool; nothing else runs yet.
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
@@ -171,6 +289,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Features(args) => features(&mut out, &args),
+        Command::Train(args) => train_command(&mut out, &args),
+        Command::Eval(args) => eval_command(&mut out, &args),
     }
 }
 
@@ -507,5 +627,350 @@ fn demo(out: &mut impl Write) -> Result<()> {
         out,
         "      `myopilot import epn FILE --out DIR` turns EPN samples into session files."
     )?;
+    Ok(())
+}
+
+impl HyperArgs {
+    /// The preset (or `base`), with every given value laid over it.
+    fn resolve(&self, base: Option<Hyper>) -> Result<Hyper> {
+        let mut h = match &self.preset {
+            Some(name) => Hyper::preset(name).with_context(|| {
+                format!("--preset {name:?}: the presets are paper, fast, supervised")
+            })?,
+            None => base.unwrap_or_else(|| Hyper::preset("fast").unwrap_or_default()),
+        };
+        if let Some(m) = self.method {
+            h.method = match m {
+                MethodArg::Dqn => Method::Dqn,
+                MethodArg::Supervised => Method::Supervised,
+            };
+        }
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = self.$f { h.$f = v; } )* };
+        }
+        set!(
+            epochs,
+            filters,
+            learning_rate,
+            batch,
+            train_every,
+            gamma,
+            tau,
+            buffer,
+            epsilon_decay,
+            l2,
+            seed
+        );
+        h.validate()
+            .map_err(|m| anyhow::anyhow!("bad training setting: {m}"))?;
+        Ok(h)
+    }
+}
+
+impl TimePointArg {
+    fn get(self) -> TimePoint {
+        match self {
+            TimePointArg::First => TimePoint::First,
+            TimePointArg::Last => TimePoint::Last,
+        }
+    }
+}
+
+fn epoch_bar(user: &str, epochs: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(epochs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix:>8} [{bar:24}] epoch {pos}/{len} {msg} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(user.to_string());
+    bar
+}
+
+fn epoch_message(s: &hgr::EpochStats, method: Method) -> String {
+    match method {
+        Method::Dqn => format!(
+            "ε {:.3} reward {:+.1} window acc {:.1}%",
+            s.epsilon,
+            s.mean_reward,
+            100.0 * s.window_accuracy
+        ),
+        Method::Supervised => format!(
+            "loss {:.3} window acc {:.1}%",
+            s.loss,
+            100.0 * s.window_accuracy
+        ),
+    }
+}
+
+fn outcome_report(o: &hgr::UserOutcome, h: &Hyper, time_point: TimePoint) -> serde_json::Value {
+    serde_json::json!({
+        "user": o.user,
+        "method": h.method,
+        "time_point": time_point,
+        "train_seconds": o.train_s,
+        "testing": o.score,
+        "processing_seconds_per_window": o.per_window_s,
+        "curve": o.trained.curve,
+        "parameters": hgr::parameter_count(&o.trained.varmap),
+    })
+}
+
+fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
+    let existing = std::fs::read_to_string(args.profile.join("profile.toml"))
+        .ok()
+        .and_then(|t| toml::from_str::<hgr::ProfileFile>(&t).ok())
+        .map(|p| p.training);
+    let h = args.hyper.resolve(existing)?;
+    let user = read_epn(&args.data)?;
+    let time_point = args.time_point.get();
+    let bar = epoch_bar(&user.name, h.epochs);
+    let outcome = hgr::train_and_score(&user, &h, time_point, |s| {
+        bar.set_message(epoch_message(s, h.method));
+        bar.inc(1);
+    })
+    .with_context(|| format!("{}", args.data.display()))?;
+    bar.finish_and_clear();
+    let channels = hgr::channels_for(&user);
+    let file = hgr::ProfileFile {
+        format: hgr::PROFILE_FORMAT.into(),
+        version: hgr::PROFILE_VERSION,
+        user: user.name.clone(),
+        created: myopilot::session::rfc3339_utc_now(),
+        gestures: myopilot::gesture::Gesture::ALL.to_vec(),
+        trained_on: args.data.display().to_string(),
+        featurizer: hgr::FeaturizerSettings {
+            window: 300,
+            stride: 40,
+            channels,
+        },
+        network: outcome.trained.net.config(),
+        training: h,
+    };
+    hgr::Profile::save(
+        &args.profile,
+        &file,
+        &outcome.trained.varmap,
+        &outcome_report(&outcome, &h, time_point),
+    )?;
+    writeln!(
+        out,
+        "trained {} ({:?}, {} parameters) in {:.1} s; testingSamples: classification {:.1} %, recognition {:.1} % (overlap ≥ 0.7: {:.1} %); saved {}",
+        user.name,
+        h.method,
+        hgr::parameter_count(&outcome.trained.varmap),
+        outcome.train_s,
+        100.0 * outcome.score.classification,
+        100.0 * outcome.score.recognition,
+        100.0 * outcome.score.recognition_strict,
+        args.profile.display()
+    )?;
+    Ok(())
+}
+
+fn epn_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("{}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|e| e == "json"))
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                bail!("{}: no EPN files (*.json) in this folder", p.display());
+            }
+            files.extend(found);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    Ok(files)
+}
+
+fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::Value) {
+    let mut testing = serde_json::Map::new();
+    for a in answers {
+        testing.insert(
+            a.id.clone(),
+            serde_json::to_value(&a.response).unwrap_or_default(),
+        );
+    }
+    (user.to_string(), serde_json::json!({ "testing": testing }))
+}
+
+fn write_json_atomically(path: &Path, value: &serde_json::Value) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, serde_json::to_vec(value)?)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .with_context(|| format!("{}", path.display()))
+}
+
+fn print_score_table(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
+    writeln!(
+        out,
+        "{:<10} {:>8} {:>8} {:>16} {:>14} {:>10}",
+        "user", "samples", "train s", "classification %", "recognition %", "overlap≥0.7 %"
+    )?;
+    for (user, secs, s) in rows {
+        writeln!(
+            out,
+            "{:<10} {:>8} {:>8.1} {:>16.1} {:>14.1} {:>10.1}",
+            user,
+            s.samples,
+            secs,
+            100.0 * s.classification,
+            100.0 * s.recognition,
+            100.0 * s.recognition_strict
+        )?;
+    }
+    let col = |f: &dyn Fn(&hgr::UserScore) -> f64| -> (f64, f64) {
+        hgr::mean_std(
+            &rows
+                .iter()
+                .map(|(_, _, s)| 100.0 * f(s))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let (cm, cs) = col(&|s| s.classification);
+    let (rm, rs) = col(&|s| s.recognition);
+    let (sm, ss) = col(&|s| s.recognition_strict);
+    let (tm, _) = hgr::mean_std(&rows.iter().map(|r| r.1).collect::<Vec<_>>());
+    writeln!(
+        out,
+        "{:<10} {:>8} {:>8.1} {:>9.1} ± {:<4.1} {:>7.1} ± {:<4.1} {:>5.1} ± {:.1}",
+        "mean ± std", "", tm, cm, cs, rm, rs, sm, ss
+    )?;
+    Ok(())
+}
+
+fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
+    let mut total = [[0usize; 6]; 6];
+    for (_, _, s) in rows {
+        for i in 0..6 {
+            for j in 0..6 {
+                total[i][j] += s.confusion[i][j];
+            }
+        }
+    }
+    writeln!(
+        out,
+        "confusion (rows: true, columns: predicted), all users:"
+    )?;
+    let names: Vec<&str> = myopilot::gesture::Gesture::ALL
+        .iter()
+        .map(|g| g.name())
+        .collect();
+    writeln!(
+        out,
+        "{:>10} {}",
+        "",
+        names.iter().map(|n| format!("{n:>9}")).collect::<String>()
+    )?;
+    for (i, row) in total.iter().enumerate() {
+        writeln!(
+            out,
+            "{:>10} {}",
+            names[i],
+            row.iter().map(|v| format!("{v:>9}")).collect::<String>()
+        )?;
+    }
+    Ok(())
+}
+
+fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
+    let time_point = args.time_point.get();
+    let mut rows = Vec::new();
+    let mut responses = serde_json::Map::new();
+    let mut reports = Vec::new();
+    if !args.train_each.is_empty() {
+        let h = args.hyper.resolve(None)?;
+        let files = epn_files(&args.train_each)?;
+        let jobs = args
+            .jobs
+            .unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            })
+            .clamp(1, files.len().max(1));
+        let bars = indicatif::MultiProgress::new();
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let results: std::sync::Mutex<Vec<(usize, Result<hgr::UserOutcome>)>> =
+            std::sync::Mutex::new(Vec::new());
+        std::thread::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(path) = files.get(i) else { break };
+                    let run = || -> Result<hgr::UserOutcome> {
+                        let user = read_epn(path)?;
+                        let bar = bars.add(epoch_bar(&user.name, h.epochs));
+                        let o = hgr::train_and_score(&user, &h, time_point, |s| {
+                            bar.set_message(epoch_message(s, h.method));
+                            bar.inc(1);
+                        })
+                        .with_context(|| format!("{}", path.display()))?;
+                        bar.finish_and_clear();
+                        Ok(o)
+                    };
+                    let r = run();
+                    if let Ok(mut v) = results.lock() {
+                        v.push((i, r));
+                    }
+                });
+            }
+        });
+        let mut results = results
+            .into_inner()
+            .map_err(|_| anyhow::anyhow!("a training thread panicked"))?;
+        results.sort_by_key(|(i, _)| *i);
+        for (_, r) in results {
+            let o = r?;
+            let (k, v) = responses_json(&o.user, &o.answers);
+            responses.insert(k, v);
+            reports.push(outcome_report(&o, &h, time_point));
+            rows.push((o.user.clone(), o.train_s, o.score.clone()));
+        }
+        writeln!(out, "user-specific protocol: train on trainingSamples, score testingSamples; {:?}, preset settings {:?}", h.method, h)?;
+    } else {
+        let (Some(profile), Some(data)) = (&args.profile, &args.data) else {
+            bail!("say what to evaluate: --profile DIR --data USER.json, or --train-each FILES...");
+        };
+        let p = hgr::Profile::load(profile)?;
+        let user = read_epn(data)?;
+        let mut featurizer = Featurizer::new(p.file.featurizer.featurizer())?;
+        let testing = hgr::episodes(&user, myopilot::session::Split::Testing, &mut featurizer);
+        if testing.is_empty() {
+            bail!("{}: no labelled testingSamples to score", data.display());
+        }
+        if let Some(o) = testing.first().and_then(|e| e.observations.first()) {
+            if o.channels != p.file.network.in_channels {
+                bail!(
+                    "{}: the profile takes {} channels, this data gives {}",
+                    profile.display(),
+                    p.file.network.in_channels,
+                    o.channels
+                );
+            }
+        }
+        let (score, answers) = hgr::score(&p.net, &testing, time_point)?;
+        let (k, v) = responses_json(&user.name, &answers);
+        responses.insert(k, v);
+        rows.push((user.name.clone(), 0.0, score));
+    }
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&reports)?)?;
+    } else {
+        print_score_table(out, &rows)?;
+        print_confusion(out, &rows)?;
+    }
+    if let Some(path) = &args.responses {
+        write_json_atomically(path, &serde_json::Value::Object(responses))?;
+        writeln!(out, "responses written to {}", path.display())?;
+    }
     Ok(())
 }

@@ -14,14 +14,21 @@ use crate::signal::{Featurizer, Observation, Padding};
 pub const LABEL_OVERLAP: f64 = 0.5;
 
 /// The true label of the window starting at `start` (0-based) of length `len`.
-pub fn window_label(gesture: Gesture, ground_truth: Option<&[bool]>, start: usize, len: usize) -> Gesture {
+pub fn window_label(
+    gesture: Gesture,
+    ground_truth: Option<&[bool]>,
+    start: usize,
+    len: usize,
+) -> Gesture {
     if gesture == Gesture::NoGesture {
         return Gesture::NoGesture;
     }
     let Some(gt) = ground_truth else {
         return gesture;
     };
-    let inside = (start..start + len).filter(|&i| gt.get(i).copied().unwrap_or(false)).count();
+    let inside = (start..start + len)
+        .filter(|&i| gt.get(i).copied().unwrap_or(false))
+        .count();
     if inside as f64 >= LABEL_OVERLAP * len as f64 {
         gesture
     } else {
@@ -44,6 +51,10 @@ pub struct Episode {
     pub observations: Vec<Observation>,
     /// True label per window, by [`window_label`].
     pub labels: Vec<Gesture>,
+    /// Window length in points (300).
+    pub window: usize,
+    /// Stride between windows in points (40).
+    pub stride: usize,
 }
 
 impl Episode {
@@ -55,7 +66,14 @@ impl Episode {
         let len = featurizer.config().window;
         let labels = observations
             .iter()
-            .map(|o| window_label(gesture, sample.ground_truth.as_deref(), o.start_frame as usize, len))
+            .map(|o| {
+                window_label(
+                    gesture,
+                    sample.ground_truth.as_deref(),
+                    o.start_frame as usize,
+                    len,
+                )
+            })
             .collect();
         Some(Episode {
             id: sample.id.clone(),
@@ -64,6 +82,8 @@ impl Episode {
             points: sample.emg.len(),
             observations,
             labels,
+            window: len,
+            stride: featurizer.config().stride,
         })
     }
 }
@@ -83,7 +103,10 @@ mod tests {
         assert_eq!(window_label(g, Some(&gt), 400, 300), Gesture::Fist); // 200 of 300
         assert_eq!(window_label(g, Some(&gt), 450, 300), Gesture::Fist); // 150 of 300
         assert_eq!(window_label(g, Some(&gt), 460, 300), Gesture::NoGesture); // 140 of 300
-        assert_eq!(window_label(Gesture::NoGesture, Some(&gt), 300, 300), Gesture::NoGesture);
+        assert_eq!(
+            window_label(Gesture::NoGesture, Some(&gt), 300, 300),
+            Gesture::NoGesture
+        );
         assert_eq!(window_label(g, None, 0, 300), Gesture::Fist);
         // Past the end counts as outside.
         let all = vec![true; 1000];

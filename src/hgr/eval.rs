@@ -151,7 +151,12 @@ pub struct SampleResult {
 }
 
 /// Scores one sample's response against its truth.
-pub fn evaluate(truth: Gesture, ground_truth: Option<&[bool]>, points: usize, r: &Response) -> SampleResult {
+pub fn evaluate(
+    truth: Gesture,
+    ground_truth: Option<&[bool]>,
+    points: usize,
+    r: &Response,
+) -> SampleResult {
     let classified = r.class == truth;
     let (recognised, recognised_strict, overlap) = if truth == Gesture::NoGesture {
         (None, None, None)
@@ -259,7 +264,9 @@ mod tests {
             processing_s: vec![0.0; 6],
         };
         let res = evaluate(WaveIn, Some(&gt), 1000, &r);
-        assert!(res.classified && res.recognised == Some(true) && res.recognised_strict == Some(false));
+        assert!(
+            res.classified && res.recognised == Some(true) && res.recognised_strict == Some(false)
+        );
     }
 
     #[test]
@@ -282,7 +289,11 @@ mod tests {
         assert_eq!(c, Fist);
         assert_eq!(post, vec![NoGesture, Fist, Fist, Fist, NoGesture, Fist]);
         assert_eq!(sample_class(&[NoGesture, NoGesture]), NoGesture);
-        assert_eq!(sample_class(&[Open, Fist]), Fist, "ties go to the lowest index");
+        assert_eq!(
+            sample_class(&[Open, Fist]),
+            Fist,
+            "ties go to the lowest index"
+        );
     }
 
     #[test]
@@ -295,11 +306,17 @@ mod tests {
         };
         let res = evaluate(NoGesture, None, 1000, &r);
         assert!(res.classified && res.recognised.is_none());
-        let wrong = Response { class: Fist, ..r.clone() };
+        let wrong = Response {
+            class: Fist,
+            ..r.clone()
+        };
         let res2 = evaluate(Fist, None, 1000, &wrong);
         let score = UserScore::of(&[res, res2]);
         assert_eq!(score.classification, 1.0);
-        assert_eq!(score.recognition, 0.0, "the fist sample has no groundTruth: overlap 0");
+        assert_eq!(
+            score.recognition, 0.0,
+            "the fist sample has no groundTruth: overlap 0"
+        );
         assert_eq!(score.confusion[0][0], 1);
         let (m, s) = mean_std(&[1.0, 0.5]);
         assert!((m - 0.75).abs() < 1e-12 && (s - 0.353_553_390_593_273_8).abs() < 1e-12);

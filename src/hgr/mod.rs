@@ -2,16 +2,29 @@
 //! supervised baseline), EPN's post-processing and evaluation, the streaming recognizer, and
 //! per-user profiles.
 
+mod agent;
 mod episode;
 mod eval;
+mod experiment;
 mod net;
 mod ops;
+mod profile;
+mod train;
 
-pub use net::{parameter_count, NetConfig, QNetwork};
-pub use ops::{Im2Col, MaxPool3};
+pub use agent::{answer, q_values, score, Answer};
 pub use episode::{window_label, Episode, LABEL_OVERLAP};
 pub use eval::{
     equivalent_vector, evaluate, is_valid, mean_std, overlap_factor, post_process, runs,
     sample_class, Response, SampleResult, TimePoint, UserScore, RECOGNITION_THRESHOLD,
     STRICT_THRESHOLD,
+};
+pub use experiment::{channels_for, episodes, train_and_score, UserOutcome};
+pub use net::{parameter_count, NetConfig, QNetwork};
+pub use ops::{Im2Col, MaxPool3};
+pub use profile::{
+    FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
+};
+pub use train::{
+    batch_tensor, seed_weights, train, transform_observation, EpochStats, Hyper, Method,
+    TrainError, Trained,
 };

@@ -134,7 +134,11 @@ impl QNetwork {
         let mut blocks = Vec::with_capacity(6);
         for i in 0..6 {
             let inp = if i == 0 { config.in_channels } else { width };
-            blocks.push(Inception::new(inp, config.filters, vb.pp(format!("block{}", i + 1)))?);
+            blocks.push(Inception::new(
+                inp,
+                config.filters,
+                vb.pp(format!("block{}", i + 1)),
+            )?);
         }
         let features = config.bins * config.frames * width;
         let head = candle_nn::linear(features, GESTURE_COUNT, vb.pp("head"))?;

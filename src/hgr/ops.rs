@@ -82,7 +82,10 @@ impl Im2Col {
                                 continue;
                             }
                             let dst = ((b * h + sy as usize) * w + sx as usize) * c;
-                            for (d, s) in out[dst..dst + c].iter_mut().zip(&src[(dy * k + dx) * c..][..c]) {
+                            for (d, s) in out[dst..dst + c]
+                                .iter_mut()
+                                .zip(&src[(dy * k + dx) * c..][..c])
+                            {
                                 *d += s;
                             }
                         }
@@ -107,7 +110,10 @@ impl CustomOp1 for Im2Col {
         let x = contiguous(storage, layout, self.name())?;
         let (n, h, w, c) = dims;
         let out = self.forward(x, dims);
-        Ok((CpuStorage::F32(out), Shape::from((n * h * w, self.k * self.k * c))))
+        Ok((
+            CpuStorage::F32(out),
+            Shape::from((n * h * w, self.k * self.k * c)),
+        ))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
@@ -193,7 +199,11 @@ impl CustomOp1 for MaxPool3 {
         for (gi, &wi) in g.iter().zip(&winners) {
             out[wi as usize] += gi;
         }
-        Ok(Some(Tensor::from_vec(out, arg.shape().clone(), arg.device())?))
+        Ok(Some(Tensor::from_vec(
+            out,
+            arg.shape().clone(),
+            arg.device(),
+        )?))
     }
 }
 
@@ -202,7 +212,11 @@ mod tests {
     use super::*;
     use candle_core::{Device, Var};
 
-    fn numeric_grad(f: impl Fn(&Tensor) -> f32, x: &[f32], shape: (usize, usize, usize, usize)) -> Vec<f32> {
+    fn numeric_grad(
+        f: impl Fn(&Tensor) -> f32,
+        x: &[f32],
+        shape: (usize, usize, usize, usize),
+    ) -> Vec<f32> {
         let eps = 1e-2f32;
         (0..x.len())
             .map(|i| {
@@ -221,8 +235,12 @@ mod tests {
     fn im2col_matmul_equals_candle_conv2d_and_gradients_check() {
         let dev = Device::Cpu;
         let (n, h, w, c, o, k) = (2, 4, 5, 3, 2, 3);
-        let x: Vec<f32> = (0..n * h * w * c).map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0).collect();
-        let wt: Vec<f32> = (0..o * c * k * k).map(|i| ((i * 13 % 17) as f32 - 8.0) / 9.0).collect();
+        let x: Vec<f32> = (0..n * h * w * c)
+            .map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0)
+            .collect();
+        let wt: Vec<f32> = (0..o * c * k * k)
+            .map(|i| ((i * 13 % 17) as f32 - 8.0) / 9.0)
+            .collect();
         // candle's own conv2d in NCHW with weight [O, C, k, k] as the reference.
         let xt = Tensor::from_vec(x.clone(), (n, h, w, c), &dev).unwrap();
         let wr = Tensor::from_vec(wt.clone(), (o, c, k, k), &dev).unwrap();
@@ -238,7 +256,13 @@ mod tests {
             .contiguous()
             .unwrap();
         // Ours: im2col rows (dy, dx, c) times the weight laid out [(dy, dx, c), O].
-        let wm = wr.permute((2, 3, 1, 0)).unwrap().contiguous().unwrap().reshape((k * k * c, o)).unwrap();
+        let wm = wr
+            .permute((2, 3, 1, 0))
+            .unwrap()
+            .contiguous()
+            .unwrap()
+            .reshape((k * k * c, o))
+            .unwrap();
         let ours = xt
             .apply_op1(Im2Col { k })
             .unwrap()
@@ -246,16 +270,47 @@ mod tests {
             .unwrap()
             .reshape((n, h, w, o))
             .unwrap();
-        let diff = (reference - &ours).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let diff = (reference - &ours)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
         assert!(diff < 1e-5, "conv mismatch {diff}");
         // Gradient of sum(im2col(x)·m)² against finite differences.
         let loss = |t: &Tensor| -> f32 {
-            t.apply_op1(Im2Col { k }).unwrap().matmul(&wm).unwrap().sqr().unwrap().sum_all().unwrap().to_scalar().unwrap()
+            t.apply_op1(Im2Col { k })
+                .unwrap()
+                .matmul(&wm)
+                .unwrap()
+                .sqr()
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar()
+                .unwrap()
         };
         let var = Var::from_tensor(&xt).unwrap();
-        let l = var.as_tensor().apply_op1(Im2Col { k }).unwrap().matmul(&wm).unwrap().sqr().unwrap().sum_all().unwrap();
+        let l = var
+            .as_tensor()
+            .apply_op1(Im2Col { k })
+            .unwrap()
+            .matmul(&wm)
+            .unwrap()
+            .sqr()
+            .unwrap()
+            .sum_all()
+            .unwrap();
         let grads = l.backward().unwrap();
-        let g = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let g = grads
+            .get(var.as_tensor())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         let num = numeric_grad(loss, &x, (n, h, w, c));
         for (a, b) in g.iter().zip(&num) {
             assert!((a - b).abs() < 2e-2 * b.abs().max(1.0), "{a} vs {b}");
@@ -266,17 +321,52 @@ mod tests {
     fn maxpool_forward_and_gradient() {
         let dev = Device::Cpu;
         let (n, h, w, c) = (1, 3, 4, 2);
-        let x: Vec<f32> = (0..n * h * w * c).map(|i| ((i * 29 % 31) as f32) / 5.0).collect();
+        let x: Vec<f32> = (0..n * h * w * c)
+            .map(|i| ((i * 29 % 31) as f32) / 5.0)
+            .collect();
         let xt = Tensor::from_vec(x.clone(), (n, h, w, c), &dev).unwrap();
-        let y = xt.apply_op1(MaxPool3).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let y = xt
+            .apply_op1(MaxPool3)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         // Pixel (1, 1), channel 0: the maximum of its 3×3 neighbourhood.
         let at = |yy: usize, xx: usize, ch: usize| x[(yy * w + xx) * c + ch];
-        let expect = (0..3).flat_map(|yy| (0..3).map(move |xx| (yy, xx))).map(|(yy, xx)| at(yy, xx, 0)).fold(f32::MIN, f32::max);
+        let expect = (0..3)
+            .flat_map(|yy| (0..3).map(move |xx| (yy, xx)))
+            .map(|(yy, xx)| at(yy, xx, 0))
+            .fold(f32::MIN, f32::max);
         assert_eq!(y[(w + 1) * c], expect);
         let var = Var::from_tensor(&xt).unwrap();
-        let l = var.as_tensor().apply_op1(MaxPool3).unwrap().sqr().unwrap().sum_all().unwrap();
-        let g = l.backward().unwrap().get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let loss = |t: &Tensor| -> f32 { t.apply_op1(MaxPool3).unwrap().sqr().unwrap().sum_all().unwrap().to_scalar().unwrap() };
+        let l = var
+            .as_tensor()
+            .apply_op1(MaxPool3)
+            .unwrap()
+            .sqr()
+            .unwrap()
+            .sum_all()
+            .unwrap();
+        let g = l
+            .backward()
+            .unwrap()
+            .get(var.as_tensor())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let loss = |t: &Tensor| -> f32 {
+            t.apply_op1(MaxPool3)
+                .unwrap()
+                .sqr()
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar()
+                .unwrap()
+        };
         let num = numeric_grad(loss, &x, (n, h, w, c));
         for (a, b) in g.iter().zip(&num) {
             assert!((a - b).abs() < 2e-2 * b.abs().max(1.0), "{a} vs {b}");

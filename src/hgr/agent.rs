@@ -1,0 +1,81 @@
+//! A trained agent applied to samples: greedy window labels, post-processing, EPN responses and
+//! scores.
+
+use super::episode::Episode;
+use super::eval::{evaluate, post_process, Response, SampleResult, TimePoint, UserScore};
+use super::net::QNetwork;
+use super::train::batch_tensor;
+use crate::gesture::Gesture;
+use crate::signal::Observation;
+
+/// The agent's answer for one sample.
+#[derive(Debug, Clone)]
+pub struct Answer {
+    /// Sample key.
+    pub id: String,
+    /// Greedy labels before post-processing.
+    pub raw_labels: Vec<Gesture>,
+    /// The EPN response (post-processed labels, time points, processing times).
+    pub response: Response,
+    /// Its score.
+    pub result: SampleResult,
+}
+
+/// Greedy labels and Q-values of a batch of observations.
+pub fn q_values(net: &QNetwork, obs: &[&Observation]) -> candle_core::Result<Vec<Vec<f32>>> {
+    net.forward(&batch_tensor(obs)?)?.to_vec2::<f32>()
+}
+
+fn argmax(q: &[f32]) -> Gesture {
+    let mut best = 0;
+    for (i, v) in q.iter().enumerate() {
+        if *v > q[best] {
+            best = i;
+        }
+    }
+    Gesture::from_index(best).unwrap_or(Gesture::NoGesture)
+}
+
+/// Runs the agent over one episode: one batched forward pass, post-processing, the response
+/// with 1-based time points, and the score. Processing time per window is the measured wall time
+/// of the forward pass divided by the windows (featurization, ~45 µs a window, excluded).
+pub fn answer(net: &QNetwork, e: &Episode, time_point: TimePoint) -> candle_core::Result<Answer> {
+    let obs: Vec<&Observation> = e.observations.iter().collect();
+    let started = std::time::Instant::now();
+    let q = q_values(net, &obs)?;
+    let per_window = started.elapsed().as_secs_f64() / obs.len().max(1) as f64;
+    let raw: Vec<Gesture> = q.iter().map(|row| argmax(row)).collect();
+    let (class, labels) = post_process(&raw);
+    let time_points = e
+        .observations
+        .iter()
+        .map(|o| time_point.of(o.start_frame as usize, e.window))
+        .collect();
+    let response = Response {
+        class,
+        labels,
+        time_points,
+        processing_s: vec![per_window; obs.len()],
+    };
+    let result = evaluate(e.gesture, e.ground_truth.as_deref(), e.points, &response);
+    Ok(Answer {
+        id: e.id.clone(),
+        raw_labels: raw,
+        response,
+        result,
+    })
+}
+
+/// Scores the agent on a user's episodes.
+pub fn score(
+    net: &QNetwork,
+    episodes: &[Episode],
+    time_point: TimePoint,
+) -> candle_core::Result<(UserScore, Vec<Answer>)> {
+    let answers = episodes
+        .iter()
+        .map(|e| answer(net, e, time_point))
+        .collect::<candle_core::Result<Vec<_>>>()?;
+    let results: Vec<SampleResult> = answers.iter().map(|a| a.result).collect();
+    Ok((UserScore::of(&results), answers))
+}

@@ -1,0 +1,224 @@
+//! Per-user profiles on disk: `profile.toml` (readable, hand-editable), `model.safetensors`
+//! (the Q-network's weights) and `report.json` (measured accuracy).
+//!
+//! Loading for inference needs only `profile.toml` and the weights: the network is built from
+//! the profile's `[network]` table first, then the weights are loaded into it (candle's
+//! `VarMap::load` pattern), so a file whose tensors do not fit the declared network is an error.
+
+use super::net::{NetConfig, QNetwork};
+use super::train::Hyper;
+use crate::gesture::Gesture;
+use crate::signal::{ChannelSet, FeaturizerConfig};
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The `format` line of every profile.
+pub const PROFILE_FORMAT: &str = "myopilot-profile";
+/// The newest profile version this build reads and writes.
+pub const PROFILE_VERSION: u32 = 1;
+
+/// `[featurizer]`: the pipeline settings the model was trained with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FeaturizerSettings {
+    /// Window length in frames.
+    pub window: usize,
+    /// Stride in frames the model was trained with (the console may run a smaller one).
+    pub stride: usize,
+    /// Channels: `emg-imu` (12) or `emg` (8).
+    pub channels: ChannelSet,
+}
+
+impl FeaturizerSettings {
+    /// The Featurizer configuration for these settings (the paper's filter and spectrogram).
+    pub fn featurizer(&self) -> FeaturizerConfig {
+        FeaturizerConfig {
+            window: self.window,
+            stride: self.stride,
+            channels: self.channels,
+            ..FeaturizerConfig::default()
+        }
+    }
+}
+
+/// The contents of `profile.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProfileFile {
+    /// Always [`PROFILE_FORMAT`].
+    pub format: String,
+    /// Version that wrote it.
+    pub version: u32,
+    /// The user's name.
+    pub user: String,
+    /// When it was trained (RFC 3339 UTC).
+    pub created: String,
+    /// The gestures in Q-network output order (must be the six EPN gestures in index order).
+    pub gestures: Vec<Gesture>,
+    /// Where the training data came from.
+    pub trained_on: String,
+    /// Pipeline settings.
+    pub featurizer: FeaturizerSettings,
+    /// Network shape.
+    pub network: NetConfig,
+    /// Training settings used.
+    pub training: Hyper,
+}
+
+/// Errors of profiles: every one names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileError {
+    /// The OS refused.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The file's contents are wrong.
+    #[error("{}: {msg}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        msg: String,
+    },
+}
+
+fn invalid(path: &Path, msg: impl Into<String>) -> ProfileError {
+    ProfileError::Invalid {
+        path: path.to_path_buf(),
+        msg: msg.into(),
+    }
+}
+
+/// A loaded profile: its settings and a ready network.
+pub struct Profile {
+    /// The folder.
+    pub dir: PathBuf,
+    /// `profile.toml`.
+    pub file: ProfileFile,
+    /// The network with its weights.
+    pub net: QNetwork,
+    /// Its variables.
+    pub varmap: VarMap,
+}
+
+impl ProfileFile {
+    fn validate(&self, path: &Path) -> Result<(), ProfileError> {
+        if self.format != PROFILE_FORMAT {
+            return Err(invalid(
+                path,
+                format!("format is {:?}, not {PROFILE_FORMAT:?}", self.format),
+            ));
+        }
+        if self.version > PROFILE_VERSION {
+            return Err(invalid(
+                path,
+                format!(
+                    "made by a newer myopilot (profile version {}, this build reads up to {PROFILE_VERSION}): update myopilot",
+                    self.version
+                ),
+            ));
+        }
+        if self.gestures != Gesture::ALL {
+            return Err(invalid(
+                path,
+                "its gesture list is not the six gestures in myopilot's order (noGesture, waveIn, waveOut, fist, open, pinch)",
+            ));
+        }
+        if self.network.in_channels != self.featurizer.channels.count() {
+            return Err(invalid(
+                path,
+                format!(
+                    "network takes {} channels but the featurizer gives {}",
+                    self.network.in_channels,
+                    self.featurizer.channels.count()
+                ),
+            ));
+        }
+        let (bins, frames, _) = self.featurizer.featurizer().observation_shape();
+        if self.network.bins != bins
+            || self.network.frames != frames
+            || self.network.filters == 0
+            || self.network.filters > 64
+        {
+            return Err(invalid(
+                path,
+                "network shape does not match the featurizer's observation",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Profile {
+    /// Loads `dir/profile.toml` and `dir/model.safetensors` for inference.
+    pub fn load(dir: &Path) -> Result<Profile, ProfileError> {
+        let toml_path = dir.join("profile.toml");
+        let text = std::fs::read_to_string(&toml_path).map_err(|source| ProfileError::Io {
+            path: toml_path.clone(),
+            source,
+        })?;
+        let file: ProfileFile = toml::from_str(&text)
+            .map_err(|e| invalid(&toml_path, e.to_string().replace('\n', " ")))?;
+        file.validate(&toml_path)?;
+        let model = dir.join("model.safetensors");
+        if !model.is_file() {
+            return Err(invalid(&model, "missing: the profile has no trained model"));
+        }
+        let mut varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let net =
+            QNetwork::new(file.network, vb).map_err(|e| invalid(&toml_path, e.to_string()))?;
+        varmap
+            .load(&model)
+            .map_err(|e| invalid(&model, format!("cannot load the weights: {e}")))?;
+        Ok(Profile {
+            dir: dir.to_path_buf(),
+            file,
+            net,
+            varmap,
+        })
+    }
+
+    /// Writes a profile folder: `profile.toml`, `model.safetensors` and `report.json`, each
+    /// through a temporary file renamed into place.
+    pub fn save(
+        dir: &Path,
+        file: &ProfileFile,
+        varmap: &VarMap,
+        report: &serde_json::Value,
+    ) -> Result<(), ProfileError> {
+        std::fs::create_dir_all(dir).map_err(|source| ProfileError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let model = dir.join("model.safetensors");
+        let tmp = dir.join(".model.safetensors.tmp");
+        varmap
+            .save(&tmp)
+            .map_err(|e| invalid(&model, format!("cannot save the weights: {e}")))?;
+        std::fs::rename(&tmp, &model).map_err(|source| ProfileError::Io {
+            path: model.clone(),
+            source,
+        })?;
+        let toml_text = toml::to_string_pretty(file)
+            .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
+        write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
+        let report_text = serde_json::to_vec_pretty(report)
+            .map_err(|e| invalid(&dir.join("report.json"), e.to_string()))?;
+        write_file(&dir.join("report.json"), &report_text)
+    }
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ProfileError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|source| ProfileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+}

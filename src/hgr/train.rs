@@ -1,0 +1,600 @@
+//! Training the Q-network: the paper's DQN agent, and a supervised baseline on the same network.
+//!
+//! **DQN** (paper, Table 2 = [`Hyper::paper`]): one sample is one episode, its windows the steps,
+//! the action a gesture. Reward +1 for the window's true label, −1 otherwise; at the episode's end
+//! +10 more when the episode's actions, post-processed, recognise the sample (right class and
+//! overlap > 0.7). TD target r + γ·max_a Q_target(o′, a), terminal at the last window. Experience
+//! replay from a ring buffer, sampled with replacement; a target network soft-updated
+//! θ⁻ ← τθ + (1 − τ)θ⁻ every step; ε-greedy with ε ← ε·(1 − decay) per step, floored at 0.01;
+//! Adam with β1 = the paper's gradient decay factor, and classic L2 regularisation (λ/2·Σθ²
+//! added to the loss, not AdamW's decoupled decay).
+//!
+//! **Speed.** The paper takes one minibatch update per window. `train_every = k` takes one every k
+//! windows instead (the target update then uses τ_k = 1 − (1 − τ)^k, the same decay per window);
+//! actions within an episode are chosen from one batched forward pass at the episode's start.
+//! Both are reported in the README with what they cost.
+//!
+//! **Supervised**: the same network trained with cross-entropy on the window labels.
+
+use super::episode::Episode;
+use super::eval::{equivalent_vector, is_valid, overlap_factor, post_process, TimePoint};
+use super::net::{NetConfig, QNetwork};
+use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::synth::Rng;
+use candle_core::{Device, Tensor, D};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use serde::{Deserialize, Serialize};
+
+/// How to train.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The paper's Deep Q-Network agent.
+    Dqn,
+    /// Cross-entropy on the window labels (baseline).
+    Supervised,
+}
+
+/// Every training setting; the profile's `[training]` table and the command line set them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Hyper {
+    /// DQN or supervised.
+    pub method: Method,
+    /// Filters per inception branch (F).
+    pub filters: usize,
+    /// Passes over the training samples.
+    pub epochs: usize,
+    /// Adam learning rate α.
+    pub learning_rate: f64,
+    /// Adam β1 (the paper's "gradient decay factor").
+    pub beta1: f64,
+    /// Adam β2 ("squared gradient decay factor").
+    pub beta2: f64,
+    /// L2 regularisation factor λ (λ/2·Σθ² added to the loss).
+    pub l2: f64,
+    /// Minibatch size.
+    pub batch: usize,
+    /// DQN: target smooth factor τ per window step.
+    pub tau: f64,
+    /// DQN: experience buffer length (transitions).
+    pub buffer: usize,
+    /// DQN: initial ε.
+    pub epsilon: f64,
+    /// DQN: multiplicative ε decay per step.
+    pub epsilon_decay: f64,
+    /// DQN: ε floor.
+    pub epsilon_min: f64,
+    /// DQN: discount factor γ.
+    pub gamma: f64,
+    /// DQN: episode-end reward when the sample is recognised.
+    pub recognition_reward: f64,
+    /// DQN: overlap above which the episode counts as recognised for that reward.
+    pub recognition_overlap: f64,
+    /// DQN: one minibatch update every this many window steps (paper: 1).
+    pub train_every: usize,
+    /// Seed for initial weights, shuffling, exploration and replay sampling.
+    pub seed: u64,
+}
+
+impl Default for Hyper {
+    fn default() -> Self {
+        Hyper::paper()
+    }
+}
+
+impl Hyper {
+    /// The paper's Table 2 (ReLU, τ 0.5e-3, buffer 60, α 0.07e-3, ε₀ 0.99, decay 1.5e-4,
+    /// γ 0.99, minibatch 64, Adam β1 0.85, L2 3e-4), one update per window.
+    pub fn paper() -> Hyper {
+        Hyper {
+            method: Method::Dqn,
+            filters: 8,
+            epochs: 10,
+            learning_rate: 0.07e-3,
+            beta1: 0.85,
+            beta2: 0.999,
+            l2: 3e-4,
+            batch: 64,
+            tau: 0.5e-3,
+            buffer: 60,
+            epsilon: 0.99,
+            epsilon_decay: 1.5e-4,
+            epsilon_min: 0.01,
+            gamma: 0.99,
+            recognition_reward: 10.0,
+            recognition_overlap: 0.7,
+            train_every: 1,
+            seed: 1,
+        }
+    }
+
+    /// A preset named on the command line: `paper`, `fast` (DQN tuned to train in about a minute
+    /// on 2 cores) or `supervised`.
+    pub fn preset(name: &str) -> Option<Hyper> {
+        let paper = Hyper::paper();
+        match name {
+            "paper" => Some(paper),
+            "fast" => Some(Hyper {
+                epochs: 6,
+                learning_rate: 1e-3,
+                beta1: 0.9,
+                batch: 32,
+                tau: 0.01,
+                buffer: 2000,
+                epsilon: 0.5,
+                epsilon_decay: 2e-3,
+                gamma: 0.5,
+                train_every: 4,
+                ..paper
+            }),
+            "supervised" => Some(Hyper {
+                method: Method::Supervised,
+                epochs: 12,
+                learning_rate: 1e-3,
+                beta1: 0.9,
+                batch: 32,
+                ..paper
+            }),
+            _ => None,
+        }
+    }
+
+    /// Checks values a run cannot work with; the message names the setting.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("learning_rate", self.learning_rate),
+            ("tau", self.tau),
+            ("gamma", self.gamma + 1e-12),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} = {v} must be a positive number"));
+            }
+        }
+        for (name, v, lo, hi) in [
+            ("beta1", self.beta1, 0.0, 1.0),
+            ("beta2", self.beta2, 0.0, 1.0),
+            ("gamma", self.gamma, 0.0, 1.0),
+            ("tau", self.tau, 0.0, 1.0),
+            ("epsilon", self.epsilon, 0.0, 1.0),
+            ("epsilon_decay", self.epsilon_decay, 0.0, 1.0),
+            ("epsilon_min", self.epsilon_min, 0.0, 1.0),
+        ] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(format!("{name} = {v} must lie in [{lo}, {hi}]"));
+            }
+        }
+        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+            return Err(format!("l2 = {} must be ≥ 0", self.l2));
+        }
+        for (name, v) in [
+            ("filters", self.filters),
+            ("epochs", self.epochs),
+            ("batch", self.batch),
+            ("buffer", self.buffer),
+            ("train_every", self.train_every),
+        ] {
+            if v == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        if self.filters > 64 {
+            return Err(format!("filters = {} is more than 64", self.filters));
+        }
+        Ok(())
+    }
+}
+
+/// The observation transform in front of the network: ln(1 + 100·p) of each power p. Powers span
+/// six decades (rest EMG ~1e-3, a strong contraction ~1e2, the quaternion's DC ~1e2); the log
+/// keeps them in a range plain SGD handles.
+pub fn transform_observation(data: &[f32], out: &mut Vec<f32>) {
+    out.extend(data.iter().map(|&p| (1.0 + 100.0 * p.max(0.0)).ln()));
+}
+
+/// Observations → a `[N, C, bins, frames]` tensor (transformed).
+pub fn batch_tensor(obs: &[&crate::signal::Observation]) -> candle_core::Result<Tensor> {
+    let first = obs
+        .first()
+        .ok_or_else(|| candle_core::Error::Msg("empty batch".into()))?;
+    let (c, b, f) = (first.channels, first.bins, first.frames);
+    let mut data = Vec::with_capacity(obs.len() * c * b * f);
+    for o in obs {
+        transform_observation(&o.data, &mut data);
+    }
+    Tensor::from_vec(data, (obs.len(), c, b, f), &Device::Cpu)
+}
+
+/// What the trainer reports as it goes (drives progress bars and training curves).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EpochStats {
+    /// 1-based epoch.
+    pub epoch: usize,
+    /// Mean reward per episode (DQN) or mean loss (supervised).
+    pub mean_reward: f64,
+    /// Fraction of training windows whose action / greedy label was right.
+    pub window_accuracy: f64,
+    /// ε at the epoch's end (DQN; 0 for supervised).
+    pub epsilon: f64,
+    /// Mean training loss.
+    pub loss: f64,
+}
+
+/// A trained network and its weights.
+pub struct Trained {
+    /// The network.
+    pub net: QNetwork,
+    /// Its variables (save these).
+    pub varmap: VarMap,
+    /// Per-epoch statistics.
+    pub curve: Vec<EpochStats>,
+}
+
+/// Errors of training: bad settings, unusable data, or the tensor library.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// A setting is out of range.
+    #[error("bad training setting: {0}")]
+    Setting(String),
+    /// The data cannot train a model.
+    #[error("{0}")]
+    Data(String),
+    /// candle failed.
+    #[error("tensor error: {0}")]
+    Tensor(#[from] candle_core::Error),
+}
+
+/// Re-initialises every variable from `seed` (He-normal weights, zero biases), so a seed makes
+/// a run repeatable (candle's own initialisers draw from an unseeded generator).
+pub fn seed_weights(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
+    let mut rng = Rng::new(seed);
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| candle_core::Error::Msg("varmap poisoned".into()))?;
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    for name in names {
+        let var = &data[name];
+        let dims = var.dims().to_vec();
+        let n: usize = dims.iter().product();
+        let values: Vec<f32> = if name.ends_with("bias") {
+            vec![0.0; n]
+        } else {
+            let fan_in = dims.get(1).copied().unwrap_or(1).max(1) as f64;
+            let std = (2.0 / fan_in).sqrt();
+            (0..n).map(|_| (rng.normal() * std) as f32).collect()
+        };
+        var.set(&Tensor::from_vec(values, dims, &Device::Cpu)?)?;
+    }
+    Ok(())
+}
+
+fn l2_penalty(varmap: &VarMap, l2: f64) -> candle_core::Result<Option<Tensor>> {
+    if l2 == 0.0 {
+        return Ok(None);
+    }
+    let mut total: Option<Tensor> = None;
+    for v in varmap.all_vars() {
+        let s = v.as_tensor().sqr()?.sum_all()?;
+        total = Some(match total {
+            Some(t) => (t + s)?,
+            None => s,
+        });
+    }
+    total.map(|t| t * (l2 / 2.0)).transpose()
+}
+
+fn check_data(episodes: &[Episode], net: NetConfig) -> Result<(), TrainError> {
+    if episodes.is_empty() {
+        return Err(TrainError::Data("no training samples".into()));
+    }
+    let mut seen = [false; GESTURE_COUNT];
+    for e in episodes {
+        seen[e.gesture.index()] = true;
+        for o in &e.observations {
+            if o.channels != net.in_channels {
+                return Err(TrainError::Data(format!(
+                    "sample {} has {} channels, the network takes {}",
+                    e.id, o.channels, net.in_channels
+                )));
+            }
+            if o.data.iter().any(|v| !v.is_finite()) {
+                return Err(TrainError::Data(format!(
+                    "sample {} has non-finite values",
+                    e.id
+                )));
+            }
+        }
+    }
+    let missing: Vec<&str> = Gesture::ALL
+        .iter()
+        .filter(|g| !seen[g.index()])
+        .map(|g| g.name())
+        .collect();
+    if !missing.is_empty() {
+        return Err(TrainError::Data(format!(
+            "the training data has no samples of {}: every gesture needs at least one",
+            missing.join(", ")
+        )));
+    }
+    Ok(())
+}
+
+fn optimizer(varmap: &VarMap, h: &Hyper) -> candle_core::Result<AdamW> {
+    AdamW::new(
+        varmap.all_vars(),
+        ParamsAdamW {
+            lr: h.learning_rate,
+            beta1: h.beta1,
+            beta2: h.beta2,
+            eps: 1e-8,
+            weight_decay: 0.0, // plain Adam; L2 is in the loss
+        },
+    )
+}
+
+/// Trains a network on `episodes` with `hyper`, calling `progress` after each epoch.
+pub fn train(
+    episodes: &[Episode],
+    net_config: NetConfig,
+    hyper: &Hyper,
+    mut progress: impl FnMut(&EpochStats),
+) -> Result<Trained, TrainError> {
+    hyper.validate().map_err(TrainError::Setting)?;
+    check_data(episodes, net_config)?;
+    let (net, varmap) = QNetwork::fresh(net_config)?;
+    seed_weights(&varmap, hyper.seed)?;
+    let curve = match hyper.method {
+        Method::Supervised => train_supervised(&net, &varmap, episodes, hyper, &mut progress)?,
+        Method::Dqn => train_dqn(&net, &varmap, net_config, episodes, hyper, &mut progress)?,
+    };
+    Ok(Trained { net, varmap, curve })
+}
+
+fn train_supervised(
+    net: &QNetwork,
+    varmap: &VarMap,
+    episodes: &[Episode],
+    h: &Hyper,
+    progress: &mut impl FnMut(&EpochStats),
+) -> Result<Vec<EpochStats>, TrainError> {
+    let windows: Vec<(&crate::signal::Observation, Gesture)> = episodes
+        .iter()
+        .flat_map(|e| e.observations.iter().zip(e.labels.iter().copied()))
+        .collect();
+    let mut opt = optimizer(varmap, h)?;
+    let mut rng = Rng::new(h.seed ^ 0x5EED);
+    let mut order: Vec<usize> = (0..windows.len()).collect();
+    let mut curve = Vec::new();
+    for epoch in 1..=h.epochs {
+        shuffle(&mut order, &mut rng);
+        let (mut loss_sum, mut batches, mut right) = (0.0, 0usize, 0usize);
+        for chunk in order.chunks(h.batch) {
+            let obs: Vec<&crate::signal::Observation> =
+                chunk.iter().map(|&i| windows[i].0).collect();
+            let labels: Vec<u32> = chunk.iter().map(|&i| windows[i].1.index() as u32).collect();
+            let x = batch_tensor(&obs)?;
+            let y = Tensor::from_vec(labels.clone(), labels.len(), &Device::Cpu)?;
+            let logits = net.forward(&x)?;
+            let pred = logits.argmax(D::Minus1)?.to_vec1::<u32>()?;
+            right += pred.iter().zip(&labels).filter(|(a, b)| a == b).count();
+            let mut loss = candle_nn::loss::cross_entropy(&logits, &y)?;
+            loss_sum += f64::from(loss.to_scalar::<f32>()?);
+            if let Some(p) = l2_penalty(varmap, h.l2)? {
+                loss = (loss + p)?;
+            }
+            opt.backward_step(&loss)?;
+            batches += 1;
+        }
+        let stats = EpochStats {
+            epoch,
+            mean_reward: 0.0,
+            window_accuracy: right as f64 / windows.len() as f64,
+            epsilon: 0.0,
+            loss: loss_sum / batches.max(1) as f64,
+        };
+        progress(&stats);
+        curve.push(stats);
+    }
+    Ok(curve)
+}
+
+fn shuffle(v: &mut [usize], rng: &mut Rng) {
+    for i in (1..v.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        v.swap(i, j);
+    }
+}
+
+/// One stored transition; observations are referenced by (episode, window).
+#[derive(Clone, Copy)]
+struct Transition {
+    episode: usize,
+    window: usize,
+    action: usize,
+    reward: f32,
+    /// Whether `window` is the episode's last (no next observation).
+    done: bool,
+}
+
+/// Whether an episode's actions, post-processed, recognise the sample at `overlap`.
+fn episode_recognised(e: &Episode, actions: &[Gesture], overlap: f64) -> bool {
+    let (class, labels) = post_process(actions);
+    if class != e.gesture || !is_valid(&labels) {
+        return false;
+    }
+    if e.gesture == Gesture::NoGesture {
+        return true;
+    }
+    let Some(gt) = &e.ground_truth else {
+        return false;
+    };
+    let tp: Vec<usize> = (0..labels.len())
+        .map(|k| TimePoint::First.of(k * e.stride, e.window))
+        .collect();
+    let eq = equivalent_vector(&labels, &tp, e.points);
+    overlap_factor(gt, &eq, class) > overlap
+}
+
+fn train_dqn(
+    net: &QNetwork,
+    varmap: &VarMap,
+    net_config: NetConfig,
+    episodes: &[Episode],
+    h: &Hyper,
+    progress: &mut impl FnMut(&EpochStats),
+) -> Result<Vec<EpochStats>, TrainError> {
+    let (target, target_vars) = QNetwork::fresh(net_config)?;
+    copy_vars(varmap, &target_vars, 1.0)?;
+    let mut opt = optimizer(varmap, h)?;
+    let mut rng = Rng::new(h.seed ^ 0xD9A);
+    let mut buffer: Vec<Transition> = Vec::with_capacity(h.buffer);
+    let mut next_slot = 0usize;
+    let mut epsilon = h.epsilon;
+    let tau_k = 1.0 - (1.0 - h.tau).powi(h.train_every as i32);
+    let mut steps = 0usize;
+    let mut order: Vec<usize> = (0..episodes.len()).collect();
+    let mut curve = Vec::new();
+    for epoch in 1..=h.epochs {
+        shuffle(&mut order, &mut rng);
+        let (mut reward_sum, mut right, mut total, mut loss_sum, mut updates) =
+            (0.0, 0usize, 0usize, 0.0, 0usize);
+        for &ei in &order {
+            let e = &episodes[ei];
+            let all: Vec<&crate::signal::Observation> = e.observations.iter().collect();
+            let greedy = net.greedy(&batch_tensor(&all)?)?;
+            let mut actions = Vec::with_capacity(all.len());
+            for (t, &g) in greedy.iter().enumerate() {
+                let a = if rng.uniform() < epsilon {
+                    (rng.next_u64() % GESTURE_COUNT as u64) as usize
+                } else {
+                    g as usize
+                };
+                let gesture = Gesture::from_index(a).unwrap_or(Gesture::NoGesture);
+                actions.push(gesture);
+                let mut reward = if gesture == e.labels[t] { 1.0 } else { -1.0 };
+                let done = t + 1 == all.len();
+                if done && episode_recognised(e, &actions, h.recognition_overlap) {
+                    reward += h.recognition_reward;
+                }
+                reward_sum += reward;
+                right += usize::from(gesture == e.labels[t]);
+                total += 1;
+                let tr = Transition {
+                    episode: ei,
+                    window: t,
+                    action: a,
+                    reward: reward as f32,
+                    done,
+                };
+                if buffer.len() < h.buffer {
+                    buffer.push(tr);
+                } else {
+                    buffer[next_slot] = tr;
+                }
+                next_slot = (next_slot + 1) % h.buffer;
+                steps += 1;
+                epsilon = (epsilon * (1.0 - h.epsilon_decay)).max(h.epsilon_min);
+                if steps % h.train_every == 0 {
+                    loss_sum += dqn_update(
+                        net, &target, varmap, &mut opt, episodes, &buffer, h, &mut rng,
+                    )?;
+                    updates += 1;
+                    copy_vars(varmap, &target_vars, tau_k)?;
+                }
+            }
+        }
+        let stats = EpochStats {
+            epoch,
+            mean_reward: reward_sum / episodes.len() as f64,
+            window_accuracy: right as f64 / total.max(1) as f64,
+            epsilon,
+            loss: loss_sum / updates.max(1) as f64,
+        };
+        progress(&stats);
+        curve.push(stats);
+    }
+    Ok(curve)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn dqn_update(
+    net: &QNetwork,
+    target: &QNetwork,
+    varmap: &VarMap,
+    opt: &mut AdamW,
+    episodes: &[Episode],
+    buffer: &[Transition],
+    h: &Hyper,
+    rng: &mut Rng,
+) -> Result<f64, TrainError> {
+    let batch: Vec<Transition> = (0..h.batch)
+        .map(|_| buffer[(rng.next_u64() % buffer.len() as u64) as usize])
+        .collect();
+    let obs: Vec<&crate::signal::Observation> = batch
+        .iter()
+        .map(|t| &episodes[t.episode].observations[t.window])
+        .collect();
+    // The next observation of a terminal step is never used (its target is r alone); the
+    // step's own observation stands in so the batch keeps its shape.
+    let next: Vec<&crate::signal::Observation> = batch
+        .iter()
+        .map(|t| {
+            let o = &episodes[t.episode].observations;
+            if t.done {
+                &o[t.window]
+            } else {
+                &o[t.window + 1]
+            }
+        })
+        .collect();
+    let q_next = target
+        .forward(&batch_tensor(&next)?)?
+        .max(D::Minus1)?
+        .to_vec1::<f32>()?;
+    let y: Vec<f32> = batch
+        .iter()
+        .zip(&q_next)
+        .map(|(t, &qn)| t.reward + if t.done { 0.0 } else { h.gamma as f32 * qn })
+        .collect();
+    let actions: Vec<u32> = batch.iter().map(|t| t.action as u32).collect();
+    let q = net.forward(&batch_tensor(&obs)?)?;
+    let idx = Tensor::from_vec(actions, (h.batch, 1), &Device::Cpu)?;
+    let q_taken = q.gather(&idx, 1)?.squeeze(1)?;
+    let y = Tensor::from_vec(y, h.batch, &Device::Cpu)?;
+    let mut loss = (q_taken - y)?.sqr()?.mean_all()?;
+    let value = f64::from(loss.to_scalar::<f32>()?);
+    if let Some(p) = l2_penalty(varmap, h.l2)? {
+        loss = (loss + p)?;
+    }
+    opt.backward_step(&loss)?;
+    Ok(value)
+}
+
+/// θ⁻ ← τθ + (1 − τ)θ⁻ for every variable (τ = 1 copies).
+fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()> {
+    let src = from
+        .data()
+        .lock()
+        .map_err(|_| candle_core::Error::Msg("varmap poisoned".into()))?;
+    let dst = to
+        .data()
+        .lock()
+        .map_err(|_| candle_core::Error::Msg("varmap poisoned".into()))?;
+    for (name, v) in src.iter() {
+        let Some(t) = dst.get(name) else {
+            return Err(candle_core::Error::Msg(format!(
+                "target network has no {name}"
+            )));
+        };
+        if tau >= 1.0 {
+            t.set(v.as_tensor())?;
+        } else {
+            let mixed = ((v.as_tensor() * tau)? + (t.as_tensor() * (1.0 - tau))?)?;
+            t.set(&mixed)?;
+        }
+    }
+    Ok(())
+}

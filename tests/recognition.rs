@@ -1,0 +1,231 @@
+//! Recognition on tiny synthetic data (fast; real-data figures come from `myopilot eval`):
+//! both training methods learn, a seed repeats a run, profiles round-trip, bad profiles and bad
+//! data are clear errors.
+
+mod common;
+
+use common::tmpdir;
+use myopilot::gesture::Gesture;
+use myopilot::hgr::{
+    episodes, q_values, score, train, Episode, FeaturizerSettings, Hyper, Method, NetConfig,
+    Profile, ProfileFile, TimePoint, PROFILE_FORMAT, PROFILE_VERSION,
+};
+use myopilot::session::Split;
+use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig};
+use myopilot::synth::{synthetic_user, SynthConfig};
+
+fn data(seed: u64) -> (Vec<Episode>, Vec<Episode>) {
+    let user = synthetic_user(SynthConfig {
+        seed,
+        per_gesture: 3,
+        points: 600,
+        imu: false,
+    });
+    let mut f = Featurizer::new(FeaturizerConfig {
+        channels: ChannelSet::Emg,
+        ..FeaturizerConfig::default()
+    })
+    .unwrap();
+    (
+        episodes(&user, Split::Training, &mut f),
+        episodes(&user, Split::Testing, &mut f),
+    )
+}
+
+fn tiny() -> NetConfig {
+    NetConfig {
+        in_channels: 8,
+        filters: 2,
+        ..NetConfig::default()
+    }
+}
+
+#[test]
+fn supervised_training_learns_synthetic_gestures() {
+    let (tr, te) = data(11);
+    let h = Hyper {
+        method: Method::Supervised,
+        filters: 2,
+        epochs: 8,
+        learning_rate: 3e-3,
+        beta1: 0.9,
+        batch: 16,
+        ..Hyper::paper()
+    };
+    let trained = train(&tr, tiny(), &h, |_| {}).unwrap();
+    let first = trained.curve.first().unwrap().window_accuracy;
+    let last = trained.curve.last().unwrap().window_accuracy;
+    assert!(last > first, "window accuracy {first} → {last}");
+    let (s, answers) = score(&trained.net, &te, TimePoint::First).unwrap();
+    assert!(
+        s.classification >= 0.6,
+        "classification {}",
+        s.classification
+    );
+    assert_eq!(answers.len(), 18);
+    assert_eq!(answers[0].response.time_points[..3], [1, 41, 81]);
+}
+
+#[test]
+fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
+    let (tr, _) = data(12);
+    let h = Hyper {
+        filters: 2,
+        epochs: 2,
+        batch: 8,
+        train_every: 8,
+        epsilon_decay: 5e-3,
+        ..Hyper::paper()
+    };
+    let a = train(&tr, tiny(), &h, |_| {}).unwrap();
+    let b = train(&tr, tiny(), &h, |_| {}).unwrap();
+    assert_eq!(a.curve, b.curve, "same seed, same run");
+    let last = a.curve.last().unwrap();
+    assert!(last.epsilon < h.epsilon && last.epsilon >= h.epsilon_min);
+    // Rewards are ±1 per window plus +10 on recognition: bounded by the episode length.
+    let windows = tr[0].observations.len() as f64;
+    assert!(last.mean_reward.abs() <= windows + 10.0);
+    let c = train(&tr, tiny(), &Hyper { seed: 99, ..h }, |_| {}).unwrap();
+    assert_ne!(a.curve, c.curve, "another seed, another run");
+}
+
+#[test]
+fn bad_training_data_and_settings_are_errors() {
+    let (tr, _) = data(13);
+    let h = Hyper {
+        filters: 2,
+        epochs: 1,
+        ..Hyper::preset("supervised").unwrap()
+    };
+    let err = train(&[], tiny(), &h, |_| {}).err().unwrap().to_string();
+    assert!(err.contains("no training samples"), "{err}");
+    let no_pinch: Vec<Episode> = tr
+        .iter()
+        .filter(|e| e.gesture != Gesture::Pinch)
+        .cloned()
+        .collect();
+    let err = train(&no_pinch, tiny(), &h, |_| {})
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("pinch"), "{err}");
+    let twelve = NetConfig {
+        in_channels: 12,
+        ..tiny()
+    };
+    let err = train(&tr, twelve, &h, |_| {}).err().unwrap().to_string();
+    assert!(err.contains("channels"), "{err}");
+    let mut nan = tr.clone();
+    nan[0].observations[0].data[0] = f32::NAN;
+    assert!(train(&nan, tiny(), &h, |_| {})
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("non-finite"));
+    let err = train(&tr, tiny(), &Hyper { gamma: 1.5, ..h }, |_| {})
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("gamma"), "{err}");
+}
+
+fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
+    ProfileFile {
+        format: PROFILE_FORMAT.into(),
+        version: PROFILE_VERSION,
+        user: "synthetic".into(),
+        created: "2026-12-13T00:00:00Z".into(),
+        gestures: Gesture::ALL.to_vec(),
+        trained_on: "synthetic".into(),
+        featurizer: FeaturizerSettings {
+            window: 300,
+            stride: 40,
+            channels: ChannelSet::Emg,
+        },
+        network: net,
+        training: h,
+    }
+}
+
+#[test]
+fn profiles_round_trip_and_bad_profiles_are_clear_errors() {
+    let (tr, te) = data(14);
+    let h = Hyper {
+        filters: 2,
+        epochs: 1,
+        ..Hyper::preset("supervised").unwrap()
+    };
+    let trained = train(&tr, tiny(), &h, |_| {}).unwrap();
+    let dir = tmpdir("profile");
+    let file = profile_file(tiny(), h);
+    Profile::save(
+        &dir,
+        &file,
+        &trained.varmap,
+        &serde_json::json!({"ok": true}),
+    )
+    .unwrap();
+    let loaded = Profile::load(&dir).unwrap();
+    assert_eq!(loaded.file, file);
+    let obs: Vec<_> = te[0].observations.iter().collect();
+    assert_eq!(
+        q_values(&loaded.net, &obs).unwrap(),
+        q_values(&trained.net, &obs).unwrap()
+    );
+
+    // A truncated weights file.
+    let model = dir.join("model.safetensors");
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() / 2]).unwrap();
+    let err = Profile::load(&dir).err().unwrap().to_string();
+    assert!(err.contains("model.safetensors"), "{err}");
+    std::fs::write(&model, &bytes).unwrap();
+
+    // Weights that do not fit the declared network.
+    let wider = NetConfig {
+        filters: 3,
+        ..tiny()
+    };
+    let toml_path = dir.join("profile.toml");
+    std::fs::write(
+        &toml_path,
+        toml::to_string(&profile_file(wider, h)).unwrap(),
+    )
+    .unwrap();
+    assert!(Profile::load(&dir)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("model.safetensors"));
+
+    // A newer version, a different gesture set, a corrupt file, a missing model.
+    let mut newer = profile_file(tiny(), h);
+    newer.version = PROFILE_VERSION + 1;
+    std::fs::write(&toml_path, toml::to_string(&newer).unwrap()).unwrap();
+    assert!(Profile::load(&dir)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("newer myopilot"));
+    let mut fewer = profile_file(tiny(), h);
+    fewer.gestures.pop();
+    std::fs::write(&toml_path, toml::to_string(&fewer).unwrap()).unwrap();
+    assert!(Profile::load(&dir)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("gesture list"));
+    std::fs::write(&toml_path, "format = \"myopilot-profile\"\nversion = ").unwrap();
+    assert!(Profile::load(&dir)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("profile.toml"));
+    std::fs::write(&toml_path, toml::to_string(&file).unwrap()).unwrap();
+    std::fs::remove_file(&model).unwrap();
+    assert!(Profile::load(&dir)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("no trained model"));
+}
