@@ -107,6 +107,9 @@ struct HyperArgs {
     /// L2 regularisation factor.
     #[arg(long)]
     l2: Option<f64>,
+    /// Rotation augmentation: shift the EMG pods by up to ±N during training.
+    #[arg(long)]
+    augment_shift: Option<usize>,
     /// Seed: the same seed and data give the same model.
     #[arg(long)]
     seed: Option<u64>,
@@ -714,6 +717,7 @@ fn outcome_report(o: &hgr::UserOutcome, h: &Hyper, time_point: TimePoint) -> ser
         "testing": o.score,
         "processing_seconds_per_window": o.per_window_s,
         "curve": o.trained.curve,
+        "event_delays": o.delays,
         "parameters": hgr::parameter_count(&o.trained.varmap),
     })
 }
@@ -850,9 +854,9 @@ fn print_score_table(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)
 fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
     let mut total = [[0usize; 6]; 6];
     for (_, _, s) in rows {
-        for i in 0..6 {
-            for j in 0..6 {
-                total[i][j] += s.confusion[i][j];
+        for (row, add) in total.iter_mut().zip(&s.confusion) {
+            for (t, a) in row.iter_mut().zip(add) {
+                *t += a;
             }
         }
     }
@@ -886,6 +890,7 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     let mut rows = Vec::new();
     let mut responses = serde_json::Map::new();
     let mut reports = Vec::new();
+    let mut delay_sets: Vec<[hgr::EventDelays; 2]> = Vec::new();
     if !args.train_each.is_empty() {
         let h = args.hyper.resolve(None)?;
         let files = epn_files(&args.train_each)?;
@@ -934,8 +939,19 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             responses.insert(k, v);
             reports.push(outcome_report(&o, &h, time_point));
             rows.push((o.user.clone(), o.train_s, o.score.clone()));
+            delay_sets.push(o.delays.clone());
         }
-        writeln!(out, "user-specific protocol: train on trainingSamples, score testingSamples; {:?}, preset settings {:?}", h.method, h)?;
+        writeln!(out, "user-specific protocol: train on trainingSamples, score testingSamples; {:?}, settings {:?}", h.method, h)?;
+        for (k, stride) in [(0usize, 40usize), (1, 20)] {
+            let all: Vec<f64> = delay_sets
+                .iter()
+                .flat_map(|d| d[k].delays_s.iter().copied())
+                .collect();
+            let missed: usize = delay_sets.iter().map(|d| d[k].missed).sum();
+            if let Some((med, p90)) = hgr::median_p90(&all) {
+                writeln!(out, "streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len())?;
+            }
+        }
     } else {
         let (Some(profile), Some(data)) = (&args.profile, &args.data) else {
             bail!("say what to evaluate: --profile DIR --data USER.json, or --train-each FILES...");

@@ -9,6 +9,7 @@ mod experiment;
 mod net;
 mod ops;
 mod profile;
+mod recognizer;
 mod train;
 
 pub use agent::{answer, q_values, score, Answer};
@@ -18,12 +19,15 @@ pub use eval::{
     sample_class, Response, SampleResult, TimePoint, UserScore, RECOGNITION_THRESHOLD,
     STRICT_THRESHOLD,
 };
-pub use experiment::{channels_for, episodes, train_and_score, UserOutcome};
+pub use experiment::{
+    channels_for, episodes, event_delays, median_p90, train_and_score, EventDelays, UserOutcome,
+};
 pub use net::{parameter_count, NetConfig, QNetwork};
 pub use ops::{Im2Col, MaxPool3};
 pub use profile::{
     FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
 };
+pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
     batch_tensor, seed_weights, train, transform_observation, EpochStats, Hyper, Method,
     TrainError, Trained,

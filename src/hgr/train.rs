@@ -73,6 +73,10 @@ pub struct Hyper {
     pub recognition_overlap: f64,
     /// DQN: one minibatch update every this many window steps (paper: 1).
     pub train_every: usize,
+    /// Rotation augmentation: during training each window's 8 EMG channels are circularly
+    /// shifted by a random whole number of pods in [−k, k], as if the armband sat rotated
+    /// (0 = off, as in the paper).
+    pub augment_shift: usize,
     /// Seed for initial weights, shuffling, exploration and replay sampling.
     pub seed: u64,
 }
@@ -105,6 +109,7 @@ impl Hyper {
             recognition_reward: 10.0,
             recognition_overlap: 0.7,
             train_every: 1,
+            augment_shift: 0,
             seed: 1,
         }
     }
@@ -116,16 +121,16 @@ impl Hyper {
         match name {
             "paper" => Some(paper),
             "fast" => Some(Hyper {
-                epochs: 6,
+                epochs: 3,
                 learning_rate: 1e-3,
                 beta1: 0.9,
                 batch: 32,
-                tau: 0.01,
+                tau: 0.05,
                 buffer: 2000,
                 epsilon: 0.5,
-                epsilon_decay: 2e-3,
+                epsilon_decay: 1e-3,
                 gamma: 0.5,
-                train_every: 4,
+                train_every: 16,
                 ..paper
             }),
             "supervised" => Some(Hyper {
@@ -195,15 +200,43 @@ pub fn transform_observation(data: &[f32], out: &mut Vec<f32>) {
 
 /// Observations → a `[N, C, bins, frames]` tensor (transformed).
 pub fn batch_tensor(obs: &[&crate::signal::Observation]) -> candle_core::Result<Tensor> {
+    batch_tensor_shifted(obs, &[])
+}
+
+/// Like [`batch_tensor`], with observation i's EMG channels circularly shifted by `shifts[i]`
+/// pods (channel c takes pod (c + shift) mod 8; IMU channels stay). Missing shifts are 0.
+pub fn batch_tensor_shifted(
+    obs: &[&crate::signal::Observation],
+    shifts: &[i32],
+) -> candle_core::Result<Tensor> {
     let first = obs
         .first()
         .ok_or_else(|| candle_core::Error::Msg("empty batch".into()))?;
     let (c, b, f) = (first.channels, first.bins, first.frames);
-    let mut data = Vec::with_capacity(obs.len() * c * b * f);
-    for o in obs {
-        transform_observation(&o.data, &mut data);
+    let plane = b * f;
+    let emg = crate::signal::EMG_CHANNELS as i32;
+    let mut data = Vec::with_capacity(obs.len() * c * plane);
+    for (i, o) in obs.iter().enumerate() {
+        let shift = shifts.get(i).copied().unwrap_or(0);
+        for ch in 0..c {
+            let src = if (ch as i32) < emg {
+                (ch as i32 + shift).rem_euclid(emg) as usize
+            } else {
+                ch
+            };
+            transform_observation(&o.data[src * plane..(src + 1) * plane], &mut data);
+        }
     }
     Tensor::from_vec(data, (obs.len(), c, b, f), &Device::Cpu)
+}
+
+fn random_shifts(n: usize, max: usize, rng: &mut Rng) -> Vec<i32> {
+    if max == 0 {
+        return Vec::new();
+    }
+    (0..n)
+        .map(|_| (rng.next_u64() % (2 * max as u64 + 1)) as i32 - max as i32)
+        .collect()
 }
 
 /// What the trainer reports as it goes (drives progress bars and training curves).
@@ -375,7 +408,8 @@ fn train_supervised(
             let obs: Vec<&crate::signal::Observation> =
                 chunk.iter().map(|&i| windows[i].0).collect();
             let labels: Vec<u32> = chunk.iter().map(|&i| windows[i].1.index() as u32).collect();
-            let x = batch_tensor(&obs)?;
+            let shifts = random_shifts(obs.len(), h.augment_shift, &mut rng);
+            let x = batch_tensor_shifted(&obs, &shifts)?;
             let y = Tensor::from_vec(labels.clone(), labels.len(), &Device::Cpu)?;
             let logits = net.forward(&x)?;
             let pred = logits.argmax(D::Minus1)?.to_vec1::<u32>()?;
@@ -550,8 +584,9 @@ fn dqn_update(
             }
         })
         .collect();
+    let shifts = random_shifts(batch.len(), h.augment_shift, rng);
     let q_next = target
-        .forward(&batch_tensor(&next)?)?
+        .forward(&batch_tensor_shifted(&next, &shifts)?)?
         .max(D::Minus1)?
         .to_vec1::<f32>()?;
     let y: Vec<f32> = batch
@@ -560,7 +595,7 @@ fn dqn_update(
         .map(|(t, &qn)| t.reward + if t.done { 0.0 } else { h.gamma as f32 * qn })
         .collect();
     let actions: Vec<u32> = batch.iter().map(|t| t.action as u32).collect();
-    let q = net.forward(&batch_tensor(&obs)?)?;
+    let q = net.forward(&batch_tensor_shifted(&obs, &shifts)?)?;
     let idx = Tensor::from_vec(actions, (h.batch, 1), &Device::Cpu)?;
     let q_taken = q.gather(&idx, 1)?.squeeze(1)?;
     let y = Tensor::from_vec(y, h.batch, &Device::Cpu)?;
@@ -597,4 +632,37 @@ fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signal::Observation;
+
+    #[test]
+    fn rotation_shifts_emg_pods_and_leaves_imu() {
+        let plane = 13 * 24;
+        let data: Vec<f32> = (0..12).flat_map(|c| vec![c as f32; plane]).collect();
+        let o = Observation {
+            data,
+            bins: 13,
+            frames: 24,
+            channels: 12,
+            start_frame: 0,
+        };
+        let t = batch_tensor_shifted(&[&o, &o], &[1, -1]).unwrap();
+        let v = t.to_vec3::<f32>().ok();
+        assert!(v.is_none(), "4-D tensor");
+        let flat = t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let at = |n: usize, c: usize| flat[(n * 12 + c) * plane];
+        let f = |p: f32| (1.0 + 100.0 * p).ln();
+        assert_eq!(at(0, 0), f(1.0)); // channel 0 takes pod 1
+        assert_eq!(at(0, 7), f(0.0)); // channel 7 takes pod 0 (wraps)
+        assert_eq!(at(1, 0), f(7.0)); // shift −1: channel 0 takes pod 7
+        assert_eq!(at(0, 9), f(9.0)); // quaternion channels unshifted
+        let mut rng = Rng::new(1);
+        let s = random_shifts(1000, 1, &mut rng);
+        assert!(s.iter().all(|v| (-1..=1).contains(v)) && s.contains(&-1) && s.contains(&1));
+        assert!(random_shifts(10, 0, &mut rng).is_empty());
+    }
 }
