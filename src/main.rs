@@ -45,7 +45,9 @@ enum Command {
     /// Print one observation (13 × 24 × channels) of a recording, to check the pipeline
     /// against other tools.
     Features(FeaturesArgs),
-    /// Train a user's gesture model (DQN as the paper, or supervised) into a profile.
+    /// Train a user's gesture model (DQN as the paper, or supervised) into a profile. The
+    /// network: 6 inception blocks + 2 residual additions + a linear head; with F = 8 filters per
+    /// branch it has 78,758 parameters on 12 channels (78,630 on 8).
     Train(TrainArgs),
     /// Score a profile on a user's testing samples, or run the paper's user-specific protocol
     /// over many users (--train-each).
@@ -662,6 +664,7 @@ impl HyperArgs {
             buffer,
             epsilon_decay,
             l2,
+            augment_shift,
             seed
         );
         h.validate()

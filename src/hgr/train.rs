@@ -114,8 +114,9 @@ impl Hyper {
         }
     }
 
-    /// A preset named on the command line: `paper`, `fast` (DQN tuned to train in about a minute
-    /// on 2 cores) or `supervised`.
+    /// A preset named on the command line: `paper` (Table 2, no augmentation), `fast` (the DQN
+    /// with one update per 16 windows, a larger buffer, γ 0.5 and ±1-pod rotation augmentation)
+    /// or `supervised` (cross-entropy, 4 epochs, ±1-pod rotation augmentation).
     pub fn preset(name: &str) -> Option<Hyper> {
         let paper = Hyper::paper();
         match name {
@@ -131,14 +132,16 @@ impl Hyper {
                 epsilon_decay: 1e-3,
                 gamma: 0.5,
                 train_every: 16,
+                augment_shift: 1,
                 ..paper
             }),
             "supervised" => Some(Hyper {
                 method: Method::Supervised,
-                epochs: 12,
+                epochs: 4,
                 learning_rate: 1e-3,
                 beta1: 0.9,
                 batch: 32,
+                augment_shift: 1,
                 ..paper
             }),
             _ => None,
