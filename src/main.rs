@@ -299,22 +299,20 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Files as given, folders expanded to their `*.jsonl` sessions (labels sidecars excluded).
-fn expand_sessions(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+/// Files as given, folders expanded to the files in them that `wanted` accepts (sorted);
+/// `what` names them in errors ("session files (*.jsonl)").
+fn expand_inputs(inputs: &[PathBuf], wanted: fn(&str) -> bool, what: &str) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {
             let mut found: Vec<PathBuf> = std::fs::read_dir(p)
                 .with_context(|| format!("{}", p.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    let name = f.file_name().map(|n| n.to_string_lossy().into_owned());
-                    name.is_some_and(|n| n.ends_with(".jsonl") && !n.ends_with(".labels.jsonl"))
-                })
+                .filter(|f| f.file_name().is_some_and(|n| wanted(&n.to_string_lossy())))
                 .collect();
             found.sort();
             if found.is_empty() {
-                bail!("{}: no session files (*.jsonl) in this folder", p.display());
+                bail!("{}: no {what} in this folder", p.display());
             }
             out.extend(found);
         } else {
@@ -322,9 +320,18 @@ fn expand_sessions(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     if out.is_empty() {
-        bail!("no session files given");
+        bail!("no {what} given");
     }
     Ok(out)
+}
+
+/// Session files, folders expanded to their `*.jsonl` sessions (labels sidecars excluded).
+fn expand_sessions(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    expand_inputs(
+        inputs,
+        |n| n.ends_with(".jsonl") && !n.ends_with(".labels.jsonl"),
+        "session files (*.jsonl)",
+    )
 }
 
 fn session_info(out: &mut impl Write, file: &Path, json: bool) -> Result<()> {
@@ -778,24 +785,7 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
 }
 
 fn epn_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("{}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.extension().is_some_and(|e| e == "json"))
-                .collect();
-            found.sort();
-            if found.is_empty() {
-                bail!("{}: no EPN files (*.json) in this folder", p.display());
-            }
-            files.extend(found);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    Ok(files)
+    expand_inputs(inputs, |n| n.ends_with(".json"), "EPN files (*.json)")
 }
 
 fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::Value) {
