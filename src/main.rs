@@ -156,6 +156,12 @@ struct EvalArgs {
     /// Print the results as JSON.
     #[arg(long)]
     json: bool,
+    /// Draw the confusion matrix (all users) to this SVG file.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Draw the training curves (--train-each) to this SVG file.
+    #[arg(long)]
+    curves: Option<PathBuf>,
     /// Users trained at once with --train-each (default: one per core). Each trains on one
     /// thread; results do not depend on this.
     #[arg(long)]
@@ -844,7 +850,7 @@ fn print_score_table(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)
     Ok(())
 }
 
-fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
+fn total_confusion(rows: &[(String, f64, hgr::UserScore)]) -> [[usize; 6]; 6] {
     let mut total = [[0usize; 6]; 6];
     for (_, _, s) in rows {
         for (row, add) in total.iter_mut().zip(&s.confusion) {
@@ -853,6 +859,11 @@ fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)])
             }
         }
     }
+    total
+}
+
+fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
+    let total = total_confusion(rows);
     writeln!(
         out,
         "confusion (rows: true, columns: predicted), all users:"
@@ -884,6 +895,7 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     let mut responses = serde_json::Map::new();
     let mut reports = Vec::new();
     let mut delay_sets: Vec<[hgr::EventDelays; 2]> = Vec::new();
+    let mut curves: Vec<(String, Vec<hgr::EpochStats>)> = Vec::new();
     if !args.train_each.is_empty() {
         let h = args.hyper.resolve(None)?;
         let files = epn_files(&args.train_each)?;
@@ -933,6 +945,7 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             reports.push(outcome_report(&o, &h, time_point));
             rows.push((o.user.clone(), o.train_s, o.score.clone()));
             delay_sets.push(o.delays.clone());
+            curves.push((o.user.clone(), o.trained.curve.clone()));
         }
         writeln!(out, "user-specific protocol: train on trainingSamples, score testingSamples; {:?}, settings {:?}", h.method, h)?;
         for (k, stride) in [(0usize, 40usize), (1, 20)] {
@@ -976,6 +989,18 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     } else {
         print_score_table(out, &rows)?;
         print_confusion(out, &rows)?;
+    }
+    if let Some(path) = &args.plot {
+        hgr::confusion_svg(
+            path,
+            "confusion (rows: true, columns: predicted)",
+            &total_confusion(&rows),
+        )?;
+        writeln!(out, "confusion matrix drawn to {}", path.display())?;
+    }
+    if let Some(path) = &args.curves {
+        hgr::curves_svg(path, "training curves", &curves)?;
+        writeln!(out, "training curves drawn to {}", path.display())?;
     }
     if let Some(path) = &args.responses {
         write_json_atomically(path, &serde_json::Value::Object(responses))?;

@@ -229,3 +229,36 @@ fn profiles_round_trip_and_bad_profiles_are_clear_errors() {
         .to_string()
         .contains("no trained model"));
 }
+
+#[test]
+fn figures_are_drawn_as_svg() {
+    let dir = tmpdir("plots");
+    let mut confusion = [[0usize; 6]; 6];
+    confusion[0][0] = 5;
+    confusion[3][1] = 2;
+    let path = dir.join("confusion.svg");
+    myopilot::hgr::confusion_svg(&path, "test", &confusion).unwrap();
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("noGesture") && svg.contains("\n5\n"));
+    let stats = |epoch, acc| myopilot::hgr::EpochStats {
+        epoch,
+        mean_reward: 0.0,
+        window_accuracy: acc,
+        epsilon: 0.0,
+        loss: 0.0,
+    };
+    let path = dir.join("curves.svg");
+    myopilot::hgr::curves_svg(
+        &path,
+        "t",
+        &[("u1".into(), vec![stats(1, 0.5), stats(2, 0.8)])],
+    )
+    .unwrap();
+    assert!(std::fs::read_to_string(&path).unwrap().contains("u1"));
+    // An unwritable place is an error naming it, not a panic.
+    let bad = dir.join("no/such/dir/x.svg");
+    let err = myopilot::hgr::confusion_svg(&bad, "t", &confusion)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("x.svg"), "{err}");
+}

@@ -8,6 +8,7 @@ mod eval;
 mod experiment;
 mod net;
 mod ops;
+mod plot;
 mod profile;
 mod recognizer;
 mod train;
@@ -24,6 +25,7 @@ pub use experiment::{
 };
 pub use net::{parameter_count, NetConfig, QNetwork};
 pub use ops::{Im2Col, MaxPool3};
+pub use plot::{confusion_svg, curves_svg, PlotError};
 pub use profile::{
     FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
 };

@@ -1,0 +1,132 @@
+//! SVG figures of an evaluation: the confusion matrix and the training curves (plotters).
+
+use super::train::EpochStats;
+use crate::gesture::{Gesture, GESTURE_COUNT};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Errors of plotting: the file that could not be drawn and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot draw the figure: {msg}")]
+pub struct PlotError {
+    path: String,
+    msg: String,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> PlotError {
+    PlotError {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    }
+}
+
+/// Draws `confusion[true][predicted]` as a grid of shaded cells with counts, rows normalised
+/// for the shade, to an SVG file.
+pub fn confusion_svg(
+    path: &Path,
+    title: &str,
+    confusion: &[[usize; GESTURE_COUNT]; GESTURE_COUNT],
+) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (640, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0i32..GESTURE_COUNT as i32, 0i32..GESTURE_COUNT as i32)
+        .map_err(|e| err(path, e))?;
+    let name = |v: &i32| -> String {
+        Gesture::from_index(*v as usize)
+            .map(|g| g.name().to_string())
+            .unwrap_or_default()
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("predicted")
+        .y_desc("true")
+        .x_labels(GESTURE_COUNT)
+        .y_labels(GESTURE_COUNT)
+        .x_label_formatter(&name)
+        .y_label_formatter(&|v: &i32| name(&(GESTURE_COUNT as i32 - 1 - *v)))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    for (t, row) in confusion.iter().enumerate() {
+        let total: usize = row.iter().sum::<usize>().max(1);
+        let y = (GESTURE_COUNT - 1 - t) as i32;
+        for (p, &count) in row.iter().enumerate() {
+            let share = count as f64 / total as f64;
+            let shade = (255.0 * (1.0 - share)) as u8;
+            let colour = if t == p {
+                RGBColor(shade, 255, shade)
+            } else {
+                RGBColor(255, shade, shade)
+            };
+            let x = p as i32;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x, y), (x + 1, y + 1)],
+                    colour.filled(),
+                )))
+                .map_err(|e| err(path, e))?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    count.to_string(),
+                    (x, y + 1),
+                    ("sans-serif", 18).into_font(),
+                )))
+                .map_err(|e| err(path, e))?;
+        }
+    }
+    root.present().map_err(|e| err(path, e))
+}
+
+/// Draws training curves (window accuracy per epoch, one line per user) to an SVG file.
+pub fn curves_svg(
+    path: &Path,
+    title: &str,
+    curves: &[(String, Vec<EpochStats>)],
+) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let epochs = curves
+        .iter()
+        .map(|(_, c)| c.len())
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(1.0..epochs.max(2.0), 0.0..100.0)
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("epoch")
+        .y_desc("training window accuracy %")
+        .draw()
+        .map_err(|e| err(path, e))?;
+    for (i, (user, curve)) in curves.iter().enumerate() {
+        let colour = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                curve
+                    .iter()
+                    .map(|s| (s.epoch as f64, 100.0 * s.window_accuracy)),
+                colour.stroke_width(2),
+            ))
+            .map_err(|e| err(path, e))?
+            .label(user.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
