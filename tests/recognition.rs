@@ -262,3 +262,20 @@ fn figures_are_drawn_as_svg() {
         .to_string();
     assert!(err.contains("x.svg"), "{err}");
 }
+
+/// The bundled demo profile loads with no training state and classifies the bundled real
+/// testing samples of its participant (session 3, not seen in training).
+#[test]
+fn the_demo_profile_classifies_the_bundled_recording() {
+    let profile = Profile::load(std::path::Path::new("profiles/demo")).unwrap();
+    assert_eq!(profile.file.user, "12345");
+    let user = myopilot::session::read_epn(std::path::Path::new(common::EXCERPT)).unwrap();
+    let mut f = Featurizer::new(profile.file.featurizer.featurizer()).unwrap();
+    let testing = episodes(&user, Split::Testing, &mut f);
+    let (s, _) = score(&profile.net, &testing, TimePoint::First).unwrap();
+    assert!(
+        s.classification >= 5.0 / 6.0,
+        "classification {}",
+        s.classification
+    );
+}
