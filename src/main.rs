@@ -806,10 +806,10 @@ fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::V
 }
 
 fn write_json_atomically(path: &Path, value: &serde_json::Value) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, serde_json::to_vec(value)?)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .with_context(|| format!("{}", path.display()))
+    Ok(myopilot::session::write_atomically(
+        path,
+        &serde_json::to_vec(value)?,
+    )?)
 }
 
 fn print_score_table(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {

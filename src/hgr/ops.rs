@@ -32,67 +32,55 @@ pub struct Im2Col {
 }
 
 impl Im2Col {
-    fn forward(&self, x: &[f32], (n, h, w, c): (usize, usize, usize, usize)) -> Vec<f32> {
+    /// Calls `tap(row_offset, pixel_offset)` for every in-image tap of every output row: the
+    /// tap's place in the im2col matrix and the flat index of the source pixel's first channel.
+    /// Forward copies along these pairs, backward scatter-adds along them.
+    fn for_each_tap(
+        &self,
+        (n, h, w, c): (usize, usize, usize, usize),
+        mut tap: impl FnMut(usize, usize),
+    ) {
         let k = self.k;
         let r = k / 2;
         let row = k * k * c;
-        let mut out = vec![0.0f32; n * h * w * row];
         for b in 0..n {
             for y in 0..h {
                 for xx in 0..w {
-                    let dst = &mut out[((b * h + y) * w + xx) * row..][..row];
+                    let row_start = ((b * h + y) * w + xx) * row;
                     for dy in 0..k {
-                        let sy = y as isize + dy as isize - r as isize;
-                        if sy < 0 || sy >= h as isize {
+                        let Some(sy) = (y + dy).checked_sub(r).filter(|&sy| sy < h) else {
                             continue;
-                        }
+                        };
                         for dx in 0..k {
-                            let sx = xx as isize + dx as isize - r as isize;
-                            if sx < 0 || sx >= w as isize {
+                            let Some(sx) = (xx + dx).checked_sub(r).filter(|&sx| sx < w) else {
                                 continue;
-                            }
-                            let src = ((b * h + sy as usize) * w + sx as usize) * c;
-                            dst[(dy * k + dx) * c..][..c].copy_from_slice(&x[src..src + c]);
+                            };
+                            tap(row_start + (dy * k + dx) * c, ((b * h + sy) * w + sx) * c);
                         }
                     }
                 }
             }
         }
+    }
+
+    fn forward(&self, x: &[f32], dims: (usize, usize, usize, usize)) -> Vec<f32> {
+        let (n, h, w, c) = dims;
+        let mut out = vec![0.0f32; n * h * w * self.k * self.k * c];
+        self.for_each_tap(dims, |dst, src| {
+            out[dst..dst + c].copy_from_slice(&x[src..src + c]);
+        });
         out
     }
 
     /// The adjoint: scatter-add the rows back onto the image.
-    fn backward(&self, g: &[f32], (n, h, w, c): (usize, usize, usize, usize)) -> Vec<f32> {
-        let k = self.k;
-        let r = k / 2;
-        let row = k * k * c;
+    fn backward(&self, g: &[f32], dims: (usize, usize, usize, usize)) -> Vec<f32> {
+        let (n, h, w, c) = dims;
         let mut out = vec![0.0f32; n * h * w * c];
-        for b in 0..n {
-            for y in 0..h {
-                for xx in 0..w {
-                    let src = &g[((b * h + y) * w + xx) * row..][..row];
-                    for dy in 0..k {
-                        let sy = y as isize + dy as isize - r as isize;
-                        if sy < 0 || sy >= h as isize {
-                            continue;
-                        }
-                        for dx in 0..k {
-                            let sx = xx as isize + dx as isize - r as isize;
-                            if sx < 0 || sx >= w as isize {
-                                continue;
-                            }
-                            let dst = ((b * h + sy as usize) * w + sx as usize) * c;
-                            for (d, s) in out[dst..dst + c]
-                                .iter_mut()
-                                .zip(&src[(dy * k + dx) * c..][..c])
-                            {
-                                *d += s;
-                            }
-                        }
-                    }
-                }
+        self.for_each_tap(dims, |src, dst| {
+            for (d, s) in out[dst..dst + c].iter_mut().zip(&g[src..src + c]) {
+                *d += s;
             }
-        }
+        });
         out
     }
 }

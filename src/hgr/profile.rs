@@ -214,11 +214,15 @@ impl Profile {
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ProfileError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|source| ProfileError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+    use crate::session::SessionError;
+    crate::session::write_atomically(path, bytes).map_err(|e| match e {
+        SessionError::Io { path, source } => ProfileError::Io { path, source },
+        // The other variants already carry the path in their message.
+        other => invalid(
+            path,
+            other
+                .to_string()
+                .replacen(&format!("{}: ", path.display()), "", 1),
+        ),
+    })
 }

@@ -102,8 +102,9 @@ pub(crate) fn check_size(path: &Path, max: u64) -> Result<u64, SessionError> {
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over.
-/// A crash leaves either the old file or the new one, never half of one.
-pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SessionError> {
+/// A crash leaves either the old file or the new one, never half of one. Labels, EPN exports,
+/// profiles and evaluator responses all go through it.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SessionError> {
     use std::io::Write;
     let dir = path
         .parent()
