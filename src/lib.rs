@@ -7,8 +7,10 @@
 
 #![warn(missing_docs)]
 
+pub mod control;
 pub mod gesture;
 pub mod hgr;
+pub mod platform;
 pub mod session;
 pub mod signal;
 pub mod synth;

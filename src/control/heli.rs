@@ -1,0 +1,311 @@
+//! Gestures and forearm attitude → helicopter setpoints (the paper's Fig. 7).
+//!
+//! Gesture mode: waveOut / waveIn step the travel setpoint right / left, open / pinch step the
+//! elevation setpoint up / down; the helicopter's cascade (travel → pitch) is on. Fist toggles
+//! IMU mode: the forearm's pitch (relative to the neutral pose taken at calibration) sets the
+//! elevation and its roll sets the helicopter's pitch directly (cascade off), each with a dead
+//! band and a gain; travel then follows the measured travel, so returning to gesture mode holds
+//! where the helicopter is. Every setpoint leaving here is clamped to [`HeliLimits`].
+
+use super::attitude::Attitude;
+use crate::gesture::Gesture;
+use serde::{Deserialize, Serialize};
+
+/// Which loops the helicopter's board closes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum HeliMode {
+    /// Cascade on: travel and elevation are controlled; the travel loop sets the pitch reference.
+    #[default]
+    Gesture,
+    /// Cascade off: elevation and pitch are controlled directly from the forearm.
+    Imu,
+}
+
+impl HeliMode {
+    /// Short display name.
+    pub fn label(self) -> &'static str {
+        match self {
+            HeliMode::Gesture => "gesture",
+            HeliMode::Imu => "IMU",
+        }
+    }
+}
+
+/// What the console asks of the helicopter, in degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct HeliSetpoint {
+    /// Which loops are closed.
+    pub mode: HeliMode,
+    /// Travel reference (gesture mode), degrees.
+    pub travel_deg: f64,
+    /// Elevation reference, degrees (0 = arm level).
+    pub elevation_deg: f64,
+    /// Pitch reference (IMU mode only; in gesture mode the travel loop sets it), degrees.
+    pub pitch_deg: f64,
+}
+
+/// Bounds every helicopter setpoint is clamped to, degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeliLimits {
+    /// |travel setpoint| ≤ this.
+    pub travel_deg: f64,
+    /// Lowest elevation setpoint.
+    pub elevation_min_deg: f64,
+    /// Highest elevation setpoint.
+    pub elevation_max_deg: f64,
+    /// |pitch setpoint| ≤ this.
+    pub pitch_deg: f64,
+    /// The elevation the safe command holds.
+    pub safe_elevation_deg: f64,
+}
+
+impl Default for HeliLimits {
+    fn default() -> Self {
+        // Inside the Quanser rig's mechanical stops (elevation ±27.5°, pitch ±45.8°).
+        HeliLimits {
+            travel_deg: 180.0,
+            elevation_min_deg: -20.0,
+            elevation_max_deg: 20.0,
+            pitch_deg: 30.0,
+            safe_elevation_deg: 0.0,
+        }
+    }
+}
+
+impl HeliSetpoint {
+    /// This setpoint clamped to `limits`; a non-finite value becomes the safe value for its axis
+    /// (travel 0, elevation the safe elevation, pitch 0).
+    pub fn clamped(&self, limits: &HeliLimits) -> HeliSetpoint {
+        let c = |v: f64, lo: f64, hi: f64, safe: f64| {
+            if v.is_finite() {
+                v.clamp(lo, hi)
+            } else {
+                safe
+            }
+        };
+        HeliSetpoint {
+            mode: self.mode,
+            travel_deg: c(self.travel_deg, -limits.travel_deg, limits.travel_deg, 0.0),
+            elevation_deg: c(
+                self.elevation_deg,
+                limits.elevation_min_deg,
+                limits.elevation_max_deg,
+                limits
+                    .safe_elevation_deg
+                    .clamp(limits.elevation_min_deg, limits.elevation_max_deg),
+            ),
+            pitch_deg: c(self.pitch_deg, -limits.pitch_deg, limits.pitch_deg, 0.0),
+        }
+    }
+
+    /// The safe command from this setpoint: hold the travel where it is asked to be, level
+    /// pitch, the safe elevation, cascade on.
+    pub fn safe(&self, limits: &HeliLimits) -> HeliSetpoint {
+        HeliSetpoint {
+            mode: HeliMode::Gesture,
+            travel_deg: self.travel_deg,
+            elevation_deg: limits.safe_elevation_deg,
+            pitch_deg: 0.0,
+        }
+        .clamped(limits)
+    }
+}
+
+/// Step sizes and IMU-mode gains (a profile's `[heli]` table).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeliMapping {
+    /// Travel change per waveOut (+) / waveIn (−), degrees.
+    pub travel_step_deg: f64,
+    /// Elevation change per open (+) / pinch (−), degrees.
+    pub elevation_step_deg: f64,
+    /// Forearm angles within ± this of neutral are ignored, degrees.
+    pub imu_dead_band_deg: f64,
+    /// Elevation setpoint per degree of forearm pitch beyond the dead band.
+    pub imu_elevation_gain: f64,
+    /// Helicopter pitch setpoint per degree of forearm roll beyond the dead band.
+    pub imu_pitch_gain: f64,
+}
+
+impl Default for HeliMapping {
+    fn default() -> Self {
+        HeliMapping {
+            travel_step_deg: 30.0,
+            elevation_step_deg: 5.0,
+            imu_dead_band_deg: 5.0,
+            imu_elevation_gain: 0.5,
+            imu_pitch_gain: 0.5,
+        }
+    }
+}
+
+fn beyond_dead_band(v: f64, band: f64) -> f64 {
+    if v > band {
+        v - band
+    } else if v < -band {
+        v + band
+    } else {
+        0.0
+    }
+}
+
+/// The helicopter's command mapping: holds the current setpoint and changes it on gestures and
+/// forearm attitude.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeliMapper {
+    /// Step sizes and gains.
+    pub mapping: HeliMapping,
+    /// Clamps.
+    pub limits: HeliLimits,
+    /// The forearm's neutral pose (from calibration; the first attitude seen if none).
+    pub neutral: Option<Attitude>,
+    setpoint: HeliSetpoint,
+}
+
+impl HeliMapper {
+    /// A mapper starting in gesture mode at travel 0 and the safe elevation.
+    pub fn new(mapping: HeliMapping, limits: HeliLimits) -> HeliMapper {
+        let setpoint = HeliSetpoint::default().safe(&limits);
+        HeliMapper {
+            mapping,
+            limits,
+            neutral: None,
+            setpoint,
+        }
+    }
+
+    /// The current (clamped) setpoint.
+    pub fn setpoint(&self) -> HeliSetpoint {
+        self.setpoint
+    }
+
+    /// Replace the setpoint (the watchdog's safe command becomes the new hold), clamped.
+    pub fn set(&mut self, setpoint: HeliSetpoint) {
+        self.setpoint = setpoint.clamped(&self.limits);
+    }
+
+    /// Apply one recognised gesture; returns the new setpoint. noGesture changes nothing.
+    pub fn on_gesture(&mut self, gesture: Gesture) -> HeliSetpoint {
+        let m = self.mapping;
+        let mut s = self.setpoint;
+        match (gesture, s.mode) {
+            (Gesture::Fist, HeliMode::Gesture) => {
+                s.mode = HeliMode::Imu;
+                s.pitch_deg = 0.0;
+            }
+            (Gesture::Fist, HeliMode::Imu) => {
+                s.mode = HeliMode::Gesture;
+                s.pitch_deg = 0.0;
+            }
+            (Gesture::WaveOut, HeliMode::Gesture) => s.travel_deg += m.travel_step_deg,
+            (Gesture::WaveIn, HeliMode::Gesture) => s.travel_deg -= m.travel_step_deg,
+            (Gesture::Open, HeliMode::Gesture) => s.elevation_deg += m.elevation_step_deg,
+            (Gesture::Pinch, HeliMode::Gesture) => s.elevation_deg -= m.elevation_step_deg,
+            _ => {}
+        }
+        self.set(s);
+        self.setpoint
+    }
+
+    /// Apply the forearm's attitude (IMU mode only) and the measured travel (which the travel
+    /// setpoint follows in IMU mode); returns the new setpoint.
+    pub fn on_attitude(&mut self, attitude: Attitude, measured_travel_deg: f64) -> HeliSetpoint {
+        if self.setpoint.mode != HeliMode::Imu {
+            return self.setpoint;
+        }
+        let neutral = *self.neutral.get_or_insert(attitude);
+        let rel = attitude.relative_to(&neutral);
+        let m = self.mapping;
+        let mut s = self.setpoint;
+        s.elevation_deg =
+            m.imu_elevation_gain * beyond_dead_band(rel.pitch_deg, m.imu_dead_band_deg);
+        s.pitch_deg = m.imu_pitch_gain * beyond_dead_band(rel.roll_deg, m.imu_dead_band_deg);
+        if measured_travel_deg.is_finite() {
+            s.travel_deg = measured_travel_deg;
+        }
+        self.set(s);
+        self.setpoint
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gestures_step_the_setpoints_as_fig_7() {
+        let mut m = HeliMapper::new(HeliMapping::default(), HeliLimits::default());
+        assert_eq!(m.on_gesture(Gesture::WaveOut).travel_deg, 30.0);
+        assert_eq!(m.on_gesture(Gesture::WaveIn).travel_deg, 0.0);
+        assert_eq!(m.on_gesture(Gesture::WaveIn).travel_deg, -30.0);
+        assert_eq!(m.on_gesture(Gesture::Open).elevation_deg, 5.0);
+        assert_eq!(m.on_gesture(Gesture::Pinch).elevation_deg, 0.0);
+        assert_eq!(m.on_gesture(Gesture::NoGesture), m.setpoint());
+        assert_eq!(m.on_gesture(Gesture::Fist).mode, HeliMode::Imu);
+        // In IMU mode the step gestures do nothing.
+        assert_eq!(m.on_gesture(Gesture::WaveOut).travel_deg, -30.0);
+        assert_eq!(m.on_gesture(Gesture::Fist).mode, HeliMode::Gesture);
+    }
+
+    #[test]
+    fn steps_are_clamped_at_the_limits() {
+        let mut m = HeliMapper::new(HeliMapping::default(), HeliLimits::default());
+        for _ in 0..20 {
+            m.on_gesture(Gesture::Open);
+            m.on_gesture(Gesture::WaveOut);
+        }
+        assert_eq!(m.setpoint().elevation_deg, 20.0);
+        assert_eq!(m.setpoint().travel_deg, 180.0);
+        let wild = HeliSetpoint {
+            mode: HeliMode::Imu,
+            travel_deg: f64::NAN,
+            elevation_deg: f64::INFINITY,
+            pitch_deg: -1e9,
+        }
+        .clamped(&HeliLimits::default());
+        assert_eq!(
+            (wild.travel_deg, wild.elevation_deg, wild.pitch_deg),
+            (0.0, 0.0, -30.0)
+        );
+    }
+
+    #[test]
+    fn imu_mode_maps_forearm_pitch_and_roll_with_dead_band_and_clamp() {
+        let mut m = HeliMapper::new(HeliMapping::default(), HeliLimits::default());
+        let neutral = Attitude {
+            roll_deg: 10.0,
+            pitch_deg: -5.0,
+            yaw_deg: 90.0,
+        };
+        m.neutral = Some(neutral);
+        // Gesture mode ignores the forearm.
+        assert_eq!(m.on_attitude(neutral, 12.0).travel_deg, 0.0);
+        m.on_gesture(Gesture::Fist);
+        let inside = Attitude {
+            roll_deg: 14.0,
+            pitch_deg: -1.0,
+            yaw_deg: 0.0,
+        };
+        let s = m.on_attitude(inside, 12.0);
+        assert_eq!(
+            (s.elevation_deg, s.pitch_deg, s.travel_deg),
+            (0.0, 0.0, 12.0)
+        );
+        let raised = Attitude {
+            roll_deg: 10.0 - 25.0,
+            pitch_deg: -5.0 + 25.0,
+            yaw_deg: 0.0,
+        };
+        let s = m.on_attitude(raised, 13.0);
+        assert!((s.elevation_deg - 10.0).abs() < 1e-9 && (s.pitch_deg + 10.0).abs() < 1e-9);
+        let extreme = Attitude {
+            roll_deg: 170.0,
+            pitch_deg: 85.0,
+            yaw_deg: 0.0,
+        };
+        let s = m.on_attitude(extreme, 13.0);
+        assert_eq!((s.elevation_deg, s.pitch_deg), (20.0, 30.0));
+    }
+}

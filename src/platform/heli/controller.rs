@@ -1,0 +1,139 @@
+//! The helicopter board's own controller (paper eqs. 7–10, Fig. 6): a cascade from travel to
+//! the pitch reference with the PD-PID switch, a pitch PID giving F_dif and an elevation PID
+//! giving F_sum, with output limits. Runs at its own rate on the board's clock.
+//!
+//! Travel integral (eq. 7): active only while 3° ≤ |e_λ| < 20° and reset outside that band —
+//! below 3° so the approach does not overshoot on stored integral, above 20° so a large step
+//! does not wind it up (there the loop is a PD). `plain_pid = true` keeps the integral on
+//! everywhere: the comparison that shows what the band buys.
+//!
+//! F_sum gets a constant feed-forward (the hover trim of the rig) added to eq. 10's PID, so the
+//! integral does not have to find the hover thrust from zero after every reset of the board.
+
+use super::model::MotorForces;
+use crate::control::{HeliMode, HeliSetpoint, Pid, PidGains};
+use serde::{Deserialize, Serialize};
+
+/// Gains, limits and rate of the embedded controller (a TOML table).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Travel loop: degrees of travel error → degrees of pitch reference.
+    pub travel: PidGains,
+    /// Pitch loop: degrees of pitch error → newtons of F_dif.
+    pub pitch: PidGains,
+    /// Elevation loop: degrees of elevation error → newtons of F_sum (added to the feed-forward).
+    pub elevation: PidGains,
+    /// |e_λ| below this resets the travel integral, degrees (paper: 3).
+    pub integral_band_low_deg: f64,
+    /// |e_λ| at or above this resets the travel integral (PD only), degrees (paper: 20).
+    pub integral_band_high_deg: f64,
+    /// Feed-forward added to F_sum, N (default: the default rig's hover trim).
+    pub elevation_feedforward_n: f64,
+    /// Controller rate, Hz (the board's loop).
+    pub rate_hz: f64,
+    /// Integral everywhere (no PD-PID switch): only for comparison.
+    pub plain_pid: bool,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            travel: PidGains {
+                kp: 0.6,
+                ki: 0.08,
+                kd: 1.1,
+                out_limit: 15.0,
+                integral_limit: 5.0,
+            },
+            pitch: PidGains {
+                kp: 0.12,
+                ki: 0.02,
+                kd: 0.025,
+                out_limit: 1.5,
+                integral_limit: 0.3,
+            },
+            elevation: PidGains {
+                kp: 0.08,
+                ki: 0.03,
+                kd: 0.07,
+                out_limit: 2.5,
+                integral_limit: 0.6,
+            },
+            integral_band_low_deg: 3.0,
+            integral_band_high_deg: 20.0,
+            elevation_feedforward_n: super::params::HeliParams::default().hover_force_sum_n(),
+            rate_hz: 100.0,
+            plain_pid: false,
+        }
+    }
+}
+
+/// Measured angles, degrees (what the encoders give).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Angles {
+    /// Travel, degrees.
+    pub travel_deg: f64,
+    /// Elevation, degrees.
+    pub elevation_deg: f64,
+    /// Pitch, degrees.
+    pub pitch_deg: f64,
+}
+
+/// The controller's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmbeddedController {
+    /// Its configuration.
+    pub config: ControllerConfig,
+    travel: Pid,
+    pitch: Pid,
+    elevation: Pid,
+    /// The pitch reference of the last step, degrees (the travel loop's output in gesture mode).
+    pub pitch_ref_deg: f64,
+    /// Whether the travel integral was active in the last step.
+    pub travel_integral_on: bool,
+}
+
+impl EmbeddedController {
+    /// A controller at rest.
+    pub fn new(config: ControllerConfig) -> EmbeddedController {
+        EmbeddedController {
+            travel: Pid::new(config.travel),
+            pitch: Pid::new(config.pitch),
+            elevation: Pid::new(config.elevation),
+            config,
+            pitch_ref_deg: 0.0,
+            travel_integral_on: false,
+        }
+    }
+
+    /// One control step of `dt_s` seconds; returns the (unsaturated) motor thrusts.
+    pub fn step(&mut self, sp: &HeliSetpoint, m: &Angles, dt_s: f64) -> MotorForces {
+        let c = self.config;
+        self.pitch_ref_deg = match sp.mode {
+            HeliMode::Gesture => {
+                let e = (sp.travel_deg - m.travel_deg).abs();
+                let in_band = e >= c.integral_band_low_deg && e < c.integral_band_high_deg;
+                self.travel_integral_on = c.plain_pid || in_band;
+                if !self.travel_integral_on {
+                    self.travel.reset_integral();
+                }
+                self.travel
+                    .step(sp.travel_deg, m.travel_deg, dt_s, self.travel_integral_on)
+            }
+            HeliMode::Imu => {
+                // Cascade off: the travel loop idles and tracks the measurement.
+                self.travel.reset_integral();
+                self.travel.step(m.travel_deg, m.travel_deg, dt_s, false);
+                self.travel_integral_on = false;
+                sp.pitch_deg
+            }
+        };
+        let dif = self.pitch.step(self.pitch_ref_deg, m.pitch_deg, dt_s, true);
+        let sum = c.elevation_feedforward_n
+            + self
+                .elevation
+                .step(sp.elevation_deg, m.elevation_deg, dt_s, true);
+        MotorForces::from_sum_dif(sum, dif)
+    }
+}

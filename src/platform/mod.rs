@@ -1,0 +1,4 @@
+//! What the gestures drive: the helicopter (simulated, or real over an XBee radio) and the
+//! simulated UR5 (the `platform` room of the design).
+
+pub mod heli;
