@@ -101,7 +101,9 @@ impl Watchdog {
     pub fn state(&self, now_s: f64) -> SafetyState {
         match self.last_output_s {
             None => SafetyState::NoInput,
-            Some(t) if !(now_s - t <= self.config.timeout_s) => SafetyState::Stale,
+            Some(t) if (now_s - t).is_nan() || now_s - t > self.config.timeout_s => {
+                SafetyState::Stale
+            }
             Some(_) if self.last_confidence < self.config.confidence_floor => {
                 SafetyState::LowConfidence
             }

@@ -190,7 +190,7 @@ impl HeliParams {
             );
         }
         let tg = self.gravity_torque_nm();
-        if !(tg > 0.0) {
+        if tg.is_nan() || tg <= 0.0 {
             return bad(
                 "mass_counterweight_kg",
                 self.mass_counterweight_kg,
