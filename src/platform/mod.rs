@@ -2,3 +2,4 @@
 //! simulated UR5 (the `platform` room of the design).
 
 pub mod heli;
+pub mod xbee;
