@@ -24,7 +24,7 @@ def addr16(v):
 
 payloads = [
     b"TxData0A",
-    b"$MP1,S,1,g,30.00,5.00,0.00*5A\n",
+    b"$MP1,S,1,G,30.00,5.00,0.00*21\n",
     bytes([0x7E, 0x7D, 0x11, 0x13, 0x00, 0xFF]),
     b"",
     bytes(range(256))[:100],

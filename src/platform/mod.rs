@@ -2,4 +2,6 @@
 //! simulated UR5 (the `platform` room of the design).
 
 pub mod heli;
+pub mod link;
+pub mod protocol;
 pub mod xbee;
