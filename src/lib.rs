@@ -11,6 +11,7 @@ pub mod control;
 pub mod gesture;
 pub mod hgr;
 pub mod platform;
+pub mod plot;
 pub mod session;
 pub mod signal;
 pub mod synth;

@@ -11,6 +11,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod commands;
+use commands::platform::{HeliSimArgs, LinkCommand, SimCommand};
+
 /// The bundled real recording (myo-readings-dataset, MIT, © 2021 Aljaž Frančič): one sample of
 /// each gesture per split of participant 12345, so the bare command works with nothing else.
 const BUNDLED_EPN: &[u8] = include_bytes!("../tests/data/myo-readings/user-12345-excerpt.json");
@@ -52,6 +55,15 @@ enum Command {
     /// Score a profile on a user's testing samples, or run the paper's user-specific protocol
     /// over many users (--train-each).
     Eval(EvalArgs),
+    /// Run a platform simulation from a script.
+    #[command(subcommand)]
+    Sim(SimCommand),
+    /// Play the helicopter's side of the radio link on a serial port (its dynamics and
+    /// embedded controller behind the MP1 protocol), so the console can fly it for real.
+    HeliSim(HeliSimArgs),
+    /// XBee radio tools: the bytes of a frame; decoded traffic on a port.
+    #[command(subcommand)]
+    Link(LinkCommand),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -302,6 +314,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Features(args) => features(&mut out, &args),
         Command::Train(args) => train_command(&mut out, &args),
         Command::Eval(args) => eval_command(&mut out, &args),
+        Command::Sim(SimCommand::Heli(args)) => commands::platform::sim_heli(&mut out, &args),
+        Command::HeliSim(args) => commands::platform::heli_sim(&mut out, &args),
+        Command::Link(LinkCommand::Frame(args)) => commands::platform::link_frame(&mut out, &args),
+        Command::Link(LinkCommand::Monitor(args)) => {
+            commands::platform::link_monitor(&mut out, &args)
+        }
     }
 }
 

@@ -212,10 +212,10 @@ impl HeliMapper {
     /// Apply the forearm's attitude (IMU mode only) and the measured travel (which the travel
     /// setpoint follows in IMU mode); returns the new setpoint.
     pub fn on_attitude(&mut self, attitude: Attitude, measured_travel_deg: f64) -> HeliSetpoint {
+        let neutral = *self.neutral.get_or_insert(attitude);
         if self.setpoint.mode != HeliMode::Imu {
             return self.setpoint;
         }
-        let neutral = *self.neutral.get_or_insert(attitude);
         let rel = attitude.relative_to(&neutral);
         let m = self.mapping;
         let mut s = self.setpoint;

@@ -9,6 +9,7 @@
 pub mod attitude;
 pub mod heli;
 pub mod pid;
+pub mod script;
 
 use crate::gesture::Gesture;
 pub use attitude::Attitude;

@@ -8,11 +8,11 @@ mod eval;
 mod experiment;
 mod net;
 mod ops;
-mod plot;
 mod profile;
 mod recognizer;
 mod train;
 
+pub use crate::plot::{confusion_svg, curves_svg, PlotError};
 pub use agent::{answer, q_values, score, Answer};
 pub use episode::{window_label, Episode, LABEL_OVERLAP};
 pub use eval::{
@@ -25,7 +25,6 @@ pub use experiment::{
 };
 pub use net::{parameter_count, NetConfig, QNetwork};
 pub use ops::{Im2Col, MaxPool3};
-pub use plot::{confusion_svg, curves_svg, PlotError};
 pub use profile::{
     FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
 };

@@ -54,9 +54,9 @@ impl Default for ControllerConfig {
                 integral_limit: 0.3,
             },
             elevation: PidGains {
-                kp: 0.08,
-                ki: 0.03,
-                kd: 0.07,
+                kp: 0.6,
+                ki: 0.05,
+                kd: 0.15,
                 out_limit: 2.5,
                 integral_limit: 0.6,
             },
@@ -66,6 +66,86 @@ impl Default for ControllerConfig {
             rate_hz: 100.0,
             plain_pid: false,
         }
+    }
+}
+
+impl ControllerConfig {
+    /// Check every gain and limit is finite and in range; `path` names the source in errors.
+    pub fn validate(&self, path: &str) -> Result<(), super::params::ParamsError> {
+        let bad = |field: &'static str, value: f64, why: &'static str| {
+            Err(super::params::ParamsError::Invalid {
+                path: path.to_string(),
+                field,
+                value,
+                why,
+            })
+        };
+        let tables = [
+            (
+                [
+                    "travel.kp",
+                    "travel.ki",
+                    "travel.kd",
+                    "travel.out_limit",
+                    "travel.integral_limit",
+                ],
+                self.travel,
+            ),
+            (
+                [
+                    "pitch.kp",
+                    "pitch.ki",
+                    "pitch.kd",
+                    "pitch.out_limit",
+                    "pitch.integral_limit",
+                ],
+                self.pitch,
+            ),
+            (
+                [
+                    "elevation.kp",
+                    "elevation.ki",
+                    "elevation.kd",
+                    "elevation.out_limit",
+                    "elevation.integral_limit",
+                ],
+                self.elevation,
+            ),
+        ];
+        for (names, g) in tables {
+            let values = [g.kp, g.ki, g.kd, g.out_limit, g.integral_limit];
+            for (field, v) in names.into_iter().zip(values) {
+                if !(v.is_finite() && v >= 0.0) {
+                    return bad(field, v, "a finite number ≥ 0");
+                }
+            }
+        }
+        if !(self.integral_band_low_deg.is_finite()
+            && self.integral_band_high_deg.is_finite()
+            && 0.0 <= self.integral_band_low_deg
+            && self.integral_band_low_deg < self.integral_band_high_deg)
+        {
+            return bad(
+                "integral_band_low_deg",
+                self.integral_band_low_deg,
+                "0 ≤ integral_band_low_deg < integral_band_high_deg",
+            );
+        }
+        if !(self.elevation_feedforward_n.is_finite() && self.elevation_feedforward_n >= 0.0) {
+            return bad(
+                "elevation_feedforward_n",
+                self.elevation_feedforward_n,
+                "a finite number ≥ 0",
+            );
+        }
+        if !(self.rate_hz.is_finite() && (1.0..=1000.0).contains(&self.rate_hz)) {
+            return bad(
+                "rate_hz",
+                self.rate_hz,
+                "1 to 1000 Hz (physics runs at 1 kHz)",
+            );
+        }
+        Ok(())
     }
 }
 

@@ -4,6 +4,7 @@
 pub mod controller;
 pub mod model;
 pub mod params;
+pub mod run;
 pub mod sim;
 
 pub use controller::{Angles, ControllerConfig, EmbeddedController};

@@ -208,6 +208,35 @@ impl HeliParams {
     }
 }
 
+/// A rig file: the model's parameters and the embedded controller's gains, each table optional
+/// (missing values take the defaults). `docs/heli-rig.toml` is the default rig written out.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct RigFile {
+    /// `[model]`: masses, lengths, inertias, damping, motor range, stops.
+    pub model: HeliParams,
+    /// `[controller]`: gains, integral band, feed-forward, rate.
+    pub controller: super::controller::ControllerConfig,
+}
+
+impl RigFile {
+    /// Read a rig file and check both tables.
+    pub fn load(path: &Path) -> Result<RigFile, ParamsError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        let rig: RigFile = toml::from_str(&text).map_err(|e| ParamsError::Toml {
+            path: name.clone(),
+            message: e.message().to_string() + &line_of(&text, e.span()),
+        })?;
+        rig.model.validate(&name)?;
+        rig.controller.validate(&name)?;
+        Ok(rig)
+    }
+}
+
 /// " (line N)" for a byte span in `text`, or nothing.
 pub(crate) fn line_of(text: &str, span: Option<std::ops::Range<usize>>) -> String {
     match span {
@@ -232,6 +261,28 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_rig_file_is_the_defaults() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/heli-rig.toml");
+        let rig = RigFile::load(&path).unwrap();
+        let d = RigFile::default();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        let (a, b) = (rig.model, d.model);
+        assert!(
+            close(a.inertia_pitch, b.inertia_pitch) && close(a.inertia_travel, b.inertia_travel)
+        );
+        assert!(close(a.inertia_elevation, b.inertia_elevation));
+        assert!(close(a.motor_force_max_n, b.motor_force_max_n));
+        assert!(close(a.arm_body_m, b.arm_body_m) && close(a.pitch_limit_deg, b.pitch_limit_deg));
+        assert!(close(
+            rig.controller.elevation_feedforward_n,
+            d.controller.elevation_feedforward_n
+        ));
+        assert_eq!(rig.controller.travel, d.controller.travel);
+        assert_eq!(rig.controller.pitch, d.controller.pitch);
+        assert_eq!(rig.controller.elevation, d.controller.elevation);
+    }
+
+    #[test]
     fn bad_files_are_clear_errors() {
         let dir = std::env::temp_dir().join(format!("myopilot-params-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -241,11 +292,18 @@ mod tests {
             ("\n\nmass_bdy_kg = 1.0\n", "line 3"),
             ("damping_travel = \"x\"\n", "line 1"),
             ("mass_body_kg = 3.0\n", "need thrust to hover"),
+            ("[controller.travel]\nkp = -1.0\nki = 0.0\nkd = 0.0\nout_limit = 1.0\nintegral_limit = 1.0\n", "travel.kp = -1"),
+            ("[controller]\nrate_hz = 0.0\n", "rate_hz = 0"),
+            ("[model]\nmass_body_kg = nan\n", "mass_body_kg = NaN"),
         ];
         for (i, (text, needle)) in cases.iter().enumerate() {
             let path = dir.join(format!("p{i}.toml"));
             std::fs::write(&path, text).unwrap();
-            let err = HeliParams::load(&path).unwrap_err().to_string();
+            let err = if text.contains('[') {
+                RigFile::load(&path).unwrap_err().to_string()
+            } else {
+                HeliParams::load(&path).unwrap_err().to_string()
+            };
             assert!(err.contains(needle), "{text:?} → {err}");
             assert!(err.contains(&path.display().to_string()));
         }

@@ -1,7 +1,8 @@
-//! SVG figures of an evaluation: the confusion matrix and the training curves (plotters).
+//! SVG figures (plotters): an evaluation's confusion matrix and training curves, and stacked
+//! time-series panels for platform runs (angles against setpoints, errors, paths).
 
-use super::train::EpochStats;
 use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::hgr::EpochStats;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -128,5 +129,106 @@ pub fn curves_svg(
         .border_style(BLACK)
         .draw()
         .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
+
+/// One line of a time-series panel.
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Line colour (r, g, b).
+    pub rgb: (u8, u8, u8),
+    /// (x, y) points in x order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel of a stacked figure.
+pub struct Panel {
+    /// The panel's y-axis description (with unit).
+    pub y_desc: String,
+    /// Its lines.
+    pub series: Vec<Series>,
+}
+
+fn range_of(series: &[Series], pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in series.iter().flat_map(|s| s.points.iter()) {
+        let v = pick(p);
+        if v.is_finite() {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-9 {
+        return (lo - 1.0, hi + 1.0);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// Panels stacked vertically sharing the x axis (`x_desc`), to an SVG file. With `equal_axes`
+/// and a single panel, x and y get the same scale (for paths in a plane).
+pub fn panels_svg(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    panels: &[Panel],
+    equal_axes: bool,
+) -> Result<(), PlotError> {
+    let height = if equal_axes {
+        720
+    } else {
+        220 * panels.len().max(1) as u32 + 40
+    };
+    let root = SVGBackend::new(path, (900, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let root = root
+        .titled(title, ("sans-serif", 20))
+        .map_err(|e| err(path, e))?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let (mut x0, mut x1) = range_of(&panel.series, |p| p.0);
+        let (mut y0, mut y1) = range_of(&panel.series, |p| p.1);
+        if equal_axes {
+            let half = ((x1 - x0).max(y1 - y0)) / 2.0;
+            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+            (x0, x1, y0, y1) = (cx - half, cx + half, cy - half, cy + half);
+        }
+        let mut chart = ChartBuilder::on(area)
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(panel.y_desc.as_str())
+            .draw()
+            .map_err(|e| err(path, e))?;
+        for s in &panel.series {
+            let colour = RGBColor(s.rgb.0, s.rgb.1, s.rgb.2);
+            chart
+                .draw_series(LineSeries::new(
+                    s.points
+                        .iter()
+                        .copied()
+                        .filter(|p| p.0.is_finite() && p.1.is_finite()),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| err(path, e))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(path, e))?;
+    }
     root.present().map_err(|e| err(path, e))
 }

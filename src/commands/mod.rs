@@ -1,0 +1,3 @@
+//! Subcommands of the `myopilot` binary, one module per area (parsing lives beside each).
+
+pub mod platform;

@@ -1,0 +1,482 @@
+//! `sim heli`, `heli-sim`, `link frame`, `link monitor`: the platform side of the command line.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand, ValueEnum};
+use myopilot::control::script::ControlScript;
+use myopilot::control::{HeliLimits, HeliMapping, WatchdogConfig};
+use myopilot::platform::heli::params::RigFile;
+use myopilot::platform::heli::run::{run_script, HeliRun};
+use myopilot::platform::heli::HeliSim;
+use myopilot::platform::link::{serve_helicopter, BoardConfig, TxFrame};
+use myopilot::platform::protocol::LineDecoder;
+use myopilot::platform::xbee::{envelope, ApiFrame, ApiMode, FrameDecoder};
+use myopilot::plot::{panels_svg, Panel, Series};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// `myopilot sim …`
+#[derive(Subcommand)]
+pub enum SimCommand {
+    /// Fly the simulated helicopter from a control script; print each setpoint step's settling
+    /// time and overshoot and the MSE of the error norm (paper eq. 17).
+    Heli(SimHeliArgs),
+}
+
+/// Arguments of `sim heli`.
+#[derive(Args)]
+pub struct SimHeliArgs {
+    /// Control script (timed gestures / IMU; format in docs/ARCHITECTURE.md).
+    #[arg(long)]
+    script: PathBuf,
+    /// Rig file ([model] and [controller] tables; default: docs/heli-rig.toml's values).
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// Keep the travel integral on everywhere (no PD-PID band), for comparison.
+    #[arg(long)]
+    plain_pid: bool,
+    /// Draw angles against setpoints and the error norm to this SVG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Radio mode on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ApiArg {
+    /// AP=0, transparent.
+    #[value(name = "0")]
+    Transparent,
+    /// AP=1, API frames.
+    #[value(name = "1")]
+    Api,
+    /// AP=2, escaped API frames.
+    #[value(name = "2")]
+    Escaped,
+}
+
+impl From<ApiArg> for ApiMode {
+    fn from(a: ApiArg) -> ApiMode {
+        match a {
+            ApiArg::Transparent => ApiMode::Transparent,
+            ApiArg::Api => ApiMode::Api,
+            ApiArg::Escaped => ApiMode::Escaped,
+        }
+    }
+}
+
+/// Transmit request type on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum FrameArg {
+    /// 0x10 Transmit Request.
+    Tx,
+    /// 0x00 TX64 (legacy 802.15.4).
+    Tx64,
+}
+
+impl From<FrameArg> for TxFrame {
+    fn from(f: FrameArg) -> TxFrame {
+        match f {
+            FrameArg::Tx => TxFrame::Transmit,
+            FrameArg::Tx64 => TxFrame::Tx64,
+        }
+    }
+}
+
+/// Arguments of `heli-sim`.
+#[derive(Args)]
+pub struct HeliSimArgs {
+    /// Serial device to serve (the helicopter's end of the radio link, or one end of a
+    /// pseudo-terminal pair / null-modem cable).
+    #[arg(long)]
+    port: String,
+    /// Baud rate.
+    #[arg(long, default_value_t = 9600)]
+    baud: u32,
+    /// Radio AP mode.
+    #[arg(long, value_enum, default_value = "0")]
+    api: ApiArg,
+    /// Request type the console sends (decides the receive frames sent back).
+    #[arg(long, value_enum, default_value = "tx")]
+    frame: FrameArg,
+    /// Rig file.
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// Stop after this many seconds (default: until Ctrl-C).
+    #[arg(long)]
+    seconds: Option<f64>,
+}
+
+/// `myopilot link …`
+#[derive(Subcommand)]
+pub enum LinkCommand {
+    /// Print the exact bytes of one XBee transmit frame (for setting up and checking radios).
+    Frame(FrameArgs),
+    /// Open a serial port and print the decoded traffic (frames, protocol lines, errors).
+    Monitor(MonitorArgs),
+}
+
+/// API mode for `link frame`.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum FrameMode {
+    /// API mode 1.
+    Api1,
+    /// API mode 2 (escaped).
+    Api2,
+}
+
+/// Arguments of `link frame`.
+#[derive(Args)]
+pub struct FrameArgs {
+    /// API mode.
+    #[arg(long, value_enum)]
+    mode: FrameMode,
+    /// Frame type.
+    #[arg(long = "type", value_enum)]
+    frame_type: FrameArg,
+    /// Destination 64-bit address in hex (e.g. 0013A20040A1B2C3; FFFF = broadcast).
+    #[arg(long)]
+    dest: String,
+    /// Frame id (0: no status frame).
+    #[arg(long, default_value_t = 1)]
+    frame_id: u8,
+    /// RF payload text (use \n for a newline).
+    #[arg(long)]
+    payload: String,
+}
+
+/// Arguments of `link monitor`.
+#[derive(Args)]
+pub struct MonitorArgs {
+    /// Serial device.
+    #[arg(long)]
+    port: String,
+    /// Baud rate.
+    #[arg(long, default_value_t = 9600)]
+    baud: u32,
+    /// Radio AP mode.
+    #[arg(long, value_enum, default_value = "0")]
+    api: ApiArg,
+    /// Stop after this many seconds (default: until Ctrl-C).
+    #[arg(long)]
+    seconds: Option<f64>,
+}
+
+fn rig(path: &Option<PathBuf>) -> Result<RigFile> {
+    Ok(match path {
+        Some(p) => RigFile::load(p)?,
+        None => RigFile::default(),
+    })
+}
+
+/// `sim heli`.
+pub fn sim_heli(out: &mut impl Write, args: &SimHeliArgs) -> Result<()> {
+    let script = ControlScript::load(&args.script)?;
+    let mut rig = rig(&args.rig)?;
+    rig.controller.plain_pid = args.plain_pid;
+    let run = run_script(
+        &script,
+        rig.model,
+        rig.controller,
+        HeliMapping::default(),
+        HeliLimits::default(),
+        WatchdogConfig::default(),
+    );
+    if let Some(path) = &args.plot {
+        heli_plot(path, &run, &args.script)?;
+    }
+    if args.json {
+        let v = serde_json::json!({
+            "script": args.script.display().to_string(),
+            "plain_pid": args.plain_pid,
+            "duration_s": script.duration_s,
+            "mse_deg2": run.mse_deg2,
+            "watchdog_trips": run.watchdog_trips,
+            "steps": run.steps,
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{}: {:.1} s simulated, controller {}",
+        args.script.display(),
+        script.duration_s,
+        if args.plain_pid {
+            "plain PID"
+        } else {
+            "PD-PID (integral band 3°..20°)"
+        }
+    )?;
+    writeln!(
+        out,
+        "{:>8}  {:<9} {:>8} {:>8} {:>11} {:>10}",
+        "t [s]", "axis", "from", "to", "settle [s]", "overshoot"
+    )?;
+    for s in &run.steps {
+        let settle = s
+            .metrics
+            .settling_s
+            .map(|v| format!("{v:.2}"))
+            .unwrap_or_else(|| "—".into());
+        writeln!(
+            out,
+            "{:>8.2}  {:<9} {:>7.1}° {:>7.1}° {:>11} {:>9.1}%",
+            s.t_s, s.axis, s.from_deg, s.to_deg, settle, s.metrics.overshoot_pct
+        )?;
+    }
+    writeln!(
+        out,
+        "MSE of the error norm (eq. 17): {:.4} deg² ({:.6} rad²); watchdog trips: {}",
+        run.mse_deg2,
+        run.mse_deg2 * (std::f64::consts::PI / 180.0).powi(2),
+        run.watchdog_trips
+    )?;
+    if let Some(p) = &args.plot {
+        writeln!(out, "figure: {}", p.display())?;
+    }
+    Ok(())
+}
+
+fn heli_plot(path: &Path, run: &HeliRun, script: &Path) -> Result<()> {
+    let pts = |f: &dyn Fn(&myopilot::platform::heli::run::HeliSample) -> f64| {
+        run.samples
+            .iter()
+            .map(|s| (s.t_s, f(s)))
+            .collect::<Vec<_>>()
+    };
+    let line = |label: &str, rgb, points| Series {
+        label: label.to_string(),
+        rgb,
+        points,
+    };
+    let (blue, grey, red) = ((31, 119, 180), (120, 120, 120), (214, 39, 40));
+    let panels = [
+        Panel {
+            y_desc: "travel [deg]".into(),
+            series: vec![
+                line("setpoint", grey, pts(&|s| s.setpoint.travel_deg)),
+                line("travel", blue, pts(&|s| s.angles.travel_deg)),
+            ],
+        },
+        Panel {
+            y_desc: "elevation [deg]".into(),
+            series: vec![
+                line("setpoint", grey, pts(&|s| s.setpoint.elevation_deg)),
+                line("elevation", blue, pts(&|s| s.angles.elevation_deg)),
+            ],
+        },
+        Panel {
+            y_desc: "pitch [deg]".into(),
+            series: vec![
+                line("reference", grey, pts(&|s| s.pitch_ref_deg)),
+                line("pitch", blue, pts(&|s| s.angles.pitch_deg)),
+            ],
+        },
+        Panel {
+            y_desc: "error norm [deg]".into(),
+            series: vec![line("‖e‖", red, pts(&|s| s.error_norm_deg))],
+        },
+    ];
+    let title = format!("simulated helicopter — {}", script.display());
+    panels_svg(path, &title, "time [s]", &panels, false)?;
+    Ok(())
+}
+
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    // Ctrl-C ends the loop cleanly (the port is closed, the last line printed).
+    let _ = ctrlc_like(move || s.store(true, Ordering::Relaxed));
+    stop
+}
+
+/// Install a SIGINT/SIGTERM handler through tokio's signal support on a helper thread.
+fn ctrlc_like(f: impl Fn() + Send + 'static) -> Result<()> {
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            let rt = match tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+            {
+                Ok(rt) => rt,
+                Err(_) => return,
+            };
+            rt.block_on(async {
+                #[cfg(unix)]
+                {
+                    use tokio::signal::unix::{signal, SignalKind};
+                    if let (Ok(mut a), Ok(mut b)) = (
+                        signal(SignalKind::interrupt()),
+                        signal(SignalKind::terminate()),
+                    ) {
+                        tokio::select! { _ = a.recv() => {}, _ = b.recv() => {} }
+                    }
+                }
+                #[cfg(not(unix))]
+                {
+                    let _ = tokio::signal::ctrl_c().await;
+                }
+            });
+            f();
+        })?;
+    Ok(())
+}
+
+fn open_port(port: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>> {
+    serialport::new(port, baud)
+        .timeout(Duration::from_millis(10))
+        .open()
+        .with_context(|| {
+            format!("{port}: cannot open the serial port (is it plugged in, and yours to open?)")
+        })
+}
+
+/// `heli-sim`.
+pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
+    let rig = rig(&args.rig)?;
+    let mut port = open_port(&args.port, args.baud)?;
+    let stop = stop_flag();
+    if let Some(s) = args.seconds {
+        let st = stop.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_secs_f64(s.clamp(0.0, 1e7)));
+            st.store(true, Ordering::Relaxed);
+        });
+    }
+    let config = BoardConfig {
+        mode: args.api.into(),
+        frame: args.frame.into(),
+        ..BoardConfig::default()
+    };
+    writeln!(
+        out,
+        "heli-sim: serving {} ({} baud, {:?}); Ctrl-C to stop",
+        args.port, args.baud, config.mode
+    )?;
+    out.flush()?;
+    let sim = HeliSim::new(rig.model, rig.controller);
+    let stats = serve_helicopter(port.as_mut(), config, sim, &stop, |s| {
+        let a = s.last.angles;
+        eprintln!(
+            "t {:7.1} s  travel {:7.2}°  elevation {:6.2}°  pitch {:6.2}°  setpoints {}  {}  bad frames {} lines {}",
+            s.last.t_s,
+            a.travel_deg,
+            a.elevation_deg,
+            a.pitch_deg,
+            s.setpoints,
+            if s.in_hold { "SAFE HOLD" } else { "flying" },
+            s.frames.bad_checksum + s.frames.bad_length + s.frames.malformed,
+            s.lines.checksum + s.lines.field + s.lines.shape + s.lines.too_long + s.lines.version,
+        );
+    })
+    .with_context(|| format!("{}: serial port failed", args.port))?;
+    writeln!(
+        out,
+        "heli-sim: stopped; {} setpoints, {} telemetry, {} safe holds",
+        stats.setpoints, stats.telemetry, stats.holds
+    )?;
+    Ok(())
+}
+
+fn parse_hex64(s: &str) -> Result<u64> {
+    let t = s.trim().trim_start_matches("0x").trim_start_matches("0X");
+    if t.is_empty() || t.len() > 16 {
+        bail!("--dest {s}: a 64-bit address is 1 to 16 hex digits");
+    }
+    u64::from_str_radix(t, 16).with_context(|| format!("--dest {s}: not hexadecimal"))
+}
+
+/// `link frame`.
+pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
+    let dest64 = parse_hex64(&args.dest)?;
+    let data = args
+        .payload
+        .replace("\\n", "\n")
+        .replace("\\r", "\r")
+        .into_bytes();
+    if data.len() > 256 {
+        bail!(
+            "--payload: {} bytes; one XBee frame carries at most 256",
+            data.len()
+        );
+    }
+    let frame = match args.frame_type {
+        FrameArg::Tx => ApiFrame::TransmitRequest {
+            frame_id: args.frame_id,
+            dest64,
+            dest16: 0xFFFE,
+            radius: 0,
+            options: 0,
+            data,
+        },
+        FrameArg::Tx64 => ApiFrame::Tx64Request {
+            frame_id: args.frame_id,
+            dest64,
+            options: 0,
+            data,
+        },
+    };
+    let mode = match args.mode {
+        FrameMode::Api1 => ApiMode::Api,
+        FrameMode::Api2 => ApiMode::Escaped,
+    };
+    let bytes = envelope(&frame.to_frame_data(), mode);
+    let hex: Vec<String> = bytes.iter().map(|b| format!("{b:02X}")).collect();
+    writeln!(out, "{}", hex.join(" "))?;
+    Ok(())
+}
+
+/// `link monitor`.
+pub fn link_monitor(out: &mut impl Write, args: &MonitorArgs) -> Result<()> {
+    let mut port = open_port(&args.port, args.baud)?;
+    let stop = stop_flag();
+    let mode: ApiMode = args.api.into();
+    let mut frames = FrameDecoder::new(mode);
+    let mut lines = LineDecoder::new();
+    let started = Instant::now();
+    let mut buf = [0u8; 512];
+    writeln!(
+        out,
+        "monitoring {} ({} baud, {:?}); Ctrl-C to stop",
+        args.port, args.baud, mode
+    )?;
+    while !stop.load(Ordering::Relaxed)
+        && args
+            .seconds
+            .is_none_or(|s| started.elapsed().as_secs_f64() < s)
+    {
+        let n = match port.read(&mut buf) {
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+            Err(e) => return Err(e).with_context(|| format!("{}: read failed", args.port)),
+        };
+        let t = started.elapsed().as_secs_f64();
+        let payloads: Vec<Vec<u8>> = if mode == ApiMode::Transparent {
+            vec![buf[..n].to_vec()]
+        } else {
+            frames
+                .push(&buf[..n])
+                .into_iter()
+                .map(|f| {
+                    let _ = writeln!(out, "{t:9.3}  frame {f:?}");
+                    f.payload().map(|p| p.to_vec()).unwrap_or_default()
+                })
+                .collect()
+        };
+        for p in payloads {
+            for m in lines.push(&p) {
+                writeln!(out, "{t:9.3}  {m:?}")?;
+            }
+        }
+        out.flush()?;
+    }
+    writeln!(out, "frames {:?}", frames.stats)?;
+    writeln!(out, "lines  {:?}", lines.stats)?;
+    Ok(())
+}
