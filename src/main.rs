@@ -199,8 +199,20 @@ enum ImportCommand {
         /// The EPN user file (e.g. user-12345.json).
         file: PathBuf,
         /// Folder to write the sessions into (created; existing sessions are never overwritten).
+        #[arg(long, required_unless_present = "join")]
+        out: Option<PathBuf>,
+        /// Instead: join samples into this one session file (labels from groundTruth).
+        #[arg(long, conflicts_with = "out")]
+        join: Option<PathBuf>,
+        /// With --join: the split to take samples from (training or testing).
+        #[arg(long, default_value = "testing")]
+        split: String,
+        /// With --join: samples of each gesture.
+        #[arg(long, default_value_t = 3)]
+        per_gesture: usize,
+        /// With --join: a note for the header (e.g. the data's licence line).
         #[arg(long)]
-        out: PathBuf,
+        note: Option<String>,
     },
 }
 
@@ -290,7 +302,28 @@ fn run(cli: Cli) -> Result<()> {
         Command::Session(SessionCommand::Info { file, json }) => {
             session_info(&mut out, &file, json)
         }
-        Command::Import(ImportCommand::Epn { file, out: dir }) => {
+        Command::Import(ImportCommand::Epn {
+            file,
+            join: Some(joined),
+            split,
+            per_gesture,
+            note,
+            ..
+        }) => {
+            let split = myopilot::session::Split::parse(&split)
+                .with_context(|| format!("--split {split}: training or testing"))?;
+            let n =
+                myopilot::session::join_epn(&file, split, per_gesture, &joined, note.as_deref())?;
+            writeln!(
+                out,
+                "joined {n} sample(s) of {} into {}",
+                file.display(),
+                joined.display()
+            )?;
+            Ok(())
+        }
+        Command::Import(ImportCommand::Epn { file, out: dir, .. }) => {
+            let dir = dir.context("--out FOLDER or --join FILE is needed")?;
             let written = import_epn(&file, &dir)?;
             writeln!(
                 out,

@@ -161,20 +161,49 @@ impl Profile {
             path: toml_path.clone(),
             source,
         })?;
-        let file: ProfileFile = toml::from_str(&text)
+        let model = dir.join("model.safetensors");
+        let bytes = std::fs::read(&model).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                invalid(&model, "missing: the profile has no trained model")
+            } else {
+                ProfileError::Io {
+                    path: model.clone(),
+                    source: e,
+                }
+            }
+        })?;
+        Profile::from_parts(dir, &text, &bytes)
+    }
+
+    /// A profile from the text of its `profile.toml` and the bytes of its `model.safetensors`
+    /// (the bundled demo profile is compiled into the binary this way); `dir` names it in
+    /// errors and is where it would be saved.
+    pub fn from_parts(dir: &Path, toml_text: &str, model: &[u8]) -> Result<Profile, ProfileError> {
+        let toml_path = dir.join("profile.toml");
+        let model_path = dir.join("model.safetensors");
+        let file: ProfileFile = toml::from_str(toml_text)
             .map_err(|e| invalid(&toml_path, e.to_string().replace('\n', " ")))?;
         file.validate(&toml_path)?;
-        let model = dir.join("model.safetensors");
-        if !model.is_file() {
-            return Err(invalid(&model, "missing: the profile has no trained model"));
-        }
-        let mut varmap = VarMap::new();
+        let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         let net =
             QNetwork::new(file.network, vb).map_err(|e| invalid(&toml_path, e.to_string()))?;
-        varmap
-            .load(&model)
-            .map_err(|e| invalid(&model, format!("cannot load the weights: {e}")))?;
+        let tensors = candle_core::safetensors::load_buffer(model, &Device::Cpu)
+            .map_err(|e| invalid(&model_path, format!("cannot load the weights: {e}")))?;
+        {
+            let vars = varmap.data().lock().unwrap_or_else(|p| p.into_inner());
+            for (name, var) in vars.iter() {
+                let t = tensors.get(name).ok_or_else(|| {
+                    invalid(
+                        &model_path,
+                        format!("cannot load the weights: no tensor {name}"),
+                    )
+                })?;
+                var.set(t).map_err(|e| {
+                    invalid(&model_path, format!("cannot load the weights: {name}: {e}"))
+                })?;
+            }
+        }
         Ok(Profile {
             dir: dir.to_path_buf(),
             file,

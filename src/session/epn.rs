@@ -605,6 +605,101 @@ pub fn import_epn(path: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, SessionEr
     Ok(written)
 }
 
+/// Joins samples of one EPN user file into one continuous session at `out` (never overwritten),
+/// with every sample's groundTruth as labels in the sidecar: the bundled demo sessions are made
+/// this way. `split` picks the samples (training or testing), `per_gesture` how many of each
+/// gesture, taken in file order and interleaved (relax, waveOut, open, waveIn, pinch, fist, …)
+/// so a replay shows every gesture early. `note` goes into the header's `source` (e.g. the data's
+/// licence line). Returns the number of samples joined.
+pub fn join_epn(
+    path: &Path,
+    split: Split,
+    per_gesture: usize,
+    out: &Path,
+    note: Option<&str>,
+) -> Result<usize, SessionError> {
+    let user = read_epn(path)?;
+    let order = [
+        Gesture::NoGesture,
+        Gesture::WaveOut,
+        Gesture::Open,
+        Gesture::WaveIn,
+        Gesture::Pinch,
+        Gesture::Fist,
+    ];
+    let mut queues: Vec<Vec<&EpnSample>> = order
+        .iter()
+        .map(|g| {
+            user.split(split)
+                .filter(|s| s.gesture == Some(*g))
+                .take(per_gesture)
+                .collect()
+        })
+        .collect();
+    let mut chosen = Vec::new();
+    for round in 0..per_gesture {
+        for q in queues.iter_mut() {
+            if let Some(s) = q.get(round) {
+                chosen.push(*s);
+            }
+        }
+    }
+    if chosen.is_empty() {
+        return Err(SessionError::file(
+            path,
+            format!("no labelled {} samples to join", split.key()),
+        ));
+    }
+    if out.exists() {
+        return Err(SessionError::file(out, "already exists; choose a new name"));
+    }
+    let dt = 1.0 / EMG_RATE_HZ;
+    let mut records = Vec::new();
+    let mut labels = Vec::new();
+    let mut offset = 0.0;
+    let mut ids = Vec::new();
+    let mut imu = ImuKind::None;
+    for sample in &chosen {
+        let (header, recs, labs) = session_from_epn_sample(&user, sample).map_err(|m| {
+            SessionError::file(path, format!("{}/{}: {m}", sample.split.key(), sample.id))
+        })?;
+        if header.imu == ImuKind::Real {
+            imu = ImuKind::Real;
+        }
+        for mut r in recs {
+            match &mut r {
+                Record::Emg { t, .. } | Record::Imu { t, .. } => *t += offset,
+                _ => {}
+            }
+            records.push(r);
+        }
+        for mut l in labs {
+            l.start_s += offset;
+            l.end_s += offset;
+            l.note = format!("groundTruth of {}/{}", sample.split.short(), sample.id);
+            labels.push(l);
+        }
+        ids.push(format!("{}/{}", sample.split.short(), sample.id));
+        offset += sample.emg.len() as f64 * dt;
+    }
+    let mut header = SessionHeader::new_myo(Some(user.name.clone()), imu);
+    header.source = Some(json!({
+        "kind": "epn-joined",
+        "file": user.path.file_name().map(|f| f.to_string_lossy().into_owned()),
+        "user": user.name,
+        "split": split.short(),
+        "samples": ids,
+        "note": note,
+    }));
+    let mut w = SessionWriter::create(out, &header)?;
+    for r in &records {
+        w.append(r)?;
+    }
+    let p = w.finish()?;
+    write_labels(&labels_path(&p), &labels)?;
+    Ok(chosen.len())
+}
+
 /// Exports session files as one EPN user JSON file at `out` (written atomically).
 ///
 /// Each session becomes one sample. Sessions imported from EPN go back to their split and key;

@@ -15,8 +15,8 @@ mod time;
 mod writer;
 
 pub use epn::{
-    export_epn, import_epn, read_epn, read_epn_bytes, session_from_epn_sample, EpnSample, EpnUser,
-    Split, MAX_EPN_BYTES,
+    export_epn, import_epn, join_epn, read_epn, read_epn_bytes, session_from_epn_sample, EpnSample,
+    EpnUser, Split, MAX_EPN_BYTES,
 };
 pub use format::{DeviceInfo, ImuKind, Record, SessionHeader, FORMAT_NAME, FORMAT_VERSION};
 pub use info::{SessionInfo, TimeGap};
