@@ -11,10 +11,13 @@ use std::str::FromStr;
 ///
 /// The discriminant is the action index of the Q-network (0..6), fixed so that a saved model's
 /// output order never silently changes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, Default,
+)]
 pub enum Gesture {
     /// Relaxed hand, no gesture (EPN `noGesture`).
     #[serde(rename = "noGesture")]
+    #[default]
     NoGesture = 0,
     /// Wrist flexion toward the body (EPN `waveIn`).
     #[serde(rename = "waveIn")]

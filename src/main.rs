@@ -24,18 +24,23 @@ const BUNDLED_NAME: &str = "tests/data/myo-readings/user-12345-excerpt.json (bun
     name = "myopilot",
     version,
     about = "Fly a robot with your forearm: Myo EMG/IMU → DQN gesture recognition → platform setpoints",
-    long_about = "Fly a robot with your forearm. With no command, myopilot runs the pipeline on the \
-                  bundled real recording and shows what it sees."
+    long_about = "Fly a robot with your forearm. With no command, myopilot opens the console: it \
+                  replays the bundled real recording through the demo profile into the simulated \
+                  helicopter (no armband, radio or network needed). Space is the stop, q quits, ? helps."
 )]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    console: commands::console::ConsoleArgs,
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Run the signal pipeline over the bundled real recording and show each sample's activity.
     Demo,
+    /// Run a console script headless (simulated time) and check or store its screens.
+    Script(commands::console::ScriptArgs),
     /// Inspect session files.
     #[command(subcommand)]
     Session(SessionCommand),
@@ -297,8 +302,12 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
 
 fn run(cli: Cli) -> Result<()> {
     let mut out = std::io::stdout().lock();
-    match cli.command.unwrap_or(Command::Demo) {
+    let Some(command) = cli.command else {
+        return commands::console::console(&mut out, &cli.console, |o| demo(o));
+    };
+    match command {
         Command::Demo => demo(&mut out),
+        Command::Script(args) => commands::console::script(&mut out, &args),
         Command::Session(SessionCommand::Info { file, json }) => {
             session_info(&mut out, &file, json)
         }
@@ -635,7 +644,7 @@ fn print_observation_text(
 
 /// The bare command: the pipeline over the bundled recording, one line per sample with each
 /// channel's mean low-passed envelope as a bar, so a newcomer sees the data and the pipeline.
-fn demo(out: &mut impl Write) -> Result<()> {
+fn demo(out: &mut (impl Write + ?Sized)) -> Result<()> {
     let user: EpnUser = read_epn_bytes(Path::new(BUNDLED_NAME), BUNDLED_EPN)?;
     writeln!(out,
         "myopilot — bundled real recording: participant {} (myo-readings-dataset, MIT, © 2021 Aljaž Frančič)",

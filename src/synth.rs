@@ -70,8 +70,9 @@ impl Default for SynthConfig {
     }
 }
 
-/// Per-pod activation amplitude of a gesture (raw/128 units).
-fn activation(g: Gesture) -> [f64; EMG_CHANNELS] {
+/// Per-pod activation amplitude of a gesture in this synthetic model (raw/128 units): each
+/// gesture lights a different arc of pods (fist all of them), so a model can tell them apart.
+pub fn activation(g: Gesture) -> [f64; EMG_CHANNELS] {
     let centre = match g {
         Gesture::NoGesture => return [0.0; EMG_CHANNELS],
         Gesture::Fist => return [0.35; EMG_CHANNELS],

@@ -44,12 +44,12 @@ fn fly(mode: ApiMode, frame: TxFrame) {
     config.dest64 = 0x0013_A200_4000_0001;
     let link = HeliLink::start(
         config,
-        HeliSetpoint {
+        Some(HeliSetpoint {
             mode: HeliMode::Gesture,
             travel_deg: 30.0,
             elevation_deg: 5.0,
             pitch_deg: 0.0,
-        },
+        }),
     );
     let moving = wait_for(5.0, || {
         let s = link.status();
@@ -102,7 +102,7 @@ fn api_mode_2_legacy_tx64() {
 fn a_missing_port_is_a_status_not_a_panic() {
     let link = HeliLink::start(
         LinkConfig::new("/dev/myopilot-no-such-port"),
-        HeliSetpoint::default(),
+        Some(HeliSetpoint::default()),
     );
     assert!(wait_for(2.0, || link.status().state == LinkState::Down));
     let s = link.status();

@@ -1,3 +1,4 @@
 //! Subcommands of the `myopilot` binary, one module per area (parsing lives beside each).
 
+pub mod console;
 pub mod platform;

@@ -9,6 +9,11 @@
 //! offline), its confidence that gesture's share of the run. On a replayed sample with one
 //! gesture the event's gesture is the offline class whenever the run's mode is settled by the
 //! time it fires (tested on synthetic runs, measured on real data by `myopilot eval`).
+//!
+//! A long gesture that breaks into two runs (two noGesture windows in the middle of one
+//! performance, seen on the real demo session) would fire twice: the *same* gesture fires again
+//! only after `rearm_rest_windows` consecutive noGesture windows since its last event (3 = 0.6 s
+//! of rest at stride 40). A different gesture fires at once.
 
 use crate::gesture::{Gesture, GESTURE_COUNT};
 use serde::{Deserialize, Serialize};
@@ -20,6 +25,14 @@ pub struct RecognizerConfig {
     pub min_windows: usize,
     /// Smallest vote share (0..1) of the leading gesture for an event; below it nothing fires.
     pub confidence_floor: f32,
+    /// After an event, the same gesture fires again only after this many consecutive
+    /// noGesture windows.
+    #[serde(default = "default_rearm")]
+    pub rearm_rest_windows: usize,
+}
+
+fn default_rearm() -> usize {
+    3
 }
 
 impl Default for RecognizerConfig {
@@ -27,6 +40,7 @@ impl Default for RecognizerConfig {
         RecognizerConfig {
             min_windows: 3,
             confidence_floor: 0.6,
+            rearm_rest_windows: default_rearm(),
         }
     }
 }
@@ -54,6 +68,7 @@ pub struct Recognizer {
     fired: bool,
     rest_streak: usize,
     windows: u64,
+    last_event: Option<Gesture>,
 }
 
 impl Recognizer {
@@ -67,6 +82,7 @@ impl Recognizer {
             fired: false,
             rest_streak: 0,
             windows: 0,
+            last_event: None,
         }
     }
 
@@ -86,6 +102,9 @@ impl Recognizer {
         self.windows += 1;
         if label == Gesture::NoGesture {
             self.rest_streak += 1;
+            if self.rest_streak >= self.config.rearm_rest_windows {
+                self.last_event = None;
+            }
             // One isolated noGesture window inside a run is a dropout; two end the run.
             if self.rest_streak >= 2 || self.run_start.is_none() {
                 self.votes = [0; GESTURE_COUNT];
@@ -114,6 +133,10 @@ impl Recognizer {
         let share = count as f32 / self.run_len as f32;
         if count >= self.config.min_windows && share >= self.config.confidence_floor {
             self.fired = true;
+            if self.last_event == Some(best) {
+                return None;
+            }
+            self.last_event = Some(best);
             return Some(GestureEvent {
                 gesture: best,
                 confidence: share,
@@ -154,6 +177,23 @@ mod tests {
             let (class, _) = post_process(s);
             assert_eq!(events[0].gesture, class, "{s:?}");
         }
+    }
+
+    #[test]
+    fn a_broken_run_of_the_same_gesture_fires_once_until_a_clear_rest() {
+        use Gesture::*;
+        let labels = [
+            Fist, Fist, Fist, NoGesture, NoGesture, Fist, Fist, Fist, NoGesture, NoGesture, Open,
+            Open, Open,
+        ];
+        let events = run(&labels);
+        let gestures: Vec<Gesture> = events.iter().map(|e| e.gesture).collect();
+        assert_eq!(gestures, vec![Fist, Open]);
+        // After a clear rest, the same gesture fires again.
+        let mut long = vec![Fist; 3];
+        long.extend(vec![NoGesture; 3]);
+        long.extend(vec![Fist; 3]);
+        assert_eq!(run(&long).len(), 2);
     }
 
     #[test]

@@ -302,7 +302,7 @@ pub struct LinkStatus {
 }
 
 struct Shared {
-    setpoint: HeliSetpoint,
+    setpoint: Option<HeliSetpoint>,
     status: LinkStatus,
     last_telemetry_at: Option<Instant>,
 }
@@ -320,9 +320,9 @@ fn lock(m: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 }
 
 impl HeliLink {
-    /// Start the link; it begins sending `initial` (clamped by the caller) as soon as the port
-    /// opens.
-    pub fn start(config: LinkConfig, initial: HeliSetpoint) -> HeliLink {
+    /// Start the link; it begins repeating `initial` (clamped by the caller) as soon as the port
+    /// opens. `None` sends nothing (a disarmed console) while still reading telemetry.
+    pub fn start(config: LinkConfig, initial: Option<HeliSetpoint>) -> HeliLink {
         let shared = Arc::new(Mutex::new(Shared {
             setpoint: initial,
             status: LinkStatus {
@@ -352,8 +352,8 @@ impl HeliLink {
         }
     }
 
-    /// The setpoint to repeat from now on.
-    pub fn send(&self, setpoint: HeliSetpoint) {
+    /// The setpoint to repeat from now on; `None` stops sending.
+    pub fn send(&self, setpoint: Option<HeliSetpoint>) {
         lock(&self.shared).setpoint = setpoint;
     }
 
@@ -415,12 +415,13 @@ fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool
                 break None;
             }
             if Instant::now() >= next_send {
-                let sp = lock(&shared).setpoint;
-                let bytes = codec.setpoint(&sp);
-                if let Err(e) = port.write_all(&bytes).and_then(|_| port.flush()) {
-                    break Some(e);
+                if let Some(sp) = lock(&shared).setpoint {
+                    let bytes = codec.setpoint(&sp);
+                    if let Err(e) = port.write_all(&bytes).and_then(|_| port.flush()) {
+                        break Some(e);
+                    }
+                    lock(&shared).status.sent += 1;
                 }
-                lock(&shared).status.sent += 1;
                 next_send += period;
                 if next_send < Instant::now() {
                     next_send = Instant::now() + period;

@@ -477,7 +477,17 @@ impl FrameDecoder {
                 continue;
             }
             if rest.len() < 4 + len {
-                break;
+                // Incomplete: but a false delimiter in noise can claim up to 300 bytes and stall
+                // good frames behind it. If a complete frame with a valid checksum already sits
+                // after it in the buffer, the claim was noise: skip to that frame.
+                match (1..rest.len()).find(|&j| rest[j] == START && complete_frame_at(&rest[j..])) {
+                    Some(j) => {
+                        self.stats.stray_bytes += j as u64;
+                        start += j;
+                        continue;
+                    }
+                    None => break,
+                }
             }
             let fd = rest[3..3 + len].to_vec();
             if checksum(&fd) == rest[3 + len] {
@@ -490,6 +500,15 @@ impl FrameDecoder {
         }
         self.buf.drain(..start);
     }
+}
+
+/// True when `b` starts with a whole unescaped frame whose checksum is right.
+fn complete_frame_at(b: &[u8]) -> bool {
+    if b.len() < 5 || b[0] != START {
+        return false;
+    }
+    let len = u16::from_be_bytes([b[1], b[2]]) as usize;
+    len > 0 && len <= MAX_FRAME_DATA && b.len() >= 4 + len && checksum(&b[3..3 + len]) == b[3 + len]
 }
 
 #[cfg(test)]
@@ -559,6 +578,23 @@ mod tests {
         assert_eq!(frames.len(), 2);
         assert_eq!(d.stats.bad_checksum, 1);
         assert!(d.stats.bad_length >= 1);
+    }
+
+    #[test]
+    fn a_false_long_length_in_noise_does_not_stall_good_frames() {
+        let good = envelope(
+            &ApiFrame::TxStatus {
+                frame_id: 1,
+                status: 0,
+            }
+            .to_frame_data(),
+            ApiMode::Api,
+        );
+        let mut stream = vec![0x7E, 0x01, 0x00];
+        stream.extend(&good);
+        let mut d = FrameDecoder::new(ApiMode::Api);
+        let frames: Vec<ApiFrame> = stream.iter().flat_map(|b| d.push(&[*b])).collect();
+        assert_eq!(frames.len(), 1);
     }
 
     #[test]

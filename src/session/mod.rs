@@ -21,7 +21,7 @@ pub use epn::{
 pub use format::{DeviceInfo, ImuKind, Record, SessionHeader, FORMAT_NAME, FORMAT_VERSION};
 pub use info::{SessionInfo, TimeGap};
 pub use labels::{labels_path, read_labels, write_labels, Label};
-pub use reader::{read_session, Session, TimedFrame, MAX_SESSION_BYTES};
+pub use reader::{read_session, read_session_bytes, Session, TimedFrame, MAX_SESSION_BYTES};
 pub use time::rfc3339_utc_now;
 pub use writer::{SessionWriter, FLUSH_INTERVAL_MS};
 

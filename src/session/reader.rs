@@ -39,7 +39,15 @@ pub struct Session {
 pub fn read_session(path: &Path) -> Result<Session, SessionError> {
     check_size(path, MAX_SESSION_BYTES)?;
     let file = std::fs::File::open(path).map_err(|e| SessionError::io(path, e))?;
-    let mut reader = BufReader::with_capacity(1 << 16, file);
+    read_session_from(path, BufReader::with_capacity(1 << 16, file))
+}
+
+/// Reads a session held in memory (the bundled demo session); `path` names it in errors.
+pub fn read_session_bytes(path: &Path, bytes: &[u8]) -> Result<Session, SessionError> {
+    read_session_from(path, bytes)
+}
+
+fn read_session_from(path: &Path, mut reader: impl BufRead) -> Result<Session, SessionError> {
     let mut buf = Vec::new();
     let mut line_no = 0usize;
     let mut header: Option<SessionHeader> = None;

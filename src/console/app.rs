@@ -1,0 +1,1019 @@
+//! The console's state and how it changes: `App::update(action)` for what the operator asks,
+//! `App::advance(dt_s)` for time passing (frames from the source through the pipeline, the
+//! Commander and its watchdog, the platform). No terminal here: `draw` renders an `App`, the
+//! terminal loop and the script runner drive one.
+
+use super::action::Action;
+use super::keymap::{Key, Keymap, Scope};
+use super::pipeline::{LivePipeline, WindowOutput};
+use super::source::Player;
+use crate::control::{
+    Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint,
+    Mapping, SafetyState, WatchdogConfig,
+};
+use crate::gesture::Gesture;
+use crate::hgr::Profile;
+use crate::platform::heli::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry};
+use crate::platform::link::{HeliLink, LinkConfig, LinkStatus};
+use crate::session::{
+    labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
+};
+use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use std::collections::{BTreeMap, VecDeque};
+use std::path::PathBuf;
+
+/// Seconds of history the Operate screen keeps (timeline and charts).
+pub const HISTORY_S: f64 = 20.0;
+/// The board's own hold: no setpoint for this long → safe hold (as `heli-sim` and the real
+/// board do), seconds.
+pub const BOARD_HOLD_S: f64 = 0.5;
+
+/// The screens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Screen {
+    /// Fly.
+    Operate,
+    /// Calibrate a user.
+    Calibrate,
+    /// Replay and annotate.
+    Replay,
+}
+
+impl Screen {
+    /// The keymap table of this screen.
+    pub fn scope(self) -> Scope {
+        match self {
+            Screen::Operate => Scope::Operate,
+            Screen::Calibrate => Scope::Calibrate,
+            Screen::Replay => Scope::Replay,
+        }
+    }
+}
+
+/// Where the helicopter is.
+pub enum HeliTarget {
+    /// The built-in simulation (dynamics + embedded controller, on the console's clock).
+    Sim(Box<HeliSim>),
+    /// A real helicopter over the XBee link.
+    Xbee(HeliLink),
+}
+
+/// One point of the platform charts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HistoryPoint {
+    /// Console time, seconds.
+    pub t: f64,
+    /// Measured travel, elevation, pitch, degrees (None: no telemetry).
+    pub angles: Option<[f64; 3]>,
+    /// The setpoint in force (None: nothing sent).
+    pub setpoint: Option<HeliSetpoint>,
+}
+
+/// One window on the timeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimelinePoint {
+    /// Console time, seconds.
+    pub t: f64,
+    /// Predicted gesture.
+    pub predicted: Gesture,
+    /// The labelled gesture at that point of the replay (None: no labels).
+    pub truth: Option<Gesture>,
+}
+
+/// A recognised gesture event on the timeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventPoint {
+    /// Console time, seconds.
+    pub t: f64,
+    /// The gesture.
+    pub gesture: Gesture,
+    /// Its confidence.
+    pub confidence: f32,
+    /// Whether it reached the platform (armed and the watchdog active).
+    pub applied: bool,
+}
+
+/// The replay editor's state.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayEdit {
+    /// Selected label index.
+    pub selected: Option<usize>,
+    /// Start of a span being marked, session seconds.
+    pub mark_start: Option<f64>,
+    /// Gesture for new labels.
+    pub gesture: Gesture,
+    /// Note being typed.
+    pub note_input: Option<String>,
+    /// Labels changed since the last save.
+    pub dirty: bool,
+}
+
+/// Console settings from the command line.
+pub struct ConsoleConfig {
+    /// The keymap in force.
+    pub keymap: Keymap,
+    /// Where recordings go when no --record file is given.
+    pub sessions_dir: PathBuf,
+    /// --record FILE: start recording there at once.
+    pub record: Option<PathBuf>,
+    /// The session file being replayed (for saving labels); None for the bundled demo.
+    pub session_path: Option<PathBuf>,
+    /// The XBee link settings, when a port was given.
+    pub link: Option<LinkConfig>,
+    /// Start with the helicopter over XBee (otherwise the simulation).
+    pub start_on_xbee: bool,
+    /// Where calibrated profiles are saved (`profiles/`).
+    pub profiles_dir: PathBuf,
+    /// Training settings for calibration.
+    pub calibration_hyper: crate::hgr::Hyper,
+    /// Scripts and tests: hide wall-clock measures so screens are reproducible.
+    pub deterministic: bool,
+    /// Colours on (NO_COLOR unset).
+    pub color: bool,
+    /// A message for the status line at start (e.g. why the armband is not in use).
+    pub startup_note: Option<String>,
+}
+
+struct Recorder {
+    writer: SessionWriter,
+    started_clock: f64,
+    pending_frame: Option<[i8; 8]>,
+    next_telemetry: f64,
+}
+
+/// The console.
+pub struct App {
+    /// Settings.
+    pub config: ConsoleConfig,
+    /// Current screen.
+    pub screen: Screen,
+    /// Help overlay open.
+    pub help: bool,
+    /// Quit requested.
+    pub quit: bool,
+    /// Console time since start, seconds (simulated in scripts).
+    pub clock_s: f64,
+    /// The replayed source.
+    pub player: Option<Player>,
+    /// The synthetic practice armband (instead of a replay).
+    pub synthetic: Option<super::source::SyntheticArmband>,
+    /// The calibration in progress.
+    pub calibration: super::calibrate::Calibration,
+    /// The recognition pipeline (None: no profile).
+    pub pipeline: Option<LivePipeline>,
+    /// Profile display name.
+    pub profile_name: String,
+    /// Gestures → setpoints, behind the watchdog.
+    pub commander: Commander<HeliCommands>,
+    /// Where setpoints go.
+    pub heli: HeliTarget,
+    /// Latest telemetry.
+    pub telemetry: Option<HeliTelemetry>,
+    /// Latest link status (XBee only).
+    pub link_status: Option<LinkStatus>,
+    /// Setpoints may leave.
+    pub armed: bool,
+    /// The stop was pressed (safe command held until armed again).
+    pub stopped: bool,
+    /// The watchdog's state now.
+    pub safety: SafetyState,
+    /// The last command sent and when (console seconds).
+    pub last_command: Option<(f64, HeliSetpoint)>,
+    /// EMG envelope per channel, 0..1.
+    pub envelope: [f32; 8],
+    /// Latest forearm attitude.
+    pub attitude: Option<Attitude>,
+    /// Latest window output.
+    pub last_output: Option<WindowOutput>,
+    /// Windows of the last [`HISTORY_S`].
+    pub timeline: VecDeque<TimelinePoint>,
+    /// Gesture events of the last [`HISTORY_S`].
+    pub events: VecDeque<EventPoint>,
+    /// Platform chart history.
+    pub history: VecDeque<HistoryPoint>,
+    /// Status message and when it was set.
+    pub message: Option<(f64, String)>,
+    /// Mean pipeline latency per window, seconds (wall clock).
+    pub latency_s: Option<f64>,
+    /// Frames per second measured over the last 2 s of console time.
+    pub emg_rate_hz: f64,
+    /// IMU samples per second measured likewise.
+    pub imu_rate_hz: f64,
+    rate_window: VecDeque<(f64, bool)>,
+    /// Replay editing.
+    pub replay: ReplayEdit,
+    recorder: Option<Recorder>,
+    last_sent_at: Option<f64>,
+    board_hold: Option<HeliSetpoint>,
+    next_history: f64,
+    /// Terminal size (columns, rows) the app was last drawn at.
+    pub size: (u16, u16),
+}
+
+fn mapper() -> HeliMapper {
+    HeliMapper::new(HeliMapping::default(), HeliLimits::default())
+}
+
+impl App {
+    /// A console over `player` (None: no source) and `profile` (None: no recognition).
+    pub fn new(
+        config: ConsoleConfig,
+        player: Option<Player>,
+        synthetic: Option<super::source::SyntheticArmband>,
+        profile: Option<(String, Profile)>,
+    ) -> App {
+        let (profile_name, pipeline) = match profile {
+            Some((name, p)) => match LivePipeline::new(p) {
+                Ok(pl) => (name, Some(pl)),
+                Err(e) => (format!("{name} (unusable: {e})"), None),
+            },
+            None => ("none".into(), None),
+        };
+        let commander = Commander::new(
+            HeliCommands {
+                mapper: mapper(),
+                measured_travel_deg: 0.0,
+            },
+            WatchdogConfig::default(),
+        );
+        let mut message = config.startup_note.clone().map(|m| (0.0, m));
+        let (heli, armed) = match (&config.link, config.start_on_xbee) {
+            (Some(link), true) => {
+                // A real machine: start disarmed.
+                message = Some((0.0, "heli-xbee: DISARMED — press the arm key to fly".into()));
+                (HeliTarget::Xbee(HeliLink::start(link.clone(), None)), false)
+            }
+            _ => (HeliTarget::Sim(Box::new(new_sim())), true),
+        };
+        let mut app = App {
+            screen: Screen::Operate,
+            help: false,
+            quit: false,
+            clock_s: 0.0,
+            player,
+            synthetic,
+            calibration: super::calibrate::Calibration::new(config.calibration_hyper),
+            pipeline,
+            profile_name,
+            commander,
+            heli,
+            telemetry: None,
+            link_status: None,
+            armed,
+            stopped: false,
+            safety: SafetyState::NoInput,
+            last_command: None,
+            envelope: [0.0; 8],
+            attitude: None,
+            last_output: None,
+            timeline: VecDeque::new(),
+            events: VecDeque::new(),
+            history: VecDeque::new(),
+            message,
+            latency_s: None,
+            emg_rate_hz: 0.0,
+            imu_rate_hz: 0.0,
+            rate_window: VecDeque::new(),
+            replay: ReplayEdit::default(),
+            recorder: None,
+            last_sent_at: None,
+            board_hold: None,
+            next_history: 0.0,
+            size: (0, 0),
+            config,
+        };
+        if let Some(path) = app.config.record.clone() {
+            app.start_recording(path);
+        }
+        app
+    }
+
+    /// The platform's display name.
+    pub fn platform_name(&self) -> &'static str {
+        match self.heli {
+            HeliTarget::Sim(_) => "heli-sim",
+            HeliTarget::Xbee(_) => "heli-xbee",
+        }
+    }
+
+    /// True while recording.
+    pub fn recording(&self) -> Option<&std::path::Path> {
+        self.recorder.as_ref().map(|r| r.writer.path())
+    }
+
+    pub(crate) fn say(&mut self, text: impl Into<String>) {
+        self.message = Some((self.clock_s, text.into()));
+    }
+
+    /// The keymap scope in force (help overlay, else the screen).
+    pub fn scope(&self) -> Scope {
+        if self.help {
+            Scope::Help
+        } else {
+            self.screen.scope()
+        }
+    }
+
+    /// A terminal key: text input first (except the stop key, which always stops), then the
+    /// keymap.
+    pub fn handle_key(&mut self, event: KeyEvent) {
+        let Some(key) = Key::from_event(&event) else {
+            return;
+        };
+        let is_stop = self.config.keymap.action(Scope::Global, key) == Some(Action::Stop);
+        if self.calibrate_typing() && !is_stop {
+            let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
+            match event.code {
+                KeyCode::Char('c') if ctrl => self.update(Action::Quit),
+                KeyCode::Char(c) if !ctrl => self.calibrate_text(Some(c)),
+                KeyCode::Backspace => self.calibrate_text(None),
+                KeyCode::Enter => self.update(Action::StartTake),
+                KeyCode::Up => self.update(Action::MoreReps),
+                KeyCode::Down => self.update(Action::FewerReps),
+                KeyCode::Esc => self.update(Action::Back),
+                KeyCode::F(_) => {
+                    if let Some(a) = self.config.keymap.action(Scope::Global, key) {
+                        self.update(a);
+                    }
+                }
+                _ => {}
+            }
+            return;
+        }
+        if self.replay.note_input.is_some() && !is_stop {
+            let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
+            match event.code {
+                KeyCode::Char('c') if ctrl => self.update(Action::Quit),
+                KeyCode::Char(c) if !ctrl => self.update(Action::Char(c)),
+                KeyCode::Backspace => self.update(Action::Backspace),
+                KeyCode::Enter => self.update(Action::Enter),
+                KeyCode::Esc => self.update(Action::Back),
+                _ => {}
+            }
+            return;
+        }
+        if let Some(action) = self.config.keymap.action(self.scope(), key) {
+            self.update(action);
+        }
+    }
+
+    /// Apply one action.
+    pub fn update(&mut self, action: Action) {
+        match action {
+            Action::Quit => {
+                self.stop_platform();
+                self.stop_recording();
+                self.quit = true;
+            }
+            Action::Stop => {
+                self.replay.note_input = None;
+                self.stop_platform();
+                self.say("STOP — safe command sent, disarmed. Arm again to fly.");
+            }
+            Action::ToggleArm => {
+                if self.armed {
+                    self.armed = false;
+                    self.say("disarmed: gestures are shown, no setpoint leaves");
+                } else {
+                    self.armed = true;
+                    self.stopped = false;
+                    self.say("ARMED: setpoints follow the operator");
+                }
+            }
+            Action::ToggleRecording => {
+                if self.recorder.is_some() {
+                    self.stop_recording();
+                } else {
+                    let name = format!(
+                        "session-{}.jsonl",
+                        crate::session::rfc3339_utc_now().replace(':', "-")
+                    );
+                    let path = self.config.sessions_dir.join(name);
+                    self.start_recording(path);
+                }
+            }
+            Action::Help => self.help = !self.help,
+            Action::Back => {
+                if self.replay.note_input.take().is_some() {
+                    self.say("note not changed");
+                } else if self.help {
+                    self.help = false;
+                } else if self.screen != Screen::Operate {
+                    self.screen = Screen::Operate;
+                }
+            }
+            Action::ShowOperate => self.show(Screen::Operate),
+            Action::ShowCalibrate => self.show(Screen::Calibrate),
+            Action::ShowReplay => self.show(Screen::Replay),
+            Action::NextPlatform => self.next_platform(),
+            Action::ToggleMode => {
+                self.commander.mapping.on_gesture(Gesture::Fist);
+                let mode = self.commander.mapping.current().mode;
+                self.record_event(Record::Mode {
+                    t: 0.0,
+                    mode: mode.label().to_lowercase(),
+                });
+                self.say(format!("helicopter mode: {}", mode.label()));
+            }
+            Action::PlayPause => {
+                if let Some(p) = &mut self.player {
+                    p.paused = !p.paused;
+                }
+            }
+            Action::SpeedUp | Action::SpeedDown => {
+                if let Some(p) = &mut self.player {
+                    p.speed = if action == Action::SpeedUp {
+                        (p.speed * 2.0).min(8.0)
+                    } else {
+                        (p.speed / 2.0).max(0.25)
+                    };
+                    let s = p.speed;
+                    self.say(format!("replay speed {s}×"));
+                }
+            }
+            Action::SeekBack | Action::SeekForward => {
+                let d = if action == Action::SeekBack {
+                    -5.0
+                } else {
+                    5.0
+                };
+                self.seek_by(d);
+            }
+            Action::NextEvent => {
+                if let Some(p) = &self.player {
+                    if let Some(t) = p.next_event_after(p.position_s) {
+                        self.seek_to(t);
+                    }
+                }
+            }
+            Action::MarkSpan => self.mark_span(),
+            Action::CycleGesture => self.cycle_gesture(),
+            Action::PrevLabel | Action::NextLabel => {
+                let n = self.player.as_ref().map_or(0, |p| p.labels.len());
+                if n > 0 {
+                    let cur = self.replay.selected.unwrap_or(0);
+                    self.replay.selected = Some(if action == Action::PrevLabel {
+                        cur.saturating_sub(1)
+                    } else {
+                        (cur + 1).min(n - 1)
+                    });
+                    if self.replay.selected.is_some() && self.replay.selected != Some(cur)
+                        || self.replay.selected == Some(0)
+                    {
+                        if let Some(start) = self.selected_label().map(|l| l.start_s) {
+                            self.seek_to(start);
+                        }
+                    }
+                }
+            }
+            Action::EditNote => {
+                if let Some(l) = self.selected_label() {
+                    self.replay.note_input = Some(l.note.clone());
+                } else {
+                    self.say("select a label first (up/down)");
+                }
+            }
+            Action::Char(c) if self.calibrate_typing() => self.calibrate_text(Some(c)),
+            Action::Char(c) => {
+                if let Some(n) = &mut self.replay.note_input {
+                    if n.chars().count() < 200 && !c.is_control() {
+                        n.push(c);
+                    }
+                }
+            }
+            Action::Backspace => {
+                if let Some(n) = &mut self.replay.note_input {
+                    n.pop();
+                }
+            }
+            Action::Enter => {
+                if let (Some(note), Some(i)) = (self.replay.note_input.take(), self.replay.selected)
+                {
+                    if let Some(l) = self.player.as_mut().and_then(|p| p.labels.get_mut(i)) {
+                        l.note = note;
+                        self.replay.dirty = true;
+                    }
+                }
+            }
+            Action::DeleteLabel => {
+                if let (Some(i), Some(p)) = (self.replay.selected, self.player.as_mut()) {
+                    if i < p.labels.len() {
+                        let l = p.labels.remove(i);
+                        self.replay.dirty = true;
+                        self.replay.selected = if p.labels.is_empty() {
+                            None
+                        } else {
+                            Some(i.min(p.labels.len() - 1))
+                        };
+                        self.say(format!(
+                            "deleted label {} {:.2}–{:.2} s",
+                            l.gesture.name(),
+                            l.start_s,
+                            l.end_s
+                        ));
+                    }
+                }
+            }
+            Action::SaveLabels => self.save_labels(),
+            Action::ExportLabels => self.export_labels(),
+            Action::StartTake
+            | Action::Accept
+            | Action::Redo
+            | Action::NudgeEarlier
+            | Action::NudgeLater
+            | Action::MoreReps
+            | Action::FewerReps => self.calibrate_action(action),
+        }
+    }
+
+    fn show(&mut self, screen: Screen) {
+        self.screen = screen;
+        self.help = false;
+    }
+
+    fn selected_label(&self) -> Option<&Label> {
+        let i = self.replay.selected?;
+        self.player.as_ref()?.labels.get(i)
+    }
+
+    fn seek_to(&mut self, t: f64) {
+        if let Some(p) = &mut self.player {
+            p.seek(t);
+        }
+        if let Some(pl) = &mut self.pipeline {
+            pl.reset();
+        }
+    }
+
+    fn seek_by(&mut self, d: f64) {
+        if let Some(p) = &self.player {
+            let t = p.position_s + d;
+            self.seek_to(t);
+        }
+    }
+
+    fn mark_span(&mut self) {
+        let Some(p) = &mut self.player else {
+            return;
+        };
+        let now = p.position_s;
+        match self.replay.mark_start.take() {
+            None => {
+                self.replay.mark_start = Some(now);
+                self.say(format!("span starts at {now:.2} s; mark again to end it"));
+            }
+            Some(start) => {
+                let (a, b) = if start <= now {
+                    (start, now)
+                } else {
+                    (now, start)
+                };
+                if b - a < 0.05 {
+                    self.say("span too short (under 50 ms): not added");
+                    return;
+                }
+                let label = Label {
+                    start_s: a,
+                    end_s: b,
+                    gesture: self.replay.gesture,
+                    note: String::new(),
+                };
+                let at = p.labels.partition_point(|l| l.start_s <= a);
+                p.labels.insert(at, label);
+                self.replay.selected = Some(at);
+                self.replay.dirty = true;
+                let g = self.replay.gesture.name();
+                self.say(format!("label {g} {a:.2}–{b:.2} s added (s saves)"));
+            }
+        }
+    }
+
+    fn cycle_gesture(&mut self) {
+        let next = Gesture::from_index((self.replay.gesture.index() + 1) % 6)
+            .unwrap_or(Gesture::NoGesture);
+        self.replay.gesture = next;
+        if let (Some(i), Some(p)) = (self.replay.selected, self.player.as_mut()) {
+            if self.replay.mark_start.is_none() {
+                if let Some(l) = p.labels.get_mut(i) {
+                    l.gesture = next;
+                    self.replay.dirty = true;
+                }
+            }
+        }
+    }
+
+    fn save_labels(&mut self) {
+        let Some(path) = self.config.session_path.clone() else {
+            self.say("the bundled demo cannot be annotated in place: replay a session file");
+            return;
+        };
+        let labels = self
+            .player
+            .as_ref()
+            .map(|p| p.labels.clone())
+            .unwrap_or_default();
+        let lp = labels_path(&path);
+        match write_labels(&lp, &labels) {
+            Ok(()) => {
+                self.replay.dirty = false;
+                let name = lp
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                self.say(format!("saved {} label(s) to {name}", labels.len()));
+            }
+            Err(e) => self.say(format!("not saved: {e}")),
+        }
+    }
+
+    fn export_labels(&mut self) {
+        let Some(path) = self.config.session_path.clone() else {
+            self.say("the bundled demo cannot be exported: replay a session file");
+            return;
+        };
+        if self.replay.dirty {
+            self.save_labels();
+            if self.replay.dirty {
+                return;
+            }
+        }
+        let out = path.with_extension("epn.json");
+        match crate::session::export_epn(std::slice::from_ref(&path), &out, None) {
+            Ok(n) => {
+                let name = out
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                self.say(format!("exported {n} session(s) as EPN JSON to {name}"))
+            }
+            Err(e) => self.say(format!("not exported: {e}")),
+        }
+    }
+
+    fn next_platform(&mut self) {
+        match &self.heli {
+            HeliTarget::Sim(_) => match self.config.link.clone() {
+                Some(link) => {
+                    self.make_safe_now();
+                    self.heli = HeliTarget::Xbee(HeliLink::start(link, None));
+                    self.armed = false;
+                    self.telemetry = None;
+                    self.say("heli-xbee: DISARMED — press the arm key to fly");
+                }
+                None => self.say("heli-xbee needs --port PATH on the command line"),
+            },
+            HeliTarget::Xbee(_) => {
+                self.make_safe_now();
+                self.heli = HeliTarget::Sim(Box::new(new_sim()));
+                self.armed = true;
+                self.telemetry = None;
+                self.say("heli-sim: the built-in simulated helicopter");
+            }
+        }
+    }
+
+    /// The safe command to the platform at once.
+    fn make_safe_now(&mut self) {
+        let safe = self.commander.mapping.make_safe();
+        self.send(Some(safe));
+    }
+
+    fn stop_platform(&mut self) {
+        self.make_safe_now();
+        self.armed = false;
+        self.stopped = true;
+    }
+
+    fn send(&mut self, sp: Option<HeliSetpoint>) {
+        if let Some(s) = sp {
+            self.last_command = Some((self.clock_s, s));
+            self.last_sent_at = Some(self.clock_s);
+            self.board_hold = None;
+        }
+        if let HeliTarget::Xbee(link) = &self.heli {
+            link.send(sp);
+        }
+    }
+
+    fn start_recording(&mut self, path: PathBuf) {
+        let mut header = SessionHeader::new_myo(
+            self.player.as_ref().and_then(|p| p.user.clone()),
+            if self.player.as_ref().is_some_and(|p| p.has_imu) {
+                ImuKind::Real
+            } else {
+                ImuKind::None
+            },
+        );
+        header.source = Some(serde_json::json!({
+            "kind": "console",
+            "replay_of": self.player.as_ref().map(|p| p.name.clone()),
+            "profile": self.profile_name,
+            "platform": self.platform_name(),
+        }));
+        match SessionWriter::create(&path, &header) {
+            Ok(writer) => {
+                self.recorder = Some(Recorder {
+                    writer,
+                    started_clock: self.clock_s,
+                    pending_frame: None,
+                    next_telemetry: 0.0,
+                });
+                let name = path
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                self.say(format!("recording to {name}"));
+            }
+            Err(e) => self.say(format!("cannot record: {e}")),
+        }
+    }
+
+    fn stop_recording(&mut self) {
+        if let Some(mut r) = self.recorder.take() {
+            if let Some(f) = r.pending_frame.take() {
+                let t = self.clock_s - r.started_clock;
+                let _ = r.writer.append(&Record::Emg { t, frames: vec![f] });
+            }
+            let n = r.writer.records_written();
+            match r.writer.finish() {
+                Ok(p) => {
+                    let name = p
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    self.say(format!("recorded {n} records to {name}"))
+                }
+                Err(e) => self.say(format!("recording not finished cleanly: {e}")),
+            }
+        }
+    }
+
+    /// Append a record stamped with the recording's clock (the record's own `t` is replaced).
+    fn record_event(&mut self, mut record: Record) {
+        let Some(r) = &mut self.recorder else {
+            return;
+        };
+        let t = (self.clock_s - r.started_clock).max(0.0);
+        match &mut record {
+            Record::Emg { t: rt, .. }
+            | Record::Imu { t: rt, .. }
+            | Record::Prediction { t: rt, .. }
+            | Record::Gesture { t: rt, .. }
+            | Record::Command { t: rt, .. }
+            | Record::Telemetry { t: rt, .. }
+            | Record::Mode { t: rt, .. }
+            | Record::Note { t: rt, .. }
+            | Record::Battery { t: rt, .. } => *rt = t,
+            Record::Unknown => return,
+        }
+        if let Err(e) = r.writer.append(&record) {
+            self.recorder = None;
+            self.say(format!("recording stopped: {e}"));
+        }
+    }
+
+    /// Let `dt_s` seconds of console time pass.
+    pub fn advance(&mut self, dt_s: f64) {
+        if !(dt_s > 0.0) {
+            return;
+        }
+        self.clock_s += dt_s;
+        let now = self.clock_s;
+        let emitted = match (&mut self.synthetic, &mut self.player) {
+            (Some(s), _) => s.advance(dt_s),
+            (None, Some(p)) => p.advance(dt_s),
+            (None, None) => Default::default(),
+        };
+        if emitted.restarted {
+            if let Some(pl) = &mut self.pipeline {
+                pl.reset();
+            }
+        }
+        let alpha = 1.0 - (-1.0f32 / (200.0 * 0.1)).exp();
+        for f in &emitted.frames {
+            self.rate_window.push_back((now, true));
+            for (e, x) in self.envelope.iter_mut().zip(f.frame.emg) {
+                *e += alpha * (x.abs() - *e);
+            }
+            if let Some(r) = &mut self.recorder {
+                let raw = f
+                    .frame
+                    .emg
+                    .map(|v| (v * 128.0).round().clamp(-128.0, 127.0) as i8);
+                match r.pending_frame.take() {
+                    None => r.pending_frame = Some(raw),
+                    Some(first) => {
+                        let rec = Record::Emg {
+                            t: 0.0,
+                            frames: vec![first, raw],
+                        };
+                        self.record_event(rec);
+                    }
+                }
+            }
+            let truth = self
+                .player
+                .as_ref()
+                .filter(|p| !p.labels.is_empty())
+                .map(|p| p.label_at(f.t).map_or(Gesture::NoGesture, |l| l.gesture));
+            let Some(out) = self.pipeline.as_mut().and_then(|pl| pl.push(&f.frame)) else {
+                continue;
+            };
+            self.latency_s = Some(match self.latency_s {
+                None => out.latency_s,
+                Some(m) => m + 0.1 * (out.latency_s - m),
+            });
+            self.commander.on_output(now, out.confidence);
+            self.record_event(Record::Prediction {
+                t: 0.0,
+                gesture: out.gesture,
+                q: out.q,
+            });
+            self.timeline.push_back(TimelinePoint {
+                t: now,
+                predicted: out.gesture,
+                truth,
+            });
+            if let Some(ev) = out.event {
+                let before = self.commander.mapping.current().mode;
+                let active = !self.commander.watchdog.state(now).is_tripped();
+                // Disarmed, gestures are shown but change nothing: arming never jumps to where
+                // unseen gestures would have taken the setpoint.
+                if self.armed {
+                    self.commander.on_gesture(now, ev.gesture);
+                }
+                self.events.push_back(EventPoint {
+                    t: now,
+                    gesture: ev.gesture,
+                    confidence: ev.confidence,
+                    applied: active && self.armed,
+                });
+                self.record_event(Record::Gesture {
+                    t: 0.0,
+                    gesture: ev.gesture,
+                    confidence: ev.confidence,
+                });
+                let after = self.commander.mapping.current().mode;
+                if after != before {
+                    self.record_event(Record::Mode {
+                        t: 0.0,
+                        mode: after.label().to_lowercase(),
+                    });
+                }
+            }
+            self.last_output = Some(out);
+        }
+        for (_, s) in &emitted.imu {
+            self.rate_window.push_back((now, false));
+            let a = Attitude::from_quaternion(s.quat);
+            self.attitude = Some(a);
+            self.commander.on_attitude(now, a);
+        }
+        while self
+            .rate_window
+            .front()
+            .is_some_and(|(t, _)| now - t >= 2.0 - 1e-9)
+        {
+            self.rate_window.pop_front();
+        }
+        let span = now.min(2.0);
+        let emg = self.rate_window.iter().filter(|(_, e)| *e).count();
+        self.emg_rate_hz = emg as f64 / span;
+        self.imu_rate_hz = (self.rate_window.len() - emg) as f64 / span;
+
+        // Platform.
+        if let Some(t) = self.telemetry {
+            self.commander.mapping.measured_travel_deg = t.angles.travel_deg;
+        }
+        let (command, safety) = self.commander.command(now);
+        self.safety = safety;
+        if self.armed {
+            self.send(Some(command));
+        } else if self.stopped {
+            let safe = self.commander.mapping.current();
+            self.send(Some(safe));
+        } else {
+            self.send(None);
+        }
+        match &mut self.heli {
+            HeliTarget::Sim(sim) => {
+                let fresh = self.last_sent_at.is_some_and(|t| now - t <= BOARD_HOLD_S);
+                let sp = if fresh {
+                    self.last_command.map(|c| c.1)
+                } else {
+                    let hold = *self.board_hold.get_or_insert_with(|| {
+                        HeliSetpoint {
+                            mode: HeliMode::Gesture,
+                            travel_deg: sim.angles().travel_deg,
+                            ..HeliSetpoint::default()
+                        }
+                        .safe(&HeliLimits::default())
+                    });
+                    Some(hold)
+                };
+                if let Some(sp) = sp {
+                    sim.advance(&sp, dt_s);
+                }
+                self.telemetry = Some(sim.telemetry(!fresh));
+            }
+            HeliTarget::Xbee(link) => {
+                let status = link.status();
+                self.telemetry = status.telemetry;
+                self.link_status = Some(status);
+            }
+        }
+        if now >= self.next_history {
+            self.next_history = now + 0.1;
+            let angles = self.telemetry.map(|t| {
+                [
+                    t.angles.travel_deg,
+                    t.angles.elevation_deg,
+                    t.angles.pitch_deg,
+                ]
+            });
+            let sp = if self.last_sent_at.is_some_and(|t| now - t <= BOARD_HOLD_S) {
+                self.last_command.map(|c| c.1)
+            } else {
+                self.board_hold
+            };
+            self.history.push_back(HistoryPoint {
+                t: now,
+                angles,
+                setpoint: sp,
+            });
+            if self
+                .recorder
+                .as_ref()
+                .is_some_and(|r| now >= r.next_telemetry)
+            {
+                if let Some(r) = &mut self.recorder {
+                    r.next_telemetry = now + 0.1;
+                }
+                let platform = self.platform_name().to_string();
+                if let Some((_, c)) = self.last_command {
+                    let setpoint = BTreeMap::from([
+                        ("travel_deg".to_string(), c.travel_deg),
+                        ("elevation_deg".to_string(), c.elevation_deg),
+                        ("pitch_deg".to_string(), c.pitch_deg),
+                    ]);
+                    let armed = self.armed;
+                    self.record_event(Record::Command {
+                        t: 0.0,
+                        platform: platform.clone(),
+                        armed,
+                        setpoint,
+                    });
+                }
+                if let Some(t) = self.telemetry {
+                    let values = BTreeMap::from([
+                        ("travel_deg".to_string(), t.angles.travel_deg),
+                        ("elevation_deg".to_string(), t.angles.elevation_deg),
+                        ("pitch_deg".to_string(), t.angles.pitch_deg),
+                        ("front_n".to_string(), t.front_n),
+                        ("back_n".to_string(), t.back_n),
+                    ]);
+                    self.record_event(Record::Telemetry {
+                        t: 0.0,
+                        platform,
+                        values,
+                    });
+                }
+            }
+        }
+        let keep = |t: f64| now - t <= HISTORY_S;
+        while self.timeline.front().is_some_and(|p| !keep(p.t)) {
+            self.timeline.pop_front();
+        }
+        while self.events.front().is_some_and(|p| !keep(p.t)) {
+            self.events.pop_front();
+        }
+        while self.history.front().is_some_and(|p| !keep(p.t)) {
+            self.history.pop_front();
+        }
+        if let Some(r) = &mut self.recorder {
+            if let Err(e) = r.writer.tick() {
+                self.recorder = None;
+                self.say(format!("recording stopped: {e}"));
+            }
+        }
+        self.calibrate_frames(&emitted.frames, dt_s);
+    }
+
+    fn calibrate_action(&mut self, action: Action) {
+        if self.screen == Screen::Calibrate {
+            self.calibrate_key_action(action);
+        }
+    }
+}
+
+fn new_sim() -> HeliSim {
+    HeliSim::new(HeliParams::default(), ControllerConfig::default())
+}
+
+impl Drop for App {
+    fn drop(&mut self) {
+        // Leaving by any path: the platform gets its safe command and recordings are finished.
+        self.make_safe_now();
+        self.stop_recording();
+    }
+}

@@ -1,0 +1,871 @@
+//! Calibrate a new user on site: name, a guided protocol of N repetitions of each gesture (5 s
+//! takes: 1 s relax lead-in, a 3 s cue, 1 s relax), each take's gesture span found from the cue
+//! window refined by the EMG energy onset/offset and shown for the operator to accept or nudge,
+//! quality advice, then training (in the background, with progress) and a report on held-out
+//! takes; accepted, the profile is saved with its calibration recordings and put in use.
+
+use super::app::App;
+use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::hgr::{self, Hyper, TimePoint, UserOutcome};
+use crate::session::{EpnSample, EpnUser, Split};
+use crate::signal::{ImuSample, EMG_CHANNELS};
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Modifier, Style};
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Gauge, Paragraph, Sparkline};
+use ratatui::Frame;
+use std::sync::mpsc;
+
+/// Length of one take, seconds.
+pub const TAKE_S: f64 = 5.0;
+/// Relax before the cue, seconds.
+pub const LEAD_IN_S: f64 = 1.0;
+/// The cue's length, seconds.
+pub const CUE_S: f64 = 3.0;
+/// Points per take at 200 Hz.
+pub const TAKE_POINTS: usize = 1000;
+/// Most repetitions per gesture (EPN records 25).
+pub const MAX_REPS: usize = 25;
+/// A nudge moves the span by this many points (0.1 s).
+pub const NUDGE_POINTS: usize = 20;
+
+/// One recorded take.
+#[derive(Debug, Clone)]
+pub struct Take {
+    /// The gesture cued.
+    pub gesture: Gesture,
+    /// Repetition index (0-based).
+    pub rep: usize,
+    /// EMG, raw/128, 200 Hz.
+    pub emg: Vec<[f32; EMG_CHANNELS]>,
+    /// The gesture's span in points [start, end), None for relax or no activity.
+    pub span: Option<(usize, usize)>,
+    /// Plain advice from the quality checks (empty: fine).
+    pub advice: Vec<String>,
+    /// Smoothed energy per point, for drawing.
+    pub energy: Vec<f32>,
+}
+
+/// Energy onset/offset inside the cue window, and quality advice, for one take.
+pub fn analyse_take(
+    gesture: Gesture,
+    emg: &[[f32; EMG_CHANNELS]],
+) -> (Option<(usize, usize)>, Vec<String>, Vec<f32>) {
+    let n = emg.len();
+    let mut advice = Vec::new();
+    // Smoothed energy: mean |x| over channels, moving average over 50 ms.
+    let raw: Vec<f32> = emg
+        .iter()
+        .map(|f| f.iter().map(|v| v.abs()).sum::<f32>() / EMG_CHANNELS as f32)
+        .collect();
+    let k = 10usize;
+    let mut energy = vec![0.0f32; n];
+    let mut acc = 0.0f32;
+    for i in 0..n {
+        acc += raw[i];
+        if i >= 2 * k + 1 {
+            acc -= raw[i - 2 * k - 1];
+        }
+        let centre = i.saturating_sub(k);
+        let len = (i + 1).min(2 * k + 1) as f32;
+        energy[centre] = acc / len;
+    }
+    for c in 0..EMG_CHANNELS {
+        let saturated = emg.iter().filter(|f| f[c].abs() >= 127.0 / 128.0).count();
+        if n > 0 && saturated * 100 > n {
+            advice.push(format!(
+                "channel {} saturates: check the armband's fit (too tight, or a pod on bone)",
+                c + 1
+            ));
+        }
+        let mean = emg.iter().map(|f| f[c]).sum::<f32>() / n.max(1) as f32;
+        let var = emg.iter().map(|f| (f[c] - mean).powi(2)).sum::<f32>() / n.max(1) as f32;
+        if n > 0 && var.sqrt() < 0.5 / 128.0 {
+            advice.push(format!(
+                "channel {} is flat: check that the pod touches the skin",
+                c + 1
+            ));
+        }
+    }
+    if gesture == Gesture::NoGesture {
+        return (None, advice, energy);
+    }
+    let lead = ((LEAD_IN_S * 200.0) as usize).min(n);
+    let mut base: Vec<f32> = energy[..lead].to_vec();
+    base.sort_by(f32::total_cmp);
+    let baseline = base.get(base.len() / 2).copied().unwrap_or(0.0);
+    let cue_from = lead.saturating_sub(40);
+    let cue_to = (((LEAD_IN_S + CUE_S) * 200.0) as usize + 40).min(n);
+    let peak = energy[cue_from.min(n)..cue_to]
+        .iter()
+        .copied()
+        .fold(0.0f32, f32::max);
+    if peak < baseline * 2.0 + 2.0 / 128.0 {
+        advice.push("too little activity in this take: redo it with a firmer gesture".into());
+        return (None, advice, energy);
+    }
+    let threshold = baseline + 0.3 * (peak - baseline);
+    let above: Vec<usize> = (cue_from..cue_to)
+        .filter(|&i| energy[i] >= threshold)
+        .collect();
+    let span = match (above.first(), above.last()) {
+        (Some(&a), Some(&b)) if b > a => Some((a, b + 1)),
+        _ => None,
+    };
+    if span.is_none() {
+        advice.push("no clear gesture in the cue window: redo this take".into());
+    }
+    (span, advice, energy)
+}
+
+/// Where the calibration is.
+pub enum Phase {
+    /// Naming the user and choosing repetitions.
+    Setup,
+    /// Recording a take.
+    Recording {
+        /// The gesture cued.
+        gesture: Gesture,
+        /// Its repetition.
+        rep: usize,
+        /// Seconds into the take.
+        elapsed_s: f64,
+        /// EMG so far.
+        emg: Vec<[f32; EMG_CHANNELS]>,
+    },
+    /// Reviewing the take just recorded.
+    Review(Take),
+    /// Training.
+    Training {
+        /// Epochs finished.
+        done: usize,
+        /// Window accuracy per finished epoch.
+        curve: Vec<f64>,
+        /// Console time training started.
+        started_s: f64,
+        /// Progress and the result from the training thread.
+        rx: mpsc::Receiver<TrainMsg>,
+    },
+    /// The held-out report.
+    Report {
+        /// The outcome.
+        outcome: Box<UserOutcome>,
+        /// Gesture selected for "redo" (6 = all).
+        selected: usize,
+    },
+    /// Saved and in use.
+    Saved(String),
+    /// Training or saving failed.
+    Failed(String),
+}
+
+/// Messages from the training thread.
+pub enum TrainMsg {
+    /// An epoch finished.
+    Epoch(hgr::EpochStats),
+    /// Training finished.
+    Done(Result<Box<UserOutcome>, String>),
+}
+
+/// The calibration in progress.
+pub struct Calibration {
+    /// The user's name (the profile folder's name).
+    pub name: String,
+    /// Repetitions of each gesture.
+    pub reps: usize,
+    /// Accepted takes.
+    pub takes: Vec<Take>,
+    /// Where it is.
+    pub phase: Phase,
+    /// Training settings.
+    pub hyper: Hyper,
+}
+
+impl Calibration {
+    /// A fresh calibration with `hyper` for training.
+    pub fn new(hyper: Hyper) -> Calibration {
+        Calibration {
+            name: String::new(),
+            reps: 5,
+            takes: Vec::new(),
+            phase: Phase::Setup,
+            hyper,
+        }
+    }
+
+    /// The next (gesture, repetition) still to record, in protocol order.
+    pub fn next_needed(&self) -> Option<(Gesture, usize)> {
+        for g in Gesture::ALL {
+            let have = self.takes.iter().filter(|t| t.gesture == g).count();
+            if have < self.reps {
+                return Some((g, have));
+            }
+        }
+        None
+    }
+
+    /// Total takes of the protocol.
+    pub fn total(&self) -> usize {
+        self.reps * GESTURE_COUNT
+    }
+
+    /// The takes as an EPN user: the last repetition of each gesture held out as testing (when
+    /// there are two or more), the rest training.
+    pub fn as_epn_user(&self) -> EpnUser {
+        let mut samples = Vec::new();
+        for (i, t) in self.takes.iter().enumerate() {
+            let split = if self.reps >= 2 && t.rep == self.reps - 1 {
+                Split::Testing
+            } else {
+                Split::Training
+            };
+            let (ground_truth, ground_truth_index, start_point) = match t.span {
+                Some((a, b)) if t.gesture != Gesture::NoGesture => (
+                    Some((0..t.emg.len()).map(|p| p >= a && p < b).collect()),
+                    Some([a + 1, b]),
+                    Some(a + 1),
+                ),
+                _ => (None, None, None),
+            };
+            samples.push(EpnSample {
+                id: format!("idx_{}", i + 1),
+                split,
+                gesture: Some(t.gesture),
+                emg: t.emg.clone(),
+                imu: Vec::<ImuSample>::new(),
+                ground_truth,
+                ground_truth_index,
+                start_point,
+            });
+        }
+        EpnUser {
+            path: format!("calibration of {}", self.name).into(),
+            name: self.name.clone(),
+            general_info: serde_json::Value::Null,
+            user_info: serde_json::json!({ "name": self.name }),
+            samples,
+        }
+    }
+}
+
+fn safe_name(s: &str) -> String {
+    s.chars()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_')
+        .take(40)
+        .collect()
+}
+
+impl App {
+    /// The calibration's text field is taking keys (the Setup phase).
+    pub fn calibrate_typing(&self) -> bool {
+        self.screen == super::app::Screen::Calibrate
+            && matches!(self.calibration.phase, Phase::Setup)
+    }
+
+    /// A typed character / backspace on the Setup phase.
+    pub(crate) fn calibrate_text(&mut self, c: Option<char>) {
+        match c {
+            Some(c) if (c.is_ascii_alphanumeric() || c == '-' || c == '_') => {
+                if self.calibration.name.len() < 40 {
+                    self.calibration.name.push(c);
+                }
+            }
+            Some(_) => {}
+            None => {
+                self.calibration.name.pop();
+            }
+        }
+    }
+
+    pub(crate) fn calibrate_key_action(&mut self, action: super::Action) {
+        use super::Action;
+        let cal = &mut self.calibration;
+        match (&mut cal.phase, action) {
+            (Phase::Setup, Action::MoreReps) => cal.reps = (cal.reps + 1).min(MAX_REPS),
+            (Phase::Setup, Action::FewerReps) => cal.reps = cal.reps.saturating_sub(1).max(2),
+            (Phase::Setup, Action::StartTake) => {
+                let name = safe_name(&cal.name);
+                if name.is_empty() {
+                    self.say_msg("name the user first (letters, digits, - or _)");
+                    return;
+                }
+                cal.name = name;
+                self.begin_take();
+            }
+            (Phase::Review(take), Action::NudgeEarlier | Action::NudgeLater) => {
+                if let Some((a, b)) = take.span {
+                    let n = take.emg.len();
+                    let (a, b) = if action == Action::NudgeEarlier {
+                        let d = a.min(NUDGE_POINTS);
+                        (a - d, b - d)
+                    } else {
+                        let d = (n - b).min(NUDGE_POINTS);
+                        (a + d, b + d)
+                    };
+                    take.span = Some((a, b));
+                }
+            }
+            (Phase::Review(_), Action::Accept) => {
+                if let Phase::Review(take) = std::mem::replace(&mut cal.phase, Phase::Setup) {
+                    if take.gesture != Gesture::NoGesture && take.span.is_none() {
+                        cal.phase = Phase::Review(take);
+                        self.say_msg("this take has no gesture span: redo it (n)");
+                        return;
+                    }
+                    cal.takes.push(take);
+                }
+                if self.calibration.next_needed().is_some() {
+                    self.begin_take();
+                } else {
+                    self.start_training();
+                }
+            }
+            (Phase::Review(_), Action::Redo) => self.begin_take(),
+            (Phase::Report { selected, .. }, Action::NudgeEarlier) => {
+                *selected = (*selected + GESTURE_COUNT) % (GESTURE_COUNT + 1);
+            }
+            (Phase::Report { selected, .. }, Action::NudgeLater) => {
+                *selected = (*selected + 1) % (GESTURE_COUNT + 1);
+            }
+            (Phase::Report { selected, .. }, Action::Redo) => {
+                let sel = *selected;
+                if sel >= GESTURE_COUNT {
+                    cal.takes.clear();
+                } else if let Some(g) = Gesture::from_index(sel) {
+                    cal.takes.retain(|t| t.gesture != g);
+                }
+                self.begin_take();
+            }
+            (Phase::Report { .. }, Action::Accept) => self.save_calibration(),
+            (Phase::Saved(_) | Phase::Failed(_), Action::StartTake) => {
+                let hyper = cal.hyper;
+                self.calibration = Calibration::new(hyper);
+            }
+            _ => {}
+        }
+    }
+
+    fn say_msg(&mut self, m: &str) {
+        self.message = Some((self.clock_s, m.to_string()));
+    }
+
+    fn begin_take(&mut self) {
+        let Some((gesture, rep)) = self.calibration.next_needed() else {
+            self.start_training();
+            return;
+        };
+        self.calibration.phase = Phase::Recording {
+            gesture,
+            rep,
+            elapsed_s: 0.0,
+            emg: Vec::with_capacity(TAKE_POINTS),
+        };
+        if let Some(s) = &mut self.synthetic {
+            s.cue(None);
+        }
+    }
+
+    /// Frames arriving while a take records (called by `advance` with every frame).
+    pub(crate) fn calibrate_frames(&mut self, frames: &[crate::session::TimedFrame], dt_s: f64) {
+        let Phase::Recording {
+            gesture,
+            elapsed_s,
+            emg,
+            rep,
+        } = &mut self.calibration.phase
+        else {
+            self.poll_training();
+            return;
+        };
+        let before = *elapsed_s;
+        *elapsed_s += dt_s;
+        for f in frames {
+            if emg.len() < TAKE_POINTS {
+                emg.push(f.frame.emg);
+            }
+        }
+        // Cue the practice armband at the cue's start and end.
+        if let Some(s) = &mut self.synthetic {
+            if before < LEAD_IN_S && *elapsed_s >= LEAD_IN_S {
+                s.cue(Some(*gesture));
+            }
+            if before < LEAD_IN_S + CUE_S && *elapsed_s >= LEAD_IN_S + CUE_S {
+                s.cue(None);
+            }
+        }
+        if emg.len() >= TAKE_POINTS || *elapsed_s >= TAKE_S + 1.0 {
+            let (g, r) = (*gesture, *rep);
+            let emg = std::mem::take(emg);
+            let (span, mut advice, energy) = analyse_take(g, &emg);
+            if emg.len() < TAKE_POINTS * 9 / 10 {
+                advice.push(format!(
+                    "only {} of {TAKE_POINTS} points arrived: check the armband's link",
+                    emg.len()
+                ));
+            }
+            self.calibration.phase = Phase::Review(Take {
+                gesture: g,
+                rep: r,
+                emg,
+                span,
+                advice,
+                energy,
+            });
+        }
+    }
+
+    fn start_training(&mut self) {
+        let user = self.calibration.as_epn_user();
+        let hyper = self.calibration.hyper;
+        let (tx, rx) = mpsc::channel();
+        let job = move || {
+            let progress_tx = tx.clone();
+            let r = hgr::train_and_score(&user, &hyper, TimePoint::First, |s| {
+                let _ = progress_tx.send(TrainMsg::Epoch(*s));
+            })
+            .map(Box::new)
+            .map_err(|e| e.to_string());
+            let _ = tx.send(TrainMsg::Done(r));
+        };
+        self.calibration.phase = Phase::Training {
+            done: 0,
+            curve: Vec::new(),
+            started_s: self.clock_s,
+            rx,
+        };
+        if self.config.deterministic {
+            // Scripts: train in place, so the same script gives the same screens.
+            job();
+        } else {
+            std::thread::spawn(job);
+        }
+        self.poll_training();
+    }
+
+    fn poll_training(&mut self) {
+        let Phase::Training {
+            done, curve, rx, ..
+        } = &mut self.calibration.phase
+        else {
+            return;
+        };
+        let mut finished = None;
+        while let Ok(m) = rx.try_recv() {
+            match m {
+                TrainMsg::Epoch(s) => {
+                    *done = s.epoch;
+                    curve.push(s.window_accuracy);
+                }
+                TrainMsg::Done(r) => finished = Some(r),
+            }
+        }
+        match finished {
+            Some(Ok(outcome)) => {
+                self.calibration.phase = Phase::Report {
+                    outcome,
+                    selected: GESTURE_COUNT,
+                }
+            }
+            Some(Err(e)) => self.calibration.phase = Phase::Failed(format!("training failed: {e}")),
+            None => {}
+        }
+    }
+
+    fn save_calibration(&mut self) {
+        let Phase::Report { outcome, .. } =
+            std::mem::replace(&mut self.calibration.phase, Phase::Setup)
+        else {
+            return;
+        };
+        let name = self.calibration.name.clone();
+        let dir = self.config.profiles_dir.join(&name);
+        let file = hgr::ProfileFile {
+            format: hgr::PROFILE_FORMAT.into(),
+            version: hgr::PROFILE_VERSION,
+            user: name.clone(),
+            created: crate::session::rfc3339_utc_now(),
+            gestures: Gesture::ALL.to_vec(),
+            trained_on: "calibration/ (recorded in the console)".into(),
+            featurizer: hgr::FeaturizerSettings {
+                window: 300,
+                stride: 40,
+                channels: crate::signal::ChannelSet::Emg,
+            },
+            network: outcome.trained.net.config(),
+            training: self.calibration.hyper,
+        };
+        let report = serde_json::json!({
+            "user": name,
+            "held_out": outcome.score,
+            "train_seconds": outcome.train_s,
+            "curve": outcome.trained.curve,
+            "takes": self.calibration.takes.len(),
+            "repetitions": self.calibration.reps,
+        });
+        let saved = hgr::Profile::save(&dir, &file, &outcome.trained.varmap, &report)
+            .map_err(|e| e.to_string())
+            .and_then(|()| self.save_takes(&dir.join("calibration")));
+        match saved {
+            Ok(()) => {
+                let profile = hgr::Profile {
+                    dir: dir.clone(),
+                    file,
+                    net: outcome.trained.net.clone(),
+                    varmap: outcome.trained.varmap.clone(),
+                };
+                match super::pipeline::LivePipeline::new(profile) {
+                    Ok(p) => {
+                        self.pipeline = Some(p);
+                        self.profile_name = name.clone();
+                    }
+                    Err(e) => self.say_msg(&format!("saved, but not usable here: {e}")),
+                }
+                self.calibration.phase = Phase::Saved(name);
+            }
+            Err(e) => {
+                self.calibration.phase = Phase::Failed(format!("not saved: {e}"));
+            }
+        }
+    }
+
+    fn save_takes(&self, dir: &std::path::Path) -> Result<(), String> {
+        use crate::session::{
+            labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
+        };
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let stamp = crate::session::rfc3339_utc_now().replace(':', "-");
+        for t in &self.calibration.takes {
+            let path = dir.join(format!("{stamp}-{}-{}.jsonl", t.gesture.name(), t.rep + 1));
+            let mut header =
+                SessionHeader::new_myo(Some(self.calibration.name.clone()), ImuKind::None);
+            header.source = Some(serde_json::json!({
+                "kind": "calibration",
+                "gesture": t.gesture.name(),
+                "repetition": t.rep + 1,
+                "source": self.player.as_ref().map(|p| p.name.clone()).or(self.synthetic.as_ref().map(|_| "synthetic practice armband".to_string())),
+            }));
+            let mut w = SessionWriter::create(&path, &header).map_err(|e| e.to_string())?;
+            for (i, pair) in t.emg.chunks(2).enumerate() {
+                let frames = pair
+                    .iter()
+                    .map(|f| f.map(|v| (v * 128.0).round().clamp(-128.0, 127.0) as i8))
+                    .collect();
+                let tt = (i * 2 + pair.len() - 1) as f64 / 200.0;
+                w.append(&Record::Emg { t: tt, frames })
+                    .map_err(|e| e.to_string())?;
+            }
+            let p = w.finish().map_err(|e| e.to_string())?;
+            if let Some((a, b)) = t.span {
+                write_labels(
+                    &labels_path(&p),
+                    &[Label {
+                        start_s: a as f64 / 200.0,
+                        end_s: b as f64 / 200.0,
+                        gesture: t.gesture,
+                        note: "calibration span".into(),
+                    }],
+                )
+                .map_err(|e| e.to_string())?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn energy_row(take: &Take, width: usize) -> (Vec<u64>, String) {
+    let n = take.energy.len().max(1);
+    let bins: Vec<u64> = (0..width)
+        .map(|c| {
+            let a = c * n / width;
+            let b = ((c + 1) * n / width).max(a + 1).min(n);
+            let m = take.energy[a.min(n - 1)..b]
+                .iter()
+                .copied()
+                .fold(0.0f32, f32::max);
+            (m * 1000.0) as u64
+        })
+        .collect();
+    let mut marks = vec![' '; width];
+    if let Some((a, b)) = take.span {
+        let ca = a * width / n;
+        let cb = (b * width / n).min(width.saturating_sub(1));
+        for m in marks.iter_mut().take(cb + 1).skip(ca) {
+            *m = '─';
+        }
+        marks[ca.min(width - 1)] = '[';
+        marks[cb] = ']';
+    }
+    (bins, marks.into_iter().collect())
+}
+
+/// Draw the Calibrate screen.
+pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
+    let cal = &app.calibration;
+    let block = Block::bordered().title(" calibrate a new user ");
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    match &cal.phase {
+        Phase::Setup => {
+            let lines = vec![
+                Line::from(""),
+                Line::from(format!("User name: {}▏", cal.name)),
+                Line::from(format!(
+                    "Repetitions per gesture: {} (up/down, 2..{MAX_REPS})   → {} takes of 5 s",
+                    cal.reps,
+                    cal.total()
+                )),
+                Line::from(""),
+                Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
+                Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
+                Line::from("The last repetition of each gesture is held out to report the accuracy."),
+                Line::from(""),
+                Line::styled("Type the name, then press Enter to start.", bold),
+                Line::from(match (&app.player, &app.synthetic) {
+                    (_, Some(_)) => "Source: synthetic practice armband (no real EMG: for learning the flow).",
+                    (Some(_), _) => "Source: a replayed session (its EMG does not follow the cues).",
+                    _ => "Source: none.",
+                }),
+            ];
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Recording {
+            gesture,
+            rep,
+            elapsed_s,
+            emg,
+        } => {
+            let [cue, gauge, bars] = Layout::vertical([
+                Constraint::Length(5),
+                Constraint::Length(1),
+                Constraint::Min(3),
+            ])
+            .areas(inner);
+            let in_cue = *elapsed_s >= LEAD_IN_S && *elapsed_s < LEAD_IN_S + CUE_S;
+            let (text, left) = if *elapsed_s < LEAD_IN_S {
+                (format!("relax… {} next", gesture.label()), LEAD_IN_S - elapsed_s)
+            } else if in_cue {
+                (format!("{} — NOW", gesture.label().to_uppercase()), LEAD_IN_S + CUE_S - elapsed_s)
+            } else {
+                ("relax".to_string(), (TAKE_S - elapsed_s).max(0.0))
+            };
+            let done = cal.takes.len();
+            frame.render_widget(
+                Paragraph::new(vec![
+                    Line::from(format!(
+                        "take {} of {} — {} repetition {} of {}",
+                        done + 1,
+                        cal.total(),
+                        gesture.label(),
+                        rep + 1,
+                        cal.reps
+                    )),
+                    Line::from(""),
+                    Line::styled(format!("   {text}   "), bold.add_modifier(Modifier::REVERSED)),
+                    Line::from(format!("{left:.1} s")),
+                ]),
+                cue,
+            );
+            frame.render_widget(
+                Gauge::default().ratio((elapsed_s / TAKE_S).clamp(0.0, 1.0)).label(format!(
+                    "{} / {TAKE_POINTS} points",
+                    emg.len()
+                )),
+                gauge,
+            );
+            let lines: Vec<Line> = app
+                .envelope
+                .iter()
+                .enumerate()
+                .map(|(i, e)| {
+                    let w = (inner.width as usize).saturating_sub(12).max(4);
+                    let n = ((e * 4.0).min(1.0) * w as f32) as usize;
+                    Line::from(format!("ch{} {}", i + 1, "█".repeat(n)))
+                })
+                .collect();
+            frame.render_widget(Paragraph::new(lines), bars);
+        }
+        Phase::Review(take) => {
+            let w = inner.width.saturating_sub(2) as usize;
+            let (bins, marks) = energy_row(take, w.max(10));
+            let [head, spark, mark, advice] = Layout::vertical([
+                Constraint::Length(2),
+                Constraint::Length(4),
+                Constraint::Length(1),
+                Constraint::Min(3),
+            ])
+            .areas(inner);
+            let span_text = match take.span {
+                Some((a, b)) => format!("gesture span {:.2}–{:.2} s", a as f64 / 200.0, b as f64 / 200.0),
+                None if take.gesture == Gesture::NoGesture => "relax take: no span".into(),
+                None => "no gesture span found".into(),
+            };
+            frame.render_widget(
+                Paragraph::new(vec![
+                    Line::from(format!(
+                        "take {} of {}: {} repetition {} — {span_text}",
+                        cal.takes.len() + 1,
+                        cal.total(),
+                        take.gesture.label(),
+                        take.rep + 1
+                    )),
+                    Line::from("energy of the take (the span is marked below it):"),
+                ]),
+                head,
+            );
+            frame.render_widget(Sparkline::default().data(&bins), spark);
+            frame.render_widget(Paragraph::new(marks), mark);
+            let mut lines: Vec<Line> = take.advice.iter().map(|a| Line::from(format!("! {a}"))).collect();
+            if lines.is_empty() {
+                lines.push(Line::from("quality: fine"));
+            }
+            lines.push(Line::from(""));
+            lines.push(Line::styled("y accept · n redo · left/right nudge the span by 0.1 s", bold));
+            frame.render_widget(Paragraph::new(lines), advice);
+        }
+        Phase::Training {
+            done,
+            curve,
+            started_s,
+            ..
+        } => {
+            let total = cal.hyper.epochs.max(1);
+            let mut lines = vec![
+                Line::from(format!(
+                    "training {}'s model on {} takes ({:?}, {} epochs)…",
+                    cal.name,
+                    cal.takes.len(),
+                    cal.hyper.method,
+                    total
+                )),
+            ];
+            if !app.config.deterministic && *done > 0 {
+                let per = (app.clock_s - started_s) / *done as f64;
+                lines.push(Line::from(format!(
+                    "about {:.0} s left",
+                    per * (total - done) as f64
+                )));
+            }
+            let [text, gauge, spark] = Layout::vertical([
+                Constraint::Length(3),
+                Constraint::Length(1),
+                Constraint::Min(3),
+            ])
+            .areas(inner);
+            frame.render_widget(Paragraph::new(lines), text);
+            frame.render_widget(
+                Gauge::default()
+                    .ratio((*done as f64 / total as f64).clamp(0.0, 1.0))
+                    .label(format!("epoch {done} / {total}")),
+                gauge,
+            );
+            let data: Vec<u64> = curve.iter().map(|a| (a * 100.0) as u64).collect();
+            frame.render_widget(
+                Sparkline::default()
+                    .block(Block::bordered().title(" training window accuracy "))
+                    .max(100)
+                    .data(&data),
+                spark,
+            );
+        }
+        Phase::Report { outcome, selected } => {
+            let s = &outcome.score;
+            let mut lines = vec![
+                Line::from(format!(
+                    "held-out takes: {}   classification {:.1} %   recognition {:.1} %   (trained in {:.1} s)",
+                    s.samples,
+                    100.0 * s.classification,
+                    100.0 * s.recognition,
+                    if app.config.deterministic { 0.0 } else { outcome.train_s }
+                )),
+                Line::from(""),
+                Line::styled("true \\ predicted  relax  wIn   wOut  fist  open  pinch   accuracy", bold),
+            ];
+            for g in Gesture::ALL {
+                let row = s.confusion[g.index()];
+                let n: usize = row.iter().sum();
+                let acc = if n > 0 {
+                    format!("{:5.1} %", 100.0 * row[g.index()] as f64 / n as f64)
+                } else {
+                    "   —".into()
+                };
+                let cells: String = row.iter().map(|c| format!("{c:>6}")).collect();
+                let marker = if *selected == g.index() { "▶" } else { " " };
+                lines.push(Line::from(format!("{marker}{:<16}{cells}   {acc}", g.label())));
+            }
+            lines.push(Line::from(format!(
+                "{}all gestures",
+                if *selected == GESTURE_COUNT { "▶" } else { " " }
+            )));
+            lines.push(Line::from(""));
+            lines.push(Line::styled(
+                "y accept and save the profile · n redo the gesture marked ▶ (left/right choose)",
+                bold,
+            ));
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Saved(dir) => frame.render_widget(
+            Paragraph::new(vec![
+                Line::from(format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use.")),
+                Line::from("Enter starts another calibration; F1 goes to Operate."),
+            ]),
+            inner,
+        ),
+        Phase::Failed(m) => frame.render_widget(
+            Paragraph::new(vec![
+                Line::from(m.clone()),
+                Line::from("Enter starts again."),
+            ]),
+            inner,
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn take_with_burst(from: usize, to: usize, amp: f32) -> Vec<[f32; EMG_CHANNELS]> {
+        let mut rng = crate::synth::Rng::new(3);
+        (0..TAKE_POINTS)
+            .map(|i| {
+                let a = if i >= from && i < to { amp } else { 0.0 };
+                std::array::from_fn(|_| ((0.01 + a) * rng.normal() as f32 * 128.0).round() / 128.0)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn onset_and_offset_are_found_inside_the_cue() {
+        let emg = take_with_burst(300, 700, 0.3);
+        let (span, advice, _) = analyse_take(Gesture::Fist, &emg);
+        let (a, b) = span.expect("a span");
+        assert!(
+            (a as i64 - 300).abs() <= 15 && (b as i64 - 700).abs() <= 15,
+            "{a}..{b}"
+        );
+        assert!(advice.is_empty(), "{advice:?}");
+    }
+
+    #[test]
+    fn quality_checks_give_plain_advice() {
+        let quiet = take_with_burst(0, 0, 0.0);
+        let (span, advice, _) = analyse_take(Gesture::Open, &quiet);
+        assert!(span.is_none());
+        assert!(advice.iter().any(|a| a.contains("too little activity")));
+        let mut flat = take_with_burst(300, 700, 0.3);
+        for f in &mut flat {
+            f[2] = 0.0;
+            f[5] = 127.0 / 128.0;
+        }
+        let (_, advice, _) = analyse_take(Gesture::Fist, &flat);
+        assert!(
+            advice.iter().any(|a| a.contains("channel 3 is flat")),
+            "{advice:?}"
+        );
+        assert!(
+            advice.iter().any(|a| a.contains("channel 6 saturates")),
+            "{advice:?}"
+        );
+    }
+}

@@ -1,0 +1,764 @@
+//! Drawing: a pure function of the [`App`] (no clock, no I/O), so the same state gives the same
+//! screen byte for byte — what the snapshot scripts rely on.
+
+use super::action::Action;
+use super::app::{App, HeliTarget, Screen};
+use super::keymap::Scope;
+use crate::control::{HeliMode, Mapping, SafetyState};
+use crate::gesture::Gesture;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::symbols::Marker;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, Paragraph, Wrap};
+use ratatui::Frame;
+
+/// Smallest terminal the console lays out in.
+pub const MIN_SIZE: (u16, u16) = (80, 24);
+
+struct Theme {
+    color: bool,
+}
+
+impl Theme {
+    fn fg(&self, rgb: (u8, u8, u8)) -> Style {
+        if self.color {
+            Style::new().fg(Color::Rgb(rgb.0, rgb.1, rgb.2))
+        } else {
+            Style::new()
+        }
+    }
+    fn gesture(&self, g: Gesture) -> Style {
+        self.fg(g.rgb())
+    }
+    fn alert(&self) -> Style {
+        if self.color {
+            Style::new()
+                .fg(Color::White)
+                .bg(Color::Red)
+                .add_modifier(Modifier::BOLD)
+        } else {
+            Style::new().add_modifier(Modifier::REVERSED | Modifier::BOLD)
+        }
+    }
+    fn good(&self) -> Style {
+        if self.color {
+            Style::new()
+                .fg(Color::Black)
+                .bg(Color::Green)
+                .add_modifier(Modifier::BOLD)
+        } else {
+            Style::new().add_modifier(Modifier::BOLD)
+        }
+    }
+    fn dim(&self) -> Style {
+        if self.color {
+            Style::new().fg(Color::DarkGray)
+        } else {
+            Style::new()
+        }
+    }
+    fn level(&self, v: f32) -> Style {
+        if !self.color {
+            return Style::new();
+        }
+        let c = if v > 0.6 {
+            Color::Red
+        } else if v > 0.3 {
+            Color::Yellow
+        } else {
+            Color::Green
+        };
+        Style::new().fg(c)
+    }
+}
+
+fn bar(value: f64, width: usize) -> String {
+    let v = if value.is_finite() {
+        value.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let eighths = (v * width as f64 * 8.0).round() as usize;
+    let full = eighths / 8;
+    let part = eighths % 8;
+    let mut s = "█".repeat(full.min(width));
+    if full < width {
+        const P: [&str; 8] = [" ", "▏", "▎", "▍", "▌", "▋", "▊", "▉"];
+        s.push_str(P[part]);
+        s.push_str(&" ".repeat(width - full - 1));
+    }
+    s
+}
+
+/// Draw the whole console.
+pub fn draw(app: &App, frame: &mut Frame) {
+    let area = frame.area();
+    let theme = Theme {
+        color: app.config.color,
+    };
+    if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+        let msg = format!(
+            "terminal too small: {}×{}; myopilot needs at least {}×{}. Enlarge the window (q quits).",
+            area.width, area.height, MIN_SIZE.0, MIN_SIZE.1
+        );
+        frame.render_widget(Paragraph::new(msg).wrap(Wrap { trim: true }), area);
+        return;
+    }
+    let [status, body, message, hints] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Min(10),
+        Constraint::Length(1),
+        Constraint::Length(1),
+    ])
+    .areas(area);
+    draw_status(app, frame, status, &theme);
+    match app.screen {
+        Screen::Operate => draw_operate(app, frame, body, &theme),
+        Screen::Replay => draw_replay(app, frame, body, &theme),
+        Screen::Calibrate => super::calibrate::draw(app, frame, body),
+    }
+    let msg = app.message.as_ref().map(|(_, m)| m.as_str()).unwrap_or("");
+    frame.render_widget(Paragraph::new(Line::from(msg.to_string())), message);
+    draw_hints(app, frame, hints, &theme);
+    if app.help {
+        draw_help(app, frame, body);
+    }
+}
+
+fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    let mut spans = vec![Span::styled(" myopilot ", t.good())];
+    let screen = match app.screen {
+        Screen::Operate => "Operate",
+        Screen::Calibrate => "Calibrate",
+        Screen::Replay => "Replay",
+    };
+    let sep = || Span::styled(" │ ", t.dim());
+    spans.push(Span::raw(format!(" {screen}")));
+    spans.push(sep());
+    match (&app.player, &app.synthetic) {
+        (_, Some(_)) => spans.push(Span::raw("synthetic armband")),
+        (Some(p), None) => spans.push(Span::raw(format!(
+            "{} {}×{}",
+            p.name,
+            p.speed,
+            if p.paused { " paused" } else { "" },
+        ))),
+        (None, None) => spans.push(Span::raw("no source")),
+    }
+    spans.push(Span::raw(format!(" EMG {:.0} Hz", app.emg_rate_hz)));
+    if app.imu_rate_hz > 0.0 {
+        spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));
+    }
+    spans.push(sep());
+    spans.push(Span::raw(format!(
+        "{} → {}",
+        app.profile_name,
+        app.platform_name()
+    )));
+    if let Some(s) = &app.link_status {
+        spans.push(Span::raw(format!(" link {}", s.state.label())));
+    }
+    spans.push(sep());
+    if app.armed {
+        spans.push(Span::styled(" ARMED ", t.alert()));
+    } else if app.stopped {
+        spans.push(Span::styled(" STOPPED ", t.alert()));
+    } else {
+        spans.push(Span::styled(" disarmed ", t.dim()));
+    }
+    let wd = app.safety;
+    let wd_style = if wd == SafetyState::Active {
+        Style::new()
+    } else {
+        t.alert()
+    };
+    spans.push(Span::raw(" "));
+    spans.push(Span::styled(format!("watchdog {}", wd.label()), wd_style));
+    if !app.config.deterministic {
+        if let Some(l) = app.latency_s {
+            spans.push(sep());
+            spans.push(Span::raw(format!("{:.2} ms/window", l * 1e3)));
+        }
+    }
+    if app.recording().is_some() {
+        spans.push(sep());
+        spans.push(Span::styled(" ● REC ", t.alert()));
+    }
+    frame.render_widget(Paragraph::new(Line::from(spans)), area);
+}
+
+fn hint_actions(scope: Scope) -> &'static [Action] {
+    match scope {
+        Scope::Operate => &[
+            Action::Stop,
+            Action::ToggleArm,
+            Action::ToggleMode,
+            Action::ToggleRecording,
+            Action::NextPlatform,
+            Action::ShowReplay,
+            Action::ShowCalibrate,
+            Action::Help,
+            Action::Quit,
+        ],
+        Scope::Replay => &[
+            Action::Stop,
+            Action::PlayPause,
+            Action::SeekBack,
+            Action::SeekForward,
+            Action::SpeedUp,
+            Action::NextEvent,
+            Action::MarkSpan,
+            Action::CycleGesture,
+            Action::EditNote,
+            Action::SaveLabels,
+            Action::ExportLabels,
+            Action::Help,
+        ],
+        Scope::Calibrate => &[
+            Action::Stop,
+            Action::StartTake,
+            Action::Accept,
+            Action::Redo,
+            Action::NudgeEarlier,
+            Action::NudgeLater,
+            Action::MoreReps,
+            Action::Back,
+            Action::Help,
+        ],
+        Scope::Help | Scope::Global => &[Action::Back, Action::Stop, Action::Quit],
+    }
+}
+
+fn draw_hints(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    let scope = app.scope();
+    let mut spans = Vec::new();
+    for a in hint_actions(scope) {
+        if let Some(k) = app.config.keymap.key_for(scope, *a) {
+            if !spans.is_empty() {
+                spans.push(Span::styled(" │ ", t.dim()));
+            }
+            spans.push(Span::styled(
+                k.to_string(),
+                Style::new().add_modifier(Modifier::BOLD),
+            ));
+            spans.push(Span::raw(format!(" {}", short_name(*a))));
+        }
+    }
+    frame.render_widget(Paragraph::new(Line::from(spans)), area);
+}
+
+fn short_name(a: Action) -> &'static str {
+    match a {
+        Action::Stop => "STOP",
+        Action::ToggleArm => "arm",
+        Action::ToggleMode => "mode",
+        Action::ToggleRecording => "rec",
+        Action::NextPlatform => "platform",
+        Action::ShowReplay => "replay",
+        Action::ShowCalibrate => "calibrate",
+        Action::ShowOperate => "operate",
+        Action::Help => "help",
+        Action::Quit => "quit",
+        Action::PlayPause => "play/pause",
+        Action::SeekBack => "−5 s",
+        Action::SeekForward => "+5 s",
+        Action::SpeedUp => "faster",
+        Action::NextEvent => "next event",
+        Action::MarkSpan => "mark",
+        Action::CycleGesture => "gesture",
+        Action::EditNote => "note",
+        Action::SaveLabels => "save",
+        Action::ExportLabels => "export",
+        Action::StartTake => "take",
+        Action::Accept => "accept",
+        Action::Redo => "redo",
+        Action::NudgeEarlier => "earlier",
+        Action::NudgeLater => "later",
+        Action::MoreReps => "reps+",
+        Action::Back => "back",
+        other => other.describe(),
+    }
+}
+
+fn draw_help(app: &App, frame: &mut Frame, body: Rect) {
+    let w = body.width.min(70);
+    let h = body.height.min(30);
+    let area = Rect::new(
+        body.x + (body.width - w) / 2,
+        body.y + (body.height - h) / 2,
+        w,
+        h,
+    );
+    frame.render_widget(Clear, area);
+    let mut lines = Vec::new();
+    for scope in [app.screen.scope(), Scope::Global] {
+        lines.push(Line::styled(
+            format!("[{}]", scope.table()),
+            Style::new().add_modifier(Modifier::BOLD),
+        ));
+        for (k, a) in app.config.keymap.bindings(scope) {
+            lines.push(Line::from(format!(
+                "  {:<10} {}",
+                k.to_string(),
+                a.describe()
+            )));
+        }
+    }
+    lines.push(Line::from(""));
+    lines.push(Line::from(
+        "Bindings come from keymaps/default.toml plus your --keymap file.",
+    ));
+    frame.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(" help ")),
+        area,
+    );
+}
+
+fn draw_operate(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
+    let [top, timeline] =
+        Layout::vertical([Constraint::Min(12), Constraint::Length(5)]).areas(body);
+    let [left, middle, right] = Layout::horizontal([
+        Constraint::Length(30),
+        Constraint::Length(38),
+        Constraint::Min(20),
+    ])
+    .areas(top);
+    draw_signals(app, frame, left, t);
+    draw_gesture(app, frame, middle, t);
+    draw_heli(app, frame, right, t);
+    draw_timeline(app, frame, timeline, t);
+}
+
+fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    let mut lines = Vec::new();
+    let width = (area.width as usize).saturating_sub(14).max(4);
+    for (i, e) in app.envelope.iter().enumerate() {
+        // Envelope of |raw|/128; ×4 so a firm contraction fills the bar.
+        let v = (e * 4.0).min(1.0);
+        lines.push(Line::from(vec![
+            Span::raw(format!("ch{} ", i + 1)),
+            Span::styled(bar(v as f64, width), t.level(v)),
+            Span::raw(format!(" {:4.2}", e)),
+        ]));
+    }
+    lines.push(Line::from(""));
+    match (
+        &app.attitude,
+        app.player.as_ref().is_some_and(|p| p.has_imu),
+    ) {
+        (Some(a), true) => {
+            lines.push(Line::from(format!("roll  {:+7.1}°", a.roll_deg)));
+            lines.push(Line::from(format!("pitch {:+7.1}°", a.pitch_deg)));
+            lines.push(Line::from(format!("yaw   {:+7.1}°", a.yaw_deg)));
+        }
+        _ => lines.push(Line::styled("IMU: none in this source", t.dim())),
+    }
+    frame.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(" EMG envelope ")),
+        area,
+    );
+}
+
+fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    let mut lines = Vec::new();
+    match &app.last_output {
+        Some(out) => {
+            let g = out.gesture;
+            let big = format!("  {}  ", g.label().to_uppercase());
+            let style = if t.color {
+                let (r, gg, b) = g.rgb();
+                Style::new()
+                    .fg(Color::Black)
+                    .bg(Color::Rgb(r, gg, b))
+                    .add_modifier(Modifier::BOLD)
+            } else {
+                Style::new().add_modifier(Modifier::BOLD | Modifier::REVERSED)
+            };
+            lines.push(Line::from(""));
+            lines.push(Line::from(Span::styled(big, style)));
+            let truth = app
+                .timeline
+                .back()
+                .and_then(|p| p.truth)
+                .map(|g| format!("   true: {}", g.label()))
+                .unwrap_or_default();
+            let mark = if out.confidence >= app.commander.watchdog.config.confidence_floor {
+                "✓"
+            } else {
+                "✗ below floor"
+            };
+            lines.push(Line::from(format!(
+                "confidence {:.2} {mark}{truth}",
+                out.confidence
+            )));
+            lines.push(Line::from(""));
+            let qmin = out.q.iter().copied().fold(f32::INFINITY, f32::min);
+            let qmax = out.q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let width = (area.width as usize).saturating_sub(22).max(4);
+            for gi in Gesture::ALL {
+                let q = out.q[gi.index()];
+                let v = if qmax > qmin {
+                    ((q - qmin) / (qmax - qmin)) as f64
+                } else {
+                    0.0
+                };
+                lines.push(Line::from(vec![
+                    Span::raw(format!("{:<9}", gi.label())),
+                    Span::styled(bar(v, width), t.gesture(gi)),
+                    Span::raw(format!(" {:+7.2}", q)),
+                ]));
+            }
+        }
+        None => lines.push(Line::styled("waiting for the first window…", t.dim())),
+    }
+    lines.push(Line::from(""));
+    let sp = app.commander.mapping.current();
+    lines.push(Line::from(format!(
+        "mode: {}  (fist toggles)",
+        match sp.mode {
+            HeliMode::Gesture => "GESTURE",
+            HeliMode::Imu => "IMU",
+        }
+    )));
+    frame.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(" gesture ")),
+        area,
+    );
+}
+
+fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    let block = Block::bordered().title(format!(" {} ", app.platform_name()));
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let [text, chart] = Layout::vertical([Constraint::Length(6), Constraint::Min(4)]).areas(inner);
+    let mut lines = Vec::new();
+    let sp = app.last_command.map(|c| c.1);
+    let fmt_sp = |v: Option<f64>| {
+        v.map(|v| format!("{v:+6.1}°"))
+            .unwrap_or_else(|| "   —  ".into())
+    };
+    match app.telemetry {
+        Some(tm) => {
+            let a = tm.angles;
+            lines.push(Line::from(format!(
+                "travel    {:+7.1}°  setpoint {}",
+                a.travel_deg,
+                fmt_sp(sp.map(|s| s.travel_deg))
+            )));
+            lines.push(Line::from(format!(
+                "elevation {:+7.1}°  setpoint {}",
+                a.elevation_deg,
+                fmt_sp(sp.map(|s| s.elevation_deg))
+            )));
+            lines.push(Line::from(format!(
+                "pitch     {:+7.1}°  motors {:.2} / {:.2} N",
+                a.pitch_deg, tm.front_n, tm.back_n
+            )));
+            if tm.safe_hold {
+                lines.push(Line::styled(
+                    "board: SAFE HOLD (no fresh setpoint)",
+                    t.alert(),
+                ));
+            }
+        }
+        None => lines.push(Line::styled("no telemetry", t.dim())),
+    }
+    match &app.last_command {
+        Some((at, c)) => lines.push(Line::from(format!(
+            "last sent {:.1} s ago: {} travel {:+.1}° elev {:+.1}° pitch {:+.1}°",
+            (app.clock_s - at).max(0.0),
+            c.mode.label(),
+            c.travel_deg,
+            c.elevation_deg,
+            c.pitch_deg
+        ))),
+        None => lines.push(Line::styled("nothing sent yet (disarmed)", t.dim())),
+    }
+    if let HeliTarget::Xbee(_) = app.heli {
+        if let Some(s) = &app.link_status {
+            let err = s.error.clone().unwrap_or_default();
+            lines.push(Line::from(format!(
+                "link {}: sent {} recv {} {}",
+                s.state.label(),
+                s.sent,
+                s.received,
+                err
+            )));
+        }
+    }
+    frame.render_widget(Paragraph::new(lines), text);
+    // Angles against setpoints over the last seconds.
+    let t0 = app.clock_s - super::app::HISTORY_S;
+    let series = |f: &dyn Fn(&super::app::HistoryPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+        app.history
+            .iter()
+            .filter_map(|p| f(p).map(|v| (p.t - t0, v)))
+            .collect()
+    };
+    let travel = series(&|p| p.angles.map(|a| a[0]));
+    let elev = series(&|p| p.angles.map(|a| a[1]));
+    let pitch = series(&|p| p.angles.map(|a| a[2]));
+    let travel_sp = series(&|p| {
+        p.setpoint
+            .filter(|s| s.mode == HeliMode::Gesture)
+            .map(|s| s.travel_deg)
+    });
+    let elev_sp = series(&|p| p.setpoint.map(|s| s.elevation_deg));
+    let all = [&travel, &elev, &pitch, &travel_sp, &elev_sp];
+    let (lo, hi) = all
+        .iter()
+        .flat_map(|s| s.iter().map(|p| p.1))
+        .fold((-10.0f64, 10.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let pad = 0.1 * (hi - lo);
+    let (lo, hi) = ((lo - pad).floor(), (hi + pad).ceil());
+    let colors = if t.color {
+        [Color::Cyan, Color::Yellow, Color::Magenta, Color::Gray]
+    } else {
+        [Color::Reset; 4]
+    };
+    let datasets = vec![
+        Dataset::default()
+            .name("travel sp")
+            .marker(Marker::Dot)
+            .graph_type(GraphType::Scatter)
+            .style(Style::new().fg(colors[3]))
+            .data(&travel_sp),
+        Dataset::default()
+            .name("elev sp")
+            .marker(Marker::Dot)
+            .graph_type(GraphType::Scatter)
+            .style(Style::new().fg(colors[3]))
+            .data(&elev_sp),
+        Dataset::default()
+            .name("travel")
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(colors[0]))
+            .data(&travel),
+        Dataset::default()
+            .name("elevation")
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(colors[1]))
+            .data(&elev),
+        Dataset::default()
+            .name("pitch")
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(colors[2]))
+            .data(&pitch),
+    ];
+    let chart_widget = Chart::new(datasets)
+        .x_axis(
+            Axis::default()
+                .bounds([0.0, super::app::HISTORY_S])
+                .labels([
+                    format!("-{:.0} s", super::app::HISTORY_S),
+                    "now".to_string(),
+                ]),
+        )
+        .y_axis(
+            Axis::default()
+                .bounds([lo, hi])
+                .labels([format!("{lo:.0}°"), format!("{hi:.0}°")]),
+        );
+    frame.render_widget(chart_widget, chart);
+}
+
+fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    let block = Block::bordered().title(" last windows: predicted / true / events ");
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let w = inner.width as usize;
+    let cells = |pick: &dyn Fn(&super::app::TimelinePoint) -> Option<Gesture>| -> Line<'static> {
+        let pts: Vec<_> = app.timeline.iter().rev().take(w).collect();
+        let mut spans: Vec<Span<'static>> = Vec::new();
+        for _ in pts.len()..w {
+            spans.push(Span::raw(" "));
+        }
+        for p in pts.iter().rev() {
+            match pick(p) {
+                Some(g) => spans.push(Span::styled(
+                    g.label()
+                        .chars()
+                        .next()
+                        .map(|c| if g == Gesture::NoGesture { '·' } else { c })
+                        .unwrap_or('?')
+                        .to_string(),
+                    t.gesture(g),
+                )),
+                None => spans.push(Span::raw(" ")),
+            }
+        }
+        Line::from(spans)
+    };
+    let predicted = cells(&|p| Some(p.predicted));
+    let truth = cells(&|p| p.truth);
+    // Events at their window's column.
+    let pts: Vec<_> = app.timeline.iter().rev().take(w).collect();
+    let mut marks = vec![' '; w];
+    for e in &app.events {
+        if let Some(pos) = pts.iter().position(|p| p.t <= e.t + 1e-9) {
+            let col = w - 1 - pos;
+            marks[col] = if e.applied { '▲' } else { '△' };
+        }
+    }
+    let events = Line::from(marks.into_iter().collect::<String>());
+    frame.render_widget(Paragraph::new(vec![predicted, truth, events]), inner);
+}
+
+fn fmt_time(s: f64) -> String {
+    let m = (s / 60.0).floor();
+    format!("{:02.0}:{:05.2}", m, s - 60.0 * m)
+}
+
+fn draw_replay(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
+    let Some(p) = &app.player else {
+        frame.render_widget(
+            Paragraph::new("no session is being replayed (start with --source replay FILE)"),
+            body,
+        );
+        return;
+    };
+    let [head, bar_area, list] = Layout::vertical([
+        Constraint::Length(3),
+        Constraint::Length(6),
+        Constraint::Min(4),
+    ])
+    .areas(body);
+    let r = &app.replay;
+    let head_lines = vec![
+        Line::from(format!(
+            "{}  {} / {}  speed {}×  {}",
+            p.name,
+            fmt_time(p.position_s),
+            fmt_time(p.duration_s),
+            p.speed,
+            if p.paused { "PAUSED" } else { "playing" }
+        )),
+        Line::from(vec![
+            Span::raw("new labels: "),
+            Span::styled(r.gesture.name(), t.gesture(r.gesture)),
+            Span::raw(match r.mark_start {
+                Some(s) => format!("   marking from {s:.2} s"),
+                None => String::new(),
+            }),
+            Span::raw(if r.dirty { "   (unsaved changes)" } else { "" }),
+        ]),
+    ];
+    frame.render_widget(
+        Paragraph::new(head_lines).block(Block::bordered().title(" replay ")),
+        Rect::new(head.x, head.y, head.width, head.height),
+    );
+    // Whole-session timeline.
+    let block = Block::bordered().title(" session: labels / recorded predictions / playhead ");
+    let inner = block.inner(bar_area);
+    frame.render_widget(block, bar_area);
+    let w = inner.width as usize;
+    let dur = p.duration_s.max(1e-3);
+    let col_t = |c: usize| (c as f64 + 0.5) * dur / w as f64;
+    let mut label_row = Vec::new();
+    for c in 0..w {
+        match p.label_at(col_t(c)) {
+            Some(l) => label_row.push(Span::styled(
+                if l.gesture == Gesture::NoGesture {
+                    "·"
+                } else {
+                    "█"
+                },
+                t.gesture(l.gesture),
+            )),
+            None => label_row.push(Span::raw(" ")),
+        }
+    }
+    let mut pred_row = vec![' '; w];
+    for e in &p.recorded_events {
+        let c = ((e.t / dur) * w as f64) as usize;
+        if c < w {
+            pred_row[c] = e.gesture.label().chars().next().unwrap_or('?');
+        }
+    }
+    let mut cursor = vec![' '; w];
+    let pc = ((p.position_s / dur) * w as f64) as usize;
+    if let Some(ms) = r.mark_start {
+        let mc = ((ms / dur) * w as f64) as usize;
+        if mc < w {
+            cursor[mc] = '[';
+        }
+    }
+    if pc < w {
+        cursor[pc] = '▲';
+    }
+    let truth_now = p
+        .label_at(p.position_s)
+        .map(|l| l.gesture.label())
+        .unwrap_or("—");
+    let predicted_now = app.last_output.map(|o| o.gesture.label()).unwrap_or("—");
+    frame.render_widget(
+        Paragraph::new(vec![
+            Line::from(label_row),
+            Line::from(pred_row.into_iter().collect::<String>()),
+            Line::from(cursor.into_iter().collect::<String>()),
+            Line::from(format!(
+                "now: predicted {predicted_now}   label {truth_now}"
+            )),
+        ]),
+        inner,
+    );
+    // Labels.
+    let mut lines = Vec::new();
+    let rows = list.height.saturating_sub(2) as usize;
+    let sel = r.selected.unwrap_or(0);
+    let first = sel.saturating_sub(rows.saturating_sub(1));
+    for (i, l) in p.labels.iter().enumerate().skip(first).take(rows.max(1)) {
+        let selected = r.selected == Some(i);
+        let note = if selected {
+            match &r.note_input {
+                Some(n) => format!("{n}▏ (Enter keeps, Esc cancels)"),
+                None => l.note.clone(),
+            }
+        } else {
+            l.note.clone()
+        };
+        let style = if selected {
+            Style::new().add_modifier(Modifier::REVERSED)
+        } else {
+            Style::new()
+        };
+        lines.push(Line::from(vec![
+            Span::styled(
+                format!("{:>3} {:>8.2} {:>8.2}  ", i + 1, l.start_s, l.end_s),
+                style,
+            ),
+            Span::styled(format!("{:<10}", l.gesture.name()), t.gesture(l.gesture)),
+            Span::styled(format!(" {note}"), style),
+        ]));
+    }
+    if p.labels.is_empty() {
+        lines.push(Line::styled(
+            "no labels yet: m marks a span's start and end",
+            t.dim(),
+        ));
+    }
+    frame.render_widget(
+        Paragraph::new(lines)
+            .block(Block::bordered().title(format!(" labels ({}) ", p.labels.len()))),
+        list,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bars_fill_by_eighths_and_clamp() {
+        assert_eq!(bar(0.0, 4), "    ");
+        assert_eq!(bar(1.0, 4), "████");
+        assert_eq!(bar(0.5, 4), "██  ");
+        assert_eq!(bar(f64::NAN, 3), "   ");
+        assert_eq!(bar(9.0, 2), "██");
+        assert_eq!(bar(0.0625, 2).chars().count(), 2);
+    }
+}

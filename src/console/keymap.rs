@@ -1,0 +1,524 @@
+//! Key bindings: the shipped `keymaps/default.toml` (compiled in), with a user file laid over
+//! it key by key. One table per screen (`[global]`, `[operate]`, `[calibrate]`, `[replay]`,
+//! `[help]`), each `"key" = "action"`; a screen's table is looked up first, then `[global]`.
+//! `"none"` as the action unbinds a default key. The key bound to `stop` in `[global]` cannot
+//! be rebound by a screen, so the stop works everywhere.
+//!
+//! Key syntax: a character (`q`, `Q`, `?`, `[`), or a name (`esc enter tab backtab space
+//! backspace delete insert left right up down home end pageup pagedown f1`…`f12`), with
+//! `ctrl-` / `alt-` / `shift-` prefixes (`ctrl-c`). Case matters for characters only.
+
+use super::action::Action;
+use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The shipped default keymap.
+pub const DEFAULT_KEYMAP: &str = include_str!("../../keymaps/default.toml");
+
+/// The screens (keymap tables).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Scope {
+    /// Every screen.
+    Global,
+    /// Operate.
+    Operate,
+    /// Calibrate.
+    Calibrate,
+    /// Replay and annotate.
+    Replay,
+    /// The help overlay.
+    Help,
+}
+
+impl Scope {
+    /// All scopes, table order.
+    pub const ALL: [Scope; 5] = [
+        Scope::Global,
+        Scope::Operate,
+        Scope::Calibrate,
+        Scope::Replay,
+        Scope::Help,
+    ];
+
+    /// The TOML table name.
+    pub fn table(self) -> &'static str {
+        match self {
+            Scope::Global => "global",
+            Scope::Operate => "operate",
+            Scope::Calibrate => "calibrate",
+            Scope::Replay => "replay",
+            Scope::Help => "help",
+        }
+    }
+}
+
+/// One key with its modifiers, normalised (no SHIFT on characters: `Q` is the shifted key).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Key {
+    code: KeyCodeOrd,
+    ctrl: bool,
+    alt: bool,
+    shift: bool,
+}
+
+/// KeyCode with an order (for sorted help lists).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+enum KeyCodeOrd {
+    Char(char),
+    F(u8),
+    Named(u8),
+}
+
+const NAMES: [(&str, KeyCode); 15] = [
+    ("esc", KeyCode::Esc),
+    ("enter", KeyCode::Enter),
+    ("tab", KeyCode::Tab),
+    ("backtab", KeyCode::BackTab),
+    ("space", KeyCode::Char(' ')),
+    ("backspace", KeyCode::Backspace),
+    ("delete", KeyCode::Delete),
+    ("insert", KeyCode::Insert),
+    ("left", KeyCode::Left),
+    ("right", KeyCode::Right),
+    ("up", KeyCode::Up),
+    ("down", KeyCode::Down),
+    ("home", KeyCode::Home),
+    ("end", KeyCode::End),
+    ("pageup", KeyCode::PageUp),
+];
+
+fn named_index(code: KeyCode) -> Option<u8> {
+    if code == KeyCode::PageDown {
+        return Some(100);
+    }
+    NAMES.iter().position(|(_, c)| *c == code).map(|i| i as u8)
+}
+
+impl Key {
+    /// From a terminal key event (None for keys the console does not bind).
+    pub fn from_event(e: &KeyEvent) -> Option<Key> {
+        let ctrl = e.modifiers.contains(KeyModifiers::CONTROL);
+        let alt = e.modifiers.contains(KeyModifiers::ALT);
+        let mut shift = e.modifiers.contains(KeyModifiers::SHIFT);
+        let code = match e.code {
+            KeyCode::Char(' ') => KeyCodeOrd::Named(4),
+            KeyCode::Char(c) => {
+                shift = false;
+                // Terminals report ctrl-letters in either case.
+                KeyCodeOrd::Char(if ctrl { c.to_ascii_lowercase() } else { c })
+            }
+            KeyCode::F(n) => KeyCodeOrd::F(n),
+            KeyCode::BackTab => {
+                shift = false;
+                KeyCodeOrd::Named(3)
+            }
+            other => KeyCodeOrd::Named(named_index(other)?),
+        };
+        Some(Key {
+            code,
+            ctrl,
+            alt,
+            shift,
+        })
+    }
+
+    /// Parse the keymap syntax.
+    pub fn parse(s: &str) -> Result<Key, String> {
+        let mut rest = s;
+        let (mut ctrl, mut alt, mut shift) = (false, false, false);
+        loop {
+            let lower = rest.to_ascii_lowercase();
+            if rest.len() > 5 && lower.starts_with("ctrl-") {
+                ctrl = true;
+                rest = &rest[5..];
+            } else if rest.len() > 4 && lower.starts_with("alt-") {
+                alt = true;
+                rest = &rest[4..];
+            } else if rest.len() > 6 && lower.starts_with("shift-") {
+                shift = true;
+                rest = &rest[6..];
+            } else {
+                break;
+            }
+        }
+        let mut chars = rest.chars();
+        let code = match (chars.next(), chars.next()) {
+            (Some(c), None) if !c.is_control() && c != ' ' => {
+                shift = false;
+                KeyCodeOrd::Char(if ctrl { c.to_ascii_lowercase() } else { c })
+            }
+            _ => {
+                let lower = rest.to_ascii_lowercase();
+                if lower == "pagedown" {
+                    KeyCodeOrd::Named(100)
+                } else if let Some(i) = NAMES.iter().position(|(n, _)| *n == lower) {
+                    if lower == "tab" && shift {
+                        shift = false;
+                        KeyCodeOrd::Named(3)
+                    } else {
+                        KeyCodeOrd::Named(i as u8)
+                    }
+                } else if let Some(n) = lower
+                    .strip_prefix('f')
+                    .and_then(|n| n.parse::<u8>().ok())
+                    .filter(|n| (1..=12).contains(n))
+                {
+                    KeyCodeOrd::F(n)
+                } else {
+                    return Err(format!("`{s}` is not a key name"));
+                }
+            }
+        };
+        Ok(Key {
+            code,
+            ctrl,
+            alt,
+            shift,
+        })
+    }
+
+    /// The key as a terminal event (for scripts).
+    pub fn to_event(self) -> KeyEvent {
+        let code = match self.code {
+            KeyCodeOrd::Char(c) => KeyCode::Char(c),
+            KeyCodeOrd::F(n) => KeyCode::F(n),
+            KeyCodeOrd::Named(100) => KeyCode::PageDown,
+            KeyCodeOrd::Named(i) => NAMES[i as usize].1,
+        };
+        let mut m = KeyModifiers::NONE;
+        if self.ctrl {
+            m |= KeyModifiers::CONTROL;
+        }
+        if self.alt {
+            m |= KeyModifiers::ALT;
+        }
+        if self.shift {
+            m |= KeyModifiers::SHIFT;
+        }
+        KeyEvent::new(code, m)
+    }
+}
+
+impl std::fmt::Display for Key {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.ctrl {
+            write!(f, "ctrl-")?;
+        }
+        if self.alt {
+            write!(f, "alt-")?;
+        }
+        if self.shift {
+            write!(f, "shift-")?;
+        }
+        match self.code {
+            KeyCodeOrd::Char(c) => write!(f, "{c}"),
+            KeyCodeOrd::F(n) => write!(f, "f{n}"),
+            KeyCodeOrd::Named(100) => write!(f, "pagedown"),
+            KeyCodeOrd::Named(i) => write!(f, "{}", NAMES[i as usize].0),
+        }
+    }
+}
+
+/// A keymap file that cannot be used: the file, the line, and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}:{line}: {message}")]
+pub struct KeymapError {
+    /// The file.
+    pub path: String,
+    /// 1-based line (0 when the file could not be read).
+    pub line: usize,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// The bindings in force.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Keymap {
+    tables: BTreeMap<Scope, BTreeMap<Key, Option<Action>>>,
+    // None: unbound on purpose (`"none"`), which also hides the [global] binding.
+}
+
+type RawTables = BTreeMap<String, BTreeMap<toml::Spanned<String>, toml::Spanned<String>>>;
+
+fn line_at(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+impl Keymap {
+    /// The shipped default keymap.
+    pub fn default_keymap() -> Keymap {
+        let mut k = Keymap {
+            tables: BTreeMap::new(),
+        };
+        // The shipped file is tested (`tests` below); should it ever fail, an empty keymap with
+        // the stop and quit bound keeps the console usable.
+        if k.overlay(DEFAULT_KEYMAP, "keymaps/default.toml").is_err() {
+            let g = k.tables.entry(Scope::Global).or_default();
+            if let (Ok(s), Ok(q)) = (Key::parse("space"), Key::parse("ctrl-c")) {
+                g.insert(s, Some(Action::Stop));
+                g.insert(q, Some(Action::Quit));
+            }
+        }
+        k
+    }
+
+    /// The default keymap with the user file at `path` laid over it.
+    pub fn load_with_user(path: &Path) -> Result<Keymap, KeymapError> {
+        let text = std::fs::read_to_string(path).map_err(|e| KeymapError {
+            path: path.display().to_string(),
+            line: 0,
+            message: e.to_string(),
+        })?;
+        let mut k = Keymap::default_keymap();
+        k.overlay(&text, &path.display().to_string())?;
+        Ok(k)
+    }
+
+    /// Lay the bindings in `text` over these; `name` is used in errors. Nothing changes on
+    /// error.
+    pub fn overlay(&mut self, text: &str, name: &str) -> Result<(), KeymapError> {
+        let err = |line: usize, message: String| KeymapError {
+            path: name.to_string(),
+            line,
+            message,
+        };
+        let raw: RawTables = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| line_at(text, s.start)).unwrap_or(1);
+            err(line, e.message().to_string())
+        })?;
+        let mut next = self.tables.clone();
+        for (table, entries) in &raw {
+            let scope = Scope::ALL
+                .into_iter()
+                .find(|s| s.table() == table)
+                .ok_or_else(|| {
+                    let line = entries
+                        .keys()
+                        .next()
+                        .map(|k| line_at(text, k.span().start).saturating_sub(1).max(1))
+                        .unwrap_or(1);
+                    err(
+                        line,
+                        format!(
+                            "unknown table [{table}] (tables: global, operate, calibrate, replay, help)"
+                        ),
+                    )
+                })?;
+            let mut seen: BTreeMap<Key, usize> = BTreeMap::new();
+            let mut in_order: Vec<_> = entries.iter().collect();
+            in_order.sort_by_key(|(k, _)| k.span().start);
+            for (key_text, action_text) in in_order {
+                let line = line_at(text, key_text.span().start);
+                let key = Key::parse(key_text.get_ref()).map_err(|m| err(line, m))?;
+                if let Some(first) = seen.insert(key, line) {
+                    return Err(err(
+                        line,
+                        format!("key `{key}` is bound twice in [{table}] (first on line {first})"),
+                    ));
+                }
+                let t = next.entry(scope).or_default();
+                if action_text.get_ref() == "none" {
+                    if scope == Scope::Global {
+                        t.remove(&key);
+                    } else {
+                        t.insert(key, None);
+                    }
+                    continue;
+                }
+                let action = Action::from_name(action_text.get_ref()).ok_or_else(|| {
+                    err(line, format!("unknown action `{}`", action_text.get_ref()))
+                })?;
+                t.insert(key, Some(action));
+            }
+        }
+        // The stop key must stay the stop everywhere.
+        let stops: Vec<Key> = next
+            .get(&Scope::Global)
+            .map(|g| {
+                g.iter()
+                    .filter(|(_, a)| **a == Some(Action::Stop))
+                    .map(|(k, _)| *k)
+                    .collect()
+            })
+            .unwrap_or_default();
+        if stops.is_empty() {
+            return Err(err(1, "no key is bound to `stop` in [global]".into()));
+        }
+        for (scope, t) in &next {
+            for s in &stops {
+                if let Some(a) = t.get(s).filter(|a| **a != Some(Action::Stop)) {
+                    let a = a.map(|a| a.name()).unwrap_or_else(|| "none".into());
+                    let line = raw
+                        .get(scope.table())
+                        .and_then(|e| {
+                            e.keys()
+                                .find(|k| Key::parse(k.get_ref()).ok() == Some(*s))
+                                .map(|k| line_at(text, k.span().start))
+                        })
+                        .unwrap_or(1);
+                    return Err(err(
+                        line,
+                        format!(
+                            "`{s}` is the stop key; [{}] cannot bind it to `{a}`",
+                            scope.table(),
+                        ),
+                    ));
+                }
+            }
+        }
+        self.tables = next;
+        Ok(())
+    }
+
+    /// The action of `key` on `scope` (its table, then global).
+    pub fn action(&self, scope: Scope, key: Key) -> Option<Action> {
+        match self.tables.get(&scope).and_then(|t| t.get(&key)) {
+            Some(bound) => *bound,
+            None => self
+                .tables
+                .get(&Scope::Global)
+                .and_then(|t| t.get(&key))
+                .copied()
+                .flatten(),
+        }
+    }
+
+    /// Bindings of one table, sorted by key.
+    pub fn bindings(&self, scope: Scope) -> Vec<(Key, Action)> {
+        self.tables
+            .get(&scope)
+            .map(|t| t.iter().filter_map(|(k, a)| a.map(|a| (*k, a))).collect())
+            .unwrap_or_default()
+    }
+
+    /// A key (in the scope's table, then global) bound to `action`, for hints: plain keys
+    /// before ones with modifiers.
+    pub fn key_for(&self, scope: Scope, action: Action) -> Option<Key> {
+        let find = |s: Scope| {
+            self.tables.get(&s).and_then(|t| {
+                t.iter()
+                    .filter(|(_, a)| **a == Some(action))
+                    .map(|(k, _)| *k)
+                    .min_by_key(|k| (k.ctrl || k.alt || k.shift, *k))
+            })
+        };
+        find(scope).or_else(|| find(Scope::Global))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_keymap_loads_and_binds_the_essentials() {
+        let mut k = Keymap {
+            tables: BTreeMap::new(),
+        };
+        k.overlay(DEFAULT_KEYMAP, "keymaps/default.toml").unwrap();
+        let space = Key::parse("space").unwrap();
+        for scope in Scope::ALL {
+            assert_eq!(k.action(scope, space), Some(Action::Stop), "{scope:?}");
+        }
+        assert_eq!(
+            k.action(Scope::Operate, Key::parse("q").unwrap()),
+            Some(Action::Quit)
+        );
+        assert_eq!(
+            k.action(Scope::Replay, Key::parse("ctrl-c").unwrap()),
+            Some(Action::Quit)
+        );
+        // Every user-facing action is reachable from some screen.
+        let bound: Vec<Action> = Scope::ALL
+            .iter()
+            .flat_map(|s| k.bindings(*s).into_iter().map(|(_, a)| a))
+            .collect();
+        for a in [
+            Action::ToggleArm,
+            Action::ToggleRecording,
+            Action::Help,
+            Action::PlayPause,
+            Action::MarkSpan,
+            Action::SaveLabels,
+            Action::ExportLabels,
+            Action::StartTake,
+            Action::NextPlatform,
+        ] {
+            assert!(bound.contains(&a), "{a:?} has no key");
+        }
+    }
+
+    #[test]
+    fn key_syntax_round_trips() {
+        for s in [
+            "q", "Q", "?", "ctrl-c", "alt-x", "space", "esc", "f5", "pagedown", "backtab",
+        ] {
+            let k = Key::parse(s).unwrap();
+            assert_eq!(k.to_string(), s);
+            assert_eq!(Key::from_event(&k.to_event()), Some(k), "{s}");
+        }
+        assert_eq!(
+            Key::parse("shift-tab").unwrap(),
+            Key::parse("backtab").unwrap()
+        );
+        assert_eq!(Key::parse("ctrl-C").unwrap(), Key::parse("ctrl-c").unwrap());
+        assert!(Key::parse("f13").is_err());
+        assert!(Key::parse("hyper-x").is_err());
+    }
+
+    #[test]
+    fn bad_user_files_name_the_line() {
+        let cases = [
+            (
+                "[operate]\nx = \"fly_away\"\n",
+                2,
+                "unknown action `fly_away`",
+            ),
+            ("[operate]\n\"ctrl-zz\" = \"quit\"\n", 2, "not a key name"),
+            (
+                "[operate]\nx = \"quit\"\nx = \"help\"\n",
+                3,
+                "duplicate key",
+            ),
+            (
+                "[replay]\n\"ctrl-c\" = \"help\"\n\"Ctrl-C\" = \"quit\"\n",
+                3,
+                "bound twice",
+            ),
+            ("[operate]\nspace = \"help\"\n", 2, "is the stop key"),
+            (
+                "[global]\nspace = \"none\"\n",
+                1,
+                "no key is bound to `stop`",
+            ),
+            ("[nope]\nx = \"quit\"\n", 1, "unknown table"),
+            ("[operate]\nx = \"char\"\n", 2, "unknown action `char`"),
+        ];
+        for (text, line, needle) in cases {
+            let mut k = Keymap::default_keymap();
+            let before = k.clone();
+            let e = k.overlay(text, "user.toml").unwrap_err();
+            assert_eq!(e.line, line, "{text:?}: {e}");
+            assert!(e.to_string().contains(needle), "{text:?}: {e}");
+            assert!(e.to_string().starts_with("user.toml:"));
+            assert_eq!(k, before, "nothing changes on error");
+        }
+    }
+
+    #[test]
+    fn a_user_overlay_changes_only_its_keys() {
+        let mut k = Keymap::default_keymap();
+        k.overlay("[operate]\nz = \"help\"\na = \"none\"\n", "u")
+            .unwrap();
+        assert_eq!(
+            k.action(Scope::Operate, Key::parse("z").unwrap()),
+            Some(Action::Help)
+        );
+        assert_eq!(k.action(Scope::Operate, Key::parse("a").unwrap()), None);
+        assert_eq!(
+            k.action(Scope::Operate, Key::parse("q").unwrap()),
+            Some(Action::Quit)
+        );
+    }
+}

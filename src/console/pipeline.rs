@@ -1,0 +1,123 @@
+//! The live recognition pipeline as the console runs it: frames → Featurizer → Q-network →
+//! Recognizer, one window at a time, with the window's Q-values, confidence and the time it
+//! took (the same code as offline training and evaluation).
+
+use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::hgr::{q_values, GestureEvent, Profile, Recognizer, RecognizerConfig};
+use crate::signal::{Featurizer, Frame, SignalError};
+
+/// The agent's output for one window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowOutput {
+    /// The greedy gesture.
+    pub gesture: Gesture,
+    /// The six Q-values, gesture-index order.
+    pub q: [f32; GESTURE_COUNT],
+    /// Softmax of the Q-values at the greedy gesture, 0..1: how clearly the network prefers it
+    /// (a monotone measure for the watchdog, not a calibrated probability).
+    pub confidence: f32,
+    /// A gesture event the recognizer fired at this window.
+    pub event: Option<GestureEvent>,
+    /// Wall time of featurizing and inferring this window, seconds.
+    pub latency_s: f64,
+}
+
+/// A loaded profile running on a stream of frames.
+pub struct LivePipeline {
+    /// The profile (settings and network).
+    pub profile: Profile,
+    featurizer: Featurizer,
+    recognizer: Recognizer,
+    pending_s: f64,
+    /// Windows processed.
+    pub windows: u64,
+}
+
+/// Softmax share of the largest value.
+pub fn softmax_confidence(q: &[f32]) -> f32 {
+    let max = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    if !max.is_finite() {
+        return 0.0;
+    }
+    let sum: f32 = q.iter().map(|v| (v - max).exp()).sum();
+    if sum > 0.0 {
+        1.0 / sum
+    } else {
+        0.0
+    }
+}
+
+impl LivePipeline {
+    /// A pipeline for `profile`, from rest.
+    pub fn new(profile: Profile) -> Result<LivePipeline, SignalError> {
+        let featurizer = Featurizer::new(profile.file.featurizer.featurizer())?;
+        Ok(LivePipeline {
+            profile,
+            featurizer,
+            recognizer: Recognizer::new(RecognizerConfig::default()),
+            pending_s: 0.0,
+            windows: 0,
+        })
+    }
+
+    /// Start again from rest (after a seek or a gap in the stream).
+    pub fn reset(&mut self) {
+        self.featurizer.reset();
+        self.recognizer.reset();
+    }
+
+    /// Push one frame; returns the window's output when a window falls due. A network error
+    /// (never expected on a validated profile) gives a noGesture window with zero confidence,
+    /// which the watchdog treats as unsafe.
+    pub fn push(&mut self, frame: &Frame) -> Option<WindowOutput> {
+        let started = std::time::Instant::now();
+        let obs = self.featurizer.push(frame);
+        self.pending_s += started.elapsed().as_secs_f64();
+        let obs = obs?;
+        let q = q_values(&self.profile.net, &[&obs])
+            .ok()
+            .and_then(|rows| rows.into_iter().next())
+            .filter(|r| r.len() == GESTURE_COUNT);
+        let (gesture, q, confidence) = match q {
+            Some(row) => {
+                let mut best = 0;
+                for (i, v) in row.iter().enumerate() {
+                    if *v > row[best] {
+                        best = i;
+                    }
+                }
+                let mut arr = [0.0; GESTURE_COUNT];
+                arr.copy_from_slice(&row);
+                (
+                    Gesture::from_index(best).unwrap_or(Gesture::NoGesture),
+                    arr,
+                    softmax_confidence(&row),
+                )
+            }
+            None => (Gesture::NoGesture, [0.0; GESTURE_COUNT], 0.0),
+        };
+        let event = self.recognizer.push(gesture);
+        let latency_s = std::mem::take(&mut self.pending_s) + started.elapsed().as_secs_f64();
+        self.windows += 1;
+        Some(WindowOutput {
+            gesture,
+            q,
+            confidence,
+            event,
+            latency_s,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn softmax_confidence_by_hand() {
+        assert!((softmax_confidence(&[0.0, 0.0]) - 0.5).abs() < 1e-6);
+        let c = softmax_confidence(&[2.0, 0.0, 0.0]);
+        assert!((c - 2f32.exp() / (2f32.exp() + 2.0)).abs() < 1e-6);
+        assert_eq!(softmax_confidence(&[f32::NAN]), 0.0);
+    }
+}

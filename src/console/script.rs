@@ -1,0 +1,236 @@
+//! Scripted runs of the console: a small text format run headless against ratatui's
+//! `TestBackend` on simulated time, so the same script gives the same screens byte for byte.
+//!
+//! ```text
+//! # a comment
+//! source synthetic     # before the first step: demo (default), synthetic, replay FILE
+//! size 120 40          # terminal size (before the first step; default 120×40)
+//! key space            # one key, keymap syntax (q, ctrl-c, enter, left, f2, …)
+//! type anna            # each character as a key press
+//! wait 2.5             # let 2.5 s of simulated time pass (10 ms steps)
+//! snapshot start       # record the screen under this name
+//! expect ARMED         # the screen must contain this text
+//! resize 100 30        # change the terminal size
+//! ```
+//! `myopilot script FILE [--update]` runs one; `cargo test` runs every `tests/scripts/*.script`
+//! and compares each snapshot with its stored copy (insta).
+
+use super::app::App;
+use super::draw::draw;
+use super::keymap::Key;
+use super::setup::{build, ConsoleOptions, SourceSpec};
+use ratatui::backend::TestBackend;
+use ratatui::Terminal;
+
+/// Simulated time per step of `wait`, seconds.
+pub const STEP_S: f64 = 0.01;
+
+/// A script line that cannot run, or an `expect` that failed.
+#[derive(Debug, thiserror::Error)]
+#[error("{name}:{line}: {message}")]
+pub struct ScriptError {
+    /// The script's name.
+    pub name: String,
+    /// 1-based line.
+    pub line: usize,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// One recorded screen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Its name.
+    pub name: String,
+    /// The screen, one line per row, trailing spaces removed.
+    pub text: String,
+}
+
+/// The screen of a terminal as text.
+pub fn screen_text(terminal: &Terminal<TestBackend>) -> String {
+    let buf = terminal.backend().buffer();
+    let area = buf.area;
+    let mut out = String::new();
+    for y in 0..area.height {
+        let mut row = String::new();
+        for x in 0..area.width {
+            row.push_str(buf[(x, y)].symbol());
+        }
+        out.push_str(row.trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+/// Build the console a script runs on: `base` with the script's `source` line applied and
+/// [`ConsoleOptions::scripted`].
+pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, ScriptError> {
+    let mut options = base.scripted();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') || line.starts_with("size ") {
+            continue;
+        }
+        let Some(arg) = line.strip_prefix("source ") else {
+            break;
+        };
+        let words: Vec<&str> = arg.split_whitespace().collect();
+        options.source = match words[..] {
+            ["demo"] => SourceSpec::Demo,
+            ["synthetic"] => SourceSpec::Synthetic { seed: 1 },
+            ["replay", file] => SourceSpec::Replay {
+                path: file.into(),
+                speed: 1.0,
+            },
+            _ => {
+                return Err(ScriptError {
+                    name: name.to_string(),
+                    line: i + 1,
+                    message: format!("`{arg}`: source demo | synthetic | replay FILE"),
+                })
+            }
+        };
+    }
+    build(&options).map_err(|e| ScriptError {
+        name: name.to_string(),
+        line: 0,
+        message: e.to_string(),
+    })
+}
+
+/// Run `text` (named `name` in errors) on `app`; returns the snapshots in order.
+pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>, ScriptError> {
+    let err = |line: usize, message: String| ScriptError {
+        name: name.to_string(),
+        line,
+        message,
+    };
+    let mut size = (120u16, 40u16);
+    let mut terminal: Option<Terminal<TestBackend>> = None;
+    let mut snapshots = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let (cmd, arg) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+        let arg = arg.trim();
+        let parse_size = |arg: &str| -> Result<(u16, u16), ScriptError> {
+            let v: Vec<u16> = arg
+                .split_whitespace()
+                .map(|w| w.parse::<u16>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| err(line_no, format!("`{arg}`: a size is two numbers, W H")))?;
+            match v[..] {
+                [w, h] if (10..=500).contains(&w) && (5..=300).contains(&h) => Ok((w, h)),
+                _ => Err(err(
+                    line_no,
+                    format!("`{arg}`: a size is W H, 10..500 × 5..300"),
+                )),
+            }
+        };
+        if cmd == "source" {
+            if terminal.is_some() {
+                return Err(err(
+                    line_no,
+                    "`source` must come before the first step".into(),
+                ));
+            }
+            continue;
+        }
+        if cmd == "size" {
+            if terminal.is_some() {
+                return Err(err(
+                    line_no,
+                    "`size` must come before the first step (use resize)".into(),
+                ));
+            }
+            size = parse_size(arg)?;
+            continue;
+        }
+        let term = match &mut terminal {
+            Some(t) => t,
+            None => {
+                let t = Terminal::new(TestBackend::new(size.0, size.1))
+                    .map_err(|e| err(line_no, e.to_string()))?;
+                terminal.insert(t)
+            }
+        };
+        match cmd {
+            "key" => {
+                let key = Key::parse(arg).map_err(|m| err(line_no, m))?;
+                app.handle_key(key.to_event());
+            }
+            "type" => {
+                for c in arg.chars() {
+                    let key = Key::parse(&c.to_string()).map_err(|m| err(line_no, m))?;
+                    app.handle_key(key.to_event());
+                }
+            }
+            "wait" => {
+                let s = arg.trim_end_matches('s');
+                let secs: f64 = match s.parse::<f64>() {
+                    Ok(v) if v.is_finite() && (0.0..=3600.0).contains(&v) => v,
+                    _ => {
+                        return Err(err(
+                            line_no,
+                            format!("`{arg}`: wait takes seconds, 0..3600"),
+                        ))
+                    }
+                };
+                let steps = (secs / STEP_S).round() as u64;
+                for _ in 0..steps {
+                    app.advance(STEP_S);
+                }
+            }
+            "resize" => {
+                let (w, h) = parse_size(arg)?;
+                term.backend_mut().resize(w, h);
+                term.resize(ratatui::layout::Rect::new(0, 0, w, h))
+                    .map_err(|e| err(line_no, e.to_string()))?;
+            }
+            "snapshot" => {
+                if arg.is_empty()
+                    || !arg
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+                {
+                    return Err(err(
+                        line_no,
+                        format!("`{arg}`: a snapshot name is letters, digits, - or _"),
+                    ));
+                }
+                term.draw(|f| draw(app, f))
+                    .map_err(|e| err(line_no, e.to_string()))?;
+                snapshots.push(Snapshot {
+                    name: arg.to_string(),
+                    text: screen_text(term),
+                });
+            }
+            "expect" => {
+                term.draw(|f| draw(app, f))
+                    .map_err(|e| err(line_no, e.to_string()))?;
+                let screen = screen_text(term);
+                if !screen.contains(arg) {
+                    return Err(err(
+                        line_no,
+                        format!("expected `{arg}` on the screen; it shows:\n{screen}"),
+                    ));
+                }
+            }
+            other => {
+                return Err(err(
+                    line_no,
+                    format!(
+                        "unknown step `{other}` (size, key, type, wait, resize, snapshot, expect)"
+                    ),
+                ))
+            }
+        }
+        if app.quit {
+            break;
+        }
+    }
+    Ok(snapshots)
+}

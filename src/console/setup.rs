@@ -1,0 +1,249 @@
+//! Building a console from command-line choices: the source, the profile, the platform, the
+//! keymap. The bundled demo session and demo profile are compiled in, so the bare `myopilot`
+//! works from anywhere with no files, no armband, no radio and no network.
+
+use super::app::{App, ConsoleConfig};
+use super::keymap::Keymap;
+use super::source::{Player, SyntheticArmband};
+use crate::hgr::{Hyper, Profile};
+use crate::platform::link::LinkConfig;
+use crate::session::{labels_path, read_labels, read_session, read_session_bytes, Label};
+use std::path::{Path, PathBuf};
+
+/// The bundled demo session (real held-out recordings, see sessions/README.md).
+pub const DEMO_SESSION: &[u8] = include_bytes!("../../sessions/demo-12345.jsonl");
+/// Its labels.
+pub const DEMO_LABELS: &str = include_str!("../../sessions/demo-12345.labels.jsonl");
+/// The bundled demo profile's settings.
+pub const DEMO_PROFILE_TOML: &str = include_str!("../../profiles/demo/profile.toml");
+/// The bundled demo profile's weights.
+pub const DEMO_MODEL: &[u8] = include_bytes!("../../profiles/demo/model.safetensors");
+
+/// Where frames come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SourceSpec {
+    /// The bundled demo session, looping.
+    Demo,
+    /// A session file at a speed.
+    Replay {
+        /// The session file.
+        path: PathBuf,
+        /// Speed, 0.25..8.
+        speed: f64,
+    },
+    /// The synthetic practice armband (responds to calibration cues).
+    Synthetic {
+        /// Seed.
+        seed: u64,
+    },
+    /// The Myo armband over Bluetooth LE.
+    Myo {
+        /// MAC or name to pick.
+        device: Option<String>,
+    },
+}
+
+/// What gestures drive.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlatformSpec {
+    /// The built-in simulated helicopter.
+    HeliSim,
+    /// A helicopter over an XBee radio.
+    HeliXbee(LinkConfig),
+    /// The simulated UR5.
+    Ur5Sim,
+}
+
+/// Everything the console is started with.
+#[derive(Debug, Clone)]
+pub struct ConsoleOptions {
+    /// Source.
+    pub source: SourceSpec,
+    /// Profile name (a folder under `profiles_dir`) or a folder path; None: the bundled demo.
+    pub profile: Option<String>,
+    /// Platform.
+    pub platform: PlatformSpec,
+    /// User keymap file.
+    pub keymap: Option<PathBuf>,
+    /// Record from the start to this file.
+    pub record: Option<PathBuf>,
+    /// Folder of profiles.
+    pub profiles_dir: PathBuf,
+    /// Folder for new recordings.
+    pub sessions_dir: PathBuf,
+    /// Colours (NO_COLOR unset).
+    pub color: bool,
+    /// Reproducible screens (scripts).
+    pub deterministic: bool,
+    /// Training settings for calibration.
+    pub calibration_hyper: Hyper,
+}
+
+impl ConsoleOptions {
+    /// The bare `myopilot`: demo replay, demo profile, simulated helicopter.
+    pub fn demo() -> ConsoleOptions {
+        ConsoleOptions {
+            source: SourceSpec::Demo,
+            profile: None,
+            platform: PlatformSpec::HeliSim,
+            keymap: None,
+            record: None,
+            profiles_dir: "profiles".into(),
+            sessions_dir: "sessions".into(),
+            color: std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
+            deterministic: false,
+            calibration_hyper: Hyper::preset("supervised").unwrap_or_else(Hyper::paper),
+        }
+    }
+}
+
+impl ConsoleOptions {
+    /// These options as scripts and tests run them: reproducible screens (no wall-clock
+    /// figures, calibration trained in place), no colour, a tiny calibration model (F = 4,
+    /// 2 epochs) so a scripted calibration trains in about a second.
+    pub fn scripted(mut self) -> ConsoleOptions {
+        self.deterministic = true;
+        self.color = false;
+        self.calibration_hyper.filters = 4;
+        self.calibration_hyper.epochs = 2;
+        self
+    }
+}
+
+/// A console that cannot start: one line saying what and where.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct SetupError(pub String);
+
+fn demo_player() -> Result<Player, SetupError> {
+    let name = Path::new("sessions/demo-12345.jsonl (bundled)");
+    let session = read_session_bytes(name, DEMO_SESSION).map_err(|e| SetupError(e.to_string()))?;
+    let labels: Vec<Label> = DEMO_LABELS
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    Ok(Player::new("demo-12345 (bundled)", &session, labels))
+}
+
+fn load_profile(spec: &Option<String>, dir: &Path) -> Result<(String, Profile), SetupError> {
+    let bundled = || {
+        Profile::from_parts(Path::new("profiles/demo"), DEMO_PROFILE_TOML, DEMO_MODEL)
+            .map(|p| ("demo".to_string(), p))
+            .map_err(|e| SetupError(e.to_string()))
+    };
+    match spec {
+        None => bundled(),
+        Some(s) => {
+            let as_path = PathBuf::from(s);
+            let folder = if as_path.join("profile.toml").is_file() {
+                as_path
+            } else {
+                dir.join(s)
+            };
+            if !folder.join("profile.toml").is_file() {
+                if s == "demo" {
+                    return bundled();
+                }
+                return Err(SetupError(format!(
+                    "--profile {s}: no profile.toml in {} (calibrate one, or train with `myopilot train`)",
+                    folder.display()
+                )));
+            }
+            let name = folder
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| s.clone());
+            Profile::load(&folder)
+                .map(|p| (name, p))
+                .map_err(|e| SetupError(e.to_string()))
+        }
+    }
+}
+
+/// Build the console.
+pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
+    let keymap = match &options.keymap {
+        Some(path) => Keymap::load_with_user(path).map_err(|e| SetupError(e.to_string()))?,
+        None => {
+            let user = dirs_config().map(|d| d.join("myopilot").join("keymap.toml"));
+            match user.filter(|p| p.is_file()) {
+                Some(p) => Keymap::load_with_user(&p).map_err(|e| SetupError(e.to_string()))?,
+                None => Keymap::default_keymap(),
+            }
+        }
+    };
+    let mut note = None;
+    let mut session_path = None;
+    let (player, synthetic) = match &options.source {
+        SourceSpec::Demo => (Some(demo_player()?), None),
+        SourceSpec::Replay { path, speed } => {
+            let session = read_session(path).map_err(|e| SetupError(e.to_string()))?;
+            let lp = labels_path(path);
+            let labels = if lp.is_file() {
+                read_labels(&lp).map_err(|e| SetupError(e.to_string()))?
+            } else {
+                Vec::new()
+            };
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| path.display().to_string());
+            let mut p = Player::new(&name, &session, labels);
+            if !(speed.is_finite() && (0.25..=8.0).contains(speed)) {
+                return Err(SetupError(format!("--speed {speed}: 0.25 to 8")));
+            }
+            p.speed = *speed;
+            if !session.warnings.is_empty() {
+                note = Some(format!(
+                    "{}: {}",
+                    path.display(),
+                    session.warnings.join("; ")
+                ));
+            }
+            session_path = Some(path.clone());
+            (Some(p), None)
+        }
+        SourceSpec::Synthetic { seed } => (None, Some(SyntheticArmband::new(*seed))),
+        SourceSpec::Myo { .. } => {
+            note = Some(
+                "the Myo armband driver is not in this build yet: replaying the bundled demo instead"
+                    .into(),
+            );
+            (Some(demo_player()?), None)
+        }
+    };
+    let profile = load_profile(&options.profile, &options.profiles_dir)?;
+    let (link, start_on_xbee) = match &options.platform {
+        PlatformSpec::HeliSim => (None, false),
+        PlatformSpec::HeliXbee(l) => (Some(l.clone()), true),
+        PlatformSpec::Ur5Sim => {
+            return Err(SetupError(
+                "--platform ur5-sim: the simulated UR5 is not in this build yet (use heli-sim or heli-xbee)"
+                    .into(),
+            ))
+        }
+    };
+    let config = ConsoleConfig {
+        keymap,
+        sessions_dir: options.sessions_dir.clone(),
+        record: options.record.clone(),
+        session_path,
+        link,
+        start_on_xbee,
+        profiles_dir: options.profiles_dir.clone(),
+        calibration_hyper: options.calibration_hyper,
+        deterministic: options.deterministic,
+        color: options.color,
+        startup_note: note,
+    };
+    Ok(App::new(config, player, synthetic, Some(profile)))
+}
+
+/// The user's config folder ($XDG_CONFIG_HOME, else ~/.config).
+pub fn dirs_config() -> Option<PathBuf> {
+    std::env::var_os("XDG_CONFIG_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))
+}

@@ -1,0 +1,253 @@
+//! The console's source of frames: a replayed session played on the console's clock (speed,
+//! pause, seek, loop). The live armband (issue 5) will sit behind the same methods.
+
+use crate::gesture::Gesture;
+use crate::session::{Label, Record, Session, TimedFrame};
+use crate::signal::ImuSample;
+
+/// A recorded gesture event or prediction in the session, for the replay timeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordedEvent {
+    /// Session time, seconds.
+    pub t: f64,
+    /// The gesture.
+    pub gesture: Gesture,
+}
+
+/// A session being replayed.
+#[derive(Debug, Clone)]
+pub struct Player {
+    /// Display name (file name).
+    pub name: String,
+    /// Header user, if any.
+    pub user: Option<String>,
+    /// True when the session has real IMU records.
+    pub has_imu: bool,
+    /// A note about the session (e.g. synthetic IMU), from its header.
+    pub note: Option<String>,
+    frames: Vec<TimedFrame>,
+    imu: Vec<(f64, ImuSample)>,
+    /// Labels (from the sidecar), session time.
+    pub labels: Vec<Label>,
+    /// Gesture events recorded in the session.
+    pub recorded_events: Vec<RecordedEvent>,
+    /// Predictions recorded in the session (window gestures).
+    pub recorded_predictions: Vec<RecordedEvent>,
+    /// Session length, seconds.
+    pub duration_s: f64,
+    /// Playhead, session seconds.
+    pub position_s: f64,
+    /// Playback speed (0.25 … 8).
+    pub speed: f64,
+    /// Paused.
+    pub paused: bool,
+    /// Start again at the end.
+    pub looping: bool,
+    next_frame: usize,
+    next_imu: usize,
+    /// Times the playhead jumped (seek or loop); the pipeline restarts on each.
+    pub discontinuities: u64,
+}
+
+/// What one advance produced.
+#[derive(Debug, Default)]
+pub struct Emitted {
+    /// Frames in order.
+    pub frames: Vec<TimedFrame>,
+    /// IMU samples in order.
+    pub imu: Vec<(f64, ImuSample)>,
+    /// The playhead jumped (loop): the stream is not continuous with what came before.
+    pub restarted: bool,
+    /// The session ended (not looping).
+    pub ended: bool,
+}
+
+impl Player {
+    /// A player at the start of `session`, with its labels.
+    pub fn new(name: &str, session: &Session, labels: Vec<Label>) -> Player {
+        let frames = session.frames();
+        let imu = session.imu_samples();
+        let duration_s = frames
+            .last()
+            .map(|f| f.t + 1.0 / session.header.emg_rate_hz)
+            .unwrap_or(0.0);
+        let mut recorded_events = Vec::new();
+        let mut recorded_predictions = Vec::new();
+        for r in &session.records {
+            match r {
+                Record::Gesture { t, gesture, .. } => recorded_events.push(RecordedEvent {
+                    t: *t,
+                    gesture: *gesture,
+                }),
+                Record::Prediction { t, gesture, .. } => recorded_predictions.push(RecordedEvent {
+                    t: *t,
+                    gesture: *gesture,
+                }),
+                _ => {}
+            }
+        }
+        let note = session
+            .header
+            .source
+            .as_ref()
+            .and_then(|s| s.get("imu_note"))
+            .and_then(|v| v.as_str())
+            .map(str::to_string);
+        Player {
+            name: name.to_string(),
+            user: session.header.user.clone(),
+            has_imu: !imu.is_empty(),
+            note,
+            frames,
+            imu,
+            labels,
+            recorded_events,
+            recorded_predictions,
+            duration_s,
+            position_s: 0.0,
+            speed: 1.0,
+            paused: false,
+            looping: true,
+            next_frame: 0,
+            next_imu: 0,
+            discontinuities: 0,
+        }
+    }
+
+    /// Number of frames in the session.
+    pub fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Advance by `dt_s` of console time (× speed, nothing while paused).
+    pub fn advance(&mut self, dt_s: f64) -> Emitted {
+        let mut out = Emitted::default();
+        if self.paused || self.frames.is_empty() || !(dt_s > 0.0) {
+            return out;
+        }
+        let mut remaining = dt_s * self.speed;
+        while remaining > 0.0 {
+            let target = self.position_s + remaining;
+            let end = target.min(self.duration_s);
+            while self.next_frame < self.frames.len() && self.frames[self.next_frame].t < end {
+                out.frames.push(self.frames[self.next_frame].clone());
+                self.next_frame += 1;
+            }
+            while self.next_imu < self.imu.len() && self.imu[self.next_imu].0 < end {
+                out.imu.push(self.imu[self.next_imu]);
+                self.next_imu += 1;
+            }
+            remaining -= end - self.position_s;
+            self.position_s = end;
+            if target >= self.duration_s {
+                if self.looping {
+                    self.rewind_to(0.0);
+                    out.restarted = true;
+                } else {
+                    self.paused = true;
+                    out.ended = true;
+                    break;
+                }
+            } else {
+                break;
+            }
+        }
+        out
+    }
+
+    fn rewind_to(&mut self, t: f64) {
+        self.position_s = t.clamp(0.0, self.duration_s);
+        self.next_frame = self.frames.partition_point(|f| f.t < self.position_s);
+        self.next_imu = self.imu.partition_point(|s| s.0 < self.position_s);
+        self.discontinuities += 1;
+    }
+
+    /// Move the playhead to `t` seconds (clamped).
+    pub fn seek(&mut self, t: f64) {
+        if t.is_finite() {
+            self.rewind_to(t);
+        }
+    }
+
+    /// The label under the playhead, if any.
+    pub fn label_at(&self, t: f64) -> Option<&Label> {
+        self.labels.iter().find(|l| l.start_s <= t && t < l.end_s)
+    }
+
+    /// The next label start or recorded event after `t`.
+    pub fn next_event_after(&self, t: f64) -> Option<f64> {
+        self.labels
+            .iter()
+            .map(|l| l.start_s)
+            .chain(self.recorded_events.iter().map(|e| e.t))
+            .filter(|&s| s > t + 1e-6)
+            .min_by(|a, b| a.total_cmp(b))
+    }
+
+    /// The frames between two session times (for exports and calibration takes).
+    pub fn frames_between(&self, start_s: f64, end_s: f64) -> &[TimedFrame] {
+        let a = self.frames.partition_point(|f| f.t < start_s);
+        let b = self.frames.partition_point(|f| f.t < end_s);
+        &self.frames[a..b.max(a)]
+    }
+}
+
+/// A practice armband made of synthetic EMG (clearly labelled so): it rests until a cue asks
+/// for a gesture, then its simulated wearer performs it 0.3 s later for 2.5 s, with the
+/// synthetic per-gesture pod pattern of [`crate::synth`]. It lets a new operator (and the
+/// snapshot tests) walk through calibration with no armband; nothing measured on it is reported
+/// as accuracy.
+#[derive(Debug, Clone)]
+pub struct SyntheticArmband {
+    rng: crate::synth::Rng,
+    t_s: f64,
+    emitted: u64,
+    cue: Option<(Gesture, f64)>,
+}
+
+impl SyntheticArmband {
+    /// A synthetic armband with a seed (the same seed, the same signals).
+    pub fn new(seed: u64) -> SyntheticArmband {
+        SyntheticArmband {
+            rng: crate::synth::Rng::new(seed),
+            t_s: 0.0,
+            emitted: 0,
+            cue: None,
+        }
+    }
+
+    /// Ask the wearer for `gesture` from now (None: relax).
+    pub fn cue(&mut self, gesture: Option<Gesture>) {
+        self.cue = gesture.map(|g| (g, self.t_s));
+    }
+
+    /// Frames for the next `dt_s` seconds (200 Hz, session time from 0).
+    pub fn advance(&mut self, dt_s: f64) -> Emitted {
+        let mut out = Emitted::default();
+        if !(dt_s > 0.0) {
+            return out;
+        }
+        self.t_s += dt_s;
+        while (self.emitted as f64) / 200.0 < self.t_s {
+            let t = self.emitted as f64 / 200.0;
+            let active = match self.cue {
+                Some((g, at)) if t >= at + 0.3 && t < at + 2.8 && g != Gesture::NoGesture => {
+                    Some(g)
+                }
+                _ => None,
+            };
+            let amp = active.map(crate::synth::activation).unwrap_or([0.0; 8]);
+            let rng = &mut self.rng;
+            let emg: [i8; 8] = std::array::from_fn(|c| {
+                let v = 0.012 * rng.normal() + amp[c] * rng.normal();
+                (v * 128.0).round().clamp(-128.0, 127.0) as i8
+            });
+            out.frames.push(TimedFrame {
+                t,
+                frame: crate::signal::Frame::from_raw_emg(emg),
+            });
+            self.emitted += 1;
+        }
+        out
+    }
+}
