@@ -18,9 +18,15 @@ fn text(b: &[u8]) -> String {
 }
 
 #[test]
-fn bare_command_runs_the_pipeline_on_bundled_data() {
+fn bare_command_without_a_terminal_explains_and_runs_the_pipeline_on_bundled_data() {
+    // Under `cargo test` stdout is a pipe: no console, a one-line notice, the pipeline summary.
     let out = myopilot(&[]);
     assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("not a terminal"),
+        "{}",
+        text(&out.stderr)
+    );
     let s = text(&out.stdout);
     assert!(s.contains("participant 12345"));
     assert_eq!(s.matches(" 18  |").count(), 12, "{s}");

@@ -46,7 +46,7 @@ proptest! {
         for c in stream.chunks(chunk) {
             got.extend(d.push(c));
         }
-        prop_assert!(got.iter().any(|f| *f == frame));
+        prop_assert!(got.contains(&frame));
     }
 
     #[test]

@@ -774,7 +774,7 @@ impl App {
 
     /// Let `dt_s` seconds of console time pass.
     pub fn advance(&mut self, dt_s: f64) {
-        if !(dt_s > 0.0) {
+        if dt_s.is_nan() || dt_s <= 0.0 {
             return;
         }
         self.clock_s += dt_s;

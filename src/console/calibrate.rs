@@ -63,7 +63,7 @@ pub fn analyse_take(
     let mut acc = 0.0f32;
     for i in 0..n {
         acc += raw[i];
-        if i >= 2 * k + 1 {
+        if i > 2 * k {
             acc -= raw[i - 2 * k - 1];
         }
         let centre = i.saturating_sub(k);
@@ -713,7 +713,9 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
                 ]),
                 head,
             );
-            frame.render_widget(Sparkline::default().data(&bins), spark);
+            // A fixed floor for the scale, so a quiet relax take looks quiet.
+            let top = bins.iter().copied().max().unwrap_or(0).max(100);
+            frame.render_widget(Sparkline::default().max(top).data(&bins), spark);
             frame.render_widget(Paragraph::new(marks), mark);
             let mut lines: Vec<Line> = take.advice.iter().map(|a| Line::from(format!("! {a}"))).collect();
             if lines.is_empty() {

@@ -3,7 +3,8 @@
 //!
 //! ```text
 //! # a comment
-//! source synthetic     # before the first step: demo (default), synthetic, replay FILE
+//! source synthetic     # before the first step: demo (default), synthetic, replay FILE, or
+//!                      # replay-copy FILE (a copy in the sessions folder, to annotate safely)
 //! size 120 40          # terminal size (before the first step; default 120×40)
 //! key space            # one key, keymap syntax (q, ctrl-c, enter, left, f2, …)
 //! type anna            # each character as a key press
@@ -82,11 +83,25 @@ pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, Scri
                 path: file.into(),
                 speed: 1.0,
             },
+            ["replay-copy", file] => {
+                let from = std::path::Path::new(file);
+                let copy = copy_session(from, &options.sessions_dir).map_err(|m| ScriptError {
+                    name: name.to_string(),
+                    line: i + 1,
+                    message: m,
+                })?;
+                SourceSpec::Replay {
+                    path: copy,
+                    speed: 1.0,
+                }
+            }
             _ => {
                 return Err(ScriptError {
                     name: name.to_string(),
                     line: i + 1,
-                    message: format!("`{arg}`: source demo | synthetic | replay FILE"),
+                    message: format!(
+                        "`{arg}`: source demo | synthetic | replay FILE | replay-copy FILE"
+                    ),
                 })
             }
         };
@@ -96,6 +111,27 @@ pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, Scri
         line: 0,
         message: e.to_string(),
     })
+}
+
+/// Copy a session (and its labels) into `dir`, replacing an earlier copy; returns the copy.
+fn copy_session(
+    from: &std::path::Path,
+    dir: &std::path::Path,
+) -> Result<std::path::PathBuf, String> {
+    let file = from
+        .file_name()
+        .ok_or_else(|| format!("{}: not a file", from.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let to = dir.join(file);
+    std::fs::copy(from, &to).map_err(|e| format!("{}: {e}", from.display()))?;
+    let labels = crate::session::labels_path(from);
+    let to_labels = crate::session::labels_path(&to);
+    if labels.is_file() {
+        std::fs::copy(&labels, &to_labels).map_err(|e| format!("{}: {e}", labels.display()))?;
+    } else {
+        let _ = std::fs::remove_file(&to_labels);
+    }
+    Ok(to)
 }
 
 /// Run `text` (named `name` in errors) on `app`; returns the snapshots in order.

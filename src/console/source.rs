@@ -122,7 +122,7 @@ impl Player {
     /// Advance by `dt_s` of console time (× speed, nothing while paused).
     pub fn advance(&mut self, dt_s: f64) -> Emitted {
         let mut out = Emitted::default();
-        if self.paused || self.frames.is_empty() || !(dt_s > 0.0) {
+        if self.paused || self.frames.is_empty() || dt_s.is_nan() || dt_s <= 0.0 {
             return out;
         }
         let mut remaining = dt_s * self.speed;
@@ -130,7 +130,7 @@ impl Player {
             let target = self.position_s + remaining;
             let end = target.min(self.duration_s);
             while self.next_frame < self.frames.len() && self.frames[self.next_frame].t < end {
-                out.frames.push(self.frames[self.next_frame].clone());
+                out.frames.push(self.frames[self.next_frame]);
                 self.next_frame += 1;
             }
             while self.next_imu < self.imu.len() && self.imu[self.next_imu].0 < end {
@@ -224,7 +224,7 @@ impl SyntheticArmband {
     /// Frames for the next `dt_s` seconds (200 Hz, session time from 0).
     pub fn advance(&mut self, dt_s: f64) -> Emitted {
         let mut out = Emitted::default();
-        if !(dt_s > 0.0) {
+        if dt_s.is_nan() || dt_s <= 0.0 {
             return out;
         }
         self.t_s += dt_s;

@@ -59,14 +59,11 @@ async fn event_loop(
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<Event>();
     std::thread::Builder::new()
         .name("keys".into())
-        .spawn(move || loop {
-            match crossterm::event::read() {
-                Ok(ev) => {
-                    if tx.send(ev).is_err() {
-                        break;
-                    }
+        .spawn(move || {
+            while let Ok(ev) = crossterm::event::read() {
+                if tx.send(ev).is_err() {
+                    break;
                 }
-                Err(_) => break,
             }
         })?;
     #[cfg(unix)]

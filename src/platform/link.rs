@@ -415,7 +415,9 @@ fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool
                 break None;
             }
             if Instant::now() >= next_send {
-                if let Some(sp) = lock(&shared).setpoint {
+                // Copy out first: a guard in the `if let` head would live through the body.
+                let wanted = lock(&shared).setpoint;
+                if let Some(sp) = wanted {
                     let bytes = codec.setpoint(&sp);
                     if let Err(e) = port.write_all(&bytes).and_then(|_| port.flush()) {
                         break Some(e);

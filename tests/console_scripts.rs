@@ -1,0 +1,70 @@
+//! Every `tests/scripts/*.script` run headless on simulated time, each snapshot compared with
+//! its stored copy in `tests/scripts/snapshots/` (insta; `cargo insta review` after a change you
+//! mean). The same script gives the same screens byte for byte, so a difference is a change.
+
+mod common;
+
+use myopilot::console::script::{prepare, run_script};
+use myopilot::console::setup::ConsoleOptions;
+use std::path::Path;
+
+fn run(stem: &str) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scripts");
+    let path = dir.join(format!("{stem}.script"));
+    let text = std::fs::read_to_string(&path).expect("script");
+    let scratch = common::tmpdir(&format!("script-{stem}"));
+    let mut base = ConsoleOptions::demo();
+    base.sessions_dir = scratch.join("sessions");
+    base.profiles_dir = scratch.join("profiles");
+    let name = format!("tests/scripts/{stem}.script");
+    // Scripts name files relative to the repository root.
+    std::env::set_current_dir(env!("CARGO_MANIFEST_DIR")).expect("cwd");
+    let mut app = prepare(&text, &name, base).unwrap_or_else(|e| panic!("{e}"));
+    let snaps = run_script(&mut app, &text, &name).unwrap_or_else(|e| panic!("{e}"));
+    assert!(!snaps.is_empty(), "{name} takes no snapshot");
+    for s in snaps {
+        insta::with_settings!({
+            snapshot_path => dir.join("snapshots"),
+            prepend_module_to_snapshot => false,
+            omit_expression => true,
+            description => format!("{name}: snapshot {}", s.name),
+        }, {
+            insta::assert_snapshot!(format!("{stem}-{}", s.name), s.text);
+        });
+    }
+}
+
+#[test]
+fn default_start() {
+    run("default-start");
+}
+
+#[test]
+fn operate_flight() {
+    run("operate-flight");
+}
+
+#[test]
+fn replay_annotate() {
+    run("replay-annotate");
+}
+
+#[test]
+fn calibrate_synthetic() {
+    run("calibrate-synthetic");
+}
+
+#[test]
+fn every_script_has_a_test() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scripts");
+    let me = include_str!("console_scripts.rs");
+    for e in std::fs::read_dir(dir).expect("scripts dir").flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(stem) = name.strip_suffix(".script") {
+            assert!(
+                me.contains(&format!("run(\"{stem}\")")),
+                "{name} is not run by a test"
+            );
+        }
+    }
+}
