@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod commands;
-use commands::platform::{HeliSimArgs, LinkCommand, SimCommand};
+use commands::platform::{HeliSimArgs, LinkCommand, SimCommand, Ur5Command};
 
 /// The bundled real recording (myo-readings-dataset, MIT, © 2021 Aljaž Frančič): one sample of
 /// each gesture per split of participant 12345, so the bare command works with nothing else.
@@ -69,6 +69,9 @@ enum Command {
     /// XBee radio tools: the bytes of a frame; decoded traffic on a port.
     #[command(subcommand)]
     Link(LinkCommand),
+    /// UR5 tools: forward kinematics and Jacobian.
+    #[command(subcommand)]
+    Ur5(Ur5Command),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -358,6 +361,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Eval(args) => eval_command(&mut out, &args),
         Command::Sim(SimCommand::Heli(args)) => commands::platform::sim_heli(&mut out, &args),
         Command::HeliSim(args) => commands::platform::heli_sim(&mut out, &args),
+        Command::Ur5(Ur5Command::Fk(args)) => commands::platform::ur5_fk(&mut out, &args),
         Command::Link(LinkCommand::Frame(args)) => commands::platform::link_frame(&mut out, &args),
         Command::Link(LinkCommand::Monitor(args)) => {
             commands::platform::link_monitor(&mut out, &args)

@@ -168,3 +168,101 @@ fn bad_input_is_one_line_naming_what_and_where() {
         assert!(err.contains(expect), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn platform_commands_work_and_refuse_bad_input_in_one_line() {
+    // The radio frame of Digi's classic example, escaped (API mode 2).
+    let out = myopilot(&[
+        "link",
+        "frame",
+        "--mode",
+        "api2",
+        "--type",
+        "tx",
+        "--dest",
+        "0013A200400A0127",
+        "--payload",
+        "TxData0A",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(
+        text(&out.stdout).trim(),
+        "7E 00 16 10 01 00 7D 33 A2 00 40 0A 01 27 FF FE 00 00 54 78 44 61 74 61 30 41 7D 33"
+    );
+    // UR5 forward kinematics as JSON.
+    let out = myopilot(&["ur5", "fk", "--q", "0,0,0,0,0,0", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!((v["T"][0][3].as_f64().unwrap() + 0.81725).abs() < 1e-9);
+    // A scripted helicopter flight.
+    let dir = tmpdir("cli-sim");
+    let script = dir.join("step.flight");
+    std::fs::write(&script, "1 waveOut\n12 end\n").unwrap();
+    let svg = dir.join("heli.svg");
+    let out = myopilot(&[
+        "sim",
+        "heli",
+        "--script",
+        script.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("travel        0.0°    30.0°"),
+        "{}",
+        text(&out.stdout)
+    );
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    // Bad input: one line naming what and where, non-zero exit.
+    let good = dir.join("good.flight");
+    std::fs::write(&good, "1 waveOut\n2 end\n").unwrap();
+    std::fs::write(&script, "1 waveOut\n2 wave\n").unwrap();
+    let bad_rig = dir.join("rig.toml");
+    std::fs::write(&bad_rig, "[model]\nmass_body_kg = -1.0\n").unwrap();
+    for (args, needle) in [
+        (
+            vec!["sim", "heli", "--script", script.to_str().unwrap()],
+            "step.flight:2: unknown step `wave`",
+        ),
+        (
+            vec![
+                "sim",
+                "heli",
+                "--script",
+                good.to_str().unwrap(),
+                "--rig",
+                bad_rig.to_str().unwrap(),
+            ],
+            "mass_body_kg = -1",
+        ),
+        (vec!["ur5", "fk", "--q", "0,1"], "the UR5 has 6 joints"),
+        (vec!["ur5", "fk", "--q", "0,0,0,0,0,nan"], "outside ±2π"),
+        (
+            vec![
+                "link",
+                "frame",
+                "--mode",
+                "api1",
+                "--type",
+                "tx",
+                "--dest",
+                "XYZ",
+                "--payload",
+                "a",
+            ],
+            "--dest XYZ",
+        ),
+        (
+            vec!["heli-sim", "--port", "/dev/myopilot-none"],
+            "/dev/myopilot-none",
+        ),
+        (vec!["--platform", "heli-xbee"], "needs --port"),
+    ] {
+        let out = myopilot(&args);
+        let err = text(&out.stderr);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

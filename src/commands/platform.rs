@@ -111,6 +111,86 @@ pub struct HeliSimArgs {
     seconds: Option<f64>,
 }
 
+/// `myopilot ur5 …`
+#[derive(Subcommand)]
+pub enum Ur5Command {
+    /// Forward kinematics and the geometric Jacobian of a joint vector (UR's DH table), for
+    /// checking against other tools.
+    Fk(FkArgs),
+}
+
+/// Arguments of `ur5 fk`.
+#[derive(Args)]
+pub struct FkArgs {
+    /// Six joint angles in radians, comma-separated (e.g. 0,-1.57,0,0,0,0).
+    #[arg(long, allow_hyphen_values = true)]
+    q: String,
+    /// Print JSON (pose 4×4 and Jacobian 6×6, row-major).
+    #[arg(long)]
+    json: bool,
+}
+
+/// `ur5 fk`.
+pub fn ur5_fk(out: &mut impl Write, args: &FkArgs) -> Result<()> {
+    use myopilot::platform::ur5::kinematics::{forward, jacobian, manipulability, JOINT_LIMIT_RAD};
+    let q: Vec<f64> = args
+        .q
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--q {}: six numbers in radians, comma-separated", args.q))?;
+    let Ok(q) = <[f64; 6]>::try_from(q.clone()) else {
+        bail!("--q {}: {} values; the UR5 has 6 joints", args.q, q.len());
+    };
+    if let Some((i, v)) = q
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && v.abs() <= JOINT_LIMIT_RAD))
+    {
+        bail!("--q: joint {} = {v} is outside ±2π rad", i + 1);
+    }
+    let t = forward(&q);
+    let j = jacobian(&q);
+    let rows = |m: &dyn Fn(usize, usize) -> f64, n: usize, k: usize| -> Vec<Vec<f64>> {
+        (0..n).map(|r| (0..k).map(|c| m(r, c)).collect()).collect()
+    };
+    if args.json {
+        let v = serde_json::json!({
+            "q": q,
+            "T": rows(&|r, c| t[(r, c)], 4, 4),
+            "J": rows(&|r, c| j[(r, c)], 6, 6),
+            "manipulability": manipulability(&j),
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "flange position [m]: x {:+.6}  y {:+.6}  z {:+.6}",
+        t[(0, 3)],
+        t[(1, 3)],
+        t[(2, 3)]
+    )?;
+    writeln!(out, "pose T_0^6:")?;
+    for r in 0..4 {
+        writeln!(
+            out,
+            "  {:+.6} {:+.6} {:+.6} {:+.6}",
+            t[(r, 0)],
+            t[(r, 1)],
+            t[(r, 2)],
+            t[(r, 3)]
+        )?;
+    }
+    writeln!(out, "geometric Jacobian (rows vx vy vz wx wy wz):")?;
+    for r in 0..6 {
+        let cells: Vec<String> = (0..6).map(|c| format!("{:+.6}", j[(r, c)])).collect();
+        writeln!(out, "  {}", cells.join(" "))?;
+    }
+    writeln!(out, "manipulability {:.6}", manipulability(&j))?;
+    Ok(())
+}
+
 /// `myopilot link …`
 #[derive(Subcommand)]
 pub enum LinkCommand {

@@ -4,4 +4,5 @@
 pub mod heli;
 pub mod link;
 pub mod protocol;
+pub mod ur5;
 pub mod xbee;
