@@ -119,9 +119,9 @@ impl Ur5Controller {
         } else {
             1.0
         };
-        for i in 0..JOINTS {
-            let v = qdot_v[i] * scale;
-            qdot[i] = if v.is_finite() { v } else { 0.0 };
+        for (out, v) in qdot.iter_mut().zip(qdot_v.iter()) {
+            let v = v * scale;
+            *out = if v.is_finite() { v } else { 0.0 };
         }
         Ur5Step {
             qdot,
@@ -134,8 +134,8 @@ impl Ur5Controller {
 
     /// Move the joints at `qdot` for `dt_s` (clamped to the joint limits).
     pub fn integrate(&mut self, qdot: &Joints, dt_s: f64) {
-        for i in 0..JOINTS {
-            self.q[i] = (self.q[i] + qdot[i] * dt_s).clamp(-JOINT_LIMIT_RAD, JOINT_LIMIT_RAD);
+        for (q, v) in self.q.iter_mut().zip(qdot) {
+            *q = (*q + v * dt_s).clamp(-JOINT_LIMIT_RAD, JOINT_LIMIT_RAD);
         }
     }
 }
