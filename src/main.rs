@@ -360,6 +360,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(args) => train_command(&mut out, &args),
         Command::Eval(args) => eval_command(&mut out, &args),
         Command::Sim(SimCommand::Heli(args)) => commands::platform::sim_heli(&mut out, &args),
+        Command::Sim(SimCommand::Ur5(args)) => commands::platform::sim_ur5(&mut out, &args),
         Command::HeliSim(args) => commands::platform::heli_sim(&mut out, &args),
         Command::Ur5(Ur5Command::Fk(args)) => commands::platform::ur5_fk(&mut out, &args),
         Command::Link(LinkCommand::Frame(args)) => commands::platform::link_frame(&mut out, &args),

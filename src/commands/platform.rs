@@ -23,6 +23,146 @@ pub enum SimCommand {
     /// Fly the simulated helicopter from a control script; print each setpoint step's settling
     /// time and overshoot and the MSE of the error norm (paper eq. 17).
     Heli(SimHeliArgs),
+    /// Run the simulated UR5: the paper's square-path painting task on the wall; print the
+    /// position-error MSE, the orientation settling time and overshoot after the preset change.
+    Ur5(SimUr5Args),
+}
+
+/// Arguments of `sim ur5`.
+#[derive(Args)]
+pub struct SimUr5Args {
+    /// The task (square: the paper's square path on the Y–Z wall).
+    #[arg(long, default_value = "square")]
+    task: String,
+    /// A control script instead of the built-in square task's stream.
+    #[arg(long)]
+    script: Option<PathBuf>,
+    /// Draw the errors over time and the painted Y–Z path to this SVG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `sim ur5`.
+pub fn sim_ur5(out: &mut impl Write, args: &SimUr5Args) -> Result<()> {
+    use myopilot::platform::ur5::sim::{run_square, square_script};
+    use myopilot::platform::ur5::Ur5Gains;
+    if args.task != "square" {
+        bail!("--task {}: the task is `square`", args.task);
+    }
+    let script = match &args.script {
+        Some(p) => ControlScript::load(p)?,
+        None => square_script(),
+    };
+    let r = run_square(&script, Ur5Gains::default());
+    if let Some(path) = &args.plot {
+        let pts = |f: &dyn Fn(&myopilot::platform::ur5::sim::Ur5Sample) -> f64| {
+            r.samples.iter().map(|s| (s.t_s, f(s))).collect::<Vec<_>>()
+        };
+        let errors = [
+            Panel {
+                y_desc: "position error ‖e_p‖ [mm]".into(),
+                series: vec![Series {
+                    label: "‖e_p‖".into(),
+                    rgb: (31, 119, 180),
+                    points: pts(&|s| s.e_p_m * 1000.0),
+                }],
+            },
+            Panel {
+                y_desc: "orientation error [deg]".into(),
+                series: vec![Series {
+                    label: "angle to the preset".into(),
+                    rgb: (214, 39, 40),
+                    points: pts(&|s| s.angle_deg),
+                }],
+            },
+        ];
+        panels_svg(
+            path,
+            "simulated UR5 — square task: errors",
+            "time [s]",
+            &errors,
+            false,
+        )?;
+        let path_yz = path.with_extension("yz.svg");
+        let reference: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .filter(|s| s.gun_on)
+            .map(|s| (s.p_ref[1], s.p_ref[2]))
+            .collect();
+        let painted: Vec<(f64, f64)> = r.painted_yz.iter().map(|p| (p[0], p[1])).collect();
+        let plane = [Panel {
+            y_desc: "z [m]".into(),
+            series: vec![
+                Series {
+                    label: "reference (gun on)".into(),
+                    rgb: (120, 120, 120),
+                    points: reference,
+                },
+                Series {
+                    label: "paint on the wall".into(),
+                    rgb: (31, 119, 180),
+                    points: painted,
+                },
+            ],
+        }];
+        panels_svg(
+            &path_yz,
+            "simulated UR5 — painted path in the Y–Z plane",
+            "y [m]",
+            &plane,
+            true,
+        )?;
+    }
+    if args.json {
+        let v = serde_json::json!({
+            "position_mse_m2": r.position_mse_m2,
+            "position_max_m": r.position_max_m,
+            "orientation_step_deg": r.orientation_step_deg,
+            "orientation_settling_s": r.orientation_settling_s,
+            "orientation_overshoot_pct": r.orientation_overshoot_pct,
+            "paint_points": r.painted_yz.len(),
+            "stopped_by": r.stopped_by,
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "square task on the simulated UR5 ({:.0} s simulated)",
+        script.duration_s
+    )?;
+    writeln!(
+        out,
+        "orientation: {:.1}° preset change, settled (2 %) in {} s, overshoot {:.2} %",
+        r.orientation_step_deg,
+        r.orientation_settling_s
+            .map(|v| format!("{v:.2}"))
+            .unwrap_or_else(|| "—".into()),
+        r.orientation_overshoot_pct
+    )?;
+    writeln!(
+        out,
+        "position while painting: MSE {:.3e} m², largest error {:.2} mm; {} paint points on the wall",
+        r.position_mse_m2,
+        r.position_max_m * 1000.0,
+        r.painted_yz.len()
+    )?;
+    if let Some(s) = r.stopped_by {
+        writeln!(out, "the arm STOPPED: a link touched the {s}")?;
+    }
+    if let Some(p) = &args.plot {
+        writeln!(
+            out,
+            "figures: {} and {}",
+            p.display(),
+            p.with_extension("yz.svg").display()
+        )?;
+    }
+    Ok(())
 }
 
 /// Arguments of `sim heli`.

@@ -10,6 +10,7 @@ pub mod attitude;
 pub mod heli;
 pub mod pid;
 pub mod script;
+pub mod ur5;
 
 use crate::gesture::Gesture;
 pub use attitude::Attitude;
