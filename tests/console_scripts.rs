@@ -55,6 +55,11 @@ fn calibrate_synthetic() {
 }
 
 #[test]
+fn ur5_operate() {
+    run("ur5-operate");
+}
+
+#[test]
 fn every_script_has_a_test() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scripts");
     let me = include_str!("console_scripts.rs");

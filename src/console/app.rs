@@ -58,6 +58,50 @@ pub enum HeliTarget {
     Xbee(HeliLink),
 }
 
+/// The simulated UR5 with its own Commander (the console's UR5 platform).
+pub struct Ur5Station {
+    /// Gestures and armband → painting commands, behind the watchdog.
+    pub commander: Commander<crate::control::ur5::Ur5Mapper>,
+    /// The arm in its scene.
+    pub sim: crate::platform::ur5::sim::Ur5Sim,
+    /// The last command applied.
+    pub last: Option<crate::control::ur5::Ur5Command>,
+    /// Tool position error, m.
+    pub e_p_m: f64,
+    /// Angle to the active preset's orientation, degrees.
+    pub angle_deg: f64,
+    pending_s: f64,
+}
+
+impl Ur5Station {
+    /// The arm at home, holding its pose.
+    pub fn new() -> Ur5Station {
+        use crate::platform::ur5::sim::{Ur5Sim, HOME, HOME_PRESET};
+        let p0 = crate::platform::ur5::kinematics::forward(&HOME);
+        Ur5Station {
+            commander: Commander::new(
+                crate::control::ur5::Ur5Mapper::new(
+                    crate::control::ur5::Ur5Mapping::default(),
+                    [p0[(0, 3)], p0[(1, 3)], p0[(2, 3)]],
+                    HOME_PRESET,
+                ),
+                WatchdogConfig::default(),
+            ),
+            sim: Ur5Sim::new(crate::platform::ur5::Ur5Gains::default(), HOME),
+            last: None,
+            e_p_m: 0.0,
+            angle_deg: 0.0,
+            pending_s: 0.0,
+        }
+    }
+}
+
+impl Default for Ur5Station {
+    fn default() -> Self {
+        Ur5Station::new()
+    }
+}
+
 /// One point of the platform charts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HistoryPoint {
@@ -122,6 +166,8 @@ pub struct ConsoleConfig {
     pub link: Option<LinkConfig>,
     /// Start with the helicopter over XBee (otherwise the simulation).
     pub start_on_xbee: bool,
+    /// Start with the simulated UR5.
+    pub start_on_ur5: bool,
     /// Where calibrated profiles are saved (`profiles/`).
     pub profiles_dir: PathBuf,
     /// Training settings for calibration.
@@ -167,6 +213,8 @@ pub struct App {
     pub commander: Commander<HeliCommands>,
     /// Where setpoints go.
     pub heli: HeliTarget,
+    /// The simulated UR5, when it is the platform (then the helicopter rests).
+    pub ur5: Option<Box<Ur5Station>>,
     /// Latest telemetry.
     pub telemetry: Option<HeliTelemetry>,
     /// Latest link status (XBee only).
@@ -257,6 +305,11 @@ impl App {
             profile_name,
             commander,
             heli,
+            ur5: if config.start_on_ur5 {
+                Some(Box::new(Ur5Station::new()))
+            } else {
+                None
+            },
             telemetry: None,
             link_status: None,
             armed,
@@ -290,6 +343,9 @@ impl App {
 
     /// The platform's display name.
     pub fn platform_name(&self) -> &'static str {
+        if self.ur5.is_some() {
+            return "ur5-sim";
+        }
         match self.heli {
             HeliTarget::Sim(_) => "heli-sim",
             HeliTarget::Xbee(_) => "heli-xbee",
@@ -406,6 +462,9 @@ impl App {
             Action::ShowCalibrate => self.show(Screen::Calibrate),
             Action::ShowReplay => self.show(Screen::Replay),
             Action::NextPlatform => self.next_platform(),
+            Action::ToggleMode if self.ur5.is_some() => {
+                self.say("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed");
+            }
             Action::ToggleMode => {
                 self.commander.mapping.on_gesture(Gesture::Fist);
                 let mode = self.commander.mapping.current().mode;
@@ -651,6 +710,25 @@ impl App {
     }
 
     fn next_platform(&mut self) {
+        if self.ur5.is_some() {
+            self.make_safe_now();
+            self.ur5 = None;
+            self.heli = HeliTarget::Sim(Box::new(new_sim()));
+            self.armed = true;
+            self.telemetry = None;
+            self.say("heli-sim: the built-in simulated helicopter");
+            return;
+        }
+        if matches!(self.heli, HeliTarget::Xbee(_)) || self.config.link.is_none() {
+            self.make_safe_now();
+            self.heli = HeliTarget::Sim(Box::new(new_sim()));
+            self.ur5 = Some(Box::new(Ur5Station::new()));
+            self.armed = true;
+            self.telemetry = None;
+            self.link_status = None;
+            self.say("ur5-sim: the simulated UR5 painting arm");
+            return;
+        }
         match &self.heli {
             HeliTarget::Sim(_) => match self.config.link.clone() {
                 Some(link) => {
@@ -674,6 +752,9 @@ impl App {
 
     /// The safe command to the platform at once.
     fn make_safe_now(&mut self) {
+        if let Some(u) = &mut self.ur5 {
+            u.commander.mapping.make_safe();
+        }
         let safe = self.commander.mapping.make_safe();
         self.send(Some(safe));
     }
@@ -823,7 +904,10 @@ impl App {
                 None => out.latency_s,
                 Some(m) => m + 0.1 * (out.latency_s - m),
             });
-            self.commander.on_output(now, out.confidence);
+            match &mut self.ur5 {
+                Some(u) => u.commander.on_output(now, out.confidence),
+                None => self.commander.on_output(now, out.confidence),
+            }
             self.record_event(Record::Prediction {
                 t: 0.0,
                 gesture: out.gesture,
@@ -836,11 +920,18 @@ impl App {
             });
             if let Some(ev) = out.event {
                 let before = self.commander.mapping.current().mode;
-                let active = !self.commander.watchdog.state(now).is_tripped();
+                let active = !match &self.ur5 {
+                    Some(u) => u.commander.watchdog.state(now),
+                    None => self.commander.watchdog.state(now),
+                }
+                .is_tripped();
                 // Disarmed, gestures are shown but change nothing: arming never jumps to where
                 // unseen gestures would have taken the setpoint.
                 if self.armed {
-                    self.commander.on_gesture(now, ev.gesture);
+                    match &mut self.ur5 {
+                        Some(u) => u.commander.on_gesture(now, ev.gesture),
+                        None => self.commander.on_gesture(now, ev.gesture),
+                    }
                 }
                 self.events.push_back(EventPoint {
                     t: now,
@@ -867,7 +958,10 @@ impl App {
             self.rate_window.push_back((now, false));
             let a = Attitude::from_quaternion(s.quat);
             self.attitude = Some(a);
-            self.commander.on_attitude(now, a);
+            match &mut self.ur5 {
+                Some(u) => u.commander.on_attitude(now, a),
+                None => self.commander.on_attitude(now, a),
+            }
         }
         while self
             .rate_window
@@ -882,6 +976,42 @@ impl App {
         self.imu_rate_hz = (self.rate_window.len() - emg) as f64 / span;
 
         // Platform.
+        if let Some(u) = &mut self.ur5 {
+            use crate::platform::ur5::kinematics::{forward, position, rotation};
+            let (command, safety) = u.commander.command(now);
+            self.safety = safety;
+            // Disarmed or stopped: the arm holds (zero joint speed, gun off).
+            let applied = if self.armed {
+                u.commander.mapping.step(dt_s);
+                command
+            } else {
+                crate::control::ur5::Ur5Command {
+                    hold: true,
+                    gun_on: false,
+                    ..command
+                }
+            };
+            u.pending_s += dt_s;
+            while u.pending_s >= crate::platform::ur5::sim::CONTROL_DT_S - 1e-9 {
+                u.pending_s -= crate::platform::ur5::sim::CONTROL_DT_S;
+                u.sim.step(&applied);
+            }
+            u.last = Some(applied);
+            let tool = forward(&u.sim.controller.q);
+            u.e_p_m = (nalgebra::Vector3::from(applied.p_ref) - position(&tool)).norm();
+            let rel = crate::platform::ur5::scene::preset_rotation(applied.preset_active)
+                * rotation(&tool).transpose();
+            u.angle_deg = nalgebra::Rotation3::from_matrix_unchecked(rel)
+                .angle()
+                .to_degrees();
+        } else {
+            self.advance_heli(now, dt_s);
+        }
+        self.finish_advance(now);
+        self.calibrate_frames(&emitted.frames, dt_s);
+    }
+
+    fn advance_heli(&mut self, now: f64, dt_s: f64) {
         if let Some(t) = self.telemetry {
             self.commander.mapping.measured_travel_deg = t.angles.travel_deg;
         }
@@ -980,6 +1110,9 @@ impl App {
                 }
             }
         }
+    }
+
+    fn finish_advance(&mut self, now: f64) {
         let keep = |t: f64| now - t <= HISTORY_S;
         while self.timeline.front().is_some_and(|p| !keep(p.t)) {
             self.timeline.pop_front();
@@ -996,7 +1129,6 @@ impl App {
                 self.say(format!("recording stopped: {e}"));
             }
         }
-        self.calibrate_frames(&emitted.frames, dt_s);
     }
 
     fn calibrate_action(&mut self, action: Action) {

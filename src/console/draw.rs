@@ -326,7 +326,10 @@ fn draw_operate(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
     .areas(top);
     draw_signals(app, frame, left, t);
     draw_gesture(app, frame, middle, t);
-    draw_heli(app, frame, right, t);
+    match &app.ur5 {
+        Some(u) => draw_ur5(u, frame, right, t),
+        None => draw_heli(app, frame, right, t),
+    }
     draw_timeline(app, frame, timeline, t);
 }
 
@@ -383,7 +386,11 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 .and_then(|p| p.truth)
                 .map(|g| format!("   true: {}", g.label()))
                 .unwrap_or_default();
-            let mark = if out.confidence >= app.commander.watchdog.config.confidence_floor {
+            let floor = match &app.ur5 {
+                Some(u) => u.commander.watchdog.config.confidence_floor,
+                None => app.commander.watchdog.config.confidence_floor,
+            };
+            let mark = if out.confidence >= floor {
                 "✓"
             } else {
                 "✗ below floor"
@@ -413,14 +420,37 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         None => lines.push(Line::styled("waiting for the first window…", t.dim())),
     }
     lines.push(Line::from(""));
-    let sp = app.commander.mapping.current();
-    lines.push(Line::from(format!(
-        "mode: {}  (fist toggles)",
-        match sp.mode {
-            HeliMode::Gesture => "GESTURE",
-            HeliMode::Imu => "IMU",
+    match &app.ur5 {
+        Some(u) => {
+            use crate::control::ur5::PRESET_NAMES;
+            let c = u.commander.mapping.current();
+            lines.push(Line::from(format!(
+                "gun {}  speed {:.2} m/s",
+                if c.gun_on { "ON" } else { "off" },
+                c.speed_mps
+            )));
+            lines.push(Line::from(format!(
+                "preset {}",
+                PRESET_NAMES[c.preset_active]
+            )));
+            if c.preset_selected != c.preset_active {
+                lines.push(Line::from(format!(
+                    "next {} (pinch)",
+                    PRESET_NAMES[c.preset_selected]
+                )));
+            }
         }
-    )));
+        None => {
+            let sp = app.commander.mapping.current();
+            lines.push(Line::from(format!(
+                "mode: {}  (fist toggles)",
+                match sp.mode {
+                    HeliMode::Gesture => "GESTURE",
+                    HeliMode::Imu => "IMU",
+                }
+            )));
+        }
+    }
     frame.render_widget(
         Paragraph::new(lines).block(Block::bordered().title(" gesture ")),
         area,
@@ -564,6 +594,88 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 .labels([format!("{lo:.0}°"), format!("{hi:.0}°")]),
         );
     frame.render_widget(chart_widget, chart);
+}
+
+fn draw_ur5(u: &super::app::Ur5Station, frame: &mut Frame, area: Rect, t: &Theme) {
+    use crate::platform::ur5::kinematics::{forward, position};
+    use crate::platform::ur5::scene::WALL_X;
+    let block = Block::bordered().title(" ur5-sim — the wall (Y–Z plane) ");
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let [text, chart] = Layout::vertical([Constraint::Length(5), Constraint::Min(4)]).areas(inner);
+    let tool = forward(&u.sim.controller.q);
+    let p = position(&tool);
+    let q = u.sim.controller.q;
+    let mut lines = vec![
+        Line::from(format!(
+            "tool x {:+.3} y {:+.3} z {:+.3} m, {:.0} mm to wall",
+            p.x,
+            p.y,
+            p.z,
+            (p.x - WALL_X).abs() * 1000.0
+        )),
+        Line::from(format!(
+            "errors: position {:.1} mm, orientation {:.1}°",
+            u.e_p_m * 1000.0,
+            u.angle_deg
+        )),
+        Line::from(format!(
+            "q [deg] {:+.0} {:+.0} {:+.0} {:+.0} {:+.0} {:+.0}",
+            q[0].to_degrees(),
+            q[1].to_degrees(),
+            q[2].to_degrees(),
+            q[3].to_degrees(),
+            q[4].to_degrees(),
+            q[5].to_degrees()
+        )),
+    ];
+    if let Some(s) = u.sim.stopped_by {
+        lines.push(Line::styled(
+            format!("STOPPED: a link touched the {s}"),
+            t.alert(),
+        ));
+    } else if u.last.is_some_and(|c| c.hold) {
+        lines.push(Line::styled("holding (zero joint speed, gun off)", t.dim()));
+    }
+    frame.render_widget(Paragraph::new(lines), text);
+    let paint: Vec<(f64, f64)> = u
+        .sim
+        .scene
+        .paint
+        .iter()
+        .filter(|p| (p[0] - WALL_X).abs() < 1e-3)
+        .map(|p| (p[1], p[2]))
+        .collect();
+    let tool_pt = [(p.y, p.z)];
+    let color = |c: Color| if t.color { c } else { Color::Reset };
+    let datasets = vec![
+        Dataset::default()
+            .name("paint")
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Scatter)
+            .style(Style::new().fg(color(Color::Cyan)))
+            .data(&paint),
+        Dataset::default()
+            .name("tool")
+            .marker(Marker::Block)
+            .graph_type(GraphType::Scatter)
+            .style(Style::new().fg(color(Color::Yellow)))
+            .data(&tool_pt),
+    ];
+    frame.render_widget(
+        Chart::new(datasets)
+            .x_axis(
+                Axis::default()
+                    .bounds([-0.5, 0.5])
+                    .labels(["y −0.5 m".to_string(), "+0.5".to_string()]),
+            )
+            .y_axis(
+                Axis::default()
+                    .bounds([0.0, 0.8])
+                    .labels(["z 0".to_string(), "0.8 m".to_string()]),
+            ),
+        chart,
+    );
 }
 
 fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {

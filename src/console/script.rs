@@ -19,7 +19,7 @@
 use super::app::App;
 use super::draw::draw;
 use super::keymap::Key;
-use super::setup::{build, ConsoleOptions, SourceSpec};
+use super::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 
@@ -70,6 +70,20 @@ pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, Scri
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.is_empty() || line.starts_with('#') || line.starts_with("size ") {
+            continue;
+        }
+        if let Some(arg) = line.strip_prefix("platform ") {
+            options.platform = match arg.trim() {
+                "heli-sim" => PlatformSpec::HeliSim,
+                "ur5-sim" => PlatformSpec::Ur5Sim,
+                other => {
+                    return Err(ScriptError {
+                        name: name.to_string(),
+                        line: i + 1,
+                        message: format!("`{other}`: platform heli-sim | ur5-sim"),
+                    })
+                }
+            };
             continue;
         }
         let Some(arg) = line.strip_prefix("source ") else {
@@ -166,11 +180,11 @@ pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>
                 )),
             }
         };
-        if cmd == "source" {
+        if cmd == "source" || cmd == "platform" {
             if terminal.is_some() {
                 return Err(err(
                     line_no,
-                    "`source` must come before the first step".into(),
+                    format!("`{cmd}` must come before the first step"),
                 ));
             }
             continue;

@@ -214,15 +214,10 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
         }
     };
     let profile = load_profile(&options.profile, &options.profiles_dir)?;
-    let (link, start_on_xbee) = match &options.platform {
-        PlatformSpec::HeliSim => (None, false),
-        PlatformSpec::HeliXbee(l) => (Some(l.clone()), true),
-        PlatformSpec::Ur5Sim => {
-            return Err(SetupError(
-                "--platform ur5-sim: the simulated UR5 is not in this build yet (use heli-sim or heli-xbee)"
-                    .into(),
-            ))
-        }
+    let (link, start_on_xbee, start_on_ur5) = match &options.platform {
+        PlatformSpec::HeliSim => (None, false, false),
+        PlatformSpec::HeliXbee(l) => (Some(l.clone()), true, false),
+        PlatformSpec::Ur5Sim => (None, false, true),
     };
     let config = ConsoleConfig {
         keymap,
@@ -231,6 +226,7 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
         session_path,
         link,
         start_on_xbee,
+        start_on_ur5,
         profiles_dir: options.profiles_dir.clone(),
         calibration_hyper: options.calibration_hyper,
         deterministic: options.deterministic,
