@@ -123,13 +123,24 @@ pub fn curves_svg(
             .label(user.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
     }
+    draw_legend(&mut chart, path)?;
+    root.present().map_err(|e| err(path, e))
+}
+
+type LineChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The legend box every line figure draws.
+fn draw_legend<'a, 'b: 'a>(chart: &mut LineChart<'a, 'b>, path: &Path) -> Result<(), PlotError> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
-        .map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))
+        .map_err(|e| err(path, e))
 }
 
 /// One line of a time-series panel.
@@ -223,12 +234,7 @@ pub fn panels_svg(
                 .label(s.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(path, e))?;
+        draw_legend(&mut chart, path)?;
     }
     root.present().map_err(|e| err(path, e))
 }
