@@ -833,6 +833,8 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
         },
         network: outcome.trained.net.config(),
         training: h,
+        heli: Some(myopilot::control::HeliMapping::default()),
+        ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
     };
     hgr::Profile::save(
         &args.profile,

@@ -144,6 +144,8 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         },
         network: net,
         training: h,
+        heli: None,
+        ur5: None,
     }
 }
 

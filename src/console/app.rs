@@ -74,14 +74,14 @@ pub struct Ur5Station {
 }
 
 impl Ur5Station {
-    /// The arm at home, holding its pose.
-    pub fn new() -> Ur5Station {
+    /// The arm at home, holding its pose, with the user's command settings.
+    pub fn new(mapping: crate::control::ur5::Ur5Mapping) -> Ur5Station {
         use crate::platform::ur5::sim::{Ur5Sim, HOME, HOME_PRESET};
         let p0 = crate::platform::ur5::kinematics::forward(&HOME);
         Ur5Station {
             commander: Commander::new(
                 crate::control::ur5::Ur5Mapper::new(
-                    crate::control::ur5::Ur5Mapping::default(),
+                    mapping,
                     [p0[(0, 3)], p0[(1, 3)], p0[(2, 3)]],
                     HOME_PRESET,
                 ),
@@ -93,12 +93,6 @@ impl Ur5Station {
             angle_deg: 0.0,
             pending_s: 0.0,
         }
-    }
-}
-
-impl Default for Ur5Station {
-    fn default() -> Self {
-        Ur5Station::new()
     }
 }
 
@@ -215,6 +209,8 @@ pub struct App {
     pub heli: HeliTarget,
     /// The simulated UR5, when it is the platform (then the helicopter rests).
     pub ur5: Option<Box<Ur5Station>>,
+    /// The profile's UR5 command settings (for a UR5 switched to later).
+    pub ur5_mapping: crate::control::ur5::Ur5Mapping,
     /// Latest telemetry.
     pub telemetry: Option<HeliTelemetry>,
     /// Latest link status (XBee only).
@@ -277,13 +273,19 @@ impl App {
             },
             None => ("none".into(), None),
         };
-        let commander = Commander::new(
+        // The user's command settings come with the profile (defaults when it has none).
+        let (heli_mapping, ur5_mapping) = pipeline
+            .as_ref()
+            .map(|p| (p.profile.file.heli, p.profile.file.ur5))
+            .unwrap_or((None, None));
+        let mut commander = Commander::new(
             HeliCommands {
                 mapper: mapper(),
                 measured_travel_deg: 0.0,
             },
             WatchdogConfig::default(),
         );
+        commander.mapping.mapper.mapping = heli_mapping.unwrap_or_default();
         let mut message = config.startup_note.clone().map(|m| (0.0, m));
         let (heli, armed) = match (&config.link, config.start_on_xbee) {
             (Some(link), true) => {
@@ -306,10 +308,11 @@ impl App {
             commander,
             heli,
             ur5: if config.start_on_ur5 {
-                Some(Box::new(Ur5Station::new()))
+                Some(Box::new(Ur5Station::new(ur5_mapping.unwrap_or_default())))
             } else {
                 None
             },
+            ur5_mapping: ur5_mapping.unwrap_or_default(),
             telemetry: None,
             link_status: None,
             armed,
@@ -722,7 +725,7 @@ impl App {
         if matches!(self.heli, HeliTarget::Xbee(_)) || self.config.link.is_none() {
             self.make_safe_now();
             self.heli = HeliTarget::Sim(Box::new(new_sim()));
-            self.ur5 = Some(Box::new(Ur5Station::new()));
+            self.ur5 = Some(Box::new(Ur5Station::new(self.ur5_mapping)));
             self.armed = true;
             self.telemetry = None;
             self.link_status = None;

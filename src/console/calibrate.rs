@@ -493,6 +493,8 @@ impl App {
             },
             network: outcome.trained.net.config(),
             training: self.calibration.hyper,
+            heli: Some(self.commander.mapping.mapper.mapping),
+            ur5: Some(crate::control::ur5::Ur5Mapping::default()),
         };
         let report = serde_json::json!({
             "user": name,

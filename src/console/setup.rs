@@ -243,3 +243,25 @@ pub fn dirs_config() -> Option<PathBuf> {
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_demo_profile_carries_command_settings_and_a_bad_table_is_refused() {
+        let p = Profile::from_parts(Path::new("profiles/demo"), DEMO_PROFILE_TOML, DEMO_MODEL)
+            .expect("demo profile");
+        assert_eq!(p.file.heli.map(|h| h.travel_step_deg), Some(30.0));
+        assert_eq!(p.file.ur5.map(|u| u.speeds_mps), Some([0.01, 0.02]));
+        let bad = DEMO_PROFILE_TOML.replace("travel_step_deg = 30.0", "travel_step_deg = 500.0");
+        let err = Profile::from_parts(Path::new("profiles/demo"), &bad, DEMO_MODEL)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            err.contains("profile.toml") && err.contains("[heli] travel_step_deg = 500"),
+            "{err}"
+        );
+    }
+}

@@ -141,6 +141,25 @@ impl Default for HeliMapping {
     }
 }
 
+impl HeliMapping {
+    /// Check the values are finite and in sensible ranges (a profile is hand-editable).
+    pub fn validate(&self) -> Result<(), String> {
+        let checks = [
+            ("travel_step_deg", self.travel_step_deg, 0.0, 90.0),
+            ("elevation_step_deg", self.elevation_step_deg, 0.0, 20.0),
+            ("imu_dead_band_deg", self.imu_dead_band_deg, 0.0, 45.0),
+            ("imu_elevation_gain", self.imu_elevation_gain, 0.0, 5.0),
+            ("imu_pitch_gain", self.imu_pitch_gain, 0.0, 5.0),
+        ];
+        for (name, v, lo, hi) in checks {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(format!("{name} = {v} is outside {lo}..{hi}"));
+            }
+        }
+        Ok(())
+    }
+}
+
 fn beyond_dead_band(v: f64, band: f64) -> f64 {
     if v > band {
         v - band
@@ -247,6 +266,21 @@ mod tests {
         // In IMU mode the step gestures do nothing.
         assert_eq!(m.on_gesture(Gesture::WaveOut).travel_deg, -30.0);
         assert_eq!(m.on_gesture(Gesture::Fist).mode, HeliMode::Gesture);
+    }
+
+    #[test]
+    fn mapping_settings_are_checked() {
+        assert!(HeliMapping::default().validate().is_ok());
+        let bad = HeliMapping {
+            travel_step_deg: f64::NAN,
+            ..HeliMapping::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("travel_step_deg"));
+        let bad = HeliMapping {
+            imu_pitch_gain: -1.0,
+            ..HeliMapping::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("imu_pitch_gain"));
     }
 
     #[test]

@@ -60,6 +60,32 @@ impl Default for Ur5Mapping {
     }
 }
 
+impl Ur5Mapping {
+    /// Check the values are finite and sensible (a profile is hand-editable).
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.angle_limit_deg.is_finite() && (1.0..=80.0).contains(&self.angle_limit_deg)) {
+            return Err(format!(
+                "angle_limit_deg = {} is outside 1..80",
+                self.angle_limit_deg
+            ));
+        }
+        for v in self.speeds_mps {
+            if !(v.is_finite() && v > 0.0 && v <= 0.25) {
+                return Err(format!("speeds_mps has {v}: each must be in (0, 0.25] m/s"));
+            }
+        }
+        for i in 0..3 {
+            let (lo, hi) = (self.box_min[i], self.box_max[i]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= -0.85 && hi <= 0.95) {
+                return Err(format!(
+                    "box_min/box_max axis {i}: {lo}..{hi} must be ordered and inside the UR5's reach"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The UR5 mapping's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ur5Mapper {

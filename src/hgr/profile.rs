@@ -63,6 +63,13 @@ pub struct ProfileFile {
     pub network: NetConfig,
     /// Training settings used.
     pub training: Hyper,
+    /// The user's helicopter command settings (`[heli]`: step sizes, IMU dead band and gains);
+    /// absent = the defaults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heli: Option<crate::control::HeliMapping>,
+    /// The user's UR5 command settings (`[ur5]`: angle limit, speeds, workspace box).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ur5: Option<crate::control::ur5::Ur5Mapping>,
 }
 
 /// Errors of profiles: every one names the file.
@@ -137,6 +144,14 @@ impl ProfileFile {
                     self.featurizer.channels.count()
                 ),
             ));
+        }
+        if let Some(h) = &self.heli {
+            h.validate()
+                .map_err(|m| invalid(path, format!("[heli] {m}")))?;
+        }
+        if let Some(u) = &self.ur5 {
+            u.validate()
+                .map_err(|m| invalid(path, format!("[ur5] {m}")))?;
         }
         let (bins, frames, _) = self.featurizer.featurizer().observation_shape();
         if self.network.bins != bins
