@@ -72,6 +72,16 @@ pub enum Action {
     MoreReps,
     /// Calibrate: fewer repetitions per gesture.
     FewerReps,
+    /// Pick a profile to use (profiles/ and the bundled demo).
+    PickProfile,
+    /// Pick a session to replay (sessions/ and the bundled demo).
+    PickSession,
+    /// Pick the XBee radio's serial port (then fly heli-xbee, disarmed).
+    PickPort,
+    /// Move up in a picker.
+    PickerUp,
+    /// Move down in a picker.
+    PickerDown,
     /// A typed character (text input).
     #[serde(skip)]
     Char(char),
@@ -132,6 +142,11 @@ impl Action {
             Action::NudgeLater => "span later",
             Action::MoreReps => "more repetitions",
             Action::FewerReps => "fewer repetitions",
+            Action::PickProfile => "pick a profile",
+            Action::PickSession => "pick a session to replay",
+            Action::PickPort => "pick the radio's serial port",
+            Action::PickerUp => "picker: up",
+            Action::PickerDown => "picker: down",
             Action::Char(_) | Action::Backspace | Action::Enter => "text input",
         }
     }

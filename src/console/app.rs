@@ -146,6 +146,51 @@ pub struct ReplayEdit {
     pub dirty: bool,
 }
 
+/// What a picker lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PickerKind {
+    /// Profiles.
+    Profile,
+    /// Sessions to replay.
+    Session,
+    /// Serial ports for the radio.
+    Port,
+}
+
+/// One entry of a picker.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PickItem {
+    /// The bundled demo profile.
+    BundledProfile,
+    /// A profile folder.
+    ProfileDir(PathBuf),
+    /// The bundled demo session.
+    BundledSession,
+    /// A session file.
+    SessionFile(PathBuf),
+    /// A serial port.
+    Port(String),
+}
+
+/// An open picker overlay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Picker {
+    /// What it lists.
+    pub kind: PickerKind,
+    /// (label, item), in display order.
+    pub items: Vec<(String, PickItem)>,
+    /// The highlighted entry.
+    pub selected: usize,
+}
+
+fn sorted_entries(dir: &std::path::Path, keep: impl Fn(&std::path::Path) -> bool) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| keep(p)).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
 /// Console settings from the command line.
 pub struct ConsoleConfig {
     /// The keymap in force.
@@ -189,6 +234,8 @@ pub struct App {
     pub screen: Screen,
     /// Help overlay open.
     pub help: bool,
+    /// A picker overlay, when open.
+    pub picker: Option<Picker>,
     /// Quit requested.
     pub quit: bool,
     /// Console time since start, seconds (simulated in scripts).
@@ -298,6 +345,7 @@ impl App {
         let mut app = App {
             screen: Screen::Operate,
             help: false,
+            picker: None,
             quit: false,
             clock_s: 0.0,
             player,
@@ -366,7 +414,9 @@ impl App {
 
     /// The keymap scope in force (help overlay, else the screen).
     pub fn scope(&self) -> Scope {
-        if self.help {
+        if self.picker.is_some() {
+            Scope::Picker
+        } else if self.help {
             Scope::Help
         } else {
             self.screen.scope()
@@ -452,6 +502,21 @@ impl App {
                 }
             }
             Action::Help => self.help = !self.help,
+            Action::Back if self.picker.is_some() => self.picker = None,
+            Action::Accept if self.picker.is_some() => self.apply_picker(),
+            Action::PickerUp | Action::PickerDown => {
+                if let Some(p) = &mut self.picker {
+                    let n = p.items.len().max(1);
+                    p.selected = if action == Action::PickerUp {
+                        (p.selected + n - 1) % n
+                    } else {
+                        (p.selected + 1) % n
+                    };
+                }
+            }
+            Action::PickProfile | Action::PickSession | Action::PickPort => {
+                self.open_picker(action)
+            }
             Action::Back => {
                 if self.replay.note_input.take().is_some() {
                     self.say("note not changed");
@@ -585,6 +650,146 @@ impl App {
             | Action::NudgeLater
             | Action::MoreReps
             | Action::FewerReps => self.calibrate_action(action),
+        }
+    }
+
+    fn open_picker(&mut self, action: Action) {
+        let mut items = Vec::new();
+        let kind = match action {
+            Action::PickProfile => {
+                items.push(("demo (bundled)".to_string(), PickItem::BundledProfile));
+                for d in sorted_entries(&self.config.profiles_dir, |p| {
+                    p.join("profile.toml").is_file()
+                }) {
+                    let name = d
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    items.push((name, PickItem::ProfileDir(d)));
+                }
+                PickerKind::Profile
+            }
+            Action::PickSession => {
+                items.push(("demo-12345 (bundled)".to_string(), PickItem::BundledSession));
+                let is_session = |p: &std::path::Path| {
+                    p.extension().is_some_and(|e| e == "jsonl")
+                        && !p.to_string_lossy().ends_with(".labels.jsonl")
+                };
+                for f in sorted_entries(&self.config.sessions_dir, is_session) {
+                    let name = f
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    items.push((name, PickItem::SessionFile(f)));
+                }
+                PickerKind::Session
+            }
+            _ => {
+                match serialport::available_ports() {
+                    Ok(ports) => {
+                        for p in ports {
+                            items.push((p.port_name.clone(), PickItem::Port(p.port_name)));
+                        }
+                    }
+                    Err(e) => self.say(format!("cannot list serial ports: {e}")),
+                }
+                if items.is_empty() {
+                    self.say(
+                        "no serial ports found: is the radio plugged in? (or give --port PATH)",
+                    );
+                    return;
+                }
+                PickerKind::Port
+            }
+        };
+        self.help = false;
+        self.picker = Some(Picker {
+            kind,
+            items,
+            selected: 0,
+        });
+    }
+
+    fn apply_picker(&mut self) {
+        let Some(p) = self.picker.take() else {
+            return;
+        };
+        let Some((label, item)) = p.items.get(p.selected).cloned() else {
+            return;
+        };
+        match item {
+            PickItem::BundledProfile | PickItem::ProfileDir(_) => {
+                let spec = match &item {
+                    PickItem::ProfileDir(d) => Some(d.display().to_string()),
+                    _ => None,
+                };
+                match super::setup::load_profile(&spec, &self.config.profiles_dir)
+                    .map_err(|e| e.to_string())
+                    .and_then(|(name, prof)| {
+                        LivePipeline::new(prof)
+                            .map(|pl| (name, pl))
+                            .map_err(|e| e.to_string())
+                    }) {
+                    Ok((name, pl)) => {
+                        self.commander.mapping.mapper.mapping =
+                            pl.profile.file.heli.unwrap_or_default();
+                        self.ur5_mapping = pl.profile.file.ur5.unwrap_or_default();
+                        self.pipeline = Some(pl);
+                        self.profile_name = name;
+                        self.say(format!("profile {label} in use"));
+                    }
+                    Err(e) => self.say(format!("profile not changed: {e}")),
+                }
+            }
+            PickItem::BundledSession | PickItem::SessionFile(_) => {
+                let loaded = match &item {
+                    PickItem::SessionFile(f) => crate::session::read_session(f)
+                        .map_err(|e| e.to_string())
+                        .and_then(|s| {
+                            let lp = labels_path(f);
+                            let labels = if lp.is_file() {
+                                crate::session::read_labels(&lp).map_err(|e| e.to_string())?
+                            } else {
+                                Vec::new()
+                            };
+                            Ok((Player::new(&label, &s, labels), Some(f.clone())))
+                        }),
+                    _ => super::setup::demo_player()
+                        .map(|p| (p, None))
+                        .map_err(|e| e.to_string()),
+                };
+                match loaded {
+                    Ok((player, path)) => {
+                        self.player = Some(player);
+                        self.synthetic = None;
+                        self.config.session_path = path;
+                        self.replay = ReplayEdit::default();
+                        if let Some(pl) = &mut self.pipeline {
+                            pl.reset();
+                        }
+                        self.say(format!("replaying {label}"));
+                    }
+                    Err(e) => self.say(format!("session not opened: {e}")),
+                }
+            }
+            PickItem::Port(port) => {
+                self.make_safe_now();
+                let mut link = self
+                    .config
+                    .link
+                    .clone()
+                    .unwrap_or_else(|| LinkConfig::new(&port));
+                link.port = port.clone();
+                self.config.link = Some(link.clone());
+                self.ur5 = None;
+                self.heli = HeliTarget::Xbee(HeliLink::start(link, None));
+                self.armed = false;
+                self.stopped = false;
+                self.telemetry = None;
+                self.say(format!(
+                    "heli-xbee on {port}: DISARMED — press the arm key to fly"
+                ));
+            }
         }
     }
 

@@ -124,6 +124,50 @@ pub fn draw(app: &App, frame: &mut Frame) {
     if app.help {
         draw_help(app, frame, body);
     }
+    if let Some(p) = &app.picker {
+        draw_picker(p, frame, body);
+    }
+}
+
+fn draw_picker(p: &super::app::Picker, frame: &mut Frame, body: Rect) {
+    use super::app::PickerKind;
+    let w = body.width.min(60);
+    let h = body.height.min(p.items.len() as u16 + 4).max(5);
+    let area = Rect::new(
+        body.x + (body.width - w) / 2,
+        body.y + (body.height - h) / 2,
+        w,
+        h,
+    );
+    frame.render_widget(Clear, area);
+    let title = match p.kind {
+        PickerKind::Profile => " pick a profile ",
+        PickerKind::Session => " pick a session to replay ",
+        PickerKind::Port => " pick the radio's serial port ",
+    };
+    let rows = h.saturating_sub(4) as usize;
+    let first = p.selected.saturating_sub(rows.saturating_sub(1));
+    let mut lines: Vec<Line> = p
+        .items
+        .iter()
+        .enumerate()
+        .skip(first)
+        .take(rows.max(1))
+        .map(|(i, (label, _))| {
+            let style = if i == p.selected {
+                Style::new().add_modifier(Modifier::REVERSED)
+            } else {
+                Style::new()
+            };
+            Line::styled(format!(" {label} "), style)
+        })
+        .collect();
+    lines.push(Line::from(""));
+    lines.push(Line::from("up/down choose · enter use · esc close"));
+    frame.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(title)),
+        area,
+    );
 }
 
 fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
@@ -225,6 +269,13 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
             Action::MoreReps,
             Action::Back,
             Action::Help,
+        ],
+        Scope::Picker => &[
+            Action::Stop,
+            Action::PickerUp,
+            Action::PickerDown,
+            Action::Accept,
+            Action::Back,
         ],
         Scope::Help | Scope::Global => &[Action::Back, Action::Stop, Action::Quit],
     }

@@ -29,16 +29,19 @@ pub enum Scope {
     Replay,
     /// The help overlay.
     Help,
+    /// A picker overlay (profiles, sessions, serial ports).
+    Picker,
 }
 
 impl Scope {
     /// All scopes, table order.
-    pub const ALL: [Scope; 5] = [
+    pub const ALL: [Scope; 6] = [
         Scope::Global,
         Scope::Operate,
         Scope::Calibrate,
         Scope::Replay,
         Scope::Help,
+        Scope::Picker,
     ];
 
     /// The TOML table name.
@@ -49,6 +52,7 @@ impl Scope {
             Scope::Calibrate => "calibrate",
             Scope::Replay => "replay",
             Scope::Help => "help",
+            Scope::Picker => "picker",
         }
     }
 }
@@ -301,7 +305,7 @@ impl Keymap {
                     err(
                         line,
                         format!(
-                            "unknown table [{table}] (tables: global, operate, calibrate, replay, help)"
+                            "unknown table [{table}] (tables: global, operate, calibrate, replay, help, picker)"
                         ),
                     )
                 })?;

@@ -115,7 +115,8 @@ impl ConsoleOptions {
 #[error("{0}")]
 pub struct SetupError(pub String);
 
-fn demo_player() -> Result<Player, SetupError> {
+/// The bundled demo session as a player.
+pub(crate) fn demo_player() -> Result<Player, SetupError> {
     let name = Path::new("sessions/demo-12345.jsonl (bundled)");
     let session = read_session_bytes(name, DEMO_SESSION).map_err(|e| SetupError(e.to_string()))?;
     let labels: Vec<Label> = DEMO_LABELS
@@ -126,7 +127,11 @@ fn demo_player() -> Result<Player, SetupError> {
     Ok(Player::new("demo-12345 (bundled)", &session, labels))
 }
 
-fn load_profile(spec: &Option<String>, dir: &Path) -> Result<(String, Profile), SetupError> {
+/// A profile by name or folder (None: the bundled demo).
+pub(crate) fn load_profile(
+    spec: &Option<String>,
+    dir: &Path,
+) -> Result<(String, Profile), SetupError> {
     let bundled = || {
         Profile::from_parts(Path::new("profiles/demo"), DEMO_PROFILE_TOML, DEMO_MODEL)
             .map(|p| ("demo".to_string(), p))
