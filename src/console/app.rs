@@ -661,10 +661,7 @@ impl App {
                 for d in sorted_entries(&self.config.profiles_dir, |p| {
                     p.join("profile.toml").is_file()
                 }) {
-                    let name = d
-                        .file_name()
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default();
+                    let name = file_label(&d);
                     items.push((name, PickItem::ProfileDir(d)));
                 }
                 PickerKind::Profile
@@ -676,10 +673,7 @@ impl App {
                         && !p.to_string_lossy().ends_with(".labels.jsonl")
                 };
                 for f in sorted_entries(&self.config.sessions_dir, is_session) {
-                    let name = f
-                        .file_name()
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default();
+                    let name = file_label(&f);
                     items.push((name, PickItem::SessionFile(f)));
                 }
                 PickerKind::Session
@@ -883,10 +877,7 @@ impl App {
         match write_labels(&lp, &labels) {
             Ok(()) => {
                 self.replay.dirty = false;
-                let name = lp
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default();
+                let name = file_label(&lp);
                 self.say(format!("saved {} label(s) to {name}", labels.len()));
             }
             Err(e) => self.say(format!("not saved: {e}")),
@@ -907,10 +898,7 @@ impl App {
         let out = path.with_extension("epn.json");
         match crate::session::export_epn(std::slice::from_ref(&path), &out, None) {
             Ok(n) => {
-                let name = out
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default();
+                let name = file_label(&out);
                 self.say(format!("exported {n} session(s) as EPN JSON to {name}"))
             }
             Err(e) => self.say(format!("not exported: {e}")),
@@ -1007,10 +995,7 @@ impl App {
                     pending_frame: None,
                     next_telemetry: 0.0,
                 });
-                let name = path
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default();
+                let name = file_label(&path);
                 self.say(format!("recording to {name}"));
             }
             Err(e) => self.say(format!("cannot record: {e}")),
@@ -1026,10 +1011,7 @@ impl App {
             let n = r.writer.records_written();
             match r.writer.finish() {
                 Ok(p) => {
-                    let name = p
-                        .file_name()
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default();
+                    let name = file_label(&p);
                     self.say(format!("recorded {n} records to {name}"))
                 }
                 Err(e) => self.say(format!("recording not finished cleanly: {e}")),
@@ -1085,10 +1067,7 @@ impl App {
                 *e += alpha * (x.abs() - *e);
             }
             if let Some(r) = &mut self.recorder {
-                let raw = f
-                    .frame
-                    .emg
-                    .map(|v| (v * 128.0).round().clamp(-128.0, 127.0) as i8);
+                let raw = f.frame.raw_emg();
                 match r.pending_frame.take() {
                     None => r.pending_frame = Some(raw),
                     Some(first) => {
@@ -1100,14 +1079,15 @@ impl App {
                     }
                 }
             }
+            let Some(out) = self.pipeline.as_mut().and_then(|pl| pl.push(&f.frame)) else {
+                continue;
+            };
+            // The labelled gesture, looked up once per window (not per frame).
             let truth = self
                 .player
                 .as_ref()
                 .filter(|p| !p.labels.is_empty())
                 .map(|p| p.label_at(f.t).map_or(Gesture::NoGesture, |l| l.gesture));
-            let Some(out) = self.pipeline.as_mut().and_then(|pl| pl.push(&f.frame)) else {
-                continue;
-            };
             self.latency_s = Some(match self.latency_s {
                 None => out.latency_s,
                 Some(m) => m + 0.1 * (out.latency_s - m),
@@ -1344,6 +1324,13 @@ impl App {
             self.calibrate_key_action(action);
         }
     }
+}
+
+/// A file's name for a status message (the folder is left out so messages stay short).
+fn file_label(path: &std::path::Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 fn new_sim() -> HeliSim {

@@ -548,10 +548,7 @@ impl App {
             }));
             let mut w = SessionWriter::create(&path, &header).map_err(|e| e.to_string())?;
             for (i, pair) in t.emg.chunks(2).enumerate() {
-                let frames = pair
-                    .iter()
-                    .map(|f| f.map(|v| (v * 128.0).round().clamp(-128.0, 127.0) as i8))
-                    .collect();
+                let frames = pair.iter().map(|f| f.map(crate::signal::raw_of)).collect();
                 let tt = (i * 2 + pair.len() - 1) as f64 / 200.0;
                 w.append(&Record::Emg { t: tt, frames })
                     .map_err(|e| e.to_string())?;

@@ -53,6 +53,12 @@ impl Frame {
         }
     }
 
+    /// The EMG back as the armband's raw int8 readings (the inverse of [`Frame::from_raw_emg`];
+    /// values off the 1/128 grid are rounded, out-of-range ones saturate).
+    pub fn raw_emg(&self) -> [i8; EMG_CHANNELS] {
+        self.emg.map(raw_of)
+    }
+
     /// The 12 channel values in pipeline order: EMG 1..8, then w, x, y, z.
     pub fn channels(&self) -> [f32; FRAME_CHANNELS] {
         let mut out = [0.0; FRAME_CHANNELS];
@@ -71,4 +77,9 @@ pub enum SignalError {
     /// A window/spectrogram geometry that does not fit together.
     #[error("invalid window configuration: {0}")]
     InvalidWindow(String),
+}
+
+/// One EMG value (raw/128) back to the int8 reading, rounded and saturated.
+pub fn raw_of(v: f32) -> i8 {
+    (v * 128.0).round().clamp(-128.0, 127.0) as i8
 }

@@ -118,15 +118,7 @@ impl HeliParams {
 
     /// Read a parameter file (missing fields take the defaults) and check it.
     pub fn load(path: &Path) -> Result<HeliParams, ParamsError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
-            path: name.clone(),
-            source,
-        })?;
-        let p: HeliParams = toml::from_str(&text).map_err(|e| ParamsError::Toml {
-            path: name.clone(),
-            message: e.message().to_string() + &line_of(&text, e.span()),
-        })?;
+        let (p, name): (HeliParams, String) = read_toml(path)?;
         p.validate(&name)?;
         Ok(p)
     }
@@ -222,19 +214,25 @@ pub struct RigFile {
 impl RigFile {
     /// Read a rig file and check both tables.
     pub fn load(path: &Path) -> Result<RigFile, ParamsError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
-            path: name.clone(),
-            source,
-        })?;
-        let rig: RigFile = toml::from_str(&text).map_err(|e| ParamsError::Toml {
-            path: name.clone(),
-            message: e.message().to_string() + &line_of(&text, e.span()),
-        })?;
+        let (rig, name): (RigFile, String) = read_toml(path)?;
         rig.model.validate(&name)?;
         rig.controller.validate(&name)?;
         Ok(rig)
     }
+}
+
+/// Read and parse a TOML file; returns the value and the path as errors name it.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String), ParamsError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    let value = toml::from_str(&text).map_err(|e| ParamsError::Toml {
+        path: name.clone(),
+        message: e.message().to_string() + &line_of(&text, e.span()),
+    })?;
+    Ok((value, name))
 }
 
 /// " (line N)" for a byte span in `text`, or nothing.

@@ -29,7 +29,6 @@ pub struct Ur5Sim {
     pub scene: Ur5Scene,
     /// Why the arm stopped (a link touched this), if it did.
     pub stopped_by: Option<&'static str>,
-    t_s: f64,
 }
 
 /// One recorded instant of the arm.
@@ -64,13 +63,11 @@ impl Ur5Sim {
             controller: Ur5Controller::new(gains, q),
             scene: Ur5Scene::new(&q),
             stopped_by: None,
-            t_s: 0.0,
         }
     }
 
     /// Advance one control step toward `cmd` (zero joint speed when holding or stopped).
     pub fn step(&mut self, cmd: &Ur5Command) {
-        self.t_s += CONTROL_DT_S;
         if cmd.hold || self.stopped_by.is_some() {
             return;
         }
