@@ -11,6 +11,7 @@ pub mod console;
 pub mod control;
 pub mod gesture;
 pub mod hgr;
+pub mod myo;
 pub mod platform;
 pub mod plot;
 pub mod session;

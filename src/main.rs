@@ -72,6 +72,14 @@ enum Command {
     /// UR5 tools: forward kinematics and Jacobian.
     #[command(subcommand)]
     Ur5(Ur5Command),
+    /// The Myo armbands in range over Bluetooth LE: name, MAC, signal, battery, firmware.
+    Devices(commands::myo::DevicesArgs),
+    /// Record the armband (raw EMG 200 Hz + IMU 50 Hz) into a session file, headless, with a
+    /// live rate line.
+    Record(commands::myo::RecordArgs),
+    /// Myo protocol tools: decode captured bytes.
+    #[command(subcommand)]
+    Myo(commands::myo::MyoCommand),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -366,6 +374,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Link(LinkCommand::Frame(args)) => commands::platform::link_frame(&mut out, &args),
         Command::Link(LinkCommand::Monitor(args)) => {
             commands::platform::link_monitor(&mut out, &args)
+        }
+        Command::Devices(args) => commands::myo::devices(&mut out, &args),
+        Command::Record(args) => commands::myo::record_command(&mut out, &args),
+        Command::Myo(commands::myo::MyoCommand::Decode(args)) => {
+            commands::myo::decode(&mut out, &args)
         }
     }
 }

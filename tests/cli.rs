@@ -266,3 +266,48 @@ fn platform_commands_work_and_refuse_bad_input_in_one_line() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn myo_commands_decode_captures_and_explain_a_missing_bluetooth_in_one_line() {
+    let o = myopilot(&[
+        "myo",
+        "decode",
+        "--kind",
+        "imu",
+        "3e2eab2be5f824004e01bd0757000300f5fffcff",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(text(&o.stdout).trim()).unwrap();
+    assert_eq!(v["imu"]["quat"][0], 0.7225341796875);
+    let o = myopilot(&[
+        "myo",
+        "decode",
+        "--kind",
+        "firmware",
+        "01 00 05 00 b2 07 02 00",
+    ]);
+    assert!(text(&o.stdout).contains("1.5.1970 REV-D"));
+    let o = myopilot(&["myo", "decode", "--kind", "emg", "0102"]);
+    assert!(!o.status.success());
+    assert_eq!(
+        text(&o.stderr).trim(),
+        "myopilot: error: emg: 2 bytes, expected 16"
+    );
+    // Without Bluetooth (as on CI): one line saying what is missing; with it, a list. Never a
+    // panic, and a failed recording leaves no file.
+    let out = std::env::temp_dir().join(format!("myopilot-cli-rec-{}.jsonl", std::process::id()));
+    for args in [
+        vec!["devices", "--seconds", "0.5"],
+        vec!["record", "--out", out.to_str().unwrap(), "--seconds", "0.5"],
+    ] {
+        let o = myopilot(&args);
+        let err = text(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        if !o.status.success() {
+            assert_eq!(err.trim().lines().count(), 1, "{err}");
+            assert!(err.contains("Bluetooth"), "{err}");
+            assert!(!out.exists());
+        }
+    }
+    let _ = std::fs::remove_file(&out);
+}

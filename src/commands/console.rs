@@ -60,6 +60,9 @@ pub struct ConsoleArgs {
     /// Record the session to this file from the start.
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Vibrate the armband briefly on every gesture that is applied (--source myo).
+    #[arg(long)]
+    vibrate: bool,
 }
 
 fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
@@ -84,6 +87,8 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
     o.profile = args.profile.clone();
     o.keymap = args.keymap.clone();
     o.record = args.record.clone();
+    o.device = args.device.clone();
+    o.vibrate_on_gesture = args.vibrate;
     o.platform = match args.platform {
         PlatformArg::HeliSim => PlatformSpec::HeliSim,
         PlatformArg::Ur5Sim => PlatformSpec::Ur5Sim,

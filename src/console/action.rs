@@ -28,6 +28,8 @@ pub enum Action {
     ShowReplay,
     /// Switch to the next platform (heli-sim → heli-xbee → …).
     NextPlatform,
+    /// Connect the live Myo armband, or release it and go back to replay.
+    ToggleArmband,
     /// Switch the helicopter between gesture and IMU mode by hand (as a fist does).
     ToggleMode,
     /// Pause or resume the replayed source.
@@ -120,6 +122,7 @@ impl Action {
             Action::ShowCalibrate => "Calibrate screen",
             Action::ShowReplay => "Replay screen",
             Action::NextPlatform => "next platform",
+            Action::ToggleArmband => "armband on / off (Bluetooth)",
             Action::ToggleMode => "gesture ↔ IMU mode",
             Action::PlayPause => "play / pause",
             Action::SpeedUp => "faster",

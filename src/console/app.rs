@@ -6,7 +6,7 @@
 use super::action::Action;
 use super::keymap::{Key, Keymap, Scope};
 use super::pipeline::{LivePipeline, WindowOutput};
-use super::source::Player;
+use super::source::{Player, Source};
 use crate::control::{
     Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint,
     Mapping, SafetyState, WatchdogConfig,
@@ -217,6 +217,10 @@ pub struct ConsoleConfig {
     pub color: bool,
     /// A message for the status line at start (e.g. why the armband is not in use).
     pub startup_note: Option<String>,
+    /// The armband to pick (MAC or name) when the live source starts.
+    pub device: Option<String>,
+    /// A short vibration of the armband for every gesture that is applied.
+    pub vibrate_on_gesture: bool,
 }
 
 struct Recorder {
@@ -244,6 +248,8 @@ pub struct App {
     pub player: Option<Player>,
     /// The synthetic practice armband (instead of a replay).
     pub synthetic: Option<super::source::SyntheticArmband>,
+    /// The live Myo armband (instead of both).
+    pub live: Option<crate::myo::LiveArmband>,
     /// The calibration in progress.
     pub calibration: super::calibrate::Calibration,
     /// The recognition pipeline (None: no profile).
@@ -350,6 +356,7 @@ impl App {
             clock_s: 0.0,
             player,
             synthetic,
+            live: None,
             calibration: super::calibrate::Calibration::new(config.calibration_hyper),
             pipeline,
             profile_name,
@@ -400,6 +407,60 @@ impl App {
         match self.heli {
             HeliTarget::Sim(_) => "heli-sim",
             HeliTarget::Xbee(_) => "heli-xbee",
+        }
+    }
+
+    /// The source frames come from: the live armband, else the synthetic one, else the replay.
+    pub fn source(&self) -> Option<&dyn Source> {
+        if let Some(l) = &self.live {
+            return Some(l);
+        }
+        if let Some(s) = &self.synthetic {
+            return Some(s);
+        }
+        self.player.as_ref().map(|p| p as &dyn Source)
+    }
+
+    fn source_mut(&mut self) -> Option<&mut dyn Source> {
+        if let Some(l) = &mut self.live {
+            return Some(l);
+        }
+        if let Some(s) = &mut self.synthetic {
+            return Some(s);
+        }
+        self.player.as_mut().map(|p| p as &mut dyn Source)
+    }
+
+    /// Use the live armband from now on (replay and synthetic sources rest).
+    pub fn use_live(&mut self, live: crate::myo::LiveArmband) {
+        self.live = Some(live);
+        if let Some(pl) = &mut self.pipeline {
+            pl.reset();
+        }
+        self.say("armband: starting Bluetooth");
+    }
+
+    fn toggle_armband(&mut self) {
+        if let Some(mut live) = self.live.take() {
+            live.stop();
+            if self.player.is_none() && self.synthetic.is_none() {
+                if let Ok(p) = super::setup::demo_player() {
+                    self.player = Some(p);
+                }
+            }
+            if let Some(pl) = &mut self.pipeline {
+                pl.reset();
+            }
+            self.say("armband released; back to replay");
+        } else if self.config.deterministic {
+            // Scripts and tests never touch the machine's Bluetooth.
+            self.say("armband: not available in scripted runs");
+        } else {
+            let config = crate::myo::DriverConfig {
+                device: self.config.device.clone(),
+                ..Default::default()
+            };
+            self.use_live(crate::myo::LiveArmband::start_ble(config));
         }
     }
 
@@ -530,6 +591,7 @@ impl App {
             Action::ShowCalibrate => self.show(Screen::Calibrate),
             Action::ShowReplay => self.show(Screen::Replay),
             Action::NextPlatform => self.next_platform(),
+            Action::ToggleArmband => self.toggle_armband(),
             Action::ToggleMode if self.ur5.is_some() => {
                 self.say("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed");
             }
@@ -973,17 +1035,21 @@ impl App {
     }
 
     fn start_recording(&mut self, path: PathBuf) {
-        let mut header = SessionHeader::new_myo(
-            self.player.as_ref().and_then(|p| p.user.clone()),
-            if self.player.as_ref().is_some_and(|p| p.has_imu) {
-                ImuKind::Real
-            } else {
-                ImuKind::None
-            },
-        );
+        let imu = match (&self.live, &self.synthetic, &self.player) {
+            (Some(_), _, _) => ImuKind::Real,
+            (None, Some(_), _) => ImuKind::None,
+            (None, None, Some(p)) if p.has_imu => p.imu_kind,
+            _ => ImuKind::None,
+        };
+        let mut header =
+            SessionHeader::new_myo(self.player.as_ref().and_then(|p| p.user.clone()), imu);
+        if let Some(d) = self.live.as_ref().and_then(|l| l.device.as_ref()) {
+            header.device.mac = d.mac.clone();
+            header.device.firmware = d.firmware.map(|f| f.to_string());
+        }
         header.source = Some(serde_json::json!({
             "kind": "console",
-            "replay_of": self.player.as_ref().map(|p| p.name.clone()),
+            "replay_of": if self.live.is_some() { None } else { self.player.as_ref().map(|p| p.name.clone()) },
             "profile": self.profile_name,
             "platform": self.platform_name(),
         }));
@@ -1034,6 +1100,7 @@ impl App {
             | Record::Telemetry { t: rt, .. }
             | Record::Mode { t: rt, .. }
             | Record::Note { t: rt, .. }
+            | Record::Rates { t: rt, .. }
             | Record::Battery { t: rt, .. } => *rt = t,
             Record::Unknown => return,
         }
@@ -1050,11 +1117,30 @@ impl App {
         }
         self.clock_s += dt_s;
         let now = self.clock_s;
-        let emitted = match (&mut self.synthetic, &mut self.player) {
-            (Some(s), _) => s.advance(dt_s),
-            (None, Some(p)) => p.advance(dt_s),
-            (None, None) => Default::default(),
+        let emitted = match self.source_mut() {
+            Some(s) => s.advance(dt_s),
+            None => Default::default(),
         };
+        for note in &emitted.notes {
+            self.say(note.clone());
+            self.record_event(Record::Note {
+                t: 0.0,
+                text: note.clone(),
+            });
+        }
+        if let Some(percent) = emitted.battery {
+            self.record_event(Record::Battery { t: 0.0, percent });
+        }
+        if let Some(err) = self.live.as_ref().and_then(|l| l.failed.clone()) {
+            // Bluetooth is unusable: say why, and keep the console useful on a replay.
+            self.live = None;
+            if self.player.is_none() && self.synthetic.is_none() {
+                self.player = super::setup::demo_player().ok();
+            }
+            self.say(format!(
+                "{err} — replaying the bundled demo (O opens a session)"
+            ));
+        }
         if emitted.restarted {
             if let Some(pl) = &mut self.pipeline {
                 pl.reset();
@@ -1121,6 +1207,11 @@ impl App {
                         None => self.commander.on_gesture(now, ev.gesture),
                     }
                 }
+                if self.config.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
+                    if let Some(l) = &self.live {
+                        l.vibrate(crate::myo::protocol::Vibration::Short);
+                    }
+                }
                 self.events.push_back(EventPoint {
                     t: now,
                     gesture: ev.gesture,
@@ -1144,6 +1235,14 @@ impl App {
         }
         for (_, s) in &emitted.imu {
             self.rate_window.push_back((now, false));
+            if self.recorder.is_some() {
+                self.record_event(Record::Imu {
+                    t: 0.0,
+                    quat: s.quat,
+                    accel_g: s.accel_g,
+                    gyro_dps: s.gyro_dps,
+                });
+            }
             let a = Attitude::from_quaternion(s.quat);
             self.attitude = Some(a);
             match &mut self.ur5 {

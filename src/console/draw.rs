@@ -180,19 +180,16 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let sep = || Span::styled(" │ ", t.dim());
     spans.push(Span::raw(format!(" {screen}")));
     spans.push(sep());
-    match (&app.player, &app.synthetic) {
-        (_, Some(_)) => spans.push(Span::raw("synthetic armband")),
-        (Some(p), None) => spans.push(Span::raw(format!(
-            "{} {}×{}",
-            p.name,
-            p.speed,
-            if p.paused { " paused" } else { "" },
-        ))),
-        (None, None) => spans.push(Span::raw("no source")),
+    match app.source() {
+        Some(s) => spans.push(Span::raw(s.describe())),
+        None => spans.push(Span::raw("no source".to_string())),
     }
-    spans.push(Span::raw(format!(" EMG {:.0} Hz", app.emg_rate_hz)));
-    if app.imu_rate_hz > 0.0 {
-        spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));
+    // The live armband's line carries the driver's own measured rates.
+    if app.live.is_none() {
+        spans.push(Span::raw(format!(" EMG {:.0} Hz", app.emg_rate_hz)));
+        if app.imu_rate_hz > 0.0 {
+            spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));
+        }
     }
     spans.push(sep());
     spans.push(Span::raw(format!(
@@ -397,10 +394,7 @@ fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         ]));
     }
     lines.push(Line::from(""));
-    match (
-        &app.attitude,
-        app.player.as_ref().is_some_and(|p| p.has_imu),
-    ) {
+    match (&app.attitude, app.source().is_some_and(|s| s.has_imu())) {
         (Some(a), true) => {
             lines.push(Line::from(format!("roll  {:+7.1}°", a.roll_deg)));
             lines.push(Line::from(format!("pitch {:+7.1}°", a.pitch_deg)));

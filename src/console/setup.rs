@@ -77,6 +77,10 @@ pub struct ConsoleOptions {
     pub deterministic: bool,
     /// Training settings for calibration.
     pub calibration_hyper: Hyper,
+    /// The armband to pick (MAC or name) when the live source is switched on in the console.
+    pub device: Option<String>,
+    /// Vibrate the armband briefly on every applied gesture.
+    pub vibrate_on_gesture: bool,
 }
 
 impl ConsoleOptions {
@@ -93,6 +97,8 @@ impl ConsoleOptions {
             color: std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
             deterministic: false,
             calibration_hyper: Hyper::preset("supervised").unwrap_or_else(Hyper::paper),
+            device: None,
+            vibrate_on_gesture: false,
         }
     }
 }
@@ -116,7 +122,7 @@ impl ConsoleOptions {
 pub struct SetupError(pub String);
 
 /// The bundled demo session as a player.
-pub(crate) fn demo_player() -> Result<Player, SetupError> {
+pub fn demo_player() -> Result<Player, SetupError> {
     let name = Path::new("sessions/demo-12345.jsonl (bundled)");
     let session = read_session_bytes(name, DEMO_SESSION).map_err(|e| SetupError(e.to_string()))?;
     let labels: Vec<Label> = DEMO_LABELS
@@ -210,13 +216,26 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
             (Some(p), None)
         }
         SourceSpec::Synthetic { seed } => (None, Some(SyntheticArmband::new(*seed))),
+        SourceSpec::Myo { .. } => (None, None),
+    };
+    // The live armband, unless a script or test is running (they never touch Bluetooth).
+    let live = match &options.source {
+        SourceSpec::Myo { device } if !options.deterministic => Some(
+            crate::myo::LiveArmband::start_ble(crate::myo::DriverConfig {
+                device: device.clone(),
+                ..Default::default()
+            }),
+        ),
         SourceSpec::Myo { .. } => {
-            note = Some(
-                "the Myo armband driver is not in this build yet: replaying the bundled demo instead"
-                    .into(),
-            );
-            (Some(demo_player()?), None)
+            note =
+                Some("armband: not available in scripted runs; replaying the bundled demo".into());
+            None
         }
+        _ => None,
+    };
+    let (player, synthetic) = match (&options.source, &live) {
+        (SourceSpec::Myo { .. }, None) => (Some(demo_player()?), None),
+        _ => (player, synthetic),
     };
     let profile = load_profile(&options.profile, &options.profiles_dir)?;
     let (link, start_on_xbee, start_on_ur5) = match &options.platform {
@@ -237,8 +256,17 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
         deterministic: options.deterministic,
         color: options.color,
         startup_note: note,
+        device: match &options.source {
+            SourceSpec::Myo { device: Some(d) } => Some(d.clone()),
+            _ => options.device.clone(),
+        },
+        vibrate_on_gesture: options.vibrate_on_gesture,
     };
-    Ok(App::new(config, player, synthetic, Some(profile)))
+    let mut app = App::new(config, player, synthetic, Some(profile));
+    if let Some(live) = live {
+        app.use_live(live);
+    }
+    Ok(app)
 }
 
 /// The user's config folder ($XDG_CONFIG_HOME, else ~/.config).

@@ -1,5 +1,6 @@
-//! The console's source of frames: a replayed session played on the console's clock (speed,
-//! pause, seek, loop). The live armband (issue 5) will sit behind the same methods.
+//! The console's sources of frames, interchangeable behind [`Source`]: a replayed session played
+//! on the console's clock (speed, pause, seek, loop), the synthetic practice armband, and the
+//! live Myo armband ([`crate::myo::LiveArmband`]).
 
 use crate::gesture::Gesture;
 use crate::session::{Label, Record, Session, TimedFrame};
@@ -25,6 +26,8 @@ pub struct Player {
     pub has_imu: bool,
     /// A note about the session (e.g. synthetic IMU), from its header.
     pub note: Option<String>,
+    /// Where its IMU channels came from (header).
+    pub imu_kind: crate::session::ImuKind,
     frames: Vec<TimedFrame>,
     imu: Vec<(f64, ImuSample)>,
     /// Labels (from the sidecar), session time.
@@ -60,6 +63,77 @@ pub struct Emitted {
     pub restarted: bool,
     /// The session ended (not looping).
     pub ended: bool,
+    /// A new battery reading (live armband).
+    pub battery: Option<u8>,
+    /// Connection events in words (live armband), for the status line and the recording.
+    pub notes: Vec<String>,
+}
+
+/// Anything the console can take frames from. The console calls `advance` on every tick with
+/// the console time passed; a replay moves its playhead by it, a live armband hands over what
+/// arrived (its own clock is the armband's).
+pub trait Source {
+    /// Frames, IMU samples and events since the last call.
+    fn advance(&mut self, dt_s: f64) -> Emitted;
+    /// One line for the status bar: what it is and how it is doing.
+    fn describe(&self) -> String;
+    /// Whether its IMU channels are real measurements.
+    fn has_imu(&self) -> bool;
+}
+
+impl Source for Player {
+    fn advance(&mut self, dt_s: f64) -> Emitted {
+        Player::advance(self, dt_s)
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{} {}×{}",
+            self.name,
+            self.speed,
+            if self.paused { " paused" } else { "" }
+        )
+    }
+
+    fn has_imu(&self) -> bool {
+        self.has_imu
+    }
+}
+
+impl Source for SyntheticArmband {
+    fn advance(&mut self, dt_s: f64) -> Emitted {
+        SyntheticArmband::advance(self, dt_s)
+    }
+
+    fn describe(&self) -> String {
+        "synthetic armband".into()
+    }
+
+    fn has_imu(&self) -> bool {
+        false
+    }
+}
+
+impl Source for crate::myo::LiveArmband {
+    fn advance(&mut self, _dt_s: f64) -> Emitted {
+        let b = self.drain();
+        Emitted {
+            frames: b.frames,
+            imu: b.imu,
+            restarted: b.restarted,
+            ended: false,
+            battery: b.battery,
+            notes: b.notes,
+        }
+    }
+
+    fn describe(&self) -> String {
+        self.summary()
+    }
+
+    fn has_imu(&self) -> bool {
+        true
+    }
 }
 
 impl Player {
@@ -98,6 +172,7 @@ impl Player {
             user: session.header.user.clone(),
             has_imu: !imu.is_empty(),
             note,
+            imu_kind: session.header.imu,
             frames,
             imu,
             labels,

@@ -93,10 +93,24 @@ async fn event_loop(
         let signal = async {
             let _ = tokio::signal::ctrl_c().await;
         };
+        // The live armband wakes the loop as its data arrives, so a frame reaches the pipeline
+        // within microseconds instead of waiting for the next tick.
+        let live = async {
+            match app.live.as_mut() {
+                Some(l) => l.ready().await,
+                None => std::future::pending::<()>().await,
+            }
+        };
         tokio::select! {
             _ = tick.tick() => {
                 let now = Instant::now();
                 let dt = now.duration_since(last).as_secs_f64().min(0.1);
+                last = now;
+                app.advance(dt);
+            }
+            _ = live => {
+                let now = Instant::now();
+                let dt = now.duration_since(last).as_secs_f64().clamp(1e-6, 0.1);
                 last = now;
                 app.advance(dt);
             }

@@ -197,6 +197,20 @@ pub enum Record {
         /// The new mode.
         mode: String,
     },
+    /// Link quality measured by the live armband's driver (about once a second while
+    /// recording), so a session says whether it lost data.
+    Rates {
+        /// Seconds since the start.
+        t: f64,
+        /// EMG frames per second over the last 2 s.
+        emg_hz: f64,
+        /// IMU samples per second over the last 2 s.
+        imu_hz: f64,
+        /// Pauses between EMG notifications over 50 ms so far.
+        gaps: u64,
+        /// EMG frames lost so far, estimated from timing (no sequence numbers on the wire).
+        lost_frames: u64,
+    },
     /// A free-text note (connection events, operator remarks).
     Note {
         /// Seconds since the start.
@@ -221,6 +235,7 @@ impl Record {
             | Record::Command { t, .. }
             | Record::Telemetry { t, .. }
             | Record::Mode { t, .. }
+            | Record::Rates { t, .. }
             | Record::Note { t, .. } => Some(*t),
             Record::Unknown => None,
         }
@@ -237,6 +252,7 @@ impl Record {
             Record::Command { .. } => "command",
             Record::Telemetry { .. } => "telemetry",
             Record::Mode { .. } => "mode",
+            Record::Rates { .. } => "rates",
             Record::Note { .. } => "note",
             Record::Unknown => "unknown",
         }
@@ -284,6 +300,7 @@ impl Record {
                 let vs: Vec<f64> = m.values().copied().collect();
                 finite("setpoint/telemetry", &vs, 1e9)
             }
+            Record::Rates { emg_hz, imu_hz, .. } => finite("rates", &[*emg_hz, *imu_hz], 1e6),
             _ => Ok(()),
         }
     }

@@ -1,0 +1,208 @@
+//! `devices`, `record`, `myo decode`: the armband on the command line.
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand, ValueEnum};
+use myopilot::myo::ble::BleTransport;
+use myopilot::myo::protocol::{self, CharKind};
+use myopilot::myo::record::{record, Progress};
+use myopilot::myo::{survey, DriverConfig};
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Arguments of `devices`.
+#[derive(Args)]
+pub struct DevicesArgs {
+    /// How long to scan, seconds.
+    #[arg(long, default_value_t = 4.0)]
+    seconds: f64,
+}
+
+/// Arguments of `record`.
+#[derive(Args)]
+pub struct RecordArgs {
+    /// The new session file (never overwritten), e.g. sessions/alice-2026-12-13.jsonl.
+    #[arg(long)]
+    out: PathBuf,
+    /// The armband to use, by MAC or name (when several are in range).
+    #[arg(long)]
+    device: Option<String>,
+    /// Stop after this many seconds of data (default: at Ctrl-C).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// The user (profile name) written in the session header.
+    #[arg(long)]
+    user: Option<String>,
+}
+
+/// `myopilot myo …`
+#[derive(Subcommand)]
+pub enum MyoCommand {
+    /// Decode captured bytes of one characteristic (hex), e.g. from another tool's capture.
+    Decode(DecodeArgs),
+}
+
+/// What the bytes are.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum KindArg {
+    /// EMG notification (16 bytes, two frames).
+    Emg,
+    /// IMU notification (20 bytes).
+    Imu,
+    /// Battery level (1 byte).
+    Battery,
+    /// Firmware version (8 bytes).
+    Firmware,
+    /// Firmware info (20 bytes).
+    Info,
+    /// Classifier event (3 or 6 bytes).
+    Classifier,
+    /// Motion event (3 bytes).
+    Motion,
+}
+
+/// Arguments of `myo decode`.
+#[derive(Args)]
+pub struct DecodeArgs {
+    /// Characteristic.
+    #[arg(long, value_enum)]
+    kind: KindArg,
+    /// The bytes, hex (spaces and colons allowed).
+    hex: Vec<String>,
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
+
+/// `myopilot devices`: the armbands in range with their battery and firmware.
+pub fn devices(out: &mut impl Write, args: &DevicesArgs) -> Result<()> {
+    let window = Duration::from_secs_f64(args.seconds.clamp(0.5, 60.0));
+    let found = runtime()?.block_on(async {
+        let t = BleTransport::new().await?;
+        survey(&t, window, Duration::from_secs(5)).await
+    })?;
+    if found.is_empty() {
+        writeln!(
+            out,
+            "no Myo armband in range after {:.1} s (charged? awake? tap it; connected to another host?)",
+            window.as_secs_f64()
+        )?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{:<18} {:<12} {:>6} {:>8}  firmware",
+        "MAC", "name", "RSSI", "battery"
+    )?;
+    for d in found {
+        let a = &d.advert;
+        writeln!(
+            out,
+            "{:<18} {:<12} {:>6} {:>8}  {}{}",
+            a.mac.as_deref().unwrap_or(&a.id),
+            a.name.as_deref().unwrap_or("?"),
+            a.rssi
+                .map(|r| format!("{r} dBm"))
+                .unwrap_or_else(|| "?".into()),
+            d.battery
+                .map(|b| format!("{b} %"))
+                .unwrap_or_else(|| "?".into()),
+            d.firmware
+                .map(|f| f.to_string())
+                .unwrap_or_else(|| "?".into()),
+            d.note.map(|n| format!("  ({n})")).unwrap_or_default(),
+        )?;
+    }
+    Ok(())
+}
+
+/// `myopilot record`: headless recording with a live rate line on stderr.
+pub fn record_command(out: &mut impl Write, args: &RecordArgs) -> Result<()> {
+    if let Some(s) = args.seconds {
+        anyhow::ensure!(s.is_finite() && s > 0.0, "--seconds {s}: a positive number");
+    }
+    let config = DriverConfig {
+        device: args.device.clone(),
+        ..Default::default()
+    };
+    let printed = std::cell::Cell::new(false);
+    let summary = runtime()?.block_on(async {
+        let t = BleTransport::new().await?;
+        let stop = async {
+            let _ = tokio::signal::ctrl_c().await;
+        };
+        let line =
+            |p: &Progress| {
+                printed.set(true);
+                eprint!(
+                "\r{:7.1} s  {:<10} EMG {:6.1} Hz  IMU {:5.1} Hz  gaps {}  lost ~{}  battery {}   ",
+                p.seconds,
+                p.state.label(),
+                p.rates.emg_hz,
+                p.rates.imu_hz,
+                p.rates.gaps,
+                p.rates.lost_frames,
+                p.battery.map(|b| format!("{b} %")).unwrap_or_else(|| "?".into())
+            );
+            };
+        record(
+            t,
+            config,
+            &args.out,
+            args.user.clone(),
+            args.seconds,
+            stop,
+            line,
+        )
+        .await
+    });
+    if printed.get() {
+        eprintln!();
+    }
+    let s = summary?;
+    writeln!(
+        out,
+        "recorded {:.1} s to {}: {} EMG frames, {} IMU samples; {} gaps, ~{} frames lost{}",
+        s.seconds,
+        s.path.display(),
+        s.emg_frames,
+        s.imu_samples,
+        s.rates.gaps,
+        s.rates.lost_frames,
+        if s.refused > 0 {
+            format!(", {} corrupted samples left out", s.refused)
+        } else {
+            String::new()
+        }
+    )?;
+    Ok(())
+}
+
+/// `myopilot myo decode`.
+pub fn decode(out: &mut impl Write, args: &DecodeArgs) -> Result<()> {
+    let text = args.hex.join(" ");
+    let bytes = protocol::parse_hex(&text).map_err(|e| anyhow::anyhow!("hex {text:?}: {e}"))?;
+    let kind = match args.kind {
+        KindArg::Emg => CharKind::Emg(0),
+        KindArg::Imu => CharKind::Imu,
+        KindArg::Battery => CharKind::Battery,
+        KindArg::Firmware => CharKind::Firmware,
+        KindArg::Info => CharKind::Info,
+        KindArg::Classifier => CharKind::Classifier,
+        KindArg::Motion => CharKind::Motion,
+    };
+    let decoded = protocol::decode(kind, &bytes)?;
+    let mut json = serde_json::to_value(&decoded)?;
+    if let protocol::Decoded::Info(i) = &decoded {
+        json["mac"] = serde_json::Value::String(i.mac());
+    }
+    if let protocol::Decoded::Firmware(f) = &decoded {
+        json["text"] = serde_json::Value::String(f.to_string());
+    }
+    writeln!(out, "{}", serde_json::to_string(&json)?)?;
+    Ok(())
+}

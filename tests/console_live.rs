@@ -1,0 +1,84 @@
+//! The console on the live armband (the fake one, on simulated time, playing the bundled real
+//! recording): frames reach the recognizer, the status line shows the armband and its measured
+//! rates, and when the link drops the safety watchdog trips within its bound; the armband comes
+//! back by itself.
+
+use myopilot::console::setup::{build, demo_player, ConsoleOptions};
+use myopilot::control::SafetyState;
+use myopilot::myo::fake::{FakeArmband, FakeConfig, Fault};
+use myopilot::myo::{DriverConfig, LiveArmband};
+use ratatui::backend::TestBackend;
+use ratatui::Terminal;
+use std::time::Duration;
+use tokio::time::Instant;
+
+#[tokio::test(start_paused = true)]
+async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after() {
+    let player = demo_player().expect("bundled demo");
+    let emg: Vec<[i8; 8]> = player
+        .frames_between(0.0, player.duration_s)
+        .iter()
+        .map(|f| f.frame.raw_emg())
+        .collect();
+    assert!(emg.len() > 10_000);
+    let fake = FakeArmband::new(FakeConfig {
+        emg,
+        faults: vec![Fault::Disconnect {
+            at_s: 30.0,
+            absent_s: 3.0,
+        }],
+        ..Default::default()
+    });
+    let mut app = build(&ConsoleOptions::demo().scripted()).expect("console");
+    app.use_live(LiveArmband::start_on(fake.clone(), DriverConfig::default()));
+    let t0 = Instant::now();
+    let mut active_before = false;
+    let mut tripped_at = None;
+    let mut active_after = false;
+    let mut status_streaming = String::new();
+    let mut terminal = Terminal::new(TestBackend::new(160, 50)).unwrap();
+    for step in 1..=4500u32 {
+        let now = f64::from(step) * 0.01;
+        tokio::time::sleep_until(t0 + Duration::from_secs_f64(now) + Duration::from_micros(500))
+            .await;
+        app.advance(0.01);
+        if (20.0..30.0).contains(&now) && app.safety == SafetyState::Active {
+            active_before = true;
+        }
+        if step == 2500 {
+            terminal
+                .draw(|f| myopilot::console::draw::draw(&app, f))
+                .unwrap();
+            status_streaming = myopilot::console::script::screen_text(&terminal);
+        }
+        if now > 30.0 && tripped_at.is_none() && app.safety.is_tripped() {
+            tripped_at = Some(now);
+        }
+        if now > 36.0 && app.safety == SafetyState::Active {
+            active_after = true;
+        }
+    }
+    assert!(
+        active_before,
+        "confident recognition on the live stream before the drop"
+    );
+    let trip = tripped_at.expect("the watchdog tripped");
+    assert!(
+        trip - 30.0 <= 0.31,
+        "tripped {:.2} s after the link dropped",
+        trip - 30.0
+    );
+    assert!(active_after, "recognition resumed after the reconnect");
+    let live = app.live.as_ref().expect("still live");
+    assert_eq!(live.connections(), 2);
+    let first_line = status_streaming
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    assert!(
+        first_line.contains("D2:3B:85:94:32:8E streaming") && first_line.contains("EMG 200.0"),
+        "{first_line}"
+    );
+    assert!(first_line.contains("bat 87%"), "{first_line}");
+}
