@@ -59,7 +59,7 @@ enum Command {
     Train(TrainArgs),
     /// Score a profile on a user's testing samples, or run the paper's user-specific protocol
     /// over many users (--train-each).
-    Eval(EvalArgs),
+    Eval(Box<EvalArgs>),
     /// Run a platform simulation from a script.
     #[command(subcommand)]
     Sim(SimCommand),
@@ -80,6 +80,27 @@ enum Command {
     /// Myo protocol tools: decode captured bytes.
     #[command(subcommand)]
     Myo(commands::myo::MyoCommand),
+    /// Profile tools.
+    #[command(subcommand)]
+    Profile(ProfileCommand),
+}
+
+#[derive(Subcommand)]
+enum ProfileCommand {
+    /// Store the sync gesture's reference pattern in a profile (for rotation correction on
+    /// another day) from recordings of the same day as its training: an EPN file's samples of
+    /// the gesture in a split (its synchronizationGesture takes with --split sync).
+    Sync {
+        /// The profile folder.
+        #[arg(long)]
+        profile: PathBuf,
+        /// The EPN file.
+        #[arg(long)]
+        data: PathBuf,
+        /// training, testing or sync.
+        #[arg(long, default_value = "training")]
+        split: String,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -194,6 +215,8 @@ struct EvalArgs {
     /// thread; results do not depend on this.
     #[arg(long)]
     jobs: Option<usize>,
+    #[command(flatten)]
+    day: commands::adapt::DayArgs,
 }
 
 #[derive(Subcommand)]
@@ -375,12 +398,52 @@ fn run(cli: Cli) -> Result<()> {
         Command::Link(LinkCommand::Monitor(args)) => {
             commands::platform::link_monitor(&mut out, &args)
         }
+        Command::Profile(ProfileCommand::Sync {
+            profile,
+            data,
+            split,
+        }) => profile_sync(&mut out, &profile, &data, &split),
         Command::Devices(args) => commands::myo::devices(&mut out, &args),
         Command::Record(args) => commands::myo::record_command(&mut out, &args),
         Command::Myo(commands::myo::MyoCommand::Decode(args)) => {
             commands::myo::decode(&mut out, &args)
         }
     }
+}
+
+fn profile_sync(out: &mut impl Write, dir: &Path, data: &Path, split: &str) -> Result<()> {
+    use myopilot::gesture::Gesture;
+    use myopilot::session::Split;
+    let split = Split::parse(split)
+        .with_context(|| format!("--split {split}: training, testing or sync"))?;
+    let p = hgr::Profile::load(dir)?;
+    let user = read_epn(data)?;
+    // synchronizationGesture takes are waveOut even where the file leaves the name out.
+    let samples: Vec<myopilot::session::EpnSample> = user
+        .split(split)
+        .map(|s| match (split, s.gesture) {
+            (Split::Sync, None) => myopilot::session::EpnSample {
+                gesture: Some(Gesture::WaveOut),
+                ..s.clone()
+            },
+            _ => s.clone(),
+        })
+        .collect();
+    let reference =
+        hgr::adapt::reference_from(&samples.iter().collect::<Vec<_>>(), Gesture::WaveOut)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", data.display()))?;
+    let mut file = p.file.clone();
+    file.sync = Some(reference.clone());
+    let text = toml::to_string_pretty(&file)?;
+    myopilot::session::write_atomically(&dir.join("profile.toml"), text.as_bytes())?;
+    writeln!(
+        out,
+        "{}: sync reference from {} waveOut take(s) of {} stored",
+        dir.join("profile.toml").display(),
+        reference.takes,
+        data.display()
+    )?;
+    Ok(())
 }
 
 /// Files as given, folders expanded to the files in them that `wanted` accepts (sorted);
@@ -848,6 +911,14 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
         training: h,
         heli: Some(myopilot::control::HeliMapping::default()),
         ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
+        sync: hgr::adapt::reference_from(
+            &user
+                .split(myopilot::session::Split::Training)
+                .collect::<Vec<_>>(),
+            myopilot::gesture::Gesture::WaveOut,
+        )
+        .ok(),
+        model_version: 1,
     };
     hgr::Profile::save(
         &args.profile,
@@ -987,6 +1058,9 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
                     .unwrap_or(1)
             })
             .clamp(1, files.len().max(1));
+        if !args.day.adaptations()?.is_empty() {
+            return commands::adapt::day_eval(out, &files, &h, &args.day, time_point, jobs);
+        }
         let bars = indicatif::MultiProgress::new();
         let next = std::sync::atomic::AtomicUsize::new(0);
         let results: std::sync::Mutex<Vec<(usize, Result<hgr::UserOutcome>)>> =

@@ -73,3 +73,13 @@ fn every_script_has_a_test() {
         }
     }
 }
+
+#[test]
+fn adapt() {
+    run("adapt");
+}
+
+#[test]
+fn feedback() {
+    run("feedback");
+}

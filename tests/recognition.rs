@@ -146,6 +146,8 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         training: h,
         heli: None,
         ur5: None,
+        sync: None,
+        model_version: 1,
     }
 }
 

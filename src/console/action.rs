@@ -30,6 +30,20 @@ pub enum Action {
     NextPlatform,
     /// Connect the live Myo armband, or release it and go back to replay.
     ToggleArmband,
+    /// Record a sync take (waveOut) and correct the armband's rotation from it.
+    SyncTake,
+    /// Feedback: the last recognised gesture was right.
+    FeedbackRight,
+    /// Feedback: the last recognised gesture was wrong (nothing was meant).
+    FeedbackWrong,
+    /// Feedback: name the gesture the last event really was (opens a picker).
+    FeedbackName,
+    /// Undo what feedback taught, or go back to the profile's previous model version.
+    RevertModel,
+    /// Keep what feedback taught as the profile's next model version.
+    SaveModel,
+    /// Recalibrate the profile in use from a few new takes (Calibrate screen).
+    Recalibrate,
     /// Switch the helicopter between gesture and IMU mode by hand (as a fist does).
     ToggleMode,
     /// Pause or resume the replayed source.
@@ -123,6 +137,13 @@ impl Action {
             Action::ShowReplay => "Replay screen",
             Action::NextPlatform => "next platform",
             Action::ToggleArmband => "armband on / off (Bluetooth)",
+            Action::SyncTake => "sync take (armband rotation)",
+            Action::FeedbackRight => "last gesture right",
+            Action::FeedbackWrong => "last gesture wrong",
+            Action::FeedbackName => "last gesture was…",
+            Action::RevertModel => "undo learning / previous model",
+            Action::SaveModel => "keep what was learned (new model version)",
+            Action::Recalibrate => "recalibrate the profile in use",
             Action::ToggleMode => "gesture ↔ IMU mode",
             Action::PlayPause => "play / pause",
             Action::SpeedUp => "faster",

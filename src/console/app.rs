@@ -155,6 +155,8 @@ pub enum PickerKind {
     Session,
     /// Serial ports for the radio.
     Port,
+    /// The gesture the last event really was (operator feedback).
+    Gesture,
 }
 
 /// One entry of a picker.
@@ -170,6 +172,8 @@ pub enum PickItem {
     SessionFile(PathBuf),
     /// A serial port.
     Port(String),
+    /// A gesture.
+    Gesture(Gesture),
 }
 
 /// An open picker overlay.
@@ -250,6 +254,8 @@ pub struct App {
     pub synthetic: Option<super::source::SyntheticArmband>,
     /// The live Myo armband (instead of both).
     pub live: Option<crate::myo::LiveArmband>,
+    /// Sync take, feedback learning, undo.
+    pub adapt: super::adapt::AdaptState,
     /// The calibration in progress.
     pub calibration: super::calibrate::Calibration,
     /// The recognition pipeline (None: no profile).
@@ -357,6 +363,7 @@ impl App {
             player,
             synthetic,
             live: None,
+            adapt: Default::default(),
             calibration: super::calibrate::Calibration::new(config.calibration_hyper),
             pipeline,
             profile_name,
@@ -500,6 +507,7 @@ impl App {
                 KeyCode::Enter => self.update(Action::StartTake),
                 KeyCode::Up => self.update(Action::MoreReps),
                 KeyCode::Down => self.update(Action::FewerReps),
+                KeyCode::Tab => self.update(Action::Recalibrate),
                 KeyCode::Esc => self.update(Action::Back),
                 KeyCode::F(_) => {
                     if let Some(a) = self.config.keymap.action(Scope::Global, key) {
@@ -591,6 +599,12 @@ impl App {
             Action::ShowCalibrate => self.show(Screen::Calibrate),
             Action::ShowReplay => self.show(Screen::Replay),
             Action::NextPlatform => self.next_platform(),
+            Action::SyncTake => self.start_sync_take(),
+            Action::FeedbackRight => self.give_feedback(super::adapt::Feedback::Right),
+            Action::FeedbackWrong => self.give_feedback(super::adapt::Feedback::Wrong),
+            Action::FeedbackName => self.open_picker(action),
+            Action::RevertModel => self.revert_model(),
+            Action::SaveModel => self.save_model(),
             Action::ToggleArmband => self.toggle_armband(),
             Action::ToggleMode if self.ur5.is_some() => {
                 self.say("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed");
@@ -711,7 +725,8 @@ impl App {
             | Action::NudgeEarlier
             | Action::NudgeLater
             | Action::MoreReps
-            | Action::FewerReps => self.calibrate_action(action),
+            | Action::FewerReps
+            | Action::Recalibrate => self.calibrate_action(action),
         }
     }
 
@@ -739,6 +754,16 @@ impl App {
                     items.push((name, PickItem::SessionFile(f)));
                 }
                 PickerKind::Session
+            }
+            Action::FeedbackName => {
+                if self.events.is_empty() {
+                    self.say("no gesture recognised yet: nothing to give feedback on");
+                    return;
+                }
+                for g in Gesture::ALL {
+                    items.push((g.name().to_string(), PickItem::Gesture(g)));
+                }
+                PickerKind::Gesture
             }
             _ => {
                 match serialport::available_ports() {
@@ -828,6 +853,7 @@ impl App {
                     Err(e) => self.say(format!("session not opened: {e}")),
                 }
             }
+            PickItem::Gesture(g) => self.give_feedback(super::adapt::Feedback::Was(g)),
             PickItem::Port(port) => {
                 self.make_safe_now();
                 let mut link = self
@@ -1086,7 +1112,7 @@ impl App {
     }
 
     /// Append a record stamped with the recording's clock (the record's own `t` is replaced).
-    fn record_event(&mut self, mut record: Record) {
+    pub(crate) fn record_event(&mut self, mut record: Record) {
         let Some(r) = &mut self.recorder else {
             return;
         };
@@ -1130,6 +1156,15 @@ impl App {
         }
         if let Some(percent) = emitted.battery {
             self.record_event(Record::Battery { t: 0.0, percent });
+        }
+        if let Some(r) = emitted.rates {
+            self.record_event(Record::Rates {
+                t: 0.0,
+                emg_hz: r.emg_hz,
+                imu_hz: r.imu_hz,
+                gaps: r.gaps,
+                lost_frames: r.lost_frames,
+            });
         }
         if let Some(err) = self.live.as_ref().and_then(|l| l.failed.clone()) {
             // Bluetooth is unusable: say why, and keep the console useful on a replay.
@@ -1296,6 +1331,8 @@ impl App {
         }
         self.finish_advance(now);
         self.calibrate_frames(&emitted.frames, dt_s);
+        self.sync_frames(&emitted.frames, dt_s);
+        self.poll_learning();
     }
 
     fn advance_heli(&mut self, now: f64, dt_s: f64) {
@@ -1426,7 +1463,7 @@ impl App {
 }
 
 /// A file's name for a status message (the folder is left out so messages stay short).
-fn file_label(path: &std::path::Path) -> String {
+pub(crate) fn file_label(path: &std::path::Path) -> String {
     path.file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default()

@@ -153,6 +153,8 @@ pub enum Phase {
         /// Gesture selected for "redo" (6 = all).
         selected: usize,
     },
+    /// A recalibration finished: its figures, waiting for accept.
+    Recalibrated(Box<RecalResult>),
     /// Saved and in use.
     Saved(String),
     /// Training or saving failed.
@@ -165,6 +167,29 @@ pub enum TrainMsg {
     Epoch(hgr::EpochStats),
     /// Training finished.
     Done(Result<Box<UserOutcome>, String>),
+    /// A recalibration finished.
+    Recalibrated(Result<Box<RecalResult>, String>),
+}
+
+/// What a recalibration produced.
+pub struct RecalResult {
+    /// The adapted network and weights (the profile in use is untouched until accepted).
+    pub net: hgr::QNetwork,
+    /// Its weights.
+    pub varmap: candle_nn::VarMap,
+    /// The rotation the waveOut take shows (reported; the fine-tune learns the placement).
+    pub rotation: Option<hgr::adapt::RotationEstimate>,
+    /// Why there is no rotation, when there is none.
+    pub rotation_note: Option<String>,
+    /// Window accuracy on the new takes before and after (the takes it trained on, so this
+    /// shows it learned them, not how it generalises).
+    pub before: f64,
+    /// After.
+    pub after: f64,
+    /// Seconds it took.
+    pub secs: f64,
+    /// Old calibration takes replayed.
+    pub replayed: usize,
 }
 
 /// The calibration in progress.
@@ -179,6 +204,9 @@ pub struct Calibration {
     pub phase: Phase,
     /// Training settings.
     pub hyper: Hyper,
+    /// Recalibrating the profile in use (a few takes, a short fine-tune) instead of
+    /// calibrating a new user.
+    pub recalibrate: bool,
 }
 
 impl Calibration {
@@ -190,6 +218,7 @@ impl Calibration {
             takes: Vec::new(),
             phase: Phase::Setup,
             hyper,
+            recalibrate: false,
         }
     }
 
@@ -219,24 +248,7 @@ impl Calibration {
             } else {
                 Split::Training
             };
-            let (ground_truth, ground_truth_index, start_point) = match t.span {
-                Some((a, b)) if t.gesture != Gesture::NoGesture => (
-                    Some((0..t.emg.len()).map(|p| p >= a && p < b).collect()),
-                    Some([a + 1, b]),
-                    Some(a + 1),
-                ),
-                _ => (None, None, None),
-            };
-            samples.push(EpnSample {
-                id: format!("idx_{}", i + 1),
-                split,
-                gesture: Some(t.gesture),
-                emg: t.emg.clone(),
-                imu: Vec::<ImuSample>::new(),
-                ground_truth,
-                ground_truth_index,
-                start_point,
-            });
+            samples.push(take_as_sample(t, &format!("idx_{}", i + 1), split));
         }
         EpnUser {
             path: format!("calibration of {}", self.name).into(),
@@ -245,6 +257,39 @@ impl Calibration {
             user_info: serde_json::json!({ "name": self.name }),
             samples,
         }
+    }
+}
+
+/// A take as an EPN sample (its span as groundTruth), for training and the sync pattern.
+pub fn take_as_sample(t: &Take, id: &str, split: Split) -> EpnSample {
+    let (ground_truth, ground_truth_index, start_point) = match t.span {
+        Some((a, b)) if t.gesture != Gesture::NoGesture => (
+            Some((0..t.emg.len()).map(|p| p >= a && p < b).collect()),
+            Some([a + 1, b]),
+            Some(a + 1),
+        ),
+        _ => (None, None, None),
+    };
+    EpnSample {
+        id: id.to_string(),
+        split,
+        gesture: Some(t.gesture),
+        emg: t.emg.clone(),
+        imu: Vec::<ImuSample>::new(),
+        ground_truth,
+        ground_truth_index,
+        start_point,
+    }
+}
+
+fn source_line(app: &App) -> &'static str {
+    match (&app.live, &app.player, &app.synthetic) {
+        (Some(_), _, _) => "Source: the live armband.",
+        (None, _, Some(_)) => {
+            "Source: synthetic practice armband (no real EMG: for learning the flow)."
+        }
+        (None, Some(_), _) => "Source: a replayed session (its EMG does not follow the cues).",
+        _ => "Source: none.",
     }
 }
 
@@ -264,6 +309,9 @@ impl App {
 
     /// A typed character / backspace on the Setup phase.
     pub(crate) fn calibrate_text(&mut self, c: Option<char>) {
+        if self.calibration.recalibrate {
+            return;
+        }
         match c {
             Some(c) if (c.is_ascii_alphanumeric() || c == '-' || c == '_') => {
                 if self.calibration.name.len() < 40 {
@@ -282,7 +330,26 @@ impl App {
         let cal = &mut self.calibration;
         match (&mut cal.phase, action) {
             (Phase::Setup, Action::MoreReps) => cal.reps = (cal.reps + 1).min(MAX_REPS),
-            (Phase::Setup, Action::FewerReps) => cal.reps = cal.reps.saturating_sub(1).max(2),
+            (Phase::Setup, Action::FewerReps) => {
+                let min = if cal.recalibrate { 1 } else { 2 };
+                cal.reps = cal.reps.saturating_sub(1).max(min)
+            }
+            (Phase::Setup, Action::Recalibrate) => {
+                if self.pipeline.is_none() {
+                    self.say_msg(
+                        "no profile in use to recalibrate: pick one (o) or calibrate a new user",
+                    );
+                    return;
+                }
+                cal.recalibrate = !cal.recalibrate;
+                if cal.recalibrate {
+                    cal.name = self.profile_name.clone();
+                    cal.reps = 1;
+                } else {
+                    cal.name.clear();
+                    cal.reps = 5;
+                }
+            }
             (Phase::Setup, Action::StartTake) => {
                 let name = safe_name(&cal.name);
                 if name.is_empty() {
@@ -337,6 +404,11 @@ impl App {
                 self.begin_take();
             }
             (Phase::Report { .. }, Action::Accept) => self.save_calibration(),
+            (Phase::Recalibrated(_), Action::Accept) => self.accept_recalibration(),
+            (Phase::Recalibrated(_), Action::Redo) => {
+                cal.takes.clear();
+                self.begin_take();
+            }
             (Phase::Saved(_) | Phase::Failed(_), Action::StartTake) => {
                 let hyper = cal.hyper;
                 self.calibration = Calibration::new(hyper);
@@ -415,6 +487,10 @@ impl App {
     }
 
     fn start_training(&mut self) {
+        if self.calibration.recalibrate {
+            self.start_recalibration();
+            return;
+        }
         let user = self.calibration.as_epn_user();
         let hyper = self.calibration.hyper;
         let (tx, rx) = mpsc::channel();
@@ -427,6 +503,16 @@ impl App {
             .map_err(|e| e.to_string());
             let _ = tx.send(TrainMsg::Done(r));
         };
+        self.launch_training(rx, job);
+    }
+
+    /// Show the Training phase and run `job` (its messages arrive on `rx`): in a thread, or in
+    /// place in scripts so the same script gives the same screens.
+    fn launch_training(
+        &mut self,
+        rx: mpsc::Receiver<TrainMsg>,
+        job: impl FnOnce() + Send + 'static,
+    ) {
         self.calibration.phase = Phase::Training {
             done: 0,
             curve: Vec::new(),
@@ -434,7 +520,6 @@ impl App {
             rx,
         };
         if self.config.deterministic {
-            // Scripts: train in place, so the same script gives the same screens.
             job();
         } else {
             std::thread::spawn(job);
@@ -457,6 +542,13 @@ impl App {
                     curve.push(s.window_accuracy);
                 }
                 TrainMsg::Done(r) => finished = Some(r),
+                TrainMsg::Recalibrated(r) => {
+                    self.calibration.phase = match r {
+                        Ok(res) => Phase::Recalibrated(res),
+                        Err(e) => Phase::Failed(format!("recalibration failed: {e}")),
+                    };
+                    return;
+                }
             }
         }
         match finished {
@@ -495,6 +587,8 @@ impl App {
             training: self.calibration.hyper,
             heli: Some(self.commander.mapping.mapper.mapping),
             ur5: Some(crate::control::ur5::Ur5Mapping::default()),
+            sync: self.sync_reference(),
+            model_version: 1,
         };
         let report = serde_json::json!({
             "user": name,
@@ -528,6 +622,145 @@ impl App {
                 self.calibration.phase = Phase::Failed(format!("not saved: {e}"));
             }
         }
+    }
+
+    fn start_recalibration(&mut self) {
+        let Some(pl) = &self.pipeline else {
+            self.calibration.phase = Phase::Failed("no profile in use to recalibrate".into());
+            return;
+        };
+        let samples: Vec<EpnSample> = self
+            .calibration
+            .takes
+            .iter()
+            .enumerate()
+            .map(|(i, t)| take_as_sample(t, &format!("new_{}", i + 1), Split::Training))
+            .collect();
+        let reference = pl.profile.file.sync.clone();
+        let featurizer = pl.profile.file.featurizer.featurizer();
+        let (net, varmap) = match hgr::day::clone_model(&pl.profile.net, &pl.profile.varmap) {
+            Ok(m) => m,
+            Err(e) => {
+                self.calibration.phase = Phase::Failed(format!("recalibration failed: {e}"));
+                return;
+            }
+        };
+        let hyper = pl.profile.file.training;
+        let old_samples =
+            super::adapt::calibration_samples(&pl.profile.dir, self.profile_is_bundled())
+                .unwrap_or_default();
+        let (tx, rx) = mpsc::channel();
+        let job = move || {
+            let started = std::time::Instant::now();
+            let r = (|| -> Result<Box<RecalResult>, String> {
+                use hgr::adapt::{estimate_rotation, take_pattern};
+                let (rotation, rotation_note) = match (
+                    &reference,
+                    samples.iter().find(|s| s.gesture == Some(Gesture::WaveOut)),
+                ) {
+                    (Some(r), Some(s)) => {
+                        match take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), r.gesture)
+                            .and_then(|p| estimate_rotation(r, &[p], false))
+                        {
+                            Ok(e) => (Some(e), None),
+                            Err(e) => (None, Some(e.to_string())),
+                        }
+                    }
+                    (None, _) => (
+                        None,
+                        Some("the profile has no sync reference: rotation not corrected".into()),
+                    ),
+                    (Some(_), None) => {
+                        (None, Some("no waveOut take: rotation not corrected".into()))
+                    }
+                };
+                // The network learns today's placement from the takes as recorded (rotating
+                // them first helped no user of the shared data); the rotation is shown only.
+                let mut f =
+                    crate::signal::Featurizer::new(featurizer).map_err(|e| e.to_string())?;
+                let new: Vec<hgr::Episode> = samples
+                    .iter()
+                    .filter_map(|s| hgr::Episode::from_sample(s, &mut f))
+                    .collect();
+                let old: Vec<hgr::Episode> = old_samples
+                    .iter()
+                    .filter_map(|s| hgr::Episode::from_sample(s, &mut f))
+                    .collect();
+                let before = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+                hgr::adapt::recalibrate(
+                    &net,
+                    &varmap,
+                    &hyper,
+                    &new,
+                    &old,
+                    &Default::default(),
+                    |_| {},
+                )
+                .map_err(|e| e.to_string())?;
+                let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+                Ok(Box::new(RecalResult {
+                    net,
+                    varmap,
+                    rotation,
+                    rotation_note,
+                    before,
+                    after,
+                    secs: started.elapsed().as_secs_f64(),
+                    replayed: old.len(),
+                }))
+            })();
+            let _ = tx.send(TrainMsg::Recalibrated(r));
+        };
+        self.launch_training(rx, job);
+    }
+
+    fn accept_recalibration(&mut self) {
+        let Phase::Recalibrated(res) = std::mem::replace(&mut self.calibration.phase, Phase::Setup)
+        else {
+            return;
+        };
+        let bundled = self.profile_is_bundled();
+        let Some(pl) = &mut self.pipeline else { return };
+        // The takes were raw: the recalibrated network expects frames as they come.
+        pl.rotation = hgr::adapt::Rotation::IDENTITY;
+        pl.rotation_estimate = None;
+        pl.reset();
+        let name = self.profile_name.clone();
+        let outcome = if bundled {
+            hgr::copy_vars(&res.varmap, &pl.profile.varmap, 1.0)
+                .map(|_| format!("{name}: recalibrated for this session (the bundled demo profile is not saved)"))
+                .map_err(|e| e.to_string())
+        } else {
+            pl.profile
+                .save_new_version(
+                    &res.varmap,
+                    &format!("recalibrated from {} takes", self.calibration.takes.len()),
+                )
+                .map(|v| {
+                    format!("{name}: recalibrated, saved as model v{v} (u in Operate goes back)")
+                })
+                .map_err(|e| e.to_string())
+        };
+        match outcome {
+            Ok(m) => {
+                self.calibration.phase = Phase::Saved(name);
+                self.say_msg(&m);
+            }
+            Err(e) => self.calibration.phase = Phase::Failed(format!("not saved: {e}")),
+        }
+        self.calibration.recalibrate = false;
+    }
+
+    /// The waveOut takes' pattern, stored for rotation correction on another day.
+    fn sync_reference(&self) -> Option<hgr::adapt::SyncReference> {
+        let samples: Vec<crate::session::EpnSample> = self
+            .calibration
+            .takes
+            .iter()
+            .filter(|t| t.gesture == Gesture::WaveOut)
+            .map(|t| take_as_sample(t, "sync", Split::Training))
+            .collect();
+        hgr::adapt::reference_from(&samples.iter().collect::<Vec<_>>(), Gesture::WaveOut).ok()
     }
 
     fn save_takes(&self, dir: &std::path::Path) -> Result<(), String> {
@@ -600,11 +833,34 @@ fn energy_row(take: &Take, width: usize) -> (Vec<u64>, String) {
 /// Draw the Calibrate screen.
 pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
     let cal = &app.calibration;
-    let block = Block::bordered().title(" calibrate a new user ");
+    let block = Block::bordered().title(if cal.recalibrate {
+        " recalibrate the profile in use "
+    } else {
+        " calibrate a new user "
+    });
     let inner = block.inner(area);
     frame.render_widget(block, area);
     let bold = Style::new().add_modifier(Modifier::BOLD);
     match &cal.phase {
+        Phase::Setup if cal.recalibrate => {
+            let lines = vec![
+                Line::from(""),
+                Line::styled(format!("Recalibrate {} (the profile in use)", cal.name), bold),
+                Line::from(format!(
+                    "Takes per gesture: {} (up/down, 1..{MAX_REPS})   → {} takes of 5 s",
+                    cal.reps,
+                    cal.total()
+                )),
+                Line::from(""),
+                Line::from("For the day the armband sits differently: the network is trained a little further"),
+                Line::from("on the new takes, old takes replayed (seconds)."),
+                Line::from("The model before is kept: u in Operate goes back to it."),
+                Line::from(""),
+                Line::styled("Enter to start · Tab back to a new user", bold),
+                Line::from(source_line(app)),
+            ];
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
         Phase::Setup => {
             let lines = vec![
                 Line::from(""),
@@ -619,12 +875,8 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
                 Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
                 Line::from("The last repetition of each gesture is held out to report the accuracy."),
                 Line::from(""),
-                Line::styled("Type the name, then press Enter to start.", bold),
-                Line::from(match (&app.player, &app.synthetic) {
-                    (_, Some(_)) => "Source: synthetic practice armband (no real EMG: for learning the flow).",
-                    (Some(_), _) => "Source: a replayed session (its EMG does not follow the cues).",
-                    _ => "Source: none.",
-                }),
+                Line::styled("Type the name, then press Enter to start · Tab recalibrates the profile in use instead", bold),
+                Line::from(source_line(app)),
             ];
             frame.render_widget(Paragraph::new(lines), inner);
         }
@@ -803,6 +1055,33 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
                 "y accept and save the profile · n redo the gesture marked ▶ (left/right choose)",
                 bold,
             ));
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Recalibrated(r) => {
+            let rot = match (&r.rotation, &r.rotation_note) {
+                (Some(e), _) => format!(
+                    "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}); the fine-tune learns it",
+                    e.rotation.describe(),
+                    e.confidence(),
+                    e.similarity
+                ),
+                (None, Some(n)) => n.clone(),
+                (None, None) => "rotation not estimated".into(),
+            };
+            let lines = vec![
+                Line::styled(format!("recalibration of {}", cal.name), bold),
+                Line::from(rot),
+                Line::from(format!(
+                    "window accuracy on the new takes: {:.1} % before, {:.1} % after ({} old takes replayed{})",
+                    100.0 * r.before,
+                    100.0 * r.after,
+                    r.replayed,
+                    if app.config.deterministic { String::new() } else { format!(", {:.1} s", r.secs) }
+                )),
+                Line::from("(the takes it trained on: this shows it took them in, not how it generalises)"),
+                Line::from(""),
+                Line::styled("y accept (a new model version; u in Operate goes back) · n redo the takes", bold),
+            ];
             frame.render_widget(Paragraph::new(lines), inner);
         }
         Phase::Saved(dir) => frame.render_widget(

@@ -144,6 +144,7 @@ fn draw_picker(p: &super::app::Picker, frame: &mut Frame, body: Rect) {
         PickerKind::Profile => " pick a profile ",
         PickerKind::Session => " pick a session to replay ",
         PickerKind::Port => " pick the radio's serial port ",
+        PickerKind::Gesture => " what was the last gesture really? ",
     };
     let rows = h.saturating_sub(4) as usize;
     let first = p.selected.saturating_sub(rows.saturating_sub(1));
@@ -200,6 +201,21 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     if let Some(s) = &app.link_status {
         spans.push(Span::raw(format!(" link {}", s.state.label())));
     }
+    if let Some(e) = app.pipeline.as_ref().and_then(|p| p.rotation_estimate) {
+        spans.push(Span::raw(format!(
+            " rot {} ({:.2})",
+            e.rotation.describe(),
+            e.confidence()
+        )));
+    }
+    if app.adapt.learning.is_some() {
+        spans.push(Span::styled(" learning…", t.dim()));
+    } else if app.adapt.kept > 0 {
+        spans.push(Span::raw(format!(" +{} learned", app.adapt.kept)));
+    }
+    if app.adapt.sync_take.is_some() {
+        spans.push(Span::styled(" SYNC TAKE ", t.alert()));
+    }
     spans.push(sep());
     if app.armed {
         spans.push(Span::styled(" ARMED ", t.alert()));
@@ -235,6 +251,8 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
             Action::Stop,
             Action::ToggleArm,
             Action::ToggleMode,
+            Action::SyncTake,
+            Action::FeedbackRight,
             Action::ToggleRecording,
             Action::NextPlatform,
             Action::ShowReplay,

@@ -3,6 +3,7 @@
 //! function; events become actions, actions update the state.
 
 pub mod action;
+pub mod adapt;
 pub mod app;
 pub mod calibrate;
 pub mod draw;

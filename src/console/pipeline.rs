@@ -31,6 +31,12 @@ pub struct LivePipeline {
     pending_s: f64,
     /// Windows processed.
     pub windows: u64,
+    /// The armband's rotation today (from a sync take), applied to every frame before the
+    /// Featurizer; identity until a sync take is made.
+    pub rotation: crate::hgr::adapt::Rotation,
+    /// How the rotation was estimated, for the status line.
+    pub rotation_estimate: Option<crate::hgr::adapt::RotationEstimate>,
+    recent: std::collections::VecDeque<(crate::signal::Observation, Gesture)>,
 }
 
 /// Softmax share of the largest value.
@@ -57,6 +63,9 @@ impl LivePipeline {
             recognizer: Recognizer::new(RecognizerConfig::default()),
             pending_s: 0.0,
             windows: 0,
+            rotation: crate::hgr::adapt::Rotation::IDENTITY,
+            rotation_estimate: None,
+            recent: std::collections::VecDeque::new(),
         })
     }
 
@@ -64,6 +73,13 @@ impl LivePipeline {
     pub fn reset(&mut self) {
         self.featurizer.reset();
         self.recognizer.reset();
+        self.recent.clear();
+    }
+
+    /// The last windows (up to [`super::adapt::FEEDBACK_WINDOWS`]) with the gesture the
+    /// network gave each, oldest first: what operator feedback teaches from.
+    pub fn recent_windows(&self) -> Vec<(crate::signal::Observation, Gesture)> {
+        self.recent.iter().cloned().collect()
     }
 
     /// Push one frame; returns the window's output when a window falls due. A network error
@@ -71,7 +87,11 @@ impl LivePipeline {
     /// which the watchdog treats as unsafe.
     pub fn push(&mut self, frame: &Frame) -> Option<WindowOutput> {
         let started = std::time::Instant::now();
-        let obs = self.featurizer.push(frame);
+        let obs = if self.rotation == crate::hgr::adapt::Rotation::IDENTITY {
+            self.featurizer.push(frame)
+        } else {
+            self.featurizer.push(&self.rotation.apply_frame(frame))
+        };
         self.pending_s += started.elapsed().as_secs_f64();
         let obs = obs?;
         let q = q_values(&self.profile.net, &[&obs])
@@ -97,6 +117,10 @@ impl LivePipeline {
             None => (Gesture::NoGesture, [0.0; GESTURE_COUNT], 0.0),
         };
         let event = self.recognizer.push(gesture);
+        if self.recent.len() >= super::adapt::FEEDBACK_WINDOWS {
+            self.recent.pop_front();
+        }
+        self.recent.push_back((obs, gesture));
         let latency_s = std::mem::take(&mut self.pending_s) + started.elapsed().as_secs_f64();
         self.windows += 1;
         Some(WindowOutput {

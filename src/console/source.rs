@@ -67,6 +67,8 @@ pub struct Emitted {
     pub battery: Option<u8>,
     /// Connection events in words (live armband), for the status line and the recording.
     pub notes: Vec<String>,
+    /// New link figures (live armband), for the recording.
+    pub rates: Option<crate::myo::timing::RateReport>,
 }
 
 /// Anything the console can take frames from. The console calls `advance` on every tick with
@@ -124,6 +126,7 @@ impl Source for crate::myo::LiveArmband {
             ended: false,
             battery: b.battery,
             notes: b.notes,
+            rates: b.rates,
         }
     }
 

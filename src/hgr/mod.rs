@@ -2,7 +2,9 @@
 //! supervised baseline), EPN's post-processing and evaluation, the streaming recognizer, and
 //! per-user profiles.
 
+pub mod adapt;
 mod agent;
+pub mod day;
 mod episode;
 mod eval;
 mod experiment;
@@ -30,6 +32,6 @@ pub use profile::{
 };
 pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
-    batch_tensor, seed_weights, train, transform_observation, EpochStats, Hyper, Method,
-    TrainError, Trained,
+    batch_tensor, continue_training, copy_vars, seed_weights, train, transform_observation,
+    EpochStats, Hyper, Method, TrainError, Trained,
 };

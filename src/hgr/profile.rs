@@ -70,6 +70,18 @@ pub struct ProfileFile {
     /// The user's UR5 command settings (`[ur5]`: angle limit, speeds, workspace box).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ur5: Option<crate::control::ur5::Ur5Mapping>,
+    /// The sync gesture's reference pattern from calibration (`[sync]`), for rotation
+    /// correction on another day; absent in profiles trained without a waveOut take.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sync: Option<super::adapt::SyncReference>,
+    /// Model version: 1 when trained, +1 per recalibration or kept feedback session; earlier
+    /// versions are kept in `history/` for revert.
+    #[serde(default = "first_model_version")]
+    pub model_version: u32,
+}
+
+fn first_model_version() -> u32 {
+    1
 }
 
 /// Errors of profiles: every one names the file.
@@ -254,6 +266,87 @@ impl Profile {
         let report_text = serde_json::to_vec_pretty(report)
             .map_err(|e| invalid(&dir.join("report.json"), e.to_string()))?;
         write_file(&dir.join("report.json"), &report_text)
+    }
+}
+
+impl Profile {
+    /// Saves an adapted model as the profile's next version: the current `model.safetensors`
+    /// is kept as `history/model-v<N>.safetensors`, the new weights become the model and
+    /// `model_version` becomes N + 1 (each file through a temporary file renamed into place).
+    /// The profile in memory is updated to match. Returns the new version.
+    pub fn save_new_version(&mut self, varmap: &VarMap, note: &str) -> Result<u32, ProfileError> {
+        let history = self.dir.join("history");
+        std::fs::create_dir_all(&history).map_err(|source| ProfileError::Io {
+            path: history.clone(),
+            source,
+        })?;
+        let current = self.dir.join("model.safetensors");
+        let kept = history.join(format!("model-v{}.safetensors", self.file.model_version));
+        let old = std::fs::read(&current).map_err(|source| ProfileError::Io {
+            path: current.clone(),
+            source,
+        })?;
+        write_file(&kept, &old)?;
+        let tmp = self.dir.join(".model.safetensors.tmp");
+        varmap
+            .save(&tmp)
+            .map_err(|e| invalid(&current, format!("cannot save the weights: {e}")))?;
+        std::fs::rename(&tmp, &current).map_err(|source| ProfileError::Io {
+            path: current.clone(),
+            source,
+        })?;
+        let mut file = self.file.clone();
+        file.model_version += 1;
+        file.trained_on = format!("{} + v{}: {note}", self.file.trained_on, file.model_version);
+        let toml_text = toml::to_string_pretty(&file)
+            .map_err(|e| invalid(&self.dir.join("profile.toml"), e.to_string()))?;
+        write_file(&self.dir.join("profile.toml"), toml_text.as_bytes())?;
+        super::train::copy_vars(varmap, &self.varmap, 1.0)
+            .map_err(|e| invalid(&current, e.to_string()))?;
+        self.file = file;
+        Ok(self.file.model_version)
+    }
+
+    /// Goes back to the previous model version (from `history/`), on disk and in memory; the
+    /// model replaced is kept as `history/model-v<N>-reverted.safetensors`. An error, with
+    /// nothing changed, when there is no earlier version.
+    pub fn revert(&mut self) -> Result<u32, ProfileError> {
+        let v = self.file.model_version;
+        let history = self.dir.join("history");
+        let previous = history.join(format!("model-v{}.safetensors", v.saturating_sub(1)));
+        if v <= 1 || !previous.is_file() {
+            return Err(invalid(
+                &self.dir.join("profile.toml"),
+                format!("model version {v} has no earlier version to revert to"),
+            ));
+        }
+        let bytes = std::fs::read(&previous).map_err(|source| ProfileError::Io {
+            path: previous.clone(),
+            source,
+        })?;
+        let earlier = Profile::from_parts(
+            &self.dir,
+            &toml::to_string_pretty(&self.file).unwrap_or_default(),
+            &bytes,
+        )?;
+        let current = self.dir.join("model.safetensors");
+        if let Ok(now) = std::fs::read(&current) {
+            write_file(
+                &history.join(format!("model-v{v}-reverted.safetensors")),
+                &now,
+            )?;
+        }
+        write_file(&current, &bytes)?;
+        let mut file = self.file.clone();
+        file.model_version = v - 1;
+        let toml_text = toml::to_string_pretty(&file)
+            .map_err(|e| invalid(&self.dir.join("profile.toml"), e.to_string()))?;
+        write_file(&self.dir.join("profile.toml"), toml_text.as_bytes())?;
+        let _ = std::fs::remove_file(&previous);
+        super::train::copy_vars(&earlier.varmap, &self.varmap, 1.0)
+            .map_err(|e| invalid(&current, e.to_string()))?;
+        self.file = file;
+        Ok(v - 1)
     }
 }
 

@@ -389,6 +389,29 @@ pub fn train(
     Ok(Trained { net, varmap, curve })
 }
 
+/// Goes on training an existing network (recalibration, operator feedback): the same trainer
+/// as [`train`], the weights as they are, `hyper` for the pass (usually fewer epochs and a
+/// smaller learning rate). `every_gesture` demands a sample of each gesture, as a
+/// recalibration set must have; a feedback update carries one or two.
+pub fn continue_training(
+    net: &QNetwork,
+    varmap: &VarMap,
+    episodes: &[Episode],
+    hyper: &Hyper,
+    every_gesture: bool,
+    mut progress: impl FnMut(&EpochStats),
+) -> Result<Vec<EpochStats>, TrainError> {
+    hyper.validate().map_err(TrainError::Setting)?;
+    match check_data(episodes, net.config()) {
+        Err(TrainError::Data(m)) if !every_gesture && m.contains("every gesture needs") => {}
+        other => other?,
+    }
+    match hyper.method {
+        Method::Supervised => train_supervised(net, varmap, episodes, hyper, &mut progress),
+        Method::Dqn => train_dqn(net, varmap, net.config(), episodes, hyper, &mut progress),
+    }
+}
+
 fn train_supervised(
     net: &QNetwork,
     varmap: &VarMap,
@@ -611,8 +634,9 @@ fn dqn_update(
     Ok(value)
 }
 
-/// θ⁻ ← τθ + (1 − τ)θ⁻ for every variable (τ = 1 copies).
-fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()> {
+/// θ⁻ ← τθ + (1 − τ)θ⁻ for every variable (τ = 1 copies). Also how a model is snapshot
+/// before an adaptation and restored on revert.
+pub fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()> {
     let src = from
         .data()
         .lock()

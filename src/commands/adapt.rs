@@ -1,0 +1,348 @@
+//! `eval --train-each … --sync K | --recalibrate K… | --online-feedback P`: the adaptation
+//! experiments on real cross-session data, one table per adaptation.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use myopilot::hgr::day::{adapt_and_score, Adaptation, DayOutcome};
+use myopilot::hgr::{self, Hyper, NetConfig, Profile, TimePoint};
+use myopilot::session::{read_epn, EpnUser, Split};
+use myopilot::signal::{Featurizer, FeaturizerConfig};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Adaptation options of `eval --train-each`.
+#[derive(Args, Clone, Default)]
+pub struct DayArgs {
+    /// Rotation correction from the first K waveOut takes of each user's testing session
+    /// (those takes are left out of scoring).
+    #[arg(long)]
+    sync: Option<usize>,
+    /// Recalibration from the first K testing takes of each gesture (left out of scoring);
+    /// several values give one table each, e.g. `--recalibrate 0,1,2,3`.
+    #[arg(long, value_delimiter = ',')]
+    recalibrate: Vec<usize>,
+    /// Replay each testing session in order with the operator's feedback simulated from
+    /// groundTruth on this fraction of samples (0..1); compare with the frozen model.
+    #[arg(long)]
+    online_feedback: Option<f64>,
+    /// Also try the armband worn reversed when estimating the rotation.
+    #[arg(long)]
+    allow_reversed: bool,
+    /// Keep each user's base model (trained on trainingSamples) in DIR/<user>/ and reuse it on
+    /// later runs: adaptation runs then take seconds.
+    #[arg(long)]
+    models: Option<PathBuf>,
+    /// Draw the running accuracy of --online-feedback (frozen vs adapted, all users) here.
+    #[arg(long)]
+    plot_online: Option<PathBuf>,
+}
+
+impl DayArgs {
+    /// The adaptations asked for, in order.
+    pub fn adaptations(&self) -> Result<Vec<Adaptation>> {
+        let mut v = Vec::new();
+        if let Some(k) = self.sync {
+            anyhow::ensure!(k >= 1, "--sync {k}: at least one take");
+            v.push(Adaptation::Sync(k));
+        }
+        for &k in &self.recalibrate {
+            anyhow::ensure!(k <= 10, "--recalibrate {k}: at most 10 takes per gesture");
+            v.push(Adaptation::Recalibrate(k));
+        }
+        if let Some(p) = self.online_feedback {
+            anyhow::ensure!(
+                p.is_finite() && (0.0..=1.0).contains(&p),
+                "--online-feedback {p}: a fraction in [0, 1]"
+            );
+            v.push(Adaptation::OnlineFeedback(p));
+        }
+        Ok(v)
+    }
+}
+
+/// The user's base model: from `models/<user>` when there, else trained (and stored there).
+fn base_model(user: &EpnUser, h: &Hyper, models: Option<&Path>) -> Result<(Profile, f64, bool)> {
+    let dir = models.map(|m| m.join(&user.name));
+    if let Some(d) = dir.as_ref().filter(|d| d.join("profile.toml").is_file()) {
+        let p = Profile::load(d)?;
+        anyhow::ensure!(
+            p.file.training == *h,
+            "{}: trained with other settings than this run's; remove it or use another --models",
+            d.display()
+        );
+        return Ok((p, 0.0, true));
+    }
+    let channels = hgr::channels_for(user);
+    let mut f = Featurizer::new(FeaturizerConfig {
+        channels,
+        ..FeaturizerConfig::default()
+    })?;
+    let training = hgr::episodes(user, Split::Training, &mut f);
+    let net = NetConfig {
+        in_channels: channels.count(),
+        filters: h.filters,
+        ..NetConfig::default()
+    };
+    let started = std::time::Instant::now();
+    let trained =
+        hgr::train(&training, net, h, |_| {}).with_context(|| format!("user {}", user.name))?;
+    let train_s = started.elapsed().as_secs_f64();
+    let file = hgr::ProfileFile {
+        format: hgr::PROFILE_FORMAT.into(),
+        version: hgr::PROFILE_VERSION,
+        user: user.name.clone(),
+        created: myopilot::session::rfc3339_utc_now(),
+        gestures: myopilot::gesture::Gesture::ALL.to_vec(),
+        trained_on: format!("{} (trainingSamples)", user.path.display()),
+        featurizer: hgr::FeaturizerSettings {
+            window: 300,
+            stride: 40,
+            channels,
+        },
+        network: trained.net.config(),
+        training: *h,
+        heli: None,
+        ur5: None,
+        sync: hgr::adapt::reference_from(
+            &user.split(Split::Training).collect::<Vec<_>>(),
+            myopilot::gesture::Gesture::WaveOut,
+        )
+        .ok(),
+        model_version: 1,
+    };
+    let d = dir.unwrap_or_else(|| std::env::temp_dir().join("myopilot-day").join(&user.name));
+    if models.is_some() {
+        Profile::save(
+            &d,
+            &file,
+            &trained.varmap,
+            &serde_json::json!({"train_s": train_s}),
+        )?;
+    }
+    Ok((
+        Profile {
+            dir: d,
+            file,
+            net: trained.net,
+            varmap: trained.varmap,
+        },
+        train_s,
+        false,
+    ))
+}
+
+fn title(a: Adaptation) -> String {
+    match a {
+        Adaptation::Sync(k) => format!(
+            "rotation correction from the first {k} waveOut take(s) of the new session (left out of scoring), no retraining"
+        ),
+        Adaptation::Recalibrate(0) => {
+            "recalibrate K = 0: the frozen model (no new takes)".to_string()
+        }
+        Adaptation::Recalibrate(k) => format!(
+            "recalibrate K = {k}: fine-tuning on the first {k} take(s) of each gesture with old takes replayed (left out of scoring); the rotation shown is what their waveOut take(s) indicate, not applied"
+        ),
+        Adaptation::OnlineFeedback(p) => format!(
+            "online feedback on {:.0} % of samples, the session in order, each sample scored before its feedback",
+            100.0 * p
+        ),
+    }
+}
+
+fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Result<()> {
+    writeln!(out, "\n{}", title(a))?;
+    writeln!(
+        out,
+        "{:<8} {:>7} {:>18} {:>18} {:>18} {:>8} {:>9}",
+        "user",
+        "scored",
+        "rotation (conf)",
+        "frozen cls/rec %",
+        "rotated cls/rec %",
+        "adapted cls/rec %",
+        "adapt s"
+    )?;
+    let pct = |s: &hgr::UserScore| {
+        format!(
+            "{:.1} / {:.1}",
+            100.0 * s.classification,
+            100.0 * s.recognition
+        )
+    };
+    for r in rows {
+        let rot = r
+            .rotation
+            .map(|e| format!("{} ({:.2})", e.rotation.describe(), e.confidence()))
+            .unwrap_or_else(|| "—".into());
+        let extra = match r.updates {
+            Some((kept, rev)) => format!("  {kept} updates kept, {rev} reverted"),
+            None => String::new(),
+        };
+        writeln!(
+            out,
+            "{:<8} {:>7} {:>18} {:>18} {:>18} {:>9.2}{extra}",
+            r.user,
+            r.adapted.samples,
+            rot,
+            pct(&r.frozen),
+            pct(&r.adapted),
+            r.adapt_s
+        )?;
+    }
+    let ms = |f: &dyn Fn(&DayOutcome) -> Option<f64>| -> String {
+        let v: Vec<f64> = rows
+            .iter()
+            .filter_map(|r| f(r))
+            .map(|x| 100.0 * x)
+            .collect();
+        if v.is_empty() {
+            return "—".into();
+        }
+        let (m, s) = hgr::mean_std(&v);
+        format!("{m:.1} ± {s:.1}")
+    };
+    writeln!(
+        out,
+        "mean ± std: frozen {} / {}; adapted {} / {} (classification / recognition %); adapt {:.2} s per user (max {:.2} s)",
+        ms(&|r| Some(r.frozen.classification)),
+        ms(&|r| Some(r.frozen.recognition)),
+        ms(&|r| Some(r.adapted.classification)),
+        ms(&|r| Some(r.adapted.recognition)),
+        rows.iter().map(|r| r.adapt_s).sum::<f64>() / rows.len().max(1) as f64,
+        rows.iter().map(|r| r.adapt_s).fold(0.0, f64::max),
+    )?;
+    Ok(())
+}
+
+/// Runs the adaptations over every user file.
+pub fn day_eval(
+    out: &mut impl Write,
+    files: &[PathBuf],
+    h: &Hyper,
+    args: &DayArgs,
+    time_point: TimePoint,
+    jobs: usize,
+) -> Result<()> {
+    let adaptations = args.adaptations()?;
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    type UserResult = Result<(f64, bool, Vec<DayOutcome>)>;
+    let results: std::sync::Mutex<Vec<(usize, UserResult)>> = std::sync::Mutex::new(Vec::new());
+    let bars = indicatif::MultiProgress::new();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(path) = files.get(i) else { break };
+                let run = || -> Result<(f64, bool, Vec<DayOutcome>)> {
+                    let user = read_epn(path)?;
+                    let bar = bars.add(indicatif::ProgressBar::new_spinner());
+                    bar.set_message(format!("{}: base model", user.name));
+                    let (base, train_s, cached) = base_model(&user, h, args.models.as_deref())
+                        .with_context(|| format!("{}", path.display()))?;
+                    let mut v = Vec::new();
+                    for &a in &adaptations {
+                        bar.set_message(format!("{}: {a:?}", user.name));
+                        v.push(
+                            adapt_and_score(
+                                &user,
+                                &base.net,
+                                &base.varmap,
+                                h,
+                                a,
+                                time_point,
+                                args.allow_reversed,
+                            )
+                            .with_context(|| format!("{}", path.display()))?,
+                        );
+                    }
+                    bar.finish_and_clear();
+                    Ok((train_s, cached, v))
+                };
+                let r = run();
+                if let Ok(mut v) = results.lock() {
+                    v.push((i, r));
+                }
+            });
+        }
+    });
+    let mut results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker thread panicked"))?;
+    results.sort_by_key(|(i, _)| *i);
+    let mut per_user = Vec::new();
+    let mut trained = Vec::new();
+    for (_, r) in results {
+        let (t, cached, v) = r?;
+        if !cached {
+            trained.push(t);
+        }
+        per_user.push(v);
+    }
+    writeln!(
+        out,
+        "cross-session adaptation: base model per user trained on trainingSamples ({:?}, F = {}, {} epochs){}; testingSamples are the new session",
+        h.method,
+        h.filters,
+        h.epochs,
+        if trained.is_empty() {
+            " — reused from --models".to_string()
+        } else {
+            format!(", {:.1} s per user", trained.iter().sum::<f64>() / trained.len() as f64)
+        }
+    )?;
+    for (k, &a) in adaptations.iter().enumerate() {
+        let rows: Vec<&DayOutcome> = per_user.iter().filter_map(|v| v.get(k)).collect();
+        print_table(out, a, &rows)?;
+        if let (Adaptation::OnlineFeedback(_), Some(path)) = (a, &args.plot_online) {
+            plot_online(path, &rows)?;
+            writeln!(out, "running accuracy drawn to {}", path.display())?;
+        }
+    }
+    Ok(())
+}
+
+fn plot_online(path: &Path, rows: &[&DayOutcome]) -> Result<()> {
+    use myopilot::plot::{panels_svg, Panel, Series};
+    let palette = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+    ];
+    let mut panels = Vec::new();
+    for (which, name) in [(0usize, "frozen"), (1, "with feedback")] {
+        let series = rows
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| {
+                let (f, a) = r.running.as_ref()?;
+                let c = if which == 0 { f } else { a };
+                Some(Series {
+                    label: r.user.clone(),
+                    rgb: palette[i % palette.len()],
+                    points: c
+                        .iter()
+                        .enumerate()
+                        .map(|(k, v)| ((k + 1) as f64, 100.0 * v))
+                        .collect(),
+                })
+            })
+            .collect();
+        panels.push(Panel {
+            y_desc: format!("{name}: running classification %"),
+            series,
+        });
+    }
+    panels_svg(
+        path,
+        "online feedback: accuracy over the session",
+        "samples of the new session, in order",
+        &panels,
+        false,
+    )?;
+    Ok(())
+}

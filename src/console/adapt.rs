@@ -1,0 +1,467 @@
+//! Adapting the profile in use while operating: the sync take that corrects the armband's
+//! rotation, learning from the operator's feedback on recognised gestures, keeping or undoing
+//! what was learned, and recalibration from a few new takes (driven from the Calibrate screen).
+//!
+//! Feedback becomes rewards in the paper's scheme through labels (for a DQN profile the trainer
+//! turns them into the per-window ±1 and the +10 recognition reward): the operator confirms the
+//! last event, rejects it (nothing was meant), or names the right gesture; the last 25 windows
+//! (5 s) get the labels that implies ([`crate::hgr::day::implied_labels`]), and one bounded
+//! update ([`crate::hgr::day::FeedbackLearner`]: the newest feedback episodes with calibration
+//! takes replayed, a capped learning rate, reverted when window accuracy on the calibration
+//! takes falls) runs in the background on a copy of the network, which replaces the live one
+//! only when it is kept.
+
+use super::app::App;
+use crate::gesture::Gesture;
+use crate::hgr::adapt::{estimate_rotation, take_pattern, SyncError};
+use crate::hgr::day::{clone_model, implied_labels, FeedbackLearner, FeedbackLimits};
+use crate::hgr::{copy_vars, post_process, Episode};
+use crate::session::{EpnSample, Split};
+use crate::signal::EMG_CHANNELS;
+use candle_nn::VarMap;
+use std::sync::{mpsc, Arc};
+
+/// Length of a sync take, seconds.
+pub const SYNC_TAKE_S: f64 = 4.0;
+/// A sync take's rotation is applied only at this confidence or more (a clear winner); below
+/// it the operator is asked to repeat the take, and the rotation stays as it was.
+pub const MIN_SYNC_CONFIDENCE: f32 = 0.25;
+/// ... and only when the corrected take correlates this well with the reference pattern (a
+/// take that is not the sync gesture matches no rotation well).
+pub const MIN_SYNC_CORRELATION: f32 = 0.7;
+/// Windows kept for feedback (5 s at stride 40).
+pub const FEEDBACK_WINDOWS: usize = 25;
+
+/// What the operator says about the last recognised gesture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feedback {
+    /// It was right.
+    Right,
+    /// It was wrong: nothing was meant.
+    Wrong,
+    /// It was this gesture.
+    Was(Gesture),
+}
+
+/// A sync take being recorded.
+#[derive(Debug, Clone, Default)]
+pub struct SyncTake {
+    /// Seconds into it.
+    pub elapsed_s: f64,
+    /// Raw EMG (before any rotation), raw/128.
+    pub emg: Vec<[f32; EMG_CHANNELS]>,
+}
+
+/// Result of a background feedback update.
+pub struct LearnResult {
+    /// Whether the guard kept it.
+    pub kept: bool,
+    /// The updated weights (when kept).
+    pub varmap: VarMap,
+    /// The feedback it came from, for the message.
+    pub feedback: Feedback,
+    /// The learner (its feedback so far), handed back.
+    pub learner: FeedbackLearner,
+}
+
+/// Adaptation state of the console.
+#[derive(Default)]
+pub struct AdaptState {
+    /// The sync take in progress.
+    pub sync_take: Option<SyncTake>,
+    /// An update running in the background.
+    pub learning: Option<mpsc::Receiver<Result<LearnResult, String>>>,
+    /// Updates kept since the profile was loaded or saved.
+    pub kept: usize,
+    /// Updates the guard reverted.
+    pub reverted: usize,
+    /// The weights as loaded, for undoing what feedback taught.
+    pub snapshot: Option<VarMap>,
+    /// The profile's calibration takes as episodes (the replay and the guard's check set),
+    /// loaded on the first feedback.
+    pub calibration: Option<Arc<Vec<Episode>>>,
+    /// The feedback learner (absent while an update runs, or before the first feedback).
+    pub learner: Option<FeedbackLearner>,
+}
+
+/// The bundled demo profile's calibration data: the bundled real excerpt of the participant it
+/// was trained on (myo-readings-dataset, MIT, © 2021 Aljaž Frančič).
+pub const DEMO_CALIBRATION: &[u8] =
+    include_bytes!("../../tests/data/myo-readings/user-12345-excerpt.json");
+
+/// The calibration takes saved with a profile (`calibration/*.jsonl` and their labels), as EPN
+/// samples; the bundled demo profile uses the bundled excerpt's training samples.
+pub fn calibration_samples(dir: &std::path::Path, bundled: bool) -> Result<Vec<EpnSample>, String> {
+    if bundled {
+        let user = crate::session::read_epn_bytes(
+            std::path::Path::new("user-12345-excerpt.json (bundled)"),
+            DEMO_CALIBRATION,
+        )
+        .map_err(|e| e.to_string())?;
+        return Ok(user.split(Split::Training).cloned().collect());
+    }
+    let folder = dir.join("calibration");
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&folder)
+        .map_err(|e| format!("{}: {e}", folder.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "jsonl")
+                && !p.to_string_lossy().ends_with(".labels.jsonl")
+        })
+        .collect();
+    files.sort();
+    let mut out = Vec::new();
+    for f in files {
+        let s = crate::session::read_session(&f).map_err(|e| e.to_string())?;
+        let gesture = s
+            .header
+            .source
+            .as_ref()
+            .and_then(|v| v.get("gesture"))
+            .and_then(|g| g.as_str())
+            .and_then(|name| Gesture::ALL.into_iter().find(|g| g.name() == name));
+        let Some(gesture) = gesture else { continue };
+        let labels = crate::session::read_labels(&crate::session::labels_path(&f))
+            .map_err(|e| e.to_string())?;
+        let frames = s.frames();
+        let ground_truth = labels.first().map(|l| {
+            frames
+                .iter()
+                .map(|fr| fr.t >= l.start_s && fr.t < l.end_s)
+                .collect::<Vec<bool>>()
+        });
+        out.push(EpnSample {
+            id: crate::console::app::file_label(&f),
+            split: Split::Training,
+            gesture: Some(gesture),
+            emg: frames.iter().map(|fr| fr.frame.emg).collect(),
+            imu: Vec::new(),
+            ground_truth: if gesture == Gesture::NoGesture {
+                None
+            } else {
+                ground_truth
+            },
+            ground_truth_index: None,
+            start_point: None,
+        });
+    }
+    Ok(out)
+}
+
+impl App {
+    /// True while the bundled demo profile is in use (it lives in the binary: nothing to save).
+    pub(crate) fn profile_is_bundled(&self) -> bool {
+        self.profile_name == "demo"
+    }
+
+    /// Start a sync take (the operator performs the sync gesture once).
+    pub(crate) fn start_sync_take(&mut self) {
+        let Some(pl) = &self.pipeline else {
+            self.say("no profile in use: nothing to correct");
+            return;
+        };
+        let Some(reference) = &pl.profile.file.sync else {
+            self.say(SyncError::NoReference(Gesture::WaveOut.name()).to_string());
+            return;
+        };
+        let g = reference.gesture;
+        self.adapt.sync_take = Some(SyncTake::default());
+        if let Some(s) = &mut self.synthetic {
+            s.cue(Some(g));
+        }
+        self.say(format!(
+            "sync take: perform {} now, firmly, for a second",
+            g.name()
+        ));
+    }
+
+    /// Frames for the sync take (raw, before rotation), called by `advance`.
+    pub(crate) fn sync_frames(&mut self, frames: &[crate::session::TimedFrame], dt_s: f64) {
+        let Some(take) = &mut self.adapt.sync_take else {
+            return;
+        };
+        take.elapsed_s += dt_s;
+        take.emg.extend(frames.iter().map(|f| f.frame.emg));
+        if take.elapsed_s < SYNC_TAKE_S {
+            return;
+        }
+        let Some(take) = self.adapt.sync_take.take() else {
+            return;
+        };
+        if let Some(s) = &mut self.synthetic {
+            s.cue(None);
+        }
+        let Some(pl) = &mut self.pipeline else { return };
+        let Some(reference) = pl.profile.file.sync.clone() else {
+            return;
+        };
+        let result = take_pattern("sync take", &take.emg, None, reference.gesture)
+            .and_then(|p| estimate_rotation(&reference, &[p], false));
+        match result {
+            Ok(est)
+                if est.confidence() < MIN_SYNC_CONFIDENCE
+                    || est.similarity < MIN_SYNC_CORRELATION =>
+            {
+                self.say(format!(
+                    "rotation unclear ({} at confidence {:.2}, correlation {:.2}): not applied — repeat the sync take with a firm {}",
+                    est.rotation.describe(),
+                    est.confidence(),
+                    est.similarity,
+                    reference.gesture.name()
+                ));
+            }
+            Ok(est) => {
+                pl.rotation = est.rotation;
+                pl.rotation_estimate = Some(est);
+                pl.reset();
+                let text = format!(
+                    "armband rotation {} (confidence {:.2}, correlation {:.2}) from the sync take: applied",
+                    est.rotation.describe(),
+                    est.confidence(),
+                    est.similarity
+                );
+                self.record_note(&text);
+                self.say(text);
+            }
+            Err(e) => self.say(format!("{e}; rotation unchanged")),
+        }
+    }
+
+    fn calibration_episodes(&mut self) -> Result<Arc<Vec<Episode>>, String> {
+        if let Some(c) = &self.adapt.calibration {
+            return Ok(c.clone());
+        }
+        let bundled = self.profile_is_bundled();
+        let Some(pl) = &self.pipeline else {
+            return Err("no profile in use".into());
+        };
+        let samples = calibration_samples(&pl.profile.dir, bundled)?;
+        let mut f = crate::signal::Featurizer::new(pl.profile.file.featurizer.featurizer())
+            .map_err(|e| e.to_string())?;
+        let eps: Vec<Episode> = samples
+            .iter()
+            .filter_map(|s| Episode::from_sample(s, &mut f))
+            .collect();
+        if eps.is_empty() {
+            return Err("the profile has no calibration takes to check learning against (calibrate this user in the console first)".into());
+        }
+        let eps = Arc::new(eps);
+        self.adapt.calibration = Some(eps.clone());
+        Ok(eps)
+    }
+
+    /// The operator's feedback on the last recognised gesture: one bounded update in the
+    /// background.
+    pub(crate) fn give_feedback(&mut self, feedback: Feedback) {
+        if self.adapt.learning.is_some() {
+            self.say("still learning from the last feedback: a moment");
+            return;
+        }
+        let Some(last) = self.events.back().map(|e| e.gesture) else {
+            self.say("no gesture recognised yet: nothing to give feedback on");
+            return;
+        };
+        let truth = match feedback {
+            Feedback::Right => last,
+            Feedback::Wrong => Gesture::NoGesture,
+            Feedback::Was(g) => g,
+        };
+        let calibration = match self.calibration_episodes() {
+            Ok(c) => c,
+            Err(e) => {
+                self.say(format!("feedback not learned: {e}"));
+                return;
+            }
+        };
+        let Some(pl) = &self.pipeline else { return };
+        let recent = pl.recent_windows();
+        if recent.is_empty() {
+            self.say("no windows to learn from yet");
+            return;
+        }
+        let observations: Vec<crate::signal::Observation> =
+            recent.iter().map(|(o, _)| o.clone()).collect();
+        let predicted: Vec<Gesture> = recent.iter().map(|(_, g)| *g).collect();
+        let (_, labels) = post_process(&predicted);
+        let implied = implied_labels(&observations, &labels, truth);
+        let episode = Episode {
+            id: format!("feedback {}", self.adapt.kept + self.adapt.reverted + 1),
+            gesture: truth,
+            ground_truth: None,
+            points: 300 + 40 * (observations.len().saturating_sub(1)),
+            labels: implied,
+            observations,
+            window: 300,
+            stride: 40,
+        };
+        let (net, varmap) = match clone_model(&pl.profile.net, &pl.profile.varmap) {
+            Ok(m) => m,
+            Err(e) => {
+                self.say(format!("feedback not learned: {e}"));
+                return;
+            }
+        };
+        if self.adapt.snapshot.is_none() {
+            self.adapt.snapshot = clone_model(&pl.profile.net, &pl.profile.varmap)
+                .ok()
+                .map(|(_, v)| v);
+        }
+        let hyper = pl.profile.file.training;
+        let seed = self.adapt.kept as u64 * 7919 + self.adapt.reverted as u64;
+        let (tx, rx) = mpsc::channel();
+        let mut learner = self
+            .adapt
+            .learner
+            .take()
+            .unwrap_or_else(|| FeedbackLearner::new(FeedbackLimits::default()));
+        let job = move || {
+            let check: Vec<Episode> = calibration.iter().step_by(3).cloned().collect();
+            let mut rng = crate::synth::Rng::new(seed);
+            let r = learner
+                .learn(
+                    &net,
+                    &varmap,
+                    &hyper,
+                    episode,
+                    &calibration,
+                    &check,
+                    &mut rng,
+                )
+                .map(|kept| LearnResult {
+                    kept,
+                    varmap,
+                    feedback,
+                    learner,
+                })
+                .map_err(|e| e.to_string());
+            let _ = tx.send(r);
+        };
+        self.adapt.learning = Some(rx);
+        if self.config.deterministic {
+            job();
+        } else {
+            std::thread::spawn(job);
+        }
+        self.say(format!(
+            "learning from your feedback: {}",
+            describe(feedback, last)
+        ));
+        self.poll_learning();
+    }
+
+    /// Picks up a finished background update (called by `advance`).
+    pub(crate) fn poll_learning(&mut self) {
+        let Some(rx) = &self.adapt.learning else {
+            return;
+        };
+        let Ok(result) = rx.try_recv() else {
+            return;
+        };
+        self.adapt.learning = None;
+        let result = result.map(|mut r| {
+            self.adapt.learner = Some(std::mem::replace(
+                &mut r.learner,
+                FeedbackLearner::new(FeedbackLimits::default()),
+            ));
+            r
+        });
+        match result {
+            Ok(r) if r.kept => {
+                let applied = self
+                    .pipeline
+                    .as_ref()
+                    .map(|pl| copy_vars(&r.varmap, &pl.profile.varmap, 1.0));
+                if let Some(Err(e)) = applied {
+                    self.say(format!("feedback update not applied: {e}"));
+                    return;
+                }
+                self.adapt.kept += 1;
+                let text = format!(
+                    "learned from feedback ({} kept, {} reverted): u undoes, W keeps it in the profile",
+                    self.adapt.kept, self.adapt.reverted
+                );
+                self.record_note(&text);
+                self.say(text);
+                let _ = r.feedback;
+            }
+            Ok(_) => {
+                self.adapt.reverted += 1;
+                self.say("feedback update reverted: it lowered accuracy on the calibration takes");
+            }
+            Err(e) => self.say(format!("feedback not learned: {e}")),
+        }
+    }
+
+    /// Undo: first what feedback taught since loading; else the profile's previous saved
+    /// version.
+    pub(crate) fn revert_model(&mut self) {
+        if let Some(snapshot) = self.adapt.snapshot.take() {
+            if let Some(pl) = &self.pipeline {
+                if let Err(e) = copy_vars(&snapshot, &pl.profile.varmap, 1.0) {
+                    self.say(format!("not reverted: {e}"));
+                    return;
+                }
+            }
+            let n = std::mem::take(&mut self.adapt.kept);
+            self.adapt.learner = None;
+            self.say(format!("undid {n} feedback update(s): the model as loaded"));
+            return;
+        }
+        if self.profile_is_bundled() {
+            self.say("the bundled demo profile has no earlier version");
+            return;
+        }
+        let Some(pl) = &mut self.pipeline else {
+            self.say("no profile in use");
+            return;
+        };
+        match pl.profile.revert() {
+            Ok(v) => {
+                pl.reset();
+                self.say(format!("profile reverted to model v{v}"));
+            }
+            Err(e) => self.say(format!("not reverted: {e}")),
+        }
+    }
+
+    /// Keep what feedback taught: save it as the profile's next model version.
+    pub(crate) fn save_model(&mut self) {
+        if self.adapt.kept == 0 {
+            self.say("nothing learned to keep");
+            return;
+        }
+        if self.profile_is_bundled() {
+            self.say(
+                "the bundled demo profile cannot be changed: calibrate a user of your own (2)",
+            );
+            return;
+        }
+        let Some(pl) = &mut self.pipeline else { return };
+        let note = format!("{} feedback update(s) in the console", self.adapt.kept);
+        let varmap = pl.profile.varmap.clone();
+        match pl.profile.save_new_version(&varmap, &note) {
+            Ok(v) => {
+                self.adapt.kept = 0;
+                self.adapt.snapshot = None;
+                self.say(format!("saved as model v{v} (u goes back)"));
+            }
+            Err(e) => self.say(format!("not saved: {e}")),
+        }
+    }
+
+    pub(crate) fn record_note(&mut self, text: &str) {
+        self.record_event(crate::session::Record::Note {
+            t: 0.0,
+            text: text.to_string(),
+        });
+    }
+}
+
+fn describe(f: Feedback, last: Gesture) -> String {
+    match f {
+        Feedback::Right => format!("{} was right", last.name()),
+        Feedback::Wrong => format!("{} was wrong (nothing meant)", last.name()),
+        Feedback::Was(g) => format!("{} was {}", last.name(), g.name()),
+    }
+}

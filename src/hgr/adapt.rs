@@ -1,0 +1,504 @@
+//! Adapting a user's model to the day: the armband's rotation from one sync gesture, and
+//! recalibration from a few new takes.
+//!
+//! **Rotation.** The armband's eight pods sit around the forearm; put back on, it is turned by
+//! some whole number of pods (and may be worn the other way round). A sync gesture (waveOut, as
+//! EPN uses) activates the same muscles every day, so its per-pod activity pattern, compared with
+//! the one stored at calibration, gives the turn: the circular shift (and reversal) of the new
+//! pattern that best matches the reference (cosine similarity). Frames are then re-ordered before
+//! the Featurizer, so the model sees the pods where it learned them. The pattern of a take is the
+//! mean absolute EMG of each pod over its active part (groundTruth when known, else the most
+//! active second), scaled to unit length.
+//!
+//! **Recalibration.** K new takes of each gesture train the existing network further, as they
+//! were recorded (the network learns the new placement itself; rotating them first was measured
+//! to help no user and to hurt one, see the README), with old training episodes replayed beside
+//! them (one old per three new, drawn afresh each pass), with the profile's own method
+//! (supervised or DQN), up to three passes at a lower learning rate within a budget of 24
+//! episodes: seconds, not a new calibration.
+
+use super::episode::Episode;
+use super::net::QNetwork;
+use super::train::{continue_training, EpochStats, Hyper, TrainError};
+use crate::gesture::Gesture;
+use crate::session::EpnSample;
+use crate::signal::{Frame, Observation, EMG_CHANNELS};
+use crate::synth::Rng;
+use candle_nn::VarMap;
+use serde::{Deserialize, Serialize};
+
+/// A re-ordering of the eight pods: corrected channel `c` takes raw pod `(shift + c) mod 8`, or
+/// `(shift − c) mod 8` when the armband is reversed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Rotation {
+    /// Pods turned, 0..8.
+    pub shift: u8,
+    /// Worn the other way round (pod order reversed).
+    pub reversed: bool,
+}
+
+impl Rotation {
+    /// No change.
+    pub const IDENTITY: Rotation = Rotation {
+        shift: 0,
+        reversed: false,
+    };
+
+    /// The raw pod that corrected channel `c` takes.
+    pub fn source(self, c: usize) -> usize {
+        let n = EMG_CHANNELS as i64;
+        let s = i64::from(self.shift);
+        let c = c as i64;
+        (if self.reversed { s - c } else { s + c }).rem_euclid(n) as usize
+    }
+
+    /// Eight pod values re-ordered.
+    pub fn apply(self, emg: &[f32; EMG_CHANNELS]) -> [f32; EMG_CHANNELS] {
+        std::array::from_fn(|c| emg[self.source(c)])
+    }
+
+    /// A frame with its pods re-ordered (the IMU is unchanged).
+    pub fn apply_frame(self, frame: &Frame) -> Frame {
+        Frame {
+            emg: self.apply(&frame.emg),
+            ..*frame
+        }
+    }
+
+    /// A sample with its pods re-ordered.
+    pub fn apply_sample(self, sample: &EpnSample) -> EpnSample {
+        EpnSample {
+            emg: sample.emg.iter().map(|e| self.apply(e)).collect(),
+            ..sample.clone()
+        }
+    }
+
+    /// An observation with its EMG channels re-ordered (the same as re-ordering the frames
+    /// before the Featurizer, which treats each channel on its own).
+    pub fn apply_observation(self, o: &Observation) -> Observation {
+        let plane = o.bins * o.frames;
+        let mut data = o.data.clone();
+        for c in 0..EMG_CHANNELS.min(o.channels) {
+            let s = self.source(c);
+            data[c * plane..(c + 1) * plane].copy_from_slice(&o.data[s * plane..(s + 1) * plane]);
+        }
+        Observation { data, ..o.clone() }
+    }
+
+    /// Shown to the operator, e.g. "+3 pods" or "−1 pod, reversed".
+    pub fn describe(self) -> String {
+        let s = i32::from(self.shift);
+        let signed = if s > 4 { s - 8 } else { s };
+        let pods = if signed.abs() == 1 { "pod" } else { "pods" };
+        let rev = if self.reversed { ", reversed" } else { "" };
+        format!("{signed:+} {pods}{rev}")
+    }
+}
+
+/// Why a sync take cannot give a rotation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SyncError {
+    /// The take is too quiet to show a pattern.
+    #[error("sync take {take}: no activity (peak {peak:.3} is under {floor:.3} of full scale) — perform the sync gesture ({gesture}) firmly for a second")]
+    NoActivity {
+        /// The take.
+        take: String,
+        /// Its most active second's mean absolute EMG.
+        peak: f32,
+        /// The floor.
+        floor: f32,
+        /// The sync gesture.
+        gesture: &'static str,
+    },
+    /// Nothing to compare with.
+    #[error("the profile has no reference pattern of the sync gesture: recalibrate it, or calibrate again, with at least one {0} take")]
+    NoReference(&'static str),
+    /// No take given.
+    #[error("no sync take of {0} to estimate the rotation from")]
+    NoTake(&'static str),
+}
+
+/// Mean absolute EMG of a most-active second below which a take is called empty (full scale 1;
+/// a relaxed forearm reads about 0.01, a firm waveOut 0.1 and more).
+pub const SYNC_ACTIVITY_FLOOR: f32 = 0.03;
+
+/// The stored activity pattern of the sync gesture (`[sync]` in profile.toml).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SyncReference {
+    /// The sync gesture (waveOut by default).
+    pub gesture: Gesture,
+    /// Unit-length mean activity per pod, in the orientation the model was trained in.
+    pub pattern: [f32; EMG_CHANNELS],
+    /// Takes averaged into it.
+    pub takes: usize,
+}
+
+/// What the rotation estimate found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RotationEstimate {
+    /// The best re-ordering.
+    pub rotation: Rotation,
+    /// Correlation (Pearson) of the corrected pattern with the reference (1 = the same shape).
+    pub similarity: f32,
+    /// How far ahead of the runner-up it is (0: a tie, nothing learned).
+    pub margin: f32,
+}
+
+impl RotationEstimate {
+    /// Confidence in [0, 1] for the operator: the margin over the runner-up, scaled so a margin
+    /// of 0.2 or more (a clear winner among the 8 or 16 candidates) reads as 1.
+    pub fn confidence(&self) -> f32 {
+        (self.margin / 0.2).clamp(0.0, 1.0)
+    }
+}
+
+/// The unit-length activity pattern of a take: mean |EMG| per pod over `active` points (all
+/// points when None), or over its most active second when no groundTruth is known. Errors on a
+/// take with no activity.
+pub fn take_pattern(
+    id: &str,
+    emg: &[[f32; EMG_CHANNELS]],
+    ground_truth: Option<&[bool]>,
+    gesture: Gesture,
+) -> Result<[f32; EMG_CHANNELS], SyncError> {
+    let second = 200usize.min(emg.len().max(1));
+    // The most active second (sliding sum of mean |x| over the pods).
+    let level: Vec<f32> = emg
+        .iter()
+        .map(|e| e.iter().map(|v| v.abs()).sum::<f32>() / EMG_CHANNELS as f32)
+        .collect();
+    let mut best = (0usize, f32::MIN);
+    let mut sum: f32 = level.iter().take(second).sum();
+    for start in 0..=level.len().saturating_sub(second) {
+        if start > 0 {
+            sum += level[start + second - 1] - level[start - 1];
+        }
+        if sum > best.1 {
+            best = (start, sum);
+        }
+    }
+    let peak = best.1.max(0.0) / second as f32;
+    if emg.is_empty() || peak < SYNC_ACTIVITY_FLOOR {
+        return Err(SyncError::NoActivity {
+            take: id.to_string(),
+            peak,
+            floor: SYNC_ACTIVITY_FLOOR,
+            gesture: gesture.name(),
+        });
+    }
+    let inside = |i: usize| match ground_truth {
+        Some(gt) if gt.iter().any(|&b| b) => gt.get(i).copied().unwrap_or(false),
+        _ => i >= best.0 && i < best.0 + second,
+    };
+    let mut acc = [0f32; EMG_CHANNELS];
+    let mut n = 0usize;
+    for (i, e) in emg.iter().enumerate() {
+        if inside(i) {
+            for (a, v) in acc.iter_mut().zip(e) {
+                *a += v.abs();
+            }
+            n += 1;
+        }
+    }
+    Ok(unit(acc.map(|a| a / n.max(1) as f32)))
+}
+
+fn unit(v: [f32; EMG_CHANNELS]) -> [f32; EMG_CHANNELS] {
+    let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-12);
+    v.map(|x| x / norm)
+}
+
+/// The reference pattern of `gesture` from calibration takes (each take's pattern, averaged).
+/// Takes with no activity are skipped; none left is an error.
+pub fn reference_from(
+    samples: &[&EpnSample],
+    gesture: Gesture,
+) -> Result<SyncReference, SyncError> {
+    let mut acc = [0f32; EMG_CHANNELS];
+    let mut takes = 0;
+    for s in samples.iter().filter(|s| s.gesture == Some(gesture)) {
+        if let Ok(p) = take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), gesture) {
+            for (a, v) in acc.iter_mut().zip(p) {
+                *a += v;
+            }
+            takes += 1;
+        }
+    }
+    if takes == 0 {
+        return Err(SyncError::NoTake(gesture.name()));
+    }
+    Ok(SyncReference {
+        gesture,
+        pattern: unit(acc),
+        takes,
+    })
+}
+
+/// The rotation that best maps the new takes' pattern onto the reference. `allow_reversed`
+/// also tries the pod order reversed (16 candidates instead of 8).
+pub fn estimate_rotation(
+    reference: &SyncReference,
+    takes: &[[f32; EMG_CHANNELS]],
+    allow_reversed: bool,
+) -> Result<RotationEstimate, SyncError> {
+    if takes.is_empty() {
+        return Err(SyncError::NoTake(reference.gesture.name()));
+    }
+    let mut mean = [0f32; EMG_CHANNELS];
+    for t in takes {
+        for (m, v) in mean.iter_mut().zip(t) {
+            *m += v;
+        }
+    }
+    let mean = unit(mean);
+    // Pearson correlation: both patterns centred first, so what is compared is which pods are
+    // above and below the take's own average, not the overall level every pod shares.
+    let centred = |v: &[f32; EMG_CHANNELS]| {
+        let m = v.iter().sum::<f32>() / EMG_CHANNELS as f32;
+        unit(v.map(|x| x - m))
+    };
+    let reference_c = centred(&reference.pattern);
+    let mut scored: Vec<(Rotation, f32)> = Vec::new();
+    for reversed in [false, true] {
+        if reversed && !allow_reversed {
+            continue;
+        }
+        for shift in 0..EMG_CHANNELS as u8 {
+            let r = Rotation { shift, reversed };
+            let corrected = centred(&r.apply(&mean));
+            let cos: f32 = corrected.iter().zip(&reference_c).map(|(a, b)| a * b).sum();
+            scored.push((r, cos));
+        }
+    }
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let (rotation, similarity) = scored[0];
+    let margin = similarity - scored.get(1).map_or(0.0, |s| s.1);
+    Ok(RotationEstimate {
+        rotation,
+        similarity,
+        margin,
+    })
+}
+
+/// Recalibration settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Recalibration {
+    /// Most passes over the new takes.
+    pub epochs: usize,
+    /// Episodes trained on in all (new and replayed, over all passes): the time budget. 24
+    /// episodes take about 7 s on one core with F = 8; with more new takes, fewer passes and
+    /// fewer replayed ones (never fewer than one pass over every new take).
+    pub budget_episodes: usize,
+    /// Learning rate (lower than training's, so the old model is refined, not replaced).
+    pub learning_rate: f64,
+    /// Old episodes replayed per new episode in each pass.
+    pub replay_ratio: f64,
+    /// Seed for the replay draw and the trainer.
+    pub seed: u64,
+}
+
+impl Default for Recalibration {
+    fn default() -> Self {
+        Recalibration {
+            epochs: 3,
+            budget_episodes: 24,
+            learning_rate: 3e-4,
+            replay_ratio: 0.34,
+            seed: 7,
+        }
+    }
+}
+
+/// Trains `net` further on `new` (every gesture must be there) with old episodes replayed
+/// (within [`Recalibration::budget_episodes`]),
+/// with the profile's method from `base` (its other settings kept, rotation augmentation off:
+/// the takes were rotated already). The weights change in place: keep a copy to revert.
+pub fn recalibrate(
+    net: &QNetwork,
+    varmap: &VarMap,
+    base: &Hyper,
+    new: &[Episode],
+    old: &[Episode],
+    settings: &Recalibration,
+    mut progress: impl FnMut(&EpochStats),
+) -> Result<Vec<EpochStats>, TrainError> {
+    let missing: Vec<&str> = Gesture::ALL
+        .iter()
+        .filter(|g| !new.iter().any(|e| e.gesture == **g))
+        .map(|g| g.name())
+        .collect();
+    if !missing.is_empty() {
+        return Err(TrainError::Data(format!(
+            "the recalibration takes have no {}: take every gesture at least once",
+            missing.join(", ")
+        )));
+    }
+    let mut rng = Rng::new(settings.seed);
+    let mut curve = Vec::new();
+    let n = new.len().max(1);
+    let wanted = (n as f64 * settings.replay_ratio.max(0.0)).round() as usize;
+    let per_pass = n + wanted;
+    let epochs = ((settings.budget_episodes as f64 / per_pass as f64).round() as usize)
+        .clamp(1, settings.epochs.max(1));
+    let replay = if old.is_empty() {
+        0
+    } else {
+        wanted.min((settings.budget_episodes / epochs).saturating_sub(n))
+    };
+    for epoch in 0..epochs {
+        let mut set: Vec<Episode> = new.to_vec();
+        for _ in 0..replay {
+            set.push(old[rng.range(0, old.len())].clone());
+        }
+        let h = Hyper {
+            epochs: 1,
+            learning_rate: settings.learning_rate,
+            augment_shift: 0,
+            // A DQN continues from a mostly greedy policy.
+            epsilon: base.epsilon.min(0.1),
+            seed: settings.seed.wrapping_add(epoch as u64),
+            ..*base
+        };
+        let mut stats = continue_training(net, varmap, &set, &h, true, &mut progress)?;
+        for s in &mut stats {
+            s.epoch = epoch + 1;
+        }
+        curve.extend(stats);
+    }
+    Ok(curve)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pattern(peak: usize) -> [f32; 8] {
+        std::array::from_fn(|c| {
+            let d = (c as i32 - peak as i32)
+                .rem_euclid(8)
+                .min((peak as i32 - c as i32).rem_euclid(8));
+            [1.0, 0.5, 0.15, 0.05, 0.02][d as usize]
+        })
+    }
+
+    #[test]
+    fn rotations_permute_pods_and_invert() {
+        let x: [f32; 8] = std::array::from_fn(|c| c as f32);
+        let r = Rotation {
+            shift: 3,
+            reversed: false,
+        };
+        assert_eq!(r.apply(&x), [3.0, 4.0, 5.0, 6.0, 7.0, 0.0, 1.0, 2.0]);
+        let rev = Rotation {
+            shift: 2,
+            reversed: true,
+        };
+        assert_eq!(rev.apply(&x), [2.0, 1.0, 0.0, 7.0, 6.0, 5.0, 4.0, 3.0]);
+        assert_eq!(Rotation::IDENTITY.apply(&x), x);
+        assert_eq!(r.describe(), "+3 pods");
+        assert_eq!(
+            Rotation {
+                shift: 7,
+                reversed: true
+            }
+            .describe(),
+            "-1 pod, reversed"
+        );
+    }
+
+    #[test]
+    fn a_turned_armband_is_found_from_one_take() {
+        let reference = SyncReference {
+            gesture: Gesture::WaveOut,
+            pattern: unit(pattern(2)),
+            takes: 5,
+        };
+        // Put back turned: the active pod now reads on channel 5.
+        let today = unit(pattern(5));
+        let est = estimate_rotation(&reference, &[today], false).unwrap();
+        assert!(est.similarity > 0.999, "{est:?}");
+        let corrected = est.rotation.apply(&today);
+        let best = (0..8)
+            .max_by(|&a, &b| corrected[a].total_cmp(&corrected[b]))
+            .unwrap();
+        assert_eq!(best, 2);
+        assert!(est.confidence() > 0.5);
+        // An asymmetric pattern worn reversed is found only when reversal is allowed.
+        let asym = unit([1.0, 0.6, 0.1, 0.0, 0.0, 0.0, 0.05, 0.3]);
+        let r = SyncReference {
+            pattern: asym,
+            ..reference.clone()
+        };
+        let mut flipped = [0f32; 8];
+        for c in 0..8 {
+            flipped[(8 - c) % 8] = asym[c];
+        }
+        let e = estimate_rotation(&r, &[flipped], true).unwrap();
+        assert!(e.rotation.reversed && e.similarity > 0.999, "{e:?}");
+    }
+
+    #[test]
+    fn a_quiet_take_is_refused_with_advice() {
+        let quiet = vec![[0.005f32; 8]; 1000];
+        let err = take_pattern("sample1", &quiet, None, Gesture::WaveOut).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("no activity") && msg.contains("waveOut"),
+            "{msg}"
+        );
+        let mut loud = quiet.clone();
+        for f in loud.iter_mut().skip(300).take(400) {
+            f[4] = 0.4;
+            f[5] = 0.2;
+        }
+        let p = take_pattern("sample2", &loud, None, Gesture::WaveOut).unwrap();
+        assert!(p[4] > p[5] && p[5] > p[0]);
+        assert!(estimate_rotation(
+            &SyncReference {
+                gesture: Gesture::WaveOut,
+                pattern: p,
+                takes: 1
+            },
+            &[],
+            false
+        )
+        .is_err());
+    }
+
+    #[test]
+    fn observation_rotation_equals_frame_rotation() {
+        use crate::signal::{Featurizer, FeaturizerConfig, Padding};
+        let mut rng = Rng::new(3);
+        let frames: Vec<Frame> = (0..400)
+            .map(|i| {
+                let emg: [i8; 8] = std::array::from_fn(|c| {
+                    ((rng.normal() * (5.0 + 3.0 * c as f64)) * if i > 100 { 3.0 } else { 1.0 })
+                        .clamp(-127.0, 127.0) as i8
+                });
+                Frame::from_raw_emg(emg)
+            })
+            .collect();
+        let r = Rotation {
+            shift: 5,
+            reversed: true,
+        };
+        let cfg = FeaturizerConfig {
+            channels: crate::signal::ChannelSet::Emg,
+            ..FeaturizerConfig::default()
+        };
+        let a = Featurizer::new(cfg).unwrap().featurize_recording(
+            &frames.iter().map(|f| r.apply_frame(f)).collect::<Vec<_>>(),
+            Padding::None,
+        );
+        let b: Vec<Observation> = Featurizer::new(cfg)
+            .unwrap()
+            .featurize_recording(&frames, Padding::None)
+            .iter()
+            .map(|o| r.apply_observation(o))
+            .collect();
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.data, y.data);
+        }
+    }
+}

@@ -1,0 +1,441 @@
+//! The cross-session experiments of adaptation: a model trained on a user's earlier sessions
+//! meets a new session (the armband taken off and put back) and adapts to it — by rotation
+//! correction from K sync takes, by recalibration from K takes of each gesture, or online from
+//! the operator's feedback. Each compares with the frozen model on exactly the samples it scores.
+
+use super::adapt::{
+    estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration, Rotation,
+    RotationEstimate, SyncError,
+};
+use super::agent::score;
+use super::episode::Episode;
+use super::eval::{post_process, TimePoint, UserScore};
+use super::experiment::{channels_for, episodes};
+use super::net::QNetwork;
+use super::train::{continue_training, copy_vars, Hyper, TrainError};
+use crate::gesture::Gesture;
+use crate::session::{EpnSample, EpnUser, Split};
+use crate::signal::{Featurizer, FeaturizerConfig, Observation};
+use crate::synth::Rng;
+use candle_nn::VarMap;
+use serde::Serialize;
+use std::time::Instant;
+
+/// What a user's new session is adapted with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Adaptation {
+    /// Rotation correction from the first K waveOut takes of the new session.
+    Sync(usize),
+    /// Recalibration from the first K takes of each gesture (the rotation their waveOut takes
+    /// show is reported, not applied).
+    Recalibrate(usize),
+    /// The session replayed in order with simulated operator feedback on a fraction of events.
+    OnlineFeedback(f64),
+}
+
+/// One user's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct DayOutcome {
+    /// The user.
+    pub user: String,
+    /// The adaptation.
+    pub adaptation: Adaptation,
+    /// The rotation found (sync and recalibration).
+    pub rotation: Option<RotationEstimate>,
+    /// The frozen model on the scored samples.
+    pub frozen: UserScore,
+    /// The adapted model on the same samples.
+    pub adapted: UserScore,
+    /// Seconds spent adapting (rotation estimate, training).
+    pub adapt_s: f64,
+    /// Online feedback: running classification accuracy after each sample, frozen and adapted.
+    pub running: Option<(Vec<f64>, Vec<f64>)>,
+    /// Online feedback: updates kept and updates reverted by the guard.
+    pub updates: Option<(usize, usize)>,
+}
+
+impl DayOutcome {
+    fn scored(
+        user: &EpnUser,
+        adaptation: Adaptation,
+        rotation: Option<RotationEstimate>,
+        frozen: UserScore,
+        adapted: UserScore,
+        adapt_s: f64,
+    ) -> DayOutcome {
+        DayOutcome {
+            user: user.name.clone(),
+            adaptation,
+            rotation,
+            frozen,
+            adapted,
+            adapt_s,
+            running: None,
+            updates: None,
+        }
+    }
+}
+
+fn featurizer_for(user: &EpnUser) -> Result<Featurizer, TrainError> {
+    Featurizer::new(FeaturizerConfig {
+        channels: channels_for(user),
+        ..FeaturizerConfig::default()
+    })
+    .map_err(|e| TrainError::Setting(e.to_string()))
+}
+
+fn episodes_of(samples: &[EpnSample], f: &mut Featurizer) -> Vec<Episode> {
+    samples
+        .iter()
+        .filter_map(|s| Episode::from_sample(s, f))
+        .collect()
+}
+
+/// A copy of a network and its weights (adaptation never touches the base model).
+pub fn clone_model(net: &QNetwork, varmap: &VarMap) -> Result<(QNetwork, VarMap), TrainError> {
+    let (n, v) = QNetwork::fresh(net.config())?;
+    copy_vars(varmap, &v, 1.0)?;
+    Ok((n, v))
+}
+
+/// The first `k` testing samples of `gesture`, in file order, and the rest of the testing split.
+fn split_first(user: &EpnUser, k: usize, gestures: &[Gesture]) -> (Vec<EpnSample>, Vec<EpnSample>) {
+    let mut taken = [0usize; crate::gesture::GESTURE_COUNT];
+    let (mut first, mut rest) = (Vec::new(), Vec::new());
+    for s in user.split(Split::Testing) {
+        match s.gesture {
+            Some(g) if gestures.contains(&g) && taken[g.index()] < k => {
+                taken[g.index()] += 1;
+                first.push(s.clone());
+            }
+            Some(_) => rest.push(s.clone()),
+            None => {}
+        }
+    }
+    (first, rest)
+}
+
+fn rotation_from(
+    user: &EpnUser,
+    takes: &[EpnSample],
+    allow_reversed: bool,
+) -> Result<Option<RotationEstimate>, SyncError> {
+    let sync: Vec<&EpnSample> = takes
+        .iter()
+        .filter(|s| s.gesture == Some(Gesture::WaveOut))
+        .collect();
+    if sync.is_empty() {
+        return Ok(None);
+    }
+    let training: Vec<&EpnSample> = user.split(Split::Training).collect();
+    let reference = reference_from(&training, Gesture::WaveOut)?;
+    let patterns = sync
+        .iter()
+        .map(|s| take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), Gesture::WaveOut))
+        .collect::<Result<Vec<_>, _>>()?;
+    estimate_rotation(&reference, &patterns, allow_reversed).map(Some)
+}
+
+fn rotate_all(samples: &[EpnSample], r: Rotation) -> Vec<EpnSample> {
+    samples.iter().map(|s| r.apply_sample(s)).collect()
+}
+
+/// Runs one adaptation on one user, starting from the base model trained on their training
+/// split (`net`, `varmap`: left unchanged).
+pub fn adapt_and_score(
+    user: &EpnUser,
+    net: &QNetwork,
+    varmap: &VarMap,
+    hyper: &Hyper,
+    adaptation: Adaptation,
+    time_point: TimePoint,
+    allow_reversed: bool,
+) -> Result<DayOutcome, TrainError> {
+    let mut f = featurizer_for(user)?;
+    let data = |e: SyncError| TrainError::Data(format!("user {}: {e}", user.name));
+    match adaptation {
+        Adaptation::Sync(k) => {
+            let (takes, scored) = split_first(user, k, &[Gesture::WaveOut]);
+            let started = Instant::now();
+            let est = rotation_from(user, &takes, allow_reversed).map_err(data)?;
+            let adapt_s = started.elapsed().as_secs_f64();
+            let frozen = score(net, &episodes_of(&scored, &mut f), time_point)?.0;
+            let r = est.map_or(Rotation::IDENTITY, |e| e.rotation);
+            let adapted = score(
+                net,
+                &episodes_of(&rotate_all(&scored, r), &mut f),
+                time_point,
+            )?
+            .0;
+            Ok(DayOutcome::scored(
+                user, adaptation, est, frozen, adapted, adapt_s,
+            ))
+        }
+        Adaptation::Recalibrate(k) => {
+            // The takes train the network as recorded: no rotation first (measured: it helped
+            // no user of the shared data and hurt one). The rotation is still reported.
+            let (takes, scored) = split_first(user, k, &Gesture::ALL);
+            let est = rotation_from(user, &takes, allow_reversed).map_err(data)?;
+            let scored_eps = episodes_of(&scored, &mut f);
+            if scored_eps.is_empty() {
+                return Err(TrainError::Data(format!(
+                    "user {}: no testing samples left to score after taking {k} of each gesture",
+                    user.name
+                )));
+            }
+            let frozen = score(net, &scored_eps, time_point)?.0;
+            let started = Instant::now();
+            let (adapted, adapt_s) = if k == 0 {
+                (frozen.clone(), 0.0)
+            } else {
+                let new = episodes_of(&takes, &mut f);
+                let old = episodes(user, Split::Training, &mut f);
+                let (n2, v2) = clone_model(net, varmap)?;
+                recalibrate(
+                    &n2,
+                    &v2,
+                    hyper,
+                    &new,
+                    &old,
+                    &Recalibration::default(),
+                    |_| {},
+                )?;
+                let s = started.elapsed().as_secs_f64();
+                (score(&n2, &scored_eps, time_point)?.0, s)
+            };
+            Ok(DayOutcome::scored(
+                user, adaptation, est, frozen, adapted, adapt_s,
+            ))
+        }
+        Adaptation::OnlineFeedback(p) => online_feedback(user, net, varmap, hyper, p, time_point),
+    }
+}
+
+/// The window labels an operator's feedback on one sample implies. The operator says what the
+/// gesture was, not where: a named (or confirmed) gesture takes the windows whose EMG power is at
+/// least half the most powerful window's (where the forearm was working, as calibration finds a
+/// take's span from its energy); a rejected event (nothing was meant) makes every window
+/// noGesture. `predicted` is not used to place the gesture: the model's own windows are exactly
+/// what is in doubt.
+pub fn implied_labels(
+    observations: &[Observation],
+    predicted: &[Gesture],
+    truth: Gesture,
+) -> Vec<Gesture> {
+    let _ = predicted;
+    if truth == Gesture::NoGesture {
+        return vec![Gesture::NoGesture; observations.len()];
+    }
+    let emg = crate::signal::EMG_CHANNELS;
+    let power: Vec<f32> = observations
+        .iter()
+        .map(|o| {
+            let plane = o.bins * o.frames;
+            o.data[..emg.min(o.channels) * plane].iter().sum()
+        })
+        .collect();
+    let peak = power.iter().copied().fold(0.0f32, f32::max);
+    power
+        .iter()
+        .map(|&p| {
+            if peak > 0.0 && p >= 0.5 * peak {
+                truth
+            } else {
+                Gesture::NoGesture
+            }
+        })
+        .collect()
+}
+
+/// Bounds on learning from feedback while operating.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FeedbackLimits {
+    /// Largest learning rate an update may use.
+    pub learning_rate_cap: f64,
+    /// An update that leaves classification accuracy on the calibration check set more than
+    /// this (fraction) below where it stood before any feedback is reverted.
+    pub max_drop: f64,
+    /// Feedback episodes an update trains on: the newest ones (each is revisited by the
+    /// updates that follow it, as a recalibration's passes revisit its takes).
+    pub window: usize,
+    /// Calibration episodes replayed per feedback episode trained on.
+    pub replay_ratio: f64,
+}
+
+impl Default for FeedbackLimits {
+    fn default() -> Self {
+        FeedbackLimits {
+            learning_rate_cap: 3e-4,
+            max_drop: 0.05,
+            window: 8,
+            replay_ratio: 0.34,
+        }
+    }
+}
+
+/// Window accuracy of the greedy labels on `episodes`.
+pub fn window_accuracy(net: &QNetwork, episodes: &[Episode]) -> Result<f64, TrainError> {
+    let (mut right, mut total) = (0usize, 0usize);
+    for e in episodes {
+        let obs: Vec<&Observation> = e.observations.iter().collect();
+        let g = net.greedy(&super::train::batch_tensor(&obs)?)?;
+        right += g
+            .iter()
+            .zip(&e.labels)
+            .filter(|(a, l)| **a as usize == l.index())
+            .count();
+        total += g.len();
+    }
+    Ok(right as f64 / total.max(1) as f64)
+}
+
+/// Learning from the operator's feedback while operating, bounded: each feedback becomes an
+/// episode with the labels it implies; an update is one pass, with the profile's method at a
+/// capped learning rate, over the newest feedback episodes with calibration takes replayed
+/// beside them; an update that drops classification accuracy (EPN's protocol, per take) on the
+/// calibration check set more than `max_drop` below its level before any feedback is reverted.
+/// (Measured alternatives, README: a per-window accuracy guard reverted nearly every update; a
+/// guard on recognition as well kept too few to learn anything.) (Per-window accuracy was tried as the guard first: every update that learned the
+/// new session moved some window boundaries on the old takes, and nearly all were reverted.)
+pub struct FeedbackLearner {
+    /// The bounds.
+    pub limits: FeedbackLimits,
+    feedback: Vec<Episode>,
+    baseline: Option<f64>,
+    /// Updates kept.
+    pub kept: usize,
+    /// Updates reverted by the guard.
+    pub reverted: usize,
+}
+
+impl FeedbackLearner {
+    /// A learner with no feedback yet.
+    pub fn new(limits: FeedbackLimits) -> FeedbackLearner {
+        FeedbackLearner {
+            limits,
+            feedback: Vec::new(),
+            baseline: None,
+            kept: 0,
+            reverted: 0,
+        }
+    }
+
+    /// Feedback episodes received.
+    pub fn received(&self) -> usize {
+        self.feedback.len()
+    }
+
+    /// Take one feedback episode and run one update of `net` (in place); true when kept.
+    #[allow(clippy::too_many_arguments)]
+    pub fn learn(
+        &mut self,
+        net: &QNetwork,
+        varmap: &VarMap,
+        hyper: &Hyper,
+        feedback: Episode,
+        calibration: &[Episode],
+        check: &[Episode],
+        rng: &mut Rng,
+    ) -> Result<bool, TrainError> {
+        let guard = |net: &QNetwork| -> Result<f64, TrainError> {
+            Ok(score(net, check, TimePoint::First)?.0.classification)
+        };
+        let baseline = match self.baseline {
+            Some(b) => b,
+            None => {
+                let b = guard(net)?;
+                self.baseline = Some(b);
+                b
+            }
+        };
+        self.feedback.push(feedback);
+        let (_, snapshot) = clone_model(net, varmap)?;
+        let from = self
+            .feedback
+            .len()
+            .saturating_sub(self.limits.window.max(1));
+        let mut set: Vec<Episode> = self.feedback[from..].to_vec();
+        let replay = if calibration.is_empty() {
+            0
+        } else {
+            ((set.len() as f64 * self.limits.replay_ratio).round() as usize).max(1)
+        };
+        for _ in 0..replay {
+            set.push(calibration[rng.range(0, calibration.len())].clone());
+        }
+        let h = Hyper {
+            epochs: 1,
+            learning_rate: hyper.learning_rate.min(self.limits.learning_rate_cap),
+            augment_shift: 0,
+            epsilon: hyper.epsilon.min(0.1),
+            seed: rng.next_u64(),
+            ..*hyper
+        };
+        continue_training(net, varmap, &set, &h, false, |_| {})?;
+        if guard(net)? + self.limits.max_drop < baseline {
+            copy_vars(&snapshot, varmap, 1.0)?;
+            self.reverted += 1;
+            return Ok(false);
+        }
+        self.kept += 1;
+        Ok(true)
+    }
+}
+
+fn online_feedback(
+    user: &EpnUser,
+    net: &QNetwork,
+    varmap: &VarMap,
+    hyper: &Hyper,
+    fraction: f64,
+    time_point: TimePoint,
+) -> Result<DayOutcome, TrainError> {
+    let mut f = featurizer_for(user)?;
+    let testing = episodes(user, Split::Testing, &mut f);
+    let calibration = episodes(user, Split::Training, &mut f);
+    // The check set: every third calibration take (fixed), so the guard is cheap.
+    let check: Vec<Episode> = calibration.iter().step_by(3).cloned().collect();
+    let (n2, v2) = clone_model(net, varmap)?;
+    let mut rng = Rng::new(0xFEED ^ user.name.len() as u64);
+    let mut learner = FeedbackLearner::new(FeedbackLimits::default());
+    let (mut frozen_right, mut adapted_right) = (0usize, 0usize);
+    let (mut frozen_curve, mut adapted_curve) = (Vec::new(), Vec::new());
+    let (mut frozen_results, mut live_results) = (Vec::new(), Vec::new());
+    let started = Instant::now();
+    for (i, e) in testing.iter().enumerate() {
+        let a_frozen = super::agent::answer(net, e, time_point)?;
+        let a_live = super::agent::answer(&n2, e, time_point)?;
+        frozen_results.push(a_frozen.result);
+        live_results.push(a_live.result);
+        frozen_right += usize::from(a_frozen.result.classified);
+        adapted_right += usize::from(a_live.result.classified);
+        frozen_curve.push(frozen_right as f64 / (i + 1) as f64);
+        adapted_curve.push(adapted_right as f64 / (i + 1) as f64);
+        if rng.uniform() < fraction {
+            // The operator confirms a right event or names the right gesture.
+            let (_, labels) = post_process(&a_live.raw_labels);
+            let implied = implied_labels(&e.observations, &labels, e.gesture);
+            let fb = Episode {
+                labels: implied,
+                ..e.clone()
+            };
+            learner.learn(&n2, &v2, hyper, fb, &calibration, &check, &mut rng)?;
+        }
+    }
+    let adapt_s = started.elapsed().as_secs_f64();
+    // Each sample scored as it came, before any feedback on it (prequential): what the
+    // operator lived through, not the final model on data it learned from.
+    let frozen = UserScore::of(&frozen_results);
+    let adapted = UserScore::of(&live_results);
+    Ok(DayOutcome {
+        user: user.name.clone(),
+        adaptation: Adaptation::OnlineFeedback(fraction),
+        rotation: None,
+        frozen,
+        adapted,
+        adapt_s,
+        running: Some((frozen_curve, adapted_curve)),
+        updates: Some((learner.kept, learner.reverted)),
+    })
+}

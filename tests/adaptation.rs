@@ -1,0 +1,280 @@
+//! Adaptation on the committed real excerpt (participant 12345 of the myo-readings dataset):
+//! rotation estimates from real waveOut takes, recalibration's refusals, profile versions and
+//! revert, the day experiments end to end on a tiny model, and the console's messages for bad
+//! adaptation input.
+
+mod common;
+
+use myopilot::console::setup::{build, ConsoleOptions};
+use myopilot::console::Action;
+use myopilot::gesture::Gesture;
+use myopilot::hgr::adapt::{
+    estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration, Rotation,
+};
+use myopilot::hgr::day::{adapt_and_score, implied_labels, Adaptation};
+use myopilot::hgr::{self, Hyper, Method, NetConfig, Profile, TimePoint};
+use myopilot::session::{read_epn, EpnSample, Split};
+use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig};
+
+fn excerpt() -> myopilot::session::EpnUser {
+    read_epn(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(common::EXCERPT)).unwrap()
+}
+
+fn tiny() -> Hyper {
+    Hyper {
+        method: Method::Supervised,
+        filters: 2,
+        epochs: 1,
+        learning_rate: 1e-3,
+        beta1: 0.9,
+        batch: 16,
+        ..Hyper::paper()
+    }
+}
+
+fn featurizer() -> Featurizer {
+    Featurizer::new(FeaturizerConfig {
+        channels: ChannelSet::Emg,
+        ..FeaturizerConfig::default()
+    })
+    .unwrap()
+}
+
+/// Every weight, by variable name (a VarMap's own order is a hash map's).
+fn all_weights(v: &candle_nn::VarMap) -> Vec<(String, Vec<f32>)> {
+    let data = v.data().lock().unwrap();
+    let mut out: Vec<(String, Vec<f32>)> = data
+        .iter()
+        .map(|(k, t)| {
+            (
+                k.clone(),
+                t.as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap(),
+            )
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+fn trained(user: &myopilot::session::EpnUser, h: &Hyper) -> hgr::Trained {
+    let mut f = featurizer();
+    let training = hgr::episodes(user, Split::Training, &mut f);
+    let net = NetConfig {
+        in_channels: 8,
+        filters: h.filters,
+        ..NetConfig::default()
+    };
+    hgr::train(&training, net, h, |_| {}).unwrap()
+}
+
+#[test]
+fn a_turned_armband_is_found_from_one_real_waveout_take() {
+    let user = excerpt();
+    let training: Vec<&EpnSample> = user.split(Split::Training).collect();
+    let reference = reference_from(&training, Gesture::WaveOut).unwrap();
+    let take = user
+        .split(Split::Testing)
+        .find(|s| s.gesture == Some(Gesture::WaveOut))
+        .unwrap();
+    let pattern = |s: &EpnSample| {
+        take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), Gesture::WaveOut).unwrap()
+    };
+    let as_recorded = estimate_rotation(&reference, &[pattern(take)], false).unwrap();
+    assert!(as_recorded.similarity > 0.8, "{as_recorded:?}");
+    for turn in 1..8u8 {
+        let r = Rotation {
+            shift: turn,
+            reversed: false,
+        };
+        let turned = r.apply_sample(take);
+        let est = estimate_rotation(&reference, &[pattern(&turned)], false).unwrap();
+        assert_eq!(
+            est.rotation.shift,
+            (as_recorded.rotation.shift + 8 - turn) % 8,
+            "turned by {turn}: {est:?}"
+        );
+        assert!((est.similarity - as_recorded.similarity).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn recalibration_without_every_gesture_is_refused_and_changes_nothing() {
+    let user = excerpt();
+    let h = tiny();
+    let t = trained(&user, &h);
+    let mut f = featurizer();
+    let new: Vec<hgr::Episode> = hgr::episodes(&user, Split::Testing, &mut f)
+        .into_iter()
+        .filter(|e| e.gesture != Gesture::Pinch)
+        .collect();
+    let before = all_weights(&t.varmap);
+    let err = recalibrate(
+        &t.net,
+        &t.varmap,
+        &h,
+        &new,
+        &[],
+        &Recalibration::default(),
+        |_| {},
+    )
+    .expect_err("refused")
+    .to_string();
+    assert!(
+        err.contains("pinch") && err.contains("every gesture"),
+        "{err}"
+    );
+    let after = all_weights(&t.varmap);
+    assert_eq!(before, after);
+}
+
+#[test]
+fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
+    let user = excerpt();
+    let h = tiny();
+    let t = trained(&user, &h);
+    let dir = common::tmpdir("profile-versions");
+    let file = hgr::ProfileFile {
+        format: hgr::PROFILE_FORMAT.into(),
+        version: hgr::PROFILE_VERSION,
+        user: "12345".into(),
+        created: myopilot::session::rfc3339_utc_now(),
+        gestures: Gesture::ALL.to_vec(),
+        trained_on: "excerpt".into(),
+        featurizer: hgr::FeaturizerSettings {
+            window: 300,
+            stride: 40,
+            channels: ChannelSet::Emg,
+        },
+        network: t.net.config(),
+        training: h,
+        heli: None,
+        ur5: None,
+        sync: None,
+        model_version: 1,
+    };
+    Profile::save(&dir, &file, &t.varmap, &serde_json::json!({})).unwrap();
+    let mut p = Profile::load(&dir).unwrap();
+    let weights = |p: &Profile| all_weights(&p.varmap);
+    let v1 = weights(&p);
+    // Nothing to revert to yet: an error, nothing changed.
+    let err = p.revert().expect_err("no earlier version").to_string();
+    assert!(err.contains("no earlier version"), "{err}");
+    // Recalibrate a copy, save it as v2.
+    let (n2, v2) = hgr::day::clone_model(&p.net, &p.varmap).unwrap();
+    let mut f = featurizer();
+    let new = hgr::episodes(&user, Split::Testing, &mut f);
+    let old = hgr::episodes(&user, Split::Training, &mut f);
+    recalibrate(&n2, &v2, &h, &new, &old, &Recalibration::default(), |_| {}).unwrap();
+    assert_eq!(p.save_new_version(&v2, "test").unwrap(), 2);
+    assert!(dir.join("history/model-v1.safetensors").is_file());
+    let reloaded = Profile::load(&dir).unwrap();
+    assert_eq!(reloaded.file.model_version, 2);
+    assert_ne!(weights(&reloaded), v1);
+    // Revert: v1 again, on disk and in memory.
+    assert_eq!(p.revert().unwrap(), 1);
+    assert_eq!(weights(&p), v1);
+    let back = Profile::load(&dir).unwrap();
+    assert_eq!(back.file.model_version, 1);
+    assert_eq!(weights(&back), v1);
+}
+
+#[test]
+fn day_experiments_run_end_to_end_on_real_data() {
+    let user = excerpt();
+    let h = tiny();
+    let t = trained(&user, &h);
+    let sync = adapt_and_score(
+        &user,
+        &t.net,
+        &t.varmap,
+        &h,
+        Adaptation::Sync(1),
+        TimePoint::First,
+        false,
+    )
+    .unwrap();
+    assert_eq!(sync.adapted.samples, 5, "the sync take is not scored");
+    assert_eq!(sync.frozen.samples, 5);
+    assert!(sync.rotation.is_some());
+    // One testing take per gesture in the excerpt: K = 1 leaves nothing to score.
+    let err = adapt_and_score(
+        &user,
+        &t.net,
+        &t.varmap,
+        &h,
+        Adaptation::Recalibrate(1),
+        TimePoint::First,
+        false,
+    )
+    .expect_err("nothing to score")
+    .to_string();
+    assert!(err.contains("no testing samples left"), "{err}");
+    let online = adapt_and_score(
+        &user,
+        &t.net,
+        &t.varmap,
+        &h,
+        Adaptation::OnlineFeedback(1.0),
+        TimePoint::First,
+        false,
+    )
+    .unwrap();
+    let (kept, reverted) = online.updates.unwrap();
+    assert_eq!(kept + reverted, 6, "feedback on every sample");
+    let (frozen, adapted) = online.running.unwrap();
+    assert_eq!((frozen.len(), adapted.len()), (6, 6));
+    // The first sample is scored before any feedback: both models agree on it.
+    assert_eq!(frozen[0], adapted[0]);
+}
+
+#[test]
+fn feedback_labels_follow_the_operator() {
+    let obs: Vec<myopilot::signal::Observation> = (0..6)
+        .map(|k| myopilot::signal::Observation {
+            data: vec![k as f32; 8 * 13 * 24],
+            bins: 13,
+            frames: 24,
+            channels: 8,
+            start_frame: 40 * k,
+        })
+        .collect();
+    let ng = Gesture::NoGesture;
+    let fist = Gesture::Fist;
+    // Power 0..5 by window: a named gesture takes the windows at half the peak or more,
+    // whatever the model predicted there.
+    let predicted = [ng, fist, fist, fist, ng, ng];
+    assert_eq!(
+        implied_labels(&obs, &predicted, Gesture::Open),
+        vec![ng, ng, ng, Gesture::Open, Gesture::Open, Gesture::Open]
+    );
+    assert_eq!(
+        implied_labels(&obs, &[ng; 6], fist),
+        vec![ng, ng, ng, fist, fist, fist]
+    );
+    // Rejected (nothing meant): every window is noGesture.
+    assert_eq!(implied_labels(&obs, &predicted, ng), vec![ng; 6]);
+}
+
+#[test]
+fn the_console_explains_bad_adaptation_input_and_changes_nothing() {
+    let mut app = build(&ConsoleOptions::demo().scripted()).unwrap();
+    app.update(Action::FeedbackRight);
+    let msg = app.message.clone().unwrap().1;
+    assert!(msg.contains("no gesture recognised yet"), "{msg}");
+    app.update(Action::RevertModel);
+    let msg = app.message.clone().unwrap().1;
+    assert!(msg.contains("no earlier version"), "{msg}");
+    app.update(Action::SaveModel);
+    assert!(app.message.clone().unwrap().1.contains("nothing learned"));
+    if let Some(pl) = &mut app.pipeline {
+        pl.profile.file.sync = None;
+    }
+    app.update(Action::SyncTake);
+    let msg = app.message.clone().unwrap().1;
+    assert!(msg.contains("no reference pattern"), "{msg}");
+    assert!(app.adapt.sync_take.is_none());
+}
