@@ -82,3 +82,60 @@ async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after
     );
     assert!(first_line.contains("bat 87%"), "{first_line}");
 }
+
+#[test]
+fn an_armband_scan_opens_a_picker_or_says_why_not() {
+    use myopilot::console::app::{PickItem, PickerKind};
+    use myopilot::myo::{Advert, DeviceReport, TransportError};
+    let mut app = build(&ConsoleOptions::demo().scripted()).expect("console");
+    let (tx, rx) = std::sync::mpsc::channel();
+    app.armband_scan = Some(rx);
+    let advert = |mac: &str, rssi| Advert {
+        id: mac.into(),
+        mac: Some(mac.into()),
+        name: Some("Myo".into()),
+        rssi: Some(rssi),
+        services: vec![myopilot::myo::protocol::CONTROL_SERVICE],
+    };
+    tx.send(Ok(vec![
+        DeviceReport {
+            advert: advert("D2:3B:85:94:32:8E", -60),
+            battery: Some(87),
+            firmware: None,
+            note: None,
+        },
+        DeviceReport {
+            advert: advert("11:22:33:44:55:66", -75),
+            battery: None,
+            firmware: None,
+            note: Some("connect timed out".into()),
+        },
+    ]))
+    .unwrap();
+    app.advance(0.01);
+    let picker = app.picker.as_ref().expect("picker open");
+    assert_eq!(picker.kind, PickerKind::Armband);
+    assert_eq!(picker.items.len(), 2);
+    assert!(picker.items[0].0.contains("D2:3B:85:94:32:8E") && picker.items[0].0.contains("87 %"));
+    assert_eq!(
+        picker.items[1].1,
+        PickItem::Armband("11:22:33:44:55:66".into())
+    );
+    // No Bluetooth: one line, no picker.
+    app.picker = None;
+    let (tx, rx) = std::sync::mpsc::channel();
+    app.armband_scan = Some(rx);
+    tx.send(Err(TransportError::NoAdapter)).unwrap();
+    app.advance(0.01);
+    assert!(app.picker.is_none());
+    let msg = app.message.clone().unwrap().1;
+    assert!(msg.contains("no adapter"), "{msg}");
+    // Scripts never scan.
+    app.update(myopilot::console::Action::PickArmband);
+    assert!(app
+        .message
+        .clone()
+        .unwrap()
+        .1
+        .contains("not available in scripted runs"));
+}

@@ -105,16 +105,13 @@ pub fn devices(out: &mut impl Write, args: &DevicesArgs) -> Result<()> {
             "{:<18} {:<12} {:>6} {:>8}  {}{}",
             a.mac.as_deref().unwrap_or(&a.id),
             a.name.as_deref().unwrap_or("?"),
-            a.rssi
-                .map(|r| format!("{r} dBm"))
-                .unwrap_or_else(|| "?".into()),
-            d.battery
-                .map(|b| format!("{b} %"))
-                .unwrap_or_else(|| "?".into()),
-            d.firmware
-                .map(|f| f.to_string())
-                .unwrap_or_else(|| "?".into()),
-            d.note.map(|n| format!("  ({n})")).unwrap_or_default(),
+            d.rssi_text(),
+            d.battery_text(),
+            d.firmware_text(),
+            d.note
+                .as_ref()
+                .map(|n| format!("  ({n})"))
+                .unwrap_or_default(),
         )?;
     }
     Ok(())

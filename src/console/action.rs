@@ -94,6 +94,8 @@ pub enum Action {
     PickSession,
     /// Pick the XBee radio's serial port (then fly heli-xbee, disarmed).
     PickPort,
+    /// Scan for Myo armbands and pick the one to use (then it becomes the source).
+    PickArmband,
     /// Move up in a picker.
     PickerUp,
     /// Move down in a picker.
@@ -169,6 +171,7 @@ impl Action {
             Action::PickProfile => "pick a profile",
             Action::PickSession => "pick a session to replay",
             Action::PickPort => "pick the radio's serial port",
+            Action::PickArmband => "scan for armbands and pick one",
             Action::PickerUp => "picker: up",
             Action::PickerDown => "picker: down",
             Action::Char(_) | Action::Backspace | Action::Enter => "text input",

@@ -157,6 +157,8 @@ pub enum PickerKind {
     Port,
     /// The gesture the last event really was (operator feedback).
     Gesture,
+    /// Myo armbands in range.
+    Armband,
 }
 
 /// One entry of a picker.
@@ -174,7 +176,13 @@ pub enum PickItem {
     Port(String),
     /// A gesture.
     Gesture(Gesture),
+    /// An armband, by the MAC (or system id) to connect to.
+    Armband(String),
 }
+
+/// What a scan for armbands reports: the armbands found, or why Bluetooth cannot scan.
+pub type ArmbandScan =
+    std::sync::mpsc::Receiver<Result<Vec<crate::myo::DeviceReport>, crate::myo::TransportError>>;
 
 /// An open picker overlay.
 #[derive(Debug, Clone, PartialEq)]
@@ -256,6 +264,8 @@ pub struct App {
     pub live: Option<crate::myo::LiveArmband>,
     /// Sync take, feedback learning, undo.
     pub adapt: super::adapt::AdaptState,
+    /// A scan for armbands in progress (the picker opens when it reports).
+    pub armband_scan: Option<ArmbandScan>,
     /// The calibration in progress.
     pub calibration: super::calibrate::Calibration,
     /// The recognition pipeline (None: no profile).
@@ -364,6 +374,7 @@ impl App {
             synthetic,
             live: None,
             adapt: Default::default(),
+            armband_scan: None,
             calibration: super::calibrate::Calibration::new(config.calibration_hyper),
             pipeline,
             profile_name,
@@ -445,6 +456,90 @@ impl App {
             pl.reset();
         }
         self.say("armband: starting Bluetooth");
+    }
+
+    /// Start a background scan for armbands; the picker opens when it reports.
+    fn scan_armbands(&mut self) {
+        if self.config.deterministic {
+            self.say("armband: not available in scripted runs");
+            return;
+        }
+        if self.armband_scan.is_some() {
+            self.say("still scanning for armbands");
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let spawned = std::thread::Builder::new()
+            .name("myo-scan".into())
+            .spawn(move || {
+                let r = tokio::runtime::Builder::new_current_thread()
+                    .enable_all()
+                    .build()
+                    .map_err(|e| crate::myo::TransportError::Other(e.to_string()))
+                    .and_then(|rt| {
+                        rt.block_on(async {
+                            let t = crate::myo::ble::BleTransport::new().await?;
+                            crate::myo::survey(
+                                &t,
+                                std::time::Duration::from_secs(3),
+                                std::time::Duration::from_secs(3),
+                            )
+                            .await
+                        })
+                    });
+                let _ = tx.send(r);
+            });
+        match spawned {
+            Ok(_) => {
+                self.armband_scan = Some(rx);
+                self.say("scanning for Myo armbands (about 3 s)…");
+            }
+            Err(e) => self.say(format!("cannot scan: {e}")),
+        }
+    }
+
+    /// Picks up a finished armband scan (called by `advance`): the picker, or why not.
+    pub(crate) fn poll_armband_scan(&mut self) {
+        let Some(rx) = &self.armband_scan else {
+            return;
+        };
+        let result = match rx.try_recv() {
+            Ok(r) => r,
+            Err(std::sync::mpsc::TryRecvError::Empty) => return,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                Err(crate::myo::TransportError::Other("the scan stopped".into()))
+            }
+        };
+        self.armband_scan = None;
+        match result {
+            Ok(found) if found.is_empty() => {
+                self.say("no Myo armband in range (charged? awake? tap it)")
+            }
+            Ok(found) => {
+                let items = found
+                    .into_iter()
+                    .map(|d| {
+                        let a = &d.advert;
+                        let label = format!(
+                            "{} {}  {}  battery {}  firmware {}",
+                            a.name.as_deref().unwrap_or("Myo"),
+                            a.mac.as_deref().unwrap_or(&a.id),
+                            d.rssi_text(),
+                            d.battery_text(),
+                            d.firmware_text(),
+                        );
+                        (label, PickItem::Armband(a.id.clone()))
+                    })
+                    .collect();
+                self.help = false;
+                self.picker = Some(Picker {
+                    kind: PickerKind::Armband,
+                    items,
+                    selected: 0,
+                });
+            }
+            Err(e) => self.say(e.to_string()),
+        }
     }
 
     fn toggle_armband(&mut self) {
@@ -586,6 +681,7 @@ impl App {
             Action::PickProfile | Action::PickSession | Action::PickPort => {
                 self.open_picker(action)
             }
+            Action::PickArmband => self.scan_armbands(),
             Action::Back => {
                 if self.replay.note_input.take().is_some() {
                     self.say("note not changed");
@@ -854,6 +950,18 @@ impl App {
                 }
             }
             PickItem::Gesture(g) => self.give_feedback(super::adapt::Feedback::Was(g)),
+            PickItem::Armband(id) => {
+                if let Some(mut live) = self.live.take() {
+                    live.stop();
+                }
+                self.config.device = Some(id.clone());
+                let config = crate::myo::DriverConfig {
+                    device: Some(id),
+                    ..Default::default()
+                };
+                self.use_live(crate::myo::LiveArmband::start_ble(config));
+                self.say(format!("armband {label}: connecting"));
+            }
             PickItem::Port(port) => {
                 self.make_safe_now();
                 let mut link = self
@@ -1333,6 +1441,7 @@ impl App {
         self.calibrate_frames(&emitted.frames, dt_s);
         self.sync_frames(&emitted.frames, dt_s);
         self.poll_learning();
+        self.poll_armband_scan();
     }
 
     fn advance_heli(&mut self, now: f64, dt_s: f64) {

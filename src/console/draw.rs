@@ -145,6 +145,7 @@ fn draw_picker(p: &super::app::Picker, frame: &mut Frame, body: Rect) {
         PickerKind::Session => " pick a session to replay ",
         PickerKind::Port => " pick the radio's serial port ",
         PickerKind::Gesture => " what was the last gesture really? ",
+        PickerKind::Armband => " pick the armband ",
     };
     let rows = h.saturating_sub(4) as usize;
     let first = p.selected.saturating_sub(rows.saturating_sub(1));
@@ -348,15 +349,6 @@ fn short_name(a: Action) -> &'static str {
 }
 
 fn draw_help(app: &App, frame: &mut Frame, body: Rect) {
-    let w = body.width.min(70);
-    let h = body.height.min(30);
-    let area = Rect::new(
-        body.x + (body.width - w) / 2,
-        body.y + (body.height - h) / 2,
-        w,
-        h,
-    );
-    frame.render_widget(Clear, area);
     let mut lines = Vec::new();
     for scope in [app.screen.scope(), Scope::Global] {
         lines.push(Line::styled(
@@ -375,10 +367,33 @@ fn draw_help(app: &App, frame: &mut Frame, body: Rect) {
     lines.push(Line::from(
         "Bindings come from keymaps/default.toml plus your --keymap file.",
     ));
-    frame.render_widget(
-        Paragraph::new(lines).block(Block::bordered().title(" help ")),
-        area,
+    // Two columns when one would not hold every binding and the terminal is wide enough.
+    let rows = lines.len() as u16;
+    let two = rows + 2 > body.height.min(30) && body.width >= 100;
+    let (w, h) = if two {
+        (body.width.min(140), body.height.min(rows.div_ceil(2) + 2))
+    } else {
+        (body.width.min(70), body.height.min(30))
+    };
+    let area = Rect::new(
+        body.x + (body.width - w) / 2,
+        body.y + (body.height - h) / 2,
+        w,
+        h,
     );
+    frame.render_widget(Clear, area);
+    let block = Block::bordered().title(" help ");
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    if two {
+        let [a, b] = Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)])
+            .areas(inner);
+        let second = lines.split_off(lines.len().div_ceil(2));
+        frame.render_widget(Paragraph::new(lines), a);
+        frame.render_widget(Paragraph::new(second), b);
+    } else {
+        frame.render_widget(Paragraph::new(lines), inner);
+    }
 }
 
 fn draw_operate(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {

@@ -37,6 +37,30 @@ pub struct DeviceReport {
     pub note: Option<String>,
 }
 
+impl DeviceReport {
+    /// Signal strength for a table, "-60 dBm" or "?".
+    pub fn rssi_text(&self) -> String {
+        self.advert
+            .rssi
+            .map(|r| format!("{r} dBm"))
+            .unwrap_or_else(|| "?".into())
+    }
+
+    /// Battery for a table, "87 %" or "?".
+    pub fn battery_text(&self) -> String {
+        self.battery
+            .map(|b| format!("{b} %"))
+            .unwrap_or_else(|| "?".into())
+    }
+
+    /// Firmware for a table, "1.5.1970 REV-D" or "?".
+    pub fn firmware_text(&self) -> String {
+        self.firmware
+            .map(|f| f.to_string())
+            .unwrap_or_else(|| "?".into())
+    }
+}
+
 /// The Myo armbands in range: scan for `window`, keep only devices that advertise the control
 /// service, and connect to each briefly (limit `op` per call) to read its battery and firmware.
 pub async fn survey<T: Transport>(
