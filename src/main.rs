@@ -14,9 +14,9 @@ use std::process::ExitCode;
 mod commands;
 use commands::platform::{HeliSimArgs, LinkCommand, SimCommand, Ur5Command};
 
-/// The bundled real recording (myo-readings-dataset, MIT, © 2021 Aljaž Frančič): one sample of
-/// each gesture per split of participant 12345, so the bare command works with nothing else.
-const BUNDLED_EPN: &[u8] = include_bytes!("../tests/data/myo-readings/user-12345-excerpt.json");
+/// The bundled real recording (myo-readings-dataset, MIT, © 2021 Aljaž Frančič), compiled into
+/// the library once: the bare command works with nothing else.
+const BUNDLED_EPN: &[u8] = myopilot::console::setup::DEMO_EXCERPT;
 const BUNDLED_NAME: &str = "tests/data/myo-readings/user-12345-excerpt.json (bundled)";
 
 #[derive(Parser)]
@@ -896,29 +896,22 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     bar.finish_and_clear();
     let channels = hgr::channels_for(&user);
     let file = hgr::ProfileFile {
-        format: hgr::PROFILE_FORMAT.into(),
-        version: hgr::PROFILE_VERSION,
-        user: user.name.clone(),
-        created: myopilot::session::rfc3339_utc_now(),
-        gestures: myopilot::gesture::Gesture::ALL.to_vec(),
-        trained_on: args.data.display().to_string(),
-        featurizer: hgr::FeaturizerSettings {
-            window: 300,
-            stride: 40,
-            channels,
-        },
-        network: outcome.trained.net.config(),
-        training: h,
         heli: Some(myopilot::control::HeliMapping::default()),
         ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
-        sync: hgr::adapt::reference_from(
-            &user
-                .split(myopilot::session::Split::Training)
-                .collect::<Vec<_>>(),
-            myopilot::gesture::Gesture::WaveOut,
+        ..hgr::ProfileFile::trained(
+            &user.name,
+            args.data.display().to_string(),
+            channels,
+            outcome.trained.net.config(),
+            h,
+            hgr::adapt::reference_from(
+                &user
+                    .split(myopilot::session::Split::Training)
+                    .collect::<Vec<_>>(),
+                myopilot::gesture::Gesture::WaveOut,
+            )
+            .ok(),
         )
-        .ok(),
-        model_version: 1,
     };
     hgr::Profile::save(
         &args.profile,
@@ -1062,38 +1055,18 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             return commands::adapt::day_eval(out, &files, &h, &args.day, time_point, jobs);
         }
         let bars = indicatif::MultiProgress::new();
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let results: std::sync::Mutex<Vec<(usize, Result<hgr::UserOutcome>)>> =
-            std::sync::Mutex::new(Vec::new());
-        std::thread::scope(|scope| {
-            for _ in 0..jobs {
-                scope.spawn(|| loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    let Some(path) = files.get(i) else { break };
-                    let run = || -> Result<hgr::UserOutcome> {
-                        let user = read_epn(path)?;
-                        let bar = bars.add(epoch_bar(&user.name, h.epochs));
-                        let o = hgr::train_and_score(&user, &h, time_point, |s| {
-                            bar.set_message(epoch_message(s, h.method));
-                            bar.inc(1);
-                        })
-                        .with_context(|| format!("{}", path.display()))?;
-                        bar.finish_and_clear();
-                        Ok(o)
-                    };
-                    let r = run();
-                    if let Ok(mut v) = results.lock() {
-                        v.push((i, r));
-                    }
-                });
-            }
-        });
-        let mut results = results
-            .into_inner()
-            .map_err(|_| anyhow::anyhow!("a training thread panicked"))?;
-        results.sort_by_key(|(i, _)| *i);
-        for (_, r) in results {
-            let o = r?;
+        let outcomes = commands::for_each_file(&files, jobs, |path| {
+            let user = read_epn(path)?;
+            let bar = bars.add(epoch_bar(&user.name, h.epochs));
+            let o = hgr::train_and_score(&user, &h, time_point, |s| {
+                bar.set_message(epoch_message(s, h.method));
+                bar.inc(1);
+            })
+            .with_context(|| format!("{}", path.display()))?;
+            bar.finish_and_clear();
+            Ok(o)
+        })?;
+        for o in outcomes {
             let (k, v) = responses_json(&o.user, &o.answers);
             responses.insert(k, v);
             reports.push(outcome_report(&o, &h, time_point));

@@ -137,25 +137,14 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
     let h = tiny();
     let t = trained(&user, &h);
     let dir = common::tmpdir("profile-versions");
-    let file = hgr::ProfileFile {
-        format: hgr::PROFILE_FORMAT.into(),
-        version: hgr::PROFILE_VERSION,
-        user: "12345".into(),
-        created: myopilot::session::rfc3339_utc_now(),
-        gestures: Gesture::ALL.to_vec(),
-        trained_on: "excerpt".into(),
-        featurizer: hgr::FeaturizerSettings {
-            window: 300,
-            stride: 40,
-            channels: ChannelSet::Emg,
-        },
-        network: t.net.config(),
-        training: h,
-        heli: None,
-        ur5: None,
-        sync: None,
-        model_version: 1,
-    };
+    let file = hgr::ProfileFile::trained(
+        "12345",
+        "excerpt".into(),
+        ChannelSet::Emg,
+        t.net.config(),
+        h,
+        None,
+    );
     Profile::save(&dir, &file, &t.varmap, &serde_json::json!({})).unwrap();
     let mut p = Profile::load(&dir).unwrap();
     let weights = |p: &Profile| all_weights(&p.varmap);
@@ -244,19 +233,17 @@ fn feedback_labels_follow_the_operator() {
         .collect();
     let ng = Gesture::NoGesture;
     let fist = Gesture::Fist;
-    // Power 0..5 by window: a named gesture takes the windows at half the peak or more,
-    // whatever the model predicted there.
-    let predicted = [ng, fist, fist, fist, ng, ng];
+    // Power 0..5 by window: a named gesture takes the windows at half the peak or more.
     assert_eq!(
-        implied_labels(&obs, &predicted, Gesture::Open),
+        implied_labels(&obs, Gesture::Open),
         vec![ng, ng, ng, Gesture::Open, Gesture::Open, Gesture::Open]
     );
     assert_eq!(
-        implied_labels(&obs, &[ng; 6], fist),
+        implied_labels(&obs, fist),
         vec![ng, ng, ng, fist, fist, fist]
     );
     // Rejected (nothing meant): every window is noGesture.
-    assert_eq!(implied_labels(&obs, &predicted, ng), vec![ng; 6]);
+    assert_eq!(implied_labels(&obs, ng), vec![ng; 6]);
 }
 
 #[test]

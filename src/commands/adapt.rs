@@ -87,29 +87,18 @@ fn base_model(user: &EpnUser, h: &Hyper, models: Option<&Path>) -> Result<(Profi
     let trained =
         hgr::train(&training, net, h, |_| {}).with_context(|| format!("user {}", user.name))?;
     let train_s = started.elapsed().as_secs_f64();
-    let file = hgr::ProfileFile {
-        format: hgr::PROFILE_FORMAT.into(),
-        version: hgr::PROFILE_VERSION,
-        user: user.name.clone(),
-        created: myopilot::session::rfc3339_utc_now(),
-        gestures: myopilot::gesture::Gesture::ALL.to_vec(),
-        trained_on: format!("{} (trainingSamples)", user.path.display()),
-        featurizer: hgr::FeaturizerSettings {
-            window: 300,
-            stride: 40,
-            channels,
-        },
-        network: trained.net.config(),
-        training: *h,
-        heli: None,
-        ur5: None,
-        sync: hgr::adapt::reference_from(
+    let file = hgr::ProfileFile::trained(
+        &user.name,
+        format!("{} (trainingSamples)", user.path.display()),
+        channels,
+        trained.net.config(),
+        *h,
+        hgr::adapt::reference_from(
             &user.split(Split::Training).collect::<Vec<_>>(),
             myopilot::gesture::Gesture::WaveOut,
         )
         .ok(),
-        model_version: 1,
-    };
+    );
     let d = dir.unwrap_or_else(|| std::env::temp_dir().join("myopilot-day").join(&user.name));
     if models.is_some() {
         Profile::save(
@@ -153,14 +142,8 @@ fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Res
     writeln!(out, "\n{}", title(a))?;
     writeln!(
         out,
-        "{:<8} {:>7} {:>18} {:>18} {:>18} {:>8} {:>9}",
-        "user",
-        "scored",
-        "rotation (conf)",
-        "frozen cls/rec %",
-        "rotated cls/rec %",
-        "adapted cls/rec %",
-        "adapt s"
+        "{:<8} {:>7} {:>18} {:>18} {:>18} {:>9}",
+        "user", "scored", "rotation (conf)", "frozen cls/rec %", "adapted cls/rec %", "adapt s"
     )?;
     let pct = |s: &hgr::UserScore| {
         format!(
@@ -224,55 +207,35 @@ pub fn day_eval(
     jobs: usize,
 ) -> Result<()> {
     let adaptations = args.adaptations()?;
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    type UserResult = Result<(f64, bool, Vec<DayOutcome>)>;
-    let results: std::sync::Mutex<Vec<(usize, UserResult)>> = std::sync::Mutex::new(Vec::new());
     let bars = indicatif::MultiProgress::new();
-    std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(path) = files.get(i) else { break };
-                let run = || -> Result<(f64, bool, Vec<DayOutcome>)> {
-                    let user = read_epn(path)?;
-                    let bar = bars.add(indicatif::ProgressBar::new_spinner());
-                    bar.set_message(format!("{}: base model", user.name));
-                    let (base, train_s, cached) = base_model(&user, h, args.models.as_deref())
-                        .with_context(|| format!("{}", path.display()))?;
-                    let mut v = Vec::new();
-                    for &a in &adaptations {
-                        bar.set_message(format!("{}: {a:?}", user.name));
-                        v.push(
-                            adapt_and_score(
-                                &user,
-                                &base.net,
-                                &base.varmap,
-                                h,
-                                a,
-                                time_point,
-                                args.allow_reversed,
-                            )
-                            .with_context(|| format!("{}", path.display()))?,
-                        );
-                    }
-                    bar.finish_and_clear();
-                    Ok((train_s, cached, v))
-                };
-                let r = run();
-                if let Ok(mut v) = results.lock() {
-                    v.push((i, r));
-                }
-            });
+    let results = super::for_each_file(files, jobs, |path| {
+        let user = read_epn(path)?;
+        let bar = bars.add(indicatif::ProgressBar::new_spinner());
+        bar.set_message(format!("{}: base model", user.name));
+        let (base, train_s, cached) = base_model(&user, h, args.models.as_deref())
+            .with_context(|| format!("{}", path.display()))?;
+        let mut v = Vec::new();
+        for &a in &adaptations {
+            bar.set_message(format!("{}: {a:?}", user.name));
+            v.push(
+                adapt_and_score(
+                    &user,
+                    &base.net,
+                    &base.varmap,
+                    h,
+                    a,
+                    time_point,
+                    args.allow_reversed,
+                )
+                .with_context(|| format!("{}", path.display()))?,
+            );
         }
-    });
-    let mut results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker thread panicked"))?;
-    results.sort_by_key(|(i, _)| *i);
+        bar.finish_and_clear();
+        Ok((train_s, cached, v))
+    })?;
     let mut per_user = Vec::new();
     let mut trained = Vec::new();
-    for (_, r) in results {
-        let (t, cached, v) = r?;
+    for (t, cached, v) in results {
         if !cached {
             trained.push(t);
         }

@@ -15,7 +15,7 @@ use super::app::App;
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{estimate_rotation, take_pattern, SyncError};
 use crate::hgr::day::{clone_model, implied_labels, FeedbackLearner, FeedbackLimits};
-use crate::hgr::{copy_vars, post_process, Episode};
+use crate::hgr::{copy_vars, Episode};
 use crate::session::{EpnSample, Split};
 use crate::signal::EMG_CHANNELS;
 use candle_nn::VarMap;
@@ -58,8 +58,6 @@ pub struct LearnResult {
     pub kept: bool,
     /// The updated weights (when kept).
     pub varmap: VarMap,
-    /// The feedback it came from, for the message.
-    pub feedback: Feedback,
     /// The learner (its feedback so far), handed back.
     pub learner: FeedbackLearner,
 }
@@ -84,18 +82,13 @@ pub struct AdaptState {
     pub learner: Option<FeedbackLearner>,
 }
 
-/// The bundled demo profile's calibration data: the bundled real excerpt of the participant it
-/// was trained on (myo-readings-dataset, MIT, © 2021 Aljaž Frančič).
-pub const DEMO_CALIBRATION: &[u8] =
-    include_bytes!("../../tests/data/myo-readings/user-12345-excerpt.json");
-
 /// The calibration takes saved with a profile (`calibration/*.jsonl` and their labels), as EPN
 /// samples; the bundled demo profile uses the bundled excerpt's training samples.
 pub fn calibration_samples(dir: &std::path::Path, bundled: bool) -> Result<Vec<EpnSample>, String> {
     if bundled {
         let user = crate::session::read_epn_bytes(
             std::path::Path::new("user-12345-excerpt.json (bundled)"),
-            DEMO_CALIBRATION,
+            super::setup::DEMO_EXCERPT,
         )
         .map_err(|e| e.to_string())?;
         return Ok(user.split(Split::Training).cloned().collect());
@@ -280,11 +273,8 @@ impl App {
             self.say("no windows to learn from yet");
             return;
         }
-        let observations: Vec<crate::signal::Observation> =
-            recent.iter().map(|(o, _)| o.clone()).collect();
-        let predicted: Vec<Gesture> = recent.iter().map(|(_, g)| *g).collect();
-        let (_, labels) = post_process(&predicted);
-        let implied = implied_labels(&observations, &labels, truth);
+        let observations = recent;
+        let implied = implied_labels(&observations, truth);
         let episode = Episode {
             id: format!("feedback {}", self.adapt.kept + self.adapt.reverted + 1),
             gesture: truth,
@@ -331,7 +321,6 @@ impl App {
                 .map(|kept| LearnResult {
                     kept,
                     varmap,
-                    feedback,
                     learner,
                 })
                 .map_err(|e| e.to_string());
@@ -383,7 +372,6 @@ impl App {
                 );
                 self.record_note(&text);
                 self.say(text);
-                let _ = r.feedback;
             }
             Ok(_) => {
                 self.adapt.reverted += 1;

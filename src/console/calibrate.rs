@@ -173,9 +173,7 @@ pub enum TrainMsg {
 
 /// What a recalibration produced.
 pub struct RecalResult {
-    /// The adapted network and weights (the profile in use is untouched until accepted).
-    pub net: hgr::QNetwork,
-    /// Its weights.
+    /// The adapted weights (the profile in use is untouched until accepted).
     pub varmap: candle_nn::VarMap,
     /// The rotation the waveOut take shows (reported; the fine-tune learns the placement).
     pub rotation: Option<hgr::adapt::RotationEstimate>,
@@ -572,23 +570,16 @@ impl App {
         let name = self.calibration.name.clone();
         let dir = self.config.profiles_dir.join(&name);
         let file = hgr::ProfileFile {
-            format: hgr::PROFILE_FORMAT.into(),
-            version: hgr::PROFILE_VERSION,
-            user: name.clone(),
-            created: crate::session::rfc3339_utc_now(),
-            gestures: Gesture::ALL.to_vec(),
-            trained_on: "calibration/ (recorded in the console)".into(),
-            featurizer: hgr::FeaturizerSettings {
-                window: 300,
-                stride: 40,
-                channels: crate::signal::ChannelSet::Emg,
-            },
-            network: outcome.trained.net.config(),
-            training: self.calibration.hyper,
             heli: Some(self.commander.mapping.mapper.mapping),
             ur5: Some(crate::control::ur5::Ur5Mapping::default()),
-            sync: self.sync_reference(),
-            model_version: 1,
+            ..hgr::ProfileFile::trained(
+                &name,
+                "calibration/ (recorded in the console)".into(),
+                crate::signal::ChannelSet::Emg,
+                outcome.trained.net.config(),
+                self.calibration.hyper,
+                self.sync_reference(),
+            )
         };
         let report = serde_json::json!({
             "user": name,
@@ -699,7 +690,6 @@ impl App {
                 .map_err(|e| e.to_string())?;
                 let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
                 Ok(Box::new(RecalResult {
-                    net,
                     varmap,
                     rotation,
                     rotation_note,

@@ -36,7 +36,7 @@ pub struct LivePipeline {
     pub rotation: crate::hgr::adapt::Rotation,
     /// How the rotation was estimated, for the status line.
     pub rotation_estimate: Option<crate::hgr::adapt::RotationEstimate>,
-    recent: std::collections::VecDeque<(crate::signal::Observation, Gesture)>,
+    recent: std::collections::VecDeque<crate::signal::Observation>,
 }
 
 /// Softmax share of the largest value.
@@ -76,9 +76,9 @@ impl LivePipeline {
         self.recent.clear();
     }
 
-    /// The last windows (up to [`super::adapt::FEEDBACK_WINDOWS`]) with the gesture the
-    /// network gave each, oldest first: what operator feedback teaches from.
-    pub fn recent_windows(&self) -> Vec<(crate::signal::Observation, Gesture)> {
+    /// The last windows' observations (up to [`super::adapt::FEEDBACK_WINDOWS`]), oldest
+    /// first: what operator feedback teaches from.
+    pub fn recent_windows(&self) -> Vec<crate::signal::Observation> {
         self.recent.iter().cloned().collect()
     }
 
@@ -120,7 +120,7 @@ impl LivePipeline {
         if self.recent.len() >= super::adapt::FEEDBACK_WINDOWS {
             self.recent.pop_front();
         }
-        self.recent.push_back((obs, gesture));
+        self.recent.push_back(obs);
         let latency_s = std::mem::take(&mut self.pending_s) + started.elapsed().as_secs_f64();
         self.windows += 1;
         Some(WindowOutput {

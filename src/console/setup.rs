@@ -14,6 +14,12 @@ use std::path::{Path, PathBuf};
 pub const DEMO_SESSION: &[u8] = include_bytes!("../../sessions/demo-12345.jsonl");
 /// Its labels.
 pub const DEMO_LABELS: &str = include_str!("../../sessions/demo-12345.labels.jsonl");
+/// The bundled real recording: one training and one testing sample of each gesture of
+/// participant 12345 (myo-readings-dataset, MIT, © 2021 Aljaž Frančič), in the EPN layout. The
+/// `demo` command runs the pipeline over it, and it is the demo profile's calibration data
+/// (its user's other sessions) for feedback learning and recalibration.
+pub const DEMO_EXCERPT: &[u8] =
+    include_bytes!("../../tests/data/myo-readings/user-12345-excerpt.json");
 /// The bundled demo profile's settings.
 pub const DEMO_PROFILE_TOML: &str = include_str!("../../profiles/demo/profile.toml");
 /// The bundled demo profile's weights.

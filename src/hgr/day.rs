@@ -9,7 +9,7 @@ use super::adapt::{
 };
 use super::agent::score;
 use super::episode::Episode;
-use super::eval::{post_process, TimePoint, UserScore};
+use super::eval::{TimePoint, UserScore};
 use super::experiment::{channels_for, episodes};
 use super::net::QNetwork;
 use super::train::{continue_training, copy_vars, Hyper, TrainError};
@@ -216,14 +216,9 @@ pub fn adapt_and_score(
 /// gesture was, not where: a named (or confirmed) gesture takes the windows whose EMG power is at
 /// least half the most powerful window's (where the forearm was working, as calibration finds a
 /// take's span from its energy); a rejected event (nothing was meant) makes every window
-/// noGesture. `predicted` is not used to place the gesture: the model's own windows are exactly
-/// what is in doubt.
-pub fn implied_labels(
-    observations: &[Observation],
-    predicted: &[Gesture],
-    truth: Gesture,
-) -> Vec<Gesture> {
-    let _ = predicted;
+/// noGesture. The model's own windows do not place the gesture: they are exactly what is in
+/// doubt.
+pub fn implied_labels(observations: &[Observation], truth: Gesture) -> Vec<Gesture> {
     if truth == Gesture::NoGesture {
         return vec![Gesture::NoGesture; observations.len()];
     }
@@ -414,8 +409,7 @@ fn online_feedback(
         adapted_curve.push(adapted_right as f64 / (i + 1) as f64);
         if rng.uniform() < fraction {
             // The operator confirms a right event or names the right gesture.
-            let (_, labels) = post_process(&a_live.raw_labels);
-            let implied = implied_labels(&e.observations, &labels, e.gesture);
+            let implied = implied_labels(&e.observations, e.gesture);
             let fb = Episode {
                 labels: implied,
                 ..e.clone()

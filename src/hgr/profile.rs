@@ -125,6 +125,38 @@ pub struct Profile {
 }
 
 impl ProfileFile {
+    /// The profile of a network just trained for `user`: the six gestures in order, the
+    /// paper's windows (300 frames every 40), version 1, created now, no command settings (set
+    /// `heli` / `ur5` after) and the sync reference if the data had waveOut takes.
+    pub fn trained(
+        user: &str,
+        trained_on: String,
+        channels: ChannelSet,
+        network: NetConfig,
+        training: Hyper,
+        sync: Option<super::adapt::SyncReference>,
+    ) -> ProfileFile {
+        ProfileFile {
+            format: PROFILE_FORMAT.into(),
+            version: PROFILE_VERSION,
+            user: user.to_string(),
+            created: crate::session::rfc3339_utc_now(),
+            gestures: Gesture::ALL.to_vec(),
+            trained_on,
+            featurizer: FeaturizerSettings {
+                window: 300,
+                stride: 40,
+                channels,
+            },
+            network,
+            training,
+            heli: None,
+            ur5: None,
+            sync,
+            model_version: 1,
+        }
+    }
+
     fn validate(&self, path: &Path) -> Result<(), ProfileError> {
         if self.format != PROFILE_FORMAT {
             return Err(invalid(

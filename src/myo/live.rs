@@ -17,8 +17,6 @@ pub struct LiveBatch {
     /// EMG frames in arrival order, times in seconds since the driver started, the latest IMU
     /// orientation held onto each.
     pub frames: Vec<TimedFrame>,
-    /// Raw EMG of the same frames (for recording).
-    pub raw: Vec<[i8; 8]>,
     /// IMU samples, (seconds, sample).
     pub imu: Vec<(f64, ImuSample)>,
     /// A new battery reading.
@@ -167,7 +165,6 @@ impl LiveArmband {
                             frame.imu_present = true;
                         }
                         out.frames.push(TimedFrame { t, frame });
-                        out.raw.push(raw);
                     }
                 }
                 ArmbandEvent::Imu { t_s, data } => {
