@@ -8,7 +8,7 @@ use myopilot::console::script::{prepare, run_script};
 use myopilot::console::setup::ConsoleOptions;
 use std::path::Path;
 
-fn run(stem: &str) {
+fn run(stem: &str) -> std::path::PathBuf {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scripts");
     let path = dir.join(format!("{stem}.script"));
     let text = std::fs::read_to_string(&path).expect("script");
@@ -32,6 +32,7 @@ fn run(stem: &str) {
             insta::assert_snapshot!(format!("{stem}-{}", s.name), s.text);
         });
     }
+    scratch
 }
 
 #[test]
@@ -51,7 +52,17 @@ fn replay_annotate() {
 
 #[test]
 fn calibrate_synthetic() {
-    run("calibrate-synthetic");
+    let scratch = run("calibrate-synthetic");
+    // The saved profile carries the IMU step's neutral pose and range, and loads.
+    let profile = myopilot::hgr::Profile::load(&scratch.join("profiles/anna")).expect("profile");
+    let imu = profile.file.imu.expect("an [imu] table");
+    let [roll, pitch, yaw] = myopilot::console::source::SYNTHETIC_NEUTRAL_DEG;
+    assert!((imu.neutral.roll_deg - roll).abs() < 0.5, "{imu:?}");
+    assert!((imu.neutral.pitch_deg - pitch).abs() < 0.5, "{imu:?}");
+    assert!((imu.neutral.yaw_deg - yaw).abs() < 0.5, "{imu:?}");
+    let [pitch_amp, roll_amp] = myopilot::console::source::SYNTHETIC_SWEEP_DEG;
+    assert!((imu.pitch_range_deg[1] - pitch_amp).abs() < 3.0, "{imu:?}");
+    assert!((imu.roll_range_deg[0] + roll_amp).abs() < 3.0, "{imu:?}");
 }
 
 #[test]

@@ -147,6 +147,7 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         heli: None,
         ur5: None,
         sync: None,
+        imu: None,
         model_version: 1,
     }
 }
@@ -219,6 +220,30 @@ fn profiles_round_trip_and_bad_profiles_are_clear_errors() {
         .unwrap()
         .to_string()
         .contains("gesture list"));
+    // An [imu] table edited by hand into nonsense, and a good one that round-trips.
+    let mut imu = profile_file(tiny(), h);
+    imu.imu = Some(myopilot::control::ImuCalibration {
+        neutral: myopilot::control::Attitude {
+            roll_deg: 3.0,
+            pitch_deg: -4.0,
+            yaw_deg: 170.0,
+        },
+        pitch_range_deg: [-20.0, 30.0],
+        roll_range_deg: [-40.0, 35.0],
+        yaw_range_deg: [-10.0, 10.0],
+    });
+    std::fs::write(&toml_path, toml::to_string(&imu).unwrap()).unwrap();
+    assert_eq!(Profile::load(&dir).unwrap().file.imu, imu.imu);
+    let text = toml::to_string(&imu)
+        .unwrap()
+        .replace("pitch_range_deg = [-20.0,", "pitch_range_deg = [20.0,");
+    assert!(text.contains("pitch_range_deg = [20.0,"), "{text}");
+    std::fs::write(&toml_path, text).unwrap();
+    let err = Profile::load(&dir).err().unwrap().to_string();
+    assert!(
+        err.contains("profile.toml") && err.contains("[imu] pitch_range_deg"),
+        "{err}"
+    );
     std::fs::write(&toml_path, "format = \"myopilot-profile\"\nversion = ").unwrap();
     assert!(Profile::load(&dir)
         .err()

@@ -74,11 +74,15 @@ pub struct Ur5Station {
 }
 
 impl Ur5Station {
-    /// The arm at home, holding its pose, with the user's command settings.
-    pub fn new(mapping: crate::control::ur5::Ur5Mapping) -> Ur5Station {
+    /// The arm at home, holding its pose, with the user's command settings and the forearm's
+    /// calibrated neutral pose (the first attitude seen when there is none).
+    pub fn new(
+        mapping: crate::control::ur5::Ur5Mapping,
+        imu: Option<crate::control::ImuCalibration>,
+    ) -> Ur5Station {
         use crate::platform::ur5::sim::{Ur5Sim, HOME, HOME_PRESET};
         let p0 = crate::platform::ur5::kinematics::forward(&HOME);
-        Ur5Station {
+        let mut station = Ur5Station {
             commander: Commander::new(
                 crate::control::ur5::Ur5Mapper::new(
                     mapping,
@@ -92,7 +96,9 @@ impl Ur5Station {
             e_p_m: 0.0,
             angle_deg: 0.0,
             pending_s: 0.0,
-        }
+        };
+        station.commander.mapping.neutral = imu.map(|c| c.neutral);
+        station
     }
 }
 
@@ -280,6 +286,9 @@ pub struct App {
     pub ur5: Option<Box<Ur5Station>>,
     /// The profile's UR5 command settings (for a UR5 switched to later).
     pub ur5_mapping: crate::control::ur5::Ur5Mapping,
+    /// The profile's IMU neutral pose and range (for the helicopter's IMU mode and a UR5
+    /// switched to later); None = the first attitude is neutral.
+    pub imu_calibration: Option<crate::control::ImuCalibration>,
     /// Latest telemetry.
     pub telemetry: Option<HeliTelemetry>,
     /// Latest link status (XBee only).
@@ -343,10 +352,10 @@ impl App {
             None => ("none".into(), None),
         };
         // The user's command settings come with the profile (defaults when it has none).
-        let (heli_mapping, ur5_mapping) = pipeline
+        let (heli_mapping, ur5_mapping, imu_calibration) = pipeline
             .as_ref()
-            .map(|p| (p.profile.file.heli, p.profile.file.ur5))
-            .unwrap_or((None, None));
+            .map(|p| (p.profile.file.heli, p.profile.file.ur5, p.profile.file.imu))
+            .unwrap_or((None, None, None));
         let mut commander = Commander::new(
             HeliCommands {
                 mapper: mapper(),
@@ -355,6 +364,7 @@ impl App {
             WatchdogConfig::default(),
         );
         commander.mapping.mapper.mapping = heli_mapping.unwrap_or_default();
+        commander.mapping.mapper.calibration = imu_calibration;
         let mut message = config.startup_note.clone().map(|m| (0.0, m));
         let (heli, armed) = match (&config.link, config.start_on_xbee) {
             (Some(link), true) => {
@@ -381,11 +391,15 @@ impl App {
             commander,
             heli,
             ur5: if config.start_on_ur5 {
-                Some(Box::new(Ur5Station::new(ur5_mapping.unwrap_or_default())))
+                Some(Box::new(Ur5Station::new(
+                    ur5_mapping.unwrap_or_default(),
+                    imu_calibration,
+                )))
             } else {
                 None
             },
             ur5_mapping: ur5_mapping.unwrap_or_default(),
+            imu_calibration,
             telemetry: None,
             link_status: None,
             armed,
@@ -425,6 +439,21 @@ impl App {
         match self.heli {
             HeliTarget::Sim(_) => "heli-sim",
             HeliTarget::Xbee(_) => "heli-xbee",
+        }
+    }
+
+    /// Take a profile's command settings into use: the helicopter's steps and gains, the UR5's,
+    /// and the forearm's neutral pose and range (defaults where the profile has none). A UR5 in
+    /// use keeps its settings until it is switched to again.
+    pub(crate) fn use_profile_settings(&mut self, file: &crate::hgr::ProfileFile) {
+        let mapper = &mut self.commander.mapping.mapper;
+        mapper.mapping = file.heli.unwrap_or_default();
+        mapper.calibration = file.imu;
+        mapper.neutral = None;
+        self.ur5_mapping = file.ur5.unwrap_or_default();
+        self.imu_calibration = file.imu;
+        if let Some(u) = &mut self.ur5 {
+            u.commander.mapping.neutral = file.imu.map(|c| c.neutral);
         }
     }
 
@@ -908,9 +937,7 @@ impl App {
                             .map_err(|e| e.to_string())
                     }) {
                     Ok((name, pl)) => {
-                        self.commander.mapping.mapper.mapping =
-                            pl.profile.file.heli.unwrap_or_default();
-                        self.ur5_mapping = pl.profile.file.ur5.unwrap_or_default();
+                        self.use_profile_settings(&pl.profile.file);
                         self.pipeline = Some(pl);
                         self.profile_name = name;
                         self.say(format!("profile {label} in use"));
@@ -1114,7 +1141,10 @@ impl App {
         if matches!(self.heli, HeliTarget::Xbee(_)) || self.config.link.is_none() {
             self.make_safe_now();
             self.heli = HeliTarget::Sim(Box::new(new_sim()));
-            self.ur5 = Some(Box::new(Ur5Station::new(self.ur5_mapping)));
+            self.ur5 = Some(Box::new(Ur5Station::new(
+                self.ur5_mapping,
+                self.imu_calibration,
+            )));
             self.armed = true;
             self.telemetry = None;
             self.link_status = None;
@@ -1171,7 +1201,7 @@ impl App {
     fn start_recording(&mut self, path: PathBuf) {
         let imu = match (&self.live, &self.synthetic, &self.player) {
             (Some(_), _, _) => ImuKind::Real,
-            (None, Some(_), _) => ImuKind::None,
+            (None, Some(_), _) => ImuKind::Synthetic,
             (None, None, Some(p)) if p.has_imu => p.imu_kind,
             _ => ImuKind::None,
         };
@@ -1388,6 +1418,7 @@ impl App {
             }
             let a = Attitude::from_quaternion(s.quat);
             self.attitude = Some(a);
+            self.calibrate_attitude(a);
             match &mut self.ur5 {
                 Some(u) => u.commander.on_attitude(now, a),
                 None => self.commander.on_attitude(now, a),

@@ -1,10 +1,13 @@
 //! Calibrate a new user on site: name, a guided protocol of N repetitions of each gesture (5 s
 //! takes: 1 s relax lead-in, a 3 s cue, 1 s relax), each take's gesture span found from the cue
 //! window refined by the EMG energy onset/offset and shown for the operator to accept or nudge,
-//! quality advice, then training (in the background, with progress) and a report on held-out
-//! takes; accepted, the profile is saved with its calibration recordings and put in use.
+//! quality advice; the forearm's IMU neutral pose (a still hold) and comfortable range (a
+//! sweep) for the IMU modes, when the source has an IMU; then training (in the background, with
+//! progress) and a report on held-out takes; accepted, the profile is saved with its
+//! calibration recordings and put in use.
 
 use super::app::App;
+use crate::control::{Attitude, ImuCalibration};
 use crate::gesture::{Gesture, GESTURE_COUNT};
 use crate::hgr::{self, Hyper, TimePoint, UserOutcome};
 use crate::session::{EpnSample, EpnUser, Split};
@@ -28,6 +31,14 @@ pub const TAKE_POINTS: usize = 1000;
 pub const MAX_REPS: usize = 25;
 /// A nudge moves the span by this many points (0.1 s).
 pub const NUDGE_POINTS: usize = 20;
+/// The IMU neutral hold: settle this long (not measured), seconds.
+pub const HOLD_SETTLE_S: f64 = 1.0;
+/// The IMU neutral hold, measured part, seconds.
+pub const HOLD_S: f64 = 3.0;
+/// The IMU range sweep, seconds.
+pub const SWEEP_S: f64 = 8.0;
+/// The least reach beyond the IMU dead band each side of the sweep should show, degrees.
+pub const MIN_REACH_BEYOND_DEAD_BAND_DEG: f64 = 5.0;
 
 /// One recorded take.
 #[derive(Debug, Clone)]
@@ -135,6 +146,19 @@ pub enum Phase {
     },
     /// Reviewing the take just recorded.
     Review(Take),
+    /// Measuring the forearm's IMU neutral pose (a still hold), then its range (a sweep).
+    Pose {
+        /// False: the neutral hold; true: the sweep.
+        sweeping: bool,
+        /// Seconds into this step.
+        elapsed_s: f64,
+        /// Attitudes of the hold (after its settling second).
+        hold: Vec<Attitude>,
+        /// Attitudes of the sweep.
+        sweep: Vec<Attitude>,
+    },
+    /// The IMU neutral pose and range measured, with advice, waiting for accept or redo.
+    PoseReview(Result<(ImuCalibration, Vec<String>), String>),
     /// Training.
     Training {
         /// Epochs finished.
@@ -205,6 +229,10 @@ pub struct Calibration {
     /// Recalibrating the profile in use (a few takes, a short fine-tune) instead of
     /// calibrating a new user.
     pub recalibrate: bool,
+    /// The IMU neutral pose and range accepted (None: not measured, or the source has none).
+    pub imu: Option<ImuCalibration>,
+    /// The IMU step is behind (accepted or skipped), so redone takes go straight to training.
+    pub pose_done: bool,
 }
 
 impl Calibration {
@@ -217,6 +245,8 @@ impl Calibration {
             phase: Phase::Setup,
             hyper,
             recalibrate: false,
+            imu: None,
+            pose_done: false,
         }
     }
 
@@ -382,10 +412,22 @@ impl App {
                 if self.calibration.next_needed().is_some() {
                     self.begin_take();
                 } else {
-                    self.start_training();
+                    self.after_takes();
                 }
             }
             (Phase::Review(_), Action::Redo) => self.begin_take(),
+            (Phase::PoseReview(result), Action::Accept) => {
+                match result {
+                    Ok((c, _)) => cal.imu = Some(*c),
+                    Err(_) => {
+                        cal.imu = None;
+                        self.say_msg("no IMU calibration: the IMU modes will take the first attitude as neutral");
+                    }
+                }
+                self.calibration.pose_done = true;
+                self.start_training();
+            }
+            (Phase::PoseReview(_), Action::Redo) => self.begin_pose(),
             (Phase::Report { selected, .. }, Action::NudgeEarlier) => {
                 *selected = (*selected + GESTURE_COUNT) % (GESTURE_COUNT + 1);
             }
@@ -421,7 +463,7 @@ impl App {
 
     fn begin_take(&mut self) {
         let Some((gesture, rep)) = self.calibration.next_needed() else {
-            self.start_training();
+            self.after_takes();
             return;
         };
         self.calibration.phase = Phase::Recording {
@@ -435,6 +477,81 @@ impl App {
         }
     }
 
+    /// Every take is in: the IMU step when the source has an IMU and it is not behind yet, then
+    /// training.
+    fn after_takes(&mut self) {
+        let has_imu = self.source().is_some_and(|s| s.has_imu());
+        if !self.calibration.pose_done && has_imu {
+            self.begin_pose();
+            return;
+        }
+        if !self.calibration.pose_done {
+            self.calibration.pose_done = true;
+            self.say_msg("this source has no IMU: the IMU neutral pose and range are skipped");
+        }
+        self.start_training();
+    }
+
+    fn begin_pose(&mut self) {
+        self.calibration.phase = Phase::Pose {
+            sweeping: false,
+            elapsed_s: 0.0,
+            hold: Vec::new(),
+            sweep: Vec::new(),
+        };
+        if let Some(s) = &mut self.synthetic {
+            s.cue(None);
+            s.cue_sweep(false);
+        }
+    }
+
+    /// A forearm attitude arriving (called by `advance` with every IMU sample): kept while the
+    /// IMU step measures.
+    pub(crate) fn calibrate_attitude(&mut self, a: Attitude) {
+        if let Phase::Pose {
+            sweeping,
+            elapsed_s,
+            hold,
+            sweep,
+        } = &mut self.calibration.phase
+        {
+            if *sweeping {
+                sweep.push(a);
+            } else if *elapsed_s >= HOLD_SETTLE_S {
+                hold.push(a);
+            }
+        }
+    }
+
+    fn advance_pose(&mut self, dt_s: f64) {
+        let min_reach = self.commander.mapping.mapper.mapping.imu_dead_band_deg
+            + MIN_REACH_BEYOND_DEAD_BAND_DEG;
+        let Phase::Pose {
+            sweeping,
+            elapsed_s,
+            hold,
+            sweep,
+        } = &mut self.calibration.phase
+        else {
+            return;
+        };
+        *elapsed_s += dt_s;
+        if !*sweeping && *elapsed_s >= HOLD_SETTLE_S + HOLD_S {
+            *sweeping = true;
+            *elapsed_s = 0.0;
+            if let Some(s) = &mut self.synthetic {
+                s.cue_sweep(true);
+            }
+        } else if *sweeping && *elapsed_s >= SWEEP_S {
+            let result =
+                ImuCalibration::from_poses(hold, sweep, min_reach).map_err(|e| e.to_string());
+            self.calibration.phase = Phase::PoseReview(result);
+            if let Some(s) = &mut self.synthetic {
+                s.cue_sweep(false);
+            }
+        }
+    }
+
     /// Frames arriving while a take records (called by `advance` with every frame).
     pub(crate) fn calibrate_frames(&mut self, frames: &[crate::session::TimedFrame], dt_s: f64) {
         let Phase::Recording {
@@ -444,6 +561,7 @@ impl App {
             rep,
         } = &mut self.calibration.phase
         else {
+            self.advance_pose(dt_s);
             self.poll_training();
             return;
         };
@@ -572,6 +690,7 @@ impl App {
         let file = hgr::ProfileFile {
             heli: Some(self.commander.mapping.mapper.mapping),
             ur5: Some(crate::control::ur5::Ur5Mapping::default()),
+            imu: self.calibration.imu,
             ..hgr::ProfileFile::trained(
                 &name,
                 "calibration/ (recorded in the console)".into(),
@@ -602,6 +721,7 @@ impl App {
                 };
                 match super::pipeline::LivePipeline::new(profile) {
                     Ok(p) => {
+                        self.use_profile_settings(&p.profile.file);
                         self.pipeline = Some(p);
                         self.profile_name = name.clone();
                     }
@@ -721,7 +841,13 @@ impl App {
                 .map(|_| format!("{name}: recalibrated for this session (the bundled demo profile is not saved)"))
                 .map_err(|e| e.to_string())
         } else {
-            pl.profile
+            // Today's IMU neutral pose and range go with the new version (the old stay if none).
+            let kept_imu = pl.profile.file.imu;
+            if let Some(c) = self.calibration.imu {
+                pl.profile.file.imu = Some(c);
+            }
+            let saved = pl
+                .profile
                 .save_new_version(
                     &res.varmap,
                     &format!("recalibrated from {} takes", self.calibration.takes.len()),
@@ -729,10 +855,19 @@ impl App {
                 .map(|v| {
                     format!("{name}: recalibrated, saved as model v{v} (u in Operate goes back)")
                 })
-                .map_err(|e| e.to_string())
+                .map_err(|e| e.to_string());
+            if saved.is_err() {
+                pl.profile.file.imu = kept_imu;
+            }
+            saved
         };
         match outcome {
             Ok(m) => {
+                if let Some(c) = self.calibration.imu {
+                    let mut file = pl.profile.file.clone();
+                    file.imu = Some(c);
+                    self.use_profile_settings(&file);
+                }
                 self.calibration.phase = Phase::Saved(name);
                 self.say_msg(&m);
             }
@@ -966,6 +1101,49 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
             lines.push(Line::styled("y accept · n redo · left/right nudge the span by 0.1 s", bold));
             frame.render_widget(Paragraph::new(lines), advice);
         }
+        Phase::Pose {
+            sweeping,
+            elapsed_s,
+            hold,
+            sweep,
+        } => draw_pose(app, frame, inner, *sweeping, *elapsed_s, hold.len() + sweep.len()),
+        Phase::PoseReview(result) => {
+            let mut lines = vec![Line::styled("IMU neutral pose and range", bold), Line::from("")];
+            match result {
+                Ok((c, advice)) => {
+                    let n = c.neutral;
+                    lines.push(Line::from(format!(
+                        "neutral: roll {:+.1}°  pitch {:+.1}°  yaw {:+.1}°",
+                        n.roll_deg, n.pitch_deg, n.yaw_deg
+                    )));
+                    for (axis, [lo, hi], maps) in [
+                        ("pitch", c.pitch_range_deg, "spans the helicopter's elevation range (IMU mode)"),
+                        ("roll", c.roll_range_deg, "spans the helicopter's pitch range (IMU mode)"),
+                        ("yaw", c.yaw_range_deg, "the UR5 measures from the neutral"),
+                    ] {
+                        lines.push(Line::from(format!(
+                            "{axis:<5} reach {lo:+6.1}° … {hi:+6.1}° from neutral → {maps}"
+                        )));
+                    }
+                    lines.push(Line::from(""));
+                    if advice.is_empty() {
+                        lines.push(Line::from("quality: fine"));
+                    }
+                    lines.extend(advice.iter().map(|a| Line::from(format!("! {a}"))));
+                    lines.push(Line::from(""));
+                    lines.push(Line::styled("y accept · n redo the hold and the sweep", bold));
+                }
+                Err(e) => {
+                    lines.push(Line::from(format!("! {e}")));
+                    lines.push(Line::from(""));
+                    lines.push(Line::styled(
+                        "y go on without IMU calibration (the IMU modes take the first attitude as neutral) · n redo",
+                        bold,
+                    ));
+                }
+            }
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
         Phase::Training {
             done,
             curve,
@@ -1089,6 +1267,72 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
             inner,
         ),
     }
+}
+
+fn draw_pose(
+    app: &App,
+    frame: &mut Frame,
+    area: Rect,
+    sweeping: bool,
+    elapsed_s: f64,
+    samples: usize,
+) {
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let (text, left, total) = if !sweeping && elapsed_s < HOLD_SETTLE_S {
+        (
+            "get ready: forearm as you will fly (level, relaxed)".to_string(),
+            HOLD_SETTLE_S + HOLD_S - elapsed_s,
+            HOLD_SETTLE_S + HOLD_S,
+        )
+    } else if !sweeping {
+        (
+            "HOLD STILL — this is your neutral pose".to_string(),
+            HOLD_SETTLE_S + HOLD_S - elapsed_s,
+            HOLD_SETTLE_S + HOLD_S,
+        )
+    } else {
+        (
+            "SWEEP — raise and lower the forearm, roll the wrist both ways, as far as is comfortable".to_string(),
+            SWEEP_S - elapsed_s,
+            SWEEP_S,
+        )
+    };
+    let [cue, gauge, now] = Layout::vertical([
+        Constraint::Length(5),
+        Constraint::Length(1),
+        Constraint::Min(2),
+    ])
+    .areas(area);
+    frame.render_widget(
+        Paragraph::new(vec![
+            Line::from(format!(
+                "IMU step {} of 2 — {} (for the IMU modes)",
+                if sweeping { 2 } else { 1 },
+                if sweeping { "range" } else { "neutral pose" }
+            )),
+            Line::from(""),
+            Line::styled(
+                format!("   {text}   "),
+                bold.add_modifier(Modifier::REVERSED),
+            ),
+            Line::from(format!("{:.1} s", left.max(0.0))),
+        ]),
+        cue,
+    );
+    frame.render_widget(
+        Gauge::default()
+            .ratio((elapsed_s / total).clamp(0.0, 1.0))
+            .label(format!("{samples} IMU samples")),
+        gauge,
+    );
+    let attitude = match app.attitude {
+        Some(a) => format!(
+            "forearm now: roll {:+.1}°  pitch {:+.1}°  yaw {:+.1}°",
+            a.roll_deg, a.pitch_deg, a.yaw_deg
+        ),
+        None => "forearm now: no IMU data yet".into(),
+    };
+    frame.render_widget(Paragraph::new(attitude), now);
 }
 
 #[cfg(test)]

@@ -432,6 +432,9 @@ fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             lines.push(Line::from(format!("roll  {:+7.1}°", a.roll_deg)));
             lines.push(Line::from(format!("pitch {:+7.1}°", a.pitch_deg)));
             lines.push(Line::from(format!("yaw   {:+7.1}°", a.yaw_deg)));
+            if app.source().is_some_and(|s| s.imu_is_synthetic()) {
+                lines.push(Line::styled("(synthetic IMU)", t.dim()));
+            }
         }
         _ => lines.push(Line::styled("IMU: none in this source", t.dim())),
     }

@@ -79,8 +79,13 @@ pub trait Source {
     fn advance(&mut self, dt_s: f64) -> Emitted;
     /// One line for the status bar: what it is and how it is doing.
     fn describe(&self) -> String;
-    /// Whether its IMU channels are real measurements.
+    /// Whether it gives IMU samples at all (real, or synthetic and labelled so).
     fn has_imu(&self) -> bool;
+    /// Whether its IMU samples are made up (a demo session's, the practice armband's), so the
+    /// screen says so.
+    fn imu_is_synthetic(&self) -> bool {
+        false
+    }
 }
 
 impl Source for Player {
@@ -100,6 +105,10 @@ impl Source for Player {
     fn has_imu(&self) -> bool {
         self.has_imu
     }
+
+    fn imu_is_synthetic(&self) -> bool {
+        self.imu_kind == crate::session::ImuKind::Synthetic
+    }
 }
 
 impl Source for SyntheticArmband {
@@ -112,7 +121,11 @@ impl Source for SyntheticArmband {
     }
 
     fn has_imu(&self) -> bool {
-        false
+        true
+    }
+
+    fn imu_is_synthetic(&self) -> bool {
+        true
     }
 }
 
@@ -274,23 +287,58 @@ impl Player {
 /// for a gesture, then its simulated wearer performs it 0.3 s later for 2.5 s, with the
 /// synthetic per-gesture pod pattern of [`crate::synth`]. It lets a new operator (and the
 /// snapshot tests) walk through calibration with no armband; nothing measured on it is reported
-/// as accuracy.
+/// as accuracy. Its IMU (50 Hz, synthetic) holds the forearm still at
+/// [`SYNTHETIC_NEUTRAL_DEG`] with a slight tremor, and sweeps pitch and roll when asked to
+/// show its range.
 #[derive(Debug, Clone)]
 pub struct SyntheticArmband {
     rng: crate::synth::Rng,
+    imu_rng: crate::synth::Rng,
     t_s: f64,
     emitted: u64,
+    imu_emitted: u64,
     cue: Option<(Gesture, f64)>,
+    sweep_from_s: Option<f64>,
 }
+
+/// The synthetic wearer's forearm at rest, degrees (roll, pitch, yaw).
+pub const SYNTHETIC_NEUTRAL_DEG: [f64; 3] = [4.0, -6.0, 35.0];
+/// How far the synthetic wearer sweeps when asked (pitch, roll amplitude), degrees.
+pub const SYNTHETIC_SWEEP_DEG: [f64; 2] = [35.0, 40.0];
 
 impl SyntheticArmband {
     /// A synthetic armband with a seed (the same seed, the same signals).
     pub fn new(seed: u64) -> SyntheticArmband {
         SyntheticArmband {
             rng: crate::synth::Rng::new(seed),
+            imu_rng: crate::synth::Rng::new(seed ^ 0x1u64.rotate_right(1)),
             t_s: 0.0,
             emitted: 0,
+            imu_emitted: 0,
             cue: None,
+            sweep_from_s: None,
+        }
+    }
+
+    /// Ask the wearer to sweep the forearm through its range (true, from 0.3 s after now) or to
+    /// hold it still at rest (false).
+    pub fn cue_sweep(&mut self, sweep: bool) {
+        self.sweep_from_s = sweep.then_some(self.t_s + 0.3);
+    }
+
+    fn attitude_at(&mut self, t: f64) -> crate::control::Attitude {
+        let [r, p, y] = SYNTHETIC_NEUTRAL_DEG;
+        let (mut dp, mut dr) = (0.0, 0.0);
+        if let Some(from) = self.sweep_from_s.filter(|&f| t >= f) {
+            let u = std::f64::consts::TAU * (t - from);
+            dp = SYNTHETIC_SWEEP_DEG[0] * (u / 4.0).sin();
+            dr = SYNTHETIC_SWEEP_DEG[1] * (u / 2.7).sin();
+        }
+        let rng = &mut self.imu_rng;
+        crate::control::Attitude {
+            roll_deg: r + dr + 0.4 * rng.normal(),
+            pitch_deg: p + dp + 0.4 * rng.normal(),
+            yaw_deg: y + 0.4 * rng.normal(),
         }
     }
 
@@ -325,6 +373,19 @@ impl SyntheticArmband {
                 frame: crate::signal::Frame::from_raw_emg(emg),
             });
             self.emitted += 1;
+        }
+        while (self.imu_emitted as f64) / 50.0 < self.t_s {
+            let t = self.imu_emitted as f64 / 50.0;
+            let quat = self.attitude_at(t).to_quaternion();
+            out.imu.push((
+                t,
+                ImuSample {
+                    quat,
+                    accel_g: [0.0, 0.0, 1.0],
+                    gyro_dps: [0.0; 3],
+                },
+            ));
+            self.imu_emitted += 1;
         }
         out
     }

@@ -34,6 +34,21 @@ impl Attitude {
         }
     }
 
+    /// The unit quaternion (w, x, y, z) of this attitude (Z-Y-X, the inverse of
+    /// [`Attitude::from_quaternion`]); for synthetic IMU streams.
+    pub fn to_quaternion(&self) -> [f64; 4] {
+        let h = |d: f64| (d.to_radians() / 2.0).sin_cos();
+        let (sr, cr) = h(self.roll_deg);
+        let (sp, cp) = h(self.pitch_deg);
+        let (sy, cy) = h(self.yaw_deg);
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    }
+
     /// This attitude relative to a neutral pose, each angle wrapped to −180..180.
     pub fn relative_to(&self, neutral: &Attitude) -> Attitude {
         Attitude {
@@ -51,6 +66,187 @@ pub fn wrap_deg(a: f64) -> f64 {
         w
     } else {
         0.0
+    }
+}
+
+/// The forearm's neutral pose and comfortable range, measured at calibration (a profile's
+/// `[imu]` table): the IMU modes measure the forearm from this neutral and map its reach onto
+/// the platform's range, so every user reaches the full setpoint range with the motion that is
+/// comfortable for them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImuCalibration {
+    /// The pose held as neutral (mean of the neutral hold), degrees.
+    pub neutral: Attitude,
+    /// Forearm pitch reached below / above neutral, degrees ([negative, positive]).
+    pub pitch_range_deg: [f64; 2],
+    /// Roll reached either way from neutral, degrees ([negative, positive]).
+    pub roll_range_deg: [f64; 2],
+    /// Yaw reached either way from neutral, degrees ([negative, positive]).
+    pub yaw_range_deg: [f64; 2],
+}
+
+/// Why a neutral hold and a sweep gave no calibration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImuCalibrationError {
+    /// Too few attitude samples arrived (the source has no IMU, or the link failed).
+    #[error("only {got} IMU samples in the {step} (need {need}): is the armband's IMU streaming?")]
+    TooFewSamples {
+        /// "neutral hold" or "range sweep".
+        step: &'static str,
+        /// Samples that arrived.
+        got: usize,
+        /// Samples needed.
+        need: usize,
+    },
+}
+
+/// Fewest attitude samples in a neutral hold or a sweep (1 s at the Myo's 50 Hz).
+pub const MIN_POSE_SAMPLES: usize = 50;
+/// Standard deviation of a neutral hold above which it is not steady, degrees.
+pub const STEADY_DEG: f64 = 3.0;
+
+/// Quantile `q` (0..1) of `v` (sorted in place), 0 for an empty slice.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let i = ((v.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    v[i]
+}
+
+impl ImuCalibration {
+    /// The calibration from a neutral hold and a sweep through the comfortable range, with plain
+    /// advice when the hold was not steady or an axis was hardly moved. `min_reach_deg` is the
+    /// least reach either way that the IMU modes can use (beyond their dead band). The neutral
+    /// is the mean of the hold (angles averaged as offsets from its first sample, so a yaw near
+    /// ±180° does not average to 0); the range is the 2nd and 98th percentile of the sweep
+    /// relative to it, so one glitch does not set it.
+    pub fn from_poses(
+        hold: &[Attitude],
+        sweep: &[Attitude],
+        min_reach_deg: f64,
+    ) -> Result<(ImuCalibration, Vec<String>), ImuCalibrationError> {
+        for (step, got) in [("neutral hold", hold.len()), ("range sweep", sweep.len())] {
+            if got < MIN_POSE_SAMPLES {
+                return Err(ImuCalibrationError::TooFewSamples {
+                    step,
+                    got,
+                    need: MIN_POSE_SAMPLES,
+                });
+            }
+        }
+        let first = hold[0];
+        let offsets: Vec<Attitude> = hold.iter().map(|a| a.relative_to(&first)).collect();
+        let n = offsets.len() as f64;
+        let mean = |f: fn(&Attitude) -> f64| offsets.iter().map(f).sum::<f64>() / n;
+        let mean_off = Attitude {
+            roll_deg: mean(|a| a.roll_deg),
+            pitch_deg: mean(|a| a.pitch_deg),
+            yaw_deg: mean(|a| a.yaw_deg),
+        };
+        let neutral = Attitude {
+            roll_deg: wrap_deg(first.roll_deg + mean_off.roll_deg),
+            pitch_deg: (first.pitch_deg + mean_off.pitch_deg).clamp(-90.0, 90.0),
+            yaw_deg: wrap_deg(first.yaw_deg + mean_off.yaw_deg),
+        };
+        let mut advice = Vec::new();
+        let spread = |f: fn(&Attitude) -> f64, m: f64| {
+            (offsets.iter().map(|a| (f(a) - m).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        let unsteady = [
+            ("roll", spread(|a| a.roll_deg, mean_off.roll_deg)),
+            ("pitch", spread(|a| a.pitch_deg, mean_off.pitch_deg)),
+            ("yaw", spread(|a| a.yaw_deg, mean_off.yaw_deg)),
+        ];
+        for (axis, sd) in unsteady {
+            if sd > STEADY_DEG {
+                advice.push(format!(
+                    "the neutral hold was not steady ({axis} moved {sd:.1}° rms): redo it, resting the forearm"
+                ));
+            }
+        }
+        let rel: Vec<Attitude> = sweep.iter().map(|a| a.relative_to(&neutral)).collect();
+        let range = |f: fn(&Attitude) -> f64| {
+            let mut v: Vec<f64> = rel.iter().map(f).collect();
+            [
+                quantile(&mut v, 0.02).min(0.0),
+                quantile(&mut v, 0.98).max(0.0),
+            ]
+        };
+        let cal = ImuCalibration {
+            neutral,
+            pitch_range_deg: range(|a| a.pitch_deg),
+            roll_range_deg: range(|a| a.roll_deg),
+            yaw_range_deg: range(|a| a.yaw_deg),
+        };
+        let sides = [
+            ("lower the forearm", -cal.pitch_range_deg[0]),
+            ("raise the forearm", cal.pitch_range_deg[1]),
+            ("roll the wrist inwards", -cal.roll_range_deg[0]),
+            ("roll the wrist outwards", cal.roll_range_deg[1]),
+        ];
+        for (what, reach) in sides {
+            if reach < min_reach_deg {
+                advice.push(format!(
+                    "{what} further in the sweep (reached {reach:.0}°, the IMU modes need {min_reach_deg:.0}°)"
+                ));
+            }
+        }
+        Ok((cal, advice))
+    }
+
+    /// Check a hand-editable `[imu]` table: finite angles, the neutral inside the attitude's
+    /// ranges, each range [≤ 0, ≥ 0] and within ±180°.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.neutral;
+        let angles = [
+            ("neutral.roll_deg", n.roll_deg, 180.0),
+            ("neutral.pitch_deg", n.pitch_deg, 90.0),
+            ("neutral.yaw_deg", n.yaw_deg, 180.0),
+        ];
+        for (name, v, lim) in angles {
+            if !(v.is_finite() && v.abs() <= lim) {
+                return Err(format!("{name} = {v} is outside -{lim}..{lim}"));
+            }
+        }
+        let ranges = [
+            ("pitch_range_deg", self.pitch_range_deg),
+            ("roll_range_deg", self.roll_range_deg),
+            ("yaw_range_deg", self.yaw_range_deg),
+        ];
+        for (name, [lo, hi]) in ranges {
+            if !(lo.is_finite()
+                && hi.is_finite()
+                && (-180.0..=0.0).contains(&lo)
+                && (0.0..=180.0).contains(&hi))
+            {
+                return Err(format!(
+                    "{name} = [{lo}, {hi}] must be [-180..0, 0..180] (below and above neutral)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Map one axis's angle from neutral onto a setpoint range: inside ± `dead_band_deg` gives
+    /// 0; beyond it, the reach on that side (`range_deg`) maps linearly onto `limit` (the
+    /// setpoint at full reach), and farther than the reach gives `limit`. A side the sweep did
+    /// not reach past the dead band gives 0 (nothing to scale).
+    pub fn scale(rel_deg: f64, dead_band_deg: f64, range_deg: [f64; 2], limits: [f64; 2]) -> f64 {
+        let (reach, limit, over) = if rel_deg > dead_band_deg {
+            (range_deg[1], limits[1], rel_deg - dead_band_deg)
+        } else if rel_deg < -dead_band_deg {
+            (-range_deg[0], limits[0], -rel_deg - dead_band_deg)
+        } else {
+            return 0.0;
+        };
+        let span = reach - dead_band_deg;
+        if !(span > 1e-9 && over.is_finite()) {
+            return 0.0;
+        }
+        limit * (over / span).min(1.0)
     }
 }
 
@@ -84,6 +280,27 @@ mod tests {
     }
 
     #[test]
+    fn to_quaternion_inverts_from_quaternion() {
+        for (r, p, y) in [
+            (10.0, -20.0, 30.0),
+            (-170.0, 80.0, 179.0),
+            (0.0, 0.0, -90.0),
+        ] {
+            let a = Attitude {
+                roll_deg: r,
+                pitch_deg: p,
+                yaw_deg: y,
+            };
+            let b = Attitude::from_quaternion(a.to_quaternion());
+            let d = b.relative_to(&a);
+            assert!(
+                d.roll_deg.abs() < 1e-9 && d.pitch_deg.abs() < 1e-9 && d.yaw_deg.abs() < 1e-9,
+                "{a:?} -> {b:?}"
+            );
+        }
+    }
+
+    #[test]
     fn relative_angles_wrap() {
         let a = Attitude {
             yaw_deg: 170.0,
@@ -95,5 +312,109 @@ mod tests {
         };
         assert!((a.relative_to(&n).yaw_deg + 20.0).abs() < 1e-9);
         assert_eq!(wrap_deg(f64::INFINITY), 0.0);
+    }
+
+    fn pose(roll_deg: f64, pitch_deg: f64, yaw_deg: f64) -> Attitude {
+        Attitude {
+            roll_deg,
+            pitch_deg,
+            yaw_deg,
+        }
+    }
+
+    #[test]
+    fn a_steady_hold_and_a_full_sweep_give_neutral_and_range() {
+        // Neutral near yaw ±180°: the mean must not fall to 0.
+        let hold: Vec<Attitude> = (0..150)
+            .map(|i| {
+                let d = if i % 2 == 0 { 1.0 } else { -1.0 };
+                pose(10.0 + d, -5.0 - d, wrap_deg(179.0 + 2.0 * d))
+            })
+            .collect();
+        let sweep: Vec<Attitude> = (0..400)
+            .map(|i| {
+                let ph = i as f64 / 400.0 * std::f64::consts::TAU;
+                pose(
+                    10.0 + 40.0 * ph.sin(),
+                    -5.0 + 30.0 * (2.0 * ph).sin(),
+                    179.0,
+                )
+            })
+            .collect();
+        let (cal, advice) = ImuCalibration::from_poses(&hold, &sweep, 10.0).unwrap();
+        assert!(advice.is_empty(), "{advice:?}");
+        assert!((cal.neutral.roll_deg - 10.0).abs() < 1e-6);
+        assert!((cal.neutral.pitch_deg + 5.0).abs() < 1e-6);
+        assert!(
+            (cal.neutral.yaw_deg.abs() - 179.0).abs() < 1e-6,
+            "{:?}",
+            cal.neutral
+        );
+        assert!(
+            (cal.roll_range_deg[0] + 40.0).abs() < 1.0
+                && (cal.roll_range_deg[1] - 40.0).abs() < 1.0
+        );
+        assert!(
+            (cal.pitch_range_deg[0] + 30.0).abs() < 1.0
+                && (cal.pitch_range_deg[1] - 30.0).abs() < 1.0
+        );
+        assert!(cal.validate().is_ok());
+    }
+
+    #[test]
+    fn an_unsteady_hold_and_a_small_sweep_get_advice_and_too_few_samples_an_error() {
+        let hold: Vec<Attitude> = (0..100)
+            .map(|i| pose(0.0, if i % 2 == 0 { 8.0 } else { -8.0 }, 0.0))
+            .collect();
+        let sweep: Vec<Attitude> = (0..100).map(|i| pose(0.0, (i % 20) as f64, 0.0)).collect();
+        let (_, advice) = ImuCalibration::from_poses(&hold, &sweep, 10.0).unwrap();
+        assert!(
+            advice.iter().any(|a| a.contains("pitch moved")),
+            "{advice:?}"
+        );
+        assert!(
+            advice.iter().any(|a| a.contains("lower the forearm")),
+            "{advice:?}"
+        );
+        assert!(
+            advice.iter().any(|a| a.contains("roll the wrist outwards")),
+            "{advice:?}"
+        );
+        assert!(
+            !advice.iter().any(|a| a.contains("raise the forearm")),
+            "{advice:?}"
+        );
+        let e = ImuCalibration::from_poses(&hold[..10], &sweep, 10.0).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("only 10 IMU samples in the neutral hold"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn scale_maps_each_side_reach_onto_its_limit() {
+        let r = [-20.0, 40.0];
+        let l = [-20.0, 20.0];
+        assert_eq!(ImuCalibration::scale(4.0, 5.0, r, l), 0.0);
+        assert!((ImuCalibration::scale(22.5, 5.0, r, l) - 10.0).abs() < 1e-9);
+        assert!((ImuCalibration::scale(40.0, 5.0, r, l) - 20.0).abs() < 1e-9);
+        assert!((ImuCalibration::scale(90.0, 5.0, r, l) - 20.0).abs() < 1e-9);
+        assert!((ImuCalibration::scale(-12.5, 5.0, r, l) + 10.0).abs() < 1e-9);
+        assert_eq!(ImuCalibration::scale(-30.0, 5.0, [-3.0, 40.0], l), 0.0);
+        assert_eq!(ImuCalibration::scale(f64::NAN, 5.0, r, l), 0.0);
+        let bad = ImuCalibration {
+            neutral: pose(0.0, 95.0, 0.0),
+            pitch_range_deg: [-1.0, 1.0],
+            roll_range_deg: [-1.0, 1.0],
+            yaw_range_deg: [-1.0, 1.0],
+        };
+        assert!(bad.validate().unwrap_err().contains("neutral.pitch_deg"));
+        let bad = ImuCalibration {
+            neutral: pose(0.0, 0.0, 0.0),
+            roll_range_deg: [5.0, 1.0],
+            ..bad
+        };
+        assert!(bad.validate().unwrap_err().contains("roll_range_deg"));
     }
 }

@@ -3,11 +3,12 @@
 //! Gesture mode: waveOut / waveIn step the travel setpoint right / left, open / pinch step the
 //! elevation setpoint up / down; the helicopter's cascade (travel → pitch) is on. Fist toggles
 //! IMU mode: the forearm's pitch (relative to the neutral pose taken at calibration) sets the
-//! elevation and its roll sets the helicopter's pitch directly (cascade off), each with a dead
-//! band and a gain; travel then follows the measured travel, so returning to gesture mode holds
+//! elevation and its roll sets the helicopter's pitch directly (cascade off), each beyond a dead
+//! band: with the user's calibrated range, the reach on each side maps onto the setpoint's
+//! limit on that side; without one, a fixed gain per degree applies; travel then follows the measured travel, so returning to gesture mode holds
 //! where the helicopter is. Every setpoint leaving here is clamped to [`HeliLimits`].
 
-use super::attitude::Attitude;
+use super::attitude::{Attitude, ImuCalibration};
 use crate::gesture::Gesture;
 use serde::{Deserialize, Serialize};
 
@@ -178,8 +179,12 @@ pub struct HeliMapper {
     pub mapping: HeliMapping,
     /// Clamps.
     pub limits: HeliLimits,
-    /// The forearm's neutral pose (from calibration; the first attitude seen if none).
+    /// The forearm's neutral pose when there is no calibration: the first attitude seen.
     pub neutral: Option<Attitude>,
+    /// The user's neutral pose and range from calibration (the profile's `[imu]`); when set,
+    /// IMU mode measures from its neutral and scales each side's reach onto the limits instead
+    /// of using the gains.
+    pub calibration: Option<ImuCalibration>,
     setpoint: HeliSetpoint,
 }
 
@@ -191,6 +196,7 @@ impl HeliMapper {
             mapping,
             limits,
             neutral: None,
+            calibration: None,
             setpoint,
         }
     }
@@ -231,16 +237,39 @@ impl HeliMapper {
     /// Apply the forearm's attitude (IMU mode only) and the measured travel (which the travel
     /// setpoint follows in IMU mode); returns the new setpoint.
     pub fn on_attitude(&mut self, attitude: Attitude, measured_travel_deg: f64) -> HeliSetpoint {
-        let neutral = *self.neutral.get_or_insert(attitude);
+        let neutral = match &self.calibration {
+            Some(c) => c.neutral,
+            None => *self.neutral.get_or_insert(attitude),
+        };
         if self.setpoint.mode != HeliMode::Imu {
             return self.setpoint;
         }
         let rel = attitude.relative_to(&neutral);
         let m = self.mapping;
+        let l = self.limits;
         let mut s = self.setpoint;
-        s.elevation_deg =
-            m.imu_elevation_gain * beyond_dead_band(rel.pitch_deg, m.imu_dead_band_deg);
-        s.pitch_deg = m.imu_pitch_gain * beyond_dead_band(rel.roll_deg, m.imu_dead_band_deg);
+        match &self.calibration {
+            Some(c) => {
+                s.elevation_deg = ImuCalibration::scale(
+                    rel.pitch_deg,
+                    m.imu_dead_band_deg,
+                    c.pitch_range_deg,
+                    [l.elevation_min_deg, l.elevation_max_deg],
+                );
+                s.pitch_deg = ImuCalibration::scale(
+                    rel.roll_deg,
+                    m.imu_dead_band_deg,
+                    c.roll_range_deg,
+                    [-l.pitch_deg, l.pitch_deg],
+                );
+            }
+            None => {
+                s.elevation_deg =
+                    m.imu_elevation_gain * beyond_dead_band(rel.pitch_deg, m.imu_dead_band_deg);
+                s.pitch_deg =
+                    m.imu_pitch_gain * beyond_dead_band(rel.roll_deg, m.imu_dead_band_deg);
+            }
+        }
         if measured_travel_deg.is_finite() {
             s.travel_deg = measured_travel_deg;
         }
@@ -341,5 +370,43 @@ mod tests {
         };
         let s = m.on_attitude(extreme, 13.0);
         assert_eq!((s.elevation_deg, s.pitch_deg), (20.0, 30.0));
+    }
+
+    #[test]
+    fn a_calibrated_range_spans_the_limits_from_its_own_neutral() {
+        let mut m = HeliMapper::new(HeliMapping::default(), HeliLimits::default());
+        m.calibration = Some(ImuCalibration {
+            neutral: Attitude {
+                roll_deg: 20.0,
+                pitch_deg: -10.0,
+                yaw_deg: 0.0,
+            },
+            pitch_range_deg: [-15.0, 45.0],
+            roll_range_deg: [-35.0, 25.0],
+            yaw_range_deg: [-30.0, 30.0],
+        });
+        m.on_gesture(Gesture::Fist);
+        // The first attitude is not taken as neutral: the calibration's is.
+        let at = |roll, pitch| Attitude {
+            roll_deg: roll,
+            pitch_deg: pitch,
+            yaw_deg: 0.0,
+        };
+        let s = m.on_attitude(at(20.0, -10.0), 0.0);
+        assert_eq!((s.elevation_deg, s.pitch_deg), (0.0, 0.0));
+        assert_eq!(m.neutral, None);
+        // Full reach up (45° above neutral) = the highest elevation; half-way beyond the dead
+        // band = half of it. Full reach down (15°) = the lowest.
+        let s = m.on_attitude(at(20.0, 35.0), 0.0);
+        assert!((s.elevation_deg - 20.0).abs() < 1e-9, "{s:?}");
+        let s = m.on_attitude(at(20.0, -10.0 + 25.0), 0.0);
+        assert!((s.elevation_deg - 10.0).abs() < 1e-9, "{s:?}");
+        let s = m.on_attitude(at(20.0, -25.0), 0.0);
+        assert!((s.elevation_deg + 20.0).abs() < 1e-9, "{s:?}");
+        // Roll: 25° outwards = +30° pitch, 35° inwards = −30°, beyond stays at the limit.
+        let s = m.on_attitude(at(45.0, -10.0), 0.0);
+        assert!((s.pitch_deg - 30.0).abs() < 1e-9, "{s:?}");
+        let s = m.on_attitude(at(-60.0, -10.0), 0.0);
+        assert!((s.pitch_deg + 30.0).abs() < 1e-9, "{s:?}");
     }
 }

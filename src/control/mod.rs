@@ -13,7 +13,7 @@ pub mod script;
 pub mod ur5;
 
 use crate::gesture::Gesture;
-pub use attitude::Attitude;
+pub use attitude::{Attitude, ImuCalibration};
 pub use heli::{HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint};
 pub use pid::{Pid, PidGains};
 use serde::{Deserialize, Serialize};

@@ -74,6 +74,10 @@ pub struct ProfileFile {
     /// correction on another day; absent in profiles trained without a waveOut take.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sync: Option<super::adapt::SyncReference>,
+    /// The forearm's neutral pose and comfortable range from calibration (`[imu]`), for the
+    /// IMU modes; absent = they take the first attitude as neutral and use the `[heli]` gains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imu: Option<crate::control::ImuCalibration>,
     /// Model version: 1 when trained, +1 per recalibration or kept feedback session; earlier
     /// versions are kept in `history/` for revert.
     #[serde(default = "first_model_version")]
@@ -153,6 +157,7 @@ impl ProfileFile {
             heli: None,
             ur5: None,
             sync,
+            imu: None,
             model_version: 1,
         }
     }
@@ -196,6 +201,10 @@ impl ProfileFile {
         if let Some(u) = &self.ur5 {
             u.validate()
                 .map_err(|m| invalid(path, format!("[ur5] {m}")))?;
+        }
+        if let Some(c) = &self.imu {
+            c.validate()
+                .map_err(|m| invalid(path, format!("[imu] {m}")))?;
         }
         let (bins, frames, _) = self.featurizer.featurizer().observation_shape();
         if self.network.bins != bins
