@@ -10,6 +10,8 @@ use ratatui::Terminal;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    // As the binary does at start (see `myopilot::alloc`).
+    myopilot::alloc::keep_freed_memory();
     let mut options = ConsoleOptions::demo();
     options.deterministic = true;
     let mut app = build(&options).expect("console");

@@ -8,6 +8,8 @@ use myopilot::synth::{synthetic_sample, Rng};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    // As the binary does at start (see `myopilot::alloc`).
+    myopilot::alloc::keep_freed_memory();
     let mut rng = Rng::new(5);
     let sample = synthetic_sample(
         &mut rng,

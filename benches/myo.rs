@@ -62,6 +62,8 @@ impl Transport for Loopback {
 }
 
 fn bench(c: &mut Criterion) {
+    // As the binary does at start (see `myopilot::alloc`).
+    myopilot::alloc::keep_freed_memory();
     let bytes: [u8; 16] = [
         9, 13, 1, 254, 254, 254, 250, 2, 6, 233, 252, 253, 252, 254, 5, 2,
     ];

@@ -20,6 +20,8 @@ fn frames(n: usize) -> Vec<Frame> {
 }
 
 fn bench(c: &mut Criterion) {
+    // As the binary does at start (see `myopilot::alloc`).
+    myopilot::alloc::keep_freed_memory();
     let fr = frames(2000);
     let cfg = FeaturizerConfig::default();
 

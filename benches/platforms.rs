@@ -8,6 +8,8 @@ use myopilot::platform::heli::{ControllerConfig, HeliParams, HeliSim};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    // As the binary does at start (see `myopilot::alloc`).
+    myopilot::alloc::keep_freed_memory();
     let mut sim = HeliSim::new(HeliParams::default(), ControllerConfig::default());
     let sp = HeliSetpoint {
         mode: HeliMode::Gesture,

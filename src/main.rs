@@ -161,6 +161,9 @@ struct HyperArgs {
     /// Rotation augmentation: shift the EMG pods by up to ±N during training.
     #[arg(long)]
     augment_shift: Option<usize>,
+    /// Gain augmentation: scale each EMG channel by e^(σ·z) during training (this is σ).
+    #[arg(long)]
+    augment_gain: Option<f64>,
     /// Seed: the same seed and data give the same model.
     #[arg(long)]
     seed: Option<u64>,
@@ -308,6 +311,7 @@ struct FeaturesArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    myopilot::alloc::keep_freed_memory();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
         // candle's CPU kernels gain nothing from a second thread on this network's small
         // matrices (measured: the same epoch time, one core spinning); one thread per job
@@ -819,6 +823,7 @@ impl HyperArgs {
             epsilon_decay,
             l2,
             augment_shift,
+            augment_gain,
             seed
         );
         h.validate()

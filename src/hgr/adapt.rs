@@ -354,6 +354,7 @@ pub fn recalibrate(
             epochs: 1,
             learning_rate: settings.learning_rate,
             augment_shift: 0,
+            augment_gain: 0.0,
             // A DQN continues from a mostly greedy policy.
             epsilon: base.epsilon.min(0.1),
             seed: settings.seed.wrapping_add(epoch as u64),

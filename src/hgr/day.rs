@@ -363,6 +363,7 @@ impl FeedbackLearner {
             epochs: 1,
             learning_rate: hyper.learning_rate.min(self.limits.learning_rate_cap),
             augment_shift: 0,
+            augment_gain: 0.0,
             epsilon: hyper.epsilon.min(0.1),
             seed: rng.next_u64(),
             ..*hyper

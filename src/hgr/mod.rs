@@ -26,12 +26,12 @@ pub use experiment::{
     channels_for, episodes, event_delays, median_p90, train_and_score, EventDelays, UserOutcome,
 };
 pub use net::{parameter_count, NetConfig, QNetwork};
-pub use ops::{Im2Col, MaxPool3};
+pub use ops::{BiasRelu, ConvNhwc, Im2Col, MaxPool3};
 pub use profile::{
     FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
 };
 pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
-    batch_tensor, continue_training, copy_vars, seed_weights, train, transform_observation,
-    EpochStats, Hyper, Method, TrainError, Trained,
+    batch_tensor, batch_tensor_augmented, continue_training, copy_vars, seed_weights, train,
+    transform_observation, Augmentation, EpochStats, Hyper, Method, TrainError, Trained,
 };

@@ -4,11 +4,12 @@
 //! Each block runs, side by side, a 1×1 convolution, 1×1 → 3×3, 1×1 → 5×5 and 3×3 max-pool →
 //! 1×1, each with F filters and ReLU, concatenated to 4F channels. Residuals: block 1's output is
 //! added to block 3's, and that sum to block 5's. Activations are channel-last (NHWC) inside the
-//! network so that every convolution is one matrix multiplication over all pixels of the batch
-//! (1×1 directly, 3×3 and 5×5 through [`Im2Col`]); the three 1×1 convolutions that read the
-//! block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6).
+//! network: a 1×1 convolution is one matrix multiplication over all pixels of the batch, the
+//! 3×3 and 5×5 ones run directly ([`ConvNhwc`], whose backward goes through [`Im2Col`] and
+//! matrix products); every convolution ends in one fused bias + ReLU ([`BiasRelu`]); the three
+//! 1×1 convolutions that read the block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6).
 
-use super::ops::{Im2Col, MaxPool3};
+use super::ops::{BiasRelu, ConvNhwc, MaxPool3};
 use crate::gesture::GESTURE_COUNT;
 use candle_core::{DType, Device, Module, Result, Tensor, D};
 use candle_nn::{Init, VarBuilder, VarMap};
@@ -69,16 +70,16 @@ impl Conv {
         })
     }
 
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+    /// `relu(conv(x) + bias)`: every convolution of the blocks ends in a ReLU.
+    fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
         let (n, h, w, c) = x.dims4()?;
         let x = x.contiguous()?;
-        let cols = if self.k == 1 {
-            x.reshape((n * h * w, c))?
+        let pre = if self.k == 1 {
+            x.reshape((n * h * w, c))?.matmul(&self.weight.t()?)?
         } else {
-            x.apply_op1(Im2Col { k: self.k })?
+            x.apply_op2(&self.weight, ConvNhwc { k: self.k })?
         };
-        cols.matmul(&self.weight.t()?)?
-            .broadcast_add(&self.bias)?
+        pre.apply_op2(&self.bias, BiasRelu)?
             .reshape((n, h, w, self.out))
     }
 }
@@ -106,14 +107,13 @@ impl Inception {
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let f = self.filters;
-        let r = self.reduce.forward(x)?.relu()?;
+        let r = self.reduce.forward_relu(x)?;
         let b1 = r.narrow(3, 0, f)?;
-        let b2 = self.conv3.forward(&r.narrow(3, f, f)?)?.relu()?;
-        let b3 = self.conv5.forward(&r.narrow(3, 2 * f, f)?)?.relu()?;
+        let b2 = self.conv3.forward_relu(&r.narrow(3, f, f)?)?;
+        let b3 = self.conv5.forward_relu(&r.narrow(3, 2 * f, f)?)?;
         let b4 = self
             .pool_proj
-            .forward(&x.contiguous()?.apply_op1(MaxPool3)?)?
-            .relu()?;
+            .forward_relu(&x.contiguous()?.apply_op1(MaxPool3)?)?;
         Tensor::cat(&[&b1, &b2, &b3, &b4], 3)
     }
 }

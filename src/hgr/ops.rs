@@ -1,10 +1,11 @@
-//! Two custom candle operations that make the inception network fast to train on a CPU:
+//! Three custom candle operations that make the inception network fast to train on a CPU:
 //! `im2col` (so every convolution is one well-shaped matrix multiplication, whose backward candle
-//! already does with fast GEMMs) and a 3 × 3, stride-1 max-pool (which candle cannot
-//! differentiate unless kernel = stride). Both work on channel-last (NHWC) `f32` tensors, both
-//! carry their own backward pass.
+//! already does with fast GEMMs), a 3 × 3, stride-1 max-pool (which candle cannot
+//! differentiate unless kernel = stride), and bias + ReLU in one pass (candle's broadcast add
+//! takes a slow strided path for a bias row, and every convolution here ends in both). The first
+//! two work on channel-last (NHWC) `f32` tensors; all carry their own backward pass.
 
-use candle_core::{bail, CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
+use candle_core::{bail, CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Storage, Tensor};
 
 fn contiguous<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<&'a [f32]> {
     let CpuStorage::F32(data) = storage else {
@@ -13,6 +14,17 @@ fn contiguous<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<
     match layout.contiguous_offsets() {
         Some((a, b)) => Ok(&data[a..b]),
         None => bail!("{op}: input must be contiguous"),
+    }
+}
+
+/// Runs `f` on a tensor's values as one contiguous `f32` slice, copying only when it is strided
+/// (the backward passes read large gradients: no copy for the usual contiguous ones).
+fn with_values<R>(t: &Tensor, op: &str, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
+    let t = t.contiguous()?;
+    let (storage, layout) = t.storage_and_layout();
+    match &*storage {
+        Storage::Cpu(cpu) => Ok(f(contiguous(cpu, layout, op)?)),
+        _ => bail!("{op}: only CPU tensors are supported"),
     }
 }
 
@@ -32,13 +44,15 @@ pub struct Im2Col {
 }
 
 impl Im2Col {
-    /// Calls `tap(row_offset, pixel_offset)` for every in-image tap of every output row: the
-    /// tap's place in the im2col matrix and the flat index of the source pixel's first channel.
-    /// Forward copies along these pairs, backward scatter-adds along them.
-    fn for_each_tap(
+    /// Calls `run(row_offset, pixel_offset, len)` for every contiguous run of in-image taps:
+    /// for one output pixel and one kernel row dy, the taps dx that fall inside the image read
+    /// neighbouring pixels, which lie next to each other in NHWC memory, so each run is one
+    /// slice of `len` values at `row_offset` of the im2col matrix and `pixel_offset` of the
+    /// image. Forward copies along these runs, backward adds along them.
+    fn for_each_run(
         &self,
         (n, h, w, c): (usize, usize, usize, usize),
-        mut tap: impl FnMut(usize, usize),
+        mut run: impl FnMut(usize, usize, usize),
     ) {
         let k = self.k;
         let r = k / 2;
@@ -47,16 +61,23 @@ impl Im2Col {
             for y in 0..h {
                 for xx in 0..w {
                     let row_start = ((b * h + y) * w + xx) * row;
+                    // Taps dx with 0 ≤ xx + dx − r < w.
+                    let dx0 = r.saturating_sub(xx);
+                    let dx1 = k.min(w + r - xx);
+                    if dx1 <= dx0 {
+                        continue;
+                    }
+                    let len = (dx1 - dx0) * c;
+                    let sx0 = xx + dx0 - r;
                     for dy in 0..k {
                         let Some(sy) = (y + dy).checked_sub(r).filter(|&sy| sy < h) else {
                             continue;
                         };
-                        for dx in 0..k {
-                            let Some(sx) = (xx + dx).checked_sub(r).filter(|&sx| sx < w) else {
-                                continue;
-                            };
-                            tap(row_start + (dy * k + dx) * c, ((b * h + sy) * w + sx) * c);
-                        }
+                        run(
+                            row_start + (dy * k + dx0) * c,
+                            ((b * h + sy) * w + sx0) * c,
+                            len,
+                        );
                     }
                 }
             }
@@ -66,8 +87,8 @@ impl Im2Col {
     fn forward(&self, x: &[f32], dims: (usize, usize, usize, usize)) -> Vec<f32> {
         let (n, h, w, c) = dims;
         let mut out = vec![0.0f32; n * h * w * self.k * self.k * c];
-        self.for_each_tap(dims, |dst, src| {
-            out[dst..dst + c].copy_from_slice(&x[src..src + c]);
+        self.for_each_run(dims, |dst, src, len| {
+            out[dst..dst + len].copy_from_slice(&x[src..src + len]);
         });
         out
     }
@@ -76,8 +97,8 @@ impl Im2Col {
     fn backward(&self, g: &[f32], dims: (usize, usize, usize, usize)) -> Vec<f32> {
         let (n, h, w, c) = dims;
         let mut out = vec![0.0f32; n * h * w * c];
-        self.for_each_tap(dims, |src, dst| {
-            for (d, s) in out[dst..dst + c].iter_mut().zip(&g[src..src + c]) {
+        self.for_each_run(dims, |src, dst, len| {
+            for (d, s) in out[dst..dst + len].iter_mut().zip(&g[src..src + len]) {
                 *d += s;
             }
         });
@@ -106,8 +127,7 @@ impl CustomOp1 for Im2Col {
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
         let (n, h, w, c) = arg.dims4()?;
-        let g = grad_res.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let out = self.backward(&g, (n, h, w, c));
+        let out = with_values(grad_res, self.name(), |g| self.backward(g, (n, h, w, c)))?;
         Ok(Some(Tensor::from_vec(out, (n, h, w, c), arg.device())?))
     }
 }
@@ -119,44 +139,71 @@ impl CustomOp1 for Im2Col {
 pub struct MaxPool3;
 
 impl MaxPool3 {
-    /// The pooled values only: branch-free, so the channel loop vectorises.
+    /// The pooled values only, separably (the maximum over the row's three neighbours, then
+    /// over the column's three of those: the same values as the 3 × 3 window, in 6 instead of 9
+    /// comparisons), branch-free over whole pixel rows so the loops vectorise.
     fn max(x: &[f32], (n, h, w, c): (usize, usize, usize, usize)) -> Vec<f32> {
-        let mut out = vec![f32::NEG_INFINITY; n * h * w * c];
+        let wc = w * c;
+        let vmax = |d: &mut [f32], s: &[f32]| {
+            for (d, &v) in d.iter_mut().zip(s) {
+                *d = if v > *d { v } else { *d };
+            }
+        };
+        // Horizontal: each pixel takes the maximum of itself and its left and right neighbours.
+        let mut across = x.to_vec();
+        for row in 0..n * h {
+            let base = row * wc;
+            let src = &x[base..base + wc];
+            let dst = &mut across[base..base + wc];
+            if w > 1 {
+                vmax(&mut dst[..wc - c], &src[c..]);
+                vmax(&mut dst[c..], &src[..wc - c]);
+            }
+        }
+        // Vertical: each row takes the maximum of itself and the rows above and below.
+        let mut out = across.clone();
         for b in 0..n {
             for y in 0..h {
-                for xx in 0..w {
-                    let o = ((b * h + y) * w + xx) * c;
-                    let dst = &mut out[o..o + c];
-                    for sy in y.saturating_sub(1)..(y + 2).min(h) {
-                        for sx in xx.saturating_sub(1)..(xx + 2).min(w) {
-                            let s = ((b * h + sy) * w + sx) * c;
-                            for (d, &v) in dst.iter_mut().zip(&x[s..s + c]) {
-                                *d = if v > *d { v } else { *d };
-                            }
-                        }
-                    }
+                let o = (b * h + y) * wc;
+                if y > 0 {
+                    let above = o - wc;
+                    vmax(&mut out[o..o + wc], &across[above..above + wc]);
+                }
+                if y + 1 < h {
+                    let below = o + wc;
+                    vmax(&mut out[o..o + wc], &across[below..below + wc]);
                 }
             }
         }
         out
     }
 
-    /// The pooled values and, per output, the flat index of the winning input.
+    /// The pooled values and, per output, the flat index of the winning input (the first in
+    /// scan order on ties): the plain definition, which the tests hold the fast paths to.
+    #[cfg(test)]
     fn argmax(x: &[f32], (n, h, w, c): (usize, usize, usize, usize)) -> (Vec<f32>, Vec<u32>) {
         let mut out = vec![f32::NEG_INFINITY; n * h * w * c];
         let mut arg = vec![0u32; n * h * w * c];
+        let lanes: Vec<u32> = (0..c as u32).collect();
         for b in 0..n {
             for y in 0..h {
                 for xx in 0..w {
                     let o = ((b * h + y) * w + xx) * c;
+                    let best = &mut out[o..o + c];
+                    let win = &mut arg[o..o + c];
                     for sy in y.saturating_sub(1)..(y + 2).min(h) {
                         for sx in xx.saturating_sub(1)..(xx + 2).min(w) {
                             let s = ((b * h + sy) * w + sx) * c;
-                            for ch in 0..c {
-                                if x[s + ch] > out[o + ch] {
-                                    out[o + ch] = x[s + ch];
-                                    arg[o + ch] = (s + ch) as u32;
-                                }
+                            let base = s as u32;
+                            for (((bv, wv), &v), &lane) in best
+                                .iter_mut()
+                                .zip(win.iter_mut())
+                                .zip(&x[s..s + c])
+                                .zip(&lanes)
+                            {
+                                let better = v > *bv;
+                                *bv = if better { v } else { *bv };
+                                *wv = if better { base + lane } else { *wv };
                             }
                         }
                     }
@@ -164,6 +211,60 @@ impl MaxPool3 {
             }
         }
         (out, arg)
+    }
+}
+
+impl MaxPool3 {
+    /// The backward pass: each output's gradient goes to the first input of its 3 × 3 window,
+    /// in scan order, that equals the pooled value (the window's first maximum, as
+    /// [`MaxPool3::argmax`] picks it), with branch-free masks over each pixel's channels.
+    fn route(
+        x: &[f32],
+        pooled: &[f32],
+        g: &[f32],
+        (n, h, w, c): (usize, usize, usize, usize),
+    ) -> Vec<f32> {
+        let mut out = vec![0.0f32; x.len()];
+        // Per channel, the scan position (0..9) of the window's first input equal to the
+        // pooled value: the positions are visited last to first, so the first one writes last.
+        let mut first = vec![0.0f32; c];
+        let mut window: Vec<usize> = Vec::with_capacity(9);
+        for b in 0..n {
+            for y in 0..h {
+                for xx in 0..w {
+                    let o = ((b * h + y) * w + xx) * c;
+                    let (p, gp) = (&pooled[o..o + c], &g[o..o + c]);
+                    window.clear();
+                    for sy in y.saturating_sub(1)..(y + 2).min(h) {
+                        for sx in xx.saturating_sub(1)..(xx + 2).min(w) {
+                            window.push(((b * h + sy) * w + sx) * c);
+                        }
+                    }
+                    first.fill(f32::NAN);
+                    for (k, &s) in window.iter().enumerate().rev() {
+                        mark_equal(&mut first, &x[s..s + c], p, k as f32);
+                    }
+                    for (k, &s) in window.iter().enumerate() {
+                        add_where(&mut out[s..s + c], &first, gp, k as f32);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// `mark[i] = k` where `x[i] == target[i]` (one select per lane: vectorises).
+fn mark_equal(mark: &mut [f32], x: &[f32], target: &[f32], k: f32) {
+    for ((m, &v), &t) in mark.iter_mut().zip(x).zip(target) {
+        *m = if v == t { k } else { *m };
+    }
+}
+
+/// `out[i] += g[i]` where `mark[i] == k` (one select and add per lane: vectorises).
+fn add_where(out: &mut [f32], mark: &[f32], g: &[f32], k: f32) {
+    for ((o, &m), &gv) in out.iter_mut().zip(mark).zip(g) {
+        *o += if m == k { gv } else { 0.0 };
     }
 }
 
@@ -178,20 +279,382 @@ impl CustomOp1 for MaxPool3 {
         Ok((CpuStorage::F32(Self::max(x, dims)), layout.shape().clone()))
     }
 
-    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+    fn bwd(&self, arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
         let dims = arg.dims4()?;
-        let x = arg.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let g = grad_res.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let (_, winners) = Self::argmax(&x, dims);
-        let mut out = vec![0.0f32; x.len()];
-        for (gi, &wi) in g.iter().zip(&winners) {
-            out[wi as usize] += gi;
-        }
+        let out = with_values(arg, self.name(), |x| {
+            with_values(res, self.name(), |pooled| {
+                with_values(grad_res, self.name(), |g| Self::route(x, pooled, g, dims))
+            })
+        })???;
         Ok(Some(Tensor::from_vec(
             out,
             arg.shape().clone(),
             arg.device(),
         )?))
+    }
+}
+
+/// A k × k convolution ("same" padding, stride 1) of an NHWC image `[N, H, W, C]` with a weight
+/// `[O, k·k·C]` whose rows are laid out (dy, dx, c) like [`Im2Col`]'s columns: `[N·H·W, O]` out,
+/// the same values as `im2col(x) · weightᵀ`, computed directly (no k·k-times-larger column
+/// matrix to allocate and fill: at batch 1 that matrix is what a forward pass waits for).
+/// Backward goes through the column matrix and candle's matrix products.
+#[derive(Debug, Clone, Copy)]
+pub struct ConvNhwc {
+    /// Kernel side (odd).
+    pub k: usize,
+}
+
+/// `acc[i] += v · w[i]` for the first eight `w` (nothing if `w` is shorter: never here).
+#[inline(always)]
+fn fma8<const FMA: bool>(acc: &mut [f32; 8], v: f32, w: &[f32]) {
+    if let Some(w8) = w.first_chunk::<8>() {
+        for i in 0..8 {
+            acc[i] = if FMA {
+                v.mul_add(w8[i], acc[i])
+            } else {
+                acc[i] + v * w8[i]
+            };
+        }
+    }
+}
+
+impl ConvNhwc {
+    /// `out[p, o] = Σ x[tap, c] · wt[(tap, c), o]` over every in-image tap of every pixel, `wt`
+    /// being the weight transposed to `[k·k·C, O8]` with O padded to a multiple of 8: each
+    /// pixel's outputs are built eight at a time in a register-sized accumulator.
+    #[inline(always)]
+    fn kernel<const FMA: bool>(
+        &self,
+        x: &[f32],
+        wt: &[f32],
+        out: &mut [f32],
+        (n, h, w, c): (usize, usize, usize, usize),
+        o: usize,
+    ) {
+        let k = self.k;
+        let r = k / 2;
+        let o8 = o.div_ceil(8) * 8;
+        for b in 0..n {
+            for y in 0..h {
+                for xx in 0..w {
+                    let p = (b * h + y) * w + xx;
+                    let dx0 = r.saturating_sub(xx);
+                    let dx1 = k.min(w + r - xx);
+                    let len = dx1.saturating_sub(dx0) * c;
+                    let sx0 = (xx + dx0).saturating_sub(r);
+                    for ob in (0..o8).step_by(8) {
+                        // Four accumulators, so consecutive multiply-adds do not wait on each
+                        // other's result.
+                        let mut acc = [[0.0f32; 8]; 4];
+                        for dy in 0..k {
+                            let Some(sy) = (y + dy).checked_sub(r).filter(|&sy| sy < h) else {
+                                continue;
+                            };
+                            let src = ((b * h + sy) * w + sx0) * c;
+                            let w0 = (dy * k + dx0) * c;
+                            let xs = &x[src..src + len];
+                            let ws = &wt[w0 * o8..(w0 + len) * o8];
+                            let x4 = xs.chunks_exact(4);
+                            let (xr, wr) = (x4.remainder(), &ws[(len - len % 4) * o8..]);
+                            for (xq, wq) in x4.zip(ws.chunks_exact(4 * o8)) {
+                                for u in 0..4 {
+                                    fma8::<FMA>(&mut acc[u], xq[u], &wq[u * o8 + ob..]);
+                                }
+                            }
+                            for (&v, wrow) in xr.iter().zip(wr.chunks_exact(o8)) {
+                                fma8::<FMA>(&mut acc[0], v, &wrow[ob..]);
+                            }
+                        }
+                        let end = (ob + 8).min(o);
+                        for (i, dst) in out[p * o + ob..p * o + end].iter_mut().enumerate() {
+                            *dst = (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn kernel_avx2_fma(
+        &self,
+        x: &[f32],
+        wt: &[f32],
+        out: &mut [f32],
+        dims: (usize, usize, usize, usize),
+        o: usize,
+    ) {
+        self.kernel::<true>(x, wt, out, dims, o);
+    }
+
+    /// `gt[(tap, c), o] = Σ_p x[tap of p, c] · g[p, o]` into the transposed gradient
+    /// `[k·k·C, O8]`, `g8` being the output gradient padded to `[N·H·W, O8]`: for each tap and
+    /// each group of four input channels, the sum runs over every pixel the tap reads inside
+    /// the image, in four register-sized accumulators of eight outputs.
+    #[inline(always)]
+    fn weight_kernel<const FMA: bool>(
+        &self,
+        x: &[f32],
+        g8: &[f32],
+        gt: &mut [f32],
+        (n, h, w, c): (usize, usize, usize, usize),
+        o8: usize,
+    ) {
+        let k = self.k;
+        let r = k / 2;
+        for dy in 0..k {
+            // Output rows y whose tap row y + dy − r lies inside the image.
+            let (y0, y1) = (r.saturating_sub(dy), h.min((h + r).saturating_sub(dy)));
+            for dx in 0..k {
+                let (x0, x1) = (r.saturating_sub(dx), w.min((w + r).saturating_sub(dx)));
+                let tap = dy * k + dx;
+                for cb in (0..c).step_by(4) {
+                    let lanes = (c - cb).min(4);
+                    for ob in (0..o8).step_by(8) {
+                        let mut acc = [[0.0f32; 8]; 4];
+                        for b in 0..n {
+                            for y in y0..y1 {
+                                let sy = y + dy - r;
+                                for xx in x0..x1 {
+                                    let p = (b * h + y) * w + xx;
+                                    let s = ((b * h + sy) * w + (xx + dx - r)) * c + cb;
+                                    let gp = &g8[p * o8 + ob..];
+                                    let xs = &x[s..s + lanes];
+                                    for (a, &v) in acc.iter_mut().zip(xs) {
+                                        fma8::<FMA>(a, v, gp);
+                                    }
+                                }
+                            }
+                        }
+                        for (u, a) in acc.iter().take(lanes).enumerate() {
+                            let row = (tap * c + cb + u) * o8 + ob;
+                            gt[row..row + 8].copy_from_slice(a);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn weight_kernel_avx2_fma(
+        &self,
+        x: &[f32],
+        g8: &[f32],
+        gt: &mut [f32],
+        dims: (usize, usize, usize, usize),
+        o8: usize,
+    ) {
+        self.weight_kernel::<true>(x, g8, gt, dims, o8);
+    }
+
+    /// The weight's gradient `[O, k·k·C]` from the input `x` and the output gradient `g`
+    /// (`[N·H·W, O]`).
+    fn weight_gradient(
+        &self,
+        x: &[f32],
+        g: &[f32],
+        dims: (usize, usize, usize, usize),
+        o: usize,
+    ) -> Vec<f32> {
+        let taps = self.k * self.k * dims.3;
+        let o8 = o.div_ceil(8) * 8;
+        let pixels = dims.0 * dims.1 * dims.2;
+        let g8 = if o8 == o {
+            g.to_vec()
+        } else {
+            let mut g8 = vec![0.0f32; pixels * o8];
+            for (dst, src) in g8.chunks_exact_mut(o8).zip(g.chunks_exact(o.max(1))) {
+                dst[..o].copy_from_slice(src);
+            }
+            g8
+        };
+        let mut gt = vec![0.0f32; taps * o8];
+        #[cfg(target_arch = "x86_64")]
+        let done = if crate::signal::has_avx2_fma() {
+            // SAFETY: the CPU was just checked to have AVX2 and FMA.
+            unsafe { self.weight_kernel_avx2_fma(x, &g8, &mut gt, dims, o8) };
+            true
+        } else {
+            false
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = false;
+        if !done {
+            self.weight_kernel::<false>(x, &g8, &mut gt, dims, o8);
+        }
+        let mut gw = vec![0.0f32; o * taps];
+        for t in 0..taps {
+            for oo in 0..o {
+                gw[oo * taps + t] = gt[t * o8 + oo];
+            }
+        }
+        gw
+    }
+
+    /// The convolution; `portable` forces the plain kernel (for the test that both agree).
+    fn forward(
+        &self,
+        x: &[f32],
+        weight: &[f32],
+        dims: (usize, usize, usize, usize),
+        o: usize,
+        portable: bool,
+    ) -> Vec<f32> {
+        let (n, h, w, _) = dims;
+        let taps = weight.len() / o.max(1);
+        let o8 = o.div_ceil(8) * 8;
+        let mut wt = vec![0.0f32; taps * o8];
+        for oo in 0..o {
+            for t in 0..taps {
+                wt[t * o8 + oo] = weight[oo * taps + t];
+            }
+        }
+        let mut out = vec![0.0f32; n * h * w * o];
+        #[cfg(target_arch = "x86_64")]
+        if !portable && crate::signal::has_avx2_fma() {
+            // SAFETY: the CPU was just checked to have AVX2 and FMA.
+            unsafe { self.kernel_avx2_fma(x, &wt, &mut out, dims, o) };
+            return out;
+        }
+        let _ = portable;
+        self.kernel::<false>(x, &wt, &mut out, dims, o);
+        out
+    }
+}
+
+impl CustomOp2 for ConvNhwc {
+    fn name(&self) -> &'static str {
+        "conv-nhwc"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let dims = nhwc(l1, self.name())?;
+        if self.k % 2 == 0 {
+            bail!("conv-nhwc: kernel side must be odd, got {}", self.k);
+        }
+        let (n, h, w, c) = dims;
+        let o = match l2.dims() {
+            &[o, t] if t == self.k * self.k * c => o,
+            d => bail!(
+                "conv-nhwc: weight must be [O, {}], got {d:?}",
+                self.k * self.k * c
+            ),
+        };
+        let x = contiguous(s1, l1, self.name())?;
+        let weight = contiguous(s2, l2, self.name())?;
+        let out = self.forward(x, weight, dims, o, false);
+        Ok((CpuStorage::F32(out), Shape::from((n * h * w, o))))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        weight: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let dims = x.dims4()?;
+        let (n, h, w, c) = dims;
+        let (o, taps) = weight.dims2()?;
+        let k = self.k;
+        let (gx, gw) = with_values(x, self.name(), |xv| {
+            with_values(grad_res, self.name(), |g| {
+                with_values(weight, self.name(), |wv| {
+                    // The adjoint of a "same" stride-1 convolution is the convolution of the
+                    // output gradient with the kernel flipped in both axes and its channel
+                    // roles swapped: the same fast kernel, no column matrix.
+                    let mut flipped = vec![0.0f32; c * k * k * o];
+                    for oo in 0..o {
+                        for dy in 0..k {
+                            for dx in 0..k {
+                                for cc in 0..c {
+                                    let from =
+                                        oo * taps + ((k - 1 - dy) * k + (k - 1 - dx)) * c + cc;
+                                    flipped[cc * (k * k * o) + (dy * k + dx) * o + oo] = wv[from];
+                                }
+                            }
+                        }
+                    }
+                    let gx = self.forward(g, &flipped, (n, h, w, o), c, false);
+                    (gx, self.weight_gradient(xv, g, dims, o))
+                })
+            })
+        })???;
+        let grad_x = Tensor::from_vec(gx, x.shape().clone(), x.device())?;
+        let grad_w = Tensor::from_vec(gw, (o, taps), x.device())?;
+        Ok((Some(grad_x), Some(grad_w)))
+    }
+}
+
+/// `relu(x + bias)` for `x: [M, C]` and `bias: [C]`, in one pass: what every convolution of the
+/// inception blocks ends in. Backward: the gradient passes where the output is positive; the
+/// bias gets its column sums.
+#[derive(Debug, Clone, Copy)]
+pub struct BiasRelu;
+
+impl CustomOp2 for BiasRelu {
+    fn name(&self) -> &'static str {
+        "bias-relu"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let x = contiguous(s1, l1, self.name())?;
+        let b = contiguous(s2, l2, self.name())?;
+        let c = match (l1.dims(), l2.dims()) {
+            (&[_, c], &[cb]) if c == cb => c,
+            (a, b) => bail!("bias-relu: expected [M, C] and [C], got {a:?} and {b:?}"),
+        };
+        let mut out = x.to_vec();
+        if c > 0 {
+            for row in out.chunks_exact_mut(c) {
+                for (v, &bb) in row.iter_mut().zip(b) {
+                    let s = *v + bb;
+                    *v = if s > 0.0 { s } else { 0.0 };
+                }
+            }
+        }
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+
+    fn bwd(
+        &self,
+        _x: &Tensor,
+        bias: &Tensor,
+        res: &Tensor,
+        grad_res: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let c = bias.elem_count();
+        let mut g = with_values(grad_res, self.name(), |g| g.to_vec())?;
+        let mut gb = vec![0.0f32; c];
+        if c > 0 {
+            with_values(res, self.name(), |out| {
+                for (gr, or) in g.chunks_exact_mut(c).zip(out.chunks_exact(c)) {
+                    for ((gv, &ov), acc) in gr.iter_mut().zip(or).zip(gb.iter_mut()) {
+                        *gv = if ov > 0.0 { *gv } else { 0.0 };
+                        *acc += *gv;
+                    }
+                }
+            })?;
+        }
+        let gx = Tensor::from_vec(g, res.shape().clone(), res.device())?;
+        let gb = Tensor::from_vec(gb, bias.shape().clone(), bias.device())?;
+        Ok((Some(gx), Some(gb)))
     }
 }
 
@@ -358,6 +821,161 @@ mod tests {
         let num = numeric_grad(loss, &x, (n, h, w, c));
         for (a, b) in g.iter().zip(&num) {
             assert!((a - b).abs() < 2e-2 * b.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn separable_maxpool_equals_the_3x3_window_on_every_shape() {
+        let dev = Device::Cpu;
+        for (n, h, w, c) in [
+            (2, 5, 7, 3),
+            (1, 1, 4, 2),
+            (1, 3, 1, 1),
+            (1, 1, 1, 5),
+            (3, 13, 24, 8),
+        ] {
+            let x: Vec<f32> = (0..n * h * w * c)
+                .map(|i| ((i * 7919 % 101) as f32 - 50.0) / 9.0)
+                .collect();
+            let y = Tensor::from_vec(x.clone(), (n, h, w, c), &dev)
+                .unwrap()
+                .apply_op1(MaxPool3)
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            let (brute, winners) = MaxPool3::argmax(&x, (n, h, w, c));
+            assert_eq!(y, brute, "{n}x{h}x{w}x{c}");
+            // The backward routing on ReLU-like input (many tied zeros) equals routing each
+            // gradient to the argmax's winner.
+            let relu: Vec<f32> = x.iter().map(|v| v.max(0.0).floor()).collect();
+            let (pooled, winners_relu) = MaxPool3::argmax(&relu, (n, h, w, c));
+            let g: Vec<f32> = (0..x.len()).map(|i| 1.0 + (i % 7) as f32).collect();
+            let mut expect = vec![0.0f32; x.len()];
+            for (gi, &wi) in g.iter().zip(&winners_relu) {
+                expect[wi as usize] += gi;
+            }
+            assert_eq!(MaxPool3::route(&relu, &pooled, &g, (n, h, w, c)), expect);
+            let _ = winners;
+        }
+    }
+
+    #[test]
+    fn bias_relu_forward_and_gradients() {
+        let dev = Device::Cpu;
+        let (m, c) = (5, 3);
+        let x: Vec<f32> = (0..m * c)
+            .map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0)
+            .collect();
+        let b = vec![0.3f32, -0.7, 0.1];
+        let xt = Tensor::from_vec(x.clone(), (m, c), &dev).unwrap();
+        let bt = Tensor::from_vec(b.clone(), c, &dev).unwrap();
+        let ours = xt.apply_op2(&bt, BiasRelu).unwrap();
+        let reference = xt.broadcast_add(&bt).unwrap().relu().unwrap();
+        assert_eq!(
+            ours.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            reference.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        );
+        // Gradients of sum(out · k) against candle's own ops.
+        let k = Tensor::from_vec(
+            (0..m * c).map(|i| i as f32 - 4.0).collect::<Vec<_>>(),
+            (m, c),
+            &dev,
+        )
+        .unwrap();
+        let (vx, vb) = (
+            Var::from_tensor(&xt).unwrap(),
+            Var::from_tensor(&bt).unwrap(),
+        );
+        let grads = |fused: bool| {
+            let y = if fused {
+                vx.as_tensor().apply_op2(vb.as_tensor(), BiasRelu).unwrap()
+            } else {
+                vx.as_tensor()
+                    .broadcast_add(vb.as_tensor())
+                    .unwrap()
+                    .relu()
+                    .unwrap()
+            };
+            let g = (y * &k).unwrap().sum_all().unwrap().backward().unwrap();
+            let v = |t: &Tensor| {
+                g.get(t)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap()
+            };
+            (v(vx.as_tensor()), v(vb.as_tensor()))
+        };
+        assert_eq!(grads(true), grads(false));
+    }
+
+    #[test]
+    fn direct_convolution_equals_im2col_matmul_both_kernels_and_gradients() {
+        let dev = Device::Cpu;
+        for (n, h, w, c, o, k) in [(2, 4, 5, 3, 2, 3), (1, 13, 24, 8, 8, 5), (3, 2, 1, 2, 5, 5)] {
+            let x: Vec<f32> = (0..n * h * w * c)
+                .map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0)
+                .collect();
+            let wv: Vec<f32> = (0..o * k * k * c)
+                .map(|i| ((i * 13 % 17) as f32 - 8.0) / 9.0)
+                .collect();
+            let xt = Tensor::from_vec(x.clone(), (n, h, w, c), &dev).unwrap();
+            let wt = Tensor::from_vec(wv.clone(), (o, k * k * c), &dev).unwrap();
+            let reference = xt
+                .apply_op1(Im2Col { k })
+                .unwrap()
+                .matmul(&wt.t().unwrap())
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            let op = ConvNhwc { k };
+            let fast = xt
+                .apply_op2(&wt, op)
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            let portable = op.forward(&x, &wv, (n, h, w, c), o, true);
+            for ((a, b), p) in reference.iter().zip(&fast).zip(&portable) {
+                assert!((a - b).abs() < 1e-4 && (a - p).abs() < 1e-4, "{a} {b} {p}");
+            }
+            // Gradients against the im2col + matmul graph.
+            let (vx, vw) = (
+                Var::from_tensor(&xt).unwrap(),
+                Var::from_tensor(&wt).unwrap(),
+            );
+            let grads = |direct: bool| {
+                let y = if direct {
+                    vx.as_tensor().apply_op2(vw.as_tensor(), op).unwrap()
+                } else {
+                    vx.as_tensor()
+                        .apply_op1(Im2Col { k })
+                        .unwrap()
+                        .matmul(&vw.as_tensor().t().unwrap())
+                        .unwrap()
+                };
+                let g = y.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+                let v = |t: &Tensor| {
+                    g.get(t)
+                        .unwrap()
+                        .flatten_all()
+                        .unwrap()
+                        .to_vec1::<f32>()
+                        .unwrap()
+                };
+                (v(vx.as_tensor()), v(vw.as_tensor()))
+            };
+            let (gx_d, gw_d) = grads(true);
+            let (gx_r, gw_r) = grads(false);
+            for (a, b) in gx_d.iter().zip(&gx_r).chain(gw_d.iter().zip(&gw_r)) {
+                assert!((a - b).abs() < 1e-3 * b.abs().max(1.0), "{a} vs {b}");
+            }
         }
     }
 }

@@ -77,6 +77,10 @@ pub struct Hyper {
     /// shifted by a random whole number of pods in [−k, k], as if the armband sat rotated
     /// (0 = off, as in the paper).
     pub augment_shift: usize,
+    /// Gain augmentation: during training each window's EMG channels are scaled by independent
+    /// random gains e^(σ·z), z standard normal (their powers by the square), as if the pods'
+    /// skin contact differed between sessions; this is σ (0 = off, as in the paper).
+    pub augment_gain: f64,
     /// Seed for initial weights, shuffling, exploration and replay sampling.
     pub seed: u64,
 }
@@ -110,6 +114,7 @@ impl Hyper {
             recognition_overlap: 0.7,
             train_every: 1,
             augment_shift: 0,
+            augment_gain: 0.0,
             seed: 1,
         }
     }
@@ -176,6 +181,12 @@ impl Hyper {
         if !(self.l2.is_finite() && self.l2 >= 0.0) {
             return Err(format!("l2 = {} must be ≥ 0", self.l2));
         }
+        if !(self.augment_gain.is_finite() && (0.0..=2.0).contains(&self.augment_gain)) {
+            return Err(format!(
+                "augment_gain = {} must lie in [0, 2] (σ of the log gain)",
+                self.augment_gain
+            ));
+        }
         for (name, v) in [
             ("filters", self.filters),
             ("epochs", self.epochs),
@@ -212,6 +223,49 @@ pub fn batch_tensor_shifted(
     obs: &[&crate::signal::Observation],
     shifts: &[i32],
 ) -> candle_core::Result<Tensor> {
+    batch_tensor_augmented(
+        obs,
+        &Augmentation {
+            shifts: shifts.to_vec(),
+            power_gains: Vec::new(),
+        },
+    )
+}
+
+/// What a training batch's windows are transformed by: a pod shift and a power gain per EMG
+/// channel for each window (missing entries: no shift, gain 1).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Augmentation {
+    /// Pod shift of window i (channel c takes pod (c + shift) mod 8).
+    pub shifts: Vec<i32>,
+    /// Power gain of window i's EMG channel c, after the shift (the amplitude gain squared).
+    pub power_gains: Vec<[f32; crate::signal::EMG_CHANNELS]>,
+}
+
+impl Augmentation {
+    /// Random shifts in [−max_shift, max_shift] and log-normal amplitude gains of σ = `gain_sigma`
+    /// for `n` windows (empty parts when off).
+    pub fn random(n: usize, max_shift: usize, gain_sigma: f64, rng: &mut Rng) -> Augmentation {
+        let shifts = random_shifts(n, max_shift, rng);
+        let power_gains = if gain_sigma > 0.0 {
+            (0..n)
+                .map(|_| std::array::from_fn(|_| (2.0 * gain_sigma * rng.normal()).exp() as f32))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Augmentation {
+            shifts,
+            power_gains,
+        }
+    }
+}
+
+/// Like [`batch_tensor`], with each window shifted and its EMG powers scaled by `aug`.
+pub fn batch_tensor_augmented(
+    obs: &[&crate::signal::Observation],
+    aug: &Augmentation,
+) -> candle_core::Result<Tensor> {
     let first = obs
         .first()
         .ok_or_else(|| candle_core::Error::Msg("empty batch".into()))?;
@@ -219,15 +273,25 @@ pub fn batch_tensor_shifted(
     let plane = b * f;
     let emg = crate::signal::EMG_CHANNELS as i32;
     let mut data = Vec::with_capacity(obs.len() * c * plane);
+    let mut scaled = vec![0.0f32; plane];
     for (i, o) in obs.iter().enumerate() {
-        let shift = shifts.get(i).copied().unwrap_or(0);
+        let shift = aug.shifts.get(i).copied().unwrap_or(0);
         for ch in 0..c {
             let src = if (ch as i32) < emg {
                 (ch as i32 + shift).rem_euclid(emg) as usize
             } else {
                 ch
             };
-            transform_observation(&o.data[src * plane..(src + 1) * plane], &mut data);
+            let powers = &o.data[src * plane..(src + 1) * plane];
+            match aug.power_gains.get(i).and_then(|g| g.get(ch)) {
+                Some(&gain) => {
+                    for (d, &p) in scaled.iter_mut().zip(powers) {
+                        *d = p * gain;
+                    }
+                    transform_observation(&scaled, &mut data);
+                }
+                None => transform_observation(powers, &mut data),
+            }
         }
     }
     Tensor::from_vec(data, (obs.len(), c, b, f), &Device::Cpu)
@@ -434,8 +498,8 @@ fn train_supervised(
             let obs: Vec<&crate::signal::Observation> =
                 chunk.iter().map(|&i| windows[i].0).collect();
             let labels: Vec<u32> = chunk.iter().map(|&i| windows[i].1.index() as u32).collect();
-            let shifts = random_shifts(obs.len(), h.augment_shift, &mut rng);
-            let x = batch_tensor_shifted(&obs, &shifts)?;
+            let aug = Augmentation::random(obs.len(), h.augment_shift, h.augment_gain, &mut rng);
+            let x = batch_tensor_augmented(&obs, &aug)?;
             let y = Tensor::from_vec(labels.clone(), labels.len(), &Device::Cpu)?;
             let logits = net.forward(&x)?;
             let pred = logits.argmax(D::Minus1)?.to_vec1::<u32>()?;
@@ -610,9 +674,10 @@ fn dqn_update(
             }
         })
         .collect();
-    let shifts = random_shifts(batch.len(), h.augment_shift, rng);
+    // The same transform for a step's observation and its successor (one armband placement).
+    let aug = Augmentation::random(batch.len(), h.augment_shift, h.augment_gain, rng);
     let q_next = target
-        .forward(&batch_tensor_shifted(&next, &shifts)?)?
+        .forward(&batch_tensor_augmented(&next, &aug)?)?
         .max(D::Minus1)?
         .to_vec1::<f32>()?;
     let y: Vec<f32> = batch
@@ -621,7 +686,7 @@ fn dqn_update(
         .map(|(t, &qn)| t.reward + if t.done { 0.0 } else { h.gamma as f32 * qn })
         .collect();
     let actions: Vec<u32> = batch.iter().map(|t| t.action as u32).collect();
-    let q = net.forward(&batch_tensor_shifted(&obs, &shifts)?)?;
+    let q = net.forward(&batch_tensor_augmented(&obs, &aug)?)?;
     let idx = Tensor::from_vec(actions, (h.batch, 1), &Device::Cpu)?;
     let q_taken = q.gather(&idx, 1)?.squeeze(1)?;
     let y = Tensor::from_vec(y, h.batch, &Device::Cpu)?;
@@ -691,5 +756,56 @@ mod tests {
         let s = random_shifts(1000, 1, &mut rng);
         assert!(s.iter().all(|v| (-1..=1).contains(v)) && s.contains(&-1) && s.contains(&1));
         assert!(random_shifts(10, 0, &mut rng).is_empty());
+    }
+
+    #[test]
+    fn gain_augmentation_scales_emg_powers_after_the_shift() {
+        let plane = 13 * 24;
+        let data: Vec<f32> = (0..12).flat_map(|c| vec![c as f32; plane]).collect();
+        let o = Observation {
+            data,
+            bins: 13,
+            frames: 24,
+            channels: 12,
+            start_frame: 0,
+        };
+        let mut gains = [1.0f32; 8];
+        gains[0] = 4.0;
+        let aug = Augmentation {
+            shifts: vec![1],
+            power_gains: vec![gains],
+        };
+        let flat = batch_tensor_augmented(&[&o], &aug)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let f = |p: f32| (1.0 + 100.0 * p).ln();
+        assert_eq!(flat[0], f(4.0 * 1.0)); // channel 0 takes pod 1, then gain 4
+        assert_eq!(flat[plane], f(2.0)); // channel 1: pod 2, gain 1
+        assert_eq!(flat[9 * plane], f(9.0)); // quaternion channels untouched
+                                             // Log-normal gains of the asked σ (the power's log is twice the amplitude's).
+        let mut rng = Rng::new(2);
+        let a = Augmentation::random(2000, 0, 0.25, &mut rng);
+        assert!(a.shifts.is_empty());
+        let logs: Vec<f64> = a
+            .power_gains
+            .iter()
+            .flatten()
+            .map(|&g| f64::from(g).ln() / 2.0)
+            .collect();
+        let mean = logs.iter().sum::<f64>() / logs.len() as f64;
+        let sd = (logs.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / logs.len() as f64).sqrt();
+        assert!(mean.abs() < 0.01 && (sd - 0.25).abs() < 0.01, "{mean} {sd}");
+        assert!(Augmentation::random(5, 0, 0.0, &mut rng)
+            .power_gains
+            .is_empty());
+        assert!(Hyper {
+            augment_gain: -0.1,
+            ..Hyper::paper()
+        }
+        .validate()
+        .is_err());
     }
 }

@@ -13,6 +13,7 @@ mod spectrogram;
 pub use featurizer::{ChannelSet, Featurizer, FeaturizerConfig, Observation, Padding};
 pub use filter::{butterworth_lowpass_sos, Biquad, FilterSpec, SosBank, SosFilter};
 pub use imu::{hold_imu_onto_emg, ImuSample};
+pub(crate) use spectrogram::has_avx2_fma;
 pub use spectrogram::{
     hamming_symmetric, power_spectrogram, power_spectrogram_fft, SpectrogramConfig, SpectrogramPlan,
 };

@@ -193,13 +193,16 @@ impl SpectrogramPlan {
     }
 }
 
+/// Whether this CPU runs the AVX2 + FMA kernels (checked once per call; the standard library
+/// caches the answer).
 #[cfg(target_arch = "x86_64")]
-fn has_avx2_fma() -> bool {
+pub(crate) fn has_avx2_fma() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
+/// Whether this CPU runs the AVX2 + FMA kernels: never off x86-64.
 #[cfg(not(target_arch = "x86_64"))]
-fn has_avx2_fma() -> bool {
+pub(crate) fn has_avx2_fma() -> bool {
     false
 }
 
