@@ -1,9 +1,13 @@
-//! Three custom candle operations that make the inception network fast to train on a CPU:
-//! `im2col` (so every convolution is one well-shaped matrix multiplication, whose backward candle
-//! already does with fast GEMMs), a 3 × 3, stride-1 max-pool (which candle cannot
-//! differentiate unless kernel = stride), and bias + ReLU in one pass (candle's broadcast add
-//! takes a slow strided path for a bias row, and every convolution here ends in both). The first
-//! two work on channel-last (NHWC) `f32` tensors; all carry their own backward pass.
+//! Custom candle operations that make the inception network fast to train and run on a CPU,
+//! all on channel-last (NHWC) `f32` tensors and all with their own backward pass:
+//! - [`ConvNhwc`]: a k × k "same" convolution computed directly (AVX2 + FMA when the CPU has
+//!   them), with no column matrix forward or backward;
+//! - [`BiasRelu`]: bias + ReLU in one pass (candle's broadcast add takes a slow strided path for
+//!   a bias row, and every convolution here ends in both);
+//! - [`MaxPool3`]: a 3 × 3, stride-1 max-pool (candle cannot differentiate one unless
+//!   kernel = stride);
+//! - [`Im2Col`]: the column matrix of a k × k neighbourhood, so a convolution is one GEMM: the
+//!   plain formulation the direct convolution is tested against.
 
 use candle_core::{bail, CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Storage, Tensor};
 
@@ -296,9 +300,10 @@ impl CustomOp1 for MaxPool3 {
 
 /// A k × k convolution ("same" padding, stride 1) of an NHWC image `[N, H, W, C]` with a weight
 /// `[O, k·k·C]` whose rows are laid out (dy, dx, c) like [`Im2Col`]'s columns: `[N·H·W, O]` out,
-/// the same values as `im2col(x) · weightᵀ`, computed directly (no k·k-times-larger column
-/// matrix to allocate and fill: at batch 1 that matrix is what a forward pass waits for).
-/// Backward goes through the column matrix and candle's matrix products.
+/// the same values as `im2col(x) · weightᵀ`, computed directly: no k·k-times-larger column
+/// matrix to allocate, zero and fill (16 MB for a 64-window batch at F = 8). Backward is the
+/// same kernel on the output gradient with the kernel flipped, and a weight gradient summed per
+/// tap over all pixels: again no column matrix.
 #[derive(Debug, Clone, Copy)]
 pub struct ConvNhwc {
     /// Kernel side (odd).
