@@ -836,18 +836,16 @@ impl App {
         pl.rotation_estimate = None;
         pl.reset();
         let name = self.profile_name.clone();
+        // Today's IMU neutral pose and range go with the new version (the old stay if none,
+        // and come back if saving fails).
+        let kept_imu = pl.profile.file.imu;
+        pl.profile.file.imu = self.calibration.imu.or(kept_imu);
         let outcome = if bundled {
             hgr::copy_vars(&res.varmap, &pl.profile.varmap, 1.0)
                 .map(|_| format!("{name}: recalibrated for this session (the bundled demo profile is not saved)"))
                 .map_err(|e| e.to_string())
         } else {
-            // Today's IMU neutral pose and range go with the new version (the old stay if none).
-            let kept_imu = pl.profile.file.imu;
-            if let Some(c) = self.calibration.imu {
-                pl.profile.file.imu = Some(c);
-            }
-            let saved = pl
-                .profile
+            pl.profile
                 .save_new_version(
                     &res.varmap,
                     &format!("recalibrated from {} takes", self.calibration.takes.len()),
@@ -855,23 +853,21 @@ impl App {
                 .map(|v| {
                     format!("{name}: recalibrated, saved as model v{v} (u in Operate goes back)")
                 })
-                .map_err(|e| e.to_string());
-            if saved.is_err() {
-                pl.profile.file.imu = kept_imu;
-            }
-            saved
+                .map_err(|e| e.to_string())
         };
         match outcome {
             Ok(m) => {
-                if let Some(c) = self.calibration.imu {
-                    let mut file = pl.profile.file.clone();
-                    file.imu = Some(c);
+                if self.calibration.imu.is_some() {
+                    let file = pl.profile.file.clone();
                     self.use_profile_settings(&file);
                 }
                 self.calibration.phase = Phase::Saved(name);
                 self.say_msg(&m);
             }
-            Err(e) => self.calibration.phase = Phase::Failed(format!("not saved: {e}")),
+            Err(e) => {
+                pl.profile.file.imu = kept_imu;
+                self.calibration.phase = Phase::Failed(format!("not saved: {e}"));
+            }
         }
         self.calibration.recalibrate = false;
     }

@@ -456,6 +456,24 @@ impl ConvNhwc {
         self.weight_kernel::<true>(x, g8, gt, dims, o8);
     }
 
+    /// [`ConvNhwc::weight_kernel`] with AVX2 + FMA when the CPU has them.
+    fn weight_sums(
+        &self,
+        x: &[f32],
+        g8: &[f32],
+        gt: &mut [f32],
+        dims: (usize, usize, usize, usize),
+        o8: usize,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::signal::has_avx2_fma() {
+            // SAFETY: the CPU was just checked to have AVX2 and FMA.
+            unsafe { self.weight_kernel_avx2_fma(x, g8, gt, dims, o8) };
+            return;
+        }
+        self.weight_kernel::<false>(x, g8, gt, dims, o8);
+    }
+
     /// The weight's gradient `[O, k·k·C]` from the input `x` and the output gradient `g`
     /// (`[N·H·W, O]`).
     fn weight_gradient(
@@ -468,29 +486,18 @@ impl ConvNhwc {
         let taps = self.k * self.k * dims.3;
         let o8 = o.div_ceil(8) * 8;
         let pixels = dims.0 * dims.1 * dims.2;
-        let g8 = if o8 == o {
-            g.to_vec()
+        // The gradient as it is when O is a multiple of 8 (F = 8: no copy on the training path).
+        let g8: std::borrow::Cow<[f32]> = if o8 == o {
+            std::borrow::Cow::Borrowed(g)
         } else {
             let mut g8 = vec![0.0f32; pixels * o8];
             for (dst, src) in g8.chunks_exact_mut(o8).zip(g.chunks_exact(o.max(1))) {
                 dst[..o].copy_from_slice(src);
             }
-            g8
+            std::borrow::Cow::Owned(g8)
         };
         let mut gt = vec![0.0f32; taps * o8];
-        #[cfg(target_arch = "x86_64")]
-        let done = if crate::signal::has_avx2_fma() {
-            // SAFETY: the CPU was just checked to have AVX2 and FMA.
-            unsafe { self.weight_kernel_avx2_fma(x, &g8, &mut gt, dims, o8) };
-            true
-        } else {
-            false
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let done = false;
-        if !done {
-            self.weight_kernel::<false>(x, &g8, &mut gt, dims, o8);
-        }
+        self.weight_sums(x, &g8, &mut gt, dims, o8);
         let mut gw = vec![0.0f32; o * taps];
         for t in 0..taps {
             for oo in 0..o {

@@ -214,22 +214,7 @@ pub fn transform_observation(data: &[f32], out: &mut Vec<f32>) {
 
 /// Observations → a `[N, C, bins, frames]` tensor (transformed).
 pub fn batch_tensor(obs: &[&crate::signal::Observation]) -> candle_core::Result<Tensor> {
-    batch_tensor_shifted(obs, &[])
-}
-
-/// Like [`batch_tensor`], with observation i's EMG channels circularly shifted by `shifts[i]`
-/// pods (channel c takes pod (c + shift) mod 8; IMU channels stay). Missing shifts are 0.
-pub fn batch_tensor_shifted(
-    obs: &[&crate::signal::Observation],
-    shifts: &[i32],
-) -> candle_core::Result<Tensor> {
-    batch_tensor_augmented(
-        obs,
-        &Augmentation {
-            shifts: shifts.to_vec(),
-            power_gains: Vec::new(),
-        },
-    )
+    batch_tensor_augmented(obs, &Augmentation::default())
 }
 
 /// What a training batch's windows are transformed by: a pod shift and a power gain per EMG
@@ -731,18 +716,27 @@ mod tests {
     use super::*;
     use crate::signal::Observation;
 
-    #[test]
-    fn rotation_shifts_emg_pods_and_leaves_imu() {
+    /// A 12-channel observation whose every value is its channel's index.
+    fn channel_index_observation() -> Observation {
         let plane = 13 * 24;
-        let data: Vec<f32> = (0..12).flat_map(|c| vec![c as f32; plane]).collect();
-        let o = Observation {
-            data,
+        Observation {
+            data: (0..12).flat_map(|c| vec![c as f32; plane]).collect(),
             bins: 13,
             frames: 24,
             channels: 12,
             start_frame: 0,
+        }
+    }
+
+    #[test]
+    fn rotation_shifts_emg_pods_and_leaves_imu() {
+        let plane = 13 * 24;
+        let o = channel_index_observation();
+        let shifts = Augmentation {
+            shifts: vec![1, -1],
+            power_gains: Vec::new(),
         };
-        let t = batch_tensor_shifted(&[&o, &o], &[1, -1]).unwrap();
+        let t = batch_tensor_augmented(&[&o, &o], &shifts).unwrap();
         let v = t.to_vec3::<f32>().ok();
         assert!(v.is_none(), "4-D tensor");
         let flat = t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
@@ -761,14 +755,7 @@ mod tests {
     #[test]
     fn gain_augmentation_scales_emg_powers_after_the_shift() {
         let plane = 13 * 24;
-        let data: Vec<f32> = (0..12).flat_map(|c| vec![c as f32; plane]).collect();
-        let o = Observation {
-            data,
-            bins: 13,
-            frames: 24,
-            channels: 12,
-            start_frame: 0,
-        };
+        let o = channel_index_observation();
         let mut gains = [1.0f32; 8];
         gains[0] = 4.0;
         let aug = Augmentation {
