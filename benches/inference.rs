@@ -2,7 +2,7 @@
 //! thread (set RAYON_NUM_THREADS=1 as the console does). `cargo bench --bench inference`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use myopilot::hgr::{q_values, NetConfig, QNetwork};
+use myopilot::hgr::{q_values, Head, NetConfig, QNetwork};
 use myopilot::signal::{Featurizer, FeaturizerConfig, Frame};
 use myopilot::synth::{synthetic_sample, Rng};
 use std::hint::black_box;
@@ -20,17 +20,30 @@ fn bench(c: &mut Criterion) {
         true,
     );
     let frames: Vec<Frame> = sample.frames();
-    for filters in [4usize, 8] {
+    // Fig. 3's dense head at F = 4 and 8, and the supervised preset's time-pooled head.
+    for (filters, head) in [
+        (4usize, Head::Dense),
+        (8, Head::Dense),
+        (8, Head::TimePooled),
+    ] {
         let (net, _vars) = QNetwork::fresh(NetConfig {
             in_channels: 12,
             filters,
+            head,
             ..NetConfig::default()
         })
         .expect("network");
         let mut featurizer = Featurizer::new(FeaturizerConfig::default()).expect("featurizer");
         featurizer.push_all(&frames[..300]);
         let mut i = 300;
-        c.bench_function(&format!("featurize + forward, batch 1, F={filters}"), |b| {
+        let name = match head {
+            Head::Dense => format!("featurize + forward, batch 1, F={filters}"),
+            other => format!(
+                "featurize + forward, batch 1, F={filters}, {}",
+                other.name()
+            ),
+        };
+        c.bench_function(&name, |b| {
             b.iter(|| {
                 // Push frames until the next window is due (40 frames), then run the network.
                 loop {

@@ -55,7 +55,8 @@ enum Command {
     Features(FeaturesArgs),
     /// Train a user's gesture model (DQN as the paper, or supervised) into a profile. The
     /// network: 6 inception blocks + 2 residual additions + a linear head; with F = 8 filters per
-    /// branch it has 78,758 parameters on 12 channels (78,630 on 8).
+    /// branch it has 78,758 parameters on 12 channels (78,630 on 8) with Fig. 3's dense head,
+    /// 21,350 (21,222) with the time-pooled head of the supervised preset.
     Train(TrainArgs),
     /// Score a profile on a user's testing samples, or run the paper's user-specific protocol
     /// over many users (--train-each).
@@ -112,6 +113,14 @@ enum MethodArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum HeadArg {
+    /// Fig. 3's head: every activation flattened into the linear layer.
+    Dense,
+    /// The activations averaged over the window's time frames first.
+    TimePooled,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum TimePointArg {
     /// The window's first point (EPN's DQN code).
     First,
@@ -134,6 +143,9 @@ struct HyperArgs {
     /// Filters per inception branch.
     #[arg(long)]
     filters: Option<usize>,
+    /// The network's head: dense (Fig. 3) or time-pooled (overrides the preset's).
+    #[arg(long, value_enum)]
+    head: Option<HeadArg>,
     /// Adam learning rate.
     #[arg(long)]
     learning_rate: Option<f64>,
@@ -806,6 +818,12 @@ impl HyperArgs {
             h.method = match m {
                 MethodArg::Dqn => Method::Dqn,
                 MethodArg::Supervised => Method::Supervised,
+            };
+        }
+        if let Some(head) = self.head {
+            h.head = match head {
+                HeadArg::Dense => hgr::Head::Dense,
+                HeadArg::TimePooled => hgr::Head::TimePooled,
             };
         }
         macro_rules! set {

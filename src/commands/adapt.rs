@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use myopilot::hgr::day::{adapt_and_score, Adaptation, DayOutcome};
-use myopilot::hgr::{self, Hyper, NetConfig, Profile, TimePoint};
+use myopilot::hgr::{self, Hyper, Profile, TimePoint};
 use myopilot::session::{read_epn, EpnUser, Split};
 use myopilot::signal::{Featurizer, FeaturizerConfig};
 use std::io::Write;
@@ -78,11 +78,7 @@ fn base_model(user: &EpnUser, h: &Hyper, models: Option<&Path>) -> Result<(Profi
         ..FeaturizerConfig::default()
     })?;
     let training = hgr::episodes(user, Split::Training, &mut f);
-    let net = NetConfig {
-        in_channels: channels.count(),
-        filters: h.filters,
-        ..NetConfig::default()
-    };
+    let net = h.net_config(channels.count());
     let started = std::time::Instant::now();
     let trained =
         hgr::train(&training, net, h, |_| {}).with_context(|| format!("user {}", user.name))?;
@@ -129,7 +125,9 @@ fn title(a: Adaptation) -> String {
             "recalibrate K = 0: the frozen model (no new takes)".to_string()
         }
         Adaptation::Recalibrate(k) => format!(
-            "recalibrate K = {k}: fine-tuning on the first {k} take(s) of each gesture with old takes replayed (left out of scoring); the rotation shown is what their waveOut take(s) indicate, not applied"
+            "recalibrate K = {k}: fine-tuning on the first {k} take(s) of each gesture with old takes replayed (left out of scoring), after the rotation their waveOut take(s) show when it is clear (confidence ≥ {}, correlation ≥ {}), as the console does",
+            hgr::adapt::MIN_SYNC_CONFIDENCE,
+            hgr::adapt::MIN_SYNC_CORRELATION
         ),
         Adaptation::OnlineFeedback(p) => format!(
             "online feedback on {:.0} % of samples, the session in order, each sample scored before its feedback",

@@ -23,12 +23,7 @@ use std::sync::{mpsc, Arc};
 
 /// Length of a sync take, seconds.
 pub const SYNC_TAKE_S: f64 = 4.0;
-/// A sync take's rotation is applied only at this confidence or more (a clear winner); below
-/// it the operator is asked to repeat the take, and the rotation stays as it was.
-pub const MIN_SYNC_CONFIDENCE: f32 = 0.25;
-/// ... and only when the corrected take correlates this well with the reference pattern (a
-/// take that is not the sync gesture matches no rotation well).
-pub const MIN_SYNC_CORRELATION: f32 = 0.7;
+pub use crate::hgr::adapt::{MIN_SYNC_CONFIDENCE, MIN_SYNC_CORRELATION};
 /// Windows kept for feedback (5 s at stride 40).
 pub const FEEDBACK_WINDOWS: usize = 25;
 
@@ -192,10 +187,7 @@ impl App {
         let result = take_pattern("sync take", &take.emg, None, reference.gesture)
             .and_then(|p| estimate_rotation(&reference, &[p], false));
         match result {
-            Ok(est)
-                if est.confidence() < MIN_SYNC_CONFIDENCE
-                    || est.similarity < MIN_SYNC_CORRELATION =>
-            {
+            Ok(est) if !est.is_clear() => {
                 self.say(format!(
                     "rotation unclear ({} at confidence {:.2}, correlation {:.2}): not applied — repeat the sync take with a firm {}",
                     est.rotation.describe(),

@@ -199,7 +199,9 @@ pub enum TrainMsg {
 pub struct RecalResult {
     /// The adapted weights (the profile in use is untouched until accepted).
     pub varmap: candle_nn::VarMap,
-    /// The rotation the waveOut take shows (reported; the fine-tune learns the placement).
+    /// The rotation the waveOut take shows. When clear ([`hgr::adapt::RotationEstimate::is_clear`])
+    /// it was applied to the takes before the fine-tune, and accepting applies it to the frames:
+    /// the network stays in its calibration's frame of pods.
     pub rotation: Option<hgr::adapt::RotationEstimate>,
     /// Why there is no rotation, when there is none.
     pub rotation_note: Option<String>,
@@ -785,13 +787,18 @@ impl App {
                         (None, Some("no waveOut take: rotation not corrected".into()))
                     }
                 };
-                // The network learns today's placement from the takes as recorded (rotating
-                // them first helped no user of the shared data); the rotation is shown only.
+                // A clear turn is taken out of the takes first (as the sync take would), so the
+                // fine-tune only learns what the turn does not explain (measured on the shared
+                // data: README → Adaptation); the old takes are in the calibration's frame.
+                let turn = rotation
+                    .filter(hgr::adapt::RotationEstimate::is_clear)
+                    .map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
                 let mut f =
                     crate::signal::Featurizer::new(featurizer).map_err(|e| e.to_string())?;
                 let new: Vec<hgr::Episode> = samples
                     .iter()
-                    .filter_map(|s| hgr::Episode::from_sample(s, &mut f))
+                    .map(|s| turn.apply_sample(s))
+                    .filter_map(|s| hgr::Episode::from_sample(&s, &mut f))
                     .collect();
                 let old: Vec<hgr::Episode> = old_samples
                     .iter()
@@ -831,9 +838,11 @@ impl App {
         };
         let bundled = self.profile_is_bundled();
         let Some(pl) = &mut self.pipeline else { return };
-        // The takes were raw: the recalibrated network expects frames as they come.
-        pl.rotation = hgr::adapt::Rotation::IDENTITY;
-        pl.rotation_estimate = None;
+        // The network learned the takes turned by their clear rotation (raw when none was
+        // clear): the frames get the same from now on.
+        let clear = res.rotation.filter(hgr::adapt::RotationEstimate::is_clear);
+        pl.rotation = clear.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
+        pl.rotation_estimate = clear;
         pl.reset();
         let name = self.profile_name.clone();
         // Today's IMU neutral pose and range go with the new version (the old stay if none,
@@ -1223,8 +1232,14 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
         }
         Phase::Recalibrated(r) => {
             let rot = match (&r.rotation, &r.rotation_note) {
+                (Some(e), _) if e.is_clear() => format!(
+                    "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
+                    e.rotation.describe(),
+                    e.confidence(),
+                    e.similarity
+                ),
                 (Some(e), _) => format!(
-                    "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}); the fine-tune learns it",
+                    "the waveOut take shows a rotation of {} but unclearly (confidence {:.2}, correlation {:.2}): not applied, the fine-tune learns the placement",
                     e.rotation.describe(),
                     e.confidence(),
                     e.similarity

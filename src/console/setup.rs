@@ -112,12 +112,12 @@ impl ConsoleOptions {
 impl ConsoleOptions {
     /// These options as scripts and tests run them: reproducible screens (no wall-clock
     /// figures, calibration trained in place), no colour, a tiny calibration model (F = 4,
-    /// 2 epochs) so a scripted calibration trains in about a second.
+    /// 4 epochs) so a scripted calibration trains in a few seconds.
     pub fn scripted(mut self) -> ConsoleOptions {
         self.deterministic = true;
         self.color = false;
         self.calibration_hyper.filters = 4;
-        self.calibration_hyper.epochs = 2;
+        self.calibration_hyper.epochs = 4;
         self
     }
 }

@@ -144,7 +144,20 @@ pub struct RotationEstimate {
     pub margin: f32,
 }
 
+/// A sync take's rotation is applied only at this confidence or more (a clear winner); below
+/// it the operator is asked to repeat the take, and the rotation stays as it was.
+pub const MIN_SYNC_CONFIDENCE: f32 = 0.25;
+/// ... and only when the corrected take correlates this well with the reference pattern (a
+/// take that is not the sync gesture matches no rotation well).
+pub const MIN_SYNC_CORRELATION: f32 = 0.7;
+
 impl RotationEstimate {
+    /// Whether the estimate is clear enough to apply: confidence ≥ [`MIN_SYNC_CONFIDENCE`] and
+    /// correlation ≥ [`MIN_SYNC_CORRELATION`].
+    pub fn is_clear(&self) -> bool {
+        self.confidence() >= MIN_SYNC_CONFIDENCE && self.similarity >= MIN_SYNC_CORRELATION
+    }
+
     /// Confidence in [0, 1] for the operator: the margin over the runner-up, scaled so a margin
     /// of 0.2 or more (a clear winner among the 8 or 16 candidates) reads as 1.
     pub fn confidence(&self) -> f32 {

@@ -28,7 +28,7 @@ pub enum Adaptation {
     /// Rotation correction from the first K waveOut takes of the new session.
     Sync(usize),
     /// Recalibration from the first K takes of each gesture (the rotation their waveOut takes
-    /// show is reported, not applied).
+    /// show applied first when it is clear, as the console does).
     Recalibrate(usize),
     /// The session replayed in order with simulated operator feedback on a fraction of events.
     OnlineFeedback(f64),
@@ -173,10 +173,14 @@ pub fn adapt_and_score(
             ))
         }
         Adaptation::Recalibrate(k) => {
-            // The takes train the network as recorded: no rotation first (measured: it helped
-            // no user of the shared data and hurt one). The rotation is still reported.
+            // A clear rotation from the takes' waveOut is applied to the takes and to what
+            // follows before the fine-tune, so the network stays in its calibration's frame of
+            // pods and only learns what the turn does not explain.
             let (takes, scored) = split_first(user, k, &Gesture::ALL);
             let est = rotation_from(user, &takes, allow_reversed).map_err(data)?;
+            let turn = est
+                .filter(RotationEstimate::is_clear)
+                .map_or(Rotation::IDENTITY, |e| e.rotation);
             let scored_eps = episodes_of(&scored, &mut f);
             if scored_eps.is_empty() {
                 return Err(TrainError::Data(format!(
@@ -189,7 +193,7 @@ pub fn adapt_and_score(
             let (adapted, adapt_s) = if k == 0 {
                 (frozen.clone(), 0.0)
             } else {
-                let new = episodes_of(&takes, &mut f);
+                let new = episodes_of(&rotate_all(&takes, turn), &mut f);
                 let old = episodes(user, Split::Training, &mut f);
                 let (n2, v2) = clone_model(net, varmap)?;
                 recalibrate(
@@ -202,7 +206,8 @@ pub fn adapt_and_score(
                     |_| {},
                 )?;
                 let s = started.elapsed().as_secs_f64();
-                (score(&n2, &scored_eps, time_point)?.0, s)
+                let turned = episodes_of(&rotate_all(&scored, turn), &mut f);
+                (score(&n2, &turned, time_point)?.0, s)
             };
             Ok(DayOutcome::scored(
                 user, adaptation, est, frozen, adapted, adapt_s,

@@ -4,7 +4,6 @@
 use super::agent::{q_values, score, Answer};
 use super::episode::Episode;
 use super::eval::{TimePoint, UserScore};
-use super::net::NetConfig;
 use super::recognizer::{Recognizer, RecognizerConfig};
 use super::train::{train, EpochStats, Hyper, TrainError, Trained};
 use crate::gesture::Gesture;
@@ -151,11 +150,7 @@ pub fn train_and_score(
             user.name
         )));
     }
-    let net = NetConfig {
-        in_channels: channels.count(),
-        filters: hyper.filters,
-        ..NetConfig::default()
-    };
+    let net = hyper.net_config(channels.count());
     let started = std::time::Instant::now();
     let trained = train(&training, net, hyper, progress).map_err(|e| match e {
         TrainError::Data(m) => TrainError::Data(format!("user {}: {m}", user.name)),

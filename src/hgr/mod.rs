@@ -25,7 +25,7 @@ pub use eval::{
 pub use experiment::{
     channels_for, episodes, event_delays, median_p90, train_and_score, EventDelays, UserOutcome,
 };
-pub use net::{parameter_count, NetConfig, QNetwork};
+pub use net::{parameter_count, Head, NetConfig, QNetwork};
 pub use ops::{BiasRelu, ConvNhwc, Im2Col, MaxPool3};
 pub use profile::{
     FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,

@@ -7,7 +7,9 @@
 //! network: a 1×1 convolution is one matrix multiplication over all pixels of the batch, the
 //! 3×3 and 5×5 ones run directly ([`ConvNhwc`], whose backward goes through [`Im2Col`] and
 //! matrix products); every convolution ends in one fused bias + ReLU ([`BiasRelu`]); the three
-//! 1×1 convolutions that read the block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6).
+//! 1×1 convolutions that read the block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6)
+//! as Fig. 3 draws it ([`Head::Dense`]), or ReLU → mean over the 24 time frames → linear(13·4F → 6)
+//! ([`Head::TimePooled`], what the supervised preset trains: see [`Head`]).
 
 use super::ops::{BiasRelu, ConvNhwc, MaxPool3};
 use crate::gesture::GESTURE_COUNT;
@@ -15,7 +17,48 @@ use candle_core::{DType, Device, Module, Result, Tensor, D};
 use candle_nn::{Init, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
-/// Shape of the network: input channels (12, or 8 without IMU) and filters per branch.
+/// What the last block's activations go through before the linear layer that gives the six
+/// Q-values.
+///
+/// Why two: the paper's Fig. 3 flattens all 13 × 24 × 4F activations into the linear layer
+/// (60 k of the network's 79 k values at F = 8), so the head can tie a gesture to *where in the
+/// window* a feature sits. With ~72 training takes a user, that fits the training sessions and
+/// generalises worse to a new session than averaging over the window's time frames first, which
+/// keeps each frequency band's per-filter level (what EMG gestures differ in) and drops its
+/// timing. Measured on the shared real data (README → Recognition): the curated participants go
+/// from 91.7 / 100 / 94.4 % to 100 / 100 / 97.2 % classification with the time-pooled head.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Head {
+    /// Fig. 3 as drawn: flatten → linear(bins · frames · 4F → 6). What profiles without a
+    /// `head` field were trained with.
+    #[default]
+    Dense,
+    /// Mean over the time frames → linear(bins · 4F → 6).
+    TimePooled,
+}
+
+impl Head {
+    /// The command-line / TOML name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Head::Dense => "dense",
+            Head::TimePooled => "time-pooled",
+        }
+    }
+
+    /// Parses [`Head::name`]; the error lists the choices.
+    pub fn parse(text: &str) -> std::result::Result<Head, String> {
+        match text {
+            "dense" => Ok(Head::Dense),
+            "time-pooled" => Ok(Head::TimePooled),
+            other => Err(format!("head `{other}` is not one of: dense, time-pooled")),
+        }
+    }
+}
+
+/// Shape of the network: input channels (12, or 8 without IMU), filters per branch, the
+/// observation's size and the head.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NetConfig {
     /// Observation channels: 12 (EMG + quaternion) or 8 (EMG only).
@@ -26,6 +69,10 @@ pub struct NetConfig {
     pub bins: usize,
     /// Time frames of the observation (24).
     pub frames: usize,
+    /// What precedes the linear layer (absent in a profile = [`Head::Dense`], as before it
+    /// existed).
+    #[serde(default)]
+    pub head: Head,
 }
 
 impl Default for NetConfig {
@@ -35,6 +82,7 @@ impl Default for NetConfig {
             filters: 8,
             bins: 13,
             frames: 24,
+            head: Head::Dense,
         }
     }
 }
@@ -140,7 +188,10 @@ impl QNetwork {
                 vb.pp(format!("block{}", i + 1)),
             )?);
         }
-        let features = config.bins * config.frames * width;
+        let features = match config.head {
+            Head::Dense => config.bins * config.frames * width,
+            Head::TimePooled => config.bins * width,
+        };
         let head = candle_nn::linear(features, GESTURE_COUNT, vb.pp("head"))?;
         Ok(QNetwork {
             config,
@@ -172,6 +223,11 @@ impl QNetwork {
         let o5 = (self.blocks[4].forward(&o4)? + &o3)?;
         let o6 = self.blocks[5].forward(&o5)?.relu()?;
         let n = o6.dim(0)?;
+        // NHWC: dim 2 is the time frames.
+        let o6 = match self.config.head {
+            Head::Dense => o6,
+            Head::TimePooled => o6.mean(2)?,
+        };
         let flat = o6.reshape((n, ()))?;
         self.head.forward(&flat)
     }
@@ -206,5 +262,53 @@ mod tests {
         let n = parameter_count(&varmap);
         assert!(n > 13 * 24 * 16 * 6, "{n}");
         assert_eq!(varmap.all_vars().len(), 6 * 4 * 2 + 2);
+    }
+
+    #[test]
+    fn the_time_pooled_head_averages_over_frames() {
+        let cfg = NetConfig {
+            in_channels: 8,
+            filters: 4,
+            head: Head::TimePooled,
+            ..NetConfig::default()
+        };
+        let (net, varmap) = QNetwork::fresh(cfg).unwrap();
+        let dense = QNetwork::fresh(NetConfig {
+            head: Head::Dense,
+            ..cfg
+        })
+        .unwrap()
+        .1;
+        // The head is 13·16·6 + 6 instead of 13·24·16·6 + 6.
+        assert_eq!(
+            parameter_count(&dense) - parameter_count(&varmap),
+            13 * 24 * 16 * 6 - 13 * 16 * 6
+        );
+        let x = Tensor::rand(0f32, 1.0, (3, 8, 13, 24), &Device::Cpu).unwrap();
+        assert_eq!(net.forward(&x).unwrap().dims(), &[3, 6]);
+    }
+
+    #[test]
+    fn a_network_table_without_a_head_is_the_dense_one() {
+        let cfg: NetConfig =
+            toml::from_str("in_channels = 8\nfilters = 8\nbins = 13\nframes = 24\n").unwrap();
+        assert_eq!(cfg.head, Head::Dense);
+        let pooled = NetConfig {
+            head: Head::TimePooled,
+            ..cfg
+        };
+        let text = toml::to_string(&pooled).unwrap();
+        assert!(text.contains("head = \"time-pooled\""), "{text}");
+        assert_eq!(toml::from_str::<NetConfig>(&text).unwrap(), pooled);
+    }
+
+    #[test]
+    fn head_names_round_trip() {
+        for h in [Head::Dense, Head::TimePooled] {
+            assert_eq!(Head::parse(h.name()), Ok(h));
+        }
+        assert!(Head::parse("pooled")
+            .unwrap_err()
+            .contains("dense, time-pooled"));
     }
 }

@@ -43,6 +43,8 @@ pub struct Hyper {
     pub method: Method,
     /// Filters per inception branch (F).
     pub filters: usize,
+    /// The network's head (Fig. 3's dense one, or averaged over time frames first).
+    pub head: super::net::Head,
     /// Passes over the training samples.
     pub epochs: usize,
     /// Adam learning rate α.
@@ -98,6 +100,7 @@ impl Hyper {
         Hyper {
             method: Method::Dqn,
             filters: 8,
+            head: super::net::Head::Dense,
             epochs: 10,
             learning_rate: 0.07e-3,
             beta1: 0.85,
@@ -121,7 +124,8 @@ impl Hyper {
 
     /// A preset named on the command line: `paper` (Table 2, no augmentation), `fast` (the DQN
     /// with one update per 16 windows, a larger buffer, γ 0.5 and ±1-pod rotation augmentation)
-    /// or `supervised` (cross-entropy, 4 epochs, ±1-pod rotation augmentation).
+    /// or `supervised` (cross-entropy, the time-pooled head, 8 epochs, no augmentation: the
+    /// armband's rotation is corrected from a sync take instead, see `hgr::day`).
     pub fn preset(name: &str) -> Option<Hyper> {
         let paper = Hyper::paper();
         match name {
@@ -142,14 +146,25 @@ impl Hyper {
             }),
             "supervised" => Some(Hyper {
                 method: Method::Supervised,
-                epochs: 4,
+                head: super::net::Head::TimePooled,
+                epochs: 8,
                 learning_rate: 1e-3,
                 beta1: 0.9,
                 batch: 32,
-                augment_shift: 1,
+                augment_shift: 0,
                 ..paper
             }),
             _ => None,
+        }
+    }
+
+    /// The network these settings train for observations of `in_channels` channels.
+    pub fn net_config(&self, in_channels: usize) -> NetConfig {
+        NetConfig {
+            in_channels,
+            filters: self.filters,
+            head: self.head,
+            ..NetConfig::default()
         }
     }
 
