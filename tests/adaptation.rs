@@ -11,7 +11,10 @@ use myopilot::gesture::Gesture;
 use myopilot::hgr::adapt::{
     estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration, Rotation,
 };
-use myopilot::hgr::day::{adapt_and_score, implied_labels, Adaptation};
+use myopilot::hgr::day::{
+    adapt_and_score, clone_model, implied_labels, Adaptation, FeedbackLearner, FeedbackLimits,
+    FeedbackUpdate,
+};
 use myopilot::hgr::{self, Hyper, Method, NetConfig, Profile, TimePoint};
 use myopilot::session::{read_epn, EpnSample, Split};
 use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig};
@@ -212,12 +215,123 @@ fn day_experiments_run_end_to_end_on_real_data() {
         false,
     )
     .unwrap();
-    let (kept, reverted) = online.updates.unwrap();
-    assert_eq!(kept + reverted, 6, "feedback on every sample");
+    let (kept, reverted, resets) = online.updates.unwrap();
+    assert_eq!(kept + reverted + resets, 6, "feedback on every sample");
     let (frozen, adapted) = online.running.unwrap();
     assert_eq!((frozen.len(), adapted.len()), (6, 6));
     // The first sample is scored before any feedback: both models agree on it.
     assert_eq!(frozen[0], adapted[0]);
+}
+
+#[test]
+fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
+    let user = excerpt();
+    let h = Hyper {
+        epochs: 2,
+        ..tiny()
+    };
+    let t = trained(&user, &h);
+    let mut f = featurizer();
+    let calibration = hgr::episodes(&user, Split::Training, &mut f);
+    let testing = hgr::episodes(&user, Split::Testing, &mut f);
+    let (net, varmap) = clone_model(&t.net, &t.varmap).unwrap();
+    let mut learner = FeedbackLearner::new(FeedbackLimits {
+        record: 1,
+        ..FeedbackLimits::default()
+    });
+    let mut rng = myopilot::synth::Rng::new(3);
+    // The first feedback: the learning model is the one as loaded, so there is nothing to go
+    // back to.
+    let first = learner
+        .learn(
+            &net,
+            &varmap,
+            &h,
+            testing[0].clone(),
+            &calibration,
+            &calibration,
+            &mut rng,
+        )
+        .unwrap();
+    assert_ne!(first, FeedbackUpdate::Reset);
+    // Spoil the learning model (every weight 0: equal Q-values, noGesture everywhere), then
+    // give feedback on a gesture take the loaded model classifies right: the loaded model is
+    // ahead on the record, so learning goes back to it.
+    let greedy = |e: &hgr::Episode| {
+        let obs: Vec<_> = e.observations.iter().collect();
+        let labels: Vec<Gesture> = t
+            .net
+            .greedy(&hgr::batch_tensor(&obs).unwrap())
+            .unwrap()
+            .iter()
+            .map(|&a| Gesture::from_index(a as usize).unwrap())
+            .collect();
+        hgr::sample_class(&labels)
+    };
+    let feedback = testing
+        .iter()
+        .find(|e| e.gesture != Gesture::NoGesture && greedy(e) == e.gesture)
+        .expect("a gesture take the model classifies right")
+        .clone();
+    for var in varmap.all_vars() {
+        var.set(&var.zeros_like().unwrap()).unwrap();
+    }
+    assert!(!learner.learned_is_ahead());
+    let update = learner
+        .learn(
+            &net,
+            &varmap,
+            &h,
+            feedback.clone(),
+            &calibration,
+            &calibration,
+            &mut rng,
+        )
+        .unwrap();
+    assert_eq!(update, FeedbackUpdate::Reset);
+    assert_eq!(learner.resets, 1);
+    assert!(!learner.learned_is_ahead());
+    assert_eq!(
+        all_weights(&varmap),
+        all_weights(&t.varmap),
+        "the model as loaded"
+    );
+
+    // The other way round: loaded spoiled, then the learning model is the trained one and
+    // classifies the feedback right where the loaded one does not: it is ahead, in use.
+    let (net, varmap) = clone_model(&t.net, &t.varmap).unwrap();
+    for var in varmap.all_vars() {
+        var.set(&var.zeros_like().unwrap()).unwrap();
+    }
+    let mut learner = FeedbackLearner::new(FeedbackLimits {
+        record: 1,
+        ..FeedbackLimits::default()
+    });
+    learner
+        .learn(
+            &net,
+            &varmap,
+            &h,
+            feedback.clone(),
+            &calibration,
+            &calibration,
+            &mut rng,
+        )
+        .unwrap();
+    hgr::copy_vars(&t.varmap, &varmap, 1.0).unwrap();
+    learner
+        .learn(
+            &net,
+            &varmap,
+            &h,
+            feedback,
+            &calibration,
+            &calibration,
+            &mut rng,
+        )
+        .unwrap();
+    assert!(learner.learned_is_ahead());
+    assert_eq!(learner.resets, 0);
 }
 
 #[test]

@@ -156,7 +156,9 @@ fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Res
             .map(|e| format!("{} ({:.2})", e.rotation.describe(), e.confidence()))
             .unwrap_or_else(|| "—".into());
         let extra = match r.updates {
-            Some((kept, rev)) => format!("  {kept} updates kept, {rev} reverted"),
+            Some((kept, rev, resets)) => {
+                format!("  {kept} updates kept, {rev} reverted, {resets} resets")
+            }
             None => String::new(),
         };
         writeln!(

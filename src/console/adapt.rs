@@ -7,14 +7,18 @@
 //! last event, rejects it (nothing was meant), or names the right gesture; the last 25 windows
 //! (5 s) get the labels that implies ([`crate::hgr::day::implied_labels`]), and one bounded
 //! update ([`crate::hgr::day::FeedbackLearner`]: the newest feedback episodes with calibration
-//! takes replayed, a capped learning rate, reverted when window accuracy on the calibration
-//! takes falls) runs in the background on a copy of the network, which replaces the live one
-//! only when it is kept.
+//! takes replayed, a capped learning rate, reverted when classification of the calibration
+//! takes falls) runs in the background on the learning model. The learning model recognises
+//! only while it classifies the recent feedback better than the model as loaded did (each
+//! feedback scored by both before either learns from it); until then, and after a reset when
+//! it falls behind, the model as loaded does.
 
 use super::app::App;
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{estimate_rotation, take_pattern, SyncError};
-use crate::hgr::day::{clone_model, implied_labels, FeedbackLearner, FeedbackLimits};
+use crate::hgr::day::{
+    clone_model, implied_labels, FeedbackLearner, FeedbackLimits, FeedbackUpdate,
+};
 use crate::hgr::{copy_vars, Episode};
 use crate::session::{EpnSample, Split};
 use crate::signal::EMG_CHANNELS;
@@ -49,10 +53,13 @@ pub struct SyncTake {
 
 /// Result of a background feedback update.
 pub struct LearnResult {
-    /// Whether the guard kept it.
-    pub kept: bool,
-    /// The updated weights (when kept).
+    /// What the update did (kept, reverted by the guard, or reset to the model as loaded).
+    pub update: FeedbackUpdate,
+    /// The learning model after it (its weights: updated when kept, as before when reverted,
+    /// the model as loaded when reset).
     pub varmap: VarMap,
+    /// The network on those weights.
+    pub net: crate::hgr::QNetwork,
     /// The learner (its feedback so far), handed back.
     pub learner: FeedbackLearner,
 }
@@ -75,6 +82,12 @@ pub struct AdaptState {
     pub calibration: Option<Arc<Vec<Episode>>>,
     /// The feedback learner (absent while an update runs, or before the first feedback).
     pub learner: Option<FeedbackLearner>,
+    /// The model feedback trains (absent before the first feedback). It recognises only while
+    /// it is ahead of the model as loaded on the recent feedback
+    /// ([`FeedbackLearner::learned_is_ahead`]); until then the model as loaded does.
+    pub learning_model: Option<(crate::hgr::QNetwork, VarMap)>,
+    /// Whether the learning model is the one in use.
+    pub learned_in_use: bool,
 }
 
 /// The calibration takes saved with a profile (`calibration/*.jsonl` and their labels), as EPN
@@ -277,7 +290,12 @@ impl App {
             window: 300,
             stride: 40,
         };
-        let (net, varmap) = match clone_model(&pl.profile.net, &pl.profile.varmap) {
+        // Learning continues on the learning model (which may not be the one in use).
+        let (from_net, from_vars) = match &self.adapt.learning_model {
+            Some((n, v)) => (n, v),
+            None => (&pl.profile.net, &pl.profile.varmap),
+        };
+        let (net, varmap) = match clone_model(from_net, from_vars) {
             Ok(m) => m,
             Err(e) => {
                 self.say(format!("feedback not learned: {e}"));
@@ -310,9 +328,10 @@ impl App {
                     &check,
                     &mut rng,
                 )
-                .map(|kept| LearnResult {
-                    kept,
+                .map(|update| LearnResult {
+                    update,
                     varmap,
+                    net,
                     learner,
                 })
                 .map_err(|e| e.to_string());
@@ -347,29 +366,64 @@ impl App {
             ));
             r
         });
-        match result {
-            Ok(r) if r.kept => {
-                let applied = self
-                    .pipeline
-                    .as_ref()
-                    .map(|pl| copy_vars(&r.varmap, &pl.profile.varmap, 1.0));
-                if let Some(Err(e)) = applied {
-                    self.say(format!("feedback update not applied: {e}"));
-                    return;
-                }
+        let r = match result {
+            Ok(r) => r,
+            Err(e) => {
+                self.say(format!("feedback not learned: {e}"));
+                return;
+            }
+        };
+        let ahead = self
+            .adapt
+            .learner
+            .as_ref()
+            .is_some_and(FeedbackLearner::learned_is_ahead);
+        // The weights in use: the learning model once it is ahead, else the model as loaded.
+        let in_use = if ahead {
+            Some(&r.varmap)
+        } else {
+            self.adapt
+                .learner
+                .as_ref()
+                .and_then(|l| l.loaded())
+                .map(|(_, v)| v)
+        };
+        if let (Some(v), Some(pl)) = (in_use, &self.pipeline) {
+            if let Err(e) = copy_vars(v, &pl.profile.varmap, 1.0) {
+                self.say(format!("feedback update not applied: {e}"));
+                return;
+            }
+        }
+        self.adapt.learned_in_use = ahead;
+        let update = r.update;
+        self.adapt.learning_model = Some((r.net, r.varmap));
+        let in_use_text = if ahead {
+            "in use (u undoes, W keeps it in the profile)"
+        } else {
+            "in use once it beats the model as loaded on your feedback"
+        };
+        match update {
+            FeedbackUpdate::Kept => {
                 self.adapt.kept += 1;
                 let text = format!(
-                    "learned from feedback ({} kept, {} reverted): u undoes, W keeps it in the profile",
+                    "learned from feedback ({} kept, {} reverted): {in_use_text}",
                     self.adapt.kept, self.adapt.reverted
                 );
                 self.record_note(&text);
                 self.say(text);
             }
-            Ok(_) => {
+            FeedbackUpdate::Reverted => {
                 self.adapt.reverted += 1;
-                self.say("feedback update reverted: it lowered accuracy on the calibration takes");
+                self.say(format!(
+                    "feedback update reverted: it lowered accuracy on the calibration takes; {in_use_text}"
+                ));
             }
-            Err(e) => self.say(format!("feedback not learned: {e}")),
+            FeedbackUpdate::Reset => {
+                self.adapt.kept = 0;
+                let text = "feedback learning reset: the model as loaded classified your recent feedback better than what was learned; back to it".to_string();
+                self.record_note(&text);
+                self.say(text);
+            }
         }
     }
 
@@ -385,6 +439,8 @@ impl App {
             }
             let n = std::mem::take(&mut self.adapt.kept);
             self.adapt.learner = None;
+            self.adapt.learning_model = None;
+            self.adapt.learned_in_use = false;
             self.say(format!("undid {n} feedback update(s): the model as loaded"));
             return;
         }
@@ -411,6 +467,10 @@ impl App {
             self.say("nothing learned to keep");
             return;
         }
+        if !self.adapt.learned_in_use {
+            self.say("the learned model is not in use yet (it has not classified your recent feedback better than the model as loaded): nothing to keep");
+            return;
+        }
         if self.profile_is_bundled() {
             self.say(
                 "the bundled demo profile cannot be changed: calibrate a user of your own (2)",
@@ -424,6 +484,10 @@ impl App {
             Ok(v) => {
                 self.adapt.kept = 0;
                 self.adapt.snapshot = None;
+                // The saved model is the new "as loaded": learning starts afresh from it.
+                self.adapt.learner = None;
+                self.adapt.learning_model = None;
+                self.adapt.learned_in_use = false;
                 self.say(format!("saved as model v{v} (u goes back)"));
             }
             Err(e) => self.say(format!("not saved: {e}")),

@@ -51,8 +51,9 @@ pub struct DayOutcome {
     pub adapt_s: f64,
     /// Online feedback: running classification accuracy after each sample, frozen and adapted.
     pub running: Option<(Vec<f64>, Vec<f64>)>,
-    /// Online feedback: updates kept and updates reverted by the guard.
-    pub updates: Option<(usize, usize)>,
+    /// Online feedback: updates kept, updates reverted by the calibration guard, and resets to
+    /// the model as loaded by the prequential check.
+    pub updates: Option<(usize, usize, usize)>,
 }
 
 impl DayOutcome {
@@ -261,6 +262,11 @@ pub struct FeedbackLimits {
     pub window: usize,
     /// Calibration episodes replayed per feedback episode trained on.
     pub replay_ratio: f64,
+    /// The prequential check: over the newest this many feedback episodes (each scored when it
+    /// arrived, before it was learned), the learned model must classify at least as many right
+    /// as the model as loaded, or it goes back to the model as loaded; it is used for
+    /// recognition only while it classifies more of them right.
+    pub record: usize,
 }
 
 impl Default for FeedbackLimits {
@@ -270,6 +276,7 @@ impl Default for FeedbackLimits {
             max_drop: 0.05,
             window: 8,
             replay_ratio: 0.34,
+            record: 6,
         }
     }
 }
@@ -298,15 +305,59 @@ pub fn window_accuracy(net: &QNetwork, episodes: &[Episode]) -> Result<f64, Trai
 /// (Measured alternatives, README: a per-window accuracy guard reverted nearly every update; a
 /// guard on recognition as well kept too few to learn anything.) (Per-window accuracy was tried as the guard first: every update that learned the
 /// new session moved some window boundaries on the old takes, and nearly all were reverted.)
+///
+/// A second, prequential check guards the session itself: each feedback episode is first scored
+/// (its class right or not) by the learned model and by the model as it
+/// was loaded, before either learns from it; when, over the newest `limits.record` of them, the
+/// learned model got fewer right, it goes back to the model as loaded and starts learning
+/// afresh ([`FeedbackUpdate::Reset`]). So learning that fits the calibration takes but not the
+/// day is undone by the day's own feedback.
 pub struct FeedbackLearner {
     /// The bounds.
     pub limits: FeedbackLimits,
     feedback: Vec<Episode>,
     baseline: Option<f64>,
+    /// The model as loaded (at the first feedback).
+    loaded: Option<(QNetwork, VarMap)>,
+    /// (learned, as loaded) class right (1) or not (0) on each feedback episode since the last
+    /// reset.
+    record: Vec<(usize, usize)>,
     /// Updates kept.
     pub kept: usize,
     /// Updates reverted by the guard.
     pub reverted: usize,
+    /// Times the learned model went back to the model as loaded.
+    pub resets: usize,
+}
+
+/// What one feedback did to the learning model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FeedbackUpdate {
+    /// Learned and kept: use the updated weights.
+    Kept,
+    /// Learned, but it lowered accuracy on the calibration check set: weights as before.
+    Reverted,
+    /// The learned model had done worse than the model as loaded on the recent feedback: the
+    /// weights are the model as loaded again.
+    Reset,
+}
+
+/// 1 when the EPN class of `net`'s labels on `episode` (mode of the non-noGesture windows) is
+/// the gesture the operator said it was, else 0. The class, not the windows: the operator's
+/// feedback says what the gesture was exactly, but where it was only approximately.
+fn class_right(net: &QNetwork, episode: &Episode) -> Result<usize, TrainError> {
+    let obs: Vec<&Observation> = episode.observations.iter().collect();
+    if obs.is_empty() {
+        return Ok(0);
+    }
+    let labels: Vec<Gesture> = net
+        .greedy(&super::train::batch_tensor(&obs)?)?
+        .iter()
+        .map(|&a| Gesture::from_index(a as usize).unwrap_or(Gesture::NoGesture))
+        .collect();
+    Ok(usize::from(
+        super::eval::sample_class(&labels) == episode.gesture,
+    ))
 }
 
 impl FeedbackLearner {
@@ -316,9 +367,28 @@ impl FeedbackLearner {
             limits,
             feedback: Vec::new(),
             baseline: None,
+            loaded: None,
+            record: Vec::new(),
             kept: 0,
             reverted: 0,
+            resets: 0,
         }
+    }
+
+    /// Whether the learned model has earned its place: over the newest `limits.record`
+    /// feedback episodes (scored as they arrived), it classified more of them right than the
+    /// model as loaded. Until then the console (and `eval --online-feedback`) recognise with
+    /// the model as loaded and the learned one only learns.
+    pub fn learned_is_ahead(&self) -> bool {
+        let recent = &self.record[self.record.len().saturating_sub(self.limits.record)..];
+        let learned: usize = recent.iter().map(|r| r.0).sum();
+        let as_loaded: usize = recent.iter().map(|r| r.1).sum();
+        learned > as_loaded
+    }
+
+    /// The model as loaded (known from the first feedback on).
+    pub fn loaded(&self) -> Option<&(QNetwork, VarMap)> {
+        self.loaded.as_ref()
     }
 
     /// Feedback episodes received.
@@ -326,7 +396,8 @@ impl FeedbackLearner {
         self.feedback.len()
     }
 
-    /// Take one feedback episode and run one update of `net` (in place); true when kept.
+    /// Take one feedback episode and run one update of `net` (in place), or go back to the
+    /// model as loaded when the prequential check says so.
     #[allow(clippy::too_many_arguments)]
     pub fn learn(
         &mut self,
@@ -337,7 +408,7 @@ impl FeedbackLearner {
         calibration: &[Episode],
         check: &[Episode],
         rng: &mut Rng,
-    ) -> Result<bool, TrainError> {
+    ) -> Result<FeedbackUpdate, TrainError> {
         let guard = |net: &QNetwork| -> Result<f64, TrainError> {
             Ok(score(net, check, TimePoint::First)?.0.classification)
         };
@@ -349,6 +420,25 @@ impl FeedbackLearner {
                 b
             }
         };
+        if self.loaded.is_none() {
+            self.loaded = Some(clone_model(net, varmap)?);
+        }
+        if let Some((loaded_net, loaded_vars)) = &self.loaded {
+            self.record.push((
+                class_right(net, &feedback)?,
+                class_right(loaded_net, &feedback)?,
+            ));
+            let recent = &self.record[self.record.len().saturating_sub(self.limits.record)..];
+            let learned: usize = recent.iter().map(|r| r.0).sum();
+            let as_loaded: usize = recent.iter().map(|r| r.1).sum();
+            if learned < as_loaded {
+                copy_vars(loaded_vars, varmap, 1.0)?;
+                self.feedback.clear();
+                self.record.clear();
+                self.resets += 1;
+                return Ok(FeedbackUpdate::Reset);
+            }
+        }
         self.feedback.push(feedback);
         let (_, snapshot) = clone_model(net, varmap)?;
         let from = self
@@ -377,10 +467,10 @@ impl FeedbackLearner {
         if guard(net)? + self.limits.max_drop < baseline {
             copy_vars(&snapshot, varmap, 1.0)?;
             self.reverted += 1;
-            return Ok(false);
+            return Ok(FeedbackUpdate::Reverted);
         }
         self.kept += 1;
-        Ok(true)
+        Ok(FeedbackUpdate::Kept)
     }
 }
 
@@ -406,7 +496,12 @@ fn online_feedback(
     let started = Instant::now();
     for (i, e) in testing.iter().enumerate() {
         let a_frozen = super::agent::answer(net, e, time_point)?;
-        let a_live = super::agent::answer(&n2, e, time_point)?;
+        // The operator lives with the model in use: the learned one once it is ahead.
+        let a_live = if learner.learned_is_ahead() {
+            super::agent::answer(&n2, e, time_point)?
+        } else {
+            a_frozen.clone()
+        };
         frozen_results.push(a_frozen.result);
         live_results.push(a_live.result);
         frozen_right += usize::from(a_frozen.result.classified);
@@ -436,6 +531,6 @@ fn online_feedback(
         adapted,
         adapt_s,
         running: Some((frozen_curve, adapted_curve)),
-        updates: Some((learner.kept, learner.reverted)),
+        updates: Some((learner.kept, learner.reverted, learner.resets)),
     })
 }
