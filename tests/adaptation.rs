@@ -234,26 +234,41 @@ fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
     let mut f = featurizer();
     let calibration = hgr::episodes(&user, Split::Training, &mut f);
     let testing = hgr::episodes(&user, Split::Testing, &mut f);
-    let (net, varmap) = clone_model(&t.net, &t.varmap).unwrap();
-    let mut learner = FeedbackLearner::new(FeedbackLimits {
-        record: 1,
-        ..FeedbackLimits::default()
-    });
+    let new_learner = || {
+        FeedbackLearner::new(FeedbackLimits {
+            record: 1,
+            ..FeedbackLimits::default()
+        })
+    };
     let mut rng = myopilot::synth::Rng::new(3);
+    let mut learn = |learner: &mut FeedbackLearner,
+                     (net, varmap): &(hgr::QNetwork, candle_nn::VarMap),
+                     feedback: &hgr::Episode| {
+        learner
+            .learn(
+                net,
+                varmap,
+                &h,
+                feedback.clone(),
+                &calibration,
+                &calibration,
+                &mut rng,
+            )
+            .unwrap()
+    };
+    let spoil = |varmap: &candle_nn::VarMap| {
+        for var in varmap.all_vars() {
+            var.set(&var.zeros_like().unwrap()).unwrap();
+        }
+    };
+    let model = clone_model(&t.net, &t.varmap).unwrap();
+    let mut learner = new_learner();
     // The first feedback: the learning model is the one as loaded, so there is nothing to go
     // back to.
-    let first = learner
-        .learn(
-            &net,
-            &varmap,
-            &h,
-            testing[0].clone(),
-            &calibration,
-            &calibration,
-            &mut rng,
-        )
-        .unwrap();
-    assert_ne!(first, FeedbackUpdate::Reset);
+    assert_ne!(
+        learn(&mut learner, &model, &testing[0]),
+        FeedbackUpdate::Reset
+    );
     // Spoil the learning model (every weight 0: equal Q-values, noGesture everywhere), then
     // give feedback on a gesture take the loaded model classifies right: the loaded model is
     // ahead on the record, so learning goes back to it.
@@ -273,63 +288,28 @@ fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
         .find(|e| e.gesture != Gesture::NoGesture && greedy(e) == e.gesture)
         .expect("a gesture take the model classifies right")
         .clone();
-    for var in varmap.all_vars() {
-        var.set(&var.zeros_like().unwrap()).unwrap();
-    }
+    spoil(&model.1);
     assert!(!learner.learned_is_ahead());
-    let update = learner
-        .learn(
-            &net,
-            &varmap,
-            &h,
-            feedback.clone(),
-            &calibration,
-            &calibration,
-            &mut rng,
-        )
-        .unwrap();
-    assert_eq!(update, FeedbackUpdate::Reset);
+    assert_eq!(
+        learn(&mut learner, &model, &feedback),
+        FeedbackUpdate::Reset
+    );
     assert_eq!(learner.resets, 1);
     assert!(!learner.learned_is_ahead());
     assert_eq!(
-        all_weights(&varmap),
+        all_weights(&model.1),
         all_weights(&t.varmap),
         "the model as loaded"
     );
 
     // The other way round: loaded spoiled, then the learning model is the trained one and
     // classifies the feedback right where the loaded one does not: it is ahead, in use.
-    let (net, varmap) = clone_model(&t.net, &t.varmap).unwrap();
-    for var in varmap.all_vars() {
-        var.set(&var.zeros_like().unwrap()).unwrap();
-    }
-    let mut learner = FeedbackLearner::new(FeedbackLimits {
-        record: 1,
-        ..FeedbackLimits::default()
-    });
-    learner
-        .learn(
-            &net,
-            &varmap,
-            &h,
-            feedback.clone(),
-            &calibration,
-            &calibration,
-            &mut rng,
-        )
-        .unwrap();
-    hgr::copy_vars(&t.varmap, &varmap, 1.0).unwrap();
-    learner
-        .learn(
-            &net,
-            &varmap,
-            &h,
-            feedback,
-            &calibration,
-            &calibration,
-            &mut rng,
-        )
-        .unwrap();
+    let model = clone_model(&t.net, &t.varmap).unwrap();
+    spoil(&model.1);
+    let mut learner = new_learner();
+    learn(&mut learner, &model, &feedback);
+    hgr::copy_vars(&t.varmap, &model.1, 1.0).unwrap();
+    learn(&mut learner, &model, &feedback);
     assert!(learner.learned_is_ahead());
     assert_eq!(learner.resets, 0);
 }

@@ -173,6 +173,10 @@ pub struct QNetwork {
     config: NetConfig,
     blocks: Vec<Inception>,
     head: candle_nn::Linear,
+    /// For [`Head::TimePooled`]: the constant `[frames · 4F, 4F]` matrix of stacked identities
+    /// divided by the frame count, so the mean over frames of each bin's `[frames, 4F]` row is
+    /// one matrix product (candle's reduction over a middle axis took 0.1 ms a window).
+    time_mean: Option<Tensor>,
 }
 
 impl QNetwork {
@@ -193,10 +197,19 @@ impl QNetwork {
             Head::TimePooled => config.bins * width,
         };
         let head = candle_nn::linear(features, GESTURE_COUNT, vb.pp("head"))?;
+        let time_mean = match config.head {
+            Head::Dense => None,
+            Head::TimePooled => {
+                let eye = Tensor::eye(width, DType::F32, vb.device())?;
+                let stacked = Tensor::cat(&vec![&eye; config.frames], 0)?;
+                Some((stacked / config.frames as f64)?)
+            }
+        };
         Ok(QNetwork {
             config,
             blocks,
             head,
+            time_mean,
         })
     }
 
@@ -224,9 +237,12 @@ impl QNetwork {
         let o6 = self.blocks[5].forward(&o5)?.relu()?;
         let n = o6.dim(0)?;
         // NHWC: dim 2 is the time frames.
-        let o6 = match self.config.head {
-            Head::Dense => o6,
-            Head::TimePooled => o6.mean(2)?,
+        let o6 = match &self.time_mean {
+            None => o6,
+            Some(m) => {
+                let (_, h, w, c) = o6.dims4()?;
+                o6.reshape((n * h, w * c))?.matmul(m)?
+            }
         };
         let flat = o6.reshape((n, ()))?;
         self.head.forward(&flat)
@@ -286,6 +302,13 @@ mod tests {
         );
         let x = Tensor::rand(0f32, 1.0, (3, 8, 13, 24), &Device::Cpu).unwrap();
         assert_eq!(net.forward(&x).unwrap().dims(), &[3, 6]);
+        // The pooling matrix gives the mean over frames of NHWC activations.
+        let a = Tensor::rand(0f32, 1.0, (2, 13, 24, 16), &Device::Cpu).unwrap();
+        let m = net.time_mean.as_ref().unwrap();
+        let pooled = a.reshape((26, 24 * 16)).unwrap().matmul(m).unwrap();
+        let mean = a.mean(2).unwrap().reshape((26, 16)).unwrap();
+        let diff = super::super::ops::max_abs_diff(&pooled, &mean);
+        assert!(diff < 1e-6, "{diff}");
     }
 
     #[test]

@@ -670,6 +670,16 @@ impl CustomOp2 for BiasRelu {
     }
 }
 
+/// Largest |a − b| over two tensors of one shape (tests of the ops and the network).
+#[cfg(test)]
+pub(crate) fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
+    (a - b)
+        .and_then(|d| d.abs())
+        .and_then(|d| d.max_all())
+        .and_then(|d| d.to_scalar::<f32>())
+        .unwrap_or(f32::INFINITY)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -733,14 +743,7 @@ mod tests {
             .unwrap()
             .reshape((n, h, w, o))
             .unwrap();
-        let diff = (reference - &ours)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let diff = max_abs_diff(&reference, &ours);
         assert!(diff < 1e-5, "conv mismatch {diff}");
         // Gradient of sum(im2col(x)·m)² against finite differences.
         let loss = |t: &Tensor| -> f32 {
