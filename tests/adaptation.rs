@@ -359,3 +359,28 @@ fn the_console_explains_bad_adaptation_input_and_changes_nothing() {
     assert!(msg.contains("no reference pattern"), "{msg}");
     assert!(app.adapt.sync_take.is_none());
 }
+
+/// What feedback taught one model is never carried onto another: picking a profile forgets
+/// the learner, its learning model and the undo snapshot.
+#[test]
+fn picking_a_profile_forgets_feedback_learning() {
+    let mut app = build(&ConsoleOptions::demo().scripted()).unwrap();
+    for _ in 0..(12.0 / 0.05) as usize {
+        app.advance(0.05);
+    }
+    app.update(Action::FeedbackRight);
+    for _ in 0..20 {
+        app.advance(0.05);
+    }
+    assert!(app.adapt.learner.is_some(), "{:?}", app.message);
+    assert!(app.adapt.learning_model.is_some());
+    assert!(app.adapt.snapshot.is_some());
+    app.update(Action::PickProfile);
+    app.update(Action::Accept);
+    let msg = app.message.clone().unwrap().1;
+    assert!(msg.starts_with("profile "), "{msg}");
+    assert!(app.adapt.learner.is_none());
+    assert!(app.adapt.learning_model.is_none());
+    assert!(app.adapt.snapshot.is_none());
+    assert_eq!(app.adapt.kept, 0);
+}

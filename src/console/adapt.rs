@@ -350,6 +350,22 @@ impl App {
         self.poll_learning();
     }
 
+    /// Forgets what feedback learning knew of the model in use (the learner with its model as
+    /// loaded, the learning model, the undo snapshot, the cached calibration takes, an update
+    /// still running): called whenever the model in use is replaced — another profile, a
+    /// recalibration accepted, an earlier version restored — so nothing learned on one model
+    /// is ever copied onto another.
+    pub(crate) fn forget_feedback_learning(&mut self) {
+        self.adapt.learning = None;
+        self.adapt.learner = None;
+        self.adapt.learning_model = None;
+        self.adapt.learned_in_use = false;
+        self.adapt.kept = 0;
+        self.adapt.reverted = 0;
+        self.adapt.snapshot = None;
+        self.adapt.calibration = None;
+    }
+
     /// Picks up a finished background update (called by `advance`).
     pub(crate) fn poll_learning(&mut self) {
         let Some(rx) = &self.adapt.learning else {
@@ -455,6 +471,7 @@ impl App {
         match pl.profile.revert() {
             Ok(v) => {
                 pl.reset();
+                self.forget_feedback_learning();
                 self.say(format!("profile reverted to model v{v}"));
             }
             Err(e) => self.say(format!("not reverted: {e}")),

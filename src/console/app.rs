@@ -938,6 +938,7 @@ impl App {
                     }) {
                     Ok((name, pl)) => {
                         self.use_profile_settings(&pl.profile.file);
+                        self.forget_feedback_learning();
                         self.pipeline = Some(pl);
                         self.profile_name = name;
                         self.say(format!("profile {label} in use"));

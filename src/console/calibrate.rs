@@ -724,6 +724,7 @@ impl App {
                 match super::pipeline::LivePipeline::new(profile) {
                     Ok(p) => {
                         self.use_profile_settings(&p.profile.file);
+                        self.forget_feedback_learning();
                         self.pipeline = Some(p);
                         self.profile_name = name.clone();
                     }
@@ -837,6 +838,7 @@ impl App {
             return;
         };
         let bundled = self.profile_is_bundled();
+        self.forget_feedback_learning();
         let Some(pl) = &mut self.pipeline else { return };
         // The network learned the takes turned by their clear rotation (raw when none was
         // clear): the frames get the same from now on.
