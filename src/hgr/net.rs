@@ -25,8 +25,9 @@ use serde::{Deserialize, Serialize};
 /// window* a feature sits. With ~72 training takes a user, that fits the training sessions and
 /// generalises worse to a new session than averaging over the window's time frames first, which
 /// keeps each frequency band's per-filter level (what EMG gestures differ in) and drops its
-/// timing. Measured on the shared real data (README → Recognition): the curated participants go
-/// from 91.7 / 100 / 94.4 % to 100 / 100 / 97.2 % classification with the time-pooled head.
+/// timing. Measured on the shared real data (README → Recognition): recognition 3–5 points
+/// higher in every pairing measured; the curated participants from 100 / 94.4 / 91.7 % (dense,
+/// 4 epochs) to 100 / 100 / 91.7–97.2 % (time-pooled, 8 epochs, over four runs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Head {
