@@ -207,8 +207,17 @@ pub fn adapt_and_score(
                     |_| {},
                 )?;
                 let s = started.elapsed().as_secs_f64();
-                let turned = episodes_of(&rotate_all(&scored, turn), &mut f);
-                (score(&n2, &turned, time_point)?.0, s)
+                let adapted = if turn == Rotation::IDENTITY {
+                    score(&n2, &scored_eps, time_point)?.0
+                } else {
+                    score(
+                        &n2,
+                        &episodes_of(&rotate_all(&scored, turn), &mut f),
+                        time_point,
+                    )?
+                    .0
+                };
+                (adapted, s)
             };
             Ok(DayOutcome::scored(
                 user, adaptation, est, frozen, adapted, adapt_s,
@@ -346,18 +355,11 @@ pub enum FeedbackUpdate {
 /// the gesture the operator said it was, else 0. The class, not the windows: the operator's
 /// feedback says what the gesture was exactly, but where it was only approximately.
 fn class_right(net: &QNetwork, episode: &Episode) -> Result<usize, TrainError> {
-    let obs: Vec<&Observation> = episode.observations.iter().collect();
-    if obs.is_empty() {
+    if episode.observations.is_empty() {
         return Ok(0);
     }
-    let labels: Vec<Gesture> = net
-        .greedy(&super::train::batch_tensor(&obs)?)?
-        .iter()
-        .map(|&a| Gesture::from_index(a as usize).unwrap_or(Gesture::NoGesture))
-        .collect();
-    Ok(usize::from(
-        super::eval::sample_class(&labels) == episode.gesture,
-    ))
+    let answer = super::agent::answer(net, episode, TimePoint::First)?;
+    Ok(usize::from(answer.result.classified))
 }
 
 impl FeedbackLearner {
@@ -380,10 +382,16 @@ impl FeedbackLearner {
     /// model as loaded. Until then the console (and `eval --online-feedback`) recognise with
     /// the model as loaded and the learned one only learns.
     pub fn learned_is_ahead(&self) -> bool {
-        let recent = &self.record[self.record.len().saturating_sub(self.limits.record)..];
-        let learned: usize = recent.iter().map(|r| r.0).sum();
-        let as_loaded: usize = recent.iter().map(|r| r.1).sum();
+        let (learned, as_loaded) = self.recent_record();
         learned > as_loaded
+    }
+
+    /// Feedback episodes classified right over the newest `limits.record`: (learned, as loaded).
+    fn recent_record(&self) -> (usize, usize) {
+        let recent = &self.record[self.record.len().saturating_sub(self.limits.record)..];
+        recent
+            .iter()
+            .fold((0, 0), |(l, a), &(rl, ra)| (l + rl, a + ra))
     }
 
     /// The model as loaded (known from the first feedback on).
@@ -428,9 +436,7 @@ impl FeedbackLearner {
                 class_right(net, &feedback)?,
                 class_right(loaded_net, &feedback)?,
             ));
-            let recent = &self.record[self.record.len().saturating_sub(self.limits.record)..];
-            let learned: usize = recent.iter().map(|r| r.0).sum();
-            let as_loaded: usize = recent.iter().map(|r| r.1).sum();
+            let (learned, as_loaded) = self.recent_record();
             if learned < as_loaded {
                 copy_vars(loaded_vars, varmap, 1.0)?;
                 self.feedback.clear();

@@ -324,6 +324,15 @@ fn fma8<const FMA: bool>(acc: &mut [f32; 8], v: f32, w: &[f32]) {
     }
 }
 
+/// Which of [`ConvNhwc`]'s two kernels a dispatch runs.
+#[derive(Debug, Clone, Copy)]
+enum Pass {
+    /// The convolution's output (also the input gradient, with the kernel flipped).
+    Output,
+    /// The weight's gradient, summed per tap.
+    WeightGradient,
+}
+
 impl ConvNhwc {
     /// `out[p, o] = Σ x[tap, c] · wt[(tap, c), o]` over every in-image tap of every pixel, `wt`
     /// being the weight transposed to `[k·k·C, O8]` with O padded to a multiple of 8: each
@@ -381,19 +390,6 @@ impl ConvNhwc {
         }
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn kernel_avx2_fma(
-        &self,
-        x: &[f32],
-        wt: &[f32],
-        out: &mut [f32],
-        dims: (usize, usize, usize, usize),
-        o: usize,
-    ) {
-        self.kernel::<true>(x, wt, out, dims, o);
-    }
-
     /// `gt[(tap, c), o] = Σ_p x[tap of p, c] · g[p, o]` into the transposed gradient
     /// `[k·k·C, O8]`, `g8` being the output gradient padded to `[N·H·W, O8]`: for each tap and
     /// each group of four input channels, the sum runs over every pixel the tap reads inside
@@ -443,35 +439,58 @@ impl ConvNhwc {
         }
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn weight_kernel_avx2_fma(
+    /// Runs one of the two kernels: with AVX2 + FMA when the CPU has them (and `portable` is
+    /// false), else the portable build. `a` is the transposed weight (`Pass::Output`) or the
+    /// padded output gradient (`Pass::WeightGradient`); `width` is O or O8 as that kernel takes.
+    #[allow(clippy::too_many_arguments)]
+    fn dispatch(
         &self,
+        pass: Pass,
+        portable: bool,
         x: &[f32],
-        g8: &[f32],
-        gt: &mut [f32],
+        a: &[f32],
+        out: &mut [f32],
         dims: (usize, usize, usize, usize),
-        o8: usize,
-    ) {
-        self.weight_kernel::<true>(x, g8, gt, dims, o8);
-    }
-
-    /// [`ConvNhwc::weight_kernel`] with AVX2 + FMA when the CPU has them.
-    fn weight_sums(
-        &self,
-        x: &[f32],
-        g8: &[f32],
-        gt: &mut [f32],
-        dims: (usize, usize, usize, usize),
-        o8: usize,
+        width: usize,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if crate::signal::has_avx2_fma() {
+        if !portable && crate::signal::has_avx2_fma() {
             // SAFETY: the CPU was just checked to have AVX2 and FMA.
-            unsafe { self.weight_kernel_avx2_fma(x, g8, gt, dims, o8) };
+            unsafe { self.run_avx2_fma(pass, x, a, out, dims, width) };
             return;
         }
-        self.weight_kernel::<false>(x, g8, gt, dims, o8);
+        let _ = portable;
+        self.run::<false>(pass, x, a, out, dims, width);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn run_avx2_fma(
+        &self,
+        pass: Pass,
+        x: &[f32],
+        a: &[f32],
+        out: &mut [f32],
+        dims: (usize, usize, usize, usize),
+        width: usize,
+    ) {
+        self.run::<true>(pass, x, a, out, dims, width);
+    }
+
+    #[inline(always)]
+    fn run<const FMA: bool>(
+        &self,
+        pass: Pass,
+        x: &[f32],
+        a: &[f32],
+        out: &mut [f32],
+        dims: (usize, usize, usize, usize),
+        width: usize,
+    ) {
+        match pass {
+            Pass::Output => self.kernel::<FMA>(x, a, out, dims, width),
+            Pass::WeightGradient => self.weight_kernel::<FMA>(x, a, out, dims, width),
+        }
     }
 
     /// The weight's gradient `[O, k·k·C]` from the input `x` and the output gradient `g`
@@ -497,7 +516,7 @@ impl ConvNhwc {
             std::borrow::Cow::Owned(g8)
         };
         let mut gt = vec![0.0f32; taps * o8];
-        self.weight_sums(x, &g8, &mut gt, dims, o8);
+        self.dispatch(Pass::WeightGradient, false, x, &g8, &mut gt, dims, o8);
         let mut gw = vec![0.0f32; o * taps];
         for t in 0..taps {
             for oo in 0..o {
@@ -526,14 +545,7 @@ impl ConvNhwc {
             }
         }
         let mut out = vec![0.0f32; n * h * w * o];
-        #[cfg(target_arch = "x86_64")]
-        if !portable && crate::signal::has_avx2_fma() {
-            // SAFETY: the CPU was just checked to have AVX2 and FMA.
-            unsafe { self.kernel_avx2_fma(x, &wt, &mut out, dims, o) };
-            return out;
-        }
-        let _ = portable;
-        self.kernel::<false>(x, &wt, &mut out, dims, o);
+        self.dispatch(Pass::Output, portable, x, &wt, &mut out, dims, o);
         out
     }
 }
