@@ -9,7 +9,8 @@ use myopilot::console::setup::{build, ConsoleOptions};
 use myopilot::console::Action;
 use myopilot::gesture::Gesture;
 use myopilot::hgr::adapt::{
-    estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration, Rotation,
+    check_with_model, estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration,
+    Rotation, SyncError, SyncReference,
 };
 use myopilot::hgr::day::{
     adapt_and_score, clone_model, implied_labels, Adaptation, FeedbackLearner, FeedbackLimits,
@@ -74,15 +75,21 @@ fn trained(user: &myopilot::session::EpnUser, h: &Hyper) -> hgr::Trained {
     hgr::train(&training, net, h, |_| {}).unwrap()
 }
 
-#[test]
-fn a_turned_armband_is_found_from_one_real_waveout_take() {
-    let user = excerpt();
+/// The waveOut reference of the training split and the first waveOut take of the testing one.
+fn sync_reference_and_take(user: &myopilot::session::EpnUser) -> (SyncReference, &EpnSample) {
     let training: Vec<&EpnSample> = user.split(Split::Training).collect();
     let reference = reference_from(&training, Gesture::WaveOut).unwrap();
     let take = user
         .split(Split::Testing)
         .find(|s| s.gesture == Some(Gesture::WaveOut))
         .unwrap();
+    (reference, take)
+}
+
+#[test]
+fn a_turned_armband_is_found_from_one_real_waveout_take() {
+    let user = excerpt();
+    let (reference, take) = sync_reference_and_take(&user);
     let pattern = |s: &EpnSample| {
         take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), Gesture::WaveOut).unwrap()
     };
@@ -102,6 +109,93 @@ fn a_turned_armband_is_found_from_one_real_waveout_take() {
         );
         assert!((est.similarity - as_recorded.similarity).abs() < 1e-4);
     }
+}
+
+#[test]
+fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
+    let user = excerpt();
+    // Small, but trained long enough to know waveOut's pods.
+    let t = trained(
+        &user,
+        &Hyper {
+            epochs: 4,
+            filters: 4,
+            ..tiny()
+        },
+    );
+    let (reference, take) = sync_reference_and_take(&user);
+    let mut f = featurizer();
+    let turned = Rotation {
+        shift: 3,
+        reversed: false,
+    }
+    .apply_sample(take);
+    let gt = turned.ground_truth.as_deref();
+    let pattern = take_pattern(&turned.id, &turned.emg, gt, Gesture::WaveOut).unwrap();
+    let from_pattern = estimate_rotation(&reference, &[pattern], false).unwrap();
+    assert_eq!(from_pattern.rotation.shift, 5, "{from_pattern:?}");
+    for off in [4u8, 5, 6] {
+        let estimate = hgr::adapt::RotationEstimate {
+            rotation: Rotation {
+                shift: off,
+                reversed: false,
+            },
+            pattern_rotation: Rotation {
+                shift: off,
+                reversed: false,
+            },
+            ..from_pattern
+        };
+        let checked = check_with_model(
+            estimate,
+            &t.net,
+            &mut f,
+            &turned.id,
+            &turned.frames(),
+            gt,
+            Gesture::WaveOut,
+        )
+        .unwrap();
+        assert_eq!(checked.rotation.shift, 5, "from {off}: {checked:?}");
+        assert_eq!(checked.pattern_rotation.shift, off);
+        assert_eq!(checked.similarity, from_pattern.similarity);
+        assert!(checked.model_log_prob.is_some_and(|l| l <= 0.0));
+        assert_eq!(checked.describe().contains("pattern"), off != 5);
+    }
+    // A quiet take is refused; one too short for a window leaves the estimate as it was.
+    let quiet: Vec<_> = turned
+        .frames()
+        .iter()
+        .map(|fr| myopilot::signal::Frame {
+            emg: [0.001; 8],
+            ..*fr
+        })
+        .collect();
+    assert!(matches!(
+        check_with_model(
+            from_pattern,
+            &t.net,
+            &mut f,
+            "quiet",
+            &quiet,
+            None,
+            Gesture::WaveOut
+        ),
+        Err(SyncError::NoActivity { .. })
+    ));
+    let onset = gt.and_then(|g| g.iter().position(|&b| b)).unwrap_or(0);
+    let short = &turned.frames()[onset..onset + 250];
+    let unchanged = check_with_model(
+        from_pattern,
+        &t.net,
+        &mut f,
+        "short",
+        short,
+        None,
+        Gesture::WaveOut,
+    )
+    .unwrap();
+    assert_eq!(unchanged, from_pattern);
 }
 
 #[test]

@@ -119,7 +119,8 @@ fn base_model(user: &EpnUser, h: &Hyper, models: Option<&Path>) -> Result<(Profi
 fn title(a: Adaptation) -> String {
     match a {
         Adaptation::Sync(k) => format!(
-            "rotation correction from the first {k} waveOut take(s) of the new session (left out of scoring), no retraining"
+            "rotation correction from the first {k} waveOut take(s) of the new session (left out of scoring; the pattern's estimate checked by the model within ±{} pod), no retraining",
+            hgr::adapt::MODEL_CHECK_PODS
         ),
         Adaptation::Recalibrate(0) => {
             "recalibrate K = 0: the frozen model (no new takes)".to_string()
@@ -140,7 +141,7 @@ fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Res
     writeln!(out, "\n{}", title(a))?;
     writeln!(
         out,
-        "{:<8} {:>7} {:>18} {:>18} {:>18} {:>9}",
+        "{:<8} {:>7} {:>28} {:>18} {:>18} {:>9}",
         "user", "scored", "rotation (conf)", "frozen cls/rec %", "adapted cls/rec %", "adapt s"
     )?;
     let pct = |s: &hgr::UserScore| {
@@ -153,7 +154,7 @@ fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Res
     for r in rows {
         let rot = r
             .rotation
-            .map(|e| format!("{} ({:.2})", e.rotation.describe(), e.confidence()))
+            .map(|e| format!("{} ({:.2})", e.describe(), e.confidence()))
             .unwrap_or_else(|| "—".into());
         let extra = match r.updates {
             Some((kept, rev, resets)) => {
@@ -163,7 +164,7 @@ fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Res
         };
         writeln!(
             out,
-            "{:<8} {:>7} {:>18} {:>18} {:>18} {:>9.2}{extra}",
+            "{:<8} {:>7} {:>28} {:>18} {:>18} {:>9.2}{extra}",
             r.user,
             r.adapted.samples,
             rot,

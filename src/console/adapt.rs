@@ -15,7 +15,7 @@
 
 use super::app::App;
 use crate::gesture::Gesture;
-use crate::hgr::adapt::{estimate_rotation, take_pattern, SyncError};
+use crate::hgr::adapt::{check_with_model, estimate_rotation, take_pattern, SyncError};
 use crate::hgr::day::{
     clone_model, implied_labels, FeedbackLearner, FeedbackLimits, FeedbackUpdate,
 };
@@ -47,8 +47,8 @@ pub enum Feedback {
 pub struct SyncTake {
     /// Seconds into it.
     pub elapsed_s: f64,
-    /// Raw EMG (before any rotation), raw/128.
-    pub emg: Vec<[f32; EMG_CHANNELS]>,
+    /// Raw frames (before any rotation): EMG raw/128 and the quaternion.
+    pub frames: Vec<crate::signal::Frame>,
 }
 
 /// Result of a background feedback update.
@@ -183,7 +183,7 @@ impl App {
             return;
         };
         take.elapsed_s += dt_s;
-        take.emg.extend(frames.iter().map(|f| f.frame.emg));
+        take.frames.extend(frames.iter().map(|f| f.frame));
         if take.elapsed_s < SYNC_TAKE_S {
             return;
         }
@@ -197,13 +197,36 @@ impl App {
         let Some(reference) = pl.profile.file.sync.clone() else {
             return;
         };
-        let result = take_pattern("sync take", &take.emg, None, reference.gesture)
-            .and_then(|p| estimate_rotation(&reference, &[p], false));
+        let emg: Vec<[f32; EMG_CHANNELS]> = take.frames.iter().map(|f| f.emg).collect();
+        let mut featurizer =
+            match crate::signal::Featurizer::new(pl.profile.file.featurizer.featurizer()) {
+                Ok(f) => f,
+                Err(e) => {
+                    self.say(format!("sync take: {e}; rotation unchanged"));
+                    return;
+                }
+            };
+        let result = take_pattern("sync take", &emg, None, reference.gesture)
+            .and_then(|p| estimate_rotation(&reference, &[p], false))
+            .and_then(|e| {
+                if !e.is_clear() {
+                    return Ok(e); // not applied: nothing to check
+                }
+                check_with_model(
+                    e,
+                    &pl.profile.net,
+                    &mut featurizer,
+                    "sync take",
+                    &take.frames,
+                    None,
+                    reference.gesture,
+                )
+            });
         match result {
             Ok(est) if !est.is_clear() => {
                 self.say(format!(
                     "rotation unclear ({} at confidence {:.2}, correlation {:.2}): not applied — repeat the sync take with a firm {}",
-                    est.rotation.describe(),
+                    est.describe(),
                     est.confidence(),
                     est.similarity,
                     reference.gesture.name()
@@ -215,7 +238,7 @@ impl App {
                 pl.reset();
                 let text = format!(
                     "armband rotation {} (confidence {:.2}, correlation {:.2}) from the sync take: applied",
-                    est.rotation.describe(),
+                    est.describe(),
                     est.confidence(),
                     est.similarity
                 );
@@ -524,5 +547,59 @@ fn describe(f: Feedback, last: Gesture) -> String {
         Feedback::Right => format!("{} was right", last.name()),
         Feedback::Wrong => format!("{} was wrong (nothing meant)", last.name()),
         Feedback::Was(g) => format!("{} was {}", last.name(), g.name()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::console::setup::{build, ConsoleOptions};
+    use crate::gesture::Gesture;
+    use crate::hgr::adapt::Rotation;
+    use crate::session::{read_epn, Split, TimedFrame};
+
+    /// A real waveOut take of the demo profile's participant, with the armband turned by three
+    /// pods, goes through the console's sync take: pattern, the network's check and the
+    /// rotation applied to the live frames.
+    #[test]
+    fn a_clear_sync_take_turns_the_live_frames() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/myo-readings/user-12345-excerpt.json");
+        let user = read_epn(&path).unwrap();
+        let take = user
+            .split(Split::Testing)
+            .find(|s| s.gesture == Some(Gesture::WaveOut))
+            .unwrap();
+        let turned = Rotation {
+            shift: 3,
+            reversed: false,
+        }
+        .apply_sample(take);
+        let frames: Vec<TimedFrame> = turned
+            .frames()
+            .into_iter()
+            .enumerate()
+            .map(|(i, frame)| TimedFrame {
+                t: i as f64 / 200.0,
+                frame,
+            })
+            .collect();
+        let mut app = build(&ConsoleOptions::demo().scripted()).unwrap();
+        app.start_sync_take();
+        assert!(app.adapt.sync_take.is_some());
+        app.sync_frames(&frames, frames.len() as f64 / 200.0);
+        assert!(app.adapt.sync_take.is_none());
+        let msg = app.message.clone().unwrap().1;
+        assert!(msg.contains("applied") && msg.contains("-3 pods"), "{msg}");
+        let pl = app.pipeline.as_ref().unwrap();
+        assert_eq!(
+            pl.rotation,
+            Rotation {
+                shift: 5,
+                reversed: false
+            }
+        );
+        let est = pl.rotation_estimate.unwrap();
+        assert!(est.model_log_prob.is_some(), "{est:?}");
+        assert_eq!(est.pattern_rotation, est.rotation);
     }
 }

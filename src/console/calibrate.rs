@@ -1236,13 +1236,13 @@ pub fn draw(app: &App, frame: &mut Frame, area: Rect) {
             let rot = match (&r.rotation, &r.rotation_note) {
                 (Some(e), _) if e.is_clear() => format!(
                     "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
-                    e.rotation.describe(),
+                    e.describe(),
                     e.confidence(),
                     e.similarity
                 ),
                 (Some(e), _) => format!(
                     "the waveOut take shows a rotation of {} but unclearly (confidence {:.2}, correlation {:.2}): not applied, the fine-tune learns the placement",
-                    e.rotation.describe(),
+                    e.describe(),
                     e.confidence(),
                     e.similarity
                 ),

@@ -8,7 +8,9 @@
 //! pattern that best matches the reference (cosine similarity). Frames are then re-ordered before
 //! the Featurizer, so the model sees the pods where it learned them. The pattern of a take is the
 //! mean absolute EMG of each pod over its active part (groundTruth when known, else the most
-//! active second), scaled to unit length.
+//! active second), scaled to unit length. For a sync take (no retraining follows) the user's
+//! network then checks the pattern's best against its two neighbours ([`check_with_model`]):
+//! eight mean amplitudes find the turn to within a pod, the network knows each pod's spectrum.
 //!
 //! **Recalibration.** K new takes of each gesture train the existing network further, as they
 //! were recorded (the network learns the new placement itself; rotating them first was measured
@@ -17,12 +19,13 @@
 //! (supervised or DQN), up to three passes at a lower learning rate within a budget of 24
 //! episodes: seconds, not a new calibration.
 
-use super::episode::Episode;
+use super::agent::q_values;
+use super::episode::{window_label, Episode};
 use super::net::QNetwork;
 use super::train::{continue_training, EpochStats, Hyper, TrainError};
 use crate::gesture::Gesture;
 use crate::session::EpnSample;
-use crate::signal::{Frame, Observation, EMG_CHANNELS};
+use crate::signal::{Featurizer, Frame, Observation, Padding, EMG_CHANNELS};
 use crate::synth::Rng;
 use candle_nn::VarMap;
 use serde::{Deserialize, Serialize};
@@ -116,6 +119,9 @@ pub enum SyncError {
     /// No take given.
     #[error("no sync take of {0} to estimate the rotation from")]
     NoTake(&'static str),
+    /// The network could not be run on the take.
+    #[error("checking the rotation with the model failed: {0}")]
+    Model(String),
 }
 
 /// Mean absolute EMG of a most-active second below which a take is called empty (full scale 1;
@@ -142,6 +148,12 @@ pub struct RotationEstimate {
     pub similarity: f32,
     /// How far ahead of the runner-up it is (0: a tie, nothing learned).
     pub margin: f32,
+    /// The pattern's own best re-ordering (`rotation` differs when the network's check,
+    /// [`check_with_model`], preferred a neighbour).
+    pub pattern_rotation: Rotation,
+    /// The network's mean log-probability of the sync gesture over the take's gesture
+    /// windows under `rotation` (natural log, ≤ 0; 0 = certain); `None` when not checked.
+    pub model_log_prob: Option<f32>,
 }
 
 /// A sync take's rotation is applied only at this confidence or more (a clear winner); below
@@ -158,6 +170,20 @@ impl RotationEstimate {
         self.confidence() >= MIN_SYNC_CONFIDENCE && self.similarity >= MIN_SYNC_CORRELATION
     }
 
+    /// Shown to the operator: "+2 pods", or "+2 pods (pattern +3)" when the network's check
+    /// moved the pattern's estimate.
+    pub fn describe(&self) -> String {
+        if self.rotation == self.pattern_rotation {
+            self.rotation.describe()
+        } else {
+            format!(
+                "{} (pattern {})",
+                self.rotation.describe(),
+                self.pattern_rotation.describe()
+            )
+        }
+    }
+
     /// Confidence in [0, 1] for the operator: the margin over the runner-up, scaled so a margin
     /// of 0.2 or more (a clear winner among the 8 or 16 candidates) reads as 1.
     pub fn confidence(&self) -> f32 {
@@ -165,15 +191,15 @@ impl RotationEstimate {
     }
 }
 
-/// The unit-length activity pattern of a take: mean |EMG| per pod over `active` points (all
-/// points when None), or over its most active second when no groundTruth is known. Errors on a
-/// take with no activity.
-pub fn take_pattern(
+/// The points of a take where the gesture is: its groundTruth when that marks any, else its
+/// most active second (the sliding second with the highest mean |EMG| over the pods). Errors
+/// on a take with no activity.
+pub fn active_points(
     id: &str,
     emg: &[[f32; EMG_CHANNELS]],
     ground_truth: Option<&[bool]>,
     gesture: Gesture,
-) -> Result<[f32; EMG_CHANNELS], SyncError> {
+) -> Result<Vec<bool>, SyncError> {
     let second = 200usize.min(emg.len().max(1));
     // The most active second (sliding sum of mean |x| over the pods).
     let level: Vec<f32> = emg
@@ -199,19 +225,30 @@ pub fn take_pattern(
             gesture: gesture.name(),
         });
     }
-    let inside = |i: usize| match ground_truth {
-        Some(gt) if gt.iter().any(|&b| b) => gt.get(i).copied().unwrap_or(false),
-        _ => i >= best.0 && i < best.0 + second,
-    };
+    Ok((0..emg.len())
+        .map(|i| match ground_truth {
+            Some(gt) if gt.iter().any(|&b| b) => gt.get(i).copied().unwrap_or(false),
+            _ => i >= best.0 && i < best.0 + second,
+        })
+        .collect())
+}
+
+/// The unit-length activity pattern of a take: mean |EMG| per pod over its
+/// [`active_points`]. Errors on a take with no activity.
+pub fn take_pattern(
+    id: &str,
+    emg: &[[f32; EMG_CHANNELS]],
+    ground_truth: Option<&[bool]>,
+    gesture: Gesture,
+) -> Result<[f32; EMG_CHANNELS], SyncError> {
+    let inside = active_points(id, emg, ground_truth, gesture)?;
     let mut acc = [0f32; EMG_CHANNELS];
     let mut n = 0usize;
-    for (i, e) in emg.iter().enumerate() {
-        if inside(i) {
-            for (a, v) in acc.iter_mut().zip(e) {
-                *a += v.abs();
-            }
-            n += 1;
+    for (e, _) in emg.iter().zip(&inside).filter(|(_, &a)| a) {
+        for (a, v) in acc.iter_mut().zip(e) {
+            *a += v.abs();
         }
+        n += 1;
     }
     Ok(unit(acc.map(|a| a / n.max(1) as f32)))
 }
@@ -290,6 +327,90 @@ pub fn estimate_rotation(
         rotation,
         similarity,
         margin,
+        pattern_rotation: rotation,
+        model_log_prob: None,
+    })
+}
+
+/// Pods either side of the pattern's best rotation that [`check_with_model`] also tries.
+pub const MODEL_CHECK_PODS: i32 = 1;
+
+/// How much higher (natural log) the network's mean log-probability of the sync gesture must
+/// be under a neighbour for [`check_with_model`] to prefer it to the pattern's best: 1 nat,
+/// e ≈ 2.7 times as probable. Below that the two are a toss-up to the network, and the
+/// pattern, which judges the whole take's amplitudes, decides (on the shared data a 0.4-nat
+/// preference moved one participant a pod the wrong way).
+pub const MODEL_CHECK_MARGIN: f32 = 1.0;
+
+/// Checks a pattern estimate with the user's own network: of the estimate's rotation and its
+/// neighbours within [`MODEL_CHECK_PODS`] (same direction of wear), the one under which the
+/// network gives the sync gesture the highest mean log-probability (log-softmax of its
+/// outputs) over the take's windows labelled with the gesture ([`window_label`] on the take's
+/// [`active_points`]; whole windows only, as live), when that is at least
+/// [`MODEL_CHECK_MARGIN`] above the pattern's best.
+///
+/// Why: the mean-amplitude pattern finds the turn to within a pod, but it compares eight
+/// numbers, while the network knows every pod's spectrum in every gesture of this user. On the
+/// shared data the check moves one participant's estimate by a pod in every seed and lifts
+/// the sync-take figure by 3.3 points (README → Adaptation). The candidates stay next to the
+/// pattern's best because a network can be confident about a take for the wrong reason when
+/// nothing constrains it. Recalibration does not use the check: its fine-tune learns a
+/// residual pod itself, and with the check it measured 1.5 points lower.
+///
+/// The estimate's similarity and margin (what [`RotationEstimate::is_clear`] judges) stay the
+/// pattern's. A take too short for a gesture window returns the estimate unchanged.
+pub fn check_with_model(
+    estimate: RotationEstimate,
+    net: &QNetwork,
+    featurizer: &mut Featurizer,
+    take: &str,
+    frames: &[Frame],
+    ground_truth: Option<&[bool]>,
+    gesture: Gesture,
+) -> Result<RotationEstimate, SyncError> {
+    let emg: Vec<[f32; EMG_CHANNELS]> = frames.iter().map(|f| f.emg).collect();
+    let active = active_points(take, &emg, ground_truth, gesture)?;
+    let window = featurizer.config().window;
+    let windows: Vec<Observation> = featurizer
+        .featurize_recording(frames, Padding::None)
+        .into_iter()
+        .filter(|o| window_label(gesture, Some(&active), o.start_frame as usize, window) == gesture)
+        .collect();
+    if windows.is_empty() {
+        return Ok(estimate);
+    }
+    let idx = gesture.index();
+    let log_prob = |r: Rotation| -> Result<f32, SyncError> {
+        let turned: Vec<Observation> = windows.iter().map(|o| r.apply_observation(o)).collect();
+        let refs: Vec<&Observation> = turned.iter().collect();
+        let q = q_values(net, &refs).map_err(|e| SyncError::Model(e.to_string()))?;
+        let total: f32 = q
+            .iter()
+            .map(|row| {
+                let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let z: f32 = row.iter().map(|v| (v - m).exp()).sum();
+                row.get(idx).map_or(f32::NEG_INFINITY, |v| v - m - z.ln())
+            })
+            .sum();
+        Ok(total / q.len().max(1) as f32)
+    };
+    let base = estimate.pattern_rotation;
+    let pattern = log_prob(base)?;
+    let mut best = (base, pattern);
+    for d in (1..=MODEL_CHECK_PODS).flat_map(|d| [-d, d]) {
+        let r = Rotation {
+            shift: (i32::from(base.shift) + d).rem_euclid(EMG_CHANNELS as i32) as u8,
+            reversed: base.reversed,
+        };
+        let lp = log_prob(r)?;
+        if lp > best.1 && lp - pattern >= MODEL_CHECK_MARGIN {
+            best = (r, lp);
+        }
+    }
+    Ok(RotationEstimate {
+        rotation: best.0,
+        model_log_prob: Some(best.1),
+        ..estimate
     })
 }
 

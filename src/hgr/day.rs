@@ -4,8 +4,8 @@
 //! the operator's feedback. Each compares with the frozen model on exactly the samples it scores.
 
 use super::adapt::{
-    estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration, Rotation,
-    RotationEstimate, SyncError,
+    check_with_model, estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration,
+    Rotation, RotationEstimate, SyncError,
 };
 use super::agent::score;
 use super::episode::Episode;
@@ -121,6 +121,7 @@ fn rotation_from(
     user: &EpnUser,
     takes: &[EpnSample],
     allow_reversed: bool,
+    check: Option<(&QNetwork, &mut Featurizer)>,
 ) -> Result<Option<RotationEstimate>, SyncError> {
     let sync: Vec<&EpnSample> = takes
         .iter()
@@ -135,7 +136,21 @@ fn rotation_from(
         .iter()
         .map(|s| take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), Gesture::WaveOut))
         .collect::<Result<Vec<_>, _>>()?;
-    estimate_rotation(&reference, &patterns, allow_reversed).map(Some)
+    let estimate = estimate_rotation(&reference, &patterns, allow_reversed)?;
+    match check {
+        // The first take is the one the network checks (one sync take is the day's routine).
+        Some((net, f)) => check_with_model(
+            estimate,
+            net,
+            f,
+            &sync[0].id,
+            &sync[0].frames(),
+            sync[0].ground_truth.as_deref(),
+            Gesture::WaveOut,
+        )
+        .map(Some),
+        None => Ok(Some(estimate)),
+    }
 }
 
 fn rotate_all(samples: &[EpnSample], r: Rotation) -> Vec<EpnSample> {
@@ -159,7 +174,8 @@ pub fn adapt_and_score(
         Adaptation::Sync(k) => {
             let (takes, scored) = split_first(user, k, &[Gesture::WaveOut]);
             let started = Instant::now();
-            let est = rotation_from(user, &takes, allow_reversed).map_err(data)?;
+            let est =
+                rotation_from(user, &takes, allow_reversed, Some((net, &mut f))).map_err(data)?;
             let adapt_s = started.elapsed().as_secs_f64();
             let frozen = score(net, &episodes_of(&scored, &mut f), time_point)?.0;
             let r = est.map_or(Rotation::IDENTITY, |e| e.rotation);
@@ -177,8 +193,10 @@ pub fn adapt_and_score(
             // A clear rotation from the takes' waveOut is applied to the takes and to what
             // follows before the fine-tune, so the network stays in its calibration's frame of
             // pods and only learns what the turn does not explain.
+            // The pattern's estimate alone: the fine-tune learns a residual pod itself (the
+            // model's check here measured lower, README → Adaptation).
             let (takes, scored) = split_first(user, k, &Gesture::ALL);
-            let est = rotation_from(user, &takes, allow_reversed).map_err(data)?;
+            let est = rotation_from(user, &takes, allow_reversed, None).map_err(data)?;
             let turn = est
                 .filter(RotationEstimate::is_clear)
                 .map_or(Rotation::IDENTITY, |e| e.rotation);
