@@ -170,7 +170,7 @@ impl RotationEstimate {
         self.confidence() >= MIN_SYNC_CONFIDENCE && self.similarity >= MIN_SYNC_CORRELATION
     }
 
-    /// Shown to the operator: "+2 pods", or "+2 pods (pattern +3)" when the network's check
+    /// Shown to the operator: "+2 pods", or "+2 pods (pattern +3 pods)" when the network's check
     /// moved the pattern's estimate.
     pub fn describe(&self) -> String {
         if self.rotation == self.pattern_rotation {
