@@ -176,6 +176,10 @@ struct HyperArgs {
     /// Gain augmentation: scale each EMG channel by e^(σ·z) during training (this is σ).
     #[arg(long)]
     augment_gain: Option<f64>,
+    /// Supervised: keep the average of the weights of the last K epochs (0 or 1: the last
+    /// epoch's weights).
+    #[arg(long)]
+    average_last: Option<usize>,
     /// Seed: the same seed and data give the same model.
     #[arg(long)]
     seed: Option<u64>,
@@ -842,6 +846,7 @@ impl HyperArgs {
             l2,
             augment_shift,
             augment_gain,
+            average_last,
             seed
         );
         h.validate()

@@ -40,18 +40,23 @@ fn tiny() -> NetConfig {
     }
 }
 
-#[test]
-fn supervised_training_learns_synthetic_gestures() {
-    let (tr, te) = data(11);
-    let h = Hyper {
+/// Supervised settings for the tiny network: learns the synthetic gestures in a few epochs.
+fn tiny_supervised(epochs: usize) -> Hyper {
+    Hyper {
         method: Method::Supervised,
         filters: 2,
-        epochs: 8,
+        epochs,
         learning_rate: 3e-3,
         beta1: 0.9,
         batch: 16,
         ..Hyper::paper()
-    };
+    }
+}
+
+#[test]
+fn supervised_training_learns_synthetic_gestures() {
+    let (tr, te) = data(11);
+    let h = tiny_supervised(8);
     let trained = train(&tr, tiny(), &h, |_| {}).unwrap();
     let first = trained.curve.first().unwrap().window_accuracy;
     let last = trained.curve.last().unwrap().window_accuracy;
@@ -307,4 +312,76 @@ fn the_demo_profile_classifies_the_bundled_recording() {
         "classification {}",
         s.classification
     );
+}
+
+#[test]
+fn weight_averaging_keeps_the_mean_of_the_last_epochs() {
+    use myopilot::hgr::{QNetwork, WeightAverage};
+    // Every weight, in variable-name order (a VarMap's own order is a hash map's).
+    let values = |m: &candle_nn::VarMap| -> Vec<f32> {
+        let data = m.data().lock().unwrap();
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        names
+            .iter()
+            .flat_map(|n| {
+                let t = data[*n].as_tensor().flatten_all().unwrap();
+                t.to_vec1::<f32>().unwrap()
+            })
+            .collect()
+    };
+    // Three weight sets, every value k in the k-th: their mean is 2 everywhere.
+    let mut avg = WeightAverage::new(tiny()).unwrap();
+    for k in 1..=3 {
+        let (_, m) = QNetwork::fresh(tiny()).unwrap();
+        for v in m.all_vars() {
+            v.set(&(v.as_tensor().ones_like().unwrap() * f64::from(k)).unwrap())
+                .unwrap();
+        }
+        avg.add(&m).unwrap();
+    }
+    assert_eq!(avg.count(), 3);
+    let (_, out) = QNetwork::fresh(tiny()).unwrap();
+    avg.write_to(&out).unwrap();
+    let v = values(&out);
+    assert!(!v.is_empty() && v.iter().all(|&x| (x - 2.0).abs() < 1e-6));
+
+    // Wired into supervised training: the same run with the last two epochs averaged ends
+    // with other weights (the curve, measured while training, is the same).
+    let (tr, _) = data(14);
+    let h = tiny_supervised(4);
+    let last = train(&tr, tiny(), &h, |_| {}).unwrap();
+    let averaged = train(
+        &tr,
+        tiny(),
+        &Hyper {
+            average_last: 2,
+            ..h
+        },
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(last.curve, averaged.curve);
+    assert!(values(&last.varmap) != values(&averaged.varmap));
+    assert_eq!(Hyper::preset("supervised").unwrap().average_last, 0);
+
+    // At most half the epochs are averaged: asking for all four averages the last two.
+    let capped = train(
+        &tr,
+        tiny(),
+        &Hyper {
+            average_last: 4,
+            ..h
+        },
+        |_| {},
+    )
+    .unwrap();
+    assert!(values(&capped.varmap) == values(&averaged.varmap));
+    // DQN training refuses it, naming the setting.
+    let dqn = Hyper {
+        average_last: 2,
+        ..Hyper::paper()
+    };
+    let err = train(&tr, tiny(), &dqn, |_| {}).err().unwrap().to_string();
+    assert!(err.contains("supervised training only"), "{err}");
 }

@@ -34,4 +34,5 @@ pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
     batch_tensor, batch_tensor_augmented, continue_training, copy_vars, seed_weights, train,
     transform_observation, Augmentation, EpochStats, Hyper, Method, TrainError, Trained,
+    WeightAverage,
 };

@@ -83,6 +83,13 @@ pub struct Hyper {
     /// random gains e^(σ·z), z standard normal (their powers by the square), as if the pods'
     /// skin contact differed between sessions; this is σ (0 = off, as in the paper).
     pub augment_gain: f64,
+    /// Supervised: the model kept is the average of the weights at the end of each of the
+    /// last k epochs (stochastic weight averaging; 0 or 1 = the last epoch's weights, as the
+    /// paper). The late epochs' weights wander around a minimum; their mean sits nearer its
+    /// centre (measured: a better frozen figure on a new session, but worse adaptation from
+    /// it, so no preset uses it; README → Recognition). Never more than half the epochs (the early ones are far from the
+    /// minimum): `--epochs 4` with the preset averages the last two. DQN training refuses it.
+    pub average_last: usize,
     /// Seed for initial weights, shuffling, exploration and replay sampling.
     pub seed: u64,
 }
@@ -118,6 +125,7 @@ impl Hyper {
             train_every: 1,
             augment_shift: 0,
             augment_gain: 0.0,
+            average_last: 0,
             seed: 1,
         }
     }
@@ -212,6 +220,12 @@ impl Hyper {
             if v == 0 {
                 return Err(format!("{name} must be at least 1"));
             }
+        }
+        if self.average_last > 1 && self.method == Method::Dqn {
+            return Err(format!(
+                "average_last = {} applies to supervised training only (method = \"dqn\")",
+                self.average_last
+            ));
         }
         if self.filters > 64 {
             return Err(format!("filters = {} is more than 64", self.filters));
@@ -491,6 +505,12 @@ fn train_supervised(
     let mut rng = Rng::new(h.seed ^ 0x5EED);
     let mut order: Vec<usize> = (0..windows.len()).collect();
     let mut curve = Vec::new();
+    let averaged = h.average_last.min(h.epochs / 2);
+    let mut average = if averaged > 1 {
+        Some(WeightAverage::new(net.config())?)
+    } else {
+        None
+    };
     for epoch in 1..=h.epochs {
         shuffle(&mut order, &mut rng);
         let (mut loss_sum, mut batches, mut right) = (0.0, 0usize, 0usize);
@@ -521,8 +541,52 @@ fn train_supervised(
         };
         progress(&stats);
         curve.push(stats);
+        if let Some(avg) = &mut average {
+            if epoch + averaged > h.epochs {
+                avg.add(varmap)?;
+            }
+        }
+    }
+    if let Some(avg) = &average {
+        avg.write_to(varmap)?;
     }
     Ok(curve)
+}
+
+/// The running mean of a network's weights over the epochs it is given (stochastic weight
+/// averaging): a second set of variables of the same names and shapes.
+pub struct WeightAverage {
+    mean: VarMap,
+    count: usize,
+}
+
+impl WeightAverage {
+    /// An empty average for weights shaped like `config`'s network.
+    pub fn new(config: super::net::NetConfig) -> candle_core::Result<WeightAverage> {
+        Ok(WeightAverage {
+            mean: super::net::QNetwork::fresh(config)?.1,
+            count: 0,
+        })
+    }
+
+    /// Takes the weights of `varmap` into the mean (the n-th gets weight 1/n).
+    pub fn add(&mut self, varmap: &VarMap) -> candle_core::Result<()> {
+        self.count += 1;
+        copy_vars(varmap, &self.mean, 1.0 / self.count as f64)
+    }
+
+    /// Epochs averaged so far.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// Writes the mean into `varmap` (nothing when nothing was added).
+    pub fn write_to(&self, varmap: &VarMap) -> candle_core::Result<()> {
+        if self.count == 0 {
+            return Ok(());
+        }
+        copy_vars(&self.mean, varmap, 1.0)
+    }
 }
 
 fn shuffle(v: &mut [usize], rng: &mut Rng) {
