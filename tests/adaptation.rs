@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::all_weights;
 use myopilot::console::setup::{build, ConsoleOptions};
 use myopilot::console::Action;
 use myopilot::gesture::Gesture;
@@ -42,26 +43,6 @@ fn featurizer() -> Featurizer {
         ..FeaturizerConfig::default()
     })
     .unwrap()
-}
-
-/// Every weight, by variable name (a VarMap's own order is a hash map's).
-fn all_weights(v: &candle_nn::VarMap) -> Vec<(String, Vec<f32>)> {
-    let data = v.data().lock().unwrap();
-    let mut out: Vec<(String, Vec<f32>)> = data
-        .iter()
-        .map(|(k, t)| {
-            (
-                k.clone(),
-                t.as_tensor()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap(),
-            )
-        })
-        .collect();
-    out.sort_by(|a, b| a.0.cmp(&b.0));
-    out
 }
 
 fn trained(user: &myopilot::session::EpnUser, h: &Hyper) -> hgr::Trained {

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::tmpdir;
+use common::{all_weights, tmpdir};
 use myopilot::gesture::Gesture;
 use myopilot::hgr::{
     episodes, q_values, score, train, Episode, FeaturizerSettings, Hyper, Method, NetConfig,
@@ -317,18 +317,9 @@ fn the_demo_profile_classifies_the_bundled_recording() {
 #[test]
 fn weight_averaging_keeps_the_mean_of_the_last_epochs() {
     use myopilot::hgr::{QNetwork, WeightAverage};
-    // Every weight, in variable-name order (a VarMap's own order is a hash map's).
+    // Every weight, in variable-name order.
     let values = |m: &candle_nn::VarMap| -> Vec<f32> {
-        let data = m.data().lock().unwrap();
-        let mut names: Vec<&String> = data.keys().collect();
-        names.sort();
-        names
-            .iter()
-            .flat_map(|n| {
-                let t = data[*n].as_tensor().flatten_all().unwrap();
-                t.to_vec1::<f32>().unwrap()
-            })
-            .collect()
+        all_weights(m).into_iter().flat_map(|(_, v)| v).collect()
     };
     // Three weight sets, every value k in the k-th: their mean is 2 everywhere.
     let mut avg = WeightAverage::new(tiny()).unwrap();

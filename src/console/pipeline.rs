@@ -39,18 +39,10 @@ pub struct LivePipeline {
     recent: std::collections::VecDeque<crate::signal::Observation>,
 }
 
-/// Softmax share of the largest value.
+/// Softmax share of the largest value (0 when `q` holds a NaN or no finite value).
 pub fn softmax_confidence(q: &[f32]) -> f32 {
-    let max = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    if !max.is_finite() {
-        return 0.0;
-    }
-    let sum: f32 = q.iter().map(|v| (v - max).exp()).sum();
-    if sum > 0.0 {
-        1.0 / sum
-    } else {
-        0.0
-    }
+    let best = (0..q.len()).fold(0, |b, i| if q[i] > q[b] { i } else { b });
+    crate::hgr::log_softmax(q, best).exp()
 }
 
 impl LivePipeline {

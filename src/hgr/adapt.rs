@@ -19,7 +19,7 @@
 //! (supervised or DQN), up to three passes at a lower learning rate within a budget of 24
 //! episodes: seconds, not a new calibration.
 
-use super::agent::q_values;
+use super::agent::{log_softmax, q_values};
 use super::episode::{window_label, Episode};
 use super::net::QNetwork;
 use super::train::{continue_training, EpochStats, Hyper, TrainError};
@@ -384,14 +384,7 @@ pub fn check_with_model(
         let turned: Vec<Observation> = windows.iter().map(|o| r.apply_observation(o)).collect();
         let refs: Vec<&Observation> = turned.iter().collect();
         let q = q_values(net, &refs).map_err(|e| SyncError::Model(e.to_string()))?;
-        let total: f32 = q
-            .iter()
-            .map(|row| {
-                let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let z: f32 = row.iter().map(|v| (v - m).exp()).sum();
-                row.get(idx).map_or(f32::NEG_INFINITY, |v| v - m - z.ln())
-            })
-            .sum();
+        let total: f32 = q.iter().map(|row| log_softmax(row, idx)).sum();
         Ok(total / q.len().max(1) as f32)
     };
     let base = estimate.pattern_rotation;

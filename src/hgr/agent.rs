@@ -26,6 +26,22 @@ pub fn q_values(net: &QNetwork, obs: &[&Observation]) -> candle_core::Result<Vec
     net.forward(&batch_tensor(obs)?)?.to_vec2::<f32>()
 }
 
+/// The natural log of the softmax share of `q[index]` (≤ 0), computed from `q`'s maximum so no
+/// term overflows; −∞ when `q` has no finite maximum, holds a NaN, or `index` is out of range.
+/// Why: the network's outputs read as a preference over the gestures, for the console's
+/// confidence and the rotation check.
+pub fn log_softmax(q: &[f32], index: usize) -> f32 {
+    let max = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    if !max.is_finite() {
+        return f32::NEG_INFINITY;
+    }
+    let sum: f32 = q.iter().map(|v| (v - max).exp()).sum();
+    match q.get(index) {
+        Some(&v) if sum > 0.0 => v - max - sum.ln(),
+        _ => f32::NEG_INFINITY,
+    }
+}
+
 fn argmax(q: &[f32]) -> Gesture {
     let mut best = 0;
     for (i, v) in q.iter().enumerate() {

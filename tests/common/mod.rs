@@ -34,3 +34,23 @@ pub fn tmpdir(name: &str) -> PathBuf {
 
 /// The committed real excerpt (myo-readings, MIT).
 pub const EXCERPT: &str = "tests/data/myo-readings/user-12345-excerpt.json";
+
+/// Every weight, by variable name (a VarMap's own order is a hash map's).
+pub fn all_weights(v: &candle_nn::VarMap) -> Vec<(String, Vec<f32>)> {
+    let data = v.data().lock().unwrap();
+    let mut out: Vec<(String, Vec<f32>)> = data
+        .iter()
+        .map(|(k, t)| {
+            (
+                k.clone(),
+                t.as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap(),
+            )
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
