@@ -143,6 +143,33 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
         assert!(checked.model_log_prob.is_some_and(|l| l <= 0.0));
         assert_eq!(checked.describe().contains("pattern"), off != 5);
     }
+    // The pattern's correlation under each shift is kept, the best one being `similarity`;
+    // a neighbour the pattern finds implausible is not tried, however the network likes it.
+    assert_eq!(from_pattern.shift_similarity[5], from_pattern.similarity);
+    assert!(from_pattern.similarity >= hgr::adapt::MODEL_CHECK_MIN_SIMILARITY);
+    let mut ruled_out = hgr::adapt::RotationEstimate {
+        rotation: Rotation {
+            shift: 4,
+            reversed: false,
+        },
+        pattern_rotation: Rotation {
+            shift: 4,
+            reversed: false,
+        },
+        ..from_pattern
+    };
+    ruled_out.shift_similarity[5] = hgr::adapt::MODEL_CHECK_MIN_SIMILARITY - 0.01;
+    let kept = check_with_model(
+        ruled_out,
+        &t.net,
+        &mut f,
+        &turned.id,
+        &turned.frames(),
+        gt,
+        Gesture::WaveOut,
+    )
+    .unwrap();
+    assert_eq!(kept.rotation.shift, 4, "{kept:?}");
     // A quiet take is refused; one too short for a window leaves the estimate as it was.
     let quiet: Vec<_> = turned
         .frames()

@@ -154,6 +154,10 @@ pub struct RotationEstimate {
     /// The network's mean log-probability of the sync gesture over the take's gesture
     /// windows under `rotation` (natural log, ≤ 0; 0 = certain); `None` when not checked.
     pub model_log_prob: Option<f32>,
+    /// The pattern's correlation with the reference under each shift 0..8 in the direction of
+    /// wear of `pattern_rotation` (`similarity` is the best of them): what
+    /// [`check_with_model`] asks of a neighbour before the network may choose it.
+    pub shift_similarity: [f32; EMG_CHANNELS],
 }
 
 /// A sync take's rotation is applied only at this confidence or more (a clear winner); below
@@ -320,15 +324,23 @@ pub fn estimate_rotation(
             scored.push((r, cos));
         }
     }
-    scored.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let (rotation, similarity) = scored[0];
-    let margin = similarity - scored.get(1).map_or(0.0, |s| s.1);
+    let mut ranked = scored.clone();
+    ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let (rotation, similarity) = ranked[0];
+    let margin = similarity - ranked.get(1).map_or(0.0, |s| s.1);
+    let mut shift_similarity = [0f32; EMG_CHANNELS];
+    for (r, cos) in &scored {
+        if r.reversed == rotation.reversed {
+            shift_similarity[usize::from(r.shift)] = *cos;
+        }
+    }
     Ok(RotationEstimate {
         rotation,
         similarity,
         margin,
         pattern_rotation: rotation,
         model_log_prob: None,
+        shift_similarity,
     })
 }
 
@@ -342,12 +354,22 @@ pub const MODEL_CHECK_PODS: i32 = 1;
 /// preference moved one participant a pod the wrong way).
 pub const MODEL_CHECK_MARGIN: f32 = 1.0;
 
+/// The least correlation the pattern must have with the reference under a neighbour for
+/// [`check_with_model`] to let the network choose it: the network may settle which of two
+/// turns the pattern finds plausible, not pick one the pattern rules out. On the shared data
+/// (README → Adaptation; chosen there, so a figure for this data, not a law) the neighbour the
+/// network rightly prefers (64917, +2 pods) correlates 0.32, while the ones it wrongly
+/// preferred by more than 1 nat for a participant it knows poorly (45678) correlate 0.17 and
+/// 0.05.
+pub const MODEL_CHECK_MIN_SIMILARITY: f32 = 0.25;
+
 /// Checks a pattern estimate with the user's own network: of the estimate's rotation and its
 /// neighbours within [`MODEL_CHECK_PODS`] (same direction of wear), the one under which the
 /// network gives the sync gesture the highest mean log-probability (log-softmax of its
 /// outputs) over the take's windows labelled with the gesture ([`window_label`] on the take's
 /// [`active_points`]; whole windows only, as live), when that is at least
-/// [`MODEL_CHECK_MARGIN`] above the pattern's best.
+/// [`MODEL_CHECK_MARGIN`] above the pattern's best and the pattern itself correlates at least
+/// [`MODEL_CHECK_MIN_SIMILARITY`] with the reference there.
 ///
 /// Why: the mean-amplitude pattern finds the turn to within a pod, but it compares eight
 /// numbers, while the network knows every pod's spectrum in every gesture of this user. On the
@@ -395,6 +417,9 @@ pub fn check_with_model(
             shift: (i32::from(base.shift) + d).rem_euclid(EMG_CHANNELS as i32) as u8,
             reversed: base.reversed,
         };
+        if estimate.shift_similarity[usize::from(r.shift)] < MODEL_CHECK_MIN_SIMILARITY {
+            continue;
+        }
         let lp = log_prob(r)?;
         if lp > best.1 && lp - pattern >= MODEL_CHECK_MARGIN {
             best = (r, lp);
