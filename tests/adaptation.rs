@@ -115,28 +115,33 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
     let pattern = take_pattern(&turned.id, &turned.emg, gt, Gesture::WaveOut).unwrap();
     let from_pattern = estimate_rotation(&reference, &[pattern], false).unwrap();
     assert_eq!(from_pattern.rotation.shift, 5, "{from_pattern:?}");
-    for off in [4u8, 5, 6] {
-        let estimate = hgr::adapt::RotationEstimate {
-            rotation: Rotation {
-                shift: off,
-                reversed: false,
-            },
-            pattern_rotation: Rotation {
-                shift: off,
-                reversed: false,
-            },
-            ..from_pattern
+    // The pattern's estimate placed `shift` pods round, as if it had been a pod off.
+    let placed_at = |shift: u8| {
+        let r = Rotation {
+            shift,
+            reversed: false,
         };
-        let checked = check_with_model(
+        hgr::adapt::RotationEstimate {
+            rotation: r,
+            pattern_rotation: r,
+            ..from_pattern
+        }
+    };
+    let frames = turned.frames();
+    let mut check = |estimate| {
+        check_with_model(
             estimate,
             &t.net,
             &mut f,
             &turned.id,
-            &turned.frames(),
+            &frames,
             gt,
             Gesture::WaveOut,
         )
-        .unwrap();
+        .unwrap()
+    };
+    for off in [4u8, 5, 6] {
+        let checked = check(placed_at(off));
         assert_eq!(checked.rotation.shift, 5, "from {off}: {checked:?}");
         assert_eq!(checked.pattern_rotation.shift, off);
         assert_eq!(checked.similarity, from_pattern.similarity);
@@ -147,28 +152,9 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
     // a neighbour the pattern finds implausible is not tried, however the network likes it.
     assert_eq!(from_pattern.shift_similarity[5], from_pattern.similarity);
     assert!(from_pattern.similarity >= hgr::adapt::MODEL_CHECK_MIN_SIMILARITY);
-    let mut ruled_out = hgr::adapt::RotationEstimate {
-        rotation: Rotation {
-            shift: 4,
-            reversed: false,
-        },
-        pattern_rotation: Rotation {
-            shift: 4,
-            reversed: false,
-        },
-        ..from_pattern
-    };
+    let mut ruled_out = placed_at(4);
     ruled_out.shift_similarity[5] = hgr::adapt::MODEL_CHECK_MIN_SIMILARITY - 0.01;
-    let kept = check_with_model(
-        ruled_out,
-        &t.net,
-        &mut f,
-        &turned.id,
-        &turned.frames(),
-        gt,
-        Gesture::WaveOut,
-    )
-    .unwrap();
+    let kept = check(ruled_out);
     assert_eq!(kept.rotation.shift, 4, "{kept:?}");
     // A quiet take is refused; one too short for a window leaves the estimate as it was.
     let quiet: Vec<_> = turned

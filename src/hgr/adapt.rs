@@ -156,9 +156,14 @@ pub struct RotationEstimate {
     pub model_log_prob: Option<f32>,
     /// The pattern's correlation with the reference under each shift 0..8 in the direction of
     /// wear of `pattern_rotation` (`similarity` is the best of them): what
-    /// [`check_with_model`] asks of a neighbour before the network may choose it.
-    pub shift_similarity: [f32; EMG_CHANNELS],
+    /// [`check_with_model`] asks of a neighbour before the network may choose it. (Eight, one
+    /// per pod, written as a literal: rustc 1.95 panics compiling a closure in another crate
+    /// that captures an array sized by a path constant.)
+    pub shift_similarity: [f32; 8],
 }
+
+// `RotationEstimate::shift_similarity` has one entry per EMG pod.
+const _: () = assert!(EMG_CHANNELS == 8);
 
 /// A sync take's rotation is applied only at this confidence or more (a clear winner); below
 /// it the operator is asked to repeat the take, and the rotation stays as it was.
@@ -328,7 +333,7 @@ pub fn estimate_rotation(
     ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
     let (rotation, similarity) = ranked[0];
     let margin = similarity - ranked.get(1).map_or(0.0, |s| s.1);
-    let mut shift_similarity = [0f32; EMG_CHANNELS];
+    let mut shift_similarity = [0f32; 8];
     for (r, cos) in &scored {
         if r.reversed == rotation.reversed {
             shift_similarity[usize::from(r.shift)] = *cos;
