@@ -41,8 +41,7 @@ pub struct LivePipeline {
 
 /// Softmax share of the largest value (0 when `q` holds a NaN or no finite value).
 pub fn softmax_confidence(q: &[f32]) -> f32 {
-    let best = (0..q.len()).fold(0, |b, i| if q[i] > q[b] { i } else { b });
-    crate::hgr::log_softmax(q, best).exp()
+    crate::hgr::log_softmax(q, crate::hgr::best_index(q)).exp()
 }
 
 impl LivePipeline {

@@ -329,10 +329,9 @@ pub fn estimate_rotation(
             scored.push((r, cos));
         }
     }
-    let mut ranked = scored.clone();
-    ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let (rotation, similarity) = ranked[0];
-    let margin = similarity - ranked.get(1).map_or(0.0, |s| s.1);
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let (rotation, similarity) = scored[0];
+    let margin = similarity - scored.get(1).map_or(0.0, |s| s.1);
     let mut shift_similarity = [0f32; 8];
     for (r, cos) in &scored {
         if r.reversed == rotation.reversed {

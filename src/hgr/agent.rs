@@ -42,14 +42,20 @@ pub fn log_softmax(q: &[f32], index: usize) -> f32 {
     }
 }
 
-fn argmax(q: &[f32]) -> Gesture {
+/// Index of the largest value of `q` (the first of equals; 0 for an empty or all-NaN `q`):
+/// the greedy action over a row of Q-values.
+pub fn best_index(q: &[f32]) -> usize {
     let mut best = 0;
     for (i, v) in q.iter().enumerate() {
         if *v > q[best] {
             best = i;
         }
     }
-    Gesture::from_index(best).unwrap_or(Gesture::NoGesture)
+    best
+}
+
+fn argmax(q: &[f32]) -> Gesture {
+    Gesture::from_index(best_index(q)).unwrap_or(Gesture::NoGesture)
 }
 
 /// Runs the agent over one episode: one batched forward pass, post-processing, the response

@@ -15,7 +15,7 @@ mod recognizer;
 mod train;
 
 pub use crate::plot::{confusion_svg, curves_svg, PlotError};
-pub use agent::{answer, log_softmax, q_values, score, Answer};
+pub use agent::{answer, best_index, log_softmax, q_values, score, Answer};
 pub use episode::{window_label, Episode, LABEL_OVERLAP};
 pub use eval::{
     equivalent_vector, evaluate, is_valid, mean_std, overlap_factor, post_process, runs,
