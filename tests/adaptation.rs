@@ -14,8 +14,8 @@ use myopilot::hgr::adapt::{
     Rotation, SyncError, SyncReference,
 };
 use myopilot::hgr::day::{
-    adapt_and_score, clone_model, implied_labels, Adaptation, FeedbackLearner, FeedbackLimits,
-    FeedbackUpdate,
+    adapt_and_score, clone_model, feedback_right, implied_labels, Adaptation, FeedbackLearner,
+    FeedbackLimits, FeedbackUpdate,
 };
 use myopilot::hgr::{self, Hyper, Method, NetConfig, Profile, TimePoint};
 use myopilot::session::{read_epn, EpnSample, Split};
@@ -115,7 +115,12 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
     let pattern = take_pattern(&turned.id, &turned.emg, gt, Gesture::WaveOut).unwrap();
     let from_pattern = estimate_rotation(&reference, &[pattern], false).unwrap();
     assert_eq!(from_pattern.rotation.shift, 5, "{from_pattern:?}");
-    // The pattern's estimate placed `shift` pods round, as if it had been a pod off.
+    // The pattern's estimate placed `shift` pods round, as if it had been a pod off, with a
+    // best fit poor enough for the network to be asked.
+    let doubtful = hgr::adapt::RotationEstimate {
+        similarity: hgr::adapt::MODEL_CHECK_MAX_SIMILARITY - 0.1,
+        ..from_pattern
+    };
     let placed_at = |shift: u8| {
         let r = Rotation {
             shift,
@@ -124,7 +129,7 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
         hgr::adapt::RotationEstimate {
             rotation: r,
             pattern_rotation: r,
-            ..from_pattern
+            ..doubtful
         }
     };
     let frames = turned.frames();
@@ -144,7 +149,7 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
         let checked = check(placed_at(off));
         assert_eq!(checked.rotation.shift, 5, "from {off}: {checked:?}");
         assert_eq!(checked.pattern_rotation.shift, off);
-        assert_eq!(checked.similarity, from_pattern.similarity);
+        assert_eq!(checked.similarity, doubtful.similarity);
         assert!(checked.model_log_prob.is_some_and(|l| l <= 0.0));
         assert_eq!(checked.describe().contains("pattern"), off != 5);
     }
@@ -156,6 +161,12 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
     ruled_out.shift_similarity[5] = hgr::adapt::MODEL_CHECK_MIN_SIMILARITY - 0.01;
     let kept = check(ruled_out);
     assert_eq!(kept.rotation.shift, 4, "{kept:?}");
+    // A pattern that fits the reference well is not second-guessed at all.
+    let fits = hgr::adapt::RotationEstimate {
+        similarity: hgr::adapt::MODEL_CHECK_MAX_SIMILARITY,
+        ..placed_at(4)
+    };
+    assert_eq!(check(fits), fits);
     // A quiet take is refused; one too short for a window leaves the estimate as it was.
     let quiet: Vec<_> = turned
         .frames()
@@ -167,7 +178,7 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
         .collect();
     assert!(matches!(
         check_with_model(
-            from_pattern,
+            doubtful,
             &t.net,
             &mut f,
             "quiet",
@@ -180,7 +191,7 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
     let onset = gt.and_then(|g| g.iter().position(|&b| b)).unwrap_or(0);
     let short = &turned.frames()[onset..onset + 250];
     let unchanged = check_with_model(
-        from_pattern,
+        doubtful,
         &t.net,
         &mut f,
         "short",
@@ -189,7 +200,7 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
         Gesture::WaveOut,
     )
     .unwrap();
-    assert_eq!(unchanged, from_pattern);
+    assert_eq!(unchanged, doubtful);
 }
 
 #[test]
@@ -325,6 +336,7 @@ fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
     let new_learner = || {
         FeedbackLearner::new(FeedbackLimits {
             record: 1,
+            lead: 1,
             ..FeedbackLimits::default()
         })
     };
@@ -358,24 +370,25 @@ fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
         FeedbackUpdate::Reset
     );
     // Spoil the learning model (every weight 0: equal Q-values, noGesture everywhere), then
-    // give feedback on a gesture take the loaded model classifies right: the loaded model is
-    // ahead on the record, so learning goes back to it.
-    let greedy = |e: &hgr::Episode| {
-        let obs: Vec<_> = e.observations.iter().collect();
-        let labels: Vec<Gesture> = t
-            .net
-            .greedy(&hgr::batch_tensor(&obs).unwrap())
-            .unwrap()
-            .iter()
-            .map(|&a| Gesture::from_index(a as usize).unwrap())
-            .collect();
-        hgr::sample_class(&labels)
-    };
+    // give feedback the loaded model gets right: the operator confirms a gesture it named in
+    // one run (the feedback's labels where it named it; a tiny model names the wrong gesture
+    // often, which does not matter here). The loaded model is ahead on the record, so learning
+    // goes back to it.
     let feedback = testing
         .iter()
-        .find(|e| e.gesture != Gesture::NoGesture && greedy(e) == e.gesture)
-        .expect("a gesture take the model classifies right")
-        .clone();
+        .chain(&calibration)
+        .find_map(|e| {
+            let said = hgr::answer(&t.net, e, TimePoint::First).unwrap().response;
+            let confirmed = hgr::Episode {
+                gesture: said.class,
+                labels: said.labels.clone(),
+                ..e.clone()
+            };
+            (said.class != Gesture::NoGesture
+                && feedback_right(said.class, &confirmed.labels, &said))
+            .then_some(confirmed)
+        })
+        .expect("a take the model names a gesture on in one run");
     spoil(&model.1);
     assert!(!learner.learned_is_ahead());
     assert_eq!(
@@ -400,6 +413,58 @@ fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
     learn(&mut learner, &model, &feedback);
     assert!(learner.learned_is_ahead());
     assert_eq!(learner.resets, 0);
+
+    // With the shipped limits one take of lead is not enough to recognise with the learned
+    // model: it needs `lead` = 2 over the newest six.
+    assert_eq!(FeedbackLimits::default().lead, 2);
+    let model = clone_model(&t.net, &t.varmap).unwrap();
+    spoil(&model.1);
+    let mut learner = FeedbackLearner::new(FeedbackLimits::default());
+    learn(&mut learner, &model, &feedback);
+    hgr::copy_vars(&t.varmap, &model.1, 1.0).unwrap();
+    learn(&mut learner, &model, &feedback);
+    assert!(!learner.learned_is_ahead(), "a lead of one take");
+    hgr::copy_vars(&t.varmap, &model.1, 1.0).unwrap();
+    learn(&mut learner, &model, &feedback);
+    assert!(learner.learned_is_ahead(), "a lead of two takes");
+    assert_eq!(learner.resets, 0);
+}
+
+#[test]
+fn feedback_counts_a_right_class_in_scattered_runs_or_away_from_the_gesture_as_wrong() {
+    let g = Gesture::Fist;
+    let n = Gesture::NoGesture;
+    let response = |labels: Vec<Gesture>| hgr::Response {
+        class: hgr::sample_class(&labels),
+        time_points: (1..=labels.len()).collect(),
+        processing_s: vec![0.0; labels.len()],
+        labels,
+    };
+    // The operator's feedback implies the gesture over windows 2..=5 of 10.
+    let implied = [n, g, g, g, g, n, n, n, n, n];
+    let right = |labels: Vec<Gesture>| feedback_right(g, &implied, &response(labels));
+    assert!(right(vec![n, g, g, g, n, n, n, n, n, n]));
+    assert!(
+        !right(vec![n, g, n, g, n, n, n, n, n, n]),
+        "two gesture runs: EPN's vector is invalid"
+    );
+    assert!(
+        !right(vec![n, n, n, n, n, n, n, g, g, n]),
+        "one run, but where the forearm rested: Dice 0"
+    );
+    // Dice 2·1 / (1 + 4) = 0.4 and 2·1 / (4 + 4) = 0.25 reach the threshold; 2·1 / (5 + 4)
+    // does not.
+    assert!(right(vec![n, g, n, n, n, n, n, n, n, n]));
+    assert!(right(vec![n, n, n, n, g, g, g, g, n, n]));
+    assert!(!right(vec![n, n, n, n, g, g, g, g, g, n]));
+    assert!(!feedback_right(
+        Gesture::Open,
+        &implied,
+        &response(vec![n, g, g, n, n, n, n, n, n, n])
+    ));
+    // A rejected event: right when the model said nothing.
+    assert!(feedback_right(n, &[n; 3], &response(vec![n, n, n])));
+    assert!(!feedback_right(n, &[n; 3], &response(vec![n, g, n])));
 }
 
 #[test]
@@ -416,9 +481,11 @@ fn feedback_labels_follow_the_operator() {
     let ng = Gesture::NoGesture;
     let fist = Gesture::Fist;
     // Power 0..5 by window: a named gesture takes the windows at half the peak or more.
+    assert_eq!(myopilot::hgr::day::IMPLIED_POWER_FRACTION, 0.5);
+    let open = Gesture::Open;
     assert_eq!(
-        implied_labels(&obs, Gesture::Open),
-        vec![ng, ng, ng, Gesture::Open, Gesture::Open, Gesture::Open]
+        implied_labels(&obs, open),
+        vec![ng, ng, ng, open, open, open]
     );
     assert_eq!(
         implied_labels(&obs, fist),

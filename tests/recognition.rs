@@ -354,7 +354,7 @@ fn weight_averaging_keeps_the_mean_of_the_last_epochs() {
     .unwrap();
     assert_eq!(last.curve, averaged.curve);
     assert!(values(&last.varmap) != values(&averaged.varmap));
-    assert_eq!(Hyper::preset("supervised").unwrap().average_last, 0);
+    assert_eq!(Hyper::preset("supervised").unwrap().average_last, 2);
 
     // At most half the epochs are averaged: asking for all four averages the last two.
     let capped = train(

@@ -558,8 +558,8 @@ mod tests {
     use crate::session::{read_epn, Split, TimedFrame};
 
     /// A real waveOut take of the demo profile's participant, with the armband turned by three
-    /// pods, goes through the console's sync take: pattern, the network's check and the
-    /// rotation applied to the live frames.
+    /// pods, goes through the console's sync take: the pattern (a whole-pod turn that fits, so
+    /// the network is not asked) and the rotation applied to the live frames.
     #[test]
     fn a_clear_sync_take_turns_the_live_frames() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -599,7 +599,11 @@ mod tests {
             }
         );
         let est = pl.rotation_estimate.unwrap();
-        assert!(est.model_log_prob.is_some(), "{est:?}");
+        assert!(
+            est.similarity >= crate::hgr::adapt::MODEL_CHECK_MAX_SIMILARITY,
+            "{est:?}"
+        );
+        assert!(est.model_log_prob.is_none(), "{est:?}");
         assert_eq!(est.pattern_rotation, est.rotation);
     }
 }

@@ -367,6 +367,17 @@ pub const MODEL_CHECK_MARGIN: f32 = 1.0;
 /// 0.05.
 pub const MODEL_CHECK_MIN_SIMILARITY: f32 = 0.25;
 
+/// The pattern's best fit at which [`check_with_model`] leaves its estimate alone: a whole-pod
+/// turn that correlates this well with the reference realigns the pods (the armband turned by
+/// whole pods, or not at all), and nothing is left for a neighbour to explain. A poorer best
+/// fit says the armband sits between two whole turns, and which of the two the network finds
+/// more like the user's waveOut is worth asking. On the shared data (README → Adaptation;
+/// chosen there, so a figure for this data, not a law) the participant whose armband sits
+/// between turns (64917) fits 0.72 at best, the seven others 0.89–1.00, and one of those
+/// (56912, 0.96) was sent a pod the wrong way by a base model that preferred a neighbour by
+/// 1.0 nat.
+pub const MODEL_CHECK_MAX_SIMILARITY: f32 = 0.85;
+
 /// Checks a pattern estimate with the user's own network: of the estimate's rotation and its
 /// neighbours within [`MODEL_CHECK_PODS`] (same direction of wear), the one under which the
 /// network gives the sync gesture the highest mean log-probability (log-softmax of its
@@ -384,7 +395,8 @@ pub const MODEL_CHECK_MIN_SIMILARITY: f32 = 0.25;
 /// residual pod itself, and with the check it measured 1.5 points lower.
 ///
 /// The estimate's similarity and margin (what [`RotationEstimate::is_clear`] judges) stay the
-/// pattern's. A take too short for a gesture window returns the estimate unchanged.
+/// pattern's. An estimate whose pattern fits the reference at [`MODEL_CHECK_MAX_SIMILARITY`]
+/// or better, and a take too short for a gesture window, are returned unchanged.
 pub fn check_with_model(
     estimate: RotationEstimate,
     net: &QNetwork,
@@ -394,6 +406,9 @@ pub fn check_with_model(
     ground_truth: Option<&[bool]>,
     gesture: Gesture,
 ) -> Result<RotationEstimate, SyncError> {
+    if estimate.similarity >= MODEL_CHECK_MAX_SIMILARITY {
+        return Ok(estimate);
+    }
     let emg: Vec<[f32; EMG_CHANNELS]> = frames.iter().map(|f| f.emg).collect();
     let active = active_points(take, &emg, ground_truth, gesture)?;
     let window = featurizer.config().window;

@@ -9,7 +9,7 @@ use super::adapt::{
 };
 use super::agent::score;
 use super::episode::Episode;
-use super::eval::{TimePoint, UserScore};
+use super::eval::{is_valid, Response, TimePoint, UserScore, RECOGNITION_THRESHOLD};
 use super::experiment::{channels_for, episodes};
 use super::net::QNetwork;
 use super::train::{continue_training, copy_vars, Hyper, TrainError};
@@ -245,16 +245,34 @@ pub fn adapt_and_score(
     }
 }
 
+/// A window belongs to the gesture the operator's feedback names when its EMG power is at least
+/// this fraction of the take's most powerful window's: the take's core, where the forearm
+/// surely worked. (A fifth agrees better with groundTruth's windows on the training sessions,
+/// mean Dice 0.94 against 0.81, `cargo run --release --example feedback_labels`, but learning
+/// from it gained less over three seeds and still left a participant a take below the frozen
+/// model: README → Adaptation.)
+pub const IMPLIED_POWER_FRACTION: f32 = 0.5;
+
 /// The window labels an operator's feedback on one sample implies. The operator says what the
 /// gesture was, not where: a named (or confirmed) gesture takes the windows whose EMG power is at
-/// least half the most powerful window's (where the forearm was working, as calibration finds a
-/// take's span from its energy); a rejected event (nothing was meant) makes every window
-/// noGesture. The model's own windows do not place the gesture: they are exactly what is in
-/// doubt.
+/// least [`IMPLIED_POWER_FRACTION`] of the most powerful window's (where the forearm was
+/// working, as calibration finds a take's span from its energy); a rejected event (nothing was
+/// meant) makes every window noGesture. The model's own windows do not place the gesture: they
+/// are exactly what is in doubt.
 pub fn implied_labels(observations: &[Observation], truth: Gesture) -> Vec<Gesture> {
     if truth == Gesture::NoGesture {
         return vec![Gesture::NoGesture; observations.len()];
     }
+    working_windows(observations, IMPLIED_POWER_FRACTION)
+        .into_iter()
+        .map(|working| if working { truth } else { Gesture::NoGesture })
+        .collect()
+}
+
+/// Which windows of a take have an EMG power (the sum of the EMG channels' spectrogram powers)
+/// of at least `fraction` of the take's most powerful window's: where the forearm was working.
+/// Every window false when the take has no power at all.
+pub fn working_windows(observations: &[Observation], fraction: f32) -> Vec<bool> {
     let emg = crate::signal::EMG_CHANNELS;
     let power: Vec<f32> = observations
         .iter()
@@ -266,13 +284,7 @@ pub fn implied_labels(observations: &[Observation], truth: Gesture) -> Vec<Gestu
     let peak = power.iter().copied().fold(0.0f32, f32::max);
     power
         .iter()
-        .map(|&p| {
-            if peak > 0.0 && p >= 0.5 * peak {
-                truth
-            } else {
-                Gesture::NoGesture
-            }
-        })
+        .map(|&p| peak > 0.0 && p >= fraction * peak)
         .collect()
 }
 
@@ -290,10 +302,15 @@ pub struct FeedbackLimits {
     /// Calibration episodes replayed per feedback episode trained on.
     pub replay_ratio: f64,
     /// The prequential check: over the newest this many feedback episodes (each scored when it
-    /// arrived, before it was learned), the learned model must classify at least as many right
-    /// as the model as loaded, or it goes back to the model as loaded; it is used for
-    /// recognition only while it classifies more of them right.
+    /// arrived, before it was learned), the learned model must get at least as many right
+    /// (class right and, for a gesture, a valid label vector) as the model as loaded, or it
+    /// goes back to the model as loaded.
     pub record: usize,
+    /// The learned model is used for recognition only while, over those `record` episodes, it
+    /// got at least this many more right than the model as loaded (at least 1). Why 2: a lead
+    /// of one take is what chance gives a model no better than the loaded one, and switching on
+    /// it cost a participant a take of the session in every seed measured (README).
+    pub lead: usize,
 }
 
 impl Default for FeedbackLimits {
@@ -304,6 +321,7 @@ impl Default for FeedbackLimits {
             window: 8,
             replay_ratio: 0.34,
             record: 6,
+            lead: 2,
         }
     }
 }
@@ -334,11 +352,12 @@ pub fn window_accuracy(net: &QNetwork, episodes: &[Episode]) -> Result<f64, Trai
 /// new session moved some window boundaries on the old takes, and nearly all were reverted.)
 ///
 /// A second, prequential check guards the session itself: each feedback episode is first scored
-/// (its class right or not) by the learned model and by the model as it
-/// was loaded, before either learns from it; when, over the newest `limits.record` of them, the
-/// learned model got fewer right, it goes back to the model as loaded and starts learning
-/// afresh ([`FeedbackUpdate::Reset`]). So learning that fits the calibration takes but not the
-/// day is undone by the day's own feedback.
+/// (class right and, for a gesture, a valid label vector, or not) by the learned model and by
+/// the model as it was loaded, before either learns from it; when, over the newest
+/// `limits.record` of them, the learned model got fewer right, it goes back to the model as
+/// loaded and starts learning afresh ([`FeedbackUpdate::Reset`]); it recognises only while it
+/// got `limits.lead` more right. So learning that fits the calibration takes but not the day is
+/// undone by the day's own feedback, and a lead chance could give is not acted on.
 pub struct FeedbackLearner {
     /// The bounds.
     pub limits: FeedbackLimits,
@@ -369,15 +388,46 @@ pub enum FeedbackUpdate {
     Reset,
 }
 
-/// 1 when the EPN class of `net`'s labels on `episode` (mode of the non-noGesture windows) is
-/// the gesture the operator said it was, else 0. The class, not the windows: the operator's
-/// feedback says what the gesture was exactly, but where it was only approximately.
+/// 1 when `net`'s answer on a feedback `episode` is right by the feedback alone
+/// ([`feedback_right`] against the episode's implied labels), else 0.
 fn class_right(net: &QNetwork, episode: &Episode) -> Result<usize, TrainError> {
     if episode.observations.is_empty() {
         return Ok(0);
     }
     let answer = super::agent::answer(net, episode, TimePoint::First)?;
-    Ok(usize::from(answer.result.classified))
+    Ok(usize::from(feedback_right(
+        episode.gesture,
+        &episode.labels,
+        &answer.response,
+    )))
+}
+
+/// Whether a response is right by the operator's feedback alone, EPN's recognition judged
+/// against what the feedback tells: its class is `said` (the gesture the operator confirmed or
+/// named; noGesture for a rejected event) and, for a gesture, its post-processed labels are a
+/// valid EPN vector whose `said` windows overlap the windows the feedback implies
+/// ([`implied_labels`]: where the forearm was working) by a Dice factor ≥
+/// [`RECOGNITION_THRESHOLD`]. What the prequential check counts ([`FeedbackLearner`]): a model
+/// that names the class in scattered runs, or away from the gesture, is one the operator sees
+/// misbehave, and EPN would not recognise it; the class alone let a learned model that
+/// classified more but recognised less take over (README).
+pub fn feedback_right(said: Gesture, implied: &[Gesture], response: &Response) -> bool {
+    if response.class != said {
+        return false;
+    }
+    if said == Gesture::NoGesture {
+        return true;
+    }
+    if !is_valid(&response.labels) {
+        return false;
+    }
+    let (mut a, mut b, mut ab) = (0usize, 0usize, 0usize);
+    for (&r, &i) in response.labels.iter().zip(implied) {
+        a += usize::from(r == said);
+        b += usize::from(i == said);
+        ab += usize::from(r == said && i == said);
+    }
+    a + b > 0 && 2.0 * ab as f64 / (a + b) as f64 >= RECOGNITION_THRESHOLD
 }
 
 impl FeedbackLearner {
@@ -396,12 +446,12 @@ impl FeedbackLearner {
     }
 
     /// Whether the learned model has earned its place: over the newest `limits.record`
-    /// feedback episodes (scored as they arrived), it classified more of them right than the
-    /// model as loaded. Until then the console (and `eval --online-feedback`) recognise with
+    /// feedback episodes (scored as they arrived), it got at least `limits.lead` more of them
+    /// right than the model as loaded. Until then the console (and `eval --online-feedback`) recognise with
     /// the model as loaded and the learned one only learns.
     pub fn learned_is_ahead(&self) -> bool {
         let (learned, as_loaded) = self.recent_record();
-        learned > as_loaded
+        learned >= as_loaded + self.limits.lead.max(1)
     }
 
     /// Feedback episodes classified right over the newest `limits.record`: (learned, as loaded).

@@ -86,9 +86,11 @@ pub struct Hyper {
     /// Supervised: the model kept is the average of the weights at the end of each of the
     /// last k epochs (stochastic weight averaging; 0 or 1 = the last epoch's weights, as the
     /// paper). The late epochs' weights wander around a minimum; their mean sits nearer its
-    /// centre (measured: a better frozen figure on a new session, but worse adaptation from
-    /// it, so no preset uses it; README → Recognition). Never more than half the epochs (the early ones are far from the
-    /// minimum): `--epochs 4` with the preset averages the last two. DQN training refuses it.
+    /// centre (measured over five seeds, README → Recognition: the last two a little better on
+    /// a new session and after a sync take, so the `supervised` preset averages them; the last
+    /// four better frozen, but worse to recalibrate from). Never more than half the epochs (the
+    /// early ones are far from the minimum): `--epochs 2` with the preset keeps the last
+    /// epoch's weights. DQN training refuses it.
     pub average_last: usize,
     /// Seed for initial weights, shuffling, exploration and replay sampling.
     pub seed: u64,
@@ -133,7 +135,8 @@ impl Hyper {
     /// A preset named on the command line: `paper` (Table 2, no augmentation), `fast` (the DQN
     /// with one update per 16 windows, a larger buffer, γ 0.5 and ±1-pod rotation augmentation)
     /// or `supervised` (cross-entropy, the time-pooled head, 8 epochs, no augmentation: the
-    /// armband's rotation is corrected from a sync take instead, see `hgr::day`).
+    /// armband's rotation is corrected from a sync take instead, see `hgr::day`; the weights of
+    /// the last 2 epochs averaged).
     pub fn preset(name: &str) -> Option<Hyper> {
         let paper = Hyper::paper();
         match name {
@@ -160,6 +163,7 @@ impl Hyper {
                 beta1: 0.9,
                 batch: 32,
                 augment_shift: 0,
+                average_last: 2,
                 ..paper
             }),
             _ => None,

@@ -1,0 +1,90 @@
+//! How well the labels an operator's feedback implies agree with groundTruth: for every gesture
+//! take of each participant, the windows at or above a fraction of the take's peak EMG power
+//! (what `hgr::day::implied_labels` marks) against the windows groundTruth labels (the labels
+//! the model is trained and scored on), as a Dice factor; the mean per participant and over
+//! them, for a range of fractions, on the training and the testing sessions.
+//!
+//! Why: `IMPLIED_POWER_FRACTION` is chosen from the training sessions' figures this prints.
+//!
+//! ```sh
+//! cargo run --release --example feedback_labels [DIR]   # DIR: ../shared/data/myo-readings
+//! ```
+
+use anyhow::{Context, Result};
+use myopilot::gesture::Gesture;
+use myopilot::hgr;
+use myopilot::hgr::day::working_windows;
+use myopilot::session::{read_epn, Split};
+use myopilot::signal::{Featurizer, FeaturizerConfig};
+use std::path::PathBuf;
+
+const FRACTIONS: [f32; 8] = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5];
+
+fn dice(a: &[bool], b: &[bool]) -> f64 {
+    let na = a.iter().filter(|&&x| x).count();
+    let nb = b.iter().filter(|&&x| x).count();
+    let nab = a.iter().zip(b).filter(|(x, y)| **x && **y).count();
+    if na + nb == 0 {
+        1.0
+    } else {
+        2.0 * nab as f64 / (na + nb) as f64
+    }
+}
+
+fn main() -> Result<()> {
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("../shared/data/myo-readings"));
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("{}: cannot list the data folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    anyhow::ensure!(!files.is_empty(), "{}: no .json data files", dir.display());
+    let users = files
+        .iter()
+        .map(|p| read_epn(p).with_context(|| p.display().to_string()))
+        .collect::<Result<Vec<_>>>()?;
+    for split in [Split::Training, Split::Testing] {
+        println!("{split:?} sessions: mean Dice of implied and groundTruth windows over gesture takes");
+        print!("{:8}", "user");
+        for f in FRACTIONS {
+            print!(" {f:>6.2}");
+        }
+        println!();
+        let mut sums = [0.0f64; FRACTIONS.len()];
+        for user in &users {
+            let mut featurizer = Featurizer::new(FeaturizerConfig {
+                channels: hgr::channels_for(user),
+                ..FeaturizerConfig::default()
+            })?;
+            let takes: Vec<hgr::Episode> = hgr::episodes(user, split, &mut featurizer)
+                .into_iter()
+                .filter(|e| e.gesture != Gesture::NoGesture)
+                .collect();
+            print!("{:8}", user.name);
+            for (k, &f) in FRACTIONS.iter().enumerate() {
+                let mean = takes
+                    .iter()
+                    .map(|e| {
+                        let truth: Vec<bool> =
+                            e.labels.iter().map(|&g| g != Gesture::NoGesture).collect();
+                        dice(&working_windows(&e.observations, f), &truth)
+                    })
+                    .sum::<f64>()
+                    / takes.len().max(1) as f64;
+                sums[k] += mean;
+                print!(" {mean:>6.3}");
+            }
+            println!();
+        }
+        print!("{:8}", "mean");
+        for s in sums {
+            print!(" {:>6.3}", s / users.len() as f64);
+        }
+        println!("\n");
+    }
+    Ok(())
+}
