@@ -48,7 +48,9 @@ fn main() -> Result<()> {
         .map(|p| read_epn(p).with_context(|| p.display().to_string()))
         .collect::<Result<Vec<_>>>()?;
     for split in [Split::Training, Split::Testing] {
-        println!("{split:?} sessions: mean Dice of implied and groundTruth windows over gesture takes");
+        println!(
+            "{split:?} sessions: mean Dice of implied and groundTruth windows over gesture takes"
+        );
         print!("{:8}", "user");
         for f in FRACTIONS {
             print!(" {f:>6.2}");
