@@ -20,17 +20,6 @@ use std::path::PathBuf;
 
 const FRACTIONS: [f32; 8] = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5];
 
-fn dice(a: &[bool], b: &[bool]) -> f64 {
-    let na = a.iter().filter(|&&x| x).count();
-    let nb = b.iter().filter(|&&x| x).count();
-    let nab = a.iter().zip(b).filter(|(x, y)| **x && **y).count();
-    if na + nb == 0 {
-        1.0
-    } else {
-        2.0 * nab as f64 / (na + nb) as f64
-    }
-}
-
 fn main() -> Result<()> {
     let dir = std::env::args()
         .nth(1)
@@ -73,7 +62,11 @@ fn main() -> Result<()> {
                     .map(|e| {
                         let truth: Vec<bool> =
                             e.labels.iter().map(|&g| g != Gesture::NoGesture).collect();
-                        dice(&working_windows(&e.observations, f), &truth)
+                        let marked: Vec<Gesture> = working_windows(&e.observations, f)
+                            .into_iter()
+                            .map(|w| if w { e.gesture } else { Gesture::NoGesture })
+                            .collect();
+                        hgr::overlap_factor(&truth, &marked, e.gesture)
                     })
                     .sum::<f64>()
                     / takes.len().max(1) as f64;

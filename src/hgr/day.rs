@@ -9,7 +9,9 @@ use super::adapt::{
 };
 use super::agent::score;
 use super::episode::Episode;
-use super::eval::{is_valid, Response, TimePoint, UserScore, RECOGNITION_THRESHOLD};
+use super::eval::{
+    is_valid, overlap_factor, Response, TimePoint, UserScore, RECOGNITION_THRESHOLD,
+};
 use super::experiment::{channels_for, episodes};
 use super::net::QNetwork;
 use super::train::{continue_training, copy_vars, Hyper, TrainError};
@@ -303,8 +305,7 @@ pub struct FeedbackLimits {
     pub replay_ratio: f64,
     /// The prequential check: over the newest this many feedback episodes (each scored when it
     /// arrived, before it was learned), the learned model must get at least as many right
-    /// (class right and, for a gesture, a valid label vector) as the model as loaded, or it
-    /// goes back to the model as loaded.
+    /// ([`feedback_right`]) as the model as loaded, or it goes back to the model as loaded.
     pub record: usize,
     /// The learned model is used for recognition only while, over those `record` episodes, it
     /// got at least this many more right than the model as loaded (at least 1). Why 2: a lead
@@ -352,7 +353,7 @@ pub fn window_accuracy(net: &QNetwork, episodes: &[Episode]) -> Result<f64, Trai
 /// new session moved some window boundaries on the old takes, and nearly all were reverted.)
 ///
 /// A second, prequential check guards the session itself: each feedback episode is first scored
-/// (class right and, for a gesture, a valid label vector, or not) by the learned model and by
+/// (right or not by [`feedback_right`]) by the learned model and by
 /// the model as it was loaded, before either learns from it; when, over the newest
 /// `limits.record` of them, the learned model got fewer right, it goes back to the model as
 /// loaded and starts learning afresh ([`FeedbackUpdate::Reset`]); it recognises only while it
@@ -365,8 +366,8 @@ pub struct FeedbackLearner {
     baseline: Option<f64>,
     /// The model as loaded (at the first feedback).
     loaded: Option<(QNetwork, VarMap)>,
-    /// (learned, as loaded) class right (1) or not (0) on each feedback episode since the last
-    /// reset.
+    /// (learned, as loaded) right by the feedback (1) or not (0) on each feedback episode since
+    /// the last reset.
     record: Vec<(usize, usize)>,
     /// Updates kept.
     pub kept: usize,
@@ -390,7 +391,7 @@ pub enum FeedbackUpdate {
 
 /// 1 when `net`'s answer on a feedback `episode` is right by the feedback alone
 /// ([`feedback_right`] against the episode's implied labels), else 0.
-fn class_right(net: &QNetwork, episode: &Episode) -> Result<usize, TrainError> {
+fn right_by_feedback(net: &QNetwork, episode: &Episode) -> Result<usize, TrainError> {
     if episode.observations.is_empty() {
         return Ok(0);
     }
@@ -421,13 +422,8 @@ pub fn feedback_right(said: Gesture, implied: &[Gesture], response: &Response) -
     if !is_valid(&response.labels) {
         return false;
     }
-    let (mut a, mut b, mut ab) = (0usize, 0usize, 0usize);
-    for (&r, &i) in response.labels.iter().zip(implied) {
-        a += usize::from(r == said);
-        b += usize::from(i == said);
-        ab += usize::from(r == said && i == said);
-    }
-    a + b > 0 && 2.0 * ab as f64 / (a + b) as f64 >= RECOGNITION_THRESHOLD
+    let marked: Vec<bool> = implied.iter().map(|&g| g == said).collect();
+    overlap_factor(&marked, &response.labels, said) >= RECOGNITION_THRESHOLD
 }
 
 impl FeedbackLearner {
@@ -447,14 +443,15 @@ impl FeedbackLearner {
 
     /// Whether the learned model has earned its place: over the newest `limits.record`
     /// feedback episodes (scored as they arrived), it got at least `limits.lead` more of them
-    /// right than the model as loaded. Until then the console (and `eval --online-feedback`) recognise with
-    /// the model as loaded and the learned one only learns.
+    /// right than the model as loaded. Until then the console (and `eval --online-feedback`)
+    /// recognise with the model as loaded and the learned one only learns.
     pub fn learned_is_ahead(&self) -> bool {
         let (learned, as_loaded) = self.recent_record();
         learned >= as_loaded + self.limits.lead.max(1)
     }
 
-    /// Feedback episodes classified right over the newest `limits.record`: (learned, as loaded).
+    /// Feedback episodes right by the feedback over the newest `limits.record`: (learned, as
+    /// loaded).
     fn recent_record(&self) -> (usize, usize) {
         let recent = &self.record[self.record.len().saturating_sub(self.limits.record)..];
         recent
@@ -501,8 +498,8 @@ impl FeedbackLearner {
         }
         if let Some((loaded_net, loaded_vars)) = &self.loaded {
             self.record.push((
-                class_right(net, &feedback)?,
-                class_right(loaded_net, &feedback)?,
+                right_by_feedback(net, &feedback)?,
+                right_by_feedback(loaded_net, &feedback)?,
             ));
             let (learned, as_loaded) = self.recent_record();
             if learned < as_loaded {
