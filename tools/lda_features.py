@@ -16,7 +16,13 @@ Its full-feature figure (73.6 %) is 1.7 points above the README's 71.9 %: the re
 labelling is not stated, so this script's is not claimed to be the same. What it is for is the
 comparison between feature sets on the same split (README -> Recognition, "What LDA has").
 
-Usage: python3 tools/lda_features.py [--features mav,zc,ssc,wl] [DIR_OR_FILES...]
+With `--levels N0`, each test window's pods are first scaled so that the test session's mean
+log window energy per pod, over the windows seen so far (the current one included, shrunk
+towards no correction by N0 windows' weight), matches the training sessions': the causal
+per-pod level correction `cargo run --release --example pod_levels` measures for the network,
+given to LDA alike (README -> Recognition, "Per-pod levels").
+
+Usage: python3 tools/lda_features.py [--features mav,zc,ssc,wl] [--levels N0] [DIR_OR_FILES...]
        (any comma-separated subset of mav, rms, zc, ssc, wl)
 Needs numpy.
 """
@@ -59,20 +65,48 @@ def emg_of(sample):
     return np.array([sample["emg"]["ch%d" % i] for i in range(1, 9)], dtype=float)
 
 
-def score_user(doc, names):
-    xs, ys = [], []
+def log_energy(emg):
+    """ln of each pod's energy (sum of squares) per window: windows x 8."""
+    starts = range(0, emg.shape[1] - WINDOW + 1, STRIDE)
+    return np.array([np.log((emg[:, s:s + WINDOW] ** 2).sum(axis=1) + 1e-6) for s in starts])
+
+
+def amplitude_gains(emg, reference, running, n0):
+    """Per-window, per-pod amplitude gains of the causal level correction (updates `running`)."""
+    gains = []
+    for row in log_energy(emg).reshape(-1, 8):
+        running[0] += row
+        running[1] += 1
+        w = running[1] / (running[1] + n0)
+        gains.append(np.exp(0.5 * w * (reference - running[0] / running[1])))
+    return np.array(gains).reshape(-1, 8)
+
+
+def score_user(doc, names, levels=None):
+    xs, ys, energies = [], [], []
     for s in doc["trainingSamples"].values():
         f = window_features(emg_of(s), names)
         xs.append(f)
         ys += window_labels(s, len(f))
+        energies.append(log_energy(emg_of(s)).reshape(-1, 8))
+    reference = np.vstack(energies).mean(axis=0)
+    running = [np.zeros(8), 0]
+    # Features that scale with the amplitude (ZC and SSC do not).
+    scaled = [i for i, n in enumerate(names) if n in ("mav", "rms", "wl")]
     x, y = np.vstack(xs), np.array(ys)
     means = np.array([x[y == k].mean(axis=0) for k in range(6)])
     within = sum((x[y == k] - means[k]).T @ (x[y == k] - means[k]) for k in range(6))
     inv = np.linalg.pinv(within / (len(x) - 6))
     priors = np.log(np.array([np.mean(y == k) for k in range(6)]))
     confusion = np.zeros((6, 6), dtype=int)
-    for s in doc["testingSamples"].values():
+    tests = doc["testingSamples"]
+    for key in sorted(tests, key=lambda k: int(k.split("_")[1])):
+        s = tests[key]
         f = window_features(emg_of(s), names)
+        if levels is not None and len(f):
+            g = amplitude_gains(emg_of(s), reference, running, levels)
+            for i in scaled:
+                f[:, 8 * i:8 * (i + 1)] *= g
         scores = f @ inv @ means.T - 0.5 * np.sum(means @ inv * means, axis=1) + priors
         labels = scores.argmax(axis=1)
         gestures = labels[labels > 0]
@@ -84,6 +118,7 @@ def score_user(doc, names):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--features", default="mav,zc,ssc,wl")
+    ap.add_argument("--levels", type=float, default=None, metavar="N0")
     ap.add_argument("paths", nargs="*", default=["../shared/data/myo-readings"])
     args = ap.parse_args()
     names = args.features.split(",")
@@ -93,11 +128,12 @@ def main():
     accs = []
     for f in files:
         doc = json.load(open(f))
-        acc, _ = score_user(doc, names)
+        acc, _ = score_user(doc, names, args.levels)
         accs.append(acc)
         print("%-8s %5.1f" % (doc["userInfo"]["name"], 100 * acc))
-    print("features %s: classification %.1f ± %.1f %% over %d participants"
-          % ("+".join(names), 100 * np.mean(accs), 100 * np.std(accs), len(accs)))
+    print("features %s%s: classification %.1f ± %.1f %% over %d participants"
+          % ("+".join(names), "" if args.levels is None else ", levels N0 = %g" % args.levels,
+             100 * np.mean(accs), 100 * np.std(accs), len(accs)))
 
 
 if __name__ == "__main__":
