@@ -10,11 +10,13 @@
 //! cargo run --release --example feedback_labels [DIR]   # DIR: ../shared/data/myo-readings
 //! ```
 
-use anyhow::{Context, Result};
+mod shared_users;
+
+use anyhow::Result;
 use myopilot::gesture::Gesture;
 use myopilot::hgr;
 use myopilot::hgr::day::working_windows;
-use myopilot::session::{read_epn, Split};
+use myopilot::session::Split;
 use myopilot::signal::{Featurizer, FeaturizerConfig};
 use std::path::PathBuf;
 
@@ -24,18 +26,8 @@ fn main() -> Result<()> {
     let dir = std::env::args()
         .nth(1)
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("../shared/data/myo-readings"));
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("{}: cannot list the data folder", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    files.sort();
-    anyhow::ensure!(!files.is_empty(), "{}: no .json data files", dir.display());
-    let users = files
-        .iter()
-        .map(|p| read_epn(p).with_context(|| p.display().to_string()))
-        .collect::<Result<Vec<_>>>()?;
+        .unwrap_or_else(|| PathBuf::from(shared_users::DEFAULT_DIR));
+    let users = shared_users::read_users(&dir)?;
     for split in [Split::Training, Split::Testing] {
         println!(
             "{split:?} sessions: mean Dice of implied and groundTruth windows over gesture takes"

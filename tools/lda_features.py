@@ -68,31 +68,33 @@ def emg_of(sample):
 def log_energy(emg):
     """ln of each pod's energy (sum of squares) per window: windows x 8."""
     starts = range(0, emg.shape[1] - WINDOW + 1, STRIDE)
-    return np.array([np.log((emg[:, s:s + WINDOW] ** 2).sum(axis=1) + 1e-6) for s in starts])
+    rows = [np.log((emg[:, s:s + WINDOW] ** 2).sum(axis=1) + 1e-6) for s in starts]
+    return np.array(rows).reshape(-1, emg.shape[0])
 
 
 def amplitude_gains(emg, reference, running, n0):
     """Per-window, per-pod amplitude gains of the causal level correction (updates `running`)."""
     gains = []
-    for row in log_energy(emg).reshape(-1, 8):
+    for row in log_energy(emg):
         running[0] += row
         running[1] += 1
         w = running[1] / (running[1] + n0)
         gains.append(np.exp(0.5 * w * (reference - running[0] / running[1])))
-    return np.array(gains).reshape(-1, 8)
+    return np.array(gains)
 
 
 def score_user(doc, names, levels=None):
-    xs, ys, energies = [], [], []
+    xs, ys = [], []
     for s in doc["trainingSamples"].values():
         f = window_features(emg_of(s), names)
         xs.append(f)
         ys += window_labels(s, len(f))
-        energies.append(log_energy(emg_of(s)).reshape(-1, 8))
-    reference = np.vstack(energies).mean(axis=0)
-    running = [np.zeros(8), 0]
-    # Features that scale with the amplitude (ZC and SSC do not).
-    scaled = [i for i, n in enumerate(names) if n in ("mav", "rms", "wl")]
+    if levels is not None:
+        train = doc["trainingSamples"].values()
+        reference = np.vstack([log_energy(emg_of(s)) for s in train]).mean(axis=0)
+        running = [np.zeros(8), 0]
+        # Features that scale with the amplitude (ZC and SSC do not).
+        scaled = [i for i, n in enumerate(names) if n in ("mav", "rms", "wl")]
     x, y = np.vstack(xs), np.array(ys)
     means = np.array([x[y == k].mean(axis=0) for k in range(6)])
     within = sum((x[y == k] - means[k]).T @ (x[y == k] - means[k]) for k in range(6))
@@ -102,9 +104,10 @@ def score_user(doc, names, levels=None):
     tests = doc["testingSamples"]
     for key in sorted(tests, key=lambda k: int(k.split("_")[1])):
         s = tests[key]
-        f = window_features(emg_of(s), names)
+        emg = emg_of(s)
+        f = window_features(emg, names)
         if levels is not None and len(f):
-            g = amplitude_gains(emg_of(s), reference, running, levels)
+            g = amplitude_gains(emg, reference, running, levels)
             for i in scaled:
                 f[:, 8 * i:8 * (i + 1)] *= g
         scores = f @ inv @ means.T - 0.5 * np.sum(means @ inv * means, axis=1) + priors

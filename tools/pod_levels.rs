@@ -18,9 +18,11 @@
 //! cargo run --release --example pod_levels -- /tmp/models-1 [DATA_DIR] [N0]   # N0: 300
 //! ```
 
+mod shared_users;
+
 use anyhow::{Context, Result};
 use myopilot::hgr::{self, Episode, Profile, TimePoint};
-use myopilot::session::{read_epn, Split};
+use myopilot::session::Split;
 use myopilot::signal::{Featurizer, FeaturizerConfig, Observation, EMG_CHANNELS};
 use std::path::PathBuf;
 
@@ -59,15 +61,41 @@ fn scale(o: &mut Observation, log_gain: &[f64; EMG_CHANNELS]) {
     }
 }
 
+/// `testing` with every window corrected by the whole session's mean (the upper bound).
+fn corrected_whole(testing: &[Episode], reference: &[f64; EMG_CHANNELS]) -> Vec<Episode> {
+    let seen = mean_log_energy(testing);
+    let gain = std::array::from_fn(|p| reference[p] - seen[p]);
+    let mut out = testing.to_vec();
+    for o in out.iter_mut().flat_map(|e| &mut e.observations) {
+        scale(o, &gain);
+    }
+    out
+}
+
+/// `testing` with each window corrected by the running mean of the windows up to it, shrunk
+/// by `n0` windows' weight (what a live console could do).
+fn corrected_causal(testing: &[Episode], reference: &[f64; EMG_CHANNELS], n0: f64) -> Vec<Episode> {
+    let mut out = testing.to_vec();
+    let mut sum = [0.0; EMG_CHANNELS];
+    let mut n = 0.0;
+    for o in out.iter_mut().flat_map(|e| &mut e.observations) {
+        for (pod, s) in sum.iter_mut().enumerate() {
+            *s += log_energy(o, pod);
+        }
+        n += 1.0;
+        let w = n / (n + n0);
+        let gain = std::array::from_fn(|p| w * (reference[p] - sum[p] / n));
+        scale(o, &gain);
+    }
+    out
+}
+
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);
     let models = PathBuf::from(args.next().context(
         "usage: pod_levels MODELS_DIR [DATA_DIR] [N0] (MODELS_DIR from eval --train-each --models)",
     )?);
-    let data = args
-        .next()
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("../shared/data/myo-readings"));
+    let data = PathBuf::from(args.next().as_deref().unwrap_or(shared_users::DEFAULT_DIR));
     let n0: f64 = match args.next() {
         Some(s) => s
             .parse()
@@ -76,62 +104,31 @@ fn main() -> Result<()> {
             .with_context(|| format!("N0 {s:?}: a number of windows ≥ 0"))?,
         None => 300.0,
     };
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&data)
-        .with_context(|| format!("{}: cannot list the data folder", data.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    files.sort();
-    anyhow::ensure!(!files.is_empty(), "{}: no .json data files", data.display());
-    let modes = ["none", "whole", "causal"];
+    let users = shared_users::read_users(&data)?;
     let mut totals = [(0.0, 0.0); 3];
     println!(
         "per-pod level correction of the test session (causal: N0 = {n0} windows); cls / rec %"
     );
     println!(
         "{:8} {:>15} {:>15} {:>15}",
-        "user", modes[0], modes[1], modes[2]
+        "user", "none", "whole", "causal"
     );
-    for path in &files {
-        let user = read_epn(path).with_context(|| path.display().to_string())?;
+    for user in &users {
         let dir = models.join(&user.name);
         let profile = Profile::load(&dir).with_context(|| dir.display().to_string())?;
         let mut featurizer = Featurizer::new(FeaturizerConfig {
-            channels: hgr::channels_for(&user),
+            channels: hgr::channels_for(user),
             ..FeaturizerConfig::default()
         })?;
-        let training = hgr::episodes(&user, Split::Training, &mut featurizer);
-        let testing = hgr::episodes(&user, Split::Testing, &mut featurizer);
-        let reference = mean_log_energy(&training);
+        let reference = mean_log_energy(&hgr::episodes(user, Split::Training, &mut featurizer));
+        let testing = hgr::episodes(user, Split::Testing, &mut featurizer);
+        let whole = corrected_whole(&testing, &reference);
+        let causal = corrected_causal(&testing, &reference, n0);
         let mut line = format!("{:8}", user.name);
-        for (m, mode) in modes.iter().enumerate() {
-            let mut episodes = testing.clone();
-            match *mode {
-                "whole" => {
-                    let seen = mean_log_energy(&testing);
-                    let gain = std::array::from_fn(|p| reference[p] - seen[p]);
-                    for o in episodes.iter_mut().flat_map(|e| &mut e.observations) {
-                        scale(o, &gain);
-                    }
-                }
-                "causal" => {
-                    let mut sum = [0.0; EMG_CHANNELS];
-                    let mut n = 0.0;
-                    for o in episodes.iter_mut().flat_map(|e| &mut e.observations) {
-                        for (pod, s) in sum.iter_mut().enumerate() {
-                            *s += log_energy(o, pod);
-                        }
-                        n += 1.0;
-                        let w = n / (n + n0);
-                        let gain = std::array::from_fn(|p| w * (reference[p] - sum[p] / n));
-                        scale(o, &gain);
-                    }
-                }
-                _ => {}
-            }
-            let (score, _) = hgr::score(&profile.net, &episodes, TimePoint::First)?;
-            totals[m].0 += score.classification;
-            totals[m].1 += score.recognition;
+        for (total, episodes) in totals.iter_mut().zip([&testing, &whole, &causal]) {
+            let (score, _) = hgr::score(&profile.net, episodes, TimePoint::First)?;
+            total.0 += score.classification;
+            total.1 += score.recognition;
             line += &format!(
                 " {:>7.1} / {:>5.1}",
                 100.0 * score.classification,
@@ -140,7 +137,7 @@ fn main() -> Result<()> {
         }
         println!("{line}");
     }
-    let n = files.len() as f64;
+    let n = users.len() as f64;
     let mut line = format!("{:8}", "mean");
     for (c, r) in totals {
         line += &format!(" {:>7.1} / {:>5.1}", 100.0 * c / n, 100.0 * r / n);
