@@ -57,7 +57,7 @@ fn every_file_in_shared_data_loads() {
         return;
     };
     let readings = json_files(&data.join("myo-readings"));
-    assert_eq!(readings.len(), 8, "the 8 myo-readings participants");
+    assert_eq!(readings.len(), 16, "the 16 myo-readings participants");
     let mut featurizer = Featurizer::new(FeaturizerConfig::default()).unwrap();
     for path in &readings {
         let user = read_epn(path).unwrap();
