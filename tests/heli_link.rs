@@ -1,16 +1,24 @@
 //! The console's helicopter link against the helicopter side (`heli-sim`'s code) over a real
 //! pseudo-terminal pair, in every radio mode: setpoints arrive, telemetry returns, and a cut link
-//! puts the helicopter side into its safe hold. Also: a missing port is a status, not a panic.
+//! puts the helicopter side into its safe hold. A frozen console (its loop stops handing
+//! setpoints to the link) makes the radio go quiet, so the board holds on its own. A serial
+//! device unplugged and plugged back: the link reports it down and reconnects. Also: a missing
+//! port is a status, not a panic.
 
-use myopilot::control::{HeliMode, HeliSetpoint};
+use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec};
+use myopilot::console::Action;
+use myopilot::control::{HeliLimits, HeliMode, HeliSetpoint};
 use myopilot::platform::heli::{ControllerConfig, HeliParams, HeliSim};
 use myopilot::platform::link::{
-    serve_helicopter, BoardConfig, HeliLink, LinkConfig, LinkState, TxFrame,
+    serve_helicopter, BoardConfig, HeliLink, Incoming, LinkCodec, LinkConfig, LinkState, Quiet,
+    Side, StampedSetpoint, TxFrame,
 };
+use myopilot::platform::protocol::Message;
 use myopilot::platform::xbee::ApiMode;
 use serialport::{SerialPort, TTYPort};
+use std::io::{Read, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 fn wait_for(limit_s: f64, mut f: impl FnMut() -> bool) -> bool {
@@ -23,6 +31,14 @@ fn wait_for(limit_s: f64, mut f: impl FnMut() -> bool) -> bool {
     }
     false
 }
+
+/// A setpoint away from the safe one (elevation 5°, where the safe elevation is 0°).
+const FLYING: HeliSetpoint = HeliSetpoint {
+    mode: HeliMode::Gesture,
+    travel_deg: 30.0,
+    elevation_deg: 5.0,
+    pitch_deg: 0.0,
+};
 
 fn fly(mode: ApiMode, frame: TxFrame) {
     let (mut master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
@@ -42,16 +58,10 @@ fn fly(mode: ApiMode, frame: TxFrame) {
     config.mode = mode;
     config.frame = frame;
     config.dest64 = 0x0013_A200_4000_0001;
-    let link = HeliLink::start(
-        config,
-        Some(HeliSetpoint {
-            mode: HeliMode::Gesture,
-            travel_deg: 30.0,
-            elevation_deg: 5.0,
-            pitch_deg: 0.0,
-        }),
-    );
+    let link = HeliLink::start(config, None);
     let moving = wait_for(5.0, || {
+        // The console's loop: the setpoint handed over again, freshly stamped, every tick.
+        link.send(Some(StampedSetpoint::now(FLYING, HeliLimits::default())));
         let s = link.status();
         s.state == LinkState::Connected
             && s.telemetry
@@ -102,9 +112,369 @@ fn api_mode_2_legacy_tx64() {
 fn a_missing_port_is_a_status_not_a_panic() {
     let link = HeliLink::start(
         LinkConfig::new("/dev/myopilot-no-such-port"),
-        Some(HeliSetpoint::default()),
+        Some(StampedSetpoint::now(
+            HeliSetpoint::default(),
+            HeliLimits::default(),
+        )),
     );
     assert!(wait_for(2.0, || link.status().state == LinkState::Down));
     let s = link.status();
     assert!(s.error.unwrap().contains("/dev/myopilot-no-such-port"));
+}
+
+/// What crossed the board's port, with the time: each setpoint the board read, and each
+/// telemetry message it wrote (whether it reported its safe hold).
+#[derive(Default)]
+struct Log {
+    setpoints: Vec<(Instant, HeliSetpoint)>,
+    telemetry: Vec<(Instant, bool)>,
+}
+
+/// The board's end of the pty pair with a tap on both directions (decoded by codecs of its
+/// own, so the board's code runs unchanged).
+struct Tap {
+    port: TTYPort,
+    inbound: LinkCodec,
+    outbound: LinkCodec,
+    log: Arc<Mutex<Log>>,
+}
+
+impl Tap {
+    fn new(port: TTYPort, mode: ApiMode, frame: TxFrame, log: Arc<Mutex<Log>>) -> Tap {
+        Tap {
+            port,
+            inbound: LinkCodec::new(Side::Helicopter, mode, frame, 0),
+            outbound: LinkCodec::new(Side::Console, mode, frame, 0),
+            log,
+        }
+    }
+}
+
+impl Read for Tap {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.port.read(buf)?;
+        let at = Instant::now();
+        let got = self.inbound.feed(&buf[..n]);
+        let _ = self.inbound.take_replies();
+        let mut log = self.log.lock().expect("log");
+        for i in got {
+            if let Incoming::Message(Message::Setpoint { setpoint, .. }) = i {
+                log.setpoints.push((at, setpoint));
+            }
+        }
+        Ok(n)
+    }
+}
+
+impl Write for Tap {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.port.write(buf)?;
+        let at = Instant::now();
+        let got = self.outbound.feed(&buf[..n]);
+        let mut log = self.log.lock().expect("log");
+        for i in got {
+            if let Incoming::Message(Message::Telemetry { telemetry, .. }) = i {
+                log.telemetry.push((at, telemetry.safe_hold));
+            }
+        }
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.port.flush()
+    }
+}
+
+impl SerialPort for Tap {
+    fn name(&self) -> Option<String> {
+        self.port.name()
+    }
+    fn baud_rate(&self) -> serialport::Result<u32> {
+        self.port.baud_rate()
+    }
+    fn data_bits(&self) -> serialport::Result<serialport::DataBits> {
+        self.port.data_bits()
+    }
+    fn flow_control(&self) -> serialport::Result<serialport::FlowControl> {
+        self.port.flow_control()
+    }
+    fn parity(&self) -> serialport::Result<serialport::Parity> {
+        self.port.parity()
+    }
+    fn stop_bits(&self) -> serialport::Result<serialport::StopBits> {
+        self.port.stop_bits()
+    }
+    fn timeout(&self) -> Duration {
+        self.port.timeout()
+    }
+    fn set_baud_rate(&mut self, baud_rate: u32) -> serialport::Result<()> {
+        self.port.set_baud_rate(baud_rate)
+    }
+    fn set_data_bits(&mut self, data_bits: serialport::DataBits) -> serialport::Result<()> {
+        self.port.set_data_bits(data_bits)
+    }
+    fn set_flow_control(&mut self, flow: serialport::FlowControl) -> serialport::Result<()> {
+        self.port.set_flow_control(flow)
+    }
+    fn set_parity(&mut self, parity: serialport::Parity) -> serialport::Result<()> {
+        self.port.set_parity(parity)
+    }
+    fn set_stop_bits(&mut self, stop_bits: serialport::StopBits) -> serialport::Result<()> {
+        self.port.set_stop_bits(stop_bits)
+    }
+    fn set_timeout(&mut self, timeout: Duration) -> serialport::Result<()> {
+        self.port.set_timeout(timeout)
+    }
+    fn write_request_to_send(&mut self, level: bool) -> serialport::Result<()> {
+        self.port.write_request_to_send(level)
+    }
+    fn write_data_terminal_ready(&mut self, level: bool) -> serialport::Result<()> {
+        self.port.write_data_terminal_ready(level)
+    }
+    fn read_clear_to_send(&mut self) -> serialport::Result<bool> {
+        self.port.read_clear_to_send()
+    }
+    fn read_data_set_ready(&mut self) -> serialport::Result<bool> {
+        self.port.read_data_set_ready()
+    }
+    fn read_ring_indicator(&mut self) -> serialport::Result<bool> {
+        self.port.read_ring_indicator()
+    }
+    fn read_carrier_detect(&mut self) -> serialport::Result<bool> {
+        self.port.read_carrier_detect()
+    }
+    fn bytes_to_read(&self) -> serialport::Result<u32> {
+        self.port.bytes_to_read()
+    }
+    fn bytes_to_write(&self) -> serialport::Result<u32> {
+        self.port.bytes_to_write()
+    }
+    fn clear(&self, buffer_to_clear: serialport::ClearBuffer) -> serialport::Result<()> {
+        self.port.clear(buffer_to_clear)
+    }
+    fn try_clone(&self) -> serialport::Result<Box<dyn SerialPort>> {
+        self.port.try_clone()
+    }
+    fn set_break(&self) -> serialport::Result<()> {
+        self.port.set_break()
+    }
+    fn clear_break(&self) -> serialport::Result<()> {
+        self.port.clear_break()
+    }
+}
+
+/// The board's safe hold after 0.5 s of silence, the link's 0.3 s setpoint age: a frozen
+/// console is held within their sum plus one repeat period; the bound adds room for a loaded
+/// test machine (a safety bound, not a performance figure).
+const HOLD_BOUND_S: f64 = 1.2;
+/// No setpoint that is not the safe one reaches the board later than the link's 0.3 s age
+/// limit after the console's last hand-over, plus this much for scheduling and the pty.
+const SCHEDULING_MARGIN_S: f64 = 0.15;
+
+#[test]
+fn a_frozen_console_goes_quiet_and_the_board_holds() {
+    let (mode, frame) = (ApiMode::Escaped, TxFrame::Transmit);
+    let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
+    let path = slave.name().expect("slave path");
+    let log = Arc::new(Mutex::new(Log::default()));
+    let stop = Arc::new(AtomicBool::new(false));
+    let (board_stop, board_log) = (stop.clone(), log.clone());
+    let board = std::thread::spawn(move || {
+        let sim = HeliSim::new(HeliParams::default(), ControllerConfig::default());
+        let config = BoardConfig {
+            mode,
+            frame,
+            ..BoardConfig::default()
+        };
+        let mut port = Tap::new(master, mode, frame, board_log);
+        serve_helicopter(&mut port, config, sim, &board_stop, |_| {})
+    });
+    let mut link = LinkConfig::new(&path);
+    link.mode = mode;
+    link.frame = frame;
+    let options = ConsoleOptions {
+        platform: PlatformSpec::HeliXbee(link),
+        ..ConsoleOptions::demo().scripted()
+    };
+    let mut app = build(&options).expect("console");
+    // No source and no recognition: the console flies exactly the setpoint set here.
+    app.player = None;
+    app.pipeline = None;
+    app.commander.mapping.mapper.set(FLYING);
+    app.update(Action::ToggleArm);
+    assert!(app.armed, "armed");
+    // The console's loop at its 100 Hz tick until the board's telemetry shows it flying.
+    let mut last_tick = Instant::now();
+    let end = last_tick + Duration::from_secs(5);
+    let mut moving = false;
+    while Instant::now() < end && !moving {
+        app.advance(0.01);
+        last_tick = Instant::now();
+        moving = app
+            .telemetry
+            .is_some_and(|t| t.angles.travel_deg > 0.5 && !t.safe_hold);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(moving, "flying before the freeze: {:?}", app.link_status);
+    // Freeze: the loop stops (no more `advance`, so nothing more is handed to the link).
+    let frozen_at = last_tick;
+    let held = wait_for(3.0, || {
+        let log = log.lock().expect("log");
+        log.telemetry
+            .iter()
+            .any(|(t, hold)| *t > frozen_at && *hold)
+    });
+    let log_now = log.lock().expect("log");
+    let first_hold = log_now
+        .telemetry
+        .iter()
+        .find(|(t, hold)| *t > frozen_at && *hold)
+        .map(|(t, _)| t.duration_since(frozen_at).as_secs_f64());
+    let last_flying = log_now
+        .setpoints
+        .iter()
+        .rev()
+        .find(|(_, sp)| sp.elevation_deg != 0.0 || sp.pitch_deg != 0.0)
+        .map(|(t, _)| t.saturating_duration_since(frozen_at).as_secs_f64());
+    let after: Vec<_> = log_now
+        .setpoints
+        .iter()
+        .filter(|(t, _)| *t > frozen_at)
+        .map(|(t, sp)| (t.duration_since(frozen_at).as_secs_f64(), *sp))
+        .collect();
+    drop(log_now);
+    eprintln!(
+        "frozen console: last flying setpoint at the board {:.3} s after the last hand-over, \
+         board hold reported {:.3} s after it; setpoints after the freeze: {}",
+        last_flying.unwrap_or(f64::NAN),
+        first_hold.unwrap_or(f64::NAN),
+        after.len()
+    );
+    let status = match &app.heli {
+        myopilot::console::app::HeliTarget::Xbee(l) => Some(l.status()),
+        _ => None,
+    };
+    eprintln!("link status after the freeze: {status:?}");
+    stop.store(true, Ordering::Relaxed);
+    drop(app);
+    let stats = board.join().expect("board thread").expect("board ran");
+    drop(slave);
+    let tail = &after[after.len().saturating_sub(3)..];
+    assert!(
+        held,
+        "the board never held: {stats:?}; {} setpoints after the freeze, the last {tail:?}",
+        after.len()
+    );
+    let hold_s = first_hold.unwrap_or(f64::INFINITY);
+    assert!(
+        hold_s <= HOLD_BOUND_S,
+        "board hold {hold_s:.3} s after the freeze"
+    );
+    let last = last_flying.unwrap_or(0.0);
+    assert!(
+        last <= 0.3 + SCHEDULING_MARGIN_S,
+        "a flying setpoint reached the board {last:.3} s after the freeze: {after:?}"
+    );
+    // After the flying ones: the safe form once (safe elevation, level), then silence.
+    let safe: Vec<_> = after
+        .iter()
+        .filter(|(_, sp)| sp.elevation_deg == 0.0 && sp.pitch_deg == 0.0)
+        .collect();
+    assert_eq!(safe.len(), 1, "{after:?}");
+    assert!(safe[0].0 >= last, "{after:?}");
+    let status = status.expect("on heli-xbee");
+    assert_eq!(status.quiet, Some(Quiet::Stale), "{status:?}");
+    assert!(status.setpoint_age_s.is_some_and(|a| a > 0.3), "{status:?}");
+    assert_eq!(status.stale_stops, 1, "{status:?}");
+    assert!(stats.holds >= 1 && stats.in_hold, "{stats:?}");
+}
+
+/// A board on a fresh pty pair: its thread, its stop flag, the slave's path (and the pair's
+/// slave, kept open while the board runs).
+fn spawn_board() -> (
+    std::thread::JoinHandle<std::io::Result<myopilot::platform::link::BoardStats>>,
+    Arc<AtomicBool>,
+    String,
+    TTYPort,
+) {
+    let (mut master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
+    let path = slave.name().expect("slave path");
+    let stop = Arc::new(AtomicBool::new(false));
+    let board_stop = stop.clone();
+    let board = std::thread::spawn(move || {
+        let sim = HeliSim::new(HeliParams::default(), ControllerConfig::default());
+        serve_helicopter(
+            &mut master,
+            BoardConfig::default(),
+            sim,
+            &board_stop,
+            |_| {},
+        )
+    });
+    (board, stop, path, slave)
+}
+
+#[test]
+fn a_serial_device_unplugged_and_plugged_back_reconnects() {
+    // The port the console opens is a name that comes and goes (as /dev/ttyUSB0 does): a
+    // symlink to the current pty.
+    let dir = std::env::temp_dir().join(format!("myopilot-replug-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let name = dir.join("ttyXBEE");
+    let _ = std::fs::remove_file(&name);
+    let (board, stop, path, slave) = spawn_board();
+    std::os::unix::fs::symlink(&path, &name).expect("symlink");
+    let link = HeliLink::start(LinkConfig::new(&name.to_string_lossy()), None);
+    let alive =
+        |link: &HeliLink| link.send(Some(StampedSetpoint::now(FLYING, HeliLimits::default())));
+    let up = wait_for(5.0, || {
+        alive(&link);
+        link.status().state == LinkState::Connected
+    });
+    assert!(up, "{:?}", link.status());
+    // Unplug: the device goes (the board's end closes, the name disappears).
+    let unplugged = Instant::now();
+    std::fs::remove_file(&name).expect("unlink");
+    stop.store(true, Ordering::Relaxed);
+    let first = board.join().expect("board thread").expect("board ran");
+    assert!(first.setpoints > 0, "{first:?}");
+    drop(slave);
+    let down = wait_for(3.0, || {
+        alive(&link);
+        link.status().state == LinkState::Down
+    });
+    let status = link.status();
+    assert!(down, "{status:?}");
+    let to_down = unplugged.elapsed().as_secs_f64();
+    assert!(status.error.is_some(), "{status:?}");
+    // Out for a second, the console still running.
+    wait_for(1.0, || {
+        alive(&link);
+        false
+    });
+    assert_eq!(link.status().state, LinkState::Down);
+    // Plug back: a new device under the same name.
+    let (board, stop, path, slave) = spawn_board();
+    std::os::unix::fs::symlink(&path, &name).expect("symlink");
+    let replugged = Instant::now();
+    let back = wait_for(8.0, || {
+        alive(&link);
+        let s = link.status();
+        s.state == LinkState::Connected && s.opens == 2
+    });
+    let reconnect_s = replugged.elapsed().as_secs_f64();
+    let status = link.status();
+    eprintln!(
+        "serial device unplugged: link down after {to_down:.3} s; plugged back after 1 s \
+         out: connected again {reconnect_s:.3} s after the device returned"
+    );
+    drop(link);
+    stop.store(true, Ordering::Relaxed);
+    let second = board.join().expect("board thread").expect("board ran");
+    drop(slave);
+    let _ = std::fs::remove_file(&name);
+    let _ = std::fs::remove_dir(&dir);
+    assert!(back, "{status:?}");
+    // The backoff is capped at 4 s; a safety bound with room for a loaded machine.
+    assert!(reconnect_s <= 6.0, "reconnected after {reconnect_s:.3} s");
+    assert!(second.setpoints > 0, "setpoints flow again: {second:?}");
 }

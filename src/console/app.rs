@@ -1195,7 +1195,10 @@ impl App {
             self.board_hold = None;
         }
         if let HeliTarget::Xbee(link) = &self.heli {
-            link.send(sp);
+            // Stamped now, with the profile's limits for its safe form: the link stops sending
+            // it once it is older than its age limit (this loop stalled).
+            let limits = self.commander.mapping.mapper.limits;
+            link.send(sp.map(|s| crate::platform::link::StampedSetpoint::now(s, limits)));
         }
     }
 
