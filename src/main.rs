@@ -404,7 +404,12 @@ fn run(cli: Cli) -> Result<()> {
         }) => {
             let files = expand_sessions(&inputs)?;
             let n = export_epn(&files, &file, user.as_deref())?;
-            writeln!(out, "exported {n} session(s) to {}", file.display())?;
+            writeln!(
+                out,
+                "exported {n} sample(s) from {} session(s) to {}",
+                files.len(),
+                file.display()
+            )?;
             Ok(())
         }
         Command::Features(args) => features(&mut out, &args),

@@ -92,7 +92,42 @@ fn import_info_export_from_the_command_line() {
         back.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(text(&out.stdout).contains("exported 12 session(s)"));
+    assert!(text(&out.stdout).contains("exported 12 sample(s) from 12 session(s)"));
+}
+
+#[test]
+fn export_epn_writes_a_sample_per_label_and_refuses_an_unlabelled_session() {
+    let dir = tmpdir("cli-export");
+    let back = dir.join("demo.epn.json");
+    let out = myopilot(&[
+        "export",
+        "epn",
+        "sessions/demo-12345.jsonl",
+        "--out",
+        back.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("exported 18 sample(s) from 1 session(s)"),
+        "{}",
+        text(&out.stdout)
+    );
+    // The same recording without its labels: one line naming it, and no file written.
+    let bare = dir.join("bare.jsonl");
+    std::fs::copy("sessions/demo-12345.jsonl", &bare).unwrap();
+    let none = dir.join("bare.epn.json");
+    let out = myopilot(&[
+        "export",
+        "epn",
+        bare.to_str().unwrap(),
+        "--out",
+        none.to_str().unwrap(),
+    ]);
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("bare.jsonl: has no labels"), "{err}");
+    assert!(!none.exists());
 }
 
 #[test]

@@ -5,7 +5,9 @@ mod common;
 
 use common::{shared_data, tmpdir, EXCERPT};
 use myopilot::gesture::Gesture;
-use myopilot::session::{export_epn, import_epn, read_epn, read_session, Split};
+use myopilot::session::{
+    export_epn, import_epn, join_epn, labels_path, read_epn, read_labels, read_session, Split,
+};
 use myopilot::signal::{Featurizer, FeaturizerConfig, Padding};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -180,6 +182,181 @@ fn import_then_export_keeps_real_imu_exactly() {
     let original: Value = serde_json::from_slice(&std::fs::read(&src).unwrap()).unwrap();
     let exported: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     assert_same_samples(&original, &exported);
+}
+
+/// An annotated recording (the excerpt's training samples joined into one session, each
+/// sample's groundTruth a label) exports one sample per label: each the sample it was joined
+/// from, point for point, plus up to a second of the next sample's lead-in rest. Importing that
+/// export, exporting again and importing again gives the same samples and labels.
+#[test]
+fn an_annotated_recording_exports_one_sample_per_label_and_round_trips() {
+    let dir = tmpdir("epn-annotated");
+    let joined = dir.join("joined.jsonl");
+    assert_eq!(
+        join_epn(Path::new(EXCERPT), Split::Training, 1, &joined, None).unwrap(),
+        6
+    );
+    let first = dir.join("first.json");
+    assert_eq!(
+        export_epn(std::slice::from_ref(&joined), &first, None).unwrap(),
+        6
+    );
+    let original = read_epn(Path::new(EXCERPT)).unwrap();
+    let exported = read_epn(&first).unwrap();
+    assert_eq!(exported.samples.len(), 6);
+    // join_epn's order; one span of each gesture, so all of them are training samples.
+    let order = [
+        Gesture::NoGesture,
+        Gesture::WaveOut,
+        Gesture::Open,
+        Gesture::WaveIn,
+        Gesture::Pinch,
+        Gesture::Fist,
+    ];
+    for (k, (g, s)) in order.iter().zip(&exported.samples).enumerate() {
+        assert_eq!(s.gesture, Some(*g), "{}", s.id);
+        assert_eq!(
+            (s.split, s.id.as_str()),
+            (Split::Training, &*format!("idx_{}", k + 1))
+        );
+        let o = original
+            .split(Split::Training)
+            .find(|o| o.gesture == Some(*g))
+            .unwrap();
+        // A gesture keeps the next sample's first second (rest, up to its label) after it;
+        // noGesture is its span only; the last sample ends with the recording.
+        let extra = if *g == Gesture::NoGesture || k == 5 {
+            0
+        } else {
+            200
+        };
+        assert_eq!(s.emg.len(), o.emg.len() + extra, "{g}");
+        assert_eq!(&s.emg[..o.emg.len()], &o.emg[..], "{g}");
+        assert_eq!(s.ground_truth_index, o.ground_truth_index, "{g}");
+        assert_eq!(s.start_point, o.start_point, "{g}");
+        match (&s.ground_truth, &o.ground_truth) {
+            (None, None) => assert_eq!(*g, Gesture::NoGesture),
+            (Some(gt), Some(ogt)) => {
+                assert_eq!(&gt[..ogt.len()], &ogt[..], "{g}");
+                assert!(gt[ogt.len()..].iter().all(|b| !b), "{g}: the rest after");
+            }
+            other => panic!("{g}: groundTruth {other:?}"),
+        }
+    }
+    let s1 = import_epn(&first, &dir.join("s1")).unwrap();
+    assert_eq!(s1.len(), 6);
+    // Each imported sample's label is its span, shifted to the sample's start (5 k s).
+    let joined_labels = read_labels(&labels_path(&joined)).unwrap();
+    for (k, (path, jl)) in s1.iter().zip(&joined_labels).enumerate() {
+        let labels = read_labels(&labels_path(path)).unwrap();
+        assert_eq!(labels.len(), 1, "{}", path.display());
+        assert_eq!(labels[0].gesture, jl.gesture);
+        let offset = 5.0 * k as f64;
+        assert!((labels[0].start_s + offset - jl.start_s).abs() < 1e-9);
+        assert!((labels[0].end_s + offset - jl.end_s).abs() < 1e-9);
+    }
+    let second = dir.join("second.json");
+    assert_eq!(export_epn(&s1, &second, None).unwrap(), 6);
+    assert_eq!(read_epn(&second).unwrap().samples, exported.samples);
+    // Beside EPN imports holding training idx_1..6, the recording's samples take the next keys.
+    let mixed = dir.join("mixed.json");
+    let inputs: Vec<PathBuf> = s1.iter().chain([&joined]).cloned().collect();
+    assert_eq!(export_epn(&inputs, &mixed, None).unwrap(), 12);
+    let mixed = read_epn(&mixed).unwrap();
+    let ids: Vec<&str> = mixed
+        .split(Split::Training)
+        .map(|s| s.id.as_str())
+        .collect();
+    let expected: Vec<String> = (1..=12).map(|n| format!("idx_{n}")).collect();
+    assert_eq!(ids, expected);
+    for (m, e) in mixed.samples[6..].iter().zip(&exported.samples) {
+        assert_eq!((m.gesture, &m.emg), (e.gesture, &e.emg), "{}", m.id);
+        assert_eq!(m.ground_truth, e.ground_truth, "{}", m.id);
+    }
+    let s2 = import_epn(&second, &dir.join("s2")).unwrap();
+    assert_eq!(s2.len(), 6);
+    for (a, b) in s1.iter().zip(&s2) {
+        assert_eq!(a.file_name(), b.file_name());
+        assert_eq!(
+            read_session(a).unwrap().records,
+            read_session(b).unwrap().records
+        );
+        assert_eq!(
+            read_labels(&labels_path(a)).unwrap(),
+            read_labels(&labels_path(b)).unwrap()
+        );
+    }
+}
+
+/// The bundled demo session (18 labelled spans, 3 of each gesture) exports 18 samples, each
+/// its span's gesture with groundTruth exactly on the span, context as `EXPORT_CONTEXT_S`
+/// says, and every third span of a gesture in testingSamples so `train` can score.
+#[test]
+fn the_demo_session_exports_one_sample_per_labelled_span() {
+    let demo = Path::new("sessions/demo-12345.jsonl");
+    let frames = read_session(demo).unwrap().frames();
+    assert_eq!(frames.len(), 18_000);
+    let mut labels = read_labels(&labels_path(demo)).unwrap();
+    labels.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
+    assert_eq!(labels.len(), 18);
+    let out = tmpdir("epn-demo").join("demo-12345.epn.json");
+    assert_eq!(export_epn(&[demo.to_path_buf()], &out, None).unwrap(), 18);
+    let user = read_epn(&out).unwrap();
+    assert_eq!(user.samples.len(), 18);
+    for g in Gesture::ALL {
+        let of = |split| user.split(split).filter(|s| s.gesture == Some(g)).count();
+        assert_eq!((of(Split::Training), of(Split::Testing)), (2, 1), "{g}");
+    }
+    let end_s = 90.0;
+    let mut seen = [0usize; 6];
+    let mut next_id = [0usize; 2];
+    for (i, l) in labels.iter().enumerate() {
+        let k = &mut seen[l.gesture.index()];
+        let (split, slot) = if *k % 3 == 2 {
+            (Split::Testing, 1)
+        } else {
+            (Split::Training, 0)
+        };
+        *k += 1;
+        next_id[slot] += 1;
+        let spec = format!("{}/idx_{}", split.short(), next_id[slot]);
+        let s = user.find(&spec).unwrap();
+        assert_eq!(s.gesture, Some(l.gesture), "{spec}");
+        let (lo, hi) = if l.gesture == Gesture::NoGesture {
+            (l.start_s, l.end_s)
+        } else {
+            let before = if i == 0 { 0.0 } else { labels[i - 1].end_s };
+            let after = labels.get(i + 1).map_or(end_s, |n| n.start_s);
+            (
+                (l.start_s - 1.0).max(before),
+                (l.end_s + 1.0).min(after).min(end_s),
+            )
+        };
+        let (a, b) = ((lo * 200.0).round() as usize, (hi * 200.0).round() as usize);
+        let emg: Vec<_> = frames[a..b].iter().map(|f| f.frame.emg).collect();
+        assert_eq!(s.emg, emg, "{spec}: {lo}..{hi} s of the session");
+        if l.gesture == Gesture::NoGesture {
+            assert!(
+                s.ground_truth.is_none() && s.ground_truth_index.is_none(),
+                "{spec}"
+            );
+            continue;
+        }
+        let gt = s.ground_truth.as_ref().unwrap();
+        for (j, f) in frames[a..b].iter().enumerate() {
+            let inside = f.t >= l.start_s - 0.0025 && f.t < l.end_s - 0.0025;
+            assert_eq!(gt[j], inside, "{spec}: point {} at {} s", j + 1, f.t);
+        }
+        let points = ((l.end_s - l.start_s) * 200.0).round() as usize;
+        assert_eq!(gt.iter().filter(|b| **b).count(), points, "{spec}");
+        let begin = ((l.start_s - lo) * 200.0).round() as usize + 1;
+        assert_eq!(
+            s.ground_truth_index,
+            Some([begin, begin + points - 1]),
+            "{spec}"
+        );
+        assert_eq!(s.start_point, Some(begin), "{spec}");
+    }
 }
 
 #[test]

@@ -2,8 +2,8 @@
 
 use myopilot::gesture::Gesture;
 use myopilot::session::{
-    labels_path, read_labels, read_session, write_labels, ImuKind, Label, Record, SessionHeader,
-    SessionInfo, SessionWriter,
+    export_epn, labels_path, read_epn, read_labels, read_session, write_labels, ImuKind, Label,
+    Record, SessionHeader, SessionInfo, SessionWriter, Split,
 };
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -313,4 +313,78 @@ fn labels_round_trip_atomically_and_bad_labels_name_the_line() {
         .unwrap_err()
         .to_string()
         .contains("line 1"));
+}
+
+/// EPN export of a recorded session: without labels it is refused in one line naming the file
+/// (exporting it whole would teach one class for all of it), overlapping labels likewise; a
+/// failed export leaves no file or the earlier one; with labels, one sample per label.
+#[test]
+fn a_session_exports_one_epn_sample_per_label_and_never_unlabelled() {
+    let dir = tmpdir("export");
+    let path = dir.join("s.jsonl");
+    write_stream(&path, 2.0);
+    let out = dir.join("s.epn.json");
+    let export = || export_epn(std::slice::from_ref(&path), &out, None);
+    let err = export().unwrap_err().to_string();
+    assert!(err.contains("s.jsonl: has no labels"), "{err}");
+    assert!(!err.contains('\n'), "{err}");
+    assert!(!out.exists());
+    std::fs::write(&out, "earlier").unwrap();
+    assert!(export().is_err());
+    let label = |start_s, end_s, gesture| Label {
+        start_s,
+        end_s,
+        gesture,
+        note: String::new(),
+    };
+    write_labels(
+        &labels_path(&path),
+        &[
+            label(0.2, 1.0, Gesture::Fist),
+            label(0.9, 1.5, Gesture::Open),
+        ],
+    )
+    .unwrap();
+    let err = export().unwrap_err().to_string();
+    assert!(
+        err.contains("s.labels.jsonl") && err.contains("overlap"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "earlier");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    write_labels(
+        &labels_path(&path),
+        &[
+            label(1.2, 1.8, Gesture::NoGesture),
+            label(0.5, 1.0, Gesture::Fist),
+        ],
+    )
+    .unwrap();
+    assert_eq!(export().unwrap(), 2);
+    let frames = read_session(&path).unwrap().frames();
+    let user = read_epn(&out).unwrap();
+    assert_eq!(user.name, "tester");
+    let fist = user.find("training/idx_1").unwrap();
+    assert_eq!(fist.gesture, Some(Gesture::Fist));
+    // 0.5 s of rest before (the recording's start), 0.2 s after (up to the noGesture label).
+    assert_eq!(fist.emg.len(), 240);
+    assert_eq!(fist.ground_truth_index, Some([101, 200]));
+    assert_eq!(fist.start_point, Some(101));
+    let emg: Vec<_> = frames[..240].iter().map(|f| f.frame.emg).collect();
+    assert_eq!(fist.emg, emg);
+    let rest = user.find("training/idx_2").unwrap();
+    assert_eq!(rest.gesture, Some(Gesture::NoGesture));
+    assert_eq!(rest.emg.len(), 120);
+    assert!(rest.ground_truth.is_none());
+    assert_eq!(user.split(Split::Testing).count(), 0);
+    // The IMU of each sample's stretch at 50 Hz, from the one held onto its first point.
+    for s in [fist, rest] {
+        assert_eq!(s.imu.len(), s.emg.len() / 4, "{}", s.id);
+        assert!(s.frames().iter().all(|f| f.imu_present));
+    }
 }

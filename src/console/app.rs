@@ -1123,7 +1123,7 @@ impl App {
         match crate::session::export_epn(std::slice::from_ref(&path), &out, None) {
             Ok(n) => {
                 let name = file_label(&out);
-                self.say(format!("exported {n} session(s) as EPN JSON to {name}"))
+                self.say(format!("exported {n} sample(s) as EPN JSON to {name}"))
             }
             Err(e) => self.say(format!("not exported: {e}")),
         }

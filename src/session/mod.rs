@@ -16,7 +16,7 @@ mod writer;
 
 pub use epn::{
     export_epn, import_epn, join_epn, read_epn, read_epn_bytes, session_from_epn_sample, EpnSample,
-    EpnUser, Split, MAX_EPN_BYTES,
+    EpnUser, Split, EXPORT_CONTEXT_S, EXPORT_TESTING_EVERY, MAX_EPN_BYTES,
 };
 pub use format::{DeviceInfo, ImuKind, Record, SessionHeader, FORMAT_NAME, FORMAT_VERSION};
 pub use info::{SessionInfo, TimeGap};
