@@ -1,13 +1,69 @@
 //! Console benchmarks: drawing one frame of the Operate screen at 160×50 into ratatui's
-//! TestBackend (target ≤ 2 ms), and one second of console time (200 frames of the demo replay
-//! through the pipeline, Commander and simulated helicopter). `cargo bench --bench console`.
+//! TestBackend (target ≤ 2 ms), one second of console time (200 frames of the demo replay
+//! through the pipeline, Commander and simulated helicopter), and one loop iteration's work
+//! (`App::advance` of a 10 ms tick, then a redraw) while a big session (about 100 MB) and a
+//! profile load on the jobs' threads, again and again (target: the longest ≤ 20 ms, printed at
+//! the end). `cargo bench --bench console`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use myopilot::console::draw::draw;
 use myopilot::console::setup::{build, ConsoleOptions};
+use myopilot::console::{Action, App};
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 use std::hint::black_box;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Copies of the bundled demo session (45 s, 0.77 MB each) in the big session.
+const COPIES: usize = 130;
+
+/// A session of `COPIES` demo sessions end to end (times shifted), written once into `dir`.
+fn big_session(dir: &Path) -> PathBuf {
+    let demo = std::str::from_utf8(myopilot::console::setup::DEMO_SESSION).expect("UTF-8");
+    let mut lines = demo.lines();
+    let header = lines.next().expect("header");
+    // Each record as (text before its time, time, text after).
+    let records: Vec<(&str, f64, &str)> = lines
+        .filter_map(|l| {
+            let at = l.find("\"t\":")? + 4;
+            let end = at + l[at..].find([',', '}'])?;
+            Some((&l[..at], l[at..end].parse().ok()?, &l[end..]))
+        })
+        .collect();
+    let span = records.last().map(|r| r.1).unwrap_or(0.0) + 0.01;
+    std::fs::create_dir_all(dir).expect("bench folder");
+    let path = dir.join("big.jsonl");
+    let want = (demo.len() * COPIES) as u64;
+    if std::fs::metadata(&path).is_ok_and(|m| m.len() + (1 << 20) >= want) {
+        return path;
+    }
+    let mut out = std::io::BufWriter::new(std::fs::File::create(&path).expect("create"));
+    writeln!(out, "{header}").expect("write");
+    for k in 0..COPIES {
+        let shift = k as f64 * span;
+        for (before, t, after) in &records {
+            writeln!(out, "{before}{:.3}{after}", t + shift).expect("write");
+        }
+    }
+    out.flush().expect("flush");
+    path
+}
+
+/// Picks the entry labelled `label` in the picker `action` opens; returns how long the
+/// console's side of it took.
+fn pick(app: &mut App, action: Action, label: &str) -> Duration {
+    let t0 = Instant::now();
+    app.update(action);
+    if let Some(p) = app.picker.as_mut() {
+        if let Some(i) = p.items.iter().position(|(l, _)| l == label) {
+            p.selected = i;
+        }
+    }
+    app.update(Action::Accept);
+    t0.elapsed()
+}
 
 fn bench(c: &mut Criterion) {
     // As the binary does at start (see `myopilot::alloc`).
@@ -31,6 +87,47 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
+
+    // The terminal's console (jobs on threads), a big session and the bundled profile loading
+    // over and over while the loop's work is timed.
+    let dir = std::env::temp_dir().join("myopilot-bench-console");
+    let big = big_session(&dir.join("sessions"));
+    let mut options = ConsoleOptions::demo();
+    options.color = false;
+    options.sessions_dir = big.parent().expect("folder").to_path_buf();
+    options.profiles_dir = dir.join("profiles");
+    let mut app = build(&options).expect("console");
+    for _ in 0..1200 {
+        app.advance(0.01);
+    }
+    let mut longest = Duration::ZERO;
+    let mut loads = 0u32;
+    let mut ticks = 0u64;
+    c.bench_function("advance + draw while a session and a profile load", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                if !app.jobs.busy() {
+                    longest = longest.max(pick(&mut app, Action::PickSession, "big.jsonl"));
+                    longest = longest.max(pick(&mut app, Action::PickProfile, "demo (bundled)"));
+                    loads += 1;
+                }
+                let t0 = Instant::now();
+                app.advance(0.01);
+                terminal.draw(|f| draw(black_box(&app), f)).expect("draw");
+                let took = t0.elapsed();
+                longest = longest.max(took);
+                total += took;
+                ticks += 1;
+            }
+            total
+        })
+    });
+    eprintln!(
+        "longest loop iteration (advance + draw, or a pick) while loading: {:.2} ms over {ticks} ticks, {loads} loads of {:.0} MB + the profile",
+        longest.as_secs_f64() * 1e3,
+        std::fs::metadata(&big).map(|m| m.len()).unwrap_or(0) as f64 / 1e6
+    );
 }
 
 criterion_group! {

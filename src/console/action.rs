@@ -70,6 +70,8 @@ pub enum Action {
     EditNote,
     /// Delete the selected label.
     DeleteLabel,
+    /// Undo the last label change (add, gesture, note, delete).
+    UndoLabel,
     /// Save the labels to the session's sidecar file.
     SaveLabels,
     /// Export the labelled spans as EPN JSON (to train on).
@@ -159,6 +161,7 @@ impl Action {
             Action::NextLabel => "next label",
             Action::EditNote => "edit note",
             Action::DeleteLabel => "delete label",
+            Action::UndoLabel => "undo label change",
             Action::SaveLabels => "save labels",
             Action::ExportLabels => "export EPN JSON",
             Action::StartTake => "start / next take",

@@ -167,6 +167,8 @@ impl App {
             return;
         };
         let g = reference.gesture;
+        // The take's gesture is for the rotation estimate, not for the platform.
+        self.interlock(super::interlock::Change::CalibrationTake);
         self.adapt.sync_take = Some(SyncTake::default());
         if let Some(s) = &mut self.synthetic {
             s.cue(Some(g));
@@ -476,6 +478,7 @@ impl App {
                     return;
                 }
             }
+            self.interlock(super::interlock::Change::Profile);
             let n = std::mem::take(&mut self.adapt.kept);
             self.adapt.learner = None;
             self.adapt.learning_model = None;
@@ -494,6 +497,7 @@ impl App {
         match pl.profile.revert() {
             Ok(v) => {
                 pl.reset();
+                self.interlock(super::interlock::Change::Profile);
                 self.forget_feedback_learning();
                 self.say(format!("profile reverted to model v{v}"));
             }

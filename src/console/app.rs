@@ -4,6 +4,7 @@
 //! terminal loop and the script runner drive one.
 
 use super::action::Action;
+use super::interlock::Change;
 use super::keymap::{Key, Keymap, Scope};
 use super::pipeline::{LivePipeline, WindowOutput};
 use super::source::{Player, Source};
@@ -15,9 +16,7 @@ use crate::gesture::Gesture;
 use crate::hgr::Profile;
 use crate::platform::heli::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry};
 use crate::platform::link::{HeliLink, LinkConfig, LinkStatus};
-use crate::session::{
-    labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
-};
+use crate::session::{ImuKind, Label, Record, SessionHeader, SessionWriter};
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
@@ -150,6 +149,10 @@ pub struct ReplayEdit {
     pub note_input: Option<String>,
     /// Labels changed since the last save.
     pub dirty: bool,
+    /// The labels before each change, newest last (`u` undoes).
+    pub undo: Vec<super::annotate::UndoStep>,
+    /// A copy of the session was just made to annotate: the next label message keeps the word.
+    pub copy_note: bool,
 }
 
 /// What a picker lists.
@@ -186,9 +189,9 @@ pub enum PickItem {
     Armband(String),
 }
 
-/// What a scan for armbands reports: the armbands found, or why Bluetooth cannot scan.
-pub type ArmbandScan =
-    std::sync::mpsc::Receiver<Result<Vec<crate::myo::DeviceReport>, crate::myo::TransportError>>;
+/// A scan report handed in from outside the console's own jobs (tests inject one this way);
+/// the console's own scans run as a job and report on [`App::jobs`].
+pub type ArmbandScan = std::sync::mpsc::Receiver<super::jobs::ScanReport>;
 
 /// An open picker overlay.
 #[derive(Debug, Clone, PartialEq)]
@@ -241,11 +244,76 @@ pub struct ConsoleConfig {
     pub vibrate_on_gesture: bool,
 }
 
+/// A recording in progress. Records are stamped with the recording's clock: console seconds
+/// since the recording started, plus `shift_s`. Data records (EMG, IMU, predictions, gestures)
+/// take their data's arrival ([`super::source::ArrivedFrame::arrived_s`]), the rest the
+/// console's clock when they happen, so a recording made across a stall of the console's loop
+/// keeps the frames' real spacing instead of piling them onto one tick.
 struct Recorder {
     writer: SessionWriter,
+    /// Console time the recording started at, seconds.
     started_clock: f64,
-    pending_frame: Option<[i8; 8]>,
+    /// Seconds added to console times so the file's clock never runs backwards: where the
+    /// console's clock advanced less than a stall lasted (the terminal clamps a tick to
+    /// 0.1 s), data that arrived during the stall is stamped before what was already written;
+    /// the recording's clock then moves on by the difference (the record landing one EMG
+    /// record after the last, [`RECORDING_RESUME_S`]), keeping the data's spacing.
+    shift_s: f64,
+    /// The latest time written, recording seconds.
+    last_t: f64,
+    /// The first frame of an EMG pair and its arrival (console seconds), until its second.
+    pending_frame: Option<([i8; 8], f64)>,
     next_telemetry: f64,
+}
+
+/// A slip of the recording's clock behind what was written that is clock jitter, not a stall
+/// (seconds): stamped at the last time written instead of moving the clock on.
+const RECORDING_SLIP_S: f64 = 0.05;
+
+/// Where a record that slipped back by a stall lands after the last one written (seconds): the
+/// stream's own spacing, one EMG record (two frames at 200 Hz), so a stream that ran on
+/// through the stall stays evenly spaced in the file.
+const RECORDING_RESUME_S: f64 = 2.0 / crate::signal::EMG_RATE_HZ;
+
+impl Recorder {
+    /// The recording's time, seconds, for console time `console_s`: never before the last
+    /// time written (see [`Recorder::shift_s`]), never negative.
+    fn stamp(&mut self, console_s: f64) -> f64 {
+        let mut t = console_s - self.started_clock + self.shift_s;
+        if !t.is_finite() {
+            t = self.last_t;
+        }
+        if t < self.last_t {
+            let behind = self.last_t - t;
+            if behind > RECORDING_SLIP_S {
+                self.shift_s += behind + RECORDING_RESUME_S;
+                t += behind + RECORDING_RESUME_S;
+            } else {
+                t = self.last_t;
+            }
+        }
+        self.last_t = t.max(0.0);
+        self.last_t
+    }
+
+    /// Append `record` stamped at console time `console_s` (its own `t` is replaced).
+    fn write_at(&mut self, console_s: f64, mut record: Record) -> Result<(), crate::session::SessionError> {
+        let t = self.stamp(console_s);
+        match &mut record {
+            Record::Emg { t: rt, .. }
+            | Record::Imu { t: rt, .. }
+            | Record::Prediction { t: rt, .. }
+            | Record::Gesture { t: rt, .. }
+            | Record::Command { t: rt, .. }
+            | Record::Telemetry { t: rt, .. }
+            | Record::Mode { t: rt, .. }
+            | Record::Note { t: rt, .. }
+            | Record::Rates { t: rt, .. }
+            | Record::Battery { t: rt, .. } => *rt = t,
+            Record::Unknown => return Ok(()),
+        }
+        self.writer.append(&record)
+    }
 }
 
 /// The console.
@@ -260,6 +328,8 @@ pub struct App {
     pub picker: Option<Picker>,
     /// Quit requested.
     pub quit: bool,
+    /// Quitting with unsaved labels asked y / n / esc; the next key answers.
+    pub quit_asked: bool,
     /// Console time since start, seconds (simulated in scripts).
     pub clock_s: f64,
     /// The replayed source.
@@ -270,8 +340,12 @@ pub struct App {
     pub live: Option<crate::myo::LiveArmband>,
     /// Sync take, feedback learning, undo.
     pub adapt: super::adapt::AdaptState,
-    /// A scan for armbands in progress (the picker opens when it reports).
+    /// A scan report channel handed in from outside (polled by `advance`; the picker opens
+    /// when it reports). The console's own scans run on `jobs`.
     pub armband_scan: Option<ArmbandScan>,
+    /// Slow work on worker threads (session and profile loads, the armband's stop, armband
+    /// scans), reporting through one channel that `advance` polls.
+    pub jobs: super::jobs::Jobs,
     /// The calibration in progress.
     pub calibration: super::calibrate::Calibration,
     /// The recognition pipeline (None: no profile).
@@ -295,8 +369,14 @@ pub struct App {
     pub link_status: Option<LinkStatus>,
     /// Setpoints may leave.
     pub armed: bool,
-    /// The stop was pressed (safe command held until armed again).
+    /// The stop was pressed, or the interlock disarmed (safe command held until armed again).
     pub stopped: bool,
+    /// The live armband was streaming at the last look (a drop is a source change).
+    pub(crate) armband_streaming: bool,
+    /// The safe command is held because the interlock disarmed (not the stop key).
+    pub interlocked: bool,
+    /// The interlock's word, joined to every status message of the same action or tick.
+    pub(crate) interlock_note: Option<String>,
     /// The watchdog's state now.
     pub safety: SafetyState,
     /// The last command sent and when (console seconds).
@@ -379,12 +459,14 @@ impl App {
             help: false,
             picker: None,
             quit: false,
+            quit_asked: false,
             clock_s: 0.0,
             player,
             synthetic,
             live: None,
             adapt: Default::default(),
             armband_scan: None,
+            jobs: Default::default(),
             calibration: super::calibrate::Calibration::new(config.calibration_hyper),
             pipeline,
             profile_name,
@@ -404,6 +486,9 @@ impl App {
             link_status: None,
             armed,
             stopped: false,
+            armband_streaming: false,
+            interlocked: false,
+            interlock_note: None,
             safety: SafetyState::NoInput,
             last_command: None,
             envelope: [0.0; 8],
@@ -480,6 +565,7 @@ impl App {
 
     /// Use the live armband from now on (replay and synthetic sources rest).
     pub fn use_live(&mut self, live: crate::myo::LiveArmband) {
+        self.interlock(Change::Source);
         self.live = Some(live);
         if let Some(pl) = &mut self.pipeline {
             pl.reset();
@@ -487,21 +573,26 @@ impl App {
         self.say("armband: starting Bluetooth");
     }
 
-    /// Start a background scan for armbands; the picker opens when it reports.
+    /// Start a background scan for armbands (a job); the picker opens when it reports.
     fn scan_armbands(&mut self) {
+        use super::jobs::{JobKind, JobResult, Running};
         if self.config.deterministic {
             self.say("armband: not available in scripted runs");
             return;
         }
-        if self.armband_scan.is_some() {
+        if self.armband_scan.is_some() || self.jobs.get(JobKind::ArmbandScan).is_some() {
             self.say("still scanning for armbands");
             return;
         }
-        let (tx, rx) = std::sync::mpsc::channel();
-        let spawned = std::thread::Builder::new()
-            .name("myo-scan".into())
-            .spawn(move || {
-                let r = tokio::runtime::Builder::new_current_thread()
+        let job = Running::new(
+            JobKind::ArmbandScan,
+            "scanning for Myo armbands (about 3 s)",
+            "",
+            self.clock_s,
+        );
+        self.start_job(job, || {
+            JobResult::ArmbandScan(
+                tokio::runtime::Builder::new_current_thread()
                     .enable_all()
                     .build()
                     .map_err(|e| crate::myo::TransportError::Other(e.to_string()))
@@ -515,19 +606,12 @@ impl App {
                             )
                             .await
                         })
-                    });
-                let _ = tx.send(r);
-            });
-        match spawned {
-            Ok(_) => {
-                self.armband_scan = Some(rx);
-                self.say("scanning for Myo armbands (about 3 s)…");
-            }
-            Err(e) => self.say(format!("cannot scan: {e}")),
-        }
+                    }),
+            )
+        });
     }
 
-    /// Picks up a finished armband scan (called by `advance`): the picker, or why not.
+    /// Picks up a scan report handed in through `armband_scan` (called by `advance`).
     pub(crate) fn poll_armband_scan(&mut self) {
         let Some(rx) = &self.armband_scan else {
             return;
@@ -540,6 +624,11 @@ impl App {
             }
         };
         self.armband_scan = None;
+        self.armband_scan_done(result);
+    }
+
+    /// A finished armband scan: the picker, or why not.
+    pub(crate) fn armband_scan_done(&mut self, result: super::jobs::ScanReport) {
         match result {
             Ok(found) if found.is_empty() => {
                 self.say("no Myo armband in range (charged? awake? tap it)")
@@ -571,18 +660,20 @@ impl App {
         }
     }
 
+    /// The armband key: release the live armband (its driver stops on a worker; the interlock
+    /// now), or start the live armband.
     fn toggle_armband(&mut self) {
-        if let Some(mut live) = self.live.take() {
-            live.stop();
-            if self.player.is_none() && self.synthetic.is_none() {
-                if let Ok(p) = super::setup::demo_player() {
-                    self.player = Some(p);
-                }
-            }
+        use super::jobs::{JobKind, Running};
+        if self.jobs.get(JobKind::ArmbandStop).is_some() {
+            self.say("still releasing the armband …");
+        } else if let Some(live) = self.live.take() {
+            self.interlock(Change::Source);
             if let Some(pl) = &mut self.pipeline {
                 pl.reset();
             }
-            self.say("armband released; back to replay");
+            let need_fallback = self.player.is_none() && self.synthetic.is_none();
+            let job = Running::new(JobKind::ArmbandStop, "releasing the armband", "", self.clock_s);
+            self.start_job(job, move || super::jobs::stop_armband_job(live, need_fallback));
         } else if self.config.deterministic {
             // Scripts and tests never touch the machine's Bluetooth.
             self.say("armband: not available in scripted runs");
@@ -601,7 +692,12 @@ impl App {
     }
 
     pub(crate) fn say(&mut self, text: impl Into<String>) {
-        self.message = Some((self.clock_s, text.into()));
+        let mut text = text.into();
+        // The interlock's word stays on screen beside whatever else this action or tick says.
+        if let Some(note) = &self.interlock_note {
+            text = format!("{text} — {note}");
+        }
+        self.message = Some((self.clock_s, text));
     }
 
     /// The keymap scope in force (help overlay, else the screen).
@@ -615,43 +711,25 @@ impl App {
         }
     }
 
-    /// A terminal key: text input first (except the stop key, which always stops), then the
-    /// keymap.
+    /// A terminal key: an open text field takes it (every printable key is text, space
+    /// included; Enter accepts, Esc cancels, ctrl-c quits), else the keymap of the scope in
+    /// force. No key typed into a field ever runs a command: the interlock disarmed the
+    /// platform when the field opened, so no stop key is needed there.
     pub fn handle_key(&mut self, event: KeyEvent) {
         let Some(key) = Key::from_event(&event) else {
             return;
         };
-        let is_stop = self.config.keymap.action(Scope::Global, key) == Some(Action::Stop);
-        if self.calibrate_typing() && !is_stop {
+        if self.quit_asked {
             let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
             match event.code {
-                KeyCode::Char('c') if ctrl => self.update(Action::Quit),
-                KeyCode::Char(c) if !ctrl => self.calibrate_text(Some(c)),
-                KeyCode::Backspace => self.calibrate_text(None),
-                KeyCode::Enter => self.update(Action::StartTake),
-                KeyCode::Up => self.update(Action::MoreReps),
-                KeyCode::Down => self.update(Action::FewerReps),
-                KeyCode::Tab => self.update(Action::Recalibrate),
-                KeyCode::Esc => self.update(Action::Back),
-                KeyCode::F(_) => {
-                    if let Some(a) = self.config.keymap.action(Scope::Global, key) {
-                        self.update(a);
-                    }
-                }
-                _ => {}
+                KeyCode::Char('y' | 'Y') if !ctrl => self.answer_quit(Some(true)),
+                KeyCode::Char('n' | 'N') if !ctrl => self.answer_quit(Some(false)),
+                _ => self.answer_quit(None),
             }
             return;
         }
-        if self.replay.note_input.is_some() && !is_stop {
-            let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
-            match event.code {
-                KeyCode::Char('c') if ctrl => self.update(Action::Quit),
-                KeyCode::Char(c) if !ctrl => self.update(Action::Char(c)),
-                KeyCode::Backspace => self.update(Action::Backspace),
-                KeyCode::Enter => self.update(Action::Enter),
-                KeyCode::Esc => self.update(Action::Back),
-                _ => {}
-            }
+        if self.text_field_open() {
+            self.text_key(&event, key);
             return;
         }
         if let Some(action) = self.config.keymap.action(self.scope(), key) {
@@ -659,14 +737,47 @@ impl App {
         }
     }
 
+    /// Leave now: the platform gets its safe command, a recording is finished.
+    pub(crate) fn quit_now(&mut self) {
+        self.stop_platform();
+        self.stop_recording();
+        self.quit = true;
+    }
+
+    fn text_key(&mut self, event: &KeyEvent, key: Key) {
+        let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
+        let calibrating = self.calibrate_typing();
+        match event.code {
+            KeyCode::Char('c') if ctrl => self.update(Action::Quit),
+            KeyCode::Char(c) if !ctrl && calibrating => self.calibrate_text(Some(c)),
+            KeyCode::Char(c) if !ctrl => self.update(Action::Char(c)),
+            KeyCode::Backspace if calibrating => self.calibrate_text(None),
+            KeyCode::Backspace => self.update(Action::Backspace),
+            KeyCode::Enter if calibrating => self.update(Action::StartTake),
+            KeyCode::Enter => self.update(Action::Enter),
+            KeyCode::Esc => self.update(Action::Back),
+            // The calibration's setup keeps its own keys beside the name.
+            KeyCode::Up if calibrating => self.update(Action::MoreReps),
+            KeyCode::Down if calibrating => self.update(Action::FewerReps),
+            KeyCode::Tab if calibrating => self.update(Action::Recalibrate),
+            KeyCode::F(_) => {
+                if let Some(a) = self.config.keymap.action(Scope::Global, key) {
+                    self.update(a);
+                }
+            }
+            _ => {}
+        }
+    }
+
     /// Apply one action.
     pub fn update(&mut self, action: Action) {
+        self.apply(action);
+        self.interlock_note = None;
+    }
+
+    fn apply(&mut self, action: Action) {
         match action {
-            Action::Quit => {
-                self.stop_platform();
-                self.stop_recording();
-                self.quit = true;
-            }
+            Action::Quit => self.request_quit(),
             Action::Stop => {
                 self.replay.note_input = None;
                 self.stop_platform();
@@ -676,9 +787,12 @@ impl App {
                 if self.armed {
                     self.armed = false;
                     self.say("disarmed: gestures are shown, no setpoint leaves");
+                } else if let Some(why) = self.arming_refused() {
+                    self.say(format!("not armed: {why}"));
                 } else {
                     self.armed = true;
                     self.stopped = false;
+                    self.interlocked = false;
                     self.say("ARMED: setpoints follow the operator");
                 }
             }
@@ -717,7 +831,7 @@ impl App {
                 } else if self.help {
                     self.help = false;
                 } else if self.screen != Screen::Operate {
-                    self.screen = Screen::Operate;
+                    self.show(Screen::Operate);
                 }
             }
             Action::ShowOperate => self.show(Screen::Operate),
@@ -795,8 +909,9 @@ impl App {
                 }
             }
             Action::EditNote => {
-                if let Some(l) = self.selected_label() {
-                    self.replay.note_input = Some(l.note.clone());
+                if let Some(note) = self.selected_label().map(|l| l.note.clone()) {
+                    self.interlock(Change::TextField);
+                    self.replay.note_input = Some(note);
                 } else {
                     self.say("select a label first (up/down)");
                 }
@@ -814,34 +929,9 @@ impl App {
                     n.pop();
                 }
             }
-            Action::Enter => {
-                if let (Some(note), Some(i)) = (self.replay.note_input.take(), self.replay.selected)
-                {
-                    if let Some(l) = self.player.as_mut().and_then(|p| p.labels.get_mut(i)) {
-                        l.note = note;
-                        self.replay.dirty = true;
-                    }
-                }
-            }
-            Action::DeleteLabel => {
-                if let (Some(i), Some(p)) = (self.replay.selected, self.player.as_mut()) {
-                    if i < p.labels.len() {
-                        let l = p.labels.remove(i);
-                        self.replay.dirty = true;
-                        self.replay.selected = if p.labels.is_empty() {
-                            None
-                        } else {
-                            Some(i.min(p.labels.len() - 1))
-                        };
-                        self.say(format!(
-                            "deleted label {} {:.2}–{:.2} s",
-                            l.gesture.name(),
-                            l.start_s,
-                            l.end_s
-                        ));
-                    }
-                }
-            }
+            Action::Enter => self.accept_note(),
+            Action::DeleteLabel => self.delete_label(),
+            Action::UndoLabel => self.undo_label_change(),
             Action::SaveLabels => self.save_labels(),
             Action::ExportLabels => self.export_labels(),
             Action::StartTake
@@ -925,72 +1015,80 @@ impl App {
         };
         match item {
             PickItem::BundledProfile | PickItem::ProfileDir(_) => {
+                use super::jobs::{JobKind, Running};
+                if let Some(j) = self.jobs.get(JobKind::Profile) {
+                    let what = j.what.clone();
+                    self.say(format!("still {what} … (pick again when it is done)"));
+                    self.picker = Some(p);
+                    return;
+                }
                 let spec = match &item {
                     PickItem::ProfileDir(d) => Some(d.display().to_string()),
                     _ => None,
                 };
-                match super::setup::load_profile(&spec, &self.config.profiles_dir)
-                    .map_err(|e| e.to_string())
-                    .and_then(|(name, prof)| {
-                        LivePipeline::new(prof)
-                            .map(|pl| (name, pl))
-                            .map_err(|e| e.to_string())
-                    }) {
-                    Ok((name, pl)) => {
-                        self.use_profile_settings(&pl.profile.file);
-                        self.forget_feedback_learning();
-                        self.pipeline = Some(pl);
-                        self.profile_name = name;
-                        self.say(format!("profile {label} in use"));
-                    }
-                    Err(e) => self.say(format!("profile not changed: {e}")),
-                }
+                // The operator means to change the model: disarmed from now on, on the old
+                // profile until the new one is loaded (or the load fails).
+                self.interlock(Change::Profile);
+                let dir = self.config.profiles_dir.clone();
+                let job = Running::new(
+                    JobKind::Profile,
+                    format!("loading profile {label}"),
+                    &label,
+                    self.clock_s,
+                );
+                self.start_job(job, move || super::jobs::load_profile_job(spec, dir));
             }
             PickItem::BundledSession | PickItem::SessionFile(_) => {
-                let loaded = match &item {
-                    PickItem::SessionFile(f) => crate::session::read_session(f)
-                        .map_err(|e| e.to_string())
-                        .and_then(|s| {
-                            let lp = labels_path(f);
-                            let labels = if lp.is_file() {
-                                crate::session::read_labels(&lp).map_err(|e| e.to_string())?
-                            } else {
-                                Vec::new()
-                            };
-                            Ok((Player::new(&label, &s, labels), Some(f.clone())))
-                        }),
-                    _ => super::setup::demo_player()
-                        .map(|p| (p, None))
-                        .map_err(|e| e.to_string()),
-                };
-                match loaded {
-                    Ok((player, path)) => {
-                        self.player = Some(player);
-                        self.synthetic = None;
-                        self.config.session_path = path;
-                        self.replay = ReplayEdit::default();
-                        if let Some(pl) = &mut self.pipeline {
-                            pl.reset();
-                        }
-                        self.say(format!("replaying {label}"));
-                    }
-                    Err(e) => self.say(format!("session not opened: {e}")),
+                use super::jobs::{JobKind, Running};
+                if let Some(j) = self.jobs.get(JobKind::Session) {
+                    let what = j.what.clone();
+                    self.say(format!("still {what} … (pick again when it is done)"));
+                    self.picker = Some(p);
+                    return;
                 }
+                let file = match &item {
+                    PickItem::SessionFile(f) => Some(f.clone()),
+                    _ => None,
+                };
+                // The operator means to change the source: disarmed from now on, on the old
+                // source until the new one is read (or reading fails).
+                self.interlock(Change::Source);
+                let job = Running::new(
+                    JobKind::Session,
+                    format!("loading {label}"),
+                    &label,
+                    self.clock_s,
+                );
+                let name = label.clone();
+                self.start_job(job, move || super::jobs::load_session_job(file, name));
             }
             PickItem::Gesture(g) => self.give_feedback(super::adapt::Feedback::Was(g)),
             PickItem::Armband(id) => {
-                if let Some(mut live) = self.live.take() {
-                    live.stop();
+                use super::jobs::{JobKind, Running};
+                if self.jobs.get(JobKind::ArmbandStop).is_some() {
+                    self.say("still releasing the armband … (pick again when it is done)");
+                    self.picker = Some(p);
+                    return;
                 }
-                self.config.device = Some(id.clone());
-                let config = crate::myo::DriverConfig {
-                    device: Some(id),
-                    ..Default::default()
-                };
-                self.use_live(crate::myo::LiveArmband::start_ble(config));
-                self.say(format!("armband {label}: connecting"));
+                self.interlock(Change::Source);
+                match self.live.take() {
+                    // The armband in use lets go on a worker; the new one connects after.
+                    Some(live) => {
+                        self.config.device = Some(id.clone());
+                        let mut job = Running::new(
+                            JobKind::ArmbandStop,
+                            "releasing the armband",
+                            &label,
+                            self.clock_s,
+                        );
+                        job.then_connect = Some((id, label));
+                        self.start_job(job, move || super::jobs::stop_armband_job(live, false));
+                    }
+                    None => self.connect_armband(id, &label),
+                }
             }
             PickItem::Port(port) => {
+                self.interlock(Change::Platform);
                 self.make_safe_now();
                 let mut link = self
                     .config
@@ -1012,6 +1110,9 @@ impl App {
     }
 
     fn show(&mut self, screen: Screen) {
+        if screen != self.screen {
+            self.interlock(Change::Screen);
+        }
         self.screen = screen;
         self.help = false;
     }
@@ -1037,77 +1138,6 @@ impl App {
         }
     }
 
-    fn mark_span(&mut self) {
-        let Some(p) = &mut self.player else {
-            return;
-        };
-        let now = p.position_s;
-        match self.replay.mark_start.take() {
-            None => {
-                self.replay.mark_start = Some(now);
-                self.say(format!("span starts at {now:.2} s; mark again to end it"));
-            }
-            Some(start) => {
-                let (a, b) = if start <= now {
-                    (start, now)
-                } else {
-                    (now, start)
-                };
-                if b - a < 0.05 {
-                    self.say("span too short (under 50 ms): not added");
-                    return;
-                }
-                let label = Label {
-                    start_s: a,
-                    end_s: b,
-                    gesture: self.replay.gesture,
-                    note: String::new(),
-                };
-                let at = p.labels.partition_point(|l| l.start_s <= a);
-                p.labels.insert(at, label);
-                self.replay.selected = Some(at);
-                self.replay.dirty = true;
-                let g = self.replay.gesture.name();
-                self.say(format!("label {g} {a:.2}–{b:.2} s added (s saves)"));
-            }
-        }
-    }
-
-    fn cycle_gesture(&mut self) {
-        let next = Gesture::from_index((self.replay.gesture.index() + 1) % 6)
-            .unwrap_or(Gesture::NoGesture);
-        self.replay.gesture = next;
-        if let (Some(i), Some(p)) = (self.replay.selected, self.player.as_mut()) {
-            if self.replay.mark_start.is_none() {
-                if let Some(l) = p.labels.get_mut(i) {
-                    l.gesture = next;
-                    self.replay.dirty = true;
-                }
-            }
-        }
-    }
-
-    fn save_labels(&mut self) {
-        let Some(path) = self.config.session_path.clone() else {
-            self.say("the bundled demo cannot be annotated in place: replay a session file");
-            return;
-        };
-        let labels = self
-            .player
-            .as_ref()
-            .map(|p| p.labels.clone())
-            .unwrap_or_default();
-        let lp = labels_path(&path);
-        match write_labels(&lp, &labels) {
-            Ok(()) => {
-                self.replay.dirty = false;
-                let name = file_label(&lp);
-                self.say(format!("saved {} label(s) to {name}", labels.len()));
-            }
-            Err(e) => self.say(format!("not saved: {e}")),
-        }
-    }
-
     fn export_labels(&mut self) {
         let Some(path) = self.config.session_path.clone() else {
             self.say("the bundled demo cannot be exported: replay a session file");
@@ -1129,52 +1159,41 @@ impl App {
         }
     }
 
+    /// The next platform in turn (ur5-sim → heli-sim → heli-xbee when a port was given →
+    /// ur5-sim). Every switch disarms (the interlock); the operator arms the new one.
     fn next_platform(&mut self) {
+        self.interlock(Change::Platform);
+        self.make_safe_now();
+        self.armed = false;
+        self.stopped = false;
+        self.telemetry = None;
         if self.ur5.is_some() {
-            self.make_safe_now();
             self.ur5 = None;
             self.heli = HeliTarget::Sim(Box::new(new_sim()));
-            self.armed = true;
-            self.telemetry = None;
-            self.say("heli-sim: the built-in simulated helicopter");
+            self.say("heli-sim: the built-in simulated helicopter (disarmed: a arms)");
             return;
         }
         if matches!(self.heli, HeliTarget::Xbee(_)) || self.config.link.is_none() {
-            self.make_safe_now();
             self.heli = HeliTarget::Sim(Box::new(new_sim()));
             self.ur5 = Some(Box::new(Ur5Station::new(
                 self.ur5_mapping,
                 self.imu_calibration,
             )));
-            self.armed = true;
-            self.telemetry = None;
             self.link_status = None;
-            self.say("ur5-sim: the simulated UR5 painting arm");
+            self.say("ur5-sim: the simulated UR5 painting arm (disarmed: a arms)");
             return;
         }
-        match &self.heli {
-            HeliTarget::Sim(_) => match self.config.link.clone() {
-                Some(link) => {
-                    self.make_safe_now();
-                    self.heli = HeliTarget::Xbee(HeliLink::start(link, None));
-                    self.armed = false;
-                    self.telemetry = None;
-                    self.say("heli-xbee: DISARMED — press the arm key to fly");
-                }
-                None => self.say("heli-xbee needs --port PATH on the command line"),
-            },
-            HeliTarget::Xbee(_) => {
-                self.make_safe_now();
-                self.heli = HeliTarget::Sim(Box::new(new_sim()));
-                self.armed = true;
-                self.telemetry = None;
-                self.say("heli-sim: the built-in simulated helicopter");
+        match self.config.link.clone() {
+            Some(link) => {
+                self.heli = HeliTarget::Xbee(HeliLink::start(link, None));
+                self.say("heli-xbee: DISARMED — press the arm key to fly");
             }
+            None => self.say("heli-xbee needs --port PATH on the command line"),
         }
     }
 
     /// The safe command to the platform at once.
-    fn make_safe_now(&mut self) {
+    pub(crate) fn make_safe_now(&mut self) {
         if let Some(u) = &mut self.ur5 {
             u.commander.mapping.make_safe();
         }
@@ -1186,6 +1205,7 @@ impl App {
         self.make_safe_now();
         self.armed = false;
         self.stopped = true;
+        self.interlocked = false;
     }
 
     fn send(&mut self, sp: Option<HeliSetpoint>) {
@@ -1226,6 +1246,8 @@ impl App {
                 self.recorder = Some(Recorder {
                     writer,
                     started_clock: self.clock_s,
+                    shift_s: 0.0,
+                    last_t: 0.0,
                     pending_frame: None,
                     next_telemetry: 0.0,
                 });
@@ -1238,9 +1260,14 @@ impl App {
 
     fn stop_recording(&mut self) {
         if let Some(mut r) = self.recorder.take() {
-            if let Some(f) = r.pending_frame.take() {
-                let t = self.clock_s - r.started_clock;
-                let _ = r.writer.append(&Record::Emg { t, frames: vec![f] });
+            if let Some((f, arrived_s)) = r.pending_frame.take() {
+                let _ = r.write_at(
+                    arrived_s,
+                    Record::Emg {
+                        t: 0.0,
+                        frames: vec![f],
+                    },
+                );
             }
             let n = r.writer.records_written();
             match r.writer.finish() {
@@ -1253,32 +1280,35 @@ impl App {
         }
     }
 
-    /// Append a record stamped with the recording's clock (the record's own `t` is replaced).
-    pub(crate) fn record_event(&mut self, mut record: Record) {
+    /// Append a record stamped with the recording's clock at the console's time now (the
+    /// record's own `t` is replaced). Data records are stamped with their arrival by
+    /// `advance` instead.
+    pub(crate) fn record_event(&mut self, record: Record) {
+        let now = self.clock_s;
+        self.record_at(now, record);
+    }
+
+    /// Append a record stamped with the recording's clock at console time `console_s`.
+    fn record_at(&mut self, console_s: f64, record: Record) {
         let Some(r) = &mut self.recorder else {
             return;
         };
-        let t = (self.clock_s - r.started_clock).max(0.0);
-        match &mut record {
-            Record::Emg { t: rt, .. }
-            | Record::Imu { t: rt, .. }
-            | Record::Prediction { t: rt, .. }
-            | Record::Gesture { t: rt, .. }
-            | Record::Command { t: rt, .. }
-            | Record::Telemetry { t: rt, .. }
-            | Record::Mode { t: rt, .. }
-            | Record::Note { t: rt, .. }
-            | Record::Rates { t: rt, .. }
-            | Record::Battery { t: rt, .. } => *rt = t,
-            Record::Unknown => return,
-        }
-        if let Err(e) = r.writer.append(&record) {
+        if let Err(e) = r.write_at(console_s, record) {
             self.recorder = None;
             self.say(format!("recording stopped: {e}"));
         }
     }
 
     /// Let `dt_s` seconds of console time pass.
+    ///
+    /// Data is judged by its own time, not by this tick's: every frame carries its arrival on
+    /// the console's clock ([`super::source::ArrivedFrame::arrived_s`]), every window the
+    /// arrival of its newest frame ([`WindowOutput::arrived_s`]), and the Commander is fed that.
+    /// A window, its gesture event or an attitude older than the watchdog's timeout when this
+    /// tick processes it (it queued while the console's loop stalled) is dropped, not applied:
+    /// counted in [`crate::control::Commander::stale`], its event shown as not applied. The
+    /// recorder writes the arrival times too, so a recording made across a stall keeps the
+    /// data's real span.
     pub fn advance(&mut self, dt_s: f64) {
         if dt_s.is_nan() || dt_s <= 0.0 {
             return;
@@ -1286,30 +1316,44 @@ impl App {
         self.clock_s += dt_s;
         let now = self.clock_s;
         let emitted = match self.source_mut() {
-            Some(s) => s.advance(dt_s),
+            Some(s) => s.advance(now, dt_s),
             None => Default::default(),
         };
+        self.watch_armband_link();
+        // This tick's records, each with its console time (data: its arrival), written in time
+        // order once the tick's data is through (IMU samples interleave with the frames).
+        let recording = self.recorder.is_some();
+        let mut staged: Vec<(f64, Record)> = Vec::new();
         for note in &emitted.notes {
             self.say(note.clone());
-            self.record_event(Record::Note {
-                t: 0.0,
-                text: note.clone(),
-            });
+            if recording {
+                staged.push((
+                    now,
+                    Record::Note {
+                        t: 0.0,
+                        text: note.clone(),
+                    },
+                ));
+            }
         }
-        if let Some(percent) = emitted.battery {
-            self.record_event(Record::Battery { t: 0.0, percent });
+        if let Some(percent) = emitted.battery.filter(|_| recording) {
+            staged.push((now, Record::Battery { t: 0.0, percent }));
         }
-        if let Some(r) = emitted.rates {
-            self.record_event(Record::Rates {
-                t: 0.0,
-                emg_hz: r.emg_hz,
-                imu_hz: r.imu_hz,
-                gaps: r.gaps,
-                lost_frames: r.lost_frames,
-            });
+        if let Some(r) = emitted.rates.filter(|_| recording) {
+            staged.push((
+                now,
+                Record::Rates {
+                    t: 0.0,
+                    emg_hz: r.emg_hz,
+                    imu_hz: r.imu_hz,
+                    gaps: r.gaps,
+                    lost_frames: r.lost_frames,
+                },
+            ));
         }
         if let Some(err) = self.live.as_ref().and_then(|l| l.failed.clone()) {
             // Bluetooth is unusable: say why, and keep the console useful on a replay.
+            self.interlock(Change::Source);
             self.live = None;
             if self.player.is_none() && self.synthetic.is_none() {
                 self.player = super::setup::demo_player().ok();
@@ -1332,17 +1376,23 @@ impl App {
             if let Some(r) = &mut self.recorder {
                 let raw = f.frame.raw_emg();
                 match r.pending_frame.take() {
-                    None => r.pending_frame = Some(raw),
-                    Some(first) => {
-                        let rec = Record::Emg {
+                    None => r.pending_frame = Some((raw, f.arrived_s)),
+                    // A record's time is its newest frame's (the reader spaces the others
+                    // before it at the EMG rate).
+                    Some((first, _)) => staged.push((
+                        f.arrived_s,
+                        Record::Emg {
                             t: 0.0,
                             frames: vec![first, raw],
-                        };
-                        self.record_event(rec);
-                    }
+                        },
+                    )),
                 }
             }
-            let Some(out) = self.pipeline.as_mut().and_then(|pl| pl.push(&f.frame)) else {
+            let Some(out) = self
+                .pipeline
+                .as_mut()
+                .and_then(|pl| pl.push(&f.frame, f.arrived_s))
+            else {
                 continue;
             };
             // The labelled gesture, looked up once per window (not per frame).
@@ -1355,15 +1405,22 @@ impl App {
                 None => out.latency_s,
                 Some(m) => m + 0.1 * (out.latency_s - m),
             });
-            match &mut self.ur5 {
-                Some(u) => u.commander.on_output(now, out.confidence),
-                None => self.commander.on_output(now, out.confidence),
+            // The window's data time: its newest frame's arrival.
+            let window_s = out.arrived_s;
+            let fresh = match &mut self.ur5 {
+                Some(u) => u.commander.on_window(window_s, now, out.confidence),
+                None => self.commander.on_window(window_s, now, out.confidence),
+            };
+            if recording {
+                staged.push((
+                    window_s,
+                    Record::Prediction {
+                        t: 0.0,
+                        gesture: out.gesture,
+                        q: out.q,
+                    },
+                ));
             }
-            self.record_event(Record::Prediction {
-                t: 0.0,
-                gesture: out.gesture,
-                q: out.q,
-            });
             self.timeline.push_back(TimelinePoint {
                 t: now,
                 predicted: out.gesture,
@@ -1371,19 +1428,20 @@ impl App {
             });
             if let Some(ev) = out.event {
                 let before = self.commander.mapping.current().mode;
-                let active = !match &self.ur5 {
-                    Some(u) => u.commander.watchdog.state(now),
-                    None => self.commander.watchdog.state(now),
-                }
-                .is_tripped();
+                // A stale window's event never reaches the mapping (nor buzzes the armband).
+                let active = fresh
+                    && !match &self.ur5 {
+                        Some(u) => u.commander.watchdog.state(now),
+                        None => self.commander.watchdog.state(now),
+                    }
+                    .is_tripped();
                 // Disarmed, gestures are shown but change nothing: arming never jumps to where
                 // unseen gestures would have taken the setpoint.
-                if self.armed {
-                    match &mut self.ur5 {
-                        Some(u) => u.commander.on_gesture(now, ev.gesture),
-                        None => self.commander.on_gesture(now, ev.gesture),
-                    }
-                }
+                let applied = self.armed
+                    && match &mut self.ur5 {
+                        Some(u) => u.commander.on_window_gesture(window_s, now, ev.gesture),
+                        None => self.commander.on_window_gesture(window_s, now, ev.gesture),
+                    };
                 if self.config.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
                     if let Some(l) = &self.live {
                         l.vibrate(crate::myo::protocol::Vibration::Short);
@@ -1393,40 +1451,57 @@ impl App {
                     t: now,
                     gesture: ev.gesture,
                     confidence: ev.confidence,
-                    applied: active && self.armed,
+                    applied,
                 });
-                self.record_event(Record::Gesture {
-                    t: 0.0,
-                    gesture: ev.gesture,
-                    confidence: ev.confidence,
-                });
+                if recording {
+                    staged.push((
+                        window_s,
+                        Record::Gesture {
+                            t: 0.0,
+                            gesture: ev.gesture,
+                            confidence: ev.confidence,
+                        },
+                    ));
+                }
                 let after = self.commander.mapping.current().mode;
-                if after != before {
-                    self.record_event(Record::Mode {
-                        t: 0.0,
-                        mode: after.label().to_lowercase(),
-                    });
+                if after != before && recording {
+                    staged.push((
+                        window_s,
+                        Record::Mode {
+                            t: 0.0,
+                            mode: after.label().to_lowercase(),
+                        },
+                    ));
                 }
             }
             self.last_output = Some(out);
         }
-        for (_, s) in &emitted.imu {
+        for s in &emitted.imu {
             self.rate_window.push_back((now, false));
-            if self.recorder.is_some() {
-                self.record_event(Record::Imu {
-                    t: 0.0,
-                    quat: s.quat,
-                    accel_g: s.accel_g,
-                    gyro_dps: s.gyro_dps,
-                });
+            if recording {
+                staged.push((
+                    s.arrived_s,
+                    Record::Imu {
+                        t: 0.0,
+                        quat: s.sample.quat,
+                        accel_g: s.sample.accel_g,
+                        gyro_dps: s.sample.gyro_dps,
+                    },
+                ));
             }
-            let a = Attitude::from_quaternion(s.quat);
+            let a = Attitude::from_quaternion(s.sample.quat);
             self.attitude = Some(a);
             self.calibrate_attitude(a);
+            // A stale attitude is dropped (counted), as a stale window is.
             match &mut self.ur5 {
-                Some(u) => u.commander.on_attitude(now, a),
-                None => self.commander.on_attitude(now, a),
-            }
+                Some(u) => u.commander.on_attitude_from(s.arrived_s, now, a),
+                None => self.commander.on_attitude_from(s.arrived_s, now, a),
+            };
+        }
+        // Stable: records of equal time keep the order they happened in.
+        staged.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (at, record) in staged {
+            self.record_at(at, record);
         }
         while self
             .rate_window
@@ -1439,6 +1514,17 @@ impl App {
         let emg = self.rate_window.iter().filter(|(_, e)| *e).count();
         self.emg_rate_hz = emg as f64 / span;
         self.imu_rate_hz = (self.rate_window.len() - emg) as f64 / span;
+        // Calibration and the sync take (below) keep frames by their session time only.
+        struct SessionFrames {
+            frames: Vec<crate::session::TimedFrame>,
+        }
+        let emitted = SessionFrames {
+            frames: emitted
+                .frames
+                .iter()
+                .map(super::source::ArrivedFrame::timed)
+                .collect(),
+        };
 
         // Platform.
         if let Some(u) = &mut self.ur5 {
@@ -1477,6 +1563,8 @@ impl App {
         self.sync_frames(&emitted.frames, dt_s);
         self.poll_learning();
         self.poll_armband_scan();
+        self.poll_jobs();
+        self.interlock_note = None;
     }
 
     fn advance_heli(&mut self, now: f64, dt_s: f64) {
@@ -1488,7 +1576,9 @@ impl App {
         if self.armed {
             self.send(Some(command));
         } else if self.stopped {
-            let safe = self.commander.mapping.current();
+            // Whatever the mapping was moved to since (a mode key), only its safe form leaves.
+            let limits = self.commander.mapping.mapper.limits;
+            let safe = self.commander.mapping.current().safe(&limits);
             self.send(Some(safe));
         } else {
             self.send(None);

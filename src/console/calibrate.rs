@@ -837,6 +837,7 @@ impl App {
         else {
             return;
         };
+        self.interlock(super::interlock::Change::Profile);
         let bundled = self.profile_is_bundled();
         self.forget_feedback_learning();
         let Some(pl) = &mut self.pipeline else { return };

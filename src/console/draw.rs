@@ -217,9 +217,21 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     if app.adapt.sync_take.is_some() {
         spans.push(Span::styled(" SYNC TAKE ", t.alert()));
     }
+    // Work on the jobs' threads (a load, the armband's release, a scan): a spinner on the
+    // console's clock, so the loop is seen running while it waits.
+    if let Some(j) = app.jobs.running().first() {
+        const SPIN: [char; 10] = ['⠋', '⠙', '⠹', '⠸', '⠼', '⠴', '⠦', '⠧', '⠇', '⠏'];
+        let turn = ((app.clock_s - j.started_s).max(0.0) * 10.0) as usize % SPIN.len();
+        spans.push(Span::styled(
+            format!(" {} {} …", SPIN[turn], j.what),
+            t.alert(),
+        ));
+    }
     spans.push(sep());
     if app.armed {
         spans.push(Span::styled(" ARMED ", t.alert()));
+    } else if app.stopped && app.interlocked {
+        spans.push(Span::styled(" DISARMED ", t.alert()));
     } else if app.stopped {
         spans.push(Span::styled(" STOPPED ", t.alert()));
     } else {
@@ -271,6 +283,7 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
             Action::MarkSpan,
             Action::CycleGesture,
             Action::EditNote,
+            Action::UndoLabel,
             Action::SaveLabels,
             Action::ExportLabels,
             Action::Help,
@@ -335,6 +348,7 @@ fn short_name(a: Action) -> &'static str {
         Action::MarkSpan => "mark",
         Action::CycleGesture => "gesture",
         Action::EditNote => "note",
+        Action::UndoLabel => "undo",
         Action::SaveLabels => "save",
         Action::ExportLabels => "export",
         Action::StartTake => "take",

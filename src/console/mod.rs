@@ -4,9 +4,12 @@
 
 pub mod action;
 pub mod adapt;
+pub mod annotate;
 pub mod app;
 pub mod calibrate;
 pub mod draw;
+pub mod interlock;
+pub mod jobs;
 pub mod keymap;
 pub mod pipeline;
 pub mod script;

@@ -20,6 +20,11 @@ pub struct WindowOutput {
     pub event: Option<GestureEvent>,
     /// Wall time of featurizing and inferring this window, seconds.
     pub latency_s: f64,
+    /// The window's data time: when its newest frame arrived, seconds on the console's clock
+    /// (the `arrived_s` given to [`LivePipeline::push`]). The watchdog judges the window by
+    /// it, so a window queued behind a stall is as old as its data, not as new as the tick
+    /// that processed it.
+    pub arrived_s: f64,
 }
 
 /// A loaded profile running on a stream of frames.
@@ -73,10 +78,12 @@ impl LivePipeline {
         self.recent.iter().cloned().collect()
     }
 
-    /// Push one frame; returns the window's output when a window falls due. A network error
+    /// Push one frame that arrived at `arrived_s` (seconds on the console's clock); returns the
+    /// window's output when a window falls due, stamped with that arrival
+    /// ([`WindowOutput::arrived_s`]: the window's newest frame is this one). A network error
     /// (never expected on a validated profile) gives a noGesture window with zero confidence,
     /// which the watchdog treats as unsafe.
-    pub fn push(&mut self, frame: &Frame) -> Option<WindowOutput> {
+    pub fn push(&mut self, frame: &Frame, arrived_s: f64) -> Option<WindowOutput> {
         let started = std::time::Instant::now();
         let obs = if self.rotation == crate::hgr::adapt::Rotation::IDENTITY {
             self.featurizer.push(frame)
@@ -120,6 +127,7 @@ impl LivePipeline {
             confidence,
             event,
             latency_s,
+            arrived_s,
         })
     }
 }
@@ -127,6 +135,28 @@ impl LivePipeline {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_window_carries_its_newest_frames_arrival() {
+        let (_, profile) =
+            super::super::setup::load_profile(&None, std::path::Path::new("profiles"))
+                .expect("bundled profile");
+        let mut pl = LivePipeline::new(profile).expect("pipeline");
+        let player = super::super::setup::demo_player().expect("bundled demo");
+        let mut outputs = Vec::new();
+        for (k, f) in player.frames_between(0.0, 3.0).iter().enumerate() {
+            let arrived_s = 100.0 + k as f64 * 0.005;
+            if let Some(out) = pl.push(&f.frame, arrived_s) {
+                outputs.push((arrived_s, out));
+            }
+        }
+        assert!(outputs.len() >= 5);
+        for (arrived_s, out) in &outputs {
+            assert_eq!(out.arrived_s, *arrived_s);
+        }
+        // One window per stride (40 frames, 0.2 s of arrival).
+        assert!((outputs[1].1.arrived_s - outputs[0].1.arrived_s - 0.2).abs() < 1e-9);
+    }
 
     #[test]
     fn softmax_confidence_by_hand() {

@@ -7,7 +7,8 @@
 //!                      # replay-copy FILE (a copy in the sessions folder, to annotate safely)
 //! size 120 40          # terminal size (before the first step; default 120×40)
 //! key space            # one key, keymap syntax (q, ctrl-c, enter, left, f2, …)
-//! type anna            # each character as a key press
+//! type anna            # each character as a key press; any text: to the end of the line
+//! type "two words"     # or quoted
 //! wait 2.5             # let 2.5 s of simulated time pass (10 ms steps)
 //! snapshot start       # record the screen under this name
 //! expect ARMED         # the screen must contain this text
@@ -213,9 +214,17 @@ pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>
                 app.handle_key(key.to_event());
             }
             "type" => {
-                for c in arg.chars() {
-                    let key = Key::parse(&c.to_string()).map_err(|m| err(line_no, m))?;
-                    app.handle_key(key.to_event());
+                // Any text: quoted ("two words", spaces kept at the ends) or to the end of
+                // the line. Each character is one key press, as a terminal delivers it.
+                let text = match arg.strip_prefix('"').and_then(|a| a.strip_suffix('"')) {
+                    Some(inner) => inner,
+                    None => arg,
+                };
+                for c in text.chars() {
+                    app.handle_key(crossterm::event::KeyEvent::new(
+                        crossterm::event::KeyCode::Char(c),
+                        crossterm::event::KeyModifiers::NONE,
+                    ));
                 }
             }
             "wait" => {

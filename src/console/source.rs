@@ -1,10 +1,18 @@
 //! The console's sources of frames, interchangeable behind [`Source`]: a replayed session played
 //! on the console's clock (speed, pause, seek, loop), the synthetic practice armband, and the
 //! live Myo armband ([`crate::myo::LiveArmband`]).
+//!
+//! Every frame and IMU sample a source hands over carries two times: `t`, its session time
+//! (the replay's labels and seeks use it), and `arrived_s`, when it arrived **on the console's
+//! clock** (data time: the watchdog, the commands and the recorder use it). A replay or the
+//! synthetic armband "arrives" a frame when its playhead passes it, interpolated inside the
+//! tick (a 10 ms tick's two frames arrive 5 ms apart); the live armband's frames arrived when
+//! the Bluetooth notification did, which after a stall of the console's loop can be long
+//! before the tick that hands them over.
 
 use crate::gesture::Gesture;
 use crate::session::{Label, Record, Session, TimedFrame};
-use crate::signal::ImuSample;
+use crate::signal::{Frame, ImuSample};
 
 /// A recorded gesture event or prediction in the session, for the replay timeline.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,13 +60,50 @@ pub struct Player {
     pub discontinuities: u64,
 }
 
+/// One EMG frame as a [`Source`] hands it to the console.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArrivedFrame {
+    /// Session time, seconds (replay: the session's; synthetic: since it started; live: since
+    /// the driver started). Labels and seeks use it.
+    pub t: f64,
+    /// When the frame arrived, seconds on the console's clock ([`Source::advance`]'s `now_s`
+    /// scale): the live armband's notification arrival mapped onto that clock, or the console
+    /// time at which a replay's or the synthetic armband's playhead passed it. Never after the
+    /// end of the tick that hands it over; after a stall of the console's loop, possibly long
+    /// before it. The frame's data time: what the watchdog and the recorder use.
+    pub arrived_s: f64,
+    /// The frame, IMU held onto it.
+    pub frame: Frame,
+}
+
+impl ArrivedFrame {
+    /// The frame with its session time only (what calibration and the sync take keep).
+    pub fn timed(&self) -> TimedFrame {
+        TimedFrame {
+            t: self.t,
+            frame: self.frame,
+        }
+    }
+}
+
+/// One IMU sample as a [`Source`] hands it to the console.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArrivedImu {
+    /// Session time, seconds (as [`ArrivedFrame::t`]).
+    pub t: f64,
+    /// When it arrived, seconds on the console's clock (as [`ArrivedFrame::arrived_s`]).
+    pub arrived_s: f64,
+    /// The sample.
+    pub sample: ImuSample,
+}
+
 /// What one advance produced.
 #[derive(Debug, Default)]
 pub struct Emitted {
-    /// Frames in order.
-    pub frames: Vec<TimedFrame>,
-    /// IMU samples in order.
-    pub imu: Vec<(f64, ImuSample)>,
+    /// Frames in order, each with its session time and its arrival on the console's clock.
+    pub frames: Vec<ArrivedFrame>,
+    /// IMU samples in order, likewise.
+    pub imu: Vec<ArrivedImu>,
     /// The playhead jumped (loop): the stream is not continuous with what came before.
     pub restarted: bool,
     /// The session ended (not looping).
@@ -72,11 +117,14 @@ pub struct Emitted {
 }
 
 /// Anything the console can take frames from. The console calls `advance` on every tick with
-/// the console time passed; a replay moves its playhead by it, a live armband hands over what
-/// arrived (its own clock is the armband's).
+/// the console time now and the console time passed; a replay moves its playhead by the time
+/// passed, a live armband hands over what arrived (its own clock is the armband's, mapped onto
+/// the console's for [`ArrivedFrame::arrived_s`]).
 pub trait Source {
-    /// Frames, IMU samples and events since the last call.
-    fn advance(&mut self, dt_s: f64) -> Emitted;
+    /// Frames, IMU samples and events since the last call. `now_s` is the console's clock at
+    /// the end of this tick and `dt_s` the tick's length (seconds): the tick covers
+    /// `now_s - dt_s .. now_s`, and every arrival stamp handed over is at most `now_s`.
+    fn advance(&mut self, now_s: f64, dt_s: f64) -> Emitted;
     /// One line for the status bar: what it is and how it is doing.
     fn describe(&self) -> String;
     /// Whether it gives IMU samples at all (real, or synthetic and labelled so).
@@ -89,8 +137,8 @@ pub trait Source {
 }
 
 impl Source for Player {
-    fn advance(&mut self, dt_s: f64) -> Emitted {
-        Player::advance(self, dt_s)
+    fn advance(&mut self, now_s: f64, dt_s: f64) -> Emitted {
+        Player::advance(self, now_s, dt_s)
     }
 
     fn describe(&self) -> String {
@@ -112,8 +160,8 @@ impl Source for Player {
 }
 
 impl Source for SyntheticArmband {
-    fn advance(&mut self, dt_s: f64) -> Emitted {
-        SyntheticArmband::advance(self, dt_s)
+    fn advance(&mut self, now_s: f64, dt_s: f64) -> Emitted {
+        SyntheticArmband::advance(self, now_s, dt_s)
     }
 
     fn describe(&self) -> String {
@@ -130,11 +178,36 @@ impl Source for SyntheticArmband {
 }
 
 impl Source for crate::myo::LiveArmband {
-    fn advance(&mut self, _dt_s: f64) -> Emitted {
+    /// What arrived since the last call, each frame's driver stamp mapped onto the console's
+    /// clock by its age: `arrived_s = now_s - (driver time now - stamp)`. The age is measured
+    /// on the driver's clock, so frames that queued while the console's loop stalled keep
+    /// their real age even where the console's clock advanced less than the stall.
+    fn advance(&mut self, now_s: f64, _dt_s: f64) -> Emitted {
         let b = self.drain();
+        let driver_now = self.driver_now_s();
+        let on_console = |t: f64| match driver_now {
+            Some(d) if (d - t).is_finite() => now_s - (d - t).max(0.0),
+            _ => now_s,
+        };
         Emitted {
-            frames: b.frames,
-            imu: b.imu,
+            frames: b
+                .frames
+                .into_iter()
+                .map(|f| ArrivedFrame {
+                    t: f.t,
+                    arrived_s: on_console(f.t),
+                    frame: f.frame,
+                })
+                .collect(),
+            imu: b
+                .imu
+                .into_iter()
+                .map(|(t, sample)| ArrivedImu {
+                    t,
+                    arrived_s: on_console(t),
+                    sample,
+                })
+                .collect(),
             restarted: b.restarted,
             ended: false,
             battery: b.battery,
@@ -210,25 +283,46 @@ impl Player {
         self.frames.len()
     }
 
-    /// Advance by `dt_s` of console time (× speed, nothing while paused).
-    pub fn advance(&mut self, dt_s: f64) -> Emitted {
+    /// Advance by `dt_s` of console time (× speed, nothing while paused), the tick ending at
+    /// console time `now_s` (seconds). Each frame and IMU sample arrives when the playhead
+    /// passes its session time: `arrived_s` is interpolated inside the tick
+    /// (`now_s - dt_s` + the console time the playhead took to reach it).
+    pub fn advance(&mut self, now_s: f64, dt_s: f64) -> Emitted {
         let mut out = Emitted::default();
         if self.paused || self.frames.is_empty() || dt_s.is_nan() || dt_s <= 0.0 {
             return out;
         }
-        let mut remaining = dt_s * self.speed;
+        let start_s = now_s - dt_s;
+        let speed = self.speed;
+        // Console time at which the playhead stands at `position_s`.
+        let mut clock_s = start_s;
+        let arrival = |clock_s: f64, position_s: f64, t: f64| {
+            (clock_s + (t - position_s) / speed).max(start_s).min(now_s)
+        };
+        let mut remaining = dt_s * speed;
         while remaining > 0.0 {
             let target = self.position_s + remaining;
             let end = target.min(self.duration_s);
             while self.next_frame < self.frames.len() && self.frames[self.next_frame].t < end {
-                out.frames.push(self.frames[self.next_frame]);
+                let f = self.frames[self.next_frame];
+                out.frames.push(ArrivedFrame {
+                    t: f.t,
+                    arrived_s: arrival(clock_s, self.position_s, f.t),
+                    frame: f.frame,
+                });
                 self.next_frame += 1;
             }
             while self.next_imu < self.imu.len() && self.imu[self.next_imu].0 < end {
-                out.imu.push(self.imu[self.next_imu]);
+                let (t, sample) = self.imu[self.next_imu];
+                out.imu.push(ArrivedImu {
+                    t,
+                    arrived_s: arrival(clock_s, self.position_s, t),
+                    sample,
+                });
                 self.next_imu += 1;
             }
             remaining -= end - self.position_s;
+            clock_s += (end - self.position_s) / speed;
             self.position_s = end;
             if target >= self.duration_s {
                 if self.looping {
@@ -347,12 +441,17 @@ impl SyntheticArmband {
         self.cue = gesture.map(|g| (g, self.t_s));
     }
 
-    /// Frames for the next `dt_s` seconds (200 Hz, session time from 0).
-    pub fn advance(&mut self, dt_s: f64) -> Emitted {
+    /// Frames for the next `dt_s` seconds (200 Hz, session time from 0), the tick ending at
+    /// console time `now_s` (seconds). Each frame arrives when the wearer's clock passes it:
+    /// `arrived_s` is interpolated inside the tick.
+    pub fn advance(&mut self, now_s: f64, dt_s: f64) -> Emitted {
         let mut out = Emitted::default();
         if dt_s.is_nan() || dt_s <= 0.0 {
             return out;
         }
+        let start_s = now_s - dt_s;
+        let from_s = self.t_s;
+        let arrival = |t: f64| (start_s + (t - from_s)).max(start_s).min(now_s);
         self.t_s += dt_s;
         while (self.emitted as f64) / 200.0 < self.t_s {
             let t = self.emitted as f64 / 200.0;
@@ -368,25 +467,92 @@ impl SyntheticArmband {
                 let v = 0.012 * rng.normal() + amp[c] * rng.normal();
                 (v * 128.0).round().clamp(-128.0, 127.0) as i8
             });
-            out.frames.push(TimedFrame {
+            out.frames.push(ArrivedFrame {
                 t,
-                frame: crate::signal::Frame::from_raw_emg(emg),
+                arrived_s: arrival(t),
+                frame: Frame::from_raw_emg(emg),
             });
             self.emitted += 1;
         }
         while (self.imu_emitted as f64) / 50.0 < self.t_s {
             let t = self.imu_emitted as f64 / 50.0;
             let quat = self.attitude_at(t).to_quaternion();
-            out.imu.push((
+            out.imu.push(ArrivedImu {
                 t,
-                ImuSample {
+                arrived_s: arrival(t),
+                sample: ImuSample {
                     quat,
                     accel_g: [0.0, 0.0, 1.0],
                     gyro_dps: [0.0; 3],
                 },
-            ));
+            });
             self.imu_emitted += 1;
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn demo() -> Player {
+        super::super::setup::demo_player().expect("bundled demo")
+    }
+
+    #[test]
+    fn a_replay_tick_spreads_its_frames_over_the_tick() {
+        let mut p = demo();
+        let out = p.advance(5.01, 0.01);
+        let arrived: Vec<f64> = out.frames.iter().map(|f| f.arrived_s).collect();
+        assert_eq!(arrived.len(), 2);
+        assert!((arrived[0] - 5.0).abs() < 1e-9, "{arrived:?}");
+        assert!((arrived[1] - 5.005).abs() < 1e-9, "{arrived:?}");
+        assert_eq!((out.frames[0].t, out.frames[1].t), (0.0, 0.005));
+        // Twice the speed: four frames 2.5 ms apart, still inside the tick.
+        p.speed = 2.0;
+        let out = p.advance(5.02, 0.01);
+        let gaps: Vec<f64> = out
+            .frames
+            .windows(2)
+            .map(|w| w[1].arrived_s - w[0].arrived_s)
+            .collect();
+        assert_eq!(out.frames.len(), 4);
+        assert!(gaps.iter().all(|g| (g - 0.0025).abs() < 1e-9), "{gaps:?}");
+        assert!(out
+            .frames
+            .iter()
+            .all(|f| (5.01..=5.02).contains(&f.arrived_s)));
+        assert!(out.imu.iter().all(|s| (5.01..=5.02).contains(&s.arrived_s)));
+    }
+
+    #[test]
+    fn a_looping_replay_keeps_arrival_in_order_across_the_loop() {
+        let mut p = demo();
+        p.seek(p.duration_s - 0.02);
+        let out = p.advance(1.05, 0.05);
+        assert!(out.restarted);
+        let arrived: Vec<f64> = out.frames.iter().map(|f| f.arrived_s).collect();
+        assert!((9..=10).contains(&arrived.len()), "{arrived:?}");
+        assert!(arrived.windows(2).all(|w| w[1] > w[0]), "{arrived:?}");
+        assert!(arrived.iter().all(|a| (1.0..=1.05).contains(a)));
+        assert!(
+            out.frames.windows(2).any(|w| w[1].t < w[0].t),
+            "the session time jumped"
+        );
+    }
+
+    #[test]
+    fn the_synthetic_armband_stamps_arrival_inside_the_tick() {
+        let mut s = SyntheticArmband::new(1);
+        let out = s.advance(0.02, 0.02);
+        let arrived: Vec<f64> = out.frames.iter().map(|f| f.arrived_s).collect();
+        assert_eq!(arrived, vec![0.0, 0.005, 0.01, 0.015]);
+        assert_eq!(out.imu.len(), 1);
+        let out = s.advance(7.03, 0.01);
+        let arrived: Vec<f64> = out.frames.iter().map(|f| f.arrived_s).collect();
+        assert_eq!(arrived.len(), 2);
+        assert!((arrived[0] - 7.02).abs() < 1e-9 && (arrived[1] - 7.025).abs() < 1e-9);
+        assert_eq!(out.frames[0].timed().t, 0.02);
     }
 }

@@ -5,8 +5,11 @@
 //! IMU mode: the forearm's pitch (relative to the neutral pose taken at calibration) sets the
 //! elevation and its roll sets the helicopter's pitch directly (cascade off), each beyond a dead
 //! band: with the user's calibrated range, the reach on each side maps onto the setpoint's
-//! limit on that side; without one, a fixed gain per degree applies; travel then follows the measured travel, so returning to gesture mode holds
-//! where the helicopter is. Every setpoint leaving here is clamped to [`HeliLimits`].
+//! limit on that side; without one, a fixed gain per degree applies; travel then follows the
+//! measured travel — its rest point at the current rate, [`hold_travel_deg`], when the caller
+//! knows the rate — so returning to gesture mode holds where the helicopter can stop. If that
+//! point reaches the travel limit, the mapper returns to gesture mode by itself (the travel
+//! fence). Every setpoint leaving here is clamped to [`HeliLimits`].
 
 use super::attitude::{Attitude, ImuCalibration};
 use crate::gesture::Gesture;
@@ -161,6 +164,25 @@ impl HeliMapping {
     }
 }
 
+/// Where to hold the travel of a body turning at `travel_rate_dps` (°/s) now at `travel_deg`
+/// (°) so that the board's travel loop, braking at `braking_dps2` (°/s²), can stop it there:
+/// the travel plus the stopping distance, λ + λ̇·|λ̇|/(2·a), degrees (not clamped).
+///
+/// Holding a spinning body at its instantaneous travel asks the cascade to stop it where it
+/// already is: it cannot, and swings past by the stopping distance (31° at 32 °/s on the
+/// default rig) before coming back. Every travel hold — leaving IMU mode, the watchdog's safe
+/// command, the board's own hold — should use this point. `a` for a rig:
+/// [`ControllerConfig::travel_braking_dps2`](crate::platform::heli::ControllerConfig::travel_braking_dps2)
+/// (or [`HeliSim::hold_travel_deg`](crate::platform::heli::HeliSim::hold_travel_deg), which
+/// applies both to the simulated rig's state). A non-finite rate or a braking that is not a
+/// positive number gives the travel itself.
+pub fn hold_travel_deg(travel_deg: f64, travel_rate_dps: f64, braking_dps2: f64) -> f64 {
+    if !(travel_rate_dps.is_finite() && braking_dps2.is_finite() && braking_dps2 > 0.0) {
+        return travel_deg;
+    }
+    travel_deg + travel_rate_dps * travel_rate_dps.abs() / (2.0 * braking_dps2)
+}
+
 fn beyond_dead_band(v: f64, band: f64) -> f64 {
     if v > band {
         v - band
@@ -236,6 +258,13 @@ impl HeliMapper {
 
     /// Apply the forearm's attitude (IMU mode only) and the measured travel (which the travel
     /// setpoint follows in IMU mode); returns the new setpoint.
+    ///
+    /// `measured_travel_deg` should be the travel's rest point, [`hold_travel_deg`], where the
+    /// caller knows the travel rate: the travel then held on leaving IMU mode is one the body
+    /// can stop at. When it reaches the travel limit (the travel fence), the mapper leaves IMU
+    /// mode by itself and the cascade holds the body on the limit: with the travel loop off,
+    /// a body spinning past the limit would otherwise be pulled back by the clamp from wherever
+    /// it got to (96° past −180° in the demo flight before this fence).
     pub fn on_attitude(&mut self, attitude: Attitude, measured_travel_deg: f64) -> HeliSetpoint {
         let neutral = match &self.calibration {
             Some(c) => c.neutral,
@@ -272,6 +301,13 @@ impl HeliMapper {
         }
         if measured_travel_deg.is_finite() {
             s.travel_deg = measured_travel_deg;
+            if measured_travel_deg.abs() >= l.travel_deg {
+                // The travel fence: the cascade is off in IMU mode, so nothing stops the body
+                // leaving the travel range; once it would come to rest outside it, the board's
+                // travel loop takes over and holds it on the limit.
+                s.mode = HeliMode::Gesture;
+                s.pitch_deg = 0.0;
+            }
         }
         self.set(s);
         self.setpoint
@@ -370,6 +406,43 @@ mod tests {
         };
         let s = m.on_attitude(extreme, 13.0);
         assert_eq!((s.elevation_deg, s.pitch_deg), (20.0, 30.0));
+    }
+
+    #[test]
+    fn a_hold_leads_the_travel_by_the_stopping_distance() {
+        // v²/(2a): 32 °/s braking at 16 °/s² stops 32° further, in the direction of motion.
+        assert_eq!(hold_travel_deg(-245.0, -32.0, 16.0), -277.0);
+        assert_eq!(hold_travel_deg(10.0, 8.0, 16.0), 12.0);
+        assert_eq!(hold_travel_deg(10.0, 0.0, 16.0), 10.0);
+        assert_eq!(hold_travel_deg(10.0, f64::NAN, 16.0), 10.0);
+        assert_eq!(hold_travel_deg(10.0, 8.0, 0.0), 10.0);
+        assert_eq!(hold_travel_deg(10.0, 8.0, f64::INFINITY), 10.0);
+    }
+
+    #[test]
+    fn the_travel_fence_leaves_imu_mode_at_the_limit() {
+        let mut m = HeliMapper::new(HeliMapping::default(), HeliLimits::default());
+        m.on_gesture(Gesture::Fist);
+        let tilted = Attitude {
+            roll_deg: -20.0,
+            pitch_deg: 20.0,
+            yaw_deg: 0.0,
+        };
+        m.neutral = Some(Attitude::default());
+        let s = m.on_attitude(tilted, -179.0);
+        assert_eq!((s.mode, s.travel_deg), (HeliMode::Imu, -179.0));
+        assert!(s.pitch_deg < 0.0);
+        // The rest point reaches the limit: the cascade holds on it, pitch level, the
+        // elevation kept.
+        let s = m.on_attitude(tilted, -183.0);
+        assert_eq!(
+            (s.mode, s.travel_deg, s.pitch_deg),
+            (HeliMode::Gesture, -180.0, 0.0)
+        );
+        assert_eq!(s.elevation_deg, 7.5);
+        // The forearm no longer moves it; fist enters IMU mode again.
+        assert_eq!(m.on_attitude(tilted, -200.0), s);
+        assert_eq!(m.on_gesture(Gesture::Fist).mode, HeliMode::Imu);
     }
 
     #[test]

@@ -70,6 +70,11 @@ impl SafetyState {
 }
 
 /// Watches the recognition stream's freshness and confidence.
+///
+/// Freshness is judged on **data time**: the time the data behind an output arrived (for a
+/// window, its newest frame's arrival on the caller's clock), not the time the output happens
+/// to be processed. After a stall of the caller's loop, queued outputs are as old as their data,
+/// and [`Watchdog::is_fresh`] says which of them may still be acted on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Watchdog {
     /// Its settings.
@@ -88,8 +93,8 @@ impl Watchdog {
         }
     }
 
-    /// One recognition output at `t_s` with its confidence (0..1). A non-finite confidence
-    /// counts as zero.
+    /// One recognition output whose data arrived at `t_s` (seconds, the caller's clock), with
+    /// its confidence (0..1). Outputs are fed in order; a non-finite confidence counts as zero.
     pub fn feed(&mut self, t_s: f64, confidence: f32) {
         self.last_output_s = Some(t_s);
         self.last_confidence = if confidence.is_finite() {
@@ -97,6 +102,13 @@ impl Watchdog {
         } else {
             0.0
         };
+    }
+
+    /// Whether data that arrived at `data_s` may still be acted on at `now_s` (both seconds on
+    /// the caller's clock): its age is at most the timeout. NaN times are never fresh; data
+    /// stamped after `now_s` (clock jitter) counts as fresh.
+    pub fn is_fresh(&self, data_s: f64, now_s: f64) -> bool {
+        now_s - data_s <= self.config.timeout_s
     }
 
     /// The state at `now_s`.
@@ -156,6 +168,25 @@ impl Mapping for HeliCommands {
     }
 }
 
+/// Data the [`Commander`] dropped because it was older than the watchdog's timeout when it was
+/// processed (a stall of the caller's loop queued it): counted so the screen can say so.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct StaleCounts {
+    /// Recognition outputs (windows) that were stale when processed.
+    pub windows: u64,
+    /// Gesture events dropped because their window was stale (never applied).
+    pub gestures: u64,
+    /// Forearm attitudes (IMU samples) dropped because they were stale.
+    pub attitudes: u64,
+}
+
+impl StaleCounts {
+    /// Everything dropped, all kinds together.
+    pub fn total(&self) -> u64 {
+        self.windows + self.gestures + self.attitudes
+    }
+}
+
 /// Recognition → platform command, behind the watchdog.
 #[derive(Debug, Clone)]
 pub struct Commander<M: Mapping> {
@@ -163,6 +194,9 @@ pub struct Commander<M: Mapping> {
     pub mapping: M,
     /// The freshness/confidence guard.
     pub watchdog: Watchdog,
+    /// What was dropped for being stale ([`Commander::on_window`],
+    /// [`Commander::on_window_gesture`], [`Commander::on_attitude_from`]).
+    pub stale: StaleCounts,
     was_tripped: bool,
 }
 
@@ -174,13 +208,31 @@ impl<M: Mapping> Commander<M> {
         Commander {
             mapping,
             watchdog: Watchdog::new(watchdog),
+            stale: StaleCounts::default(),
             was_tripped: true,
         }
     }
 
-    /// One recognition output (a window's prediction) at `t_s` with its confidence.
+    /// One recognition output (a window's prediction) with its confidence: `t_s` is its data
+    /// time (seconds: when the window's newest frame arrived), which the watchdog's freshness
+    /// is measured from. A caller that also knows the time it processes the output uses
+    /// [`Commander::on_window`], which counts stale ones.
     pub fn on_output(&mut self, t_s: f64, confidence: f32) {
         self.watchdog.feed(t_s, confidence);
+    }
+
+    /// One window's output whose newest frame arrived at `data_s`, processed at `now_s` (both
+    /// seconds, the caller's clock): fed to the watchdog by its data time. Returns whether it is
+    /// fresh (age within the watchdog's timeout); a stale one is counted in
+    /// [`Commander::stale`] and its gesture, if any, must go to
+    /// [`Commander::on_window_gesture`], which drops it.
+    pub fn on_window(&mut self, data_s: f64, now_s: f64, confidence: f32) -> bool {
+        self.on_output(data_s, confidence);
+        let fresh = self.watchdog.is_fresh(data_s, now_s);
+        if !fresh {
+            self.stale.windows += 1;
+        }
+        fresh
     }
 
     /// A recognised gesture at `t_s`; ignored while the watchdog is tripped.
@@ -190,11 +242,43 @@ impl<M: Mapping> Commander<M> {
         }
     }
 
+    /// A gesture event fired by the window whose newest frame arrived at `data_s`, processed at
+    /// `now_s` (seconds, the caller's clock). Applied only when that window is fresh at `now_s`
+    /// and the watchdog is active then; a stale one is dropped and counted. Returns whether it
+    /// reached the mapping.
+    pub fn on_window_gesture(&mut self, data_s: f64, now_s: f64, gesture: Gesture) -> bool {
+        if !self.watchdog.is_fresh(data_s, now_s) {
+            self.stale.gestures += 1;
+            return false;
+        }
+        if self.watchdog.state(now_s).is_tripped() {
+            return false;
+        }
+        self.mapping.on_gesture(gesture);
+        true
+    }
+
     /// The forearm's attitude at `t_s`; ignored while the watchdog is tripped.
     pub fn on_attitude(&mut self, t_s: f64, attitude: Attitude) {
         if !self.watchdog.state(t_s).is_tripped() {
             self.mapping.on_attitude(attitude);
         }
+    }
+
+    /// The forearm's attitude from an IMU sample that arrived at `data_s`, processed at `now_s`
+    /// (seconds, the caller's clock): applied only when the sample is fresh at `now_s` and the
+    /// watchdog is active then; a stale one is dropped and counted. Returns whether it reached
+    /// the mapping.
+    pub fn on_attitude_from(&mut self, data_s: f64, now_s: f64, attitude: Attitude) -> bool {
+        if !self.watchdog.is_fresh(data_s, now_s) {
+            self.stale.attitudes += 1;
+            return false;
+        }
+        if self.watchdog.state(now_s).is_tripped() {
+            return false;
+        }
+        self.mapping.on_attitude(attitude);
+        true
     }
 
     /// The command to send at `now_s` and the watchdog's state: the safe command while
@@ -279,6 +363,44 @@ mod tests {
         assert_eq!(state, SafetyState::LowConfidence);
         assert_eq!(cmd.mode, HeliMode::Gesture);
         assert_eq!(cmd.pitch_deg, 0.0);
+    }
+
+    #[test]
+    fn windows_are_judged_by_their_data_time_not_when_they_are_processed() {
+        let mut c = heli();
+        assert!(c.on_window(0.0, 0.0, 0.9));
+        // The caller's loop stalled: at t = 2.0 it processes windows whose data arrived at
+        // 0.2 … 2.0. Those older than 0.3 s are stale; their gestures never reach the mapping.
+        for k in 1..=10 {
+            let data = 0.2 * k as f64;
+            let fresh = c.on_window(data, 2.0, 0.9);
+            assert_eq!(fresh, 2.0 - data <= 0.3, "window at {data}");
+            assert_eq!(c.on_window_gesture(data, 2.0, Gesture::Open), fresh);
+            assert_eq!(
+                c.on_attitude_from(data, 2.0, Attitude::default()),
+                fresh,
+                "attitude at {data}"
+            );
+        }
+        assert_eq!(
+            c.stale,
+            StaleCounts {
+                windows: 8,
+                gestures: 8,
+                attitudes: 8
+            }
+        );
+        assert_eq!(c.stale.total(), 24);
+        let (cmd, state) = c.command(2.0);
+        assert_eq!(state, SafetyState::Active);
+        assert_eq!(cmd.elevation_deg, 10.0, "the two fresh Opens only");
+        // The newest output is 0.31 s old at 2.31: stale, safe command.
+        assert_eq!(c.command(2.31).1, SafetyState::Stale);
+        assert!(!c.watchdog.is_fresh(f64::NAN, 1.0));
+        assert!(
+            c.watchdog.is_fresh(1.1, 1.0),
+            "jitter ahead of the clock is fresh"
+        );
     }
 
     #[test]

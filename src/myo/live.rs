@@ -8,16 +8,19 @@ use super::timing::RateReport;
 use super::transport::{Transport, TransportError};
 use crate::session::TimedFrame;
 use crate::signal::{Frame, ImuSample};
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant as StdInstant};
 use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
+use tokio::time::Instant;
 
 /// What arrived since the last drain.
 #[derive(Debug, Default)]
 pub struct LiveBatch {
-    /// EMG frames in arrival order, times in seconds since the driver started, the latest IMU
-    /// orientation held onto each.
+    /// EMG frames in arrival order, times in seconds since the driver started (the driver's
+    /// arrival stamps: [`LiveArmband::driver_now_s`] maps them onto another clock), the latest
+    /// IMU orientation held onto each.
     pub frames: Vec<TimedFrame>,
-    /// IMU samples, (seconds, sample).
+    /// IMU samples, (arrival, seconds since the driver started; sample).
     pub imu: Vec<(f64, ImuSample)>,
     /// A new battery reading.
     pub battery: Option<u8>,
@@ -50,6 +53,9 @@ pub struct LiveArmband {
     held_imu: Option<ImuSample>,
     connections: u64,
     pending: std::collections::VecDeque<ArmbandEvent>,
+    /// When the driver's clock started (its stamps count from there), set by the task that
+    /// runs it just before the driver takes its own start.
+    origin: Arc<OnceLock<Instant>>,
 }
 
 impl LiveArmband {
@@ -57,6 +63,7 @@ impl LiveArmband {
         events: UnboundedReceiver<ArmbandEvent>,
         commands: UnboundedSender<DriverCommand>,
         thread: Option<std::thread::JoinHandle<()>>,
+        origin: Arc<OnceLock<Instant>>,
     ) -> LiveArmband {
         LiveArmband {
             events,
@@ -71,7 +78,19 @@ impl LiveArmband {
             held_imu: None,
             connections: 0,
             pending: std::collections::VecDeque::new(),
+            origin,
         }
+    }
+
+    /// Where the driver's clock stands now: seconds since it started, the scale of every
+    /// arrival stamp it sends (`t_s`). A caller maps a stamp onto its own clock by its age,
+    /// `own_now - (driver_now_s - t_s)`, which stays true however late the stamp is handed
+    /// over. None until the driver has started. Measured on tokio's clock, as the driver's
+    /// stamps are (real time, or a test's paused time).
+    pub fn driver_now_s(&self) -> Option<f64> {
+        self.origin
+            .get()
+            .map(|o| Instant::now().saturating_duration_since(*o).as_secs_f64())
     }
 
     /// The real armband: a thread of its own runs a tokio runtime with btleplug and the driver
@@ -91,6 +110,8 @@ impl LiveArmband {
         let (etx, erx) = unbounded_channel();
         let (ctx, crx) = unbounded_channel();
         let thread_tx = etx.clone();
+        let origin = Arc::new(OnceLock::new());
+        let thread_origin = origin.clone();
         let spawned = std::thread::Builder::new()
             .name("myo".into())
             .spawn(move || {
@@ -108,7 +129,11 @@ impl LiveArmband {
                 };
                 rt.block_on(async move {
                     match make().await {
-                        Ok(t) => driver::run(t, config, thread_tx, crx).await,
+                        Ok(t) => {
+                            // The driver's stamps count from its first poll, just after this.
+                            let _ = thread_origin.set(Instant::now());
+                            driver::run(t, config, thread_tx, crx).await
+                        }
                         Err(e) => {
                             let _ = thread_tx.send(ArmbandEvent::Failed(e));
                         }
@@ -116,12 +141,12 @@ impl LiveArmband {
                 });
             });
         match spawned {
-            Ok(h) => LiveArmband::with_channels(erx, ctx, Some(h)),
+            Ok(h) => LiveArmband::with_channels(erx, ctx, Some(h), origin),
             Err(e) => {
                 let _ = etx.send(ArmbandEvent::Failed(TransportError::Other(format!(
                     "cannot start the Bluetooth thread: {e}"
                 ))));
-                LiveArmband::with_channels(erx, ctx, None)
+                LiveArmband::with_channels(erx, ctx, None, origin)
             }
         }
     }
@@ -131,8 +156,14 @@ impl LiveArmband {
     pub fn start_on<T: Transport>(transport: T, config: DriverConfig) -> LiveArmband {
         let (etx, erx) = unbounded_channel();
         let (ctx, crx) = unbounded_channel();
-        tokio::spawn(driver::run(transport, config, etx, crx));
-        LiveArmband::with_channels(erx, ctx, None)
+        let origin = Arc::new(OnceLock::new());
+        let task_origin = origin.clone();
+        tokio::spawn(async move {
+            // The driver's stamps count from its first poll, which is now.
+            let _ = task_origin.set(Instant::now());
+            driver::run(transport, config, etx, crx).await
+        });
+        LiveArmband::with_channels(erx, ctx, None, origin)
     }
 
     /// Wait until something has arrived (for a loop that wakes on data instead of polling;

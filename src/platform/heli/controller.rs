@@ -149,6 +149,33 @@ impl ControllerConfig {
     }
 }
 
+impl ControllerConfig {
+    /// The deceleration the travel loop can brake a spinning body with on `params`' rig, °/s²:
+    /// eq. 6 at level elevation with F_sum at the hover trim and the pitch at the travel loop's
+    /// output limit (the largest pitch reference the cascade asks for),
+    /// L_M·F_hover·sin(ρ_max)/I_λ, times [`BRAKING_SHARE`] for the time the pitch loop takes to
+    /// tilt the body and for the PD's braking fading near the target. 16.4 °/s² on the default
+    /// rig (ρ_max = 15°). [`crate::control::heli::hold_travel_deg`] uses it to put a travel hold
+    /// where the body can stop.
+    pub fn travel_braking_dps2(&self, params: &super::params::HeliParams) -> f64 {
+        let pitch_max = self
+            .travel
+            .out_limit
+            .min(params.pitch_limit_deg)
+            .to_radians();
+        let a = params.arm_body_m * params.hover_force_sum_n() * pitch_max.sin()
+            / params.inertia_travel;
+        BRAKING_SHARE * a.to_degrees()
+    }
+}
+
+/// Share of the travel loop's full braking ([`ControllerConfig::travel_braking_dps2`]) a hold
+/// counts on, measured on the simulated rig: a body held at its instantaneous travel at 32 °/s
+/// stops 31° further (0.93 of full braking). Leaving IMU mode at 41 °/s with the hold at the
+/// rest point, the body went past it by 9.2° / 2.8° / 1.0° / 0.7° at shares 1.2 / 1.0 / 0.9 /
+/// 0.8 and was at rest after 5.0 / 4.4 / 3.1 / 3.7 s: 0.9 is the quickest to rest.
+pub const BRAKING_SHARE: f64 = 0.9;
+
 /// Measured angles, degrees (what the encoders give).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Angles {
@@ -215,5 +242,27 @@ impl EmbeddedController {
                 .elevation
                 .step(sp.elevation_deg, m.elevation_deg, dt_s, true);
         MotorForces::from_sum_dif(sum, dif)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::platform::heli::params::HeliParams;
+
+    #[test]
+    fn travel_braking_by_hand() {
+        // L_M·F_hover·sin 15°/I_λ = 0.6604·1.77146·0.258819/0.950809 = 0.31845 rad/s²
+        // = 18.246 °/s², of which the hold counts on 0.9.
+        let p = HeliParams::default();
+        let a = ControllerConfig::default().travel_braking_dps2(&p);
+        assert!((a - 0.9 * 18.246).abs() < 0.01, "{a}");
+        // A pitch stop below the loop's output limit bounds the braking instead.
+        let low = HeliParams {
+            pitch_limit_deg: 5.0,
+            ..p
+        };
+        let b = ControllerConfig::default().travel_braking_dps2(&low);
+        assert!((b / a - 5f64.to_radians().sin() / 15f64.to_radians().sin()).abs() < 1e-9);
     }
 }

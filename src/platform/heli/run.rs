@@ -107,7 +107,8 @@ pub fn run_script(
             }
             next_step += 1;
         }
-        commander.mapping.measured_travel_deg = sim.angles().travel_deg;
+        // IMU mode follows the travel's rest point, so leaving it holds where the body stops.
+        commander.mapping.measured_travel_deg = sim.hold_travel_deg();
         if let Some(a) = attitude {
             commander.on_attitude(t, a);
         }

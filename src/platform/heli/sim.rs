@@ -67,6 +67,24 @@ impl HeliSim {
         }
     }
 
+    /// Travel rate now, °/s.
+    pub fn travel_rate_dps(&self) -> f64 {
+        self.state.travel_rate.to_degrees()
+    }
+
+    /// Where to hold the travel now so the board's cascade can stop the body there: the
+    /// travel plus the stopping distance at the current rate with this rig's braking,
+    /// [`crate::control::heli::hold_travel_deg`] with
+    /// [`ControllerConfig::travel_braking_dps2`], degrees (not clamped). The travel itself when
+    /// the body is at rest.
+    pub fn hold_travel_deg(&self) -> f64 {
+        crate::control::heli::hold_travel_deg(
+            self.angles().travel_deg,
+            self.travel_rate_dps(),
+            self.controller.config.travel_braking_dps2(&self.params),
+        )
+    }
+
     /// Telemetry now.
     pub fn telemetry(&self, safe_hold: bool) -> HeliTelemetry {
         let f = self.forces.saturated(&self.params);

@@ -1,0 +1,387 @@
+//! Slow work off the console's loop: loading a session or a profile picked in a picker,
+//! stopping the live armband (its driver takes up to 3 s to let go) and scanning for armbands
+//! run on worker threads, each reporting back through one channel owned by the [`App`]
+//! ([`App::jobs`]). `advance` polls it once per tick (`try_recv`, never blocking) and applies
+//! what arrived, so the screen keeps drawing and the watchdog keeps running while a job works.
+//!
+//! Rules:
+//! - The interlock runs when the operator makes the pick (the intent to change what drives the
+//!   platform), before the job starts; the platform stays disarmed on the old source or profile
+//!   until the result arrives, and the interlock runs again then (a platform armed while the job
+//!   worked is disarmed before the new source or model takes over).
+//! - A failed job says why on the status line and leaves the old source or profile in place,
+//!   still disarmed: re-arming is the operator's arm key.
+//! - One job of each kind at a time: a second pick of the same kind while one runs is refused
+//!   with "still loading …" (the picker stays open, so the operator picks again once it is done).
+//! - In scripted runs (`ConsoleConfig::deterministic`: scripts and tests) a job runs inline and its
+//!   result is applied at once, so screens are reproducible and read as before.
+
+use super::app::App;
+use super::interlock::Change;
+use super::pipeline::LivePipeline;
+use super::source::Player;
+use std::path::PathBuf;
+use std::sync::mpsc;
+
+/// What a job does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobKind {
+    /// Loads a profile and builds its pipeline.
+    Profile,
+    /// Reads a session file (and its labels) into a replay.
+    Session,
+    /// Stops the live armband's driver (and, when the console would have no source left, reads
+    /// the bundled demo to replay instead).
+    ArmbandStop,
+    /// Scans for armbands in range (about 3 s of Bluetooth).
+    ArmbandScan,
+}
+
+/// What a scan for armbands reports: the armbands found, or why Bluetooth cannot scan.
+pub type ScanReport = Result<Vec<crate::myo::DeviceReport>, crate::myo::TransportError>;
+
+/// What a finished job hands back to the console's loop.
+pub enum JobResult {
+    /// A profile: its display name and pipeline, or why it cannot be used.
+    Profile(Result<(String, LivePipeline), String>),
+    /// A session to replay and its file (None: the bundled demo), or why it cannot be opened.
+    Session(Result<(Player, Option<PathBuf>), String>),
+    /// The live armband is released; `fallback` is the bundled demo replay when the console had
+    /// no other source when the armband was let go (None when it had one, or the demo failed).
+    ArmbandStopped {
+        /// The replay to go on with, if one was needed.
+        fallback: Option<Box<Player>>,
+    },
+    /// A scan for armbands finished.
+    ArmbandScan(ScanReport),
+    /// The worker of this kind panicked: no result (the panic is in the log).
+    Panicked(JobKind),
+}
+
+impl JobResult {
+    /// The kind of job that produced this result.
+    pub fn kind(&self) -> JobKind {
+        match self {
+            JobResult::Profile(_) => JobKind::Profile,
+            JobResult::Session(_) => JobKind::Session,
+            JobResult::ArmbandStopped { .. } => JobKind::ArmbandStop,
+            JobResult::ArmbandScan(_) => JobKind::ArmbandScan,
+            JobResult::Panicked(k) => *k,
+        }
+    }
+}
+
+/// A job in flight, as the console's loop remembers it.
+#[derive(Debug, Clone)]
+pub struct Running {
+    /// What it does.
+    pub kind: JobKind,
+    /// What the status line says while it runs, e.g. "loading demo-12345.jsonl".
+    pub what: String,
+    /// The picked entry's label, for the message when it is done.
+    pub label: String,
+    /// Console time when it started, seconds (the status line's spinner turns on it).
+    pub started_s: f64,
+    /// The interlock's word from the pick, said again with the result.
+    pub(crate) note: Option<String>,
+    /// An armband to connect to (MAC or system id, its label) once the old one is released.
+    pub(crate) then_connect: Option<(String, String)>,
+}
+
+impl Running {
+    /// A job of `kind`, named `what` on the status line, for the picked entry `label`, started
+    /// at console time `started_s`.
+    pub fn new(kind: JobKind, what: impl Into<String>, label: &str, started_s: f64) -> Running {
+        Running {
+            kind,
+            what: what.into(),
+            label: label.to_string(),
+            started_s,
+            note: None,
+            then_connect: None,
+        }
+    }
+}
+
+/// The console's jobs: the one channel every worker reports on, and what is in flight.
+pub struct Jobs {
+    tx: mpsc::Sender<JobResult>,
+    rx: mpsc::Receiver<JobResult>,
+    running: Vec<Running>,
+}
+
+impl Default for Jobs {
+    fn default() -> Jobs {
+        Jobs::new()
+    }
+}
+
+impl Jobs {
+    /// No job in flight.
+    pub fn new() -> Jobs {
+        let (tx, rx) = mpsc::channel();
+        Jobs {
+            tx,
+            rx,
+            running: Vec::new(),
+        }
+    }
+
+    /// The jobs in flight, oldest first.
+    pub fn running(&self) -> &[Running] {
+        &self.running
+    }
+
+    /// The job of `kind` in flight, if one is.
+    pub fn get(&self, kind: JobKind) -> Option<&Running> {
+        self.running.iter().find(|r| r.kind == kind)
+    }
+
+    /// True while any job runs.
+    pub fn busy(&self) -> bool {
+        !self.running.is_empty()
+    }
+
+    /// A sender on the jobs' channel, for results produced elsewhere (tests hand results in
+    /// this way). A result whose kind is not in flight is applied all the same.
+    pub fn sender(&self) -> mpsc::Sender<JobResult> {
+        self.tx.clone()
+    }
+
+    /// Runs `work` on a worker thread named after the job; its result (or
+    /// [`JobResult::Panicked`]) comes back on the channel. Err: the thread could not start.
+    pub(crate) fn spawn(
+        &mut self,
+        job: Running,
+        work: impl FnOnce() -> JobResult + Send + 'static,
+    ) -> Result<(), String> {
+        let tx = self.tx.clone();
+        let kind = job.kind;
+        std::thread::Builder::new()
+            .name(format!("job-{kind:?}").to_lowercase())
+            .spawn(move || {
+                let _ = tx.send(run_caught(kind, work));
+            })
+            .map_err(|e| e.to_string())?;
+        self.running.push(job);
+        Ok(())
+    }
+
+    /// Waits (up to `timeout`) until no job of `kind` is in flight, dropping the results that
+    /// arrive meanwhile: for leaving, where the armband's release must finish before the
+    /// process ends. True when none is left.
+    pub fn wait_for(&mut self, kind: JobKind, timeout: std::time::Duration) -> bool {
+        let end = std::time::Instant::now() + timeout;
+        while self.get(kind).is_some() {
+            let left = end.saturating_duration_since(std::time::Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(r) => {
+                    let k = r.kind();
+                    if let Some(i) = self.running.iter().position(|j| j.kind == k) {
+                        self.running.remove(i);
+                    }
+                }
+                Err(_) => return false,
+            }
+        }
+        true
+    }
+
+    /// The next result that has arrived (never waits), with the job it finishes (None when no
+    /// job of its kind was in flight).
+    pub(crate) fn try_next(&mut self) -> Option<(Option<Running>, JobResult)> {
+        let result = self.rx.try_recv().ok()?;
+        let kind = result.kind();
+        let job = self
+            .running
+            .iter()
+            .position(|r| r.kind == kind)
+            .map(|i| self.running.remove(i));
+        Some((job, result))
+    }
+}
+
+/// An error's words on one line (the status line has one): its lines joined, blanks dropped.
+fn one_line(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `work`, with a panic turned into [`JobResult::Panicked`] (logged).
+fn run_caught(kind: JobKind, work: impl FnOnce() -> JobResult) -> JobResult {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
+        Ok(r) => r,
+        Err(_) => {
+            tracing::error!("job {kind:?} panicked");
+            JobResult::Panicked(kind)
+        }
+    }
+}
+
+/// Loads a profile (`spec`: a folder, None: the bundled demo) and builds its pipeline.
+pub fn load_profile_job(spec: Option<String>, profiles_dir: PathBuf) -> JobResult {
+    JobResult::Profile(
+        super::setup::load_profile(&spec, &profiles_dir)
+            .map_err(|e| e.to_string())
+            .and_then(|(name, prof)| {
+                LivePipeline::new(prof)
+                    .map(|pl| (name, pl))
+                    .map_err(|e| e.to_string())
+            }),
+    )
+}
+
+/// Reads a session file (None: the bundled demo) and its labels into a replay named `label`.
+pub fn load_session_job(file: Option<PathBuf>, label: String) -> JobResult {
+    JobResult::Session(match file {
+        Some(f) => crate::session::read_session(&f)
+            .map_err(|e| e.to_string())
+            .and_then(|s| {
+                let lp = crate::session::labels_path(&f);
+                let labels = if lp.is_file() {
+                    crate::session::read_labels(&lp).map_err(|e| e.to_string())?
+                } else {
+                    Vec::new()
+                };
+                Ok((Player::new(&label, &s, labels), Some(f)))
+            }),
+        None => super::setup::demo_player()
+            .map(|p| (p, None))
+            .map_err(|e| e.to_string()),
+    })
+}
+
+/// Stops `live` (waits for its driver, up to 3 s) and, when `need_fallback`, reads the bundled
+/// demo to replay instead.
+pub fn stop_armband_job(mut live: crate::myo::LiveArmband, need_fallback: bool) -> JobResult {
+    live.stop();
+    drop(live);
+    let fallback = if need_fallback {
+        super::setup::demo_player().ok().map(Box::new)
+    } else {
+        None
+    };
+    JobResult::ArmbandStopped { fallback }
+}
+
+impl App {
+    /// Starts `work` as `job`: on a worker thread, or inline and applied at once in scripted
+    /// runs (so their screens are reproducible). Says so on the status line.
+    pub(crate) fn start_job(
+        &mut self,
+        mut job: Running,
+        work: impl FnOnce() -> JobResult + Send + 'static,
+    ) {
+        if self.config.deterministic {
+            let result = run_caught(job.kind, work);
+            self.finish_job(Some(job), result);
+            return;
+        }
+        // The interlock's word (from the pick) goes with the "loading" line now and with the
+        // result's line later.
+        job.note = self.interlock_note.clone();
+        let what = job.what.clone();
+        match self.jobs.spawn(job, work) {
+            Ok(()) => self.say(format!("{what} …")),
+            Err(e) => self.say(format!("cannot start {what}: {e}")),
+        }
+    }
+
+    /// Applies every job result that has arrived (called by `advance` once per tick; never
+    /// waits).
+    pub(crate) fn poll_jobs(&mut self) {
+        while let Some((job, result)) = self.jobs.try_next() {
+            self.finish_job(job, result);
+        }
+    }
+
+    /// A job's result reaches the console: the new profile or source takes over (the interlock
+    /// again first: a platform armed meanwhile is disarmed now), or the old stays and the
+    /// status line says why.
+    fn finish_job(&mut self, job: Option<Running>, result: JobResult) {
+        let (what, label, note, then_connect) = match job {
+            Some(j) => (j.what, j.label, j.note, j.then_connect),
+            None => (
+                format!("{:?} job", result.kind()),
+                String::new(),
+                None,
+                None,
+            ),
+        };
+        // The pick's interlock word goes with the result's line (as when loading was inline).
+        let restore_note = |app: &mut App| {
+            if app.interlock_note.is_none() {
+                app.interlock_note = note;
+            }
+        };
+        match result {
+            JobResult::Profile(Ok((name, pl))) => {
+                self.interlock(Change::Profile);
+                restore_note(self);
+                self.use_profile_settings(&pl.profile.file);
+                self.forget_feedback_learning();
+                self.pipeline = Some(pl);
+                self.profile_name = name;
+                self.say(format!("profile {label} in use"));
+            }
+            JobResult::Profile(Err(e)) => {
+                restore_note(self);
+                self.say(format!("profile not changed: {}", one_line(&e)));
+            }
+            JobResult::Session(Ok((player, path))) => {
+                self.interlock(Change::Source);
+                restore_note(self);
+                self.player = Some(player);
+                self.synthetic = None;
+                self.config.session_path = path;
+                self.replay = Default::default();
+                if let Some(pl) = &mut self.pipeline {
+                    pl.reset();
+                }
+                self.say(format!("replaying {label}"));
+            }
+            JobResult::Session(Err(e)) => {
+                restore_note(self);
+                self.say(format!("session not opened: {}", one_line(&e)));
+            }
+            JobResult::ArmbandStopped { fallback } => {
+                let no_source =
+                    self.live.is_none() && self.player.is_none() && self.synthetic.is_none();
+                if let Some(p) = fallback.filter(|_| no_source) {
+                    self.interlock(Change::Source);
+                    self.player = Some(*p);
+                    if let Some(pl) = &mut self.pipeline {
+                        pl.reset();
+                    }
+                }
+                restore_note(self);
+                match then_connect {
+                    Some((id, label)) => self.connect_armband(id, &label),
+                    None => self.say("armband released; back to replay"),
+                }
+            }
+            JobResult::ArmbandScan(report) => self.armband_scan_done(report),
+            JobResult::Panicked(_) => {
+                restore_note(self);
+                self.say(format!("{what} failed (a bug: see the log)"));
+            }
+        }
+        // Nothing of this result's word is left for the next message.
+        self.interlock_note = None;
+    }
+
+    /// Connects to the armband `id` (MAC or system id; `label` names it on the status line);
+    /// the interlock runs (a source change) and the choice is kept for reconnects.
+    pub(crate) fn connect_armband(&mut self, id: String, label: &str) {
+        self.config.device = Some(id.clone());
+        let config = crate::myo::DriverConfig {
+            device: Some(id),
+            ..Default::default()
+        };
+        self.use_live(crate::myo::LiveArmband::start_ble(config));
+        self.say(format!("armband {label}: connecting"));
+    }
+}

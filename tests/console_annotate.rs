@@ -1,0 +1,156 @@
+//! Annotating keeps the user's work: the bundled demo (or a session beside which no labels
+//! file can be written) is annotated as a copy under the sessions folder from the first mark,
+//! every label change can be undone, a span may not overlap a label, and quitting with unsaved
+//! labels asks first.
+
+mod common;
+
+use myopilot::console::setup::{build, ConsoleOptions, SourceSpec, DEMO_SESSION};
+use myopilot::console::{App, Key};
+use myopilot::session::{labels_path, read_labels, Label};
+use std::path::{Path, PathBuf};
+
+fn console(source: SourceSpec, scratch: &Path) -> App {
+    let mut options = ConsoleOptions::demo().scripted();
+    options.source = source;
+    options.sessions_dir = scratch.join("sessions");
+    options.profiles_dir = scratch.join("profiles");
+    let mut app = build(&options).expect("console");
+    key(&mut app, "3");
+    app
+}
+
+fn key(app: &mut App, k: &str) {
+    app.handle_key(Key::parse(k).expect("key").to_event());
+}
+
+fn message(app: &App) -> String {
+    app.message.as_ref().map(|m| m.1.clone()).unwrap_or_default()
+}
+
+fn labels(app: &App) -> Vec<Label> {
+    app.player.as_ref().expect("player").labels.clone()
+}
+
+/// Mark a span `from_s`..`to_s` with the playhead, as `m` … `m` does.
+fn mark(app: &mut App, from_s: f64, to_s: f64) {
+    let p = app.player.as_mut().expect("player");
+    p.paused = true;
+    p.seek(from_s);
+    key(app, "m");
+    app.player.as_mut().expect("player").seek(to_s);
+    key(app, "m");
+}
+
+/// A free stretch between two labels of the demo.
+fn gap(app: &App) -> (f64, f64) {
+    let l = labels(app);
+    let w = l
+        .windows(2)
+        .find(|w| w[1].start_s - w[0].end_s > 0.5)
+        .expect("the demo has gaps between its labels");
+    (w[0].end_s + 0.1, w[1].start_s - 0.1)
+}
+
+#[test]
+fn the_bundled_demo_is_annotated_as_a_copy_from_the_first_mark() {
+    let scratch = common::tmpdir("annotate-demo");
+    let mut app = console(SourceSpec::Demo, &scratch);
+    assert!(app.config.session_path.is_none(), "the bundled demo has no file");
+    let before = labels(&app).len();
+    let (a, b) = gap(&app);
+    mark(&mut app, a, b);
+    assert_eq!(labels(&app).len(), before + 1, "{}", message(&app));
+    let copy = app.config.session_path.clone().expect("annotating a copy");
+    assert!(copy.starts_with(scratch.join("sessions")), "{}", copy.display());
+    assert_eq!(std::fs::read(&copy).expect("the copy"), DEMO_SESSION);
+    assert!(message(&app).contains("annotating a copy"), "{}", message(&app));
+    // Said once: the next change does not say it again.
+    key(&mut app, "g");
+    assert!(!message(&app).contains("annotating a copy"), "{}", message(&app));
+    key(&mut app, "s");
+    let saved = read_labels(&labels_path(&copy)).expect("labels saved beside the copy");
+    assert_eq!(saved.len(), before + 1);
+    assert!(message(&app).contains("saved"), "{}", message(&app));
+}
+
+#[test]
+fn a_session_whose_folder_cannot_take_labels_is_annotated_as_a_copy() {
+    use std::os::unix::fs::PermissionsExt;
+    let scratch = common::tmpdir("annotate-readonly");
+    let ro = scratch.join("read-only");
+    std::fs::create_dir_all(&ro).expect("dir");
+    let session: PathBuf = ro.join("mine.jsonl");
+    std::fs::write(&session, DEMO_SESSION).expect("session");
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).expect("chmod");
+    let mut app = console(
+        SourceSpec::Replay {
+            path: session.clone(),
+            speed: 1.0,
+        },
+        &scratch,
+    );
+    mark(&mut app, 1.0, 1.5);
+    let copy = app.config.session_path.clone().expect("a session");
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).expect("chmod back");
+    assert_ne!(copy, session, "{}", message(&app));
+    assert!(copy.starts_with(scratch.join("sessions")));
+    assert!(message(&app).contains("cannot take a labels file"), "{}", message(&app));
+}
+
+#[test]
+fn overlapping_spans_are_refused_and_every_change_undoes() {
+    let scratch = common::tmpdir("annotate-undo");
+    let mut app = console(SourceSpec::Demo, &scratch);
+    let original = labels(&app);
+    let first = original[0].clone();
+    // Over the first label: refused, nothing changes.
+    mark(&mut app, first.start_s - 0.2, first.start_s + 0.2);
+    assert_eq!(labels(&app), original);
+    assert!(message(&app).contains("overlaps"), "{}", message(&app));
+    // Delete, retag, add: each undoes, newest first, back to the labels as loaded.
+    key(&mut app, "down");
+    key(&mut app, "delete");
+    assert_eq!(labels(&app).len(), original.len() - 1);
+    key(&mut app, "g");
+    let (a, b) = gap(&app);
+    mark(&mut app, a, b);
+    assert_eq!(labels(&app).len(), original.len());
+    for _ in 0..3 {
+        key(&mut app, "u");
+    }
+    assert_eq!(labels(&app), original, "{}", message(&app));
+    key(&mut app, "u");
+    assert!(message(&app).contains("nothing to undo"), "{}", message(&app));
+}
+
+#[test]
+fn quitting_with_unsaved_labels_asks() {
+    let scratch = common::tmpdir("annotate-quit");
+    let mut app = console(SourceSpec::Demo, &scratch);
+    let (a, b) = gap(&app);
+    mark(&mut app, a, b);
+    key(&mut app, "q");
+    assert!(!app.quit, "q with unsaved labels must ask");
+    assert!(message(&app).contains("not saved"), "{}", message(&app));
+    key(&mut app, "esc");
+    assert!(!app.quit);
+    key(&mut app, "q");
+    key(&mut app, "y");
+    assert!(app.quit, "{}", message(&app));
+    let copy = app.config.session_path.clone().expect("copy");
+    let saved = read_labels(&labels_path(&copy)).expect("saved on the way out");
+    assert_eq!(saved.len(), labels(&app).len());
+
+    let mut app = console(SourceSpec::Demo, &common::tmpdir("annotate-quit-n"));
+    let (a, b) = gap(&app);
+    mark(&mut app, a, b);
+    key(&mut app, "q");
+    key(&mut app, "n");
+    assert!(app.quit, "n quits without saving");
+
+    // Nothing unsaved: q quits at once.
+    let mut app = console(SourceSpec::Demo, &common::tmpdir("annotate-quit-clean"));
+    key(&mut app, "q");
+    assert!(app.quit);
+}
