@@ -98,6 +98,10 @@ fn check(name: &str, h: &Hold) {
         "{name}: at rest {:.1} s after the hold",
         h.to_rest_s
     );
+    assert!(
+        h.observed_s >= h.to_rest_s + 2.0,
+        "{name}: rest not seen long enough: {h:?}"
+    );
 }
 
 #[test]
