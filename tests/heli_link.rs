@@ -426,11 +426,18 @@ fn a_serial_device_unplugged_and_plugged_back_reconnects() {
     let link = HeliLink::start(LinkConfig::new(&name.to_string_lossy()), None);
     let alive =
         |link: &HeliLink| link.send(Some(StampedSetpoint::now(FLYING, HeliLimits::default())));
+    // Up: telemetry arrives and setpoints have been going out for a while (a loaded test
+    // machine may see telemetry before the first setpoint is read by the board).
     let up = wait_for(5.0, || {
         alive(&link);
-        link.status().state == LinkState::Connected
+        let s = link.status();
+        s.state == LinkState::Connected && s.sent >= 5
     });
     assert!(up, "{:?}", link.status());
+    for _ in 0..10 {
+        alive(&link);
+        std::thread::sleep(Duration::from_millis(10));
+    }
     // Unplug: the device goes (the board's end closes, the name disappears).
     let unplugged = Instant::now();
     std::fs::remove_file(&name).expect("unlink");

@@ -375,6 +375,10 @@ pub struct App {
     pub(crate) armband_streaming: bool,
     /// The safe command is held because the interlock disarmed (not the stop key).
     pub interlocked: bool,
+    /// The telemetry the helicopter's travel rate was last measured from (heli-xbee).
+    travel_rate_from: Option<HeliTelemetry>,
+    /// The helicopter's travel rate from the last two telemetry samples, degrees per second.
+    travel_rate_dps: f64,
     /// The interlock's word, joined to every status message of the same action or tick.
     pub(crate) interlock_note: Option<String>,
     /// The watchdog's state now.
@@ -488,6 +492,8 @@ impl App {
             stopped: false,
             armband_streaming: false,
             interlocked: false,
+            travel_rate_from: None,
+            travel_rate_dps: 0.0,
             interlock_note: None,
             safety: SafetyState::NoInput,
             last_command: None,
@@ -1568,8 +1574,27 @@ impl App {
     }
 
     fn advance_heli(&mut self, now: f64, dt_s: f64) {
-        if let Some(t) = self.telemetry {
-            self.commander.mapping.measured_travel_deg = t.angles.travel_deg;
+        // IMU mode's travel, the safe command and the hold follow where the body can come to
+        // rest (its travel plus its stopping distance), not where it is while it turns.
+        let rest = match &self.heli {
+            HeliTarget::Sim(sim) => Some(sim.hold_travel_deg()),
+            HeliTarget::Xbee(_) => self.telemetry.map(|t| {
+                if let Some(p) = self.travel_rate_from.filter(|p| t.t_s > p.t_s) {
+                    self.travel_rate_dps =
+                        (t.angles.travel_deg - p.angles.travel_deg) / (t.t_s - p.t_s);
+                }
+                if self.travel_rate_from.is_none_or(|p| t.t_s > p.t_s) {
+                    self.travel_rate_from = Some(t);
+                }
+                crate::control::heli::hold_travel_deg(
+                    t.angles.travel_deg,
+                    self.travel_rate_dps,
+                    ControllerConfig::default().travel_braking_dps2(&HeliParams::default()),
+                )
+            }),
+        };
+        if let Some(travel_deg) = rest {
+            self.commander.mapping.measured_travel_deg = travel_deg;
         }
         let (command, safety) = self.commander.command(now);
         self.safety = safety;
@@ -1589,13 +1614,14 @@ impl App {
                 let sp = if fresh {
                     self.last_command.map(|c| c.1)
                 } else {
+                    let limits = self.commander.mapping.mapper.limits;
                     let hold = *self.board_hold.get_or_insert_with(|| {
                         HeliSetpoint {
                             mode: HeliMode::Gesture,
-                            travel_deg: sim.angles().travel_deg,
+                            travel_deg: sim.hold_travel_deg(),
                             ..HeliSetpoint::default()
                         }
-                        .safe(&HeliLimits::default())
+                        .safe(&limits)
                     });
                     Some(hold)
                 };

@@ -747,7 +747,7 @@ pub fn serve_helicopter(
             stats.holds += 1;
             setpoint = HeliSetpoint {
                 mode: HeliMode::Gesture,
-                travel_deg: sim.angles().travel_deg,
+                travel_deg: sim.hold_travel_deg(),
                 ..setpoint
             }
             .safe(&config.limits);
