@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use myopilot::hgr::{self, Hyper, Method, TimePoint};
 use myopilot::session::{
-    export_epn, import_epn, read_epn, read_epn_bytes, read_session, EpnUser, SessionInfo,
+    export_epn, import_epn, read_epn, read_epn_bytes, read_session, EpnUser, ImuKind, SessionInfo,
 };
 use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig, Frame, Observation, Padding};
 use std::io::Write;
@@ -326,7 +326,20 @@ struct FeaturesArgs {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = <Cli as clap::CommandFactory>::command().get_matches();
+    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    // The console options given on the command line: before any command, and after `script`.
+    let given = Given {
+        top: commands::console::given(&matches),
+        script: matches
+            .subcommand_matches("script")
+            .map(commands::console::given)
+            .unwrap_or_default(),
+        command: matches.subcommand_name().map(str::to_string),
+    };
     myopilot::alloc::keep_freed_memory();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
         // candle's CPU kernels gain nothing from a second thread on this network's small
@@ -335,15 +348,43 @@ fn main() -> ExitCode {
         // its pool; nothing else runs yet.
         std::env::set_var("RAYON_NUM_THREADS", "1");
     }
-    match run(cli) {
+    match run(cli, &given) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             // One line: what went wrong and where, with its causes.
-            eprintln!("myopilot: error: {e:#}");
+            eprintln!("myopilot: error: {}", one_line(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// Which console options the command line gave, and where.
+struct Given {
+    /// Before any command (`myopilot --keymap F script FILE`).
+    top: Vec<String>,
+    /// After `script FILE`.
+    script: Vec<String>,
+    /// The command's name, if any.
+    command: Option<String>,
+}
+
+/// An error and its causes on one line, each cause once: an error whose message already
+/// carries its source's (`path: No such file or directory (os error 2)`, with that io error as
+/// its `source()`) does not get the source's text appended a second time.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if text.is_empty() || line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
 }
 
 /// A reader that went away (`myopilot ... | head`) is not an error worth a message.
@@ -354,14 +395,26 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
-fn run(cli: Cli) -> Result<()> {
+fn run(cli: Cli, given: &Given) -> Result<()> {
     let mut out = std::io::stdout().lock();
     let Some(command) = cli.command else {
-        return commands::console::console(&mut out, &cli.console, |o| demo(o));
+        return commands::console::console(&mut out, &cli.console, &given.top, |o| demo(o));
     };
+    if let (Some(first), false) = (given.top.first(), matches!(command, Command::Script(_))) {
+        bail!(
+            "--{first} is an option of the console (the bare `myopilot`) and of `myopilot script`, not of `{}`",
+            given.command.as_deref().unwrap_or("this command")
+        );
+    }
     match command {
         Command::Demo => demo(&mut out),
-        Command::Script(args) => commands::console::script(&mut out, &args),
+        Command::Script(mut args) => {
+            // `myopilot --keymap F script FILE` runs the script with that keymap, as
+            // `myopilot script FILE --keymap F` does.
+            args.console
+                .take_given(&cli.console, &given.top, &given.script)?;
+            commands::console::script(&mut out, &args)
+        }
         Command::Session(SessionCommand::Info { file, json }) => {
             session_info(&mut out, &file, json)
         }
@@ -541,14 +594,25 @@ fn session_info(out: &mut impl Write, file: &Path, json: bool) -> Result<()> {
         rate(info.emg_rate_hz),
         h.emg_rate_hz
     )?;
-    writeln!(
-        out,
-        "imu       {} samples, {} measured (nominal {} Hz, {:?})",
-        info.imu_samples,
-        rate(info.imu_rate_hz),
-        h.imu_rate_hz,
-        h.imu
-    )?;
+    let kind = match h.imu {
+        ImuKind::Real => "measured by the armband",
+        ImuKind::None => "not recorded",
+        ImuKind::Synthetic => "synthetic: made up, not measured",
+    };
+    if h.imu == ImuKind::None && info.imu_samples == 0 {
+        writeln!(
+            out,
+            "imu       none ({kind}; the quaternion channels are zero)"
+        )?;
+    } else {
+        writeln!(
+            out,
+            "imu       {} samples, {} measured (nominal {} Hz, {kind})",
+            info.imu_samples,
+            rate(info.imu_rate_hz),
+            h.imu_rate_hz,
+        )?;
+    }
     let counts: Vec<String> = info
         .counts
         .iter()
@@ -595,6 +659,12 @@ struct Recording {
 
 fn load_recording(args: &FeaturesArgs) -> Result<Recording> {
     if looks_like_session(&args.file) {
+        if let Some(spec) = &args.sample {
+            bail!(
+                "{}: a session file is one recording; --sample {spec} picks a sample of an EPN file (leave it out here)",
+                args.file.display()
+            );
+        }
         let session = read_session(&args.file)?;
         let frames: Vec<Frame> = session.frames().into_iter().map(|f| f.frame).collect();
         return Ok(Recording {

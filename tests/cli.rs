@@ -346,3 +346,222 @@ fn myo_commands_decode_captures_and_explain_a_missing_bluetooth_in_one_line() {
     }
     let _ = std::fs::remove_file(&out);
 }
+
+/// One line on stderr, a non-zero exit, no panic; the line, for more checks.
+fn refused(args: &[&str]) -> String {
+    let out = myopilot(args);
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "{args:?} should fail: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    err
+}
+
+#[test]
+fn speed_needs_a_replay_and_its_range() {
+    for speed in ["4", "100"] {
+        let err = refused(&["--speed", speed]);
+        assert!(
+            err.contains(&format!("--speed {speed} needs --source replay FILE")),
+            "{err}"
+        );
+    }
+    let session = "sessions/demo-12345.jsonl";
+    for speed in ["100", "0.1", "NaN"] {
+        let err = refused(&["--source", "replay", session, "--speed", speed]);
+        assert!(err.contains("0.25 to 8"), "{speed}: {err}");
+    }
+    // The radio's settings need the radio.
+    let err = refused(&["--baud", "57600"]);
+    assert!(err.contains("--baud") && err.contains("heli-xbee"), "{err}");
+}
+
+#[test]
+fn console_options_are_checked_without_a_terminal_too() {
+    // Under `cargo test` there is no terminal: a bad option is the same one-line error as in
+    // one, and a good one is refused (nothing can honour it) rather than ignored.
+    let err = refused(&["--source", "replay", "/nope.jsonl"]);
+    assert!(err.contains("/nope.jsonl: No such file"), "{err}");
+    let err = refused(&["--profile", "nosuch"]);
+    assert!(err.contains("--profile nosuch: no profile.toml"), "{err}");
+    let dir = tmpdir("cli-console-checked");
+    let keymap = dir.join("bad.toml");
+    std::fs::write(&keymap, "[operate]\nx = \"fly_away\"\n").unwrap();
+    let err = refused(&["--keymap", keymap.to_str().unwrap()]);
+    assert!(
+        err.contains("bad.toml:2: unknown action `fly_away`"),
+        "{err}"
+    );
+    let err = refused(&["--source", "replay", "sessions/demo-12345.jsonl"]);
+    assert!(err.contains("needs a terminal"), "{err}");
+    assert!(err.contains("--source"), "{err}");
+    // Console options before another command are refused, not dropped.
+    let err = refused(&["--speed", "4", "demo"]);
+    assert!(err.contains("--speed") && err.contains("`demo`"), "{err}");
+}
+
+#[test]
+fn options_before_script_are_honoured() {
+    let dir = tmpdir("cli-script-keymap");
+    let script = dir.join("tiny.script");
+    std::fs::write(&script, "wait 0.2\nkey z\nexpect [operate]\n").unwrap();
+    let keymap = dir.join("keys.toml");
+    std::fs::write(&keymap, "[operate]\nz = \"help\"\n").unwrap();
+    let (s, k) = (script.to_str().unwrap(), keymap.to_str().unwrap());
+    // z opens the help (its `[operate]` table) with the keymap, before or after the file...
+    for args in [
+        vec!["--keymap", k, "script", s],
+        vec!["script", s, "--keymap", k],
+    ] {
+        let out = myopilot(&args);
+        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+        assert!(text(&out.stdout).contains("every expect held"));
+    }
+    // ...and without it z does nothing (a failed expect shows the screen below its line).
+    let out = myopilot(&["script", s]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    let first = err.lines().next().unwrap_or_default();
+    assert!(
+        first.contains("tiny.script:3: expected `[operate]`"),
+        "{err}"
+    );
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[operate]\nz = \"fly_away\"\n").unwrap();
+    let err = refused(&["--keymap", bad.to_str().unwrap(), "script", s]);
+    assert!(err.contains("bad.toml:2: unknown action"), "{err}");
+    let err = refused(&["--keymap", k, "script", s, "--keymap", k]);
+    assert!(err.contains("both before and after"), "{err}");
+}
+
+#[test]
+fn an_os_error_is_said_once() {
+    for args in [
+        vec!["features", "/nonexistent.json", "--window", "0"],
+        vec!["session", "info", "/nonexistent.json"],
+        vec!["export", "epn", "/nonexistent.json", "--out", "/tmp/x.json"],
+    ] {
+        let err = refused(&args);
+        assert!(err.contains("/nonexistent.json"), "{args:?}: {err}");
+        assert_eq!(
+            err.matches("No such file or directory").count(),
+            1,
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn errors_without_a_line_show_none_and_unknown_steps_list_every_step() {
+    let dir = tmpdir("cli-no-line");
+    let err = refused(&["sim", "heli", "--script", "/nope.flight"]);
+    assert!(err.contains("/nope.flight: "), "{err}");
+    assert!(!err.contains(":0:"), "{err}");
+    let tiny = dir.join("tiny.script");
+    std::fs::write(&tiny, "wait 0.1\nsnapshot start\n").unwrap();
+    let err = refused(&["script", tiny.to_str().unwrap(), "--profile", "nosuch"]);
+    assert!(err.contains("tiny.script: --profile nosuch"), "{err}");
+    assert!(!err.contains(":0:"), "{err}");
+    // A missing session named by the script's `source` line is that line's error.
+    std::fs::write(&tiny, "# replay\nsource replay /nope.jsonl\nwait 0.1\n").unwrap();
+    let err = refused(&["script", tiny.to_str().unwrap()]);
+    assert!(err.contains("tiny.script:2: /nope.jsonl"), "{err}");
+    std::fs::write(&tiny, "wait 0.1\nsauce demo\n").unwrap();
+    let err = refused(&["script", tiny.to_str().unwrap()]);
+    assert!(err.contains("tiny.script:2: unknown step `sauce`"), "{err}");
+    assert!(err.contains("source, platform,"), "{err}");
+}
+
+#[test]
+fn session_info_names_the_imu_and_rounds_its_json() {
+    let out = myopilot(&["session", "info", "sessions/demo-12345.jsonl"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    let imu = s.lines().find(|l| l.starts_with("imu")).unwrap_or_default();
+    assert!(imu.contains("none"), "{s}");
+    assert!(!imu.contains("None") && !imu.contains("nominal"), "{s}");
+    let out = myopilot(&["session", "info", "sessions/demo-12345.jsonl", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let raw = text(&out.stdout);
+    assert!(!raw.contains("9999999"), "{raw}");
+    assert!(!raw.contains("0000000"), "{raw}");
+    let v: serde_json::Value = serde_json::from_str(&raw).unwrap();
+    assert_eq!(v["emg_rate_hz"], 200.0, "{raw}");
+    assert_eq!(v["duration_s"], 89.99, "{raw}");
+    assert_eq!(v["imu"], "none", "{raw}");
+}
+
+#[test]
+fn features_refuses_sample_on_a_session_file() {
+    let err = refused(&[
+        "features",
+        "sessions/demo-12345.jsonl",
+        "--sample",
+        "idx_1",
+        "--window",
+        "0",
+    ]);
+    assert!(
+        err.contains("sessions/demo-12345.jsonl: a session file is one recording; --sample idx_1"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_script_command_and_cargo_test_share_the_stored_snapshots() {
+    // The committed script: compared with insta's files in tests/scripts/snapshots/.
+    let out = myopilot(&["script", "tests/scripts/default-start.script"]);
+    let s = text(&out.stdout);
+    assert!(out.status.success(), "{s}{}", text(&out.stderr));
+    assert!(!s.contains("no stored copy"), "{s}");
+    for name in ["operate", "help", "too-small"] {
+        assert!(
+            s.contains(&format!(
+                "snapshot {name}: same as tests/scripts/snapshots/default-start-{name}.snap"
+            )),
+            "{s}"
+        );
+    }
+    // --update writes exactly what insta writes (header and screen), so `cargo test` passes.
+    let dir = tmpdir("cli-script-update").join("tests/scripts");
+    std::fs::create_dir_all(&dir).unwrap();
+    let copy = dir.join("default-start.script");
+    std::fs::copy("tests/scripts/default-start.script", &copy).unwrap();
+    let out = myopilot(&["script", copy.to_str().unwrap(), "--update"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for name in ["operate", "help", "too-small"] {
+        let file = format!("snapshots/default-start-{name}.snap");
+        assert_eq!(
+            std::fs::read_to_string(dir.join(&file)).unwrap(),
+            std::fs::read_to_string(format!("tests/scripts/{file}")).unwrap(),
+            "{file}"
+        );
+    }
+    // A changed screen is a difference, and a failure.
+    let help = dir.join("snapshots/default-start-help.snap");
+    let stored = std::fs::read_to_string(&help).unwrap();
+    std::fs::write(&help, stored.replace("[operate]", "[elsewhere]")).unwrap();
+    let out = myopilot(&["script", copy.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let s = text(&out.stdout);
+    assert!(s.contains("snapshot help: DIFFERS from"), "{s}");
+    assert!(s.contains("snapshot operate: same as"), "{s}");
+    assert!(text(&out.stderr).contains("1 snapshot(s) differ"));
+    // A script elsewhere keeps its snapshots beside it, in the same format.
+    let other = tmpdir("cli-script-elsewhere");
+    let tiny = other.join("tiny.script");
+    std::fs::write(&tiny, "wait 0.1\nsnapshot start\n").unwrap();
+    let out = myopilot(&["script", tiny.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("no stored copy at"));
+    assert!(myopilot(&["script", tiny.to_str().unwrap(), "--update"])
+        .status
+        .success());
+    let snap = std::fs::read_to_string(other.join("snapshots/tiny-start.snap")).unwrap();
+    assert!(
+        snap.starts_with("---\nsource: myopilot script\ndescription: \""),
+        "{snap}"
+    );
+    let out = myopilot(&["script", tiny.to_str().unwrap()]);
+    assert!(text(&out.stdout).contains("snapshot start: same as"));
+}

@@ -7,7 +7,7 @@ use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
 use myopilot::platform::link::{LinkConfig, TxFrame};
 use myopilot::platform::xbee::ApiMode;
 use std::io::{IsTerminal, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Platform choices.
 #[derive(Clone, Copy, ValueEnum)]
@@ -27,9 +27,9 @@ pub struct ConsoleArgs {
     /// armband that follows calibration cues).
     #[arg(long, num_args = 1..=2, value_names = ["KIND", "FILE"])]
     source: Vec<String>,
-    /// Replay speed, 0.25 to 8.
-    #[arg(long, default_value_t = 1.0)]
-    speed: f64,
+    /// Replay speed, 0.25 to 8 (--source replay; default 1).
+    #[arg(long)]
+    speed: Option<f64>,
     /// Armband to pick by MAC or name (--source myo).
     #[arg(long)]
     device: Option<String>,
@@ -42,18 +42,18 @@ pub struct ConsoleArgs {
     /// Serial port of the XBee radio (heli-xbee).
     #[arg(long)]
     port: Option<String>,
-    /// Baud rate of the radio.
-    #[arg(long, default_value_t = 9600)]
-    baud: u32,
-    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API.
-    #[arg(long, default_value_t = 0)]
-    api: u8,
-    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10.
+    /// Baud rate of the radio (heli-xbee; default 9600).
+    #[arg(long)]
+    baud: Option<u32>,
+    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (heli-xbee; default 0).
+    #[arg(long)]
+    api: Option<u8>,
+    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10 (heli-xbee).
     #[arg(long)]
     tx64: bool,
-    /// Destination radio's 64-bit address, hex (API modes).
-    #[arg(long, default_value = "0")]
-    dest: String,
+    /// Destination radio's 64-bit address, hex (heli-xbee in API modes; default 0).
+    #[arg(long)]
+    dest: Option<String>,
     /// A keymap file laid over keymaps/default.toml.
     #[arg(long)]
     keymap: Option<PathBuf>,
@@ -75,7 +75,7 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
             };
             SourceSpec::Replay {
                 path: file.into(),
-                speed: args.speed,
+                speed: args.speed.unwrap_or(1.0),
             }
         }
         Some("myo") => SourceSpec::Myo {
@@ -84,28 +84,60 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
         Some("synthetic") => SourceSpec::Synthetic { seed: 1 },
         Some(other) => bail!("--source {other}: demo, replay FILE, myo or synthetic"),
     };
+    if args.source.len() > 1 && args.source.first().map(String::as_str) != Some("replay") {
+        bail!(
+            "--source {}: only replay takes a FILE",
+            args.source.join(" ")
+        );
+    }
+    if let Some(speed) = args.speed {
+        if !matches!(o.source, SourceSpec::Replay { .. }) {
+            bail!("--speed {speed} needs --source replay FILE (it is the replay's speed)");
+        }
+        if !(speed.is_finite() && (0.25..=8.0).contains(&speed)) {
+            bail!("--speed {speed}: the replay's speed is 0.25 to 8");
+        }
+    }
     o.profile = args.profile.clone();
     o.keymap = args.keymap.clone();
     o.record = args.record.clone();
     o.device = args.device.clone();
     o.vibrate_on_gesture = args.vibrate;
     o.platform = match args.platform {
-        PlatformArg::HeliSim => PlatformSpec::HeliSim,
-        PlatformArg::Ur5Sim => PlatformSpec::Ur5Sim,
+        PlatformArg::HeliSim | PlatformArg::Ur5Sim => {
+            let radio = [
+                ("port", args.port.is_some()),
+                ("baud", args.baud.is_some()),
+                ("api", args.api.is_some()),
+                ("tx64", args.tx64),
+                ("dest", args.dest.is_some()),
+            ];
+            if let Some((name, _)) = radio.iter().find(|(_, given)| *given) {
+                bail!("--{name} is a setting of the radio: it needs --platform heli-xbee");
+            }
+            match args.platform {
+                PlatformArg::Ur5Sim => PlatformSpec::Ur5Sim,
+                _ => PlatformSpec::HeliSim,
+            }
+        }
         PlatformArg::HeliXbee => {
             let Some(port) = &args.port else {
                 bail!("--platform heli-xbee needs --port PATH (the XBee radio's serial port)");
             };
             let mut l = LinkConfig::new(port);
-            l.baud = args.baud;
-            l.mode = ApiMode::from_ap(args.api).context("--api: 0, 1 or 2")?;
+            if let Some(baud) = args.baud {
+                l.baud = baud;
+            }
+            let api = args.api.unwrap_or(0);
+            l.mode = ApiMode::from_ap(api).with_context(|| format!("--api {api}: 0, 1 or 2"))?;
             l.frame = if args.tx64 {
                 TxFrame::Tx64
             } else {
                 TxFrame::Transmit
             };
-            l.dest64 = u64::from_str_radix(args.dest.trim_start_matches("0x"), 16)
-                .with_context(|| format!("--dest {}: a hex 64-bit address", args.dest))?;
+            let dest = args.dest.as_deref().unwrap_or("0");
+            l.dest64 = u64::from_str_radix(dest.trim_start_matches("0x"), 16)
+                .with_context(|| format!("--dest {dest}: a hex 64-bit address"))?;
             PlatformSpec::HeliXbee(l)
         }
     };
@@ -124,14 +156,90 @@ fn log_file() -> Option<PathBuf> {
     Some(dir.join("myopilot.log"))
 }
 
-/// The console in this terminal (or, with no terminal, the pipeline summary).
+/// The ids of the console options given on the command line in `m` (a command's matches
+/// whose arguments flatten [`ConsoleArgs`]), in the order [`ConsoleArgs`] declares them.
+pub fn given(m: &clap::ArgMatches) -> Vec<String> {
+    ConsoleArgs::augment_args(clap::Command::new("console"))
+        .get_arguments()
+        .map(|a| a.get_id().as_str().to_string())
+        .filter(|id| {
+            m.try_contains_id(id).unwrap_or(false)
+                && m.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+        })
+        .collect()
+}
+
+impl ConsoleArgs {
+    /// Takes the options of `top` named in `top_given` (given before the command, as in
+    /// `myopilot --keymap F script FILE`), unless this command's own line gave them too
+    /// (`own_given`): then both are refused rather than one silently dropped.
+    pub fn take_given(
+        &mut self,
+        top: &ConsoleArgs,
+        top_given: &[String],
+        own_given: &[String],
+    ) -> Result<()> {
+        for id in top_given {
+            if own_given.contains(id) {
+                bail!("--{id} is given both before and after `script`: give it once");
+            }
+            match id.as_str() {
+                "source" => self.source = top.source.clone(),
+                "speed" => self.speed = top.speed,
+                "device" => self.device = top.device.clone(),
+                "profile" => self.profile = top.profile.clone(),
+                "platform" => self.platform = top.platform,
+                "port" => self.port = top.port.clone(),
+                "baud" => self.baud = top.baud,
+                "api" => self.api = top.api,
+                "tx64" => self.tx64 = top.tx64,
+                "dest" => self.dest = top.dest.clone(),
+                "keymap" => self.keymap = top.keymap.clone(),
+                "record" => self.record = top.record.clone(),
+                "vibrate" => self.vibrate = top.vibrate,
+                other => bail!(
+                    "--{other} before `script` is not passed on: give it after the script FILE"
+                ),
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Everything [`build`] checks (the keymap, the session and its labels, the profile), without
+/// what it would start: no Bluetooth, no radio, no recording file.
+fn check(opts: &ConsoleOptions) -> Result<()> {
+    let mut dry = opts.clone();
+    if matches!(dry.source, SourceSpec::Myo { .. }) {
+        dry.source = SourceSpec::Demo;
+    }
+    if matches!(dry.platform, PlatformSpec::HeliXbee(_)) {
+        dry.platform = PlatformSpec::HeliSim;
+    }
+    dry.record = None;
+    drop(build(&dry)?);
+    Ok(())
+}
+
+/// The console in this terminal. With no terminal the options are still checked (a bad one is
+/// the same one-line error either way); with none given, the pipeline summary of the bundled
+/// recording follows, and with some given, a one-line refusal (they cannot be honoured).
 pub fn console(
     out: &mut impl Write,
     args: &ConsoleArgs,
+    given: &[String],
     fallback: impl FnOnce(&mut dyn Write) -> Result<()>,
 ) -> Result<()> {
     let opts = options(args)?;
     if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
+        check(&opts)?;
+        if !given.is_empty() {
+            let named: Vec<String> = given.iter().map(|id| format!("--{id}")).collect();
+            bail!(
+                "the console needs a terminal (stdin and stdout are not one here); {} checked and nothing started",
+                named.join(" ")
+            );
+        }
         eprintln!("myopilot: not a terminal, so no console: the pipeline summary of the bundled recording follows (run `myopilot` in a terminal for the console)");
         return fallback(out);
     }
@@ -158,62 +266,143 @@ pub fn console(
 pub struct ScriptArgs {
     /// The script file.
     file: PathBuf,
-    /// Write the snapshots to FILE.snapshots/ instead of comparing with them.
+    /// Store the screens as the snapshots instead of comparing with them: insta's files beside
+    /// the script, snapshots/STEM-NAME.snap, the ones `cargo test` compares.
     #[arg(long)]
     update: bool,
     #[command(flatten)]
-    console: ConsoleArgs,
+    pub(crate) console: ConsoleArgs,
 }
 
-/// Run a script; compare or write its snapshots.
+/// Where a script's snapshot `name` is stored: insta's file, as tests/console_scripts.rs
+/// names it (`tests/scripts/snapshots/default-start-help.snap` for `snapshot help` in
+/// `tests/scripts/default-start.script`).
+pub fn snapshot_path(script: &Path, name: &str) -> PathBuf {
+    let stem = script
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    script
+        .parent()
+        .unwrap_or(Path::new(""))
+        .join("snapshots")
+        .join(format!("{stem}-{name}.snap"))
+}
+
+/// A stored snapshot's screen: the file after insta's `---` … `---` header.
+fn snapshot_body(stored: &str) -> &str {
+    let mut rest = stored;
+    if let Some(after) = rest.strip_prefix("---\n") {
+        rest = after;
+        loop {
+            let (line, next) = rest.split_once('\n').unwrap_or((rest, ""));
+            rest = next;
+            if line.trim_end() == "---" || next.is_empty() {
+                break;
+            }
+        }
+    }
+    rest
+}
+
+/// The header insta writes for a snapshot of `script` (its `source:` and `description:`), as
+/// tests/console_scripts.rs would for a script under tests/scripts/.
+fn snapshot_header(script: &Path, name: &str) -> String {
+    let in_tests = script
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.parent().map(|d| d.ends_with("tests/scripts")))
+        .unwrap_or(false);
+    let (source, shown) = match script.file_name() {
+        Some(f) if in_tests => (
+            "tests/console_scripts.rs".to_string(),
+            format!("tests/scripts/{}", f.to_string_lossy()),
+        ),
+        _ => ("myopilot script".to_string(), script.display().to_string()),
+    };
+    let description =
+        serde_json::to_string(&format!("{shown}: snapshot {name}")).unwrap_or_default();
+    format!("---\nsource: {source}\ndescription: {description}\n---\n")
+}
+
+/// Run a script; compare its snapshots with the stored ones, or store them (`--update`).
 pub fn script(out: &mut impl Write, args: &ScriptArgs) -> Result<()> {
     let text =
         std::fs::read_to_string(&args.file).with_context(|| format!("{}", args.file.display()))?;
     let mut opts = options(&args.console)?;
-    let dir = args.file.with_extension("snapshots");
     let scratch = std::env::temp_dir().join(format!("myopilot-script-{}", std::process::id()));
     opts.sessions_dir = scratch.join("sessions");
     opts.profiles_dir = scratch.join("profiles");
     let name = args.file.display().to_string();
-    let mut app = myopilot::console::script::prepare(&text, &name, opts)?;
-    let snaps = run_script(&mut app, &text, &args.file.display().to_string())?;
-    let mut differs = 0;
+    let prepared = myopilot::console::script::prepare(&text, &name, opts);
+    let snaps = prepared.and_then(|mut app| run_script(&mut app, &text, &name));
+    let _ = std::fs::remove_dir_all(&scratch);
+    let snaps = snaps?;
+    let (mut differs, mut missing) = (0, 0);
     for s in &snaps {
-        let path = dir.join(format!("{}.txt", s.name));
+        let path = snapshot_path(&args.file, &s.name);
+        // insta compares without trailing whitespace, and writes one newline after.
+        let screen = s.text.trim_end();
+        let stored = std::fs::read_to_string(&path);
         if args.update {
-            std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
-            myopilot::session::write_atomically(&path, s.text.as_bytes())?;
-            writeln!(out, "snapshot {}: written to {}", s.name, path.display())?;
-        } else {
-            match std::fs::read_to_string(&path) {
-                Ok(old) if old == s.text => writeln!(out, "snapshot {}: same", s.name)?,
-                Ok(_) => {
-                    differs += 1;
-                    writeln!(
-                        out,
-                        "snapshot {}: DIFFERS from {}; now:\n{}",
-                        s.name,
-                        path.display(),
-                        s.text
-                    )?;
+            let header = match &stored {
+                Ok(old) if old.starts_with("---\n") => {
+                    old[..old.len() - snapshot_body(old).len()].to_string()
                 }
-                Err(_) => writeln!(
-                    out,
-                    "snapshot {} (no stored copy; --update stores it):\n{}",
-                    s.name, s.text
-                )?,
+                _ => snapshot_header(&args.file, &s.name),
+            };
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
             }
+            myopilot::session::write_atomically(&path, format!("{header}{screen}\n").as_bytes())?;
+            // A pending review of this snapshot (cargo insta) is answered by this one.
+            let _ = std::fs::remove_file(path.with_extension("snap.new"));
+            writeln!(out, "snapshot {}: stored in {}", s.name, path.display())?;
+            continue;
+        }
+        match stored {
+            Ok(old) if snapshot_body(&old).trim_end().replace("\r\n", "\n") == screen => {
+                writeln!(out, "snapshot {}: same as {}", s.name, path.display())?
+            }
+            Ok(_) => {
+                differs += 1;
+                writeln!(
+                    out,
+                    "snapshot {}: DIFFERS from {}; now:\n{}",
+                    s.name,
+                    path.display(),
+                    s.text
+                )?;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                missing += 1;
+                writeln!(
+                    out,
+                    "snapshot {}: no stored copy at {} (--update stores it); now:\n{}",
+                    s.name,
+                    path.display(),
+                    s.text
+                )?
+            }
+            Err(e) => bail!("{}: {e}", path.display()),
         }
     }
-    let _ = std::fs::remove_dir_all(&scratch);
     if differs > 0 {
-        bail!("{differs} snapshot(s) differ from {}", dir.display());
+        bail!(
+            "{}: {differs} snapshot(s) differ from the stored ones (--update stores these)",
+            args.file.display()
+        );
     }
     writeln!(
         out,
-        "{}: {} snapshot(s), every expect held",
+        "{}: {} snapshot(s){}, every expect held",
         args.file.display(),
-        snaps.len()
+        snaps.len(),
+        match (args.update, missing) {
+            (true, _) => " stored".to_string(),
+            (false, 0) => " same as stored".to_string(),
+            (false, n) => format!(", {n} not stored yet"),
+        }
     )?;
     Ok(())
 }

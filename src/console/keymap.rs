@@ -2,7 +2,8 @@
 //! it key by key. One table per screen (`[global]`, `[operate]`, `[calibrate]`, `[replay]`,
 //! `[help]`), each `"key" = "action"`; a screen's table is looked up first, then `[global]`.
 //! `"none"` as the action unbinds a default key. The key bound to `stop` in `[global]` cannot
-//! be rebound by a screen, so the stop works everywhere.
+//! be rebound by a screen, so the stop works everywhere; a screen that unbinds it (`"none"`)
+//! lets the `[global]` stop through, so any key can become the stop.
 //!
 //! Key syntax: a character (`q`, `Q`, `?`, `[`), or a name (`esc enter tab backtab space
 //! backspace delete insert left right up down home end pageup pagedown f1`…`f12`), with
@@ -226,7 +227,7 @@ impl std::fmt::Display for Key {
 
 /// A keymap file that cannot be used: the file, the line, and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{path}:{line}: {message}")]
+#[error("{path}{}: {message}", at_line(*.line))]
 pub struct KeymapError {
     /// The file.
     pub path: String,
@@ -241,6 +242,28 @@ pub struct KeymapError {
 pub struct Keymap {
     tables: BTreeMap<Scope, BTreeMap<Key, Option<Action>>>,
     // None: unbound on purpose (`"none"`), which also hides the [global] binding.
+}
+
+/// A key as a TOML key: bare where TOML allows it (`x`, `ctrl-c`), quoted otherwise (`"?"`).
+fn toml_key(k: Key) -> String {
+    let text = k.to_string();
+    if text
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        text
+    } else {
+        format!("{text:?}")
+    }
+}
+
+/// `:LINE` for a 1-based line, nothing for 0 (no line: the file could not be read).
+fn at_line(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
+    }
 }
 
 type RawTables = BTreeMap<String, BTreeMap<toml::Spanned<String>, toml::Spanned<String>>>;
@@ -336,7 +359,8 @@ impl Keymap {
                 t.insert(key, Some(action));
             }
         }
-        // The stop key must stay the stop everywhere.
+        // The stop key must stay the stop everywhere. A screen that unbinds it (`"none"`)
+        // frees it there: the [global] stop shows through.
         let stops: Vec<Key> = next
             .get(&Scope::Global)
             .map(|g| {
@@ -348,6 +372,11 @@ impl Keymap {
             .unwrap_or_default();
         if stops.is_empty() {
             return Err(err(1, "no key is bound to `stop` in [global]".into()));
+        }
+        for (scope, t) in next.iter_mut() {
+            if *scope != Scope::Global {
+                t.retain(|k, a| a.is_some() || !stops.contains(k));
+            }
         }
         for (scope, t) in &next {
             for s in &stops {
@@ -364,8 +393,9 @@ impl Keymap {
                     return Err(err(
                         line,
                         format!(
-                            "`{s}` is the stop key; [{}] cannot bind it to `{a}`",
+                            "`{s}` is the stop key; [{}] cannot bind it to `{a}` (unbind it there with {} = \"none\")",
                             scope.table(),
+                            toml_key(*s),
                         ),
                     ));
                 }
@@ -508,6 +538,44 @@ mod tests {
             assert!(e.to_string().starts_with("user.toml:"));
             assert_eq!(k, before, "nothing changes on error");
         }
+    }
+
+    #[test]
+    fn a_key_unbound_on_every_screen_can_become_the_stop() {
+        // `x` is a replay key in the shipped file: bound there, it cannot be the stop…
+        let mut k = Keymap::default_keymap();
+        let x = Key::parse("x").unwrap();
+        assert!(k.action(Scope::Replay, x).is_some());
+        let e = k
+            .overlay("[global]\nx = \"stop\"\n", "user.toml")
+            .unwrap_err();
+        assert!(e.to_string().contains("is the stop key"), "{e}");
+        assert!(e.to_string().contains("x = \"none\""), "{e}");
+        // …unbound there, it is the stop on every screen.
+        let freed: String = Scope::ALL
+            .iter()
+            .filter(|s| **s != Scope::Global)
+            .filter(|s| k.tables.get(s).is_some_and(|t| t.contains_key(&x)))
+            .map(|s| format!("[{}]\nx = \"none\"\n", s.table()))
+            .collect();
+        assert!(freed.contains("[replay]"), "{freed}");
+        k.overlay(&format!("[global]\nx = \"stop\"\n{freed}"), "user.toml")
+            .unwrap();
+        for scope in Scope::ALL {
+            assert_eq!(k.action(scope, x), Some(Action::Stop), "{scope:?}");
+        }
+        // The old stop (space) still is one too.
+        let space = Key::parse("space").unwrap();
+        assert_eq!(k.action(Scope::Replay, space), Some(Action::Stop));
+    }
+
+    #[test]
+    fn an_unreadable_file_names_no_line() {
+        let e = Keymap::load_with_user(Path::new("/nonexistent/keymap.toml")).unwrap_err();
+        assert_eq!(e.line, 0);
+        let text = e.to_string();
+        assert!(text.starts_with("/nonexistent/keymap.toml: "), "{text}");
+        assert!(!text.contains(":0:"), "{text}");
     }
 
     #[test]

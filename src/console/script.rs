@@ -27,13 +27,23 @@ use ratatui::Terminal;
 /// Simulated time per step of `wait`, seconds.
 pub const STEP_S: f64 = 0.01;
 
+/// `:LINE` for a 1-based line, nothing for 0 (no line applies).
+fn at_line(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
+    }
+}
+
 /// A script line that cannot run, or an `expect` that failed.
 #[derive(Debug, thiserror::Error)]
-#[error("{name}:{line}: {message}")]
+#[error("{name}{}: {message}", at_line(*.line))]
 pub struct ScriptError {
     /// The script's name.
     pub name: String,
-    /// 1-based line.
+    /// 1-based line; 0 when no line applies (the console could not be built from the command
+    /// line's options), and none is shown.
     pub line: usize,
     /// What went wrong.
     pub message: String,
@@ -68,6 +78,7 @@ pub fn screen_text(terminal: &Terminal<TestBackend>) -> String {
 /// [`ConsoleOptions::scripted`].
 pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, ScriptError> {
     let mut options = base.scripted();
+    let mut source_line = 0;
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.is_empty() || line.starts_with('#') || line.starts_with("size ") {
@@ -91,6 +102,7 @@ pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, Scri
             break;
         };
         let words: Vec<&str> = arg.split_whitespace().collect();
+        source_line = i + 1;
         options.source = match words[..] {
             ["demo"] => SourceSpec::Demo,
             ["synthetic"] => SourceSpec::Synthetic { seed: 1 },
@@ -121,10 +133,19 @@ pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, Scri
             }
         };
     }
-    build(&options).map_err(|e| ScriptError {
-        name: name.to_string(),
-        line: 0,
-        message: e.to_string(),
+    build(&options).map_err(|e| {
+        let message = e.to_string();
+        // A session the script's `source` line names is that line's error; anything else
+        // (the profile, the keymap) comes from the command line and has no line.
+        let from_source = match &options.source {
+            SourceSpec::Replay { path, .. } => message.contains(&path.display().to_string()),
+            _ => false,
+        };
+        ScriptError {
+            name: name.to_string(),
+            line: if from_source { source_line } else { 0 },
+            message,
+        }
     })
 }
 
@@ -282,7 +303,7 @@ pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>
                 return Err(err(
                     line_no,
                     format!(
-                        "unknown step `{other}` (size, key, type, wait, resize, snapshot, expect)"
+                        "unknown step `{other}` (source, platform, size, key, type, wait, resize, snapshot, expect)"
                     ),
                 ))
             }

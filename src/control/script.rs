@@ -38,13 +38,22 @@ pub struct ControlScript {
     pub duration_s: f64,
 }
 
+/// `:LINE` for a 1-based line, nothing for 0 (no line applies).
+fn at_line(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
+    }
+}
+
 /// A script line that cannot be used.
 #[derive(Debug, thiserror::Error)]
-#[error("{path}:{line}: {message}")]
+#[error("{path}{}: {message}", at_line(*.line))]
 pub struct ScriptError {
     /// The file.
     pub path: String,
-    /// 1-based line.
+    /// 1-based line; 0 when no line applies (the file could not be read), and none is shown.
     pub line: usize,
     /// What is wrong.
     pub message: String,
@@ -168,5 +177,10 @@ mod tests {
             let e = ControlScript::parse(text, "s").unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");
         }
+        let e = ControlScript::load(Path::new("/nope.flight"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("/nope.flight: "), "{e}");
+        assert!(!e.contains(":0:"), "{e}");
     }
 }

@@ -1,16 +1,41 @@
 //! `session info`: what a session holds, measured from its timestamps.
 
-use super::format::Record;
+use super::format::{ImuKind, Record};
 use super::reader::Session;
 use serde::Serialize;
 use std::collections::BTreeMap;
+
+/// Times in the JSON to the microsecond, rates to the millihertz: the figures a session's
+/// timestamps support, without a float's noise (`199.99999999999997`).
+const TIME_STEP_S: f64 = 1e-6;
+const RATE_STEP_HZ: f64 = 1e-3;
+
+fn rounded(v: f64, step: f64) -> f64 {
+    let r = (v / step).round() * step;
+    // The shortest decimal of the rounded value: 89.99 rather than 89.99000000000001.
+    let digits = (-step.log10()).ceil().max(0.0) as usize;
+    format!("{r:.digits$}").parse().unwrap_or(r)
+}
+
+fn time_json<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(rounded(*v, TIME_STEP_S))
+}
+
+fn rate_json<S: serde::Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(v) => s.serialize_some(&rounded(*v, RATE_STEP_HZ)),
+        None => s.serialize_none(),
+    }
+}
 
 /// A pause in the EMG stream longer than expected.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TimeGap {
     /// Time of the last EMG record before the gap, seconds.
+    #[serde(serialize_with = "time_json")]
     pub after_s: f64,
     /// Length of the gap, seconds.
+    #[serde(serialize_with = "time_json")]
     pub length_s: f64,
 }
 
@@ -18,15 +43,20 @@ pub struct TimeGap {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SessionInfo {
     /// Time from the first record to the last, seconds.
+    #[serde(serialize_with = "time_json")]
     pub duration_s: f64,
     /// EMG frames in the file.
     pub emg_frames: usize,
     /// EMG frames per second measured over the EMG span (`None` with fewer than two records).
+    #[serde(serialize_with = "rate_json")]
     pub emg_rate_hz: Option<f64>,
     /// IMU samples in the file.
     pub imu_samples: usize,
     /// IMU samples per second measured over the IMU span.
+    #[serde(serialize_with = "rate_json")]
     pub imu_rate_hz: Option<f64>,
+    /// Where the header says the orientation channels came from (real, none, synthetic).
+    pub imu: ImuKind,
     /// Records per type.
     pub counts: BTreeMap<String, usize>,
     /// EMG gaps longer than 2.5 × the nominal interval between records.
@@ -87,9 +117,31 @@ impl SessionInfo {
             emg_rate_hz: rate(&emg_times, frames_after_first),
             imu_samples: imu_times.len(),
             imu_rate_hz: rate(&imu_times, imu_times.len().saturating_sub(1)),
+            imu: session.header.imu,
             counts,
             gaps,
             warnings: session.warnings.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_figures_are_rounded_to_what_timestamps_support() {
+        assert_eq!(rounded(199.99999999999997, RATE_STEP_HZ), 200.0);
+        assert_eq!(rounded(49.98765, RATE_STEP_HZ), 49.988);
+        assert_eq!(rounded(89.99000000000001, TIME_STEP_S), 89.99);
+        assert_eq!(rounded(0.0000004, TIME_STEP_S), 0.0);
+        let gap = TimeGap {
+            after_s: 1.0000000000000002,
+            length_s: 0.30000000000000004,
+        };
+        assert_eq!(
+            serde_json::to_string(&gap).unwrap(),
+            r#"{"after_s":1.0,"length_s":0.3}"#
+        );
     }
 }
