@@ -297,7 +297,11 @@ impl Recorder {
     }
 
     /// Append `record` stamped at console time `console_s` (its own `t` is replaced).
-    fn write_at(&mut self, console_s: f64, mut record: Record) -> Result<(), crate::session::SessionError> {
+    fn write_at(
+        &mut self,
+        console_s: f64,
+        mut record: Record,
+    ) -> Result<(), crate::session::SessionError> {
         let t = self.stamp(console_s);
         match &mut record {
             Record::Emg { t: rt, .. }
@@ -678,8 +682,15 @@ impl App {
                 pl.reset();
             }
             let need_fallback = self.player.is_none() && self.synthetic.is_none();
-            let job = Running::new(JobKind::ArmbandStop, "releasing the armband", "", self.clock_s);
-            self.start_job(job, move || super::jobs::stop_armband_job(live, need_fallback));
+            let job = Running::new(
+                JobKind::ArmbandStop,
+                "releasing the armband",
+                "",
+                self.clock_s,
+            );
+            self.start_job(job, move || {
+                super::jobs::stop_armband_job(live, need_fallback)
+            });
         } else if self.config.deterministic {
             // Scripts and tests never touch the machine's Bluetooth.
             self.say("armband: not available in scripted runs");
