@@ -117,7 +117,7 @@ impl CustomOp1 for Im2Col {
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let dims = nhwc(layout, self.name())?;
-        if self.k % 2 == 0 {
+        if self.k.is_multiple_of(2) {
             bail!("im2col: kernel side must be odd, got {}", self.k);
         }
         let x = contiguous(storage, layout, self.name())?;
@@ -563,7 +563,7 @@ impl CustomOp2 for ConvNhwc {
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let dims = nhwc(l1, self.name())?;
-        if self.k % 2 == 0 {
+        if self.k.is_multiple_of(2) {
             bail!("conv-nhwc: kernel side must be odd, got {}", self.k);
         }
         let (n, h, w, c) = dims;

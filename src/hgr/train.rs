@@ -689,7 +689,7 @@ fn train_dqn(
                 next_slot = (next_slot + 1) % h.buffer;
                 steps += 1;
                 epsilon = (epsilon * (1.0 - h.epsilon_decay)).max(h.epsilon_min);
-                if steps % h.train_every == 0 {
+                if steps.is_multiple_of(h.train_every) {
                     loss_sum += dqn_update(
                         net, &target, varmap, &mut opt, episodes, &buffer, h, &mut rng,
                     )?;

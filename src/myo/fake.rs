@@ -332,7 +332,7 @@ impl FakeArmband {
                     s.counters.emg_lost += 1;
                 } else if let Some(sink) = &s.sink {
                     let cut = self.config.faults.iter().any(
-                        |f| matches!(f, Fault::WrongLength { every } if *every > 0 && n % every == 0),
+                        |f| matches!(f, Fault::WrongLength { every } if *every > 0 && n.is_multiple_of(*every)),
                     );
                     let value = if cut {
                         bytes[..15].to_vec()
@@ -340,7 +340,7 @@ impl FakeArmband {
                         bytes.to_vec()
                     };
                     let twice = self.config.faults.iter().any(
-                        |f| matches!(f, Fault::Duplicate { every } if *every > 0 && n % every == 0),
+                        |f| matches!(f, Fault::Duplicate { every } if *every > 0 && n.is_multiple_of(*every)),
                     );
                     for _ in 0..(1 + usize::from(twice)) {
                         let _ = sink.send(LinkEvent::Notification {
@@ -351,7 +351,7 @@ impl FakeArmband {
                     }
                 }
             }
-            if k % 2 == 0 && s.subscribed.contains(&IMU_CHAR) {
+            if k.is_multiple_of(2) && s.subscribed.contains(&IMU_CHAR) {
                 s.counters.imu_notifications += 1;
                 if !lost {
                     if let Some(sink) = &s.sink {
