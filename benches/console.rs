@@ -101,6 +101,8 @@ fn bench(c: &mut Criterion) {
         app.advance(0.01);
     }
     let mut longest = Duration::ZERO;
+    // The longest of the ticks that applied a finished load.
+    let mut longest_applying = Duration::ZERO;
     let mut loads = 0u32;
     let mut ticks = 0u64;
     c.bench_function("advance + draw while a session and a profile load", |b| {
@@ -112,11 +114,15 @@ fn bench(c: &mut Criterion) {
                     longest = longest.max(pick(&mut app, Action::PickProfile, "demo (bundled)"));
                     loads += 1;
                 }
+                let busy = app.jobs.running().len();
                 let t0 = Instant::now();
                 app.advance(0.01);
                 terminal.draw(|f| draw(black_box(&app), f)).expect("draw");
                 let took = t0.elapsed();
                 longest = longest.max(took);
+                if app.jobs.running().len() < busy {
+                    longest_applying = longest_applying.max(took);
+                }
                 total += took;
                 ticks += 1;
             }
@@ -124,10 +130,45 @@ fn bench(c: &mut Criterion) {
         })
     });
     eprintln!(
-        "longest loop iteration (advance + draw, or a pick) while loading: {:.2} ms over {ticks} ticks, {loads} loads of {:.0} MB + the profile",
+        "longest loop iteration (advance + draw, or a pick) while loading: {:.2} ms over {ticks} ticks ({:.2} ms applying a result), {loads} loads of {:.0} MB + the profile",
         longest.as_secs_f64() * 1e3,
+        longest_applying.as_secs_f64() * 1e3,
         std::fs::metadata(&big).map(|m| m.len()).unwrap_or(0) as f64 / 1e6
     );
+    // The same ticks with nothing loading, then loading, paced as the terminal paces them
+    // (10 ms apart): the longest and the 99th percentile of each (this machine's own noise
+    // is in both).
+    for loading in [false, true] {
+        let mut took = Vec::new();
+        for _ in 0..3000 {
+            if loading && !app.jobs.busy() {
+                took.push(pick(&mut app, Action::PickSession, "big.jsonl"));
+                took.push(pick(&mut app, Action::PickProfile, "demo (bundled)"));
+            }
+            let t0 = Instant::now();
+            app.advance(0.01);
+            terminal.draw(|f| draw(black_box(&app), f)).expect("draw");
+            let t = t0.elapsed();
+            took.push(t);
+            std::thread::sleep(Duration::from_millis(10).saturating_sub(t));
+        }
+        took.sort();
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        eprintln!(
+            "{}: {} iterations, longest {:.2} ms, 99th percentile {:.2} ms, {} over 20 ms",
+            if loading {
+                "loading"
+            } else {
+                "nothing loading"
+            },
+            took.len(),
+            ms(took[took.len() - 1]),
+            ms(took[took.len() * 99 / 100]),
+            took.iter()
+                .filter(|t| **t > Duration::from_millis(20))
+                .count()
+        );
+    }
 }
 
 criterion_group! {

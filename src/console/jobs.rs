@@ -43,9 +43,9 @@ pub type ScanReport = Result<Vec<crate::myo::DeviceReport>, crate::myo::Transpor
 /// What a finished job hands back to the console's loop.
 pub enum JobResult {
     /// A profile: its display name and pipeline, or why it cannot be used.
-    Profile(Result<(String, LivePipeline), String>),
+    Profile(Result<(String, Box<LivePipeline>), String>),
     /// A session to replay and its file (None: the bundled demo), or why it cannot be opened.
-    Session(Result<(Player, Option<PathBuf>), String>),
+    Session(Result<(Box<Player>, Option<PathBuf>), String>),
     /// The live armband is released; `fallback` is the bundled demo replay when the console had
     /// no other source when the armband was let go (None when it had one, or the demo failed).
     ArmbandStopped {
@@ -210,6 +210,14 @@ fn one_line(text: &str) -> String {
         .join(" ")
 }
 
+/// Drops `value` on a thread of its own (freeing a big replay takes milliseconds the loop
+/// does not have); inline when no thread can start.
+fn drop_elsewhere<T: Send + 'static>(value: T) {
+    let _ = std::thread::Builder::new()
+        .name("job-drop".into())
+        .spawn(move || drop(value));
+}
+
 /// `work`, with a panic turned into [`JobResult::Panicked`] (logged).
 fn run_caught(kind: JobKind, work: impl FnOnce() -> JobResult) -> JobResult {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
@@ -228,7 +236,7 @@ pub fn load_profile_job(spec: Option<String>, profiles_dir: PathBuf) -> JobResul
             .map_err(|e| e.to_string())
             .and_then(|(name, prof)| {
                 LivePipeline::new(prof)
-                    .map(|pl| (name, pl))
+                    .map(|pl| (name, Box::new(pl)))
                     .map_err(|e| e.to_string())
             }),
     )
@@ -246,10 +254,10 @@ pub fn load_session_job(file: Option<PathBuf>, label: String) -> JobResult {
                 } else {
                     Vec::new()
                 };
-                Ok((Player::new(&label, &s, labels), Some(f)))
+                Ok((Box::new(Player::new(&label, &s, labels)), Some(f)))
             }),
         None => super::setup::demo_player()
-            .map(|p| (p, None))
+            .map(|p| (Box::new(p), None))
             .map_err(|e| e.to_string()),
     })
 }
@@ -323,7 +331,7 @@ impl App {
                 restore_note(self);
                 self.use_profile_settings(&pl.profile.file);
                 self.forget_feedback_learning();
-                self.pipeline = Some(pl);
+                drop_elsewhere(self.pipeline.replace(*pl));
                 self.profile_name = name;
                 self.say(format!("profile {label} in use"));
             }
@@ -334,7 +342,8 @@ impl App {
             JobResult::Session(Ok((player, path))) => {
                 self.interlock(Change::Source);
                 restore_note(self);
-                self.player = Some(player);
+                // A replaced replay can hold a gigabyte's frames: freed off the loop.
+                drop_elsewhere(self.player.replace(*player));
                 self.synthetic = None;
                 self.config.session_path = path;
                 self.replay = Default::default();
