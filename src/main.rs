@@ -53,7 +53,8 @@ enum Command {
     /// Print one observation (13 × 24 × channels) of a recording, to check the pipeline
     /// against other tools.
     Features(FeaturesArgs),
-    /// Train a user's gesture model (DQN as the paper, or supervised) into a profile. The
+    /// Train a user's gesture model (supervised by default, the paper's DQN with --method dqn)
+    /// into a profile. The
     /// network: 6 inception blocks + 2 residual additions + a linear head; with F = 8 filters per
     /// branch it has 78,758 parameters on 12 channels (78,630 on 8) with Fig. 3's dense head,
     /// 21,350 (21,222) with the time-pooled head of the supervised preset.
@@ -131,10 +132,12 @@ enum TimePointArg {
 /// Training settings: a preset, then any value overridden.
 #[derive(Args, Clone)]
 struct HyperArgs {
-    /// paper (Table 2, one update per window), fast (DQN in about a minute), supervised.
+    /// supervised (the default: the best measured on a new session), fast (the DQN in about a
+    /// minute a user), paper (the DQN of Table 2, one update per window).
     #[arg(long)]
     preset: Option<String>,
-    /// dqn or supervised (overrides the preset's).
+    /// dqn or supervised. Without --preset it picks the method's preset: dqn → fast,
+    /// supervised → supervised; with --preset it overrides that preset's method.
     #[arg(long, value_enum)]
     method: Option<MethodArg>,
     /// Passes over the training samples.
@@ -191,7 +194,8 @@ struct TrainArgs {
     #[arg(long)]
     data: PathBuf,
     /// The profile folder to write (profile.toml, model.safetensors, report.json). An existing
-    /// profile.toml's [training] table is the starting point when no --preset is given.
+    /// profile.toml's [training] table is the starting point when no --preset is given (and
+    /// --method, if given, names its method); else the supervised preset (--method dqn: fast).
     #[arg(long)]
     profile: PathBuf,
     #[command(flatten)]
@@ -215,7 +219,11 @@ struct EvalArgs {
     train_each: Vec<PathBuf>,
     #[command(flatten)]
     hyper: HyperArgs,
-    /// Write EPN evaluator responses: {"<user>": {"testing": {"idx_N": {...}}}}.
+    /// Write EPN evaluator responses: {"<user>": {"testing": {"idx_N": {...}}}}, one per
+    /// scored sample. With --sync, --recalibrate or --online-feedback: the adapted model's
+    /// answers on exactly the samples it scored (the takes used to adapt left out); with more
+    /// than one adaptation, one file each, named FILE's stem + .sync-K / .recalibrate-K /
+    /// .online-feedback-P + its extension.
     #[arg(long)]
     responses: Option<PathBuf>,
     /// Time point of each window in the responses and the recognition score.
@@ -884,29 +892,162 @@ fn demo(out: &mut (impl Write + ?Sized)) -> Result<()> {
     Ok(())
 }
 
+/// The preset `train` and `eval` use when none is given (and no profile's `[training]` table
+/// is the starting point): the best measured on a new session, the cross-session split of
+/// docs/results.md → Recognition (seed 1: 70.1 / 65.4 % classification / recognition, against
+/// the `fast` DQN preset's 53.5 / 31.2 %).
+const DEFAULT_PRESET: &str = "supervised";
+
+/// The preset `--method dqn` starts from when no `--preset` is given: the DQN with settings
+/// made for it (about a minute a user). The default preset's settings with the DQN laid over
+/// them would not do: its weight averaging is refused by DQN training.
+const DQN_PRESET: &str = "fast";
+
+/// Training settings resolved from the command line, and where they came from.
+struct Settings {
+    /// The settings.
+    hyper: Hyper,
+    /// Where they start from and the flags laid over them, in words, for headers: e.g. "the
+    /// supervised preset (the default; the DQN: --method dqn) with --epochs 1".
+    origin: String,
+}
+
+impl Settings {
+    /// The origin and the settings in words: what a run's header says runs.
+    fn describe(&self) -> String {
+        format!("{}: {}", self.origin, settings_in_words(&self.hyper))
+    }
+}
+
+/// Training settings in words (method, head, filters, epochs, optimiser, the method's own
+/// settings, augmentation, seed), for the headers of `train` and `eval`.
+fn settings_in_words(h: &Hyper) -> String {
+    let mut parts: Vec<String> = vec![
+        match h.method {
+            Method::Dqn => "DQN (the paper's agent)",
+            Method::Supervised => "supervised (cross-entropy on the window labels)",
+        }
+        .into(),
+        match h.head {
+            hgr::Head::Dense => "dense head (Fig. 3)",
+            hgr::Head::TimePooled => "time-pooled head",
+        }
+        .into(),
+        format!("F = {} filters per branch", h.filters),
+        if h.epochs == 1 {
+            "1 epoch".into()
+        } else {
+            format!("{} epochs", h.epochs)
+        },
+        format!("minibatch {}", h.batch),
+        format!("learning rate {}", h.learning_rate),
+        format!("L2 {}", h.l2),
+    ];
+    match h.method {
+        Method::Dqn => {
+            parts.push(format!(
+                "γ {}, τ {}, buffer {}, ε {} × (1 − {}) a step down to {}",
+                h.gamma, h.tau, h.buffer, h.epsilon, h.epsilon_decay, h.epsilon_min
+            ));
+            parts.push(if h.train_every == 1 {
+                "one update per window".into()
+            } else {
+                format!("one update every {} windows", h.train_every)
+            });
+        }
+        Method::Supervised => parts.push(if h.average_last > 1 {
+            format!("the weights of the last {} epochs averaged", h.average_last)
+        } else {
+            "the last epoch's weights".into()
+        }),
+    }
+    let mut augment = Vec::new();
+    if h.augment_shift > 0 {
+        augment.push(format!("rotation augmentation ±{} pod(s)", h.augment_shift));
+    }
+    if h.augment_gain > 0.0 {
+        augment.push(format!("gain augmentation σ {}", h.augment_gain));
+    }
+    if augment.is_empty() {
+        augment.push("no augmentation".into());
+    }
+    parts.extend(augment);
+    parts.push(format!("seed {}", h.seed));
+    parts.join(", ")
+}
+
+/// The name of a method in words.
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::Dqn => "DQN",
+        Method::Supervised => "supervised",
+    }
+}
+
+/// Whether long runs draw live progress bars: only when stdout and stderr are both terminals.
+/// On a pipe (CI, `| tee`) a bar is drawn nowhere, so `train` prints one line per epoch and
+/// `eval --train-each` one line per user on stderr instead (stdout keeps the results).
+fn progress_bars() -> bool {
+    use std::io::IsTerminal;
+    std::io::stdout().is_terminal() && std::io::stderr().is_terminal()
+}
+
 impl HyperArgs {
-    /// The preset (or `base`), with every given value laid over it.
-    fn resolve(&self, base: Option<Hyper>) -> Result<Hyper> {
-        let mut h = match &self.preset {
-            Some(name) => Hyper::preset(name).with_context(|| {
-                format!("--preset {name:?}: the presets are paper, fast, supervised")
-            })?,
-            None => base.unwrap_or_else(|| Hyper::preset("fast").unwrap_or_default()),
+    /// The starting point with every given value laid over it. The starting point: `--preset`;
+    /// else `base` (an existing profile's `[training]`) when `--method` is not given or names
+    /// its method; else the preset of `--method` ([`DQN_PRESET`] for dqn), [`DEFAULT_PRESET`]
+    /// when no method is given.
+    fn resolve(&self, base: Option<Hyper>) -> Result<Settings> {
+        let method = self.method.map(|m| match m {
+            MethodArg::Dqn => Method::Dqn,
+            MethodArg::Supervised => Method::Supervised,
+        });
+        let preset = |name: &str| {
+            Hyper::preset(name).with_context(|| {
+                format!("--preset {name:?}: the presets are supervised, fast, paper")
+            })
         };
-        if let Some(m) = self.method {
-            h.method = match m {
-                MethodArg::Dqn => Method::Dqn,
-                MethodArg::Supervised => Method::Supervised,
-            };
+        let (mut h, origin) = match (&self.preset, base) {
+            (Some(name), _) => (preset(name)?, format!("the {name} preset")),
+            (None, Some(b)) if method.is_none_or(|m| m == b.method) => {
+                (b, "profile.toml's [training]".to_string())
+            }
+            (None, b) => {
+                let name = match method {
+                    Some(Method::Dqn) => DQN_PRESET,
+                    _ => DEFAULT_PRESET,
+                };
+                let why = match (method, b) {
+                    (None, _) => "the default; the DQN: --method dqn".to_string(),
+                    (Some(m), None) => format!("--method {}", method_name(m).to_lowercase()),
+                    (Some(m), Some(_)) => format!(
+                        "--method {}, not profile.toml's [training] of the other method",
+                        method_name(m).to_lowercase()
+                    ),
+                };
+                (preset(name)?, format!("the {name} preset ({why})"))
+            }
+        };
+        let mut changed: Vec<String> = Vec::new();
+        if let Some(m) = method {
+            if self.preset.is_some() {
+                changed.push(format!("--method {}", method_name(m).to_lowercase()));
+            }
+            h.method = m;
         }
         if let Some(head) = self.head {
-            h.head = match head {
-                HeadArg::Dense => hgr::Head::Dense,
-                HeadArg::TimePooled => hgr::Head::TimePooled,
+            let (head, name) = match head {
+                HeadArg::Dense => (hgr::Head::Dense, "dense"),
+                HeadArg::TimePooled => (hgr::Head::TimePooled, "time-pooled"),
             };
+            h.head = head;
+            changed.push(format!("--head {name}"));
         }
         macro_rules! set {
-            ($($f:ident),*) => { $( if let Some(v) = self.$f { h.$f = v; } )* };
+            ($($f:ident),*) => { $( if let Some(v) = self.$f {
+                h.$f = v;
+                changed.push(format!("--{} {v}", stringify!($f).replace('_', "-")));
+            } )* };
         }
         set!(
             epochs,
@@ -926,7 +1067,12 @@ impl HyperArgs {
         );
         h.validate()
             .map_err(|m| anyhow::anyhow!("bad training setting: {m}"))?;
-        Ok(h)
+        let origin = if changed.is_empty() {
+            origin
+        } else {
+            format!("{origin} with {}", changed.join(" "))
+        };
+        Ok(Settings { hyper: h, origin })
     }
 }
 
@@ -987,13 +1133,40 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
         .ok()
         .and_then(|t| toml::from_str::<hgr::ProfileFile>(&t).ok())
         .map(|p| p.training);
-    let h = args.hyper.resolve(existing)?;
+    let settings = args.hyper.resolve(existing)?;
+    let h = settings.hyper;
     let user = read_epn(&args.data)?;
     let time_point = args.time_point.get();
-    let bar = epoch_bar(&user.name, h.epochs);
+    writeln!(
+        out,
+        "training {} on the trainingSamples of {}; {}",
+        user.name,
+        args.data.display(),
+        settings.describe()
+    )?;
+    let live = progress_bars();
+    let bar = if live {
+        epoch_bar(&user.name, h.epochs)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let started = std::time::Instant::now();
     let outcome = hgr::train_and_score(&user, &h, time_point, |s| {
-        bar.set_message(epoch_message(s, h.method));
-        bar.inc(1);
+        if live {
+            bar.set_message(epoch_message(s, h.method));
+            bar.inc(1);
+        } else {
+            // On a pipe: one line per epoch, so a log shows the run moving.
+            let _ = writeln!(
+                std::io::stderr(),
+                "{} epoch {}/{}: {} ({:.1} s)",
+                user.name,
+                s.epoch,
+                h.epochs,
+                epoch_message(s, h.method),
+                started.elapsed().as_secs_f64()
+            );
+        }
     })
     .with_context(|| format!("{}", args.data.display()))?;
     bar.finish_and_clear();
@@ -1024,9 +1197,9 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     )?;
     writeln!(
         out,
-        "trained {} ({:?}, {} parameters) in {:.1} s; testingSamples: classification {:.1} %, recognition {:.1} % (overlap ≥ 0.7: {:.1} %); saved {}",
+        "trained {} ({}, {} parameters) in {:.1} s; testingSamples: classification {:.1} %, recognition {:.1} % (overlap ≥ 0.7: {:.1} %); saved {}",
         user.name,
-        h.method,
+        method_name(h.method),
         hgr::parameter_count(&outcome.trained.varmap),
         outcome.train_s,
         100.0 * outcome.score.classification,
@@ -1050,6 +1223,62 @@ fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::V
         );
     }
     (user.to_string(), serde_json::json!({ "testing": testing }))
+}
+
+/// Writes the responses of an adaptation run (`eval --train-each … --sync K | --recalibrate
+/// K,… | --online-feedback P --responses FILE`): for each adaptation, the adapted model's
+/// answers on exactly the samples that adaptation scored (the takes used to adapt left out;
+/// online feedback scores every sample, before its feedback), in [`responses_json`]'s layout.
+/// One adaptation: FILE; several: one file each, named by [`adaptation_responses_path`].
+/// `per_user`: one list per user, one outcome per adaptation in `adaptations` order.
+fn write_day_responses(
+    out: &mut impl Write,
+    path: &Path,
+    adaptations: &[hgr::day::Adaptation],
+    per_user: &[Vec<hgr::day::DayOutcome>],
+) -> Result<()> {
+    for (k, &a) in adaptations.iter().enumerate() {
+        let mut responses = serde_json::Map::new();
+        let mut samples = 0;
+        for o in per_user.iter().filter_map(|v| v.get(k)) {
+            let (user, v) = responses_json(&o.user, &o.answers);
+            samples += o.answers.len();
+            responses.insert(user, v);
+        }
+        let file = if adaptations.len() == 1 {
+            path.to_path_buf()
+        } else {
+            adaptation_responses_path(path, a)
+        };
+        write_json_atomically(&file, &serde_json::Value::Object(responses))?;
+        writeln!(
+            out,
+            "responses of {} ({samples} scored sample(s)) written to {}",
+            commands::adapt::short_name(a),
+            file.display()
+        )?;
+    }
+    Ok(())
+}
+
+/// FILE with the adaptation before its extension, for one responses file per adaptation:
+/// `r.json` → `r.sync-1.json`, `r.recalibrate-2.json`, `r.online-feedback-0.5.json`.
+fn adaptation_responses_path(path: &Path, a: hgr::day::Adaptation) -> PathBuf {
+    use hgr::day::Adaptation;
+    let tag = match a {
+        Adaptation::Sync(k) => format!("sync-{k}"),
+        Adaptation::Recalibrate(k) => format!("recalibrate-{k}"),
+        Adaptation::OnlineFeedback(p) => format!("online-feedback-{p}"),
+    };
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "responses".into());
+    let name = match path.extension() {
+        Some(e) => format!("{stem}.{tag}.{}", e.to_string_lossy()),
+        None => format!("{stem}.{tag}"),
+    };
+    path.with_file_name(name)
 }
 
 fn write_json_atomically(path: &Path, value: &serde_json::Value) -> Result<()> {
@@ -1136,6 +1365,17 @@ fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)])
     Ok(())
 }
 
+/// A line about an `eval` run (what runs, where a file went): on stdout, or on stderr under
+/// `--json`, whose stdout is the JSON alone.
+fn say(out: &mut impl Write, json: bool, line: &str) -> Result<()> {
+    if json {
+        let _ = writeln!(std::io::stderr(), "{line}");
+    } else {
+        writeln!(out, "{line}")?;
+    }
+    Ok(())
+}
+
 fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     let time_point = args.time_point.get();
     let mut rows = Vec::new();
@@ -1144,7 +1384,8 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     let mut delay_sets: Vec<[hgr::EventDelays; 2]> = Vec::new();
     let mut curves: Vec<(String, Vec<hgr::EpochStats>)> = Vec::new();
     if !args.train_each.is_empty() {
-        let h = args.hyper.resolve(None)?;
+        let settings = args.hyper.resolve(None)?;
+        let h = settings.hyper;
         let files = epn_files(&args.train_each)?;
         let jobs = args
             .jobs
@@ -1154,19 +1395,60 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
                     .unwrap_or(1)
             })
             .clamp(1, files.len().max(1));
-        if !args.day.adaptations()?.is_empty() {
-            return commands::adapt::day_eval(out, &files, &h, &args.day, time_point, jobs);
+        let adaptations = args.day.adaptations()?;
+        if !adaptations.is_empty() {
+            let per_user = commands::adapt::day_eval(
+                out,
+                &files,
+                &h,
+                &settings.describe(),
+                &args.day,
+                time_point,
+                jobs,
+            )?;
+            if let Some(path) = &args.responses {
+                write_day_responses(out, path, &adaptations, &per_user)?;
+            }
+            return Ok(());
         }
+        // What runs, before the run.
+        say(
+            out,
+            args.json,
+            &format!(
+                "user-specific protocol: train on trainingSamples, score testingSamples; {}",
+                settings.describe()
+            ),
+        )?;
+        let live = progress_bars();
         let bars = indicatif::MultiProgress::new();
+        let done = std::sync::atomic::AtomicUsize::new(0);
         let outcomes = commands::for_each_file(&files, jobs, |path| {
             let user = read_epn(path)?;
-            let bar = bars.add(epoch_bar(&user.name, h.epochs));
+            let bar = if live {
+                bars.add(epoch_bar(&user.name, h.epochs))
+            } else {
+                indicatif::ProgressBar::hidden()
+            };
             let o = hgr::train_and_score(&user, &h, time_point, |s| {
                 bar.set_message(epoch_message(s, h.method));
                 bar.inc(1);
             })
             .with_context(|| format!("{}", path.display()))?;
             bar.finish_and_clear();
+            if !live {
+                // On a pipe: one line per user as each finishes.
+                let k = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "user {k}/{} {}: {:.1} / {:.1} % in {:.1} s (classification / recognition, train time)",
+                    files.len(),
+                    o.user,
+                    100.0 * o.score.classification,
+                    100.0 * o.score.recognition,
+                    o.train_s
+                );
+            }
             Ok(o)
         })?;
         for o in outcomes {
@@ -1177,7 +1459,6 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             delay_sets.push(o.delays.clone());
             curves.push((o.user.clone(), o.trained.curve.clone()));
         }
-        writeln!(out, "user-specific protocol: train on trainingSamples, score testingSamples; {:?}, settings {:?}", h.method, h)?;
         for (k, stride) in [(0usize, 40usize), (1, 20)] {
             let all: Vec<f64> = delay_sets
                 .iter()
@@ -1185,7 +1466,8 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
                 .collect();
             let missed: usize = delay_sets.iter().map(|d| d[k].missed).sum();
             if let Some((med, p90)) = hgr::median_p90(&all) {
-                writeln!(out, "streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len())?;
+                let line = format!("streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len());
+                say(out, args.json, &line)?;
             }
         }
     } else {
@@ -1194,6 +1476,16 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         };
         let p = hgr::Profile::load(profile)?;
         let user = read_epn(data)?;
+        say(
+            out,
+            args.json,
+            &format!(
+                "scoring {} on the testingSamples of {}; its model: {}",
+                profile.display(),
+                data.display(),
+                settings_in_words(&p.file.training)
+            ),
+        )?;
         let mut featurizer = Featurizer::new(p.file.featurizer.featurizer())?;
         let testing = hgr::episodes(&user, myopilot::session::Split::Testing, &mut featurizer);
         if testing.is_empty() {
@@ -1226,15 +1518,27 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             "confusion (rows: true, columns: predicted)",
             &total_confusion(&rows),
         )?;
-        writeln!(out, "confusion matrix drawn to {}", path.display())?;
+        say(
+            out,
+            args.json,
+            &format!("confusion matrix drawn to {}", path.display()),
+        )?;
     }
     if let Some(path) = &args.curves {
         hgr::curves_svg(path, "training curves", &curves)?;
-        writeln!(out, "training curves drawn to {}", path.display())?;
+        say(
+            out,
+            args.json,
+            &format!("training curves drawn to {}", path.display()),
+        )?;
     }
     if let Some(path) = &args.responses {
         write_json_atomically(path, &serde_json::Value::Object(responses))?;
-        writeln!(out, "responses written to {}", path.display())?;
+        say(
+            out,
+            args.json,
+            &format!("responses written to {}", path.display()),
+        )?;
     }
     Ok(())
 }

@@ -198,26 +198,48 @@ fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Res
     Ok(())
 }
 
-/// Runs the adaptations over every user file.
+/// A short name of an adaptation, as its flag says it (`sync 1`, `recalibrate 2`,
+/// `online feedback 0.5`): for progress lines.
+pub fn short_name(a: Adaptation) -> String {
+    match a {
+        Adaptation::Sync(k) => format!("sync {k}"),
+        Adaptation::Recalibrate(k) => format!("recalibrate {k}"),
+        Adaptation::OnlineFeedback(p) => format!("online feedback {p}"),
+    }
+}
+
+/// Runs the adaptations over every user file, prints one table per adaptation and returns the
+/// outcomes: one list per user (in `files` order), one outcome per adaptation (in
+/// [`DayArgs::adaptations`] order), each with the adapted model's answers on exactly its scored
+/// samples (for `--responses`). `settings` says in words what the base model is (the header).
+/// Progress: a spinner per user on a terminal (stdout and stderr both), else one line per user
+/// on stderr as each finishes (CI logs, `| tee`), since a bar drawn nowhere tells nothing.
 pub fn day_eval(
     out: &mut impl Write,
     files: &[PathBuf],
     h: &Hyper,
+    settings: &str,
     args: &DayArgs,
     time_point: TimePoint,
     jobs: usize,
-) -> Result<()> {
+) -> Result<Vec<Vec<DayOutcome>>> {
     let adaptations = args.adaptations()?;
+    let live = crate::progress_bars();
     let bars = indicatif::MultiProgress::new();
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let results = super::for_each_file(files, jobs, |path| {
         let user = read_epn(path)?;
-        let bar = bars.add(indicatif::ProgressBar::new_spinner());
+        let bar = if live {
+            bars.add(indicatif::ProgressBar::new_spinner())
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
         bar.set_message(format!("{}: base model", user.name));
         let (base, train_s, cached) = base_model(&user, h, args.models.as_deref())
             .with_context(|| format!("{}", path.display()))?;
-        let mut v = Vec::new();
+        let mut v: Vec<DayOutcome> = Vec::new();
         for &a in &adaptations {
-            bar.set_message(format!("{}: {a:?}", user.name));
+            bar.set_message(format!("{}: {}", user.name, short_name(a)));
             v.push(
                 adapt_and_score(
                     &user,
@@ -232,6 +254,32 @@ pub fn day_eval(
             );
         }
         bar.finish_and_clear();
+        if !live {
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+            let scores: Vec<String> = v
+                .iter()
+                .map(|o| {
+                    format!(
+                        "{} {:.1} / {:.1} %",
+                        short_name(o.adaptation),
+                        100.0 * o.adapted.classification,
+                        100.0 * o.adapted.recognition
+                    )
+                })
+                .collect();
+            let base_s = if cached {
+                "base model from --models".to_string()
+            } else {
+                format!("base model trained in {train_s:.1} s")
+            };
+            let _ = writeln!(
+                std::io::stderr(),
+                "user {k}/{} {}: {base_s}; adapted (classification / recognition): {}",
+                files.len(),
+                user.name,
+                scores.join(", ")
+            );
+        }
         Ok((train_s, cached, v))
     })?;
     let mut per_user = Vec::new();
@@ -244,10 +292,7 @@ pub fn day_eval(
     }
     writeln!(
         out,
-        "cross-session adaptation: base model per user trained on trainingSamples ({:?}, F = {}, {} epochs){}; testingSamples are the new session",
-        h.method,
-        h.filters,
-        h.epochs,
+        "cross-session adaptation: base model per user trained on trainingSamples ({settings}){}; testingSamples are the new session",
         if trained.is_empty() {
             " — reused from --models".to_string()
         } else {
@@ -262,7 +307,7 @@ pub fn day_eval(
             writeln!(out, "running accuracy drawn to {}", path.display())?;
         }
     }
-    Ok(())
+    Ok(per_user)
 }
 
 fn plot_online(path: &Path, rows: &[&DayOutcome]) -> Result<()> {

@@ -7,7 +7,7 @@ use super::adapt::{
     check_with_model, estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration,
     Rotation, RotationEstimate, SyncError,
 };
-use super::agent::score;
+use super::agent::{score, Answer};
 use super::episode::Episode;
 use super::eval::{
     is_valid, overlap_factor, Response, TimePoint, UserScore, RECOGNITION_THRESHOLD,
@@ -56,6 +56,13 @@ pub struct DayOutcome {
     /// Online feedback: updates kept, updates reverted by the calibration guard, and resets to
     /// the model as loaded by the prequential check.
     pub updates: Option<(usize, usize, usize)>,
+    /// The adapted model's answer on each scored sample, in file order: exactly the samples of
+    /// `adapted` (the takes used to adapt are not among them), for EPN's evaluator
+    /// (`eval --responses`), so anyone can check the figures. Online feedback: the answer of
+    /// the model in use when the sample came, before its feedback. Left out of the JSON report
+    /// (the responses file holds them).
+    #[serde(skip)]
+    pub answers: Vec<Answer>,
 }
 
 impl DayOutcome {
@@ -64,7 +71,7 @@ impl DayOutcome {
         adaptation: Adaptation,
         rotation: Option<RotationEstimate>,
         frozen: UserScore,
-        adapted: UserScore,
+        (adapted, answers): (UserScore, Vec<Answer>),
         adapt_s: f64,
     ) -> DayOutcome {
         DayOutcome {
@@ -76,6 +83,7 @@ impl DayOutcome {
             adapt_s,
             running: None,
             updates: None,
+            answers,
         }
     }
 }
@@ -185,8 +193,7 @@ pub fn adapt_and_score(
                 net,
                 &episodes_of(&rotate_all(&scored, r), &mut f),
                 time_point,
-            )?
-            .0;
+            )?;
             Ok(DayOutcome::scored(
                 user, adaptation, est, frozen, adapted, adapt_s,
             ))
@@ -209,10 +216,10 @@ pub fn adapt_and_score(
                     user.name
                 )));
             }
-            let frozen = score(net, &scored_eps, time_point)?.0;
+            let (frozen, frozen_answers) = score(net, &scored_eps, time_point)?;
             let started = Instant::now();
             let (adapted, adapt_s) = if k == 0 {
-                (frozen.clone(), 0.0)
+                ((frozen.clone(), frozen_answers), 0.0)
             } else {
                 let new = episodes_of(&rotate_all(&takes, turn), &mut f);
                 let old = episodes(user, Split::Training, &mut f);
@@ -228,14 +235,13 @@ pub fn adapt_and_score(
                 )?;
                 let s = started.elapsed().as_secs_f64();
                 let adapted = if turn == Rotation::IDENTITY {
-                    score(&n2, &scored_eps, time_point)?.0
+                    score(&n2, &scored_eps, time_point)?
                 } else {
                     score(
                         &n2,
                         &episodes_of(&rotate_all(&scored, turn), &mut f),
                         time_point,
                     )?
-                    .0
                 };
                 (adapted, s)
             };
@@ -564,6 +570,7 @@ fn online_feedback(
     let (mut frozen_right, mut adapted_right) = (0usize, 0usize);
     let (mut frozen_curve, mut adapted_curve) = (Vec::new(), Vec::new());
     let (mut frozen_results, mut live_results) = (Vec::new(), Vec::new());
+    let mut answers = Vec::with_capacity(testing.len());
     let started = Instant::now();
     for (i, e) in testing.iter().enumerate() {
         let a_frozen = super::agent::answer(net, e, time_point)?;
@@ -577,6 +584,7 @@ fn online_feedback(
         live_results.push(a_live.result);
         frozen_right += usize::from(a_frozen.result.classified);
         adapted_right += usize::from(a_live.result.classified);
+        answers.push(a_live);
         frozen_curve.push(frozen_right as f64 / (i + 1) as f64);
         adapted_curve.push(adapted_right as f64 / (i + 1) as f64);
         if rng.uniform() < fraction {
@@ -603,5 +611,6 @@ fn online_feedback(
         adapt_s,
         running: Some((frozen_curve, adapted_curve)),
         updates: Some((learner.kept, learner.reverted, learner.resets)),
+        answers,
     })
 }
