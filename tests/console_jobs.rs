@@ -139,8 +139,12 @@ fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
     assert!(!app.armed);
-    // The operator arms on the old source while the new one loads…
+    // The operator tries to arm on the old source while the new one loads: refused…
     app.update(Action::ToggleArm);
+    assert!(!app.armed, "arming refused while a session loads");
+    assert!(message(&app).contains("not armed"), "{}", message(&app));
+    // …even if it got through (an older console armed here), the arrival disarms.
+    app.armed = true;
     advance_until_done(&mut app);
     // …and the new source takes over disarmed all the same.
     assert!(app.player.is_some());

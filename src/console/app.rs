@@ -1332,6 +1332,11 @@ impl App {
         }
         self.clock_s += dt_s;
         let now = self.clock_s;
+        // The practice wearer makes each gesture in turn on Operate (explicit cues of a
+        // calibration or a sync take take over).
+        if let Some(s) = &mut self.synthetic {
+            s.practice = self.screen == Screen::Operate;
+        }
         let emitted = match self.source_mut() {
             Some(s) => s.advance(now, dt_s),
             None => Default::default(),

@@ -460,6 +460,12 @@ fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
 
 fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let mut lines = Vec::new();
+    // The practice wearer's round (synthetic source on Operate): what it makes now or next.
+    let practice = app
+        .synthetic
+        .as_ref()
+        .filter(|_| app.live.is_none())
+        .and_then(|s| s.practice_cue());
     match &app.last_output {
         Some(out) => {
             let g = out.gesture;
@@ -473,7 +479,21 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             } else {
                 Style::new().add_modifier(Modifier::BOLD | Modifier::REVERSED)
             };
-            lines.push(Line::from(""));
+            lines.push(match practice {
+                Some(c) if c.active => Line::styled(
+                    format!("practice wearer: making {} now", c.gesture.label()),
+                    t.alert(),
+                ),
+                Some(c) => Line::styled(
+                    format!(
+                        "practice wearer: {} in {:.0} s",
+                        c.gesture.label(),
+                        c.starts_in_s.ceil()
+                    ),
+                    t.dim(),
+                ),
+                None => Line::from(""),
+            });
             lines.push(Line::from(Span::styled(big, style)));
             let truth = app
                 .timeline

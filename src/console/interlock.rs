@@ -9,6 +9,7 @@
 //! takes must never reach the Commander) and while a text field owns the keyboard.
 
 use super::app::{App, Screen};
+use super::jobs::JobKind;
 
 /// What changed what drives the platform.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,6 +77,11 @@ impl App {
             Some("not during the sync take: it ends in a few seconds")
         } else if self.text_field_open() {
             Some("not while typing: Enter or Esc closes the field")
+        } else if [JobKind::Profile, JobKind::Session, JobKind::ArmbandStop]
+            .into_iter()
+            .any(|k| self.jobs.get(k).is_some())
+        {
+            Some("not while a profile, a session or the armband is changing: it takes a moment")
         } else {
             None
         }

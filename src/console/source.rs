@@ -393,6 +393,57 @@ pub struct SyntheticArmband {
     imu_emitted: u64,
     cue: Option<(Gesture, f64)>,
     sweep_from_s: Option<f64>,
+    /// The practice round is on: with no explicit cue, the wearer makes each gesture in turn.
+    pub practice: bool,
+}
+
+/// The practice wearer's round in Operate: these gestures in turn, one every
+/// [`PRACTICE_PERIOD_S`], so a freshly trained profile can be seen flying the simulated
+/// helicopter without an armband.
+pub const PRACTICE_ROUND: [Gesture; 5] = [
+    Gesture::Open,
+    Gesture::WaveOut,
+    Gesture::WaveIn,
+    Gesture::Pinch,
+    Gesture::Fist,
+];
+/// Seconds per gesture of the practice round: relaxed, then the gesture for
+/// [`PRACTICE_HOLD_S`] from [`PRACTICE_ONSET_S`] into the period.
+pub const PRACTICE_PERIOD_S: f64 = 5.0;
+/// When the gesture starts inside its period, seconds.
+pub const PRACTICE_ONSET_S: f64 = 2.0;
+/// How long the practice wearer holds each gesture, seconds.
+pub const PRACTICE_HOLD_S: f64 = 2.0;
+
+/// Where the practice round stands at one time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PracticeCue {
+    /// The gesture being made, or the next one.
+    pub gesture: Gesture,
+    /// Being made now (else the wearer is relaxed, about to make it or just done).
+    pub active: bool,
+    /// Seconds until it starts (0 while it is being made).
+    pub starts_in_s: f64,
+}
+
+/// The practice round at wearer time `t` (seconds).
+pub fn practice_cue_at(t: f64) -> PracticeCue {
+    let k = (t / PRACTICE_PERIOD_S).floor().max(0.0);
+    let phase = t - k * PRACTICE_PERIOD_S;
+    let nth = |k: f64| PRACTICE_ROUND[(k as usize) % PRACTICE_ROUND.len()];
+    if phase >= PRACTICE_ONSET_S + PRACTICE_HOLD_S {
+        // Done with this one: the next period's gesture is what comes.
+        return PracticeCue {
+            gesture: nth(k + 1.0),
+            active: false,
+            starts_in_s: PRACTICE_PERIOD_S - phase + PRACTICE_ONSET_S,
+        };
+    }
+    PracticeCue {
+        gesture: nth(k),
+        active: phase >= PRACTICE_ONSET_S,
+        starts_in_s: (PRACTICE_ONSET_S - phase).max(0.0),
+    }
 }
 
 /// The synthetic wearer's forearm at rest, degrees (roll, pitch, yaw).
@@ -411,7 +462,13 @@ impl SyntheticArmband {
             imu_emitted: 0,
             cue: None,
             sweep_from_s: None,
+            practice: false,
         }
+    }
+
+    /// The practice round now, when it is on and no explicit cue overrides it.
+    pub fn practice_cue(&self) -> Option<PracticeCue> {
+        (self.practice && self.cue.is_none()).then(|| practice_cue_at(self.t_s))
     }
 
     /// Ask the wearer to sweep the forearm through its range (true, from 0.3 s after now) or to
@@ -459,7 +516,12 @@ impl SyntheticArmband {
                 Some((g, at)) if t >= at + 0.3 && t < at + 2.8 && g != Gesture::NoGesture => {
                     Some(g)
                 }
-                _ => None,
+                Some(_) => None,
+                None if self.practice => {
+                    let c = practice_cue_at(t);
+                    c.active.then_some(c.gesture)
+                }
+                None => None,
             };
             let amp = active.map(crate::synth::activation).unwrap_or([0.0; 8]);
             let rng = &mut self.rng;
@@ -498,6 +560,36 @@ mod tests {
 
     fn demo() -> Player {
         super::super::setup::demo_player().expect("bundled demo")
+    }
+
+    #[test]
+    fn the_practice_round_makes_each_gesture_in_turn_and_cues_take_over() {
+        let c = practice_cue_at(0.5);
+        assert_eq!((c.gesture, c.active), (PRACTICE_ROUND[0], false));
+        assert!((c.starts_in_s - 1.5).abs() < 1e-9);
+        assert!(practice_cue_at(PRACTICE_ONSET_S + 0.1).active);
+        let after = practice_cue_at(PRACTICE_ONSET_S + PRACTICE_HOLD_S + 0.5);
+        assert_eq!((after.gesture, after.active), (PRACTICE_ROUND[1], false));
+        let mut a = SyntheticArmband::new(1);
+        assert_eq!(a.practice_cue(), None, "off until Operate turns it on");
+        let energy = |a: &mut SyntheticArmband, s: f64| {
+            let out = a.advance(a.t_s + s, s);
+            out.frames
+                .iter()
+                .map(|f| f.frame.emg.iter().map(|v| v * v).sum::<f32>())
+                .sum::<f32>()
+                / out.frames.len() as f32
+        };
+        a.practice = true;
+        let rest = energy(&mut a, PRACTICE_ONSET_S);
+        let gesture = energy(&mut a, PRACTICE_HOLD_S);
+        assert!(gesture > 10.0 * rest, "{rest} {gesture}");
+        // An explicit cue (a calibration take's relax) overrides the round.
+        a.cue(Some(Gesture::NoGesture));
+        assert_eq!(a.practice_cue(), None);
+        let _ = energy(&mut a, PRACTICE_PERIOD_S - PRACTICE_ONSET_S - PRACTICE_HOLD_S);
+        let cued = energy(&mut a, PRACTICE_PERIOD_S);
+        assert!(cued < 2.0 * rest, "{rest} {cued}");
     }
 
     #[test]
