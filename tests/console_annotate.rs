@@ -25,7 +25,10 @@ fn key(app: &mut App, k: &str) {
 }
 
 fn message(app: &App) -> String {
-    app.message.as_ref().map(|m| m.1.clone()).unwrap_or_default()
+    app.message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default()
 }
 
 fn labels(app: &App) -> Vec<Label> {
@@ -56,18 +59,33 @@ fn gap(app: &App) -> (f64, f64) {
 fn the_bundled_demo_is_annotated_as_a_copy_from_the_first_mark() {
     let scratch = common::tmpdir("annotate-demo");
     let mut app = console(SourceSpec::Demo, &scratch);
-    assert!(app.config.session_path.is_none(), "the bundled demo has no file");
+    assert!(
+        app.config.session_path.is_none(),
+        "the bundled demo has no file"
+    );
     let before = labels(&app).len();
     let (a, b) = gap(&app);
     mark(&mut app, a, b);
     assert_eq!(labels(&app).len(), before + 1, "{}", message(&app));
     let copy = app.config.session_path.clone().expect("annotating a copy");
-    assert!(copy.starts_with(scratch.join("sessions")), "{}", copy.display());
+    assert!(
+        copy.starts_with(scratch.join("sessions")),
+        "{}",
+        copy.display()
+    );
     assert_eq!(std::fs::read(&copy).expect("the copy"), DEMO_SESSION);
-    assert!(message(&app).contains("annotating a copy"), "{}", message(&app));
+    assert!(
+        message(&app).contains("annotating a copy"),
+        "{}",
+        message(&app)
+    );
     // Said once: the next change does not say it again.
     key(&mut app, "g");
-    assert!(!message(&app).contains("annotating a copy"), "{}", message(&app));
+    assert!(
+        !message(&app).contains("annotating a copy"),
+        "{}",
+        message(&app)
+    );
     key(&mut app, "s");
     let saved = read_labels(&labels_path(&copy)).expect("labels saved beside the copy");
     assert_eq!(saved.len(), before + 1);
@@ -95,7 +113,11 @@ fn a_session_whose_folder_cannot_take_labels_is_annotated_as_a_copy() {
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).expect("chmod back");
     assert_ne!(copy, session, "{}", message(&app));
     assert!(copy.starts_with(scratch.join("sessions")));
-    assert!(message(&app).contains("cannot take a labels file"), "{}", message(&app));
+    assert!(
+        message(&app).contains("cannot take a labels file"),
+        "{}",
+        message(&app)
+    );
 }
 
 #[test]
@@ -121,7 +143,11 @@ fn overlapping_spans_are_refused_and_every_change_undoes() {
     }
     assert_eq!(labels(&app), original, "{}", message(&app));
     key(&mut app, "u");
-    assert!(message(&app).contains("nothing to undo"), "{}", message(&app));
+    assert!(
+        message(&app).contains("nothing to undo"),
+        "{}",
+        message(&app)
+    );
 }
 
 #[test]

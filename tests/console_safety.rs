@@ -45,7 +45,10 @@ fn wait(app: &mut App, s: f64) {
 }
 
 fn message(app: &App) -> String {
-    app.message.as_ref().map(|m| m.1.clone()).unwrap_or_default()
+    app.message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default()
 }
 
 fn armed_and_flying(app: &mut App) {
@@ -71,7 +74,11 @@ fn calibrating_disarms_refuses_arming_and_its_takes_never_move_the_platform() {
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     let held = last_setpoint(&app).expect("the safe command was sent");
     let limits = app.commander.mapping.mapper.limits;
-    assert_eq!(held, held.safe(&limits), "what was sent is the safe command");
+    assert_eq!(
+        held,
+        held.safe(&limits),
+        "what was sent is the safe command"
+    );
     // The arm key does not arm here, typed or not.
     for c in "anna".chars() {
         key(&mut app, &c.to_string());
@@ -114,7 +121,10 @@ fn every_change_of_what_drives_the_platform_disarms_it() {
             message(&app)
         );
         if what == "sync take" {
-            assert!(app.adapt.sync_take.is_some(), "the demo profile has a sync reference");
+            assert!(
+                app.adapt.sync_take.is_some(),
+                "the demo profile has a sync reference"
+            );
             key(&mut app, "a");
             assert!(!app.armed, "arming refused during the sync take");
             wait(&mut app, 5.0);
@@ -152,7 +162,10 @@ fn a_text_field_owns_the_keyboard_and_disarms() {
         ));
     }
     assert!(!app.quit && app.picker.is_none() && !app.help && !app.armed);
-    assert_eq!(app.replay.note_input.as_deref().map(|n| n.ends_with(typed)), Some(true));
+    assert_eq!(
+        app.replay.note_input.as_deref().map(|n| n.ends_with(typed)),
+        Some(true)
+    );
     key(&mut app, "enter");
     assert!(app.replay.note_input.is_none());
     let i = app.replay.selected.expect("selected");
@@ -173,7 +186,8 @@ fn the_script_type_step_types_spaces() {
     let mut base = ConsoleOptions::demo();
     base.sessions_dir = scratch.join("sessions");
     base.profiles_dir = scratch.join("profiles");
-    let text = "key 3\nkey down\nkey e\ntype \"two words \"\nkey enter\nkey e\ntype and more\nkey enter\n";
+    let text =
+        "key 3\nkey down\nkey e\ntype \"two words \"\nkey enter\nkey e\ntype and more\nkey enter\n";
     let mut app = myopilot::console::script::prepare(text, "type.script", base).expect("prepare");
     myopilot::console::script::run_script(&mut app, text, "type.script").expect("runs");
     let i = app.replay.selected.expect("selected");
@@ -199,19 +213,31 @@ fn an_armband_that_fails_while_armed_on_heli_xbee_disarms_before_the_fallback_re
         }
     }
     assert!(app.live.is_none(), "the failed armband was dropped");
-    assert!(app.player.is_some(), "the console goes on with the demo replay");
-    assert!(!app.armed, "the fallback replay must not fly: {}", message(&app));
+    assert!(
+        app.player.is_some(),
+        "the console goes on with the demo replay"
+    );
+    assert!(
+        !app.armed,
+        "the fallback replay must not fly: {}",
+        message(&app)
+    );
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
-    assert!(message(&app).contains("no Bluetooth adapter"), "{}", message(&app));
+    assert!(
+        message(&app).contains("no Bluetooth adapter"),
+        "{}",
+        message(&app)
+    );
 }
 
 #[test]
 fn releasing_the_armband_disarms() {
     let mut app = console(SourceSpec::Demo, "release");
     let fake = FakeArmband::new(Default::default());
-    app.use_live(LiveArmband::start_thread(DriverConfig::default(), move || async move {
-        Ok(fake)
-    }));
+    app.use_live(LiveArmband::start_thread(
+        DriverConfig::default(),
+        move || async move { Ok(fake) },
+    ));
     key(&mut app, "a");
     assert!(app.armed);
     app.update(Action::ToggleArmband);
@@ -251,13 +277,23 @@ async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarme
         }
         if step > 500 && disarmed_at.is_none() && !app.armed {
             disarmed_at = Some(now);
-            assert!(message(&app).contains("armband link lost"), "{}", message(&app));
+            assert!(
+                message(&app).contains("armband link lost"),
+                "{}",
+                message(&app)
+            );
             assert!(message(&app).contains("DISARMED"), "{}", message(&app));
         }
     }
     let at = disarmed_at.expect("the link loss disarmed the console");
     eprintln!("armband lost at 10.0 s (armband time): disarmed at {at:.2} s console time");
     assert!((10.0..11.0).contains(&at), "disarmed at {at}");
-    assert!(!app.armed, "the armband came back; arming is still the operator's act");
-    assert!(app.live.as_ref().is_some_and(|l| l.connections() >= 2), "it reconnected");
+    assert!(
+        !app.armed,
+        "the armband came back; arming is still the operator's act"
+    );
+    assert!(
+        app.live.as_ref().is_some_and(|l| l.connections() >= 2),
+        "it reconnected"
+    );
 }

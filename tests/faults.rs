@@ -18,11 +18,17 @@ const PATH: &str = "MYOPILOT_FAULT_PATH";
 
 fn child(test: &str, role: &str, path: &std::path::Path) -> Command {
     let mut c = Command::new(std::env::current_exe().expect("test binary"));
-    c.args(["--exact", test, "--include-ignored", "--nocapture", "--test-threads=1"])
-        .env(ROLE, role)
-        .env(PATH, path)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null());
+    c.args([
+        "--exact",
+        test,
+        "--include-ignored",
+        "--nocapture",
+        "--test-threads=1",
+    ])
+    .env(ROLE, role)
+    .env(PATH, path)
+    .stdout(Stdio::piped())
+    .stderr(Stdio::null());
     c
 }
 

@@ -72,14 +72,15 @@ impl App {
                 .and_then(|_| match &self.config.session_path {
                     Some(from) => std::fs::read(from)
                         .map_err(|e| format!("{}: {e}", from.display()))
-                        .and_then(|bytes| {
-                            write_atomically(&to, &bytes).map_err(|e| e.to_string())
-                        }),
-                    None => write_atomically(&to, super::setup::DEMO_SESSION)
-                        .map_err(|e| e.to_string()),
+                        .and_then(|bytes| write_atomically(&to, &bytes).map_err(|e| e.to_string())),
+                    None => {
+                        write_atomically(&to, super::setup::DEMO_SESSION).map_err(|e| e.to_string())
+                    }
                 });
             if let Err(e) = copied {
-                self.say(format!("labels not changed: cannot make a copy to annotate ({e})"));
+                self.say(format!(
+                    "labels not changed: cannot make a copy to annotate ({e})"
+                ));
                 return false;
             }
             let was = match &self.config.session_path {
@@ -263,11 +264,11 @@ impl App {
         if let Some(p) = self.player.as_mut() {
             p.labels = step.labels;
             let n = p.labels.len();
-            self.replay.selected = self.replay.selected.filter(|&i| i < n).or(if n > 0 {
-                Some(n - 1)
-            } else {
-                None
-            });
+            self.replay.selected =
+                self.replay
+                    .selected
+                    .filter(|&i| i < n)
+                    .or(if n > 0 { Some(n - 1) } else { None });
             self.replay.dirty = true;
         }
         let left = self.replay.undo.len();

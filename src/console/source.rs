@@ -587,7 +587,10 @@ mod tests {
         // An explicit cue (a calibration take's relax) overrides the round.
         a.cue(Some(Gesture::NoGesture));
         assert_eq!(a.practice_cue(), None);
-        let _ = energy(&mut a, PRACTICE_PERIOD_S - PRACTICE_ONSET_S - PRACTICE_HOLD_S);
+        let _ = energy(
+            &mut a,
+            PRACTICE_PERIOD_S - PRACTICE_ONSET_S - PRACTICE_HOLD_S,
+        );
         let cued = energy(&mut a, PRACTICE_PERIOD_S);
         assert!(cued < 2.0 * rest, "{rest} {cued}");
     }
