@@ -180,3 +180,33 @@ fn quitting_with_unsaved_labels_asks() {
     key(&mut app, "q");
     assert!(app.quit);
 }
+
+#[test]
+fn the_shipped_demo_file_is_annotated_as_a_copy_and_listed_once() {
+    let scratch = common::tmpdir("annotate-shipped");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo-12345.jsonl");
+    let before = std::fs::read(labels_path(&shipped)).expect("the shipped labels");
+    let mut app = console(
+        SourceSpec::Replay {
+            path: shipped.clone(),
+            speed: 1.0,
+        },
+        &scratch,
+    );
+    let (a, b) = gap(&app);
+    mark(&mut app, a, b);
+    let copy = app.config.session_path.clone().expect("a session");
+    assert_ne!(copy, shipped, "{}", message(&app));
+    assert!(
+        message(&app).contains("kept as shipped"),
+        "{}",
+        message(&app)
+    );
+    key(&mut app, "s");
+    assert_eq!(
+        std::fs::read(labels_path(&shipped)).expect("labels"),
+        before,
+        "the shipped labels are unchanged"
+    );
+    assert!(myopilot::console::annotate::is_the_bundled_demo(&shipped));
+}

@@ -297,3 +297,36 @@ async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarme
         "it reconnected"
     );
 }
+
+#[test]
+fn quitting_mid_calibration_asks_and_an_existing_profile_name_is_refused() {
+    let mut app = console(SourceSpec::Synthetic { seed: 5 }, "calq");
+    key(&mut app, "2");
+    for c in "demo".chars() {
+        key(&mut app, &c.to_string());
+    }
+    key(&mut app, "enter");
+    assert!(
+        message(&app).contains("a profile named demo exists"),
+        "{}",
+        message(&app)
+    );
+    for _ in 0..4 {
+        key(&mut app, "backspace");
+    }
+    for c in "zoe".chars() {
+        key(&mut app, &c.to_string());
+    }
+    key(&mut app, "enter");
+    wait(&mut app, 5.3);
+    key(&mut app, "y");
+    assert!(app.calibration_unsaved(), "a take was accepted");
+    key(&mut app, "q");
+    assert!(!app.quit, "q mid-calibration asks first");
+    assert!(message(&app).contains("not saved yet"), "{}", message(&app));
+    key(&mut app, "esc");
+    assert!(!app.quit);
+    key(&mut app, "q");
+    key(&mut app, "y");
+    assert!(app.quit);
+}

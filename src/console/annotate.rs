@@ -45,6 +45,17 @@ fn labels_writable(session: &Path) -> bool {
     file_ok && dir_ok
 }
 
+/// Whether `session` is the repository's own `sessions/demo-12345.jsonl`, the file the bundled
+/// demo is compiled from: it is kept as shipped (annotated as a copy, listed once by the
+/// session picker).
+pub fn is_the_bundled_demo(session: &Path) -> bool {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo-12345.jsonl");
+    match (session.canonicalize(), shipped.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
 impl App {
     /// Before a change to the labels: make sure they can be saved (else switch to a copy of
     /// the session under the sessions folder, said once) and keep the labels for undo.
@@ -53,9 +64,11 @@ impl App {
         let Some(player) = &self.player else {
             return false;
         };
+        // The bundled demo (compiled in, or the repository's copy of it) is never changed in
+        // place; nor is a session whose folder cannot take a labels file.
         let needs_copy = match &self.config.session_path {
             None => true,
-            Some(p) => !labels_writable(p),
+            Some(p) => !labels_writable(p) || is_the_bundled_demo(p),
         };
         if needs_copy {
             let dir = self.config.sessions_dir.clone();
@@ -85,6 +98,9 @@ impl App {
             }
             let was = match &self.config.session_path {
                 None => "the bundled demo is read-only".to_string(),
+                Some(p) if is_the_bundled_demo(p) => {
+                    format!("{} is the bundled demo, kept as shipped", file_label(p))
+                }
                 Some(p) => format!("{} cannot take a labels file", file_label(p)),
             };
             self.say(format!(
@@ -300,11 +316,19 @@ impl App {
     /// Quit, unless labels are unsaved: then ask (y saves and quits, n quits without saving,
     /// Esc stays).
     pub(crate) fn request_quit(&mut self) {
+        if self.calibration_unsaved() && !self.quit_asked {
+            self.quit_asked = true;
+            let n = self.calibration.takes.len();
+            self.say(format!(
+                "the calibration's {n} take(s) are not saved yet: y or n quits (they are lost) · esc stays"
+            ));
+            return;
+        }
         if self.replay.dirty && !self.quit_asked {
             self.quit_asked = true;
             let n = self.player.as_ref().map_or(0, |p| p.labels.len());
             self.say(format!(
-                "{n} label(s) not saved: y saves and quits · n quits without saving · esc stays"
+                "labels changed and not saved ({n} in the list): y saves and quits · n quits without saving · esc stays"
             ));
             return;
         }
@@ -315,6 +339,13 @@ impl App {
     /// `Some(false)` quit without saving, `None` stay.
     pub(crate) fn answer_quit(&mut self, save: Option<bool>) {
         self.quit_asked = false;
+        if self.calibration_unsaved() {
+            match save {
+                Some(_) => self.quit_now(),
+                None => self.say("not quitting: the calibration goes on"),
+            }
+            return;
+        }
         match save {
             Some(true) => {
                 self.save_labels();

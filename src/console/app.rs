@@ -798,7 +798,12 @@ impl App {
             Action::Stop => {
                 self.replay.note_input = None;
                 self.stop_platform();
-                self.say("STOP — safe command sent, disarmed. Arm again to fly.");
+                let what = if self.ur5.is_some() {
+                    "STOP — the arm holds, gun off; disarmed. a arms again"
+                } else {
+                    "STOP — safe command sent, disarmed. a arms again"
+                };
+                self.say(what);
             }
             Action::ToggleArm => {
                 if self.armed {
@@ -810,7 +815,23 @@ impl App {
                     self.armed = true;
                     self.stopped = false;
                     self.interlocked = false;
-                    self.say("ARMED: setpoints follow the operator");
+                    let link_down = matches!(self.heli, HeliTarget::Xbee(_))
+                        && self.ur5.is_none()
+                        && self
+                            .link_status
+                            .as_ref()
+                            .is_none_or(|s| s.state != crate::platform::link::LinkState::Connected);
+                    if link_down {
+                        let state = self
+                            .link_status
+                            .as_ref()
+                            .map_or("not open yet", |s| s.state.label());
+                        self.say(format!(
+                            "ARMED — but the radio link is {state}: nothing reaches the helicopter until it connects"
+                        ));
+                    } else {
+                        self.say("ARMED: setpoints follow the operator");
+                    }
                 }
             }
             Action::ToggleRecording => {
@@ -872,7 +893,15 @@ impl App {
                     t: 0.0,
                     mode: mode.label().to_lowercase(),
                 });
-                self.say(format!("helicopter mode: {}", mode.label()));
+                let no_imu = mode == HeliMode::Imu && !self.source().is_some_and(|s| s.has_imu());
+                if no_imu {
+                    self.say(format!(
+                        "helicopter mode: {} — this source has no IMU, so the setpoint holds (m or a fist goes back)",
+                        mode.label()
+                    ));
+                } else {
+                    self.say(format!("helicopter mode: {}", mode.label()));
+                }
             }
             Action::PlayPause => {
                 if let Some(p) = &mut self.player {
@@ -967,8 +996,12 @@ impl App {
         let kind = match action {
             Action::PickProfile => {
                 items.push(("demo (bundled)".to_string(), PickItem::BundledProfile));
+                // The repository's profiles/demo is the bundled one: listed once.
                 for d in sorted_entries(&self.config.profiles_dir, |p| {
                     p.join("profile.toml").is_file()
+                        && !(file_label(p) == "demo"
+                            && std::fs::read_to_string(p.join("profile.toml"))
+                                .is_ok_and(|t| t == super::setup::DEMO_PROFILE_TOML))
                 }) {
                     let name = file_label(&d);
                     items.push((name, PickItem::ProfileDir(d)));
@@ -980,6 +1013,7 @@ impl App {
                 let is_session = |p: &std::path::Path| {
                     p.extension().is_some_and(|e| e == "jsonl")
                         && !p.to_string_lossy().ends_with(".labels.jsonl")
+                        && !super::annotate::is_the_bundled_demo(p)
                 };
                 for f in sorted_entries(&self.config.sessions_dir, is_session) {
                     let name = file_label(&f);
@@ -1269,7 +1303,11 @@ impl App {
                     next_telemetry: 0.0,
                 });
                 let name = file_label(&path);
-                self.say(format!("recording to {name}"));
+                let dir = path
+                    .parent()
+                    .map(|d| d.display().to_string())
+                    .unwrap_or_default();
+                self.say(format!("recording to {name} in {dir}/ (r stops)"));
             }
             Err(e) => self.say(format!("cannot record: {e}")),
         }

@@ -331,6 +331,12 @@ fn safe_name(s: &str) -> String {
 }
 
 impl App {
+    /// Takes were made and are not in a saved profile yet (quitting asks first).
+    pub fn calibration_unsaved(&self) -> bool {
+        !self.calibration.takes.is_empty()
+            && !matches!(self.calibration.phase, Phase::Saved(_) | Phase::Failed(_))
+    }
+
     /// The calibration's text field is taking keys (the Setup phase).
     pub fn calibrate_typing(&self) -> bool {
         self.screen == super::app::Screen::Calibrate
@@ -384,6 +390,22 @@ impl App {
                 let name = safe_name(&cal.name);
                 if name.is_empty() {
                     self.say_msg("name the user first (letters, digits, - or _)");
+                    return;
+                }
+                let taken = !cal.recalibrate
+                    && (name == "demo"
+                        || self
+                            .config
+                            .profiles_dir
+                            .join(&name)
+                            .join("profile.toml")
+                            .exists());
+                if taken {
+                    let msg = format!(
+                        "a profile named {name} exists in {}: choose another name, or pick it (o) and recalibrate it (Tab)",
+                        self.config.profiles_dir.display()
+                    );
+                    self.say_msg(&msg);
                     return;
                 }
                 cal.name = name;

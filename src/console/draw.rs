@@ -105,10 +105,19 @@ pub fn draw(app: &App, frame: &mut Frame) {
         frame.render_widget(Paragraph::new(msg).wrap(Wrap { trim: true }), area);
         return;
     }
+    // The status message is shown whole: it wraps onto up to three rows when it is wider than
+    // the screen (a fix at the end of a long message must not be cut off).
+    let msg = app.message.as_ref().map(|(_, m)| m.as_str()).unwrap_or("");
+    let msg_width = Line::from(msg).width() as u16;
+    let msg_rows = if msg_width > area.width {
+        (msg_width.div_ceil(area.width.max(1)) + 1).min(3)
+    } else {
+        1
+    };
     let [status, body, message, hints] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(10),
-        Constraint::Length(1),
+        Constraint::Length(msg_rows),
         Constraint::Length(1),
     ])
     .areas(area);
@@ -118,8 +127,10 @@ pub fn draw(app: &App, frame: &mut Frame) {
         Screen::Replay => draw_replay(app, frame, body, &theme),
         Screen::Calibrate => super::calibrate::draw(app, frame, body),
     }
-    let msg = app.message.as_ref().map(|(_, m)| m.as_str()).unwrap_or("");
-    frame.render_widget(Paragraph::new(Line::from(msg.to_string())), message);
+    frame.render_widget(
+        Paragraph::new(msg.to_string()).wrap(Wrap { trim: true }),
+        message,
+    );
     draw_hints(app, frame, hints, &theme);
     if app.help {
         draw_help(app, frame, body);
@@ -173,14 +184,37 @@ fn draw_picker(p: &super::app::Picker, frame: &mut Frame, body: Rect) {
 }
 
 fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+    // What matters for safety comes first, so a narrow terminal never cuts it: the arm state,
+    // the watchdog, recording; then the screen, source, profile and platform.
     let mut spans = vec![Span::styled(" myopilot ", t.good())];
+    let sep = || Span::styled(" │ ", t.dim());
+    if app.armed {
+        spans.push(Span::styled(" ARMED ", t.alert()));
+    } else if app.stopped && app.interlocked {
+        spans.push(Span::styled(" DISARMED ", t.alert()));
+    } else if app.stopped {
+        spans.push(Span::styled(" STOPPED ", t.alert()));
+    } else {
+        spans.push(Span::styled(" disarmed ", t.dim()));
+    }
+    let wd = app.safety;
+    let wd_style = if wd == SafetyState::Active {
+        Style::new()
+    } else {
+        t.alert()
+    };
+    spans.push(Span::raw(" "));
+    spans.push(Span::styled(format!("watchdog {}", wd.label()), wd_style));
+    if app.recording().is_some() {
+        spans.push(Span::styled(" ● REC ", t.alert()));
+    }
     let screen = match app.screen {
         Screen::Operate => "Operate",
         Screen::Calibrate => "Calibrate",
         Screen::Replay => "Replay",
     };
-    let sep = || Span::styled(" │ ", t.dim());
-    spans.push(Span::raw(format!(" {screen}")));
+    spans.push(sep());
+    spans.push(Span::raw(screen.to_string()));
     spans.push(sep());
     match app.source() {
         Some(s) => spans.push(Span::raw(s.describe())),
@@ -227,33 +261,11 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             t.alert(),
         ));
     }
-    spans.push(sep());
-    if app.armed {
-        spans.push(Span::styled(" ARMED ", t.alert()));
-    } else if app.stopped && app.interlocked {
-        spans.push(Span::styled(" DISARMED ", t.alert()));
-    } else if app.stopped {
-        spans.push(Span::styled(" STOPPED ", t.alert()));
-    } else {
-        spans.push(Span::styled(" disarmed ", t.dim()));
-    }
-    let wd = app.safety;
-    let wd_style = if wd == SafetyState::Active {
-        Style::new()
-    } else {
-        t.alert()
-    };
-    spans.push(Span::raw(" "));
-    spans.push(Span::styled(format!("watchdog {}", wd.label()), wd_style));
     if !app.config.deterministic {
         if let Some(l) = app.latency_s {
             spans.push(sep());
             spans.push(Span::raw(format!("{:.2} ms/window", l * 1e3)));
         }
-    }
-    if app.recording().is_some() {
-        spans.push(sep());
-        spans.push(Span::styled(" ● REC ", t.alert()));
     }
     frame.render_widget(Paragraph::new(Line::from(spans)), area);
 }
@@ -611,7 +623,13 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     }
     match &app.last_command {
         Some((at, c)) => lines.push(Line::from(format!(
-            "last sent {:.1} s ago: {} travel {:+.1}° elev {:+.1}° pitch {:+.1}°",
+            "{} {:.1} s ago: {} travel {:+.1}° elev {:+.1}° pitch {:+.1}°",
+            match &app.link_status {
+                Some(s) if s.state == crate::platform::link::LinkState::Down => {
+                    "link down, last handed over"
+                }
+                _ => "last sent",
+            },
             (app.clock_s - at).max(0.0),
             c.mode.label(),
             c.travel_deg,

@@ -1,0 +1,94 @@
+//! Console finish (issue 22): messages say what is true on the platform in use, a long message
+//! is shown whole, and the status line keeps the arm state however narrow the terminal.
+
+mod common;
+
+use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
+use myopilot::console::{App, Key};
+use myopilot::platform::link::LinkConfig;
+use ratatui::backend::TestBackend;
+use ratatui::Terminal;
+
+fn console(platform: PlatformSpec, name: &str) -> App {
+    let scratch = common::tmpdir(&format!("finish-{name}"));
+    let mut options = ConsoleOptions::demo().scripted();
+    options.source = SourceSpec::Demo;
+    options.platform = platform;
+    options.sessions_dir = scratch.join("sessions");
+    options.profiles_dir = scratch.join("profiles");
+    build(&options).expect("console")
+}
+
+fn key(app: &mut App, k: &str) {
+    app.handle_key(Key::parse(k).expect("key").to_event());
+}
+
+fn message(app: &App) -> String {
+    app.message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default()
+}
+
+fn screen(app: &App, w: u16, h: u16) -> String {
+    let mut t = Terminal::new(TestBackend::new(w, h)).expect("terminal");
+    t.draw(|f| myopilot::console::draw::draw(app, f))
+        .expect("draw");
+    myopilot::console::script::screen_text(&t)
+}
+
+#[test]
+fn the_stop_message_fits_the_platform() {
+    let mut app = console(PlatformSpec::Ur5Sim, "ur5stop");
+    key(&mut app, "space");
+    assert!(message(&app).contains("the arm holds"), "{}", message(&app));
+    assert!(!message(&app).contains("fly"), "{}", message(&app));
+}
+
+#[test]
+fn arming_with_the_radio_link_down_says_nothing_reaches_the_helicopter() {
+    let mut app = console(
+        PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9")),
+        "linkdown",
+    );
+    for _ in 0..30 {
+        app.advance(0.01);
+    }
+    key(&mut app, "a");
+    assert!(app.armed);
+    assert!(
+        message(&app).contains("nothing reaches the helicopter"),
+        "{}",
+        message(&app)
+    );
+}
+
+#[test]
+fn imu_mode_on_a_source_without_an_imu_says_so() {
+    let mut app = console(PlatformSpec::HeliSim, "noimu");
+    key(&mut app, "m");
+    assert!(message(&app).contains("no IMU"), "{}", message(&app));
+}
+
+#[test]
+fn recording_says_where_the_file_goes() {
+    let mut app = console(PlatformSpec::HeliSim, "recdir");
+    key(&mut app, "r");
+    assert!(message(&app).contains("sessions/"), "{}", message(&app));
+    key(&mut app, "r");
+}
+
+#[test]
+fn a_long_message_is_shown_whole_and_the_arm_state_is_never_cut() {
+    let mut app = console(PlatformSpec::HeliSim, "wrap");
+    let fix = "on Linux install and start bluez (the fix at the end)";
+    app.message = Some((
+        0.0,
+        format!("{} — {fix}", "Bluetooth is not available here".repeat(3)),
+    ));
+    let s = screen(&app, 80, 24);
+    assert!(s.contains("(the fix at the end)"), "{s}");
+    let first = s.lines().next().unwrap_or_default();
+    assert!(first.contains("ARMED"), "{first}");
+    assert!(first.contains("watchdog"), "{first}");
+}
