@@ -5,8 +5,9 @@
 
 mod common;
 
+use common::{key, message};
 use myopilot::console::setup::{build, ConsoleOptions, SourceSpec, DEMO_SESSION};
-use myopilot::console::{App, Key};
+use myopilot::console::App;
 use myopilot::session::{labels_path, read_labels, Label};
 use std::path::{Path, PathBuf};
 
@@ -18,17 +19,6 @@ fn console(source: SourceSpec, scratch: &Path) -> App {
     let mut app = build(&options).expect("console");
     key(&mut app, "3");
     app
-}
-
-fn key(app: &mut App, k: &str) {
-    app.handle_key(Key::parse(k).expect("key").to_event());
-}
-
-fn message(app: &App) -> String {
-    app.message
-        .as_ref()
-        .map(|m| m.1.clone())
-        .unwrap_or_default()
 }
 
 fn labels(app: &App) -> Vec<Label> {

@@ -3,31 +3,16 @@
 
 mod common;
 
-use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
-use myopilot::console::{App, Key};
+use myopilot::console::setup::{PlatformSpec, SourceSpec};
+use myopilot::console::App;
 use myopilot::platform::link::LinkConfig;
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 
+use common::{key, message};
+
 fn console(platform: PlatformSpec, name: &str) -> App {
-    let scratch = common::tmpdir(&format!("finish-{name}"));
-    let mut options = ConsoleOptions::demo().scripted();
-    options.source = SourceSpec::Demo;
-    options.platform = platform;
-    options.sessions_dir = scratch.join("sessions");
-    options.profiles_dir = scratch.join("profiles");
-    build(&options).expect("console")
-}
-
-fn key(app: &mut App, k: &str) {
-    app.handle_key(Key::parse(k).expect("key").to_event());
-}
-
-fn message(app: &App) -> String {
-    app.message
-        .as_ref()
-        .map(|m| m.1.clone())
-        .unwrap_or_default()
+    common::console(SourceSpec::Demo, platform, &format!("finish-{name}"))
 }
 
 fn screen(app: &App, w: u16, h: u16) -> String {

@@ -3,7 +3,9 @@
 //! rates, and when the link drops the safety watchdog trips within its bound; the armband comes
 //! back by itself.
 
-use myopilot::console::setup::{build, demo_player, ConsoleOptions};
+mod common;
+
+use myopilot::console::setup::{build, ConsoleOptions};
 use myopilot::control::SafetyState;
 use myopilot::myo::fake::{FakeArmband, FakeConfig, Fault};
 use myopilot::myo::{DriverConfig, LiveArmband};
@@ -14,12 +16,7 @@ use tokio::time::Instant;
 
 #[tokio::test(start_paused = true)]
 async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after() {
-    let player = demo_player().expect("bundled demo");
-    let emg: Vec<[i8; 8]> = player
-        .frames_between(0.0, player.duration_s)
-        .iter()
-        .map(|f| f.frame.raw_emg())
-        .collect();
+    let emg = common::demo_emg();
     assert!(emg.len() > 10_000);
     let fake = FakeArmband::new(FakeConfig {
         emg,

@@ -5,8 +5,9 @@
 
 mod common;
 
-use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
-use myopilot::console::{Action, App, Key, Screen};
+use common::{key, message};
+use myopilot::console::setup::{ConsoleOptions, PlatformSpec, SourceSpec};
+use myopilot::console::{Action, App, Screen};
 use myopilot::control::HeliSetpoint;
 use myopilot::myo::fake::FakeArmband;
 use myopilot::myo::fake::{FakeConfig, Fault};
@@ -25,30 +26,13 @@ fn on_xbee() -> PlatformSpec {
 }
 
 fn console_on(source: SourceSpec, platform: PlatformSpec, name: &str) -> App {
-    let scratch = common::tmpdir(&format!("safety-{name}"));
-    let mut options = ConsoleOptions::demo().scripted();
-    options.source = source;
-    options.platform = platform;
-    options.sessions_dir = scratch.join("sessions");
-    options.profiles_dir = scratch.join("profiles");
-    build(&options).expect("console")
-}
-
-fn key(app: &mut App, k: &str) {
-    app.handle_key(Key::parse(k).expect("key").to_event());
+    common::console(source, platform, &format!("safety-{name}"))
 }
 
 fn wait(app: &mut App, s: f64) {
     for _ in 0..(s / 0.01).round() as u64 {
         app.advance(0.01);
     }
-}
-
-fn message(app: &App) -> String {
-    app.message
-        .as_ref()
-        .map(|m| m.1.clone())
-        .unwrap_or_default()
 }
 
 fn armed_and_flying(app: &mut App) {
@@ -248,12 +232,7 @@ fn releasing_the_armband_disarms() {
 
 #[tokio::test(start_paused = true)]
 async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarmed() {
-    let player = myopilot::console::setup::demo_player().expect("bundled demo");
-    let emg: Vec<[i8; 8]> = player
-        .frames_between(0.0, player.duration_s)
-        .iter()
-        .map(|f| f.frame.raw_emg())
-        .collect();
+    let emg = common::demo_emg();
     let fake = FakeArmband::new(FakeConfig {
         emg,
         faults: vec![Fault::Disconnect {

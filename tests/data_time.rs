@@ -4,8 +4,10 @@
 //! "stall" is the console's loop not running for 2 s while the armband keeps streaming, after
 //! which the terminal's loop advances the console by one clamped tick (0.1 s).
 
+mod common;
+
 use myopilot::console::app::App;
-use myopilot::console::setup::{build, demo_player, ConsoleOptions};
+use myopilot::console::setup::{build, ConsoleOptions};
 use myopilot::console::Action;
 use myopilot::myo::fake::{FakeArmband, FakeConfig};
 use myopilot::myo::{DriverConfig, LiveArmband};
@@ -14,12 +16,7 @@ use tokio::time::Instant;
 
 /// The console on the fake live armband playing the demo's EMG, armed.
 fn live_console(options: &ConsoleOptions) -> App {
-    let player = demo_player().expect("bundled demo");
-    let emg: Vec<[i8; 8]> = player
-        .frames_between(0.0, player.duration_s)
-        .iter()
-        .map(|f| f.frame.raw_emg())
-        .collect();
+    let emg = common::demo_emg();
     let fake = FakeArmband::new(FakeConfig {
         emg,
         ..Default::default()

@@ -54,3 +54,42 @@ pub fn all_weights(v: &candle_nn::VarMap) -> Vec<(String, Vec<f32>)> {
     out.sort_by(|a, b| a.0.cmp(&b.0));
     out
 }
+
+/// A scripted console (deterministic, no colour) on `source` and `platform`, with its sessions
+/// and profiles folders in a fresh scratch folder named after `name`.
+pub fn console(
+    source: myopilot::console::setup::SourceSpec,
+    platform: myopilot::console::setup::PlatformSpec,
+    name: &str,
+) -> myopilot::console::App {
+    let scratch = tmpdir(name);
+    let mut options = myopilot::console::setup::ConsoleOptions::demo().scripted();
+    options.source = source;
+    options.platform = platform;
+    options.sessions_dir = scratch.join("sessions");
+    options.profiles_dir = scratch.join("profiles");
+    myopilot::console::setup::build(&options).expect("console")
+}
+
+/// One key press, in keymap syntax (`a`, `space`, `ctrl-c`, …).
+pub fn key(app: &mut myopilot::console::App, k: &str) {
+    app.handle_key(myopilot::console::Key::parse(k).expect("key").to_event());
+}
+
+/// The status line's message now.
+pub fn message(app: &myopilot::console::App) -> String {
+    app.message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default()
+}
+
+/// The bundled demo recording's raw EMG frames, for the fake armband to play.
+pub fn demo_emg() -> Vec<[i8; 8]> {
+    let player = myopilot::console::setup::demo_player().expect("bundled demo");
+    player
+        .frames_between(0.0, player.duration_s)
+        .iter()
+        .map(|f| f.frame.raw_emg())
+        .collect()
+}
