@@ -485,3 +485,38 @@ fn a_serial_device_unplugged_and_plugged_back_reconnects() {
     assert!(reconnect_s <= 6.0, "reconnected after {reconnect_s:.3} s");
     assert!(second.setpoints > 0, "setpoints flow again: {second:?}");
 }
+
+#[test]
+fn a_link_that_closes_leaves_the_board_with_the_safe_command() {
+    let (mode, frame) = (ApiMode::Transparent, TxFrame::Transmit);
+    let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
+    let path = slave.name().expect("slave path");
+    let log = Arc::new(Mutex::new(Log::default()));
+    let stop = Arc::new(AtomicBool::new(false));
+    let (board_stop, board_log) = (stop.clone(), log.clone());
+    let board = std::thread::spawn(move || {
+        let sim = HeliSim::new(HeliParams::default(), ControllerConfig::default());
+        let mut port = Tap::new(master, mode, frame, board_log);
+        serve_helicopter(&mut port, BoardConfig::default(), sim, &board_stop, |_| {})
+    });
+    let link = HeliLink::start(LinkConfig::new(&path), None);
+    let flying = wait_for(5.0, || {
+        link.send(Some(StampedSetpoint::now(FLYING, HeliLimits::default())));
+        log.lock().expect("log").setpoints.len() >= 3
+    });
+    assert!(flying, "{:?}", link.status());
+    // The console switches platform (or quits) right after handing over a flying setpoint.
+    link.send(Some(StampedSetpoint::now(FLYING, HeliLimits::default())));
+    drop(link);
+    std::thread::sleep(Duration::from_millis(200));
+    stop.store(true, Ordering::Relaxed);
+    let _ = board.join();
+    drop(slave);
+    let log = log.lock().expect("log");
+    let last = log.setpoints.last().map(|s| s.1).expect("setpoints");
+    assert_eq!(
+        (last.elevation_deg, last.pitch_deg),
+        (0.0, 0.0),
+        "the last setpoint the board got was not the safe one: {last:?}"
+    );
+}

@@ -558,6 +558,16 @@ fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool
         let mut buf = [0u8; 512];
         let failure = loop {
             if stop.load(Ordering::Relaxed) {
+                // Leaving (a platform switch, a quit): the machine's last word from here is the
+                // safe form of what it was last given (once, as for a stale setpoint), never a
+                // flying command cut off by the link closing.
+                let command = lock(&shared).command;
+                let last = transmit(command.as_ref(), Instant::now(), 0.0, safe_sent_for, None);
+                if let Transmit::Safe(sp) = last {
+                    let _ = port
+                        .write_all(&codec.setpoint(&sp))
+                        .and_then(|_| port.flush());
+                }
                 break None;
             }
             // Decide every loop (a setpoint that just went stale is made safe at once, not at
