@@ -951,9 +951,15 @@ fn draw_replay(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
         ]),
         inner,
     );
-    // Labels.
-    let mut lines = Vec::new();
-    let rows = list.height.saturating_sub(2) as usize;
+    // Labels, under a header row naming the columns.
+    let mut lines = vec![Line::styled(
+        format!(
+            "{:>3} {:>8} {:>8}  {:<10} note",
+            "#", "start s", "end s", "gesture"
+        ),
+        t.dim(),
+    )];
+    let rows = list.height.saturating_sub(3) as usize;
     let sel = r.selected.unwrap_or(0);
     let first = sel.saturating_sub(rows.saturating_sub(1));
     for (i, l) in p.labels.iter().enumerate().skip(first).take(rows.max(1)) {
