@@ -262,17 +262,18 @@ impl SerialPort for Tap {
     }
 }
 
-/// The board's safe hold after 0.5 s of silence, the link's 0.3 s setpoint age: a frozen
-/// console is held within their sum plus one repeat period; the bound adds room for a loaded
-/// test machine (a safety bound, not a performance figure).
-const HOLD_BOUND_S: f64 = 1.2;
-/// No setpoint that is not the safe one reaches the board later than the link's 0.3 s age
-/// limit after the console's last hand-over, plus this much for scheduling and the pty.
-const SCHEDULING_MARGIN_S: f64 = 0.15;
+/// A board serving a fresh pty pair through a [`Tap`] that logs what crosses it.
+struct TappedBoard {
+    board: std::thread::JoinHandle<std::io::Result<myopilot::platform::link::BoardStats>>,
+    stop: Arc<AtomicBool>,
+    log: Arc<Mutex<Log>>,
+    /// The console's end (the slave's path).
+    path: String,
+    /// The pair's slave, kept open while the board runs.
+    slave: TTYPort,
+}
 
-#[test]
-fn a_frozen_console_goes_quiet_and_the_board_holds() {
-    let (mode, frame) = (ApiMode::Escaped, TxFrame::Transmit);
+fn spawn_tapped_board(mode: ApiMode, frame: TxFrame) -> TappedBoard {
     let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
     let path = slave.name().expect("slave path");
     let log = Arc::new(Mutex::new(Log::default()));
@@ -288,6 +289,33 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
         let mut port = Tap::new(master, mode, frame, board_log);
         serve_helicopter(&mut port, config, sim, &board_stop, |_| {})
     });
+    TappedBoard {
+        board,
+        stop,
+        log,
+        path,
+        slave,
+    }
+}
+
+/// The board's safe hold after 0.5 s of silence, the link's 0.3 s setpoint age: a frozen
+/// console is held within their sum plus one repeat period; the bound adds room for a loaded
+/// test machine (a safety bound, not a performance figure).
+const HOLD_BOUND_S: f64 = 1.2;
+/// No setpoint that is not the safe one reaches the board later than the link's 0.3 s age
+/// limit after the console's last hand-over, plus this much for scheduling and the pty.
+const SCHEDULING_MARGIN_S: f64 = 0.15;
+
+#[test]
+fn a_frozen_console_goes_quiet_and_the_board_holds() {
+    let (mode, frame) = (ApiMode::Escaped, TxFrame::Transmit);
+    let TappedBoard {
+        board,
+        stop,
+        log,
+        path,
+        slave,
+    } = spawn_tapped_board(mode, frame);
     let mut link = LinkConfig::new(&path);
     link.mode = mode;
     link.frame = frame;
@@ -489,16 +517,13 @@ fn a_serial_device_unplugged_and_plugged_back_reconnects() {
 #[test]
 fn a_link_that_closes_leaves_the_board_with_the_safe_command() {
     let (mode, frame) = (ApiMode::Transparent, TxFrame::Transmit);
-    let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
-    let path = slave.name().expect("slave path");
-    let log = Arc::new(Mutex::new(Log::default()));
-    let stop = Arc::new(AtomicBool::new(false));
-    let (board_stop, board_log) = (stop.clone(), log.clone());
-    let board = std::thread::spawn(move || {
-        let sim = HeliSim::new(HeliParams::default(), ControllerConfig::default());
-        let mut port = Tap::new(master, mode, frame, board_log);
-        serve_helicopter(&mut port, BoardConfig::default(), sim, &board_stop, |_| {})
-    });
+    let TappedBoard {
+        board,
+        stop,
+        log,
+        path,
+        slave,
+    } = spawn_tapped_board(mode, frame);
     let link = HeliLink::start(LinkConfig::new(&path), None);
     let flying = wait_for(5.0, || {
         link.send(Some(StampedSetpoint::now(FLYING, HeliLimits::default())));
