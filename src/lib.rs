@@ -15,6 +15,7 @@ pub mod hgr;
 pub mod myo;
 pub mod platform;
 pub mod plot;
+pub mod profile;
 pub mod session;
 pub mod signal;
 pub mod synth;

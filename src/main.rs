@@ -502,7 +502,7 @@ fn profile_sync(out: &mut impl Write, dir: &Path, data: &Path, split: &str) -> R
     use myopilot::session::Split;
     let split = Split::parse(split)
         .with_context(|| format!("--split {split}: training, testing or sync"))?;
-    let p = hgr::Profile::load(dir)?;
+    let p = myopilot::profile::Profile::load(dir)?;
     let user = read_epn(data)?;
     // synchronizationGesture takes are waveOut even where the file leaves the name out.
     let samples: Vec<myopilot::session::EpnSample> = user
@@ -1131,7 +1131,7 @@ fn outcome_report(o: &hgr::UserOutcome, h: &Hyper, time_point: TimePoint) -> ser
 fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     let existing = std::fs::read_to_string(args.profile.join("profile.toml"))
         .ok()
-        .and_then(|t| toml::from_str::<hgr::ProfileFile>(&t).ok())
+        .and_then(|t| toml::from_str::<myopilot::profile::ProfileFile>(&t).ok())
         .map(|p| p.training);
     let settings = args.hyper.resolve(existing)?;
     let h = settings.hyper;
@@ -1171,10 +1171,10 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     .with_context(|| format!("{}", args.data.display()))?;
     bar.finish_and_clear();
     let channels = hgr::channels_for(&user);
-    let file = hgr::ProfileFile {
+    let file = myopilot::profile::ProfileFile {
         heli: Some(myopilot::control::HeliMapping::default()),
         ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
-        ..hgr::ProfileFile::trained(
+        ..myopilot::profile::ProfileFile::trained(
             &user.name,
             args.data.display().to_string(),
             channels,
@@ -1189,7 +1189,7 @@ fn train_command(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
             .ok(),
         )
     };
-    hgr::Profile::save(
+    myopilot::profile::Profile::save(
         &args.profile,
         &file,
         &outcome.trained.varmap,
@@ -1474,7 +1474,7 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         let (Some(profile), Some(data)) = (&args.profile, &args.data) else {
             bail!("say what to evaluate: --profile DIR --data USER.json, or --train-each FILES...");
         };
-        let p = hgr::Profile::load(profile)?;
+        let p = myopilot::profile::Profile::load(profile)?;
         let user = read_epn(data)?;
         say(
             out,
@@ -1513,7 +1513,7 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         print_confusion(out, &rows)?;
     }
     if let Some(path) = &args.plot {
-        hgr::confusion_svg(
+        myopilot::plot::confusion_svg(
             path,
             "confusion (rows: true, columns: predicted)",
             &total_confusion(&rows),
@@ -1525,7 +1525,7 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         )?;
     }
     if let Some(path) = &args.curves {
-        hgr::curves_svg(path, "training curves", &curves)?;
+        myopilot::plot::curves_svg(path, "training curves", &curves)?;
         say(
             out,
             args.json,

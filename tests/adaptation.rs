@@ -17,7 +17,8 @@ use myopilot::hgr::day::{
     adapt_and_score, clone_model, feedback_right, implied_labels, Adaptation, FeedbackLearner,
     FeedbackLimits, FeedbackUpdate,
 };
-use myopilot::hgr::{self, Hyper, Method, NetConfig, Profile, TimePoint};
+use myopilot::hgr::{self, Hyper, Method, NetConfig, TimePoint};
+use myopilot::profile::Profile;
 use myopilot::session::{read_epn, EpnSample, Split};
 use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig};
 
@@ -239,7 +240,7 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
     let h = tiny();
     let t = trained(&user, &h);
     let dir = common::tmpdir("profile-versions");
-    let file = hgr::ProfileFile::trained(
+    let file = myopilot::profile::ProfileFile::trained(
         "12345",
         "excerpt".into(),
         ChannelSet::Emg,

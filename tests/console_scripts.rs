@@ -54,7 +54,8 @@ fn replay_annotate() {
 fn calibrate_synthetic() {
     let scratch = run("calibrate-synthetic");
     // The saved profile carries the IMU step's neutral pose and range, and loads.
-    let profile = myopilot::hgr::Profile::load(&scratch.join("profiles/anna")).expect("profile");
+    let profile =
+        myopilot::profile::Profile::load(&scratch.join("profiles/anna")).expect("profile");
     let imu = profile.file.imu.expect("an [imu] table");
     let [roll, pitch, yaw] = myopilot::console::source::SYNTHETIC_NEUTRAL_DEG;
     assert!((imu.neutral.roll_deg - roll).abs() < 0.5, "{imu:?}");

@@ -7,8 +7,10 @@ mod common;
 use common::{all_weights, tmpdir};
 use myopilot::gesture::Gesture;
 use myopilot::hgr::{
-    episodes, q_values, score, train, Episode, FeaturizerSettings, Hyper, Method, NetConfig,
-    Profile, ProfileFile, TimePoint, PROFILE_FORMAT, PROFILE_VERSION,
+    episodes, q_values, score, train, Episode, Hyper, Method, NetConfig, TimePoint,
+};
+use myopilot::profile::{
+    FeaturizerSettings, Profile, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
 };
 use myopilot::session::Split;
 use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig};
@@ -271,7 +273,7 @@ fn figures_are_drawn_as_svg() {
     confusion[0][0] = 5;
     confusion[3][1] = 2;
     let path = dir.join("confusion.svg");
-    myopilot::hgr::confusion_svg(&path, "test", &confusion).unwrap();
+    myopilot::plot::confusion_svg(&path, "test", &confusion).unwrap();
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("noGesture") && svg.contains("\n5\n"));
     let stats = |epoch, acc| myopilot::hgr::EpochStats {
@@ -282,7 +284,7 @@ fn figures_are_drawn_as_svg() {
         loss: 0.0,
     };
     let path = dir.join("curves.svg");
-    myopilot::hgr::curves_svg(
+    myopilot::plot::curves_svg(
         &path,
         "t",
         &[("u1".into(), vec![stats(1, 0.5), stats(2, 0.8)])],
@@ -291,7 +293,7 @@ fn figures_are_drawn_as_svg() {
     assert!(std::fs::read_to_string(&path).unwrap().contains("u1"));
     // An unwritable place is an error naming it, not a panic.
     let bad = dir.join("no/such/dir/x.svg");
-    let err = myopilot::hgr::confusion_svg(&bad, "t", &confusion)
+    let err = myopilot::plot::confusion_svg(&bad, "t", &confusion)
         .unwrap_err()
         .to_string();
     assert!(err.contains("x.svg"), "{err}");

@@ -21,7 +21,8 @@
 mod shared_users;
 
 use anyhow::{Context, Result};
-use myopilot::hgr::{self, Episode, Profile, TimePoint};
+use myopilot::hgr::{self, Episode, TimePoint};
+use myopilot::profile::Profile;
 use myopilot::session::Split;
 use myopilot::signal::{Featurizer, FeaturizerConfig, Observation, EMG_CHANNELS};
 use std::path::PathBuf;

@@ -4,7 +4,8 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use myopilot::hgr::day::{adapt_and_score, Adaptation, DayOutcome};
-use myopilot::hgr::{self, Hyper, Profile, TimePoint};
+use myopilot::hgr::{self, Hyper, TimePoint};
+use myopilot::profile::Profile;
 use myopilot::session::{read_epn, EpnUser, Split};
 use myopilot::signal::{Featurizer, FeaturizerConfig};
 use std::io::Write;
@@ -83,7 +84,7 @@ fn base_model(user: &EpnUser, h: &Hyper, models: Option<&Path>) -> Result<(Profi
     let trained =
         hgr::train(&training, net, h, |_| {}).with_context(|| format!("user {}", user.name))?;
     let train_s = started.elapsed().as_secs_f64();
-    let file = hgr::ProfileFile::trained(
+    let file = myopilot::profile::ProfileFile::trained(
         &user.name,
         format!("{} (trainingSamples)", user.path.display()),
         channels,

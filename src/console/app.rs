@@ -13,9 +13,9 @@ use crate::control::{
     Mapping, SafetyState, WatchdogConfig,
 };
 use crate::gesture::Gesture;
-use crate::hgr::Profile;
 use crate::platform::heli::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry};
 use crate::platform::link::{HeliLink, LinkConfig, LinkStatus};
+use crate::profile::Profile;
 use crate::session::{ImuKind, Label, Record, SessionHeader, SessionWriter};
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use std::collections::{BTreeMap, VecDeque};
@@ -540,7 +540,7 @@ impl App {
     /// Take a profile's command settings into use: the helicopter's steps and gains, the UR5's,
     /// and the forearm's neutral pose and range (defaults where the profile has none). A UR5 in
     /// use keeps its settings until it is switched to again.
-    pub(crate) fn use_profile_settings(&mut self, file: &crate::hgr::ProfileFile) {
+    pub(crate) fn use_profile_settings(&mut self, file: &crate::profile::ProfileFile) {
         let mapper = &mut self.commander.mapping.mapper;
         mapper.mapping = file.heli.unwrap_or_default();
         mapper.calibration = file.imu;

@@ -711,11 +711,11 @@ impl App {
         };
         let name = self.calibration.name.clone();
         let dir = self.config.profiles_dir.join(&name);
-        let file = hgr::ProfileFile {
+        let file = crate::profile::ProfileFile {
             heli: Some(self.commander.mapping.mapper.mapping),
             ur5: Some(crate::control::ur5::Ur5Mapping::default()),
             imu: self.calibration.imu,
-            ..hgr::ProfileFile::trained(
+            ..crate::profile::ProfileFile::trained(
                 &name,
                 "calibration/ (recorded in the console)".into(),
                 crate::signal::ChannelSet::Emg,
@@ -732,12 +732,12 @@ impl App {
             "takes": self.calibration.takes.len(),
             "repetitions": self.calibration.reps,
         });
-        let saved = hgr::Profile::save(&dir, &file, &outcome.trained.varmap, &report)
+        let saved = crate::profile::Profile::save(&dir, &file, &outcome.trained.varmap, &report)
             .map_err(|e| e.to_string())
             .and_then(|()| self.save_takes(&dir.join("calibration")));
         match saved {
             Ok(()) => {
-                let profile = hgr::Profile {
+                let profile = crate::profile::Profile {
                     dir: dir.clone(),
                     file,
                     net: outcome.trained.net.clone(),

@@ -3,7 +3,8 @@
 //! took (the same code as offline training and evaluation).
 
 use crate::gesture::{Gesture, GESTURE_COUNT};
-use crate::hgr::{q_values, GestureEvent, Profile, Recognizer, RecognizerConfig};
+use crate::hgr::{q_values, GestureEvent, Recognizer, RecognizerConfig};
+use crate::profile::Profile;
 use crate::signal::{Featurizer, Frame, SignalError};
 
 /// The agent's output for one window.

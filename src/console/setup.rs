@@ -5,8 +5,9 @@
 use super::app::{App, ConsoleConfig};
 use super::keymap::Keymap;
 use super::source::{Player, SyntheticArmband};
-use crate::hgr::{Hyper, Profile};
+use crate::hgr::Hyper;
 use crate::platform::link::LinkConfig;
+use crate::profile::Profile;
 use crate::session::{labels_path, read_labels, read_session, read_session_bytes, Label};
 use std::path::{Path, PathBuf};
 

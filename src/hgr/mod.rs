@@ -1,6 +1,7 @@
 //! Hand gesture recognition: the CNN Q-network, its training (DQN as the paper states it, and a
-//! supervised baseline), EPN's post-processing and evaluation, the streaming recognizer, and
-//! per-user profiles.
+//! supervised baseline), EPN's post-processing and evaluation, and the streaming recognizer.
+//! Profiles (a trained model joined with the user's command settings) live a floor above, in
+//! [`crate::profile`]; figures in [`crate::plot`].
 
 pub mod adapt;
 mod agent;
@@ -10,11 +11,9 @@ mod eval;
 mod experiment;
 mod net;
 mod ops;
-mod profile;
 mod recognizer;
 mod train;
 
-pub use crate::plot::{confusion_svg, curves_svg, PlotError};
 pub use agent::{answer, best_index, log_softmax, q_values, score, Answer};
 pub use episode::{window_label, Episode, LABEL_OVERLAP};
 pub use eval::{
@@ -27,9 +26,6 @@ pub use experiment::{
 };
 pub use net::{parameter_count, Head, NetConfig, QNetwork};
 pub use ops::{BiasRelu, ConvNhwc, Im2Col, MaxPool3};
-pub use profile::{
-    FeaturizerSettings, Profile, ProfileError, ProfileFile, PROFILE_FORMAT, PROFILE_VERSION,
-};
 pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
     batch_tensor, batch_tensor_augmented, continue_training, copy_vars, seed_weights, train,

@@ -1,3 +1,6 @@
+//! The profile room: a trained model joined with the user's command settings (helicopter and UR5
+//! mappings, IMU calibration), above both [`crate::hgr`] and [`crate::control`].
+//!
 //! Per-user profiles on disk: `profile.toml` (readable, hand-editable), `model.safetensors`
 //! (the Q-network's weights) and `report.json` (measured accuracy).
 //!
@@ -5,9 +8,8 @@
 //! the profile's `[network]` table first, then the weights are loaded into it (candle's
 //! `VarMap::load` pattern), so a file whose tensors do not fit the declared network is an error.
 
-use super::net::{NetConfig, QNetwork};
-use super::train::Hyper;
 use crate::gesture::Gesture;
+use crate::hgr::{Hyper, NetConfig, QNetwork};
 use crate::signal::{ChannelSet, FeaturizerConfig};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
@@ -73,7 +75,7 @@ pub struct ProfileFile {
     /// The sync gesture's reference pattern from calibration (`[sync]`), for rotation
     /// correction on another day; absent in profiles trained without a waveOut take.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sync: Option<super::adapt::SyncReference>,
+    pub sync: Option<crate::hgr::adapt::SyncReference>,
     /// The forearm's neutral pose and comfortable range from calibration (`[imu]`), for the
     /// IMU modes; absent = they take the first attitude as neutral and use the `[heli]` gains.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -138,7 +140,7 @@ impl ProfileFile {
         channels: ChannelSet,
         network: NetConfig,
         training: Hyper,
-        sync: Option<super::adapt::SyncReference>,
+        sync: Option<crate::hgr::adapt::SyncReference>,
     ) -> ProfileFile {
         ProfileFile {
             format: PROFILE_FORMAT.into(),
@@ -342,7 +344,7 @@ impl Profile {
         let toml_text = toml::to_string_pretty(&file)
             .map_err(|e| invalid(&self.dir.join("profile.toml"), e.to_string()))?;
         write_file(&self.dir.join("profile.toml"), toml_text.as_bytes())?;
-        super::train::copy_vars(varmap, &self.varmap, 1.0)
+        crate::hgr::copy_vars(varmap, &self.varmap, 1.0)
             .map_err(|e| invalid(&current, e.to_string()))?;
         self.file = file;
         Ok(self.file.model_version)
@@ -384,7 +386,7 @@ impl Profile {
             .map_err(|e| invalid(&self.dir.join("profile.toml"), e.to_string()))?;
         write_file(&self.dir.join("profile.toml"), toml_text.as_bytes())?;
         let _ = std::fs::remove_file(&previous);
-        super::train::copy_vars(&earlier.varmap, &self.varmap, 1.0)
+        crate::hgr::copy_vars(&earlier.varmap, &self.varmap, 1.0)
             .map_err(|e| invalid(&current, e.to_string()))?;
         self.file = file;
         Ok(v - 1)
