@@ -224,3 +224,27 @@ async fn a_recording_across_a_stall_keeps_the_frames_arrival_times() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The runtime (shared by the console, the commands and these tests) stamps each window with its
+/// newest frame's arrival.
+#[test]
+fn a_window_carries_its_newest_frames_arrival() {
+    let (_, profile) =
+        myopilot::console::setup::load_profile(&None, std::path::Path::new("profiles"))
+            .expect("bundled profile");
+    let mut pl = myopilot::runtime::LivePipeline::new(profile).expect("pipeline");
+    let player = myopilot::console::setup::demo_player().expect("bundled demo");
+    let mut outputs = Vec::new();
+    for (k, f) in player.frames_between(0.0, 3.0).iter().enumerate() {
+        let arrived_s = 100.0 + k as f64 * 0.005;
+        if let Some(out) = pl.push(&f.frame, arrived_s) {
+            outputs.push((arrived_s, out));
+        }
+    }
+    assert!(outputs.len() >= 5);
+    for (arrived_s, out) in &outputs {
+        assert_eq!(out.arrived_s, *arrived_s);
+    }
+    // One window per stride (40 frames, 0.2 s of arrival).
+    assert!((outputs[1].1.arrived_s - outputs[0].1.arrived_s - 0.2).abs() < 1e-9);
+}

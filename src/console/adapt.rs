@@ -29,7 +29,7 @@ use std::sync::{mpsc, Arc};
 pub const SYNC_TAKE_S: f64 = 4.0;
 pub use crate::hgr::adapt::{MIN_SYNC_CONFIDENCE, MIN_SYNC_CORRELATION};
 /// Windows kept for feedback (5 s at stride 40).
-pub const FEEDBACK_WINDOWS: usize = 25;
+pub const FEEDBACK_WINDOWS: usize = crate::runtime::RECENT_WINDOWS;
 
 /// What the operator says about the last recognised gesture.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

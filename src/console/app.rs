@@ -6,7 +6,6 @@
 use super::action::Action;
 use super::interlock::Change;
 use super::keymap::{Key, Keymap, Scope};
-use super::pipeline::{LivePipeline, WindowOutput};
 use super::source::{Player, Source};
 use crate::control::{
     Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint,
@@ -16,6 +15,7 @@ use crate::gesture::Gesture;
 use crate::platform::heli::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry};
 use crate::platform::link::{HeliLink, LinkConfig, LinkStatus};
 use crate::profile::Profile;
+use crate::runtime::{LivePipeline, WindowOutput};
 use crate::session::{ImuKind, Label, Record, SessionHeader, SessionWriter};
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use std::collections::{BTreeMap, VecDeque};

@@ -743,7 +743,7 @@ impl App {
                     net: outcome.trained.net.clone(),
                     varmap: outcome.trained.varmap.clone(),
                 };
-                match super::pipeline::LivePipeline::new(profile) {
+                match crate::runtime::LivePipeline::new(profile) {
                     Ok(p) => {
                         self.use_profile_settings(&p.profile.file);
                         self.forget_feedback_learning();

@@ -18,8 +18,8 @@
 
 use super::app::App;
 use super::interlock::Change;
-use super::pipeline::LivePipeline;
 use super::source::Player;
+use crate::runtime::LivePipeline;
 use std::path::PathBuf;
 use std::sync::mpsc;
 

@@ -11,7 +11,6 @@ pub mod draw;
 pub mod interlock;
 pub mod jobs;
 pub mod keymap;
-pub mod pipeline;
 pub mod script;
 pub mod setup;
 pub mod source;

@@ -140,8 +140,8 @@ pub fn demo_player() -> Result<Player, SetupError> {
     Ok(Player::new("demo-12345 (bundled)", &session, labels))
 }
 
-/// A profile by name or folder (None: the bundled demo).
-pub(crate) fn load_profile(
+/// A profile by name or folder under `dir` (None: the bundled demo), with its display name.
+pub fn load_profile(
     spec: &Option<String>,
     dir: &Path,
 ) -> Result<(String, Profile), SetupError> {

@@ -1,6 +1,7 @@
-//! The live recognition pipeline as the console runs it: frames → Featurizer → Q-network →
-//! Recognizer, one window at a time, with the window's Q-values, confidence and the time it
-//! took (the same code as offline training and evaluation).
+//! The runtime: a loaded profile running on a stream of frames — Featurizer → Q-network →
+//! Recognizer, one window at a time, with the window's Q-values, confidence, data time and the
+//! time it took. The console, the commands and the tests share it (the same code as offline
+//! training and evaluation). It sits above [`crate::profile`] and below the console.
 
 use crate::gesture::{Gesture, GESTURE_COUNT};
 use crate::hgr::{q_values, GestureEvent, Recognizer, RecognizerConfig};
@@ -45,6 +46,10 @@ pub struct LivePipeline {
     recent: std::collections::VecDeque<crate::signal::Observation>,
 }
 
+/// How many of the last windows' observations a pipeline keeps (the feedback learner's batch:
+/// 25 windows = 5 s at the 0.2 s stride).
+pub const RECENT_WINDOWS: usize = 25;
+
 /// Softmax share of the largest value (0 when `q` holds a NaN or no finite value).
 pub fn softmax_confidence(q: &[f32]) -> f32 {
     crate::hgr::log_softmax(q, crate::hgr::best_index(q)).exp()
@@ -73,7 +78,7 @@ impl LivePipeline {
         self.recent.clear();
     }
 
-    /// The last windows' observations (up to [`super::adapt::FEEDBACK_WINDOWS`]), oldest
+    /// The last windows' observations (up to [`RECENT_WINDOWS`]), oldest
     /// first: what operator feedback teaches from.
     pub fn recent_windows(&self) -> Vec<crate::signal::Observation> {
         self.recent.iter().cloned().collect()
@@ -116,7 +121,7 @@ impl LivePipeline {
             None => (Gesture::NoGesture, [0.0; GESTURE_COUNT], 0.0),
         };
         let event = self.recognizer.push(gesture);
-        if self.recent.len() >= super::adapt::FEEDBACK_WINDOWS {
+        if self.recent.len() >= RECENT_WINDOWS {
             self.recent.pop_front();
         }
         self.recent.push_back(obs);
@@ -136,28 +141,6 @@ impl LivePipeline {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_window_carries_its_newest_frames_arrival() {
-        let (_, profile) =
-            super::super::setup::load_profile(&None, std::path::Path::new("profiles"))
-                .expect("bundled profile");
-        let mut pl = LivePipeline::new(profile).expect("pipeline");
-        let player = super::super::setup::demo_player().expect("bundled demo");
-        let mut outputs = Vec::new();
-        for (k, f) in player.frames_between(0.0, 3.0).iter().enumerate() {
-            let arrived_s = 100.0 + k as f64 * 0.005;
-            if let Some(out) = pl.push(&f.frame, arrived_s) {
-                outputs.push((arrived_s, out));
-            }
-        }
-        assert!(outputs.len() >= 5);
-        for (arrived_s, out) in &outputs {
-            assert_eq!(out.arrived_s, *arrived_s);
-        }
-        // One window per stride (40 frames, 0.2 s of arrival).
-        assert!((outputs[1].1.arrived_s - outputs[0].1.arrived_s - 0.2).abs() < 1e-9);
-    }
 
     #[test]
     fn softmax_confidence_by_hand() {
