@@ -8,8 +8,6 @@ pub mod annotate;
 pub mod app;
 pub mod calibrate;
 pub mod draw;
-pub mod interlock;
-pub mod jobs;
 pub mod keymap;
 pub mod script;
 pub mod setup;
@@ -17,5 +15,6 @@ pub mod source;
 pub mod terminal;
 
 pub use action::Action;
+pub use app::{interlock, jobs};
 pub use app::{App, ConsoleConfig, Screen};
 pub use keymap::{Key, Keymap, KeymapError, Scope};

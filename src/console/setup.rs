@@ -141,10 +141,7 @@ pub fn demo_player() -> Result<Player, SetupError> {
 }
 
 /// A profile by name or folder under `dir` (None: the bundled demo), with its display name.
-pub fn load_profile(
-    spec: &Option<String>,
-    dir: &Path,
-) -> Result<(String, Profile), SetupError> {
+pub fn load_profile(spec: &Option<String>, dir: &Path) -> Result<(String, Profile), SetupError> {
     let bundled = || {
         Profile::from_parts(Path::new("profiles/demo"), DEMO_PROFILE_TOML, DEMO_MODEL)
             .map(|p| ("demo".to_string(), p))

@@ -8,8 +8,8 @@
 //! while arming could not be meant ([`App::arming_refused`]): on the Calibrate screen (its
 //! takes must never reach the Commander) and while a text field owns the keyboard.
 
-use super::app::{App, Screen};
 use super::jobs::JobKind;
+use super::{App, Screen};
 
 /// What changed what drives the platform.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

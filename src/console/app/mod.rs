@@ -3,8 +3,10 @@
 //! Commander and its watchdog, the platform). No terminal here: `draw` renders an `App`, the
 //! terminal loop and the script runner drive one.
 
+pub mod interlock;
+pub mod jobs;
+
 use super::action::Action;
-use super::interlock::Change;
 use super::keymap::{Key, Keymap, Scope};
 use super::source::{Player, Source};
 use crate::control::{
@@ -18,6 +20,7 @@ use crate::profile::Profile;
 use crate::runtime::{LivePipeline, WindowOutput};
 use crate::session::{ImuKind, Label, Record, SessionHeader, SessionWriter};
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use interlock::Change;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 
@@ -191,7 +194,7 @@ pub enum PickItem {
 
 /// A scan report handed in from outside the console's own jobs (tests inject one this way);
 /// the console's own scans run as a job and report on [`App::jobs`].
-pub type ArmbandScan = std::sync::mpsc::Receiver<super::jobs::ScanReport>;
+pub type ArmbandScan = std::sync::mpsc::Receiver<jobs::ScanReport>;
 
 /// An open picker overlay.
 #[derive(Debug, Clone, PartialEq)]
@@ -349,7 +352,7 @@ pub struct App {
     pub armband_scan: Option<ArmbandScan>,
     /// Slow work on worker threads (session and profile loads, the armband's stop, armband
     /// scans), reporting through one channel that `advance` polls.
-    pub jobs: super::jobs::Jobs,
+    pub jobs: jobs::Jobs,
     /// The calibration in progress.
     pub calibration: super::calibrate::Calibration,
     /// The recognition pipeline (None: no profile).
@@ -585,7 +588,7 @@ impl App {
 
     /// Start a background scan for armbands (a job); the picker opens when it reports.
     fn scan_armbands(&mut self) {
-        use super::jobs::{JobKind, JobResult, Running};
+        use jobs::{JobKind, JobResult, Running};
         if self.config.deterministic {
             self.say("armband: not available in scripted runs");
             return;
@@ -638,7 +641,7 @@ impl App {
     }
 
     /// A finished armband scan: the picker, or why not.
-    pub(crate) fn armband_scan_done(&mut self, result: super::jobs::ScanReport) {
+    pub(crate) fn armband_scan_done(&mut self, result: jobs::ScanReport) {
         match result {
             Ok(found) if found.is_empty() => {
                 self.say("no Myo armband in range (charged? awake? tap it)")
@@ -673,7 +676,7 @@ impl App {
     /// The armband key: release the live armband (its driver stops on a worker; the interlock
     /// now), or start the live armband.
     fn toggle_armband(&mut self) {
-        use super::jobs::{JobKind, Running};
+        use jobs::{JobKind, Running};
         if self.jobs.get(JobKind::ArmbandStop).is_some() {
             self.say("still releasing the armband …");
         } else if let Some(live) = self.live.take() {
@@ -688,9 +691,7 @@ impl App {
                 "",
                 self.clock_s,
             );
-            self.start_job(job, move || {
-                super::jobs::stop_armband_job(live, need_fallback)
-            });
+            self.start_job(job, move || jobs::stop_armband_job(live, need_fallback));
         } else if self.config.deterministic {
             // Scripts and tests never touch the machine's Bluetooth.
             self.say("armband: not available in scripted runs");
@@ -1066,7 +1067,7 @@ impl App {
         };
         match item {
             PickItem::BundledProfile | PickItem::ProfileDir(_) => {
-                use super::jobs::{JobKind, Running};
+                use jobs::{JobKind, Running};
                 if let Some(j) = self.jobs.get(JobKind::Profile) {
                     let what = j.what.clone();
                     self.say(format!("still {what} … (pick again when it is done)"));
@@ -1087,10 +1088,10 @@ impl App {
                     &label,
                     self.clock_s,
                 );
-                self.start_job(job, move || super::jobs::load_profile_job(spec, dir));
+                self.start_job(job, move || jobs::load_profile_job(spec, dir));
             }
             PickItem::BundledSession | PickItem::SessionFile(_) => {
-                use super::jobs::{JobKind, Running};
+                use jobs::{JobKind, Running};
                 if let Some(j) = self.jobs.get(JobKind::Session) {
                     let what = j.what.clone();
                     self.say(format!("still {what} … (pick again when it is done)"));
@@ -1111,11 +1112,11 @@ impl App {
                     self.clock_s,
                 );
                 let name = label.clone();
-                self.start_job(job, move || super::jobs::load_session_job(file, name));
+                self.start_job(job, move || jobs::load_session_job(file, name));
             }
             PickItem::Gesture(g) => self.give_feedback(super::adapt::Feedback::Was(g)),
             PickItem::Armband(id) => {
-                use super::jobs::{JobKind, Running};
+                use jobs::{JobKind, Running};
                 if self.jobs.get(JobKind::ArmbandStop).is_some() {
                     self.say("still releasing the armband … (pick again when it is done)");
                     self.picker = Some(p);
@@ -1133,7 +1134,7 @@ impl App {
                             self.clock_s,
                         );
                         job.then_connect = Some((id, label));
-                        self.start_job(job, move || super::jobs::stop_armband_job(live, false));
+                        self.start_job(job, move || jobs::stop_armband_job(live, false));
                     }
                     None => self.connect_armband(id, &label),
                 }
