@@ -21,20 +21,12 @@ use super::app::App;
 use super::draw::draw;
 use super::keymap::Key;
 use super::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
+use crate::control::script::at_line;
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 
 /// Simulated time per step of `wait`, seconds.
 pub const STEP_S: f64 = 0.01;
-
-/// `:LINE` for a 1-based line, nothing for 0 (no line applies).
-fn at_line(line: usize) -> String {
-    if line == 0 {
-        String::new()
-    } else {
-        format!(":{line}")
-    }
-}
 
 /// A script line that cannot run, or an `expect` that failed.
 #[derive(Debug, thiserror::Error)]

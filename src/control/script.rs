@@ -38,8 +38,9 @@ pub struct ControlScript {
     pub duration_s: f64,
 }
 
-/// `:LINE` for a 1-based line, nothing for 0 (no line applies).
-fn at_line(line: usize) -> String {
+/// `:LINE` for a 1-based line, nothing for 0 (no line applies): the location part of a
+/// `file:line: message` error, shared by the console's script runner.
+pub(crate) fn at_line(line: usize) -> String {
     if line == 0 {
         String::new()
     } else {
