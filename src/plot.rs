@@ -123,7 +123,7 @@ pub fn curves_svg(
             .label(user.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
     }
-    draw_legend(&mut chart, path)?;
+    draw_legend(&mut chart, path, None)?;
     root.present().map_err(|e| err(path, e))
 }
 
@@ -134,9 +134,16 @@ type LineChart<'a, 'b> = ChartContext<
 >;
 
 /// The legend box every line figure draws.
-fn draw_legend<'a, 'b: 'a>(chart: &mut LineChart<'a, 'b>, path: &Path) -> Result<(), PlotError> {
-    chart
-        .configure_series_labels()
+fn draw_legend<'a, 'b: 'a>(
+    chart: &mut LineChart<'a, 'b>,
+    path: &Path,
+    position: Option<SeriesLabelPosition>,
+) -> Result<(), PlotError> {
+    let mut labels = chart.configure_series_labels();
+    if let Some(position) = position {
+        labels.position(position);
+    }
+    labels
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
@@ -180,8 +187,34 @@ fn range_of(series: &[Series], pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) 
     (lo - pad, hi + pad)
 }
 
+/// Margin around each panel, pixels.
+const MARGIN_PX: f64 = 10.0;
+/// Height of the x-axis label area, pixels.
+const X_LABELS_PX: f64 = 35.0;
+/// Width of the y-axis label area, pixels.
+const Y_LABELS_PX: f64 = 60.0;
+/// Share of the data's height added above it in an equal-axes plot, so the legend sits over
+/// empty plane instead of on the path.
+const LEGEND_HEADROOM: f64 = 0.35;
+
+/// Ranges around `x` and `y` (each (low, high)) widened so one data unit spans the same number
+/// of pixels on both axes of a plotting area `plot_px` (width, height) in pixels: a square in
+/// the data is drawn square.
+pub fn equal_scale_ranges(
+    x: (f64, f64),
+    y: (f64, f64),
+    plot_px: (f64, f64),
+) -> (f64, f64, f64, f64) {
+    let (w, h) = (plot_px.0.max(1.0), plot_px.1.max(1.0));
+    let per_px = ((x.1 - x.0) / w).max((y.1 - y.0) / h);
+    let (cx, cy) = ((x.0 + x.1) / 2.0, (y.0 + y.1) / 2.0);
+    let (hx, hy) = (per_px * w / 2.0, per_px * h / 2.0);
+    (cx - hx, cx + hx, cy - hy, cy + hy)
+}
+
 /// Panels stacked vertically sharing the x axis (`x_desc`), to an SVG file. With `equal_axes`
-/// and a single panel, x and y get the same scale (for paths in a plane).
+/// and a single panel, x and y get the same scale in pixels (for paths in a plane) and the
+/// legend sits in headroom above the data.
 pub fn panels_svg(
     path: &Path,
     title: &str,
@@ -204,14 +237,19 @@ pub fn panels_svg(
         let (mut x0, mut x1) = range_of(&panel.series, |p| p.0);
         let (mut y0, mut y1) = range_of(&panel.series, |p| p.1);
         if equal_axes {
-            let half = ((x1 - x0).max(y1 - y0)) / 2.0;
-            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-            (x0, x1, y0, y1) = (cx - half, cx + half, cy - half, cy + half);
+            // Headroom above the path for the legend, then one metre per pixel both ways.
+            y1 += LEGEND_HEADROOM * (y1 - y0);
+            let (w, h) = area.dim_in_pixel();
+            let plot_px = (
+                f64::from(w) - 2.0 * MARGIN_PX - Y_LABELS_PX,
+                f64::from(h) - 2.0 * MARGIN_PX - X_LABELS_PX,
+            );
+            (x0, x1, y0, y1) = equal_scale_ranges((x0, x1), (y0, y1), plot_px);
         }
         let mut chart = ChartBuilder::on(area)
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
+            .margin(MARGIN_PX as u32)
+            .x_label_area_size(X_LABELS_PX as u32)
+            .y_label_area_size(Y_LABELS_PX as u32)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| err(path, e))?;
         chart
@@ -234,7 +272,49 @@ pub fn panels_svg(
                 .label(s.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
         }
-        draw_legend(&mut chart, path)?;
+        // In a plane the legend goes to the headroom's corner; elsewhere plotters' place.
+        let legend_at = equal_axes.then_some(SeriesLabelPosition::UpperLeft);
+        draw_legend(&mut chart, path, legend_at)?;
     }
     root.present().map_err(|e| err(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_scale_ranges_give_one_unit_per_pixel_both_ways() {
+        // A 0.1 m square on a 4:3 plotting area: the 4:3 rectangle the old figure drew.
+        let (x0, x1, y0, y1) = equal_scale_ranges((0.0, 0.1), (0.0, 0.1), (800.0, 600.0));
+        let (per_px_x, per_px_y) = ((x1 - x0) / 800.0, (y1 - y0) / 600.0);
+        assert!(
+            (per_px_x - per_px_y).abs() < 1e-12,
+            "{per_px_x} vs {per_px_y}"
+        );
+        // Nothing of the data is cut, and it stays centred.
+        assert!(x0 <= 0.0 && x1 >= 0.1 && y0 <= 0.0 && y1 >= 0.1);
+        assert!(((x0 + x1) / 2.0 - 0.05).abs() < 1e-12);
+        assert!(((y0 + y1) / 2.0 - 0.05).abs() < 1e-12);
+    }
+
+    #[test]
+    fn equal_axes_figure_is_written() {
+        let dir = std::env::temp_dir().join(format!("myopilot-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("square.svg");
+        let square = vec![(0.0, 0.0), (0.1, 0.0), (0.1, 0.1), (0.0, 0.1), (0.0, 0.0)];
+        let panel = Panel {
+            y_desc: "z [m]".into(),
+            series: vec![Series {
+                label: "square".into(),
+                rgb: (0, 0, 0),
+                points: square,
+            }],
+        };
+        panels_svg(&path, "t", "y [m]", &[panel], true).expect("svg");
+        let svg = std::fs::read_to_string(&path).expect("read back");
+        assert!(svg.contains("square"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
