@@ -1,8 +1,9 @@
 //! `eval --train-each … --sync K | --recalibrate K… | --online-feedback P`: the adaptation
 //! experiments on real cross-session data, one table per adaptation.
 
+use super::shared::{for_each_file, progress_bars};
+use crate::cli::DayArgs;
 use anyhow::{Context, Result};
-use clap::Args;
 use myopilot::hgr::day::{adapt_and_score, Adaptation, DayOutcome};
 use myopilot::hgr::{self, Hyper, TimePoint};
 use myopilot::profile::Profile;
@@ -10,33 +11,6 @@ use myopilot::session::{read_epn, EpnUser, Split};
 use myopilot::signal::{Featurizer, FeaturizerConfig};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-
-/// Adaptation options of `eval --train-each`.
-#[derive(Args, Clone, Default)]
-pub struct DayArgs {
-    /// Rotation correction from the first K waveOut takes of each user's testing session
-    /// (those takes are left out of scoring).
-    #[arg(long)]
-    sync: Option<usize>,
-    /// Recalibration from the first K testing takes of each gesture (left out of scoring);
-    /// several values give one table each, e.g. `--recalibrate 0,1,2,3`.
-    #[arg(long, value_delimiter = ',')]
-    recalibrate: Vec<usize>,
-    /// Replay each testing session in order with the operator's feedback simulated from
-    /// groundTruth on this fraction of samples (0..1); compare with the frozen model.
-    #[arg(long)]
-    online_feedback: Option<f64>,
-    /// Also try the armband worn reversed when estimating the rotation.
-    #[arg(long)]
-    allow_reversed: bool,
-    /// Keep each user's base model (trained on trainingSamples) in DIR/<user>/ and reuse it on
-    /// later runs: adaptation runs then take seconds.
-    #[arg(long)]
-    models: Option<PathBuf>,
-    /// Draw the running accuracy of --online-feedback (frozen vs adapted, all users) here.
-    #[arg(long)]
-    plot_online: Option<PathBuf>,
-}
 
 impl DayArgs {
     /// The adaptations asked for, in order.
@@ -225,10 +199,10 @@ pub fn day_eval(
     jobs: usize,
 ) -> Result<Vec<Vec<DayOutcome>>> {
     let adaptations = args.adaptations()?;
-    let live = crate::progress_bars();
+    let live = progress_bars();
     let bars = indicatif::MultiProgress::new();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results = super::for_each_file(files, jobs, |path| {
+    let results = for_each_file(files, jobs, |path| {
         let user = read_epn(path)?;
         let bar = if live {
             bars.add(indicatif::ProgressBar::new_spinner())

@@ -1,69 +1,14 @@
 //! The console on the command line: the bare `myopilot` (and its options) and `myopilot script`.
 
+use crate::cli::{ConsoleArgs, PlatformArg, ScriptArgs};
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use myopilot::console::script::run_script;
 use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
 use myopilot::platform::link::{LinkConfig, TxFrame};
 use myopilot::platform::xbee::ApiMode;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-
-/// Platform choices.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum PlatformArg {
-    /// The built-in simulated helicopter.
-    HeliSim,
-    /// A helicopter over an XBee radio (needs --port).
-    HeliXbee,
-    /// The simulated UR5 painting arm.
-    Ur5Sim,
-}
-
-/// Options of the console (the bare `myopilot`).
-#[derive(Args, Clone)]
-pub struct ConsoleArgs {
-    /// Source: `demo` (bundled, default), `replay FILE`, `myo`, or `synthetic` (a practice
-    /// armband that follows calibration cues).
-    #[arg(long, num_args = 1..=2, value_names = ["KIND", "FILE"])]
-    source: Vec<String>,
-    /// Replay speed, 0.25 to 8 (--source replay; default 1).
-    #[arg(long)]
-    speed: Option<f64>,
-    /// Armband to pick by MAC or name (--source myo).
-    #[arg(long)]
-    device: Option<String>,
-    /// Profile: a name under profiles/ or a folder (default: the bundled demo profile).
-    #[arg(long)]
-    profile: Option<String>,
-    /// What the gestures drive.
-    #[arg(long, value_enum, default_value = "heli-sim")]
-    platform: PlatformArg,
-    /// Serial port of the XBee radio (heli-xbee).
-    #[arg(long)]
-    port: Option<String>,
-    /// Baud rate of the radio (heli-xbee; default 9600).
-    #[arg(long)]
-    baud: Option<u32>,
-    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (heli-xbee; default 0).
-    #[arg(long)]
-    api: Option<u8>,
-    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10 (heli-xbee).
-    #[arg(long)]
-    tx64: bool,
-    /// Destination radio's 64-bit address, hex (heli-xbee in API modes; default 0).
-    #[arg(long)]
-    dest: Option<String>,
-    /// A keymap file laid over keymaps/default.toml.
-    #[arg(long)]
-    keymap: Option<PathBuf>,
-    /// Record the session to this file from the start.
-    #[arg(long)]
-    record: Option<PathBuf>,
-    /// Vibrate the armband briefly on every gesture that is applied (--source myo).
-    #[arg(long)]
-    vibrate: bool,
-}
 
 fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
     let mut o = ConsoleOptions::demo();
@@ -259,19 +204,6 @@ pub fn console(
     let app = build(&opts)?;
     myopilot::console::terminal::run(app).context("terminal")?;
     Ok(())
-}
-
-/// `myopilot script FILE [--update]`.
-#[derive(Args)]
-pub struct ScriptArgs {
-    /// The script file.
-    file: PathBuf,
-    /// Store the screens as the snapshots instead of comparing with them: insta's files beside
-    /// the script, snapshots/STEM-NAME.snap, the ones `cargo test` compares.
-    #[arg(long)]
-    update: bool,
-    #[command(flatten)]
-    pub(crate) console: ConsoleArgs,
 }
 
 /// Where a script's snapshot `name` is stored: insta's file, as tests/console_scripts.rs

@@ -1,38 +1,78 @@
-//! Subcommands of the `myopilot` binary, one module per area (parsing lives beside each).
+//! The bodies of the `myopilot` commands, one module per command family, and [`run`], which
+//! hands a parsed command line ([`crate::cli`]) to its body.
 
 pub mod adapt;
 pub mod console;
+pub mod demo;
+pub mod eval;
+pub mod features;
 pub mod myo;
 pub mod platform;
+pub mod profile;
+pub mod session;
+pub mod shared;
+pub mod train;
 
-use anyhow::Result;
-use std::path::PathBuf;
+use crate::cli::{Cli, Command, LinkCommand, MyoCommand, SimCommand, Ur5Command};
+use anyhow::{bail, Result};
 
-/// Runs `work` on every file with `jobs` threads (each file on one thread, taken in order as
-/// threads free up) and returns the results in file order; the first error, in file order,
-/// is the answer. Used by `eval --train-each` and its adaptation experiments.
-pub fn for_each_file<T: Send>(
-    files: &[PathBuf],
-    jobs: usize,
-    work: impl Fn(&PathBuf) -> Result<T> + Sync,
-) -> Result<Vec<T>> {
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: std::sync::Mutex<Vec<(usize, Result<T>)>> = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.max(1) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(path) = files.get(i) else { break };
-                let r = work(path);
-                if let Ok(mut v) = results.lock() {
-                    v.push((i, r));
-                }
-            });
+/// Which console options the command line gave, and where.
+struct Given {
+    /// Before any command (`myopilot --keymap F script FILE`).
+    top: Vec<String>,
+    /// After `script FILE`.
+    script: Vec<String>,
+    /// The command's name, if any.
+    command: Option<String>,
+}
+
+/// Runs the command `cli` names (the console when it names none), writing to stdout.
+/// `matches`: what clap parsed `cli` from, to tell the console options given on the command
+/// line from their defaults.
+pub fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
+    // The console options given on the command line: before any command, and after `script`.
+    let given = Given {
+        top: console::given(matches),
+        script: matches
+            .subcommand_matches("script")
+            .map(console::given)
+            .unwrap_or_default(),
+        command: matches.subcommand_name().map(str::to_string),
+    };
+    let mut out = std::io::stdout().lock();
+    let Some(command) = cli.command else {
+        return console::console(&mut out, &cli.console, &given.top, |o| demo::demo(o));
+    };
+    if let (Some(first), false) = (given.top.first(), matches!(command, Command::Script(_))) {
+        bail!(
+            "--{first} is an option of the console (the bare `myopilot`) and of `myopilot script`, not of `{}`",
+            given.command.as_deref().unwrap_or("this command")
+        );
+    }
+    match command {
+        Command::Demo => demo::demo(&mut out),
+        Command::Script(mut args) => {
+            // `myopilot --keymap F script FILE` runs the script with that keymap, as
+            // `myopilot script FILE --keymap F` does.
+            args.console
+                .take_given(&cli.console, &given.top, &given.script)?;
+            console::script(&mut out, &args)
         }
-    });
-    let mut results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker thread panicked"))?;
-    results.sort_by_key(|(i, _)| *i);
-    results.into_iter().map(|(_, r)| r).collect()
+        Command::Session(c) => session::session(&mut out, &c),
+        Command::Import(c) => session::import(&mut out, &c),
+        Command::Export(c) => session::export(&mut out, &c),
+        Command::Features(args) => features::features(&mut out, &args),
+        Command::Train(args) => train::train(&mut out, &args),
+        Command::Eval(args) => eval::eval(&mut out, &args),
+        Command::Sim(SimCommand::Heli(args)) => platform::sim_heli(&mut out, &args),
+        Command::Sim(SimCommand::Ur5(args)) => platform::sim_ur5(&mut out, &args),
+        Command::HeliSim(args) => platform::heli_sim(&mut out, &args),
+        Command::Ur5(Ur5Command::Fk(args)) => platform::ur5_fk(&mut out, &args),
+        Command::Link(LinkCommand::Frame(args)) => platform::link_frame(&mut out, &args),
+        Command::Link(LinkCommand::Monitor(args)) => platform::link_monitor(&mut out, &args),
+        Command::Profile(c) => profile::profile(&mut out, &c),
+        Command::Devices(args) => myo::devices(&mut out, &args),
+        Command::Record(args) => myo::record_command(&mut out, &args),
+        Command::Myo(MyoCommand::Decode(args)) => myo::decode(&mut out, &args),
+    }
 }

@@ -1,75 +1,13 @@
 //! `devices`, `record`, `myo decode`: the armband on the command line.
 
+use crate::cli::{DecodeArgs, DevicesArgs, KindArg, RecordArgs};
 use anyhow::{Context, Result};
-use clap::{Args, Subcommand, ValueEnum};
 use myopilot::myo::ble::BleTransport;
 use myopilot::myo::protocol::{self, CharKind};
 use myopilot::myo::record::{record, Progress};
 use myopilot::myo::{survey, DriverConfig};
 use std::io::Write;
-use std::path::PathBuf;
 use std::time::Duration;
-
-/// Arguments of `devices`.
-#[derive(Args)]
-pub struct DevicesArgs {
-    /// How long to scan, seconds.
-    #[arg(long, default_value_t = 4.0)]
-    seconds: f64,
-}
-
-/// Arguments of `record`.
-#[derive(Args)]
-pub struct RecordArgs {
-    /// The new session file (never overwritten), e.g. sessions/alice-2026-12-13.jsonl.
-    #[arg(long)]
-    out: PathBuf,
-    /// The armband to use, by MAC or name (when several are in range).
-    #[arg(long)]
-    device: Option<String>,
-    /// Stop after this many seconds of data (default: at Ctrl-C).
-    #[arg(long)]
-    seconds: Option<f64>,
-    /// The user (profile name) written in the session header.
-    #[arg(long)]
-    user: Option<String>,
-}
-
-/// `myopilot myo …`
-#[derive(Subcommand)]
-pub enum MyoCommand {
-    /// Decode captured bytes of one characteristic (hex), e.g. from another tool's capture.
-    Decode(DecodeArgs),
-}
-
-/// What the bytes are.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum KindArg {
-    /// EMG notification (16 bytes, two frames).
-    Emg,
-    /// IMU notification (20 bytes).
-    Imu,
-    /// Battery level (1 byte).
-    Battery,
-    /// Firmware version (8 bytes).
-    Firmware,
-    /// Firmware info (20 bytes).
-    Info,
-    /// Classifier event (3 or 6 bytes).
-    Classifier,
-    /// Motion event (3 bytes).
-    Motion,
-}
-
-/// Arguments of `myo decode`.
-#[derive(Args)]
-pub struct DecodeArgs {
-    /// Characteristic.
-    #[arg(long, value_enum)]
-    kind: KindArg,
-    /// The bytes, hex (spaces and colons allowed).
-    hex: Vec<String>,
-}
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_current_thread()

@@ -1,7 +1,10 @@
 //! `sim heli`, `heli-sim`, `link frame`, `link monitor`: the platform side of the command line.
 
+use crate::cli::{
+    ApiArg, FkArgs, FrameArg, FrameArgs, FrameMode, HeliSimArgs, MonitorArgs, SimHeliArgs,
+    SimUr5Args,
+};
 use anyhow::{bail, Context, Result};
-use clap::{Args, Subcommand, ValueEnum};
 use myopilot::control::script::ControlScript;
 use myopilot::control::{HeliLimits, HeliMapping, WatchdogConfig};
 use myopilot::platform::heli::params::RigFile;
@@ -16,34 +19,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-/// `myopilot sim …`
-#[derive(Subcommand)]
-pub enum SimCommand {
-    /// Fly the simulated helicopter from a control script; print each setpoint step's settling
-    /// time and overshoot and the MSE of the error norm (paper eq. 17).
-    Heli(SimHeliArgs),
-    /// Run the simulated UR5: the paper's square-path painting task on the wall; print the
-    /// position-error MSE, the orientation settling time and overshoot after the preset change.
-    Ur5(SimUr5Args),
-}
-
-/// Arguments of `sim ur5`.
-#[derive(Args)]
-pub struct SimUr5Args {
-    /// The task (square: the paper's square path on the Y–Z wall).
-    #[arg(long, default_value = "square")]
-    task: String,
-    /// A control script instead of the built-in square task's stream.
-    #[arg(long)]
-    script: Option<PathBuf>,
-    /// Draw the errors over time and the painted Y–Z path to this SVG.
-    #[arg(long)]
-    plot: Option<PathBuf>,
-    /// Print JSON instead of text.
-    #[arg(long)]
-    json: bool,
-}
 
 /// `sim ur5`.
 pub fn sim_ur5(out: &mut impl Write, args: &SimUr5Args) -> Result<()> {
@@ -165,40 +140,6 @@ pub fn sim_ur5(out: &mut impl Write, args: &SimUr5Args) -> Result<()> {
     Ok(())
 }
 
-/// Arguments of `sim heli`.
-#[derive(Args)]
-pub struct SimHeliArgs {
-    /// Control script (timed gestures / IMU; format in docs/ARCHITECTURE.md).
-    #[arg(long)]
-    script: PathBuf,
-    /// Rig file ([model] and [controller] tables; default: docs/heli-rig.toml's values).
-    #[arg(long)]
-    rig: Option<PathBuf>,
-    /// Keep the travel integral on everywhere (no PD-PID band), for comparison.
-    #[arg(long)]
-    plain_pid: bool,
-    /// Draw angles against setpoints and the error norm to this SVG.
-    #[arg(long)]
-    plot: Option<PathBuf>,
-    /// Print JSON instead of text.
-    #[arg(long)]
-    json: bool,
-}
-
-/// Radio mode on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ApiArg {
-    /// AP=0, transparent.
-    #[value(name = "0")]
-    Transparent,
-    /// AP=1, API frames.
-    #[value(name = "1")]
-    Api,
-    /// AP=2, escaped API frames.
-    #[value(name = "2")]
-    Escaped,
-}
-
 impl From<ApiArg> for ApiMode {
     fn from(a: ApiArg) -> ApiMode {
         match a {
@@ -209,15 +150,6 @@ impl From<ApiArg> for ApiMode {
     }
 }
 
-/// Transmit request type on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FrameArg {
-    /// 0x10 Transmit Request.
-    Tx,
-    /// 0x00 TX64 (legacy 802.15.4).
-    Tx64,
-}
-
 impl From<FrameArg> for TxFrame {
     fn from(f: FrameArg) -> TxFrame {
         match f {
@@ -225,49 +157,6 @@ impl From<FrameArg> for TxFrame {
             FrameArg::Tx64 => TxFrame::Tx64,
         }
     }
-}
-
-/// Arguments of `heli-sim`.
-#[derive(Args)]
-pub struct HeliSimArgs {
-    /// Serial device to serve (the helicopter's end of the radio link, or one end of a
-    /// pseudo-terminal pair / null-modem cable).
-    #[arg(long)]
-    port: String,
-    /// Baud rate.
-    #[arg(long, default_value_t = 9600)]
-    baud: u32,
-    /// Radio AP mode.
-    #[arg(long, value_enum, default_value = "0")]
-    api: ApiArg,
-    /// Request type the console sends (decides the receive frames sent back).
-    #[arg(long, value_enum, default_value = "tx")]
-    frame: FrameArg,
-    /// Rig file.
-    #[arg(long)]
-    rig: Option<PathBuf>,
-    /// Stop after this many seconds (default: until Ctrl-C).
-    #[arg(long)]
-    seconds: Option<f64>,
-}
-
-/// `myopilot ur5 …`
-#[derive(Subcommand)]
-pub enum Ur5Command {
-    /// Forward kinematics and the geometric Jacobian of a joint vector (UR's DH table), for
-    /// checking against other tools.
-    Fk(FkArgs),
-}
-
-/// Arguments of `ur5 fk`.
-#[derive(Args)]
-pub struct FkArgs {
-    /// Six joint angles in radians, comma-separated (e.g. 0,-1.57,0,0,0,0).
-    #[arg(long, allow_hyphen_values = true)]
-    q: String,
-    /// Print JSON (pose 4×4 and Jacobian 6×6, row-major).
-    #[arg(long)]
-    json: bool,
 }
 
 /// `ur5 fk`.
@@ -329,61 +218,6 @@ pub fn ur5_fk(out: &mut impl Write, args: &FkArgs) -> Result<()> {
     }
     writeln!(out, "manipulability {:.6}", manipulability(&j))?;
     Ok(())
-}
-
-/// `myopilot link …`
-#[derive(Subcommand)]
-pub enum LinkCommand {
-    /// Print the exact bytes of one XBee transmit frame (for setting up and checking radios).
-    Frame(FrameArgs),
-    /// Open a serial port and print the decoded traffic (frames, protocol lines, errors).
-    Monitor(MonitorArgs),
-}
-
-/// API mode for `link frame`.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FrameMode {
-    /// API mode 1.
-    Api1,
-    /// API mode 2 (escaped).
-    Api2,
-}
-
-/// Arguments of `link frame`.
-#[derive(Args)]
-pub struct FrameArgs {
-    /// API mode.
-    #[arg(long, value_enum)]
-    mode: FrameMode,
-    /// Frame type.
-    #[arg(long = "type", value_enum)]
-    frame_type: FrameArg,
-    /// Destination 64-bit address in hex (e.g. 0013A20040A1B2C3; FFFF = broadcast).
-    #[arg(long)]
-    dest: String,
-    /// Frame id (0: no status frame).
-    #[arg(long, default_value_t = 1)]
-    frame_id: u8,
-    /// RF payload text (use \n for a newline).
-    #[arg(long)]
-    payload: String,
-}
-
-/// Arguments of `link monitor`.
-#[derive(Args)]
-pub struct MonitorArgs {
-    /// Serial device.
-    #[arg(long)]
-    port: String,
-    /// Baud rate.
-    #[arg(long, default_value_t = 9600)]
-    baud: u32,
-    /// Radio AP mode.
-    #[arg(long, value_enum, default_value = "0")]
-    api: ApiArg,
-    /// Stop after this many seconds (default: until Ctrl-C).
-    #[arg(long)]
-    seconds: Option<f64>,
 }
 
 fn rig(path: &Option<PathBuf>) -> Result<RigFile> {

@@ -1,0 +1,356 @@
+//! `eval`: scoring a profile, or the user-specific protocol over many users, with its score
+//! tables, confusion matrix, figures and EPN evaluator responses.
+
+use super::shared::{
+    epoch_bar, epoch_message, expand_inputs, for_each_file, outcome_report, progress_bars,
+    settings_in_words,
+};
+use crate::cli::EvalArgs;
+use anyhow::{bail, Context, Result};
+use myopilot::hgr;
+use myopilot::session::read_epn;
+use myopilot::signal::Featurizer;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// EPN files, folders expanded to their `*.json` files.
+fn epn_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    expand_inputs(inputs, |n| n.ends_with(".json"), "EPN files (*.json)")
+}
+
+/// One user's answers in the EPN evaluator's layout: (user, {"testing": {"idx_N": …}}).
+fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::Value) {
+    let mut testing = serde_json::Map::new();
+    for a in answers {
+        testing.insert(
+            a.id.clone(),
+            serde_json::to_value(&a.response).unwrap_or_default(),
+        );
+    }
+    (user.to_string(), serde_json::json!({ "testing": testing }))
+}
+
+/// Writes the responses of an adaptation run (`eval --train-each … --sync K | --recalibrate
+/// K,… | --online-feedback P --responses FILE`): for each adaptation, the adapted model's
+/// answers on exactly the samples that adaptation scored (the takes used to adapt left out;
+/// online feedback scores every sample, before its feedback), in [`responses_json`]'s layout.
+/// One adaptation: FILE; several: one file each, named by [`adaptation_responses_path`].
+/// `per_user`: one list per user, one outcome per adaptation in `adaptations` order.
+fn write_day_responses(
+    out: &mut impl Write,
+    path: &Path,
+    adaptations: &[hgr::day::Adaptation],
+    per_user: &[Vec<hgr::day::DayOutcome>],
+) -> Result<()> {
+    for (k, &a) in adaptations.iter().enumerate() {
+        let mut responses = serde_json::Map::new();
+        let mut samples = 0;
+        for o in per_user.iter().filter_map(|v| v.get(k)) {
+            let (user, v) = responses_json(&o.user, &o.answers);
+            samples += o.answers.len();
+            responses.insert(user, v);
+        }
+        let file = if adaptations.len() == 1 {
+            path.to_path_buf()
+        } else {
+            adaptation_responses_path(path, a)
+        };
+        write_json_atomically(&file, &serde_json::Value::Object(responses))?;
+        writeln!(
+            out,
+            "responses of {} ({samples} scored sample(s)) written to {}",
+            super::adapt::short_name(a),
+            file.display()
+        )?;
+    }
+    Ok(())
+}
+
+/// FILE with the adaptation before its extension, for one responses file per adaptation:
+/// `r.json` → `r.sync-1.json`, `r.recalibrate-2.json`, `r.online-feedback-0.5.json`.
+fn adaptation_responses_path(path: &Path, a: hgr::day::Adaptation) -> PathBuf {
+    use hgr::day::Adaptation;
+    let tag = match a {
+        Adaptation::Sync(k) => format!("sync-{k}"),
+        Adaptation::Recalibrate(k) => format!("recalibrate-{k}"),
+        Adaptation::OnlineFeedback(p) => format!("online-feedback-{p}"),
+    };
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "responses".into());
+    let name = match path.extension() {
+        Some(e) => format!("{stem}.{tag}.{}", e.to_string_lossy()),
+        None => format!("{stem}.{tag}"),
+    };
+    path.with_file_name(name)
+}
+
+/// JSON to a file through a temporary file and a rename: never half a file.
+fn write_json_atomically(path: &Path, value: &serde_json::Value) -> Result<()> {
+    Ok(myopilot::session::write_atomically(
+        path,
+        &serde_json::to_vec(value)?,
+    )?)
+}
+
+/// The per-user score table with its mean ± std row.
+fn print_score_table(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
+    writeln!(
+        out,
+        "{:<10} {:>8} {:>8} {:>16} {:>14} {:>10}",
+        "user", "samples", "train s", "classification %", "recognition %", "overlap≥0.7 %"
+    )?;
+    for (user, secs, s) in rows {
+        writeln!(
+            out,
+            "{:<10} {:>8} {:>8.1} {:>16.1} {:>14.1} {:>10.1}",
+            user,
+            s.samples,
+            secs,
+            100.0 * s.classification,
+            100.0 * s.recognition,
+            100.0 * s.recognition_strict
+        )?;
+    }
+    let col = |f: &dyn Fn(&hgr::UserScore) -> f64| -> (f64, f64) {
+        hgr::mean_std(
+            &rows
+                .iter()
+                .map(|(_, _, s)| 100.0 * f(s))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let (cm, cs) = col(&|s| s.classification);
+    let (rm, rs) = col(&|s| s.recognition);
+    let (sm, ss) = col(&|s| s.recognition_strict);
+    let (tm, _) = hgr::mean_std(&rows.iter().map(|r| r.1).collect::<Vec<_>>());
+    writeln!(
+        out,
+        "{:<10} {:>8} {:>8.1} {:>9.1} ± {:<4.1} {:>7.1} ± {:<4.1} {:>5.1} ± {:.1}",
+        "mean ± std", "", tm, cm, cs, rm, rs, sm, ss
+    )?;
+    Ok(())
+}
+
+/// The confusion matrices of every user, added up.
+fn total_confusion(rows: &[(String, f64, hgr::UserScore)]) -> [[usize; 6]; 6] {
+    let mut total = [[0usize; 6]; 6];
+    for (_, _, s) in rows {
+        for (row, add) in total.iter_mut().zip(&s.confusion) {
+            for (t, a) in row.iter_mut().zip(add) {
+                *t += a;
+            }
+        }
+    }
+    total
+}
+
+/// The confusion matrix of all users, as a text table.
+fn print_confusion(out: &mut impl Write, rows: &[(String, f64, hgr::UserScore)]) -> Result<()> {
+    let total = total_confusion(rows);
+    writeln!(
+        out,
+        "confusion (rows: true, columns: predicted), all users:"
+    )?;
+    let names: Vec<&str> = myopilot::gesture::Gesture::ALL
+        .iter()
+        .map(|g| g.name())
+        .collect();
+    writeln!(
+        out,
+        "{:>10} {}",
+        "",
+        names.iter().map(|n| format!("{n:>9}")).collect::<String>()
+    )?;
+    for (i, row) in total.iter().enumerate() {
+        writeln!(
+            out,
+            "{:>10} {}",
+            names[i],
+            row.iter().map(|v| format!("{v:>9}")).collect::<String>()
+        )?;
+    }
+    Ok(())
+}
+
+/// A line about an `eval` run (what runs, where a file went): on stdout, or on stderr under
+/// `--json`, whose stdout is the JSON alone.
+fn say(out: &mut impl Write, json: bool, line: &str) -> Result<()> {
+    if json {
+        let _ = writeln!(std::io::stderr(), "{line}");
+    } else {
+        writeln!(out, "{line}")?;
+    }
+    Ok(())
+}
+
+/// `eval`: a profile scored on a user's testingSamples, or the user-specific protocol over
+/// many users (`--train-each`, with its adaptation runs in [`super::adapt`]); the score table
+/// and confusion matrix, or JSON.
+pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
+    let time_point = args.time_point.get();
+    let mut rows = Vec::new();
+    let mut responses = serde_json::Map::new();
+    let mut reports = Vec::new();
+    let mut delay_sets: Vec<[hgr::EventDelays; 2]> = Vec::new();
+    let mut curves: Vec<(String, Vec<hgr::EpochStats>)> = Vec::new();
+    if !args.train_each.is_empty() {
+        let settings = args.hyper.resolve(None)?;
+        let h = settings.hyper;
+        let files = epn_files(&args.train_each)?;
+        let jobs = args
+            .jobs
+            .unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            })
+            .clamp(1, files.len().max(1));
+        let adaptations = args.day.adaptations()?;
+        if !adaptations.is_empty() {
+            let per_user = super::adapt::day_eval(
+                out,
+                &files,
+                &h,
+                &settings.describe(),
+                &args.day,
+                time_point,
+                jobs,
+            )?;
+            if let Some(path) = &args.responses {
+                write_day_responses(out, path, &adaptations, &per_user)?;
+            }
+            return Ok(());
+        }
+        // What runs, before the run.
+        say(
+            out,
+            args.json,
+            &format!(
+                "user-specific protocol: train on trainingSamples, score testingSamples; {}",
+                settings.describe()
+            ),
+        )?;
+        let live = progress_bars();
+        let bars = indicatif::MultiProgress::new();
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let outcomes = for_each_file(&files, jobs, |path| {
+            let user = read_epn(path)?;
+            let bar = if live {
+                bars.add(epoch_bar(&user.name, h.epochs))
+            } else {
+                indicatif::ProgressBar::hidden()
+            };
+            let o = hgr::train_and_score(&user, &h, time_point, |s| {
+                bar.set_message(epoch_message(s, h.method));
+                bar.inc(1);
+            })
+            .with_context(|| format!("{}", path.display()))?;
+            bar.finish_and_clear();
+            if !live {
+                // On a pipe: one line per user as each finishes.
+                let k = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "user {k}/{} {}: {:.1} / {:.1} % in {:.1} s (classification / recognition, train time)",
+                    files.len(),
+                    o.user,
+                    100.0 * o.score.classification,
+                    100.0 * o.score.recognition,
+                    o.train_s
+                );
+            }
+            Ok(o)
+        })?;
+        for o in outcomes {
+            let (k, v) = responses_json(&o.user, &o.answers);
+            responses.insert(k, v);
+            reports.push(outcome_report(&o, &h, time_point));
+            rows.push((o.user.clone(), o.train_s, o.score.clone()));
+            delay_sets.push(o.delays.clone());
+            curves.push((o.user.clone(), o.trained.curve.clone()));
+        }
+        for (k, stride) in [(0usize, 40usize), (1, 20)] {
+            let all: Vec<f64> = delay_sets
+                .iter()
+                .flat_map(|d| d[k].delays_s.iter().copied())
+                .collect();
+            let missed: usize = delay_sets.iter().map(|d| d[k].missed).sum();
+            if let Some((med, p90)) = hgr::median_p90(&all) {
+                let line = format!("streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len());
+                say(out, args.json, &line)?;
+            }
+        }
+    } else {
+        let (Some(profile), Some(data)) = (&args.profile, &args.data) else {
+            bail!("say what to evaluate: --profile DIR --data USER.json, or --train-each FILES...");
+        };
+        let p = myopilot::profile::Profile::load(profile)?;
+        let user = read_epn(data)?;
+        say(
+            out,
+            args.json,
+            &format!(
+                "scoring {} on the testingSamples of {}; its model: {}",
+                profile.display(),
+                data.display(),
+                settings_in_words(&p.file.training)
+            ),
+        )?;
+        let mut featurizer = Featurizer::new(p.file.featurizer.featurizer())?;
+        let testing = hgr::episodes(&user, myopilot::session::Split::Testing, &mut featurizer);
+        if testing.is_empty() {
+            bail!("{}: no labelled testingSamples to score", data.display());
+        }
+        if let Some(o) = testing.first().and_then(|e| e.observations.first()) {
+            if o.channels != p.file.network.in_channels {
+                bail!(
+                    "{}: the profile takes {} channels, this data gives {}",
+                    profile.display(),
+                    p.file.network.in_channels,
+                    o.channels
+                );
+            }
+        }
+        let (score, answers) = hgr::score(&p.net, &testing, time_point)?;
+        let (k, v) = responses_json(&user.name, &answers);
+        responses.insert(k, v);
+        rows.push((user.name.clone(), 0.0, score));
+    }
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&reports)?)?;
+    } else {
+        print_score_table(out, &rows)?;
+        print_confusion(out, &rows)?;
+    }
+    if let Some(path) = &args.plot {
+        myopilot::plot::confusion_svg(
+            path,
+            "confusion (rows: true, columns: predicted)",
+            &total_confusion(&rows),
+        )?;
+        say(
+            out,
+            args.json,
+            &format!("confusion matrix drawn to {}", path.display()),
+        )?;
+    }
+    if let Some(path) = &args.curves {
+        myopilot::plot::curves_svg(path, "training curves", &curves)?;
+        say(
+            out,
+            args.json,
+            &format!("training curves drawn to {}", path.display()),
+        )?;
+    }
+    if let Some(path) = &args.responses {
+        write_json_atomically(path, &serde_json::Value::Object(responses))?;
+        say(
+            out,
+            args.json,
+            &format!("responses written to {}", path.display()),
+        )?;
+    }
+    Ok(())
+}
