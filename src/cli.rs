@@ -284,12 +284,16 @@ pub enum ExportCommand {
     Epn {
         /// Session files, or folders whose *.jsonl sessions are all exported.
         inputs: Vec<PathBuf>,
-        /// The EPN JSON file to write (atomically).
+        /// The EPN JSON file to write, through a temporary file beside it renamed over it (a
+        /// failure leaves no file, or the old one). An existing FILE is refused without --force.
         #[arg(long)]
         out: PathBuf,
         /// userInfo.name to write (default: the sessions' user).
         #[arg(long)]
         user: Option<String>,
+        /// Replace --out FILE if it exists.
+        #[arg(long)]
+        force: bool,
     },
 }
 

@@ -565,3 +565,69 @@ fn the_script_command_and_cargo_test_share_the_stored_snapshots() {
     let out = myopilot(&["script", tiny.to_str().unwrap()]);
     assert!(text(&out.stdout).contains("snapshot start: same as"));
 }
+
+#[test]
+fn export_epn_refuses_an_existing_file_unless_forced_and_never_leaves_half_a_file() {
+    let dir = tmpdir("cli-export-force");
+    let file = dir.join("user.json");
+    std::fs::write(&file, "old").unwrap();
+    let f = file.to_str().unwrap();
+    let session = "sessions/demo-12345.jsonl";
+    // Refused in one line naming the file and the way out; the file is untouched.
+    let err = refused(&["export", "epn", session, "--out", f]);
+    assert!(err.contains("user.json: exists already"), "{err}");
+    assert!(err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "old");
+    // A missing input is still its own error, before the output is looked at.
+    let err = refused(&["export", "epn", "/nonexistent.jsonl", "--out", f]);
+    assert!(err.contains("/nonexistent.jsonl: No such file"), "{err}");
+    // A failed export with --force leaves the old file whole, and no temporary file beside it.
+    let bare = dir.join("bare.jsonl");
+    std::fs::copy(session, &bare).unwrap();
+    let err = refused(&[
+        "export",
+        "epn",
+        bare.to_str().unwrap(),
+        "--out",
+        f,
+        "--force",
+    ]);
+    assert!(err.contains("has no labels"), "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "old");
+    let names = |d: &std::path::Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names(&dir), ["bare.jsonl", "user.json"]);
+    // --force replaces it.
+    let out = myopilot(&["export", "epn", session, "--out", f, "--force"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert!(v.get("trainingSamples").is_some(), "{v}");
+    assert_eq!(names(&dir), ["bare.jsonl", "user.json"]);
+}
+
+#[test]
+fn session_info_on_an_epn_file_says_what_it_is_and_what_reads_it() {
+    let err = refused(&["session", "info", EXCERPT]);
+    assert!(
+        err.contains("user-12345-excerpt.json: an EPN user file (JSON), not a session file"),
+        "{err}"
+    );
+    assert!(
+        err.contains("myopilot features FILE --sample ID") && err.contains("import epn"),
+        "{err}"
+    );
+    // Anything else that is not a session keeps the session reader's own error.
+    let dir = tmpdir("cli-info-not-epn");
+    let junk = dir.join("junk.json");
+    std::fs::write(&junk, "{\"hello\": 1}\n").unwrap();
+    let err = refused(&["session", "info", junk.to_str().unwrap()]);
+    assert!(err.contains("junk.json: "), "{err}");
+    assert!(!err.contains("EPN user file"), "{err}");
+}

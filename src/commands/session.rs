@@ -2,8 +2,8 @@
 
 use super::shared::expand_inputs;
 use crate::cli::{ExportCommand, ImportCommand, SessionCommand};
-use anyhow::{Context, Result};
-use myopilot::session::{export_epn, import_epn, read_session, ImuKind, SessionInfo};
+use anyhow::{bail, Context, Result};
+use myopilot::session::{export_epn, import_epn, read_epn, read_session, ImuKind, SessionInfo};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -55,15 +55,27 @@ pub fn import(out: &mut impl Write, command: &ImportCommand) -> Result<()> {
     }
 }
 
-/// `myopilot export …`: session files into one EPN user file.
+/// `myopilot export …`: session files into one EPN user file. The inputs are checked first
+/// (a missing one is its own error), then an existing FILE is refused unless `--force`; the
+/// library writes it through a temporary file and a rename.
 pub fn export(out: &mut impl Write, command: &ExportCommand) -> Result<()> {
     match command {
         ExportCommand::Epn {
             inputs,
             out: file,
             user,
+            force,
         } => {
             let files = expand_sessions(inputs)?;
+            for f in &files {
+                std::fs::File::open(f).with_context(|| format!("{}", f.display()))?;
+            }
+            if !force && std::fs::symlink_metadata(file).is_ok() {
+                bail!(
+                    "{}: exists already; export epn never overwrites a file (--force replaces it)",
+                    file.display()
+                );
+            }
             let n = export_epn(&files, file, user.as_deref())?;
             writeln!(
                 out,
@@ -87,7 +99,15 @@ pub fn expand_sessions(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 
 /// `session info`: duration, measured rates, gaps and record counts, as text or JSON.
 fn info(out: &mut impl Write, file: &Path, json: bool) -> Result<()> {
-    let session = read_session(file)?;
+    let session = match read_session(file) {
+        Ok(s) => s,
+        // An EPN user file is JSON too, and a common mix-up: say what it is and what reads it.
+        Err(_) if !looks_like_session(file) && read_epn(file).is_ok() => bail!(
+            "{}: an EPN user file (JSON), not a session file (.jsonl): `myopilot features FILE --sample ID` reads its samples, `myopilot import epn FILE --out DIR` makes session files of them",
+            file.display()
+        ),
+        Err(e) => return Err(e.into()),
+    };
     let info = SessionInfo::of(&session);
     if json {
         writeln!(out, "{}", serde_json::to_string_pretty(&info)?)?;
