@@ -198,5 +198,5 @@ fn the_shipped_demo_file_is_annotated_as_a_copy_and_listed_once() {
         before,
         "the shipped labels are unchanged"
     );
-    assert!(myopilot::console::annotate::is_the_bundled_demo(&shipped));
+    assert!(myopilot::console::files::is_the_bundled_demo(&shipped));
 }

@@ -145,7 +145,7 @@ fn a_text_field_owns_the_keyboard_and_disarms() {
             crossterm::event::KeyModifiers::NONE,
         ));
     }
-    assert!(!app.quit && app.picker.is_none() && !app.help && !app.armed);
+    assert!(!app.quit && app.picker.is_none() && !app.help.open && !app.armed);
     assert_eq!(
         app.replay.note_input.as_deref().map(|n| n.ends_with(typed)),
         Some(true)

@@ -4,74 +4,18 @@
 use super::action::Action;
 use super::app::{App, HeliTarget, Screen};
 use super::keymap::Scope;
+use super::theme::Theme;
 use crate::control::{HeliMode, Mapping, SafetyState};
 use crate::gesture::Gesture;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, Paragraph, Wrap};
+use ratatui::widgets::{Axis, Block, Chart, Dataset, GraphType, Paragraph, Wrap};
 use ratatui::Frame;
 
 /// Smallest terminal the console lays out in.
 pub const MIN_SIZE: (u16, u16) = (80, 24);
-
-struct Theme {
-    color: bool,
-}
-
-impl Theme {
-    fn fg(&self, rgb: (u8, u8, u8)) -> Style {
-        if self.color {
-            Style::new().fg(Color::Rgb(rgb.0, rgb.1, rgb.2))
-        } else {
-            Style::new()
-        }
-    }
-    fn gesture(&self, g: Gesture) -> Style {
-        self.fg(g.rgb())
-    }
-    fn alert(&self) -> Style {
-        if self.color {
-            Style::new()
-                .fg(Color::White)
-                .bg(Color::Red)
-                .add_modifier(Modifier::BOLD)
-        } else {
-            Style::new().add_modifier(Modifier::REVERSED | Modifier::BOLD)
-        }
-    }
-    fn good(&self) -> Style {
-        if self.color {
-            Style::new()
-                .fg(Color::Black)
-                .bg(Color::Green)
-                .add_modifier(Modifier::BOLD)
-        } else {
-            Style::new().add_modifier(Modifier::BOLD)
-        }
-    }
-    fn dim(&self) -> Style {
-        if self.color {
-            Style::new().fg(Color::DarkGray)
-        } else {
-            Style::new()
-        }
-    }
-    fn level(&self, v: f32) -> Style {
-        if !self.color {
-            return Style::new();
-        }
-        let c = if v > 0.6 {
-            Color::Red
-        } else if v > 0.3 {
-            Color::Yellow
-        } else {
-            Color::Green
-        };
-        Style::new().fg(c)
-    }
-}
 
 fn bar(value: f64, width: usize) -> String {
     let v = if value.is_finite() {
@@ -124,7 +68,14 @@ pub fn draw(app: &App, frame: &mut Frame) {
     draw_status(app, frame, status, &theme);
     match app.screen {
         Screen::Operate => draw_operate(app, frame, body, &theme),
-        Screen::Replay => draw_replay(app, frame, body, &theme),
+        Screen::Replay => super::replay::view::draw(
+            &app.replay,
+            app.player.as_ref(),
+            app.last_output.map(|o| o.gesture),
+            &theme,
+            frame,
+            body,
+        ),
         Screen::Calibrate => super::calibrate::draw(app, frame, body),
     }
     frame.render_widget(
@@ -132,55 +83,12 @@ pub fn draw(app: &App, frame: &mut Frame) {
         message,
     );
     draw_hints(app, frame, hints, &theme);
-    if app.help {
-        draw_help(app, frame, body);
+    if app.help.open {
+        super::help::view(&app.config.keymap, app.screen.scope(), frame, body);
     }
     if let Some(p) = &app.picker {
-        draw_picker(p, frame, body);
+        super::pickers::view::draw(p, frame, body);
     }
-}
-
-fn draw_picker(p: &super::app::Picker, frame: &mut Frame, body: Rect) {
-    use super::app::PickerKind;
-    let w = body.width.min(60);
-    let h = body.height.min(p.items.len() as u16 + 4).max(5);
-    let area = Rect::new(
-        body.x + (body.width - w) / 2,
-        body.y + (body.height - h) / 2,
-        w,
-        h,
-    );
-    frame.render_widget(Clear, area);
-    let title = match p.kind {
-        PickerKind::Profile => " pick a profile ",
-        PickerKind::Session => " pick a session to replay ",
-        PickerKind::Port => " pick the radio's serial port ",
-        PickerKind::Gesture => " what was the last gesture really? ",
-        PickerKind::Armband => " pick the armband ",
-    };
-    let rows = h.saturating_sub(4) as usize;
-    let first = p.selected.saturating_sub(rows.saturating_sub(1));
-    let mut lines: Vec<Line> = p
-        .items
-        .iter()
-        .enumerate()
-        .skip(first)
-        .take(rows.max(1))
-        .map(|(i, (label, _))| {
-            let style = if i == p.selected {
-                Style::new().add_modifier(Modifier::REVERSED)
-            } else {
-                Style::new()
-            };
-            Line::styled(format!(" {label} "), style)
-        })
-        .collect();
-    lines.push(Line::from(""));
-    lines.push(Line::from("up/down choose · enter use · esc close"));
-    frame.render_widget(
-        Paragraph::new(lines).block(Block::bordered().title(title)),
-        area,
-    );
 }
 
 fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
@@ -371,54 +279,6 @@ fn short_name(a: Action) -> &'static str {
         Action::MoreReps => "reps+",
         Action::Back => "back",
         other => other.describe(),
-    }
-}
-
-fn draw_help(app: &App, frame: &mut Frame, body: Rect) {
-    let mut lines = Vec::new();
-    for scope in [app.screen.scope(), Scope::Global] {
-        lines.push(Line::styled(
-            format!("[{}]", scope.table()),
-            Style::new().add_modifier(Modifier::BOLD),
-        ));
-        for (k, a) in app.config.keymap.bindings(scope) {
-            lines.push(Line::from(format!(
-                "  {:<10} {}",
-                k.to_string(),
-                a.describe()
-            )));
-        }
-    }
-    lines.push(Line::from(""));
-    lines.push(Line::from(
-        "Bindings come from keymaps/default.toml plus your --keymap file.",
-    ));
-    // Two columns when one would not hold every binding and the terminal is wide enough.
-    let rows = lines.len() as u16;
-    let two = rows + 2 > body.height.min(30) && body.width >= 100;
-    let (w, h) = if two {
-        (body.width.min(140), body.height.min(rows.div_ceil(2) + 2))
-    } else {
-        (body.width.min(70), body.height.min(30))
-    };
-    let area = Rect::new(
-        body.x + (body.width - w) / 2,
-        body.y + (body.height - h) / 2,
-        w,
-        h,
-    );
-    frame.render_widget(Clear, area);
-    let block = Block::bordered().title(" help ");
-    let inner = block.inner(area);
-    frame.render_widget(block, area);
-    if two {
-        let [a, b] = Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)])
-            .areas(inner);
-        let second = lines.split_off(lines.len().div_ceil(2));
-        frame.render_widget(Paragraph::new(lines), a);
-        frame.render_widget(Paragraph::new(second), b);
-    } else {
-        frame.render_widget(Paragraph::new(lines), inner);
     }
 }
 
@@ -851,152 +711,6 @@ fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     }
     let events = Line::from(marks.into_iter().collect::<String>());
     frame.render_widget(Paragraph::new(vec![predicted, truth, events]), inner);
-}
-
-fn fmt_time(s: f64) -> String {
-    let m = (s / 60.0).floor();
-    format!("{:02.0}:{:05.2}", m, s - 60.0 * m)
-}
-
-fn draw_replay(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
-    let Some(p) = &app.player else {
-        frame.render_widget(
-            Paragraph::new("no session is being replayed (start with --source replay FILE)"),
-            body,
-        );
-        return;
-    };
-    let [head, bar_area, list] = Layout::vertical([
-        Constraint::Length(3),
-        Constraint::Length(6),
-        Constraint::Min(4),
-    ])
-    .areas(body);
-    let r = &app.replay;
-    let head_lines = vec![
-        Line::from(format!(
-            "{}  {} / {}  speed {}×  {}",
-            p.name,
-            fmt_time(p.position_s),
-            fmt_time(p.duration_s),
-            p.speed,
-            if p.paused { "PAUSED" } else { "playing" }
-        )),
-        Line::from(vec![
-            Span::raw("new labels: "),
-            Span::styled(r.gesture.name(), t.gesture(r.gesture)),
-            Span::raw(match r.mark_start {
-                Some(s) => format!("   marking from {s:.2} s"),
-                None => String::new(),
-            }),
-            Span::raw(if r.dirty { "   (unsaved changes)" } else { "" }),
-        ]),
-    ];
-    frame.render_widget(
-        Paragraph::new(head_lines).block(Block::bordered().title(" replay ")),
-        Rect::new(head.x, head.y, head.width, head.height),
-    );
-    // Whole-session timeline.
-    let block = Block::bordered().title(" session: labels / recorded predictions / playhead ");
-    let inner = block.inner(bar_area);
-    frame.render_widget(block, bar_area);
-    let w = inner.width as usize;
-    let dur = p.duration_s.max(1e-3);
-    let col_t = |c: usize| (c as f64 + 0.5) * dur / w as f64;
-    let mut label_row = Vec::new();
-    for c in 0..w {
-        match p.label_at(col_t(c)) {
-            Some(l) => label_row.push(Span::styled(
-                if l.gesture == Gesture::NoGesture {
-                    "·"
-                } else {
-                    "█"
-                },
-                t.gesture(l.gesture),
-            )),
-            None => label_row.push(Span::raw(" ")),
-        }
-    }
-    let mut pred_row = vec![' '; w];
-    for e in &p.recorded_events {
-        let c = ((e.t / dur) * w as f64) as usize;
-        if c < w {
-            pred_row[c] = e.gesture.label().chars().next().unwrap_or('?');
-        }
-    }
-    let mut cursor = vec![' '; w];
-    let pc = ((p.position_s / dur) * w as f64) as usize;
-    if let Some(ms) = r.mark_start {
-        let mc = ((ms / dur) * w as f64) as usize;
-        if mc < w {
-            cursor[mc] = '[';
-        }
-    }
-    if pc < w {
-        cursor[pc] = '▲';
-    }
-    let truth_now = p
-        .label_at(p.position_s)
-        .map(|l| l.gesture.label())
-        .unwrap_or("—");
-    let predicted_now = app.last_output.map(|o| o.gesture.label()).unwrap_or("—");
-    frame.render_widget(
-        Paragraph::new(vec![
-            Line::from(label_row),
-            Line::from(pred_row.into_iter().collect::<String>()),
-            Line::from(cursor.into_iter().collect::<String>()),
-            Line::from(format!(
-                "now: predicted {predicted_now}   label {truth_now}"
-            )),
-        ]),
-        inner,
-    );
-    // Labels, under a header row naming the columns.
-    let mut lines = vec![Line::styled(
-        format!(
-            "{:>3} {:>8} {:>8}  {:<10} note",
-            "#", "start s", "end s", "gesture"
-        ),
-        t.dim(),
-    )];
-    let rows = list.height.saturating_sub(3) as usize;
-    let sel = r.selected.unwrap_or(0);
-    let first = sel.saturating_sub(rows.saturating_sub(1));
-    for (i, l) in p.labels.iter().enumerate().skip(first).take(rows.max(1)) {
-        let selected = r.selected == Some(i);
-        let note = if selected {
-            match &r.note_input {
-                Some(n) => format!("{n}▏ (Enter keeps, Esc cancels)"),
-                None => l.note.clone(),
-            }
-        } else {
-            l.note.clone()
-        };
-        let style = if selected {
-            Style::new().add_modifier(Modifier::REVERSED)
-        } else {
-            Style::new()
-        };
-        lines.push(Line::from(vec![
-            Span::styled(
-                format!("{:>3} {:>8.2} {:>8.2}  ", i + 1, l.start_s, l.end_s),
-                style,
-            ),
-            Span::styled(format!("{:<10}", l.gesture.name()), t.gesture(l.gesture)),
-            Span::styled(format!(" {note}"), style),
-        ]));
-    }
-    if p.labels.is_empty() {
-        lines.push(Line::styled(
-            "no labels yet: m marks a span's start and end",
-            t.dim(),
-        ));
-    }
-    frame.render_widget(
-        Paragraph::new(lines)
-            .block(Block::bordered().title(format!(" labels ({}) ", p.labels.len()))),
-        list,
-    );
 }
 
 #[cfg(test)]

@@ -4,15 +4,20 @@
 
 pub mod action;
 pub mod adapt;
-pub mod annotate;
 pub mod app;
 pub mod calibrate;
 pub mod draw;
+pub mod effect;
+pub mod files;
+pub mod help;
 pub mod keymap;
+pub mod pickers;
+pub mod replay;
 pub mod script;
 pub mod setup;
 pub mod source;
 pub mod terminal;
+mod theme;
 
 pub use action::Action;
 pub use app::{interlock, jobs};

@@ -11,42 +11,7 @@
 use super::jobs::JobKind;
 use super::{App, Screen};
 
-/// What changed what drives the platform.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Change {
-    /// Another screen was shown.
-    Screen,
-    /// The frames come from somewhere else now (an armband picked or released, a session
-    /// picked, the fall-back to the bundled demo).
-    Source,
-    /// The live armband's link dropped.
-    ArmbandLost,
-    /// Another model is in use (a profile picked, a version reverted, a recalibration
-    /// accepted).
-    Profile,
-    /// The platform was switched.
-    Platform,
-    /// A text field opened: every key is text until it closes.
-    TextField,
-    /// A take for calibration began (a sync take): its gesture is for the model, not the
-    /// platform.
-    CalibrationTake,
-}
-
-impl Change {
-    /// Words for the status line.
-    pub fn describe(self) -> &'static str {
-        match self {
-            Change::Screen => "screen changed",
-            Change::Source => "source changed",
-            Change::ArmbandLost => "armband link lost",
-            Change::Profile => "model changed",
-            Change::Platform => "platform changed",
-            Change::TextField => "typing",
-            Change::CalibrationTake => "calibration take",
-        }
-    }
-}
+pub use crate::console::effect::Change;
 
 impl App {
     /// The interlock: `change` is about to alter what drives the platform. When armed, the

@@ -5,9 +5,14 @@
 
 pub mod interlock;
 pub mod jobs;
+mod quit;
 
 use super::action::Action;
+use super::effect::Effect;
+use super::help::Help;
 use super::keymap::{Key, Keymap, Scope};
+pub use super::pickers::{PickItem, Picker, PickerKind};
+use super::replay::Replay;
 use super::source::{Player, Source};
 use crate::control::{
     Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint,
@@ -18,7 +23,7 @@ use crate::platform::heli::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry
 use crate::platform::link::{HeliLink, LinkConfig, LinkStatus};
 use crate::profile::Profile;
 use crate::runtime::{LivePipeline, WindowOutput};
-use crate::session::{ImuKind, Label, Record, SessionHeader, SessionWriter};
+use crate::session::{ImuKind, Record, SessionHeader, SessionWriter};
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use interlock::Change;
 use std::collections::{BTreeMap, VecDeque};
@@ -139,81 +144,9 @@ pub struct EventPoint {
     pub applied: bool,
 }
 
-/// The replay editor's state.
-#[derive(Debug, Clone, Default)]
-pub struct ReplayEdit {
-    /// Selected label index.
-    pub selected: Option<usize>,
-    /// Start of a span being marked, session seconds.
-    pub mark_start: Option<f64>,
-    /// Gesture for new labels.
-    pub gesture: Gesture,
-    /// Note being typed.
-    pub note_input: Option<String>,
-    /// Labels changed since the last save.
-    pub dirty: bool,
-    /// The labels before each change, newest last (`u` undoes).
-    pub undo: Vec<super::annotate::UndoStep>,
-    /// A copy of the session was just made to annotate: the next label message keeps the word.
-    pub copy_note: bool,
-}
-
-/// What a picker lists.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PickerKind {
-    /// Profiles.
-    Profile,
-    /// Sessions to replay.
-    Session,
-    /// Serial ports for the radio.
-    Port,
-    /// The gesture the last event really was (operator feedback).
-    Gesture,
-    /// Myo armbands in range.
-    Armband,
-}
-
-/// One entry of a picker.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PickItem {
-    /// The bundled demo profile.
-    BundledProfile,
-    /// A profile folder.
-    ProfileDir(PathBuf),
-    /// The bundled demo session.
-    BundledSession,
-    /// A session file.
-    SessionFile(PathBuf),
-    /// A serial port.
-    Port(String),
-    /// A gesture.
-    Gesture(Gesture),
-    /// An armband, by the MAC (or system id) to connect to.
-    Armband(String),
-}
-
 /// A scan report handed in from outside the console's own jobs (tests inject one this way);
 /// the console's own scans run as a job and report on [`App::jobs`].
 pub type ArmbandScan = std::sync::mpsc::Receiver<jobs::ScanReport>;
-
-/// An open picker overlay.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Picker {
-    /// What it lists.
-    pub kind: PickerKind,
-    /// (label, item), in display order.
-    pub items: Vec<(String, PickItem)>,
-    /// The highlighted entry.
-    pub selected: usize,
-}
-
-fn sorted_entries(dir: &std::path::Path, keep: impl Fn(&std::path::Path) -> bool) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| keep(p)).collect())
-        .unwrap_or_default();
-    v.sort();
-    v
-}
 
 /// Console settings from the command line.
 pub struct ConsoleConfig {
@@ -329,8 +262,8 @@ pub struct App {
     pub config: ConsoleConfig,
     /// Current screen.
     pub screen: Screen,
-    /// Help overlay open.
-    pub help: bool,
+    /// The help overlay.
+    pub help: Help,
     /// A picker overlay, when open.
     pub picker: Option<Picker>,
     /// Quit requested.
@@ -413,8 +346,8 @@ pub struct App {
     /// IMU samples per second measured likewise.
     pub imu_rate_hz: f64,
     rate_window: VecDeque<(f64, bool)>,
-    /// Replay editing.
-    pub replay: ReplayEdit,
+    /// The Replay screen (transport and label editing).
+    pub replay: Replay,
     recorder: Option<Recorder>,
     last_sent_at: Option<f64>,
     board_hold: Option<HeliSetpoint>,
@@ -467,7 +400,7 @@ impl App {
         };
         let mut app = App {
             screen: Screen::Operate,
-            help: false,
+            help: Help::default(),
             picker: None,
             quit: false,
             quit_asked: false,
@@ -515,7 +448,7 @@ impl App {
             emg_rate_hz: 0.0,
             imu_rate_hz: 0.0,
             rate_window: VecDeque::new(),
-            replay: ReplayEdit::default(),
+            replay: Replay::default(),
             recorder: None,
             last_sent_at: None,
             board_hold: None,
@@ -647,27 +580,8 @@ impl App {
                 self.say("no Myo armband in range (charged? awake? tap it)")
             }
             Ok(found) => {
-                let items = found
-                    .into_iter()
-                    .map(|d| {
-                        let a = &d.advert;
-                        let label = format!(
-                            "{} {}  {}  battery {}  firmware {}",
-                            a.name.as_deref().unwrap_or("Myo"),
-                            a.mac.as_deref().unwrap_or(&a.id),
-                            d.rssi_text(),
-                            d.battery_text(),
-                            d.firmware_text(),
-                        );
-                        (label, PickItem::Armband(a.id.clone()))
-                    })
-                    .collect();
-                self.help = false;
-                self.picker = Some(Picker {
-                    kind: PickerKind::Armband,
-                    items,
-                    selected: 0,
-                });
+                self.help.close();
+                self.picker = Some(super::pickers::armbands(found));
             }
             Err(e) => self.say(e.to_string()),
         }
@@ -722,7 +636,7 @@ impl App {
     pub fn scope(&self) -> Scope {
         if self.picker.is_some() {
             Scope::Picker
-        } else if self.help {
+        } else if self.help.open {
             Scope::Help
         } else {
             self.screen.scope()
@@ -797,7 +711,7 @@ impl App {
         match action {
             Action::Quit => self.request_quit(),
             Action::Stop => {
-                self.replay.note_input = None;
+                self.replay_update(Action::Stop);
                 self.stop_platform();
                 let what = if self.ur5.is_some() {
                     "STOP — the arm holds, gun off; disarmed. a arms again"
@@ -847,28 +761,26 @@ impl App {
                     self.start_recording(path);
                 }
             }
-            Action::Help => self.help = !self.help,
-            Action::Back if self.picker.is_some() => self.picker = None,
-            Action::Accept if self.picker.is_some() => self.apply_picker(),
-            Action::PickerUp | Action::PickerDown => {
-                if let Some(p) = &mut self.picker {
-                    let n = p.items.len().max(1);
-                    p.selected = if action == Action::PickerUp {
-                        (p.selected + n - 1) % n
-                    } else {
-                        (p.selected + 1) % n
-                    };
-                }
+            Action::Help => {
+                let effects = self.help.update(action);
+                self.apply_effects(effects);
             }
+            Action::Back | Action::Accept | Action::PickerUp | Action::PickerDown
+                if self.picker.is_some() =>
+            {
+                self.picker_update(action)
+            }
+            Action::PickerUp | Action::PickerDown => {}
             Action::PickProfile | Action::PickSession | Action::PickPort => {
                 self.open_picker(action)
             }
             Action::PickArmband => self.scan_armbands(),
             Action::Back => {
-                if self.replay.note_input.take().is_some() {
-                    self.say("note not changed");
-                } else if self.help {
-                    self.help = false;
+                if self.replay.note_input.is_some() {
+                    self.replay_update(action);
+                } else if self.help.open {
+                    let effects = self.help.update(action);
+                    self.apply_effects(effects);
                 } else if self.screen != Screen::Operate {
                     self.show(Screen::Operate);
                 }
@@ -904,83 +816,25 @@ impl App {
                     self.say(format!("helicopter mode: {}", mode.label()));
                 }
             }
-            Action::PlayPause => {
-                if let Some(p) = &mut self.player {
-                    p.paused = !p.paused;
-                }
-            }
-            Action::SpeedUp | Action::SpeedDown => {
-                if let Some(p) = &mut self.player {
-                    p.speed = if action == Action::SpeedUp {
-                        (p.speed * 2.0).min(8.0)
-                    } else {
-                        (p.speed / 2.0).max(0.25)
-                    };
-                    let s = p.speed;
-                    self.say(format!("replay speed {s}×"));
-                }
-            }
-            Action::SeekBack | Action::SeekForward => {
-                let d = if action == Action::SeekBack {
-                    -5.0
-                } else {
-                    5.0
-                };
-                self.seek_by(d);
-            }
-            Action::NextEvent => {
-                if let Some(p) = &self.player {
-                    if let Some(t) = p.next_event_after(p.position_s) {
-                        self.seek_to(t);
-                    }
-                }
-            }
-            Action::MarkSpan => self.mark_span(),
-            Action::CycleGesture => self.cycle_gesture(),
-            Action::PrevLabel | Action::NextLabel => {
-                let n = self.player.as_ref().map_or(0, |p| p.labels.len());
-                if n > 0 {
-                    let cur = self.replay.selected.unwrap_or(0);
-                    self.replay.selected = Some(if action == Action::PrevLabel {
-                        cur.saturating_sub(1)
-                    } else {
-                        (cur + 1).min(n - 1)
-                    });
-                    if self.replay.selected.is_some() && self.replay.selected != Some(cur)
-                        || self.replay.selected == Some(0)
-                    {
-                        if let Some(start) = self.selected_label().map(|l| l.start_s) {
-                            self.seek_to(start);
-                        }
-                    }
-                }
-            }
-            Action::EditNote => {
-                if let Some(note) = self.selected_label().map(|l| l.note.clone()) {
-                    self.interlock(Change::TextField);
-                    self.replay.note_input = Some(note);
-                } else {
-                    self.say("select a label first (up/down)");
-                }
-            }
             Action::Char(c) if self.calibrate_typing() => self.calibrate_text(Some(c)),
-            Action::Char(c) => {
-                if let Some(n) = &mut self.replay.note_input {
-                    if n.chars().count() < 200 && !c.is_control() {
-                        n.push(c);
-                    }
-                }
-            }
-            Action::Backspace => {
-                if let Some(n) = &mut self.replay.note_input {
-                    n.pop();
-                }
-            }
-            Action::Enter => self.accept_note(),
-            Action::DeleteLabel => self.delete_label(),
-            Action::UndoLabel => self.undo_label_change(),
-            Action::SaveLabels => self.save_labels(),
-            Action::ExportLabels => self.export_labels(),
+            Action::PlayPause
+            | Action::SpeedUp
+            | Action::SpeedDown
+            | Action::SeekBack
+            | Action::SeekForward
+            | Action::NextEvent
+            | Action::MarkSpan
+            | Action::CycleGesture
+            | Action::PrevLabel
+            | Action::NextLabel
+            | Action::EditNote
+            | Action::Char(_)
+            | Action::Backspace
+            | Action::Enter
+            | Action::DeleteLabel
+            | Action::UndoLabel
+            | Action::SaveLabels
+            | Action::ExportLabels => self.replay_update(action),
             Action::StartTake
             | Action::Accept
             | Action::Redo
@@ -992,92 +846,73 @@ impl App {
         }
     }
 
+    /// Open the picker `action` asks for, or say why there is nothing to pick.
     fn open_picker(&mut self, action: Action) {
-        let mut items = Vec::new();
-        let kind = match action {
-            Action::PickProfile => {
-                items.push(("demo (bundled)".to_string(), PickItem::BundledProfile));
-                // The repository's profiles/demo is the bundled one: listed once.
-                for d in sorted_entries(&self.config.profiles_dir, |p| {
-                    p.join("profile.toml").is_file()
-                        && !(file_label(p) == "demo"
-                            && std::fs::read_to_string(p.join("profile.toml"))
-                                .is_ok_and(|t| t == super::setup::DEMO_PROFILE_TOML))
-                }) {
-                    let name = file_label(&d);
-                    items.push((name, PickItem::ProfileDir(d)));
-                }
-                PickerKind::Profile
-            }
-            Action::PickSession => {
-                items.push(("demo-12345 (bundled)".to_string(), PickItem::BundledSession));
-                let is_session = |p: &std::path::Path| {
-                    p.extension().is_some_and(|e| e == "jsonl")
-                        && !p.to_string_lossy().ends_with(".labels.jsonl")
-                        && !super::annotate::is_the_bundled_demo(p)
-                };
-                for f in sorted_entries(&self.config.sessions_dir, is_session) {
-                    let name = file_label(&f);
-                    items.push((name, PickItem::SessionFile(f)));
-                }
-                PickerKind::Session
-            }
-            Action::FeedbackName => {
-                if self.events.is_empty() {
-                    self.say("no gesture recognised yet: nothing to give feedback on");
-                    return;
-                }
-                for g in Gesture::ALL {
-                    items.push((g.name().to_string(), PickItem::Gesture(g)));
-                }
-                PickerKind::Gesture
-            }
-            _ => {
-                match serialport::available_ports() {
-                    Ok(ports) => {
-                        for p in ports {
-                            items.push((p.port_name.clone(), PickItem::Port(p.port_name)));
-                        }
-                    }
-                    Err(e) => self.say(format!("cannot list serial ports: {e}")),
-                }
-                if items.is_empty() {
-                    self.say(
-                        "no serial ports found: is the radio plugged in? (or give --port PATH)",
-                    );
-                    return;
-                }
-                PickerKind::Port
-            }
+        let ctx = super::pickers::ListCtx {
+            profiles_dir: &self.config.profiles_dir,
+            sessions_dir: &self.config.sessions_dir,
+            bundled_profile_toml: super::setup::DEMO_PROFILE_TOML,
+            have_events: !self.events.is_empty(),
         };
-        self.help = false;
-        self.picker = Some(Picker {
-            kind,
-            items,
-            selected: 0,
-        });
+        match super::pickers::open(action, &ctx) {
+            Ok(picker) => {
+                self.help.close();
+                self.picker = Some(picker);
+            }
+            Err(said) => self.apply_effects(said),
+        }
     }
 
-    fn apply_picker(&mut self) {
-        let Some(p) = self.picker.take() else {
-            return;
+    /// Route an action to the open picker and carry out what it asks.
+    fn picker_update(&mut self, action: Action) {
+        if let Some(p) = &mut self.picker {
+            let effects = p.update(action);
+            self.apply_effects(effects);
+        }
+    }
+
+    /// Route an action to the Replay component, lending it the replayed session and where its
+    /// labels go, and carry out what it asks.
+    pub(crate) fn replay_update(&mut self, action: Action) {
+        let ctx = super::replay::Ctx {
+            player: self.player.as_mut(),
+            session_path: &mut self.config.session_path,
+            sessions_dir: &self.config.sessions_dir,
+            demo_session: super::setup::DEMO_SESSION,
         };
-        let Some((label, item)) = p.items.get(p.selected).cloned() else {
-            return;
-        };
-        match item {
-            PickItem::BundledProfile | PickItem::ProfileDir(_) => {
-                use jobs::{JobKind, Running};
-                if let Some(j) = self.jobs.get(JobKind::Profile) {
-                    let what = j.what.clone();
+        let effects = self.replay.update(action, ctx);
+        self.apply_effects(effects);
+    }
+
+    /// Carry out components' requests, in order.
+    fn apply_effects(&mut self, effects: Vec<Effect>) {
+        for e in effects {
+            self.apply_effect(e);
+        }
+    }
+
+    /// Carry out one component's request. A pick (a load, an armband, a port, a gesture)
+    /// closes the picker it came from, unless it is refused while the same kind of work is
+    /// still running: then the picker stays for a later pick.
+    fn apply_effect(&mut self, effect: Effect) {
+        use jobs::{JobKind, Running};
+        let busy = |app: &App, kind: JobKind| app.jobs.get(kind).map(|j| j.what.clone());
+        match effect {
+            Effect::Say(text) => self.say(text),
+            Effect::Interlock(change) => self.interlock(change),
+            Effect::ResetPipeline => {
+                if let Some(pl) = &mut self.pipeline {
+                    pl.reset();
+                }
+            }
+            Effect::ClosePicker => self.picker = None,
+            Effect::LoadProfile { dir, label } => {
+                if let Some(what) = busy(self, JobKind::Profile) {
                     self.say(format!("still {what} … (pick again when it is done)"));
-                    self.picker = Some(p);
                     return;
                 }
-                let spec = match &item {
-                    PickItem::ProfileDir(d) => Some(d.display().to_string()),
-                    _ => None,
-                };
+                self.picker = None;
+                let spec = dir.map(|d| d.display().to_string());
                 // The operator means to change the model: disarmed from now on, on the old
                 // profile until the new one is loaded (or the load fails).
                 self.interlock(Change::Profile);
@@ -1090,18 +925,12 @@ impl App {
                 );
                 self.start_job(job, move || jobs::load_profile_job(spec, dir));
             }
-            PickItem::BundledSession | PickItem::SessionFile(_) => {
-                use jobs::{JobKind, Running};
-                if let Some(j) = self.jobs.get(JobKind::Session) {
-                    let what = j.what.clone();
+            Effect::LoadSession { file, label } => {
+                if let Some(what) = busy(self, JobKind::Session) {
                     self.say(format!("still {what} … (pick again when it is done)"));
-                    self.picker = Some(p);
                     return;
                 }
-                let file = match &item {
-                    PickItem::SessionFile(f) => Some(f.clone()),
-                    _ => None,
-                };
+                self.picker = None;
                 // The operator means to change the source: disarmed from now on, on the old
                 // source until the new one is read (or reading fails).
                 self.interlock(Change::Source);
@@ -1111,17 +940,18 @@ impl App {
                     &label,
                     self.clock_s,
                 );
-                let name = label.clone();
-                self.start_job(job, move || jobs::load_session_job(file, name));
+                self.start_job(job, move || jobs::load_session_job(file, label));
             }
-            PickItem::Gesture(g) => self.give_feedback(super::adapt::Feedback::Was(g)),
-            PickItem::Armband(id) => {
-                use jobs::{JobKind, Running};
+            Effect::GestureWas(g) => {
+                self.picker = None;
+                self.give_feedback(super::adapt::Feedback::Was(g));
+            }
+            Effect::ConnectArmband { id, label } => {
                 if self.jobs.get(JobKind::ArmbandStop).is_some() {
                     self.say("still releasing the armband … (pick again when it is done)");
-                    self.picker = Some(p);
                     return;
                 }
+                self.picker = None;
                 self.interlock(Change::Source);
                 match self.live.take() {
                     // The armband in use lets go on a worker; the new one connects after.
@@ -1139,7 +969,8 @@ impl App {
                     None => self.connect_armband(id, &label),
                 }
             }
-            PickItem::Port(port) => {
+            Effect::UsePort(port) => {
+                self.picker = None;
                 self.interlock(Change::Platform);
                 self.make_safe_now();
                 let mut link = self
@@ -1166,49 +997,7 @@ impl App {
             self.interlock(Change::Screen);
         }
         self.screen = screen;
-        self.help = false;
-    }
-
-    fn selected_label(&self) -> Option<&Label> {
-        let i = self.replay.selected?;
-        self.player.as_ref()?.labels.get(i)
-    }
-
-    fn seek_to(&mut self, t: f64) {
-        if let Some(p) = &mut self.player {
-            p.seek(t);
-        }
-        if let Some(pl) = &mut self.pipeline {
-            pl.reset();
-        }
-    }
-
-    fn seek_by(&mut self, d: f64) {
-        if let Some(p) = &self.player {
-            let t = p.position_s + d;
-            self.seek_to(t);
-        }
-    }
-
-    fn export_labels(&mut self) {
-        let Some(path) = self.config.session_path.clone() else {
-            self.say("the bundled demo cannot be exported: replay a session file");
-            return;
-        };
-        if self.replay.dirty {
-            self.save_labels();
-            if self.replay.dirty {
-                return;
-            }
-        }
-        let out = path.with_extension("epn.json");
-        match crate::session::export_epn(std::slice::from_ref(&path), &out, None) {
-            Ok(n) => {
-                let name = file_label(&out);
-                self.say(format!("exported {n} sample(s) as EPN JSON to {name}"))
-            }
-            Err(e) => self.say(format!("not exported: {e}")),
-        }
+        self.help.close();
     }
 
     /// The next platform in turn (ur5-sim → heli-sim → heli-xbee when a port was given →
@@ -1777,12 +1566,7 @@ impl App {
     }
 }
 
-/// A file's name for a status message (the folder is left out so messages stay short).
-pub(crate) fn file_label(path: &std::path::Path) -> String {
-    path.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default()
-}
+pub(crate) use super::files::file_label;
 
 fn new_sim() -> HeliSim {
     HeliSim::new(HeliParams::default(), ControllerConfig::default())

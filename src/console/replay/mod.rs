@@ -1,0 +1,172 @@
+//! The Replay screen as a component: the replayed session's transport (play, speed, seek) and
+//! its label editor. [`Replay`] is its state; [`Replay::update`] applies one action to it and
+//! to the shared parts lent in a [`Ctx`], and hands back what only the App can do as
+//! [`Effect`]s; [`view`] draws it. Annotating without losing work (copy on the first change,
+//! undo, overlap refusal) is in [`annotate`].
+
+pub mod annotate;
+pub mod view;
+
+use super::action::Action;
+use super::effect::{Change, Effect};
+use super::source::Player;
+use crate::gesture::Gesture;
+use crate::session::Label;
+use std::path::{Path, PathBuf};
+
+pub use annotate::{UndoStep, UNDO_DEPTH};
+
+/// Longest note a label takes, characters.
+const NOTE_MAX_CHARS: usize = 200;
+
+/// The replay editor's state.
+#[derive(Debug, Clone, Default)]
+pub struct Replay {
+    /// Selected label index.
+    pub selected: Option<usize>,
+    /// Start of a span being marked, session seconds.
+    pub mark_start: Option<f64>,
+    /// Gesture for new labels.
+    pub gesture: Gesture,
+    /// Note being typed.
+    pub note_input: Option<String>,
+    /// Labels changed since the last save.
+    pub dirty: bool,
+    /// The labels before each change, newest last (`u` undoes).
+    pub undo: Vec<UndoStep>,
+    /// A copy of the session was just made to annotate: the next label message keeps these
+    /// words about it.
+    pub copy_note: Option<String>,
+}
+
+/// The shared parts Replay works on, lent by the App for one update.
+pub struct Ctx<'a> {
+    /// The replayed session (None: nothing replayed).
+    pub player: Option<&'a mut Player>,
+    /// The session file the labels are saved beside (None: the bundled demo); set to the copy
+    /// when one is made to annotate.
+    pub session_path: &'a mut Option<PathBuf>,
+    /// Where a copy to annotate is made.
+    pub sessions_dir: &'a Path,
+    /// The bundled demo session's bytes (copied when it is annotated).
+    pub demo_session: &'a [u8],
+}
+
+impl Replay {
+    /// The selected label of `player`'s session.
+    pub fn selected_label<'p>(&self, player: Option<&'p Player>) -> Option<&'p Label> {
+        player?.labels.get(self.selected?)
+    }
+
+    /// Apply one action (transport, label editing, the note field); actions that are not
+    /// Replay's do nothing.
+    pub fn update(&mut self, action: Action, ctx: Ctx<'_>) -> Vec<Effect> {
+        let mut out = Vec::new();
+        match action {
+            // The stop closes the note field without a word (the stop's own message follows).
+            Action::Stop => self.note_input = None,
+            Action::Back => out.extend(
+                self.note_input
+                    .take()
+                    .map(|_| Effect::Say("note not changed".into())),
+            ),
+            Action::PlayPause => {
+                if let Some(p) = ctx.player {
+                    p.paused = !p.paused;
+                }
+            }
+            Action::SpeedUp | Action::SpeedDown => {
+                if let Some(p) = ctx.player {
+                    p.speed = if action == Action::SpeedUp {
+                        (p.speed * 2.0).min(8.0)
+                    } else {
+                        (p.speed / 2.0).max(0.25)
+                    };
+                    out.push(Effect::Say(format!("replay speed {}×", p.speed)));
+                }
+            }
+            Action::SeekBack | Action::SeekForward => {
+                if let Some(p) = ctx.player {
+                    let d = if action == Action::SeekBack {
+                        -5.0
+                    } else {
+                        5.0
+                    };
+                    let t = p.position_s + d;
+                    seek_to(p, t, &mut out);
+                }
+            }
+            Action::NextEvent => {
+                if let Some(p) = ctx.player {
+                    if let Some(t) = p.next_event_after(p.position_s) {
+                        seek_to(p, t, &mut out);
+                    }
+                }
+            }
+            Action::PrevLabel | Action::NextLabel => self.step_label(action, ctx, &mut out),
+            Action::EditNote => {
+                let note = self
+                    .selected_label(ctx.player.as_deref())
+                    .map(|l| l.note.clone());
+                match note {
+                    Some(note) => {
+                        self.note_input = Some(note);
+                        out.push(Effect::Interlock(Change::TextField));
+                    }
+                    None => out.push(Effect::Say("select a label first (up/down)".into())),
+                }
+            }
+            Action::Char(c) => {
+                if let Some(n) = &mut self.note_input {
+                    if n.chars().count() < NOTE_MAX_CHARS && !c.is_control() {
+                        n.push(c);
+                    }
+                }
+            }
+            Action::Backspace => {
+                if let Some(n) = &mut self.note_input {
+                    n.pop();
+                }
+            }
+            Action::Enter => self.accept_note(ctx, &mut out),
+            Action::MarkSpan => self.mark_span(ctx, &mut out),
+            Action::CycleGesture => self.cycle_gesture(ctx, &mut out),
+            Action::DeleteLabel => self.delete_label(ctx, &mut out),
+            Action::UndoLabel => self.undo_label_change(ctx, &mut out),
+            Action::SaveLabels => self.save_labels(ctx, &mut out),
+            Action::ExportLabels => self.export_labels(ctx, &mut out),
+            _ => {}
+        }
+        out
+    }
+
+    /// Up / down in the labels list: select the neighbour and seek to its start.
+    fn step_label(&mut self, action: Action, ctx: Ctx<'_>, out: &mut Vec<Effect>) {
+        let Some(p) = ctx.player else {
+            return;
+        };
+        let n = p.labels.len();
+        if n == 0 {
+            return;
+        }
+        let cur = self.selected.unwrap_or(0);
+        let next = if action == Action::PrevLabel {
+            cur.saturating_sub(1)
+        } else {
+            (cur + 1).min(n - 1)
+        };
+        self.selected = Some(next);
+        // The first label is sought to even when already selected (up at the top replays it).
+        if next != cur || next == 0 {
+            if let Some(start) = p.labels.get(next).map(|l| l.start_s) {
+                seek_to(p, start, out);
+            }
+        }
+    }
+}
+
+/// Move the playhead to `t` (session seconds); the pipeline starts its windows afresh.
+fn seek_to(player: &mut Player, t: f64, out: &mut Vec<Effect>) {
+    player.seek(t);
+    out.push(Effect::ResetPipeline);
+}

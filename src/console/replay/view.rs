@@ -1,0 +1,167 @@
+//! The Replay screen's drawing: a pure function of the replay state and the replayed session.
+
+use super::Replay;
+use crate::console::source::Player;
+use crate::console::theme::Theme;
+use crate::gesture::Gesture;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Modifier, Style};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph};
+use ratatui::Frame;
+
+/// `mm:ss.ss` for session seconds.
+fn fmt_time(s: f64) -> String {
+    let m = (s / 60.0).floor();
+    format!("{:02.0}:{:05.2}", m, s - 60.0 * m)
+}
+
+/// Draw the Replay screen into `body`: the session's head line, its whole timeline (labels,
+/// recorded predictions, playhead) and the labels list with the note being typed.
+/// `predicted_now` is the pipeline's latest window's gesture.
+pub(crate) fn draw(
+    r: &Replay,
+    player: Option<&Player>,
+    predicted_now: Option<Gesture>,
+    t: &Theme,
+    frame: &mut Frame,
+    body: Rect,
+) {
+    let Some(p) = player else {
+        frame.render_widget(
+            Paragraph::new("no session is being replayed (start with --source replay FILE)"),
+            body,
+        );
+        return;
+    };
+    let [head, bar_area, list] = Layout::vertical([
+        Constraint::Length(3),
+        Constraint::Length(6),
+        Constraint::Min(4),
+    ])
+    .areas(body);
+    let head_lines = vec![
+        Line::from(format!(
+            "{}  {} / {}  speed {}×  {}",
+            p.name,
+            fmt_time(p.position_s),
+            fmt_time(p.duration_s),
+            p.speed,
+            if p.paused { "PAUSED" } else { "playing" }
+        )),
+        Line::from(vec![
+            Span::raw("new labels: "),
+            Span::styled(r.gesture.name(), t.gesture(r.gesture)),
+            Span::raw(match r.mark_start {
+                Some(s) => format!("   marking from {s:.2} s"),
+                None => String::new(),
+            }),
+            Span::raw(if r.dirty { "   (unsaved changes)" } else { "" }),
+        ]),
+    ];
+    frame.render_widget(
+        Paragraph::new(head_lines).block(Block::bordered().title(" replay ")),
+        Rect::new(head.x, head.y, head.width, head.height),
+    );
+    // Whole-session timeline.
+    let block = Block::bordered().title(" session: labels / recorded predictions / playhead ");
+    let inner = block.inner(bar_area);
+    frame.render_widget(block, bar_area);
+    let w = inner.width as usize;
+    let dur = p.duration_s.max(1e-3);
+    let col_t = |c: usize| (c as f64 + 0.5) * dur / w as f64;
+    let mut label_row = Vec::new();
+    for c in 0..w {
+        match p.label_at(col_t(c)) {
+            Some(l) => label_row.push(Span::styled(
+                if l.gesture == Gesture::NoGesture {
+                    "·"
+                } else {
+                    "█"
+                },
+                t.gesture(l.gesture),
+            )),
+            None => label_row.push(Span::raw(" ")),
+        }
+    }
+    let mut pred_row = vec![' '; w];
+    for e in &p.recorded_events {
+        let c = ((e.t / dur) * w as f64) as usize;
+        if c < w {
+            pred_row[c] = e.gesture.label().chars().next().unwrap_or('?');
+        }
+    }
+    let mut cursor = vec![' '; w];
+    let pc = ((p.position_s / dur) * w as f64) as usize;
+    if let Some(ms) = r.mark_start {
+        let mc = ((ms / dur) * w as f64) as usize;
+        if mc < w {
+            cursor[mc] = '[';
+        }
+    }
+    if pc < w {
+        cursor[pc] = '▲';
+    }
+    let truth_now = p
+        .label_at(p.position_s)
+        .map(|l| l.gesture.label())
+        .unwrap_or("—");
+    let predicted_now = predicted_now.map(|g| g.label()).unwrap_or("—");
+    frame.render_widget(
+        Paragraph::new(vec![
+            Line::from(label_row),
+            Line::from(pred_row.into_iter().collect::<String>()),
+            Line::from(cursor.into_iter().collect::<String>()),
+            Line::from(format!(
+                "now: predicted {predicted_now}   label {truth_now}"
+            )),
+        ]),
+        inner,
+    );
+    // Labels, under a header row naming the columns.
+    let mut lines = vec![Line::styled(
+        format!(
+            "{:>3} {:>8} {:>8}  {:<10} note",
+            "#", "start s", "end s", "gesture"
+        ),
+        t.dim(),
+    )];
+    let rows = list.height.saturating_sub(3) as usize;
+    let sel = r.selected.unwrap_or(0);
+    let first = sel.saturating_sub(rows.saturating_sub(1));
+    for (i, l) in p.labels.iter().enumerate().skip(first).take(rows.max(1)) {
+        let selected = r.selected == Some(i);
+        let note = if selected {
+            match &r.note_input {
+                Some(n) => format!("{n}▏ (Enter keeps, Esc cancels)"),
+                None => l.note.clone(),
+            }
+        } else {
+            l.note.clone()
+        };
+        let style = if selected {
+            Style::new().add_modifier(Modifier::REVERSED)
+        } else {
+            Style::new()
+        };
+        lines.push(Line::from(vec![
+            Span::styled(
+                format!("{:>3} {:>8.2} {:>8.2}  ", i + 1, l.start_s, l.end_s),
+                style,
+            ),
+            Span::styled(format!("{:<10}", l.gesture.name()), t.gesture(l.gesture)),
+            Span::styled(format!(" {note}"), style),
+        ]));
+    }
+    if p.labels.is_empty() {
+        lines.push(Line::styled(
+            "no labels yet: m marks a span's start and end",
+            t.dim(),
+        ));
+    }
+    frame.render_widget(
+        Paragraph::new(lines)
+            .block(Block::bordered().title(format!(" labels ({}) ", p.labels.len()))),
+        list,
+    );
+}
