@@ -85,3 +85,22 @@ pub(crate) fn view(keymap: &Keymap, screen: Scope, frame: &mut Frame, body: Rect
         frame.render_widget(Paragraph::new(lines), inner);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn help_toggles_and_back_closes() {
+        let mut h = Help::default();
+        assert!(h.update(Action::Help).is_empty());
+        assert!(h.open);
+        h.update(Action::Help);
+        assert!(!h.open);
+        h.update(Action::Help);
+        h.update(Action::Back);
+        assert!(!h.open);
+        h.update(Action::PlayPause);
+        assert!(!h.open, "other actions leave it as it is");
+    }
+}

@@ -181,3 +181,96 @@ impl Picker {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn picker(items: Vec<(String, PickItem)>) -> Picker {
+        Picker {
+            kind: PickerKind::Profile,
+            items,
+            selected: 0,
+        }
+    }
+
+    #[test]
+    fn up_and_down_wrap_and_accept_asks_for_the_highlighted_entry() {
+        let mut p = picker(vec![
+            ("demo (bundled)".into(), PickItem::BundledProfile),
+            (
+                "alice".into(),
+                PickItem::ProfileDir("profiles/alice".into()),
+            ),
+        ]);
+        assert!(p.update(Action::PickerUp).is_empty());
+        assert_eq!(p.selected, 1, "up from the top wraps to the bottom");
+        assert_eq!(
+            p.update(Action::Accept),
+            vec![Effect::LoadProfile {
+                dir: Some("profiles/alice".into()),
+                label: "alice".into()
+            }]
+        );
+        p.update(Action::PickerDown);
+        assert_eq!(p.selected, 0, "down from the bottom wraps to the top");
+        assert_eq!(
+            p.update(Action::Accept),
+            vec![Effect::LoadProfile {
+                dir: None,
+                label: "demo (bundled)".into()
+            }]
+        );
+        assert_eq!(p.update(Action::Back), vec![Effect::ClosePicker]);
+    }
+
+    #[test]
+    fn an_empty_picker_closes_on_accept() {
+        let mut p = picker(Vec::new());
+        p.update(Action::PickerDown);
+        assert_eq!(p.selected, 0);
+        assert_eq!(p.update(Action::Accept), vec![Effect::ClosePicker]);
+    }
+
+    #[test]
+    fn feedback_needs_an_event_and_then_lists_every_gesture() {
+        let dir = Path::new("no-such-folder");
+        let mut ctx = ListCtx {
+            profiles_dir: dir,
+            sessions_dir: dir,
+            bundled_profile_toml: "",
+            have_events: false,
+        };
+        match open(Action::FeedbackName, &ctx) {
+            Err(said) => assert!(
+                matches!(&said[..], [Effect::Say(m)] if m.contains("no gesture recognised yet"))
+            ),
+            Ok(p) => panic!("opened {p:?}"),
+        }
+        ctx.have_events = true;
+        let p = open(Action::FeedbackName, &ctx).expect("picker");
+        assert_eq!(p.kind, PickerKind::Gesture);
+        assert_eq!(p.items.len(), Gesture::ALL.len());
+        // An unreadable folder lists the bundled entry only.
+        let p = open(Action::PickSession, &ctx).expect("picker");
+        assert_eq!(
+            p.items,
+            vec![("demo-12345 (bundled)".into(), PickItem::BundledSession)]
+        );
+    }
+
+    #[test]
+    fn the_session_listing_is_sorted_and_leaves_out_labels_files() {
+        let dir = std::env::temp_dir().join(format!("myopilot-pickers-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        for f in ["b.jsonl", "a.jsonl", "a.labels.jsonl", "notes.txt"] {
+            std::fs::write(dir.join(f), "").expect("file");
+        }
+        let names: Vec<String> = listing::sessions(&dir)
+            .into_iter()
+            .map(|(l, _)| l)
+            .collect();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(names, ["demo-12345 (bundled)", "a.jsonl", "b.jsonl"]);
+    }
+}

@@ -170,3 +170,77 @@ fn seek_to(player: &mut Player, t: f64, out: &mut Vec<Effect>) {
     player.seek(t);
     out.push(Effect::ResetPipeline);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::console::setup::{demo_player, DEMO_SESSION};
+
+    /// Apply `action` to `r` over `player` (annotated from the bundled demo, copies in `dir`).
+    fn run(
+        r: &mut Replay,
+        action: Action,
+        player: &mut Player,
+        path: &mut Option<PathBuf>,
+        dir: &Path,
+    ) -> Vec<Effect> {
+        r.update(
+            action,
+            Ctx {
+                player: Some(player),
+                session_path: path,
+                sessions_dir: dir,
+                demo_session: DEMO_SESSION,
+            },
+        )
+    }
+
+    #[test]
+    fn seeking_resets_the_pipeline_and_a_note_field_asks_for_the_interlock() {
+        let mut p = demo_player().expect("demo");
+        let (mut path, dir) = (None, std::env::temp_dir());
+        let mut r = Replay::default();
+        let fx = run(&mut r, Action::SeekForward, &mut p, &mut path, &dir);
+        assert_eq!(fx, vec![Effect::ResetPipeline]);
+        assert!((p.position_s - 5.0).abs() < 0.1, "at {}", p.position_s);
+        let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
+        assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("select a label")));
+        run(&mut r, Action::NextLabel, &mut p, &mut path, &dir);
+        assert_eq!(r.selected, Some(1));
+        let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
+        assert_eq!(fx, vec![Effect::Interlock(Change::TextField)]);
+        assert!(r.note_input.is_some());
+        let fx = run(&mut r, Action::Back, &mut p, &mut path, &dir);
+        assert_eq!(fx, vec![Effect::Say("note not changed".into())]);
+        assert!(r.note_input.is_none());
+    }
+
+    #[test]
+    fn the_first_change_to_the_bundled_demo_annotates_a_copy_and_says_so_once() {
+        let dir = std::env::temp_dir().join(format!("myopilot-replay-{}", std::process::id()));
+        let mut p = demo_player().expect("demo");
+        p.labels.clear();
+        let mut path = None;
+        let mut r = Replay::default();
+        run(&mut r, Action::MarkSpan, &mut p, &mut path, &dir);
+        p.seek(1.0);
+        let fx = run(&mut r, Action::MarkSpan, &mut p, &mut path, &dir);
+        let copy = path.clone();
+        let _ = std::fs::remove_dir_all(&dir);
+        let copy = copy.expect("a copy to annotate");
+        assert!(copy.starts_with(&dir), "{}", copy.display());
+        // The copy's word, then the label's message keeping it.
+        match &fx[..] {
+            [Effect::Say(a), Effect::Say(b)] => {
+                assert!(a.starts_with("annotating a copy"), "{a}");
+                assert!(b.starts_with("label ") && b.ends_with(a.as_str()), "{b}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(p.labels.len(), 1);
+        assert!(r.dirty && r.copy_note.is_none());
+        let fx = run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
+        assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("undone: added")));
+        assert!(p.labels.is_empty());
+    }
+}
