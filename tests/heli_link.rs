@@ -338,11 +338,15 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
         app.advance(0.01);
         last_tick = Instant::now();
         moving = app
-            .telemetry
+            .telemetry()
             .is_some_and(|t| t.angles.travel_deg > 0.5 && !t.safe_hold);
         std::thread::sleep(Duration::from_millis(10));
     }
-    assert!(moving, "flying before the freeze: {:?}", app.link_status);
+    assert!(
+        moving,
+        "flying before the freeze: {:?}",
+        app.platform.status().link
+    );
     // Freeze: the loop stops (no more `advance`, so nothing more is handed to the link).
     let frozen_at = last_tick;
     let held = wait_for(3.0, || {
@@ -377,10 +381,7 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
         first_hold.unwrap_or(f64::NAN),
         after.len()
     );
-    let status = match &app.heli {
-        myopilot::console::app::HeliTarget::Xbee(l) => Some(l.status()),
-        _ => None,
-    };
+    let status = app.platform.link_now();
     eprintln!("link status after the freeze: {status:?}");
     stop.store(true, Ordering::Relaxed);
     drop(app);

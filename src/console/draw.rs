@@ -2,7 +2,7 @@
 //! screen byte for byte — what the snapshot scripts rely on.
 
 use super::action::Action;
-use super::app::{App, HeliTarget, Screen};
+use super::app::{App, Screen};
 use super::keymap::Scope;
 use crate::control::{HeliMode, Mapping, SafetyState};
 use crate::gesture::Gesture;
@@ -233,7 +233,7 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         app.profile_name,
         app.platform_name()
     )));
-    if let Some(s) = &app.link_status {
+    if let Some(s) = app.platform.status().link {
         spans.push(Span::raw(format!(" link {}", s.state.label())));
     }
     if let Some(e) = app.pipeline.as_ref().and_then(|p| p.rotation_estimate) {
@@ -433,7 +433,7 @@ fn draw_operate(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
     .areas(top);
     draw_signals(app, frame, left, t);
     draw_gesture(app, frame, middle, t);
-    match &app.ur5 {
+    match app.platform.status().ur5 {
         Some(u) => draw_ur5(u, frame, right, t),
         None => draw_heli(app, frame, right, t),
     }
@@ -513,10 +513,7 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 .and_then(|p| p.truth)
                 .map(|g| format!("   true: {}", g.label()))
                 .unwrap_or_default();
-            let floor = match &app.ur5 {
-                Some(u) => u.commander.watchdog.config.confidence_floor,
-                None => app.commander.watchdog.config.confidence_floor,
-            };
+            let floor = app.steering().confidence_floor();
             let mark = if out.confidence >= floor {
                 "✓"
             } else {
@@ -547,7 +544,7 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         None => lines.push(Line::styled("waiting for the first window…", t.dim())),
     }
     lines.push(Line::from(""));
-    match &app.ur5 {
+    match app.platform.status().ur5 {
         Some(u) => {
             use crate::control::ur5::PRESET_NAMES;
             let c = u.commander.mapping.current();
@@ -595,7 +592,8 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         v.map(|v| format!("{v:+6.1}°"))
             .unwrap_or_else(|| "   —  ".into())
     };
-    match app.telemetry {
+    let status = app.platform.status();
+    match app.telemetry() {
         Some(tm) => {
             let a = tm.angles;
             lines.push(Line::from(format!(
@@ -624,7 +622,7 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     match &app.last_command {
         Some((at, c)) => lines.push(Line::from(format!(
             "{} {:.1} s ago: {} travel {:+.1}° elev {:+.1}° pitch {:+.1}°",
-            match &app.link_status {
+            match status.link {
                 Some(s) if s.state == crate::platform::link::LinkState::Down => {
                     "link down, last handed over"
                 }
@@ -638,8 +636,8 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         ))),
         None => lines.push(Line::styled("nothing sent yet (disarmed)", t.dim())),
     }
-    if let HeliTarget::Xbee(_) = app.heli {
-        if let Some(s) = &app.link_status {
+    if status.radio {
+        if let Some(s) = status.link {
             let err = s.error.clone().unwrap_or_default();
             lines.push(Line::from(format!(
                 "link {}: sent {} recv {} {}",
@@ -729,7 +727,12 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     frame.render_widget(chart_widget, chart);
 }
 
-fn draw_ur5(u: &super::app::Ur5Station, frame: &mut Frame, area: Rect, t: &Theme) {
+fn draw_ur5(
+    u: &crate::platform::ur5::station::Ur5Station,
+    frame: &mut Frame,
+    area: Rect,
+    t: &Theme,
+) {
     use crate::platform::ur5::kinematics::{forward, position};
     use crate::platform::ur5::scene::WALL_X;
     let block = Block::bordered().title(" ur5-sim — the wall (Y–Z plane) ");

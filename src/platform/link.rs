@@ -7,7 +7,8 @@
 use super::heli::{HeliSim, HeliTelemetry};
 use super::protocol::{LineDecoder, LineStats, Message};
 use super::xbee::{envelope, ApiFrame, ApiMode, DecoderStats, FrameDecoder};
-use crate::control::{HeliLimits, HeliMode, HeliSetpoint};
+use crate::control::{HeliLimits, HeliSetpoint};
+use crate::platform::heli::hold::{BoardHold, BOARD_HOLD_S};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -684,7 +685,7 @@ impl Default for BoardConfig {
         BoardConfig {
             mode: ApiMode::Transparent,
             frame: TxFrame::Transmit,
-            hold_after_s: 0.5,
+            hold_after_s: BOARD_HOLD_S,
             telemetry_hz: 20.0,
             limits: HeliLimits::default(),
         }
@@ -724,8 +725,9 @@ pub fn serve_helicopter(
     let mut codec = LinkCodec::new(Side::Helicopter, config.mode, config.frame, 0);
     let mut stats = BoardStats::default();
     let started = Instant::now();
-    let mut last_rx: Option<f64> = None;
     let mut setpoint = HeliSetpoint::default().safe(&config.limits);
+    // The board powers up in its hold.
+    let mut hold = BoardHold::holding(config.hold_after_s, setpoint);
     let mut next_tm = 0.0;
     let mut next_report = 1.0;
     let mut buf = [0u8; 512];
@@ -738,7 +740,7 @@ pub fn serve_helicopter(
                     if let Incoming::Message(Message::Setpoint { setpoint: sp, .. }) = i {
                         setpoint = sp.clamped(&config.limits);
                         stats.setpoints += 1;
-                        last_rx = Some(started.elapsed().as_secs_f64());
+                        hold.received(started.elapsed().as_secs_f64());
                         stats.in_hold = false;
                     }
                 }
@@ -751,16 +753,12 @@ pub fn serve_helicopter(
             Err(e) => return Err(e),
         }
         let now = started.elapsed().as_secs_f64();
-        let fresh = last_rx.is_some_and(|t| now - t <= config.hold_after_s);
-        if !fresh && !stats.in_hold {
-            stats.in_hold = true;
-            stats.holds += 1;
-            setpoint = HeliSetpoint {
-                mode: HeliMode::Gesture,
-                travel_deg: sim.hold_travel_deg(),
-                ..setpoint
+        if !hold.is_fresh(now) {
+            if hold.held().is_none() {
+                stats.holds += 1;
             }
-            .safe(&config.limits);
+            stats.in_hold = true;
+            setpoint = hold.hold(|| sim.hold_travel_deg(), &config.limits);
         }
         let dt = now - sim.time_s();
         if dt >= 1e-3 {
@@ -789,6 +787,7 @@ pub fn serve_helicopter(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::HeliMode;
     use crate::platform::heli::Angles;
 
     fn flying(t0: Instant) -> StampedSetpoint {

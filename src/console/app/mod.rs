@@ -14,8 +14,11 @@ use crate::control::{
     Mapping, SafetyState, WatchdogConfig,
 };
 use crate::gesture::Gesture;
-use crate::platform::heli::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry};
-use crate::platform::link::{HeliLink, LinkConfig, LinkStatus};
+use crate::platform::heli::station::{SimHeli, XbeeHeli};
+use crate::platform::heli::HeliTelemetry;
+use crate::platform::link::LinkConfig;
+use crate::platform::ur5::station::Ur5Station;
+use crate::platform::{Drive, Platform, PlatformKind, Steer};
 use crate::profile::Profile;
 use crate::runtime::{LivePipeline, WindowOutput};
 use crate::session::{ImuKind, Label, Record, SessionHeader, SessionWriter};
@@ -26,9 +29,6 @@ use std::path::PathBuf;
 
 /// Seconds of history the Operate screen keeps (timeline and charts).
 pub const HISTORY_S: f64 = 20.0;
-/// The board's own hold: no setpoint for this long → safe hold (as `heli-sim` and the real
-/// board do), seconds.
-pub const BOARD_HOLD_S: f64 = 0.5;
 
 /// The screens.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,58 +49,6 @@ impl Screen {
             Screen::Calibrate => Scope::Calibrate,
             Screen::Replay => Scope::Replay,
         }
-    }
-}
-
-/// Where the helicopter is.
-pub enum HeliTarget {
-    /// The built-in simulation (dynamics + embedded controller, on the console's clock).
-    Sim(Box<HeliSim>),
-    /// A real helicopter over the XBee link.
-    Xbee(HeliLink),
-}
-
-/// The simulated UR5 with its own Commander (the console's UR5 platform).
-pub struct Ur5Station {
-    /// Gestures and armband → painting commands, behind the watchdog.
-    pub commander: Commander<crate::control::ur5::Ur5Mapper>,
-    /// The arm in its scene.
-    pub sim: crate::platform::ur5::sim::Ur5Sim,
-    /// The last command applied.
-    pub last: Option<crate::control::ur5::Ur5Command>,
-    /// Tool position error, m.
-    pub e_p_m: f64,
-    /// Angle to the active preset's orientation, degrees.
-    pub angle_deg: f64,
-    pending_s: f64,
-}
-
-impl Ur5Station {
-    /// The arm at home, holding its pose, with the user's command settings and the forearm's
-    /// calibrated neutral pose (the first attitude seen when there is none).
-    pub fn new(
-        mapping: crate::control::ur5::Ur5Mapping,
-        imu: Option<crate::control::ImuCalibration>,
-    ) -> Ur5Station {
-        use crate::platform::ur5::sim::{Ur5Sim, HOME, HOME_PRESET};
-        let p0 = crate::platform::ur5::kinematics::forward(&HOME);
-        let mut station = Ur5Station {
-            commander: Commander::new(
-                crate::control::ur5::Ur5Mapper::new(
-                    mapping,
-                    [p0[(0, 3)], p0[(1, 3)], p0[(2, 3)]],
-                    HOME_PRESET,
-                ),
-                WatchdogConfig::default(),
-            ),
-            sim: Ur5Sim::new(crate::platform::ur5::Ur5Gains::default(), HOME),
-            last: None,
-            e_p_m: 0.0,
-            angle_deg: 0.0,
-            pending_s: 0.0,
-        };
-        station.commander.mapping.neutral = imu.map(|c| c.neutral);
-        station
     }
 }
 
@@ -361,19 +309,13 @@ pub struct App {
     pub profile_name: String,
     /// Gestures → setpoints, behind the watchdog.
     pub commander: Commander<HeliCommands>,
-    /// Where setpoints go.
-    pub heli: HeliTarget,
-    /// The simulated UR5, when it is the platform (then the helicopter rests).
-    pub ur5: Option<Box<Ur5Station>>,
+    /// What the setpoints drive: heli-sim, heli-xbee or ur5-sim.
+    pub platform: Box<dyn Platform>,
     /// The profile's UR5 command settings (for a UR5 switched to later).
     pub ur5_mapping: crate::control::ur5::Ur5Mapping,
     /// The profile's IMU neutral pose and range (for the helicopter's IMU mode and a UR5
     /// switched to later); None = the first attitude is neutral.
     pub imu_calibration: Option<crate::control::ImuCalibration>,
-    /// Latest telemetry.
-    pub telemetry: Option<HeliTelemetry>,
-    /// Latest link status (XBee only).
-    pub link_status: Option<LinkStatus>,
     /// Setpoints may leave.
     pub armed: bool,
     /// The stop was pressed, or the interlock disarmed (safe command held until armed again).
@@ -382,15 +324,11 @@ pub struct App {
     pub(crate) armband_streaming: bool,
     /// The safe command is held because the interlock disarmed (not the stop key).
     pub interlocked: bool,
-    /// The telemetry the helicopter's travel rate was last measured from (heli-xbee).
-    travel_rate_from: Option<HeliTelemetry>,
-    /// The helicopter's travel rate from the last two telemetry samples, degrees per second.
-    travel_rate_dps: f64,
     /// The interlock's word, joined to every status message of the same action or tick.
     pub(crate) interlock_note: Option<String>,
     /// The watchdog's state now.
     pub safety: SafetyState,
-    /// The last command sent and when (console seconds).
+    /// The last helicopter setpoint handed to the platform and when (console seconds).
     pub last_command: Option<(f64, HeliSetpoint)>,
     /// EMG envelope per channel, 0..1.
     pub envelope: [f32; 8],
@@ -416,8 +354,6 @@ pub struct App {
     /// Replay editing.
     pub replay: ReplayEdit,
     recorder: Option<Recorder>,
-    last_sent_at: Option<f64>,
-    board_hold: Option<HeliSetpoint>,
     next_history: f64,
     /// Terminal size (columns, rows) the app was last drawn at.
     pub size: (u16, u16),
@@ -457,14 +393,21 @@ impl App {
         commander.mapping.mapper.mapping = heli_mapping.unwrap_or_default();
         commander.mapping.mapper.calibration = imu_calibration;
         let mut message = config.startup_note.clone().map(|m| (0.0, m));
-        let (heli, armed) = match (&config.link, config.start_on_xbee) {
-            (Some(link), true) => {
-                // A real machine: start disarmed.
-                message = Some((0.0, "heli-xbee: DISARMED — press the arm key to fly".into()));
-                (HeliTarget::Xbee(HeliLink::start(link.clone(), None)), false)
-            }
-            _ => (HeliTarget::Sim(Box::new(new_sim())), true),
-        };
+        let (mut platform, armed): (Box<dyn Platform>, bool) =
+            match (&config.link, config.start_on_xbee) {
+                (Some(link), true) => {
+                    // A real machine: start disarmed.
+                    message = Some((0.0, "heli-xbee: DISARMED — press the arm key to fly".into()));
+                    (Box::new(XbeeHeli::start(link.clone())), false)
+                }
+                _ => (Box::new(SimHeli::new()), true),
+            };
+        if config.start_on_ur5 {
+            platform = Box::new(Ur5Station::new(
+                ur5_mapping.unwrap_or_default(),
+                imu_calibration,
+            ));
+        }
         let mut app = App {
             screen: Screen::Operate,
             help: false,
@@ -482,25 +425,13 @@ impl App {
             pipeline,
             profile_name,
             commander,
-            heli,
-            ur5: if config.start_on_ur5 {
-                Some(Box::new(Ur5Station::new(
-                    ur5_mapping.unwrap_or_default(),
-                    imu_calibration,
-                )))
-            } else {
-                None
-            },
+            platform,
             ur5_mapping: ur5_mapping.unwrap_or_default(),
             imu_calibration,
-            telemetry: None,
-            link_status: None,
             armed,
             stopped: false,
             armband_streaming: false,
             interlocked: false,
-            travel_rate_from: None,
-            travel_rate_dps: 0.0,
             interlock_note: None,
             safety: SafetyState::NoInput,
             last_command: None,
@@ -517,8 +448,6 @@ impl App {
             rate_window: VecDeque::new(),
             replay: ReplayEdit::default(),
             recorder: None,
-            last_sent_at: None,
-            board_hold: None,
             next_history: 0.0,
             size: (0, 0),
             config,
@@ -531,12 +460,28 @@ impl App {
 
     /// The platform's display name.
     pub fn platform_name(&self) -> &'static str {
-        if self.ur5.is_some() {
-            return "ur5-sim";
+        self.platform.kind().name()
+    }
+
+    /// The helicopter's latest telemetry (None: none yet, or not a helicopter).
+    pub fn telemetry(&self) -> Option<HeliTelemetry> {
+        self.platform.status().heli.and_then(|h| h.telemetry)
+    }
+
+    /// The Commander recognition reaches: the platform's own (the UR5's), else the console's
+    /// helicopter Commander.
+    fn steer(&mut self) -> &mut dyn Steer {
+        match self.platform.own_commander() {
+            Some(c) => c,
+            None => &mut self.commander,
         }
-        match self.heli {
-            HeliTarget::Sim(_) => "heli-sim",
-            HeliTarget::Xbee(_) => "heli-xbee",
+    }
+
+    /// [`App::steer`], to read (the view's confidence floor).
+    pub fn steering(&self) -> &dyn Steer {
+        match self.platform.own_commander_ref() {
+            Some(c) => c,
+            None => &self.commander,
         }
     }
 
@@ -550,9 +495,7 @@ impl App {
         mapper.neutral = None;
         self.ur5_mapping = file.ur5.unwrap_or_default();
         self.imu_calibration = file.imu;
-        if let Some(u) = &mut self.ur5 {
-            u.commander.mapping.neutral = file.imu.map(|c| c.neutral);
-        }
+        self.platform.use_imu_calibration(file.imu);
     }
 
     /// The source frames come from: the live armband, else the synthetic one, else the replay.
@@ -799,11 +742,7 @@ impl App {
             Action::Stop => {
                 self.replay.note_input = None;
                 self.stop_platform();
-                let what = if self.ur5.is_some() {
-                    "STOP — the arm holds, gun off; disarmed. a arms again"
-                } else {
-                    "STOP — safe command sent, disarmed. a arms again"
-                };
+                let what = self.platform.stop_words();
                 self.say(what);
             }
             Action::ToggleArm => {
@@ -816,17 +755,13 @@ impl App {
                     self.armed = true;
                     self.stopped = false;
                     self.interlocked = false;
-                    let link_down = matches!(self.heli, HeliTarget::Xbee(_))
-                        && self.ur5.is_none()
-                        && self
-                            .link_status
-                            .as_ref()
+                    let status = self.platform.status();
+                    let link_down = status.radio
+                        && status
+                            .link
                             .is_none_or(|s| s.state != crate::platform::link::LinkState::Connected);
                     if link_down {
-                        let state = self
-                            .link_status
-                            .as_ref()
-                            .map_or("not open yet", |s| s.state.label());
+                        let state = status.link.map_or("not open yet", |s| s.state.label());
                         self.say(format!(
                             "ARMED — but the radio link is {state}: nothing reaches the helicopter until it connects"
                         ));
@@ -884,8 +819,9 @@ impl App {
             Action::RevertModel => self.revert_model(),
             Action::SaveModel => self.save_model(),
             Action::ToggleArmband => self.toggle_armband(),
-            Action::ToggleMode if self.ur5.is_some() => {
-                self.say("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed");
+            Action::ToggleMode if self.platform.no_modes().is_some() => {
+                let why = self.platform.no_modes().unwrap_or_default();
+                self.say(why);
             }
             Action::ToggleMode => {
                 self.commander.mapping.on_gesture(Gesture::Fist);
@@ -1149,11 +1085,9 @@ impl App {
                     .unwrap_or_else(|| LinkConfig::new(&port));
                 link.port = port.clone();
                 self.config.link = Some(link.clone());
-                self.ur5 = None;
-                self.heli = HeliTarget::Xbee(HeliLink::start(link, None));
+                self.platform = Box::new(XbeeHeli::start(link));
                 self.armed = false;
                 self.stopped = false;
-                self.telemetry = None;
                 self.say(format!(
                     "heli-xbee on {port}: DISARMED — press the arm key to fly"
                 ));
@@ -1218,36 +1152,34 @@ impl App {
         self.make_safe_now();
         self.armed = false;
         self.stopped = false;
-        self.telemetry = None;
-        if self.ur5.is_some() {
-            self.ur5 = None;
-            self.heli = HeliTarget::Sim(Box::new(new_sim()));
-            self.say("heli-sim: the built-in simulated helicopter (disarmed: a arms)");
-            return;
-        }
-        if matches!(self.heli, HeliTarget::Xbee(_)) || self.config.link.is_none() {
-            self.heli = HeliTarget::Sim(Box::new(new_sim()));
-            self.ur5 = Some(Box::new(Ur5Station::new(
-                self.ur5_mapping,
-                self.imu_calibration,
-            )));
-            self.link_status = None;
-            self.say("ur5-sim: the simulated UR5 painting arm (disarmed: a arms)");
-            return;
-        }
-        match self.config.link.clone() {
-            Some(link) => {
-                self.heli = HeliTarget::Xbee(HeliLink::start(link, None));
+        let next = match (self.platform.kind(), &self.config.link) {
+            (PlatformKind::Ur5Sim, _) => PlatformKind::HeliSim,
+            (PlatformKind::HeliXbee, _) | (_, None) => PlatformKind::Ur5Sim,
+            (PlatformKind::HeliSim, Some(_)) => PlatformKind::HeliXbee,
+        };
+        match (next, self.config.link.clone()) {
+            (PlatformKind::HeliSim, _) => {
+                self.platform = Box::new(SimHeli::new());
+                self.say("heli-sim: the built-in simulated helicopter (disarmed: a arms)");
+            }
+            (PlatformKind::Ur5Sim, _) => {
+                self.platform = Box::new(Ur5Station::new(self.ur5_mapping, self.imu_calibration));
+                self.say("ur5-sim: the simulated UR5 painting arm (disarmed: a arms)");
+            }
+            (PlatformKind::HeliXbee, Some(link)) => {
+                self.platform = Box::new(XbeeHeli::start(link));
                 self.say("heli-xbee: DISARMED — press the arm key to fly");
             }
-            None => self.say("heli-xbee needs --port PATH on the command line"),
+            (PlatformKind::HeliXbee, None) => {
+                self.say("heli-xbee needs --port PATH on the command line")
+            }
         }
     }
 
     /// The safe command to the platform at once.
     pub(crate) fn make_safe_now(&mut self) {
-        if let Some(u) = &mut self.ur5 {
-            u.commander.mapping.make_safe();
+        if let Some(own) = self.platform.own_commander() {
+            own.make_safe();
         }
         let safe = self.commander.mapping.make_safe();
         self.send(Some(safe));
@@ -1260,18 +1192,13 @@ impl App {
         self.interlocked = false;
     }
 
+    /// Hand `sp` to the platform now (None: nothing leaves), with the profile's limits.
     fn send(&mut self, sp: Option<HeliSetpoint>) {
         if let Some(s) = sp {
             self.last_command = Some((self.clock_s, s));
-            self.last_sent_at = Some(self.clock_s);
-            self.board_hold = None;
         }
-        if let HeliTarget::Xbee(link) = &self.heli {
-            // Stamped now, with the profile's limits for its safe form: the link stops sending
-            // it once it is older than its age limit (this loop stalled).
-            let limits = self.commander.mapping.mapper.limits;
-            link.send(sp.map(|s| crate::platform::link::StampedSetpoint::now(s, limits)));
-        }
+        let limits = self.commander.mapping.mapper.limits;
+        self.platform.apply(self.clock_s, sp, &limits);
     }
 
     fn start_recording(&mut self, path: PathBuf) {
@@ -1468,10 +1395,7 @@ impl App {
             });
             // The window's data time: its newest frame's arrival.
             let window_s = out.arrived_s;
-            let fresh = match &mut self.ur5 {
-                Some(u) => u.commander.on_window(window_s, now, out.confidence),
-                None => self.commander.on_window(window_s, now, out.confidence),
-            };
+            let fresh = self.steer().on_window(window_s, now, out.confidence);
             if recording {
                 staged.push((
                     window_s,
@@ -1490,19 +1414,11 @@ impl App {
             if let Some(ev) = out.event {
                 let before = self.commander.mapping.current().mode;
                 // A stale window's event never reaches the mapping (nor buzzes the armband).
-                let active = fresh
-                    && !match &self.ur5 {
-                        Some(u) => u.commander.watchdog.state(now),
-                        None => self.commander.watchdog.state(now),
-                    }
-                    .is_tripped();
+                let active = fresh && !self.steering().safety(now).is_tripped();
                 // Disarmed, gestures are shown but change nothing: arming never jumps to where
                 // unseen gestures would have taken the setpoint.
-                let applied = self.armed
-                    && match &mut self.ur5 {
-                        Some(u) => u.commander.on_window_gesture(window_s, now, ev.gesture),
-                        None => self.commander.on_window_gesture(window_s, now, ev.gesture),
-                    };
+                let applied =
+                    self.armed && self.steer().on_window_gesture(window_s, now, ev.gesture);
                 if self.config.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
                     if let Some(l) = &self.live {
                         l.vibrate(crate::myo::protocol::Vibration::Short);
@@ -1554,10 +1470,7 @@ impl App {
             self.attitude = Some(a);
             self.calibrate_attitude(a);
             // A stale attitude is dropped (counted), as a stale window is.
-            match &mut self.ur5 {
-                Some(u) => u.commander.on_attitude_from(s.arrived_s, now, a),
-                None => self.commander.on_attitude_from(s.arrived_s, now, a),
-            };
+            self.steer().on_attitude_from(s.arrived_s, now, a);
         }
         // Stable: records of equal time keep the order they happened in.
         staged.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -1588,37 +1501,7 @@ impl App {
         };
 
         // Platform.
-        if let Some(u) = &mut self.ur5 {
-            use crate::platform::ur5::kinematics::{forward, position, rotation};
-            let (command, safety) = u.commander.command(now);
-            self.safety = safety;
-            // Disarmed or stopped: the arm holds (zero joint speed, gun off).
-            let applied = if self.armed {
-                u.commander.mapping.step(dt_s);
-                command
-            } else {
-                crate::control::ur5::Ur5Command {
-                    hold: true,
-                    gun_on: false,
-                    ..command
-                }
-            };
-            u.pending_s += dt_s;
-            while u.pending_s >= crate::platform::ur5::sim::CONTROL_DT_S - 1e-9 {
-                u.pending_s -= crate::platform::ur5::sim::CONTROL_DT_S;
-                u.sim.step(&applied);
-            }
-            u.last = Some(applied);
-            let tool = forward(&u.sim.controller.q);
-            u.e_p_m = (nalgebra::Vector3::from(applied.p_ref) - position(&tool)).norm();
-            let rel = crate::platform::ur5::scene::preset_rotation(applied.preset_active)
-                * rotation(&tool).transpose();
-            u.angle_deg = nalgebra::Rotation3::from_matrix_unchecked(rel)
-                .angle()
-                .to_degrees();
-        } else {
-            self.advance_heli(now, dt_s);
-        }
+        self.advance_platform(now, dt_s);
         self.finish_advance(now);
         self.calibrate_frames(&emitted.frames, dt_s);
         self.sync_frames(&emitted.frames, dt_s);
@@ -1628,87 +1511,36 @@ impl App {
         self.interlock_note = None;
     }
 
-    fn advance_heli(&mut self, now: f64, dt_s: f64) {
-        // IMU mode's travel, the safe command and the hold follow where the body can come to
-        // rest (its travel plus its stopping distance), not where it is while it turns.
-        let rest = match &self.heli {
-            HeliTarget::Sim(sim) => Some(sim.hold_travel_deg()),
-            HeliTarget::Xbee(_) => self.telemetry.map(|t| {
-                if let Some(p) = self.travel_rate_from.filter(|p| t.t_s > p.t_s) {
-                    self.travel_rate_dps =
-                        (t.angles.travel_deg - p.angles.travel_deg) / (t.t_s - p.t_s);
-                }
-                if self.travel_rate_from.is_none_or(|p| t.t_s > p.t_s) {
-                    self.travel_rate_from = Some(t);
-                }
-                crate::control::heli::hold_travel_deg(
-                    t.angles.travel_deg,
-                    self.travel_rate_dps,
-                    ControllerConfig::default().travel_braking_dps2(&HeliParams::default()),
-                )
-            }),
+    /// The platform's tick (it hands over what the Commander made, or its safe form), then
+    /// the helicopter's charts and its command and telemetry records.
+    fn advance_platform(&mut self, now: f64, dt_s: f64) {
+        let step = self.platform.step(Drive {
+            now_s: now,
+            dt_s,
+            armed: self.armed,
+            stopped: self.stopped,
+            heli: &mut self.commander,
+        });
+        self.safety = step.safety;
+        if let Some(s) = step.handed {
+            self.last_command = Some((now, s));
+        }
+        let Some(view) = self.platform.status().heli else {
+            return;
         };
-        if let Some(travel_deg) = rest {
-            self.commander.mapping.measured_travel_deg = travel_deg;
-        }
-        let (command, safety) = self.commander.command(now);
-        self.safety = safety;
-        if self.armed {
-            self.send(Some(command));
-        } else if self.stopped {
-            // Whatever the mapping was moved to since (a mode key), only its safe form leaves.
-            let limits = self.commander.mapping.mapper.limits;
-            let safe = self.commander.mapping.current().safe(&limits);
-            self.send(Some(safe));
-        } else {
-            self.send(None);
-        }
-        match &mut self.heli {
-            HeliTarget::Sim(sim) => {
-                let fresh = self.last_sent_at.is_some_and(|t| now - t <= BOARD_HOLD_S);
-                let sp = if fresh {
-                    self.last_command.map(|c| c.1)
-                } else {
-                    let limits = self.commander.mapping.mapper.limits;
-                    let hold = *self.board_hold.get_or_insert_with(|| {
-                        HeliSetpoint {
-                            mode: HeliMode::Gesture,
-                            travel_deg: sim.hold_travel_deg(),
-                            ..HeliSetpoint::default()
-                        }
-                        .safe(&limits)
-                    });
-                    Some(hold)
-                };
-                if let Some(sp) = sp {
-                    sim.advance(&sp, dt_s);
-                }
-                self.telemetry = Some(sim.telemetry(!fresh));
-            }
-            HeliTarget::Xbee(link) => {
-                let status = link.status();
-                self.telemetry = status.telemetry;
-                self.link_status = Some(status);
-            }
-        }
         if now >= self.next_history {
             self.next_history = now + 0.1;
-            let angles = self.telemetry.map(|t| {
+            let angles = view.telemetry.map(|t| {
                 [
                     t.angles.travel_deg,
                     t.angles.elevation_deg,
                     t.angles.pitch_deg,
                 ]
             });
-            let sp = if self.last_sent_at.is_some_and(|t| now - t <= BOARD_HOLD_S) {
-                self.last_command.map(|c| c.1)
-            } else {
-                self.board_hold
-            };
             self.history.push_back(HistoryPoint {
                 t: now,
                 angles,
-                setpoint: sp,
+                setpoint: view.in_force,
             });
             if self
                 .recorder
@@ -1733,7 +1565,7 @@ impl App {
                         setpoint,
                     });
                 }
-                if let Some(t) = self.telemetry {
+                if let Some(t) = view.telemetry {
                     let values = BTreeMap::from([
                         ("travel_deg".to_string(), t.angles.travel_deg),
                         ("elevation_deg".to_string(), t.angles.elevation_deg),
@@ -1782,10 +1614,6 @@ pub(crate) fn file_label(path: &std::path::Path) -> String {
     path.file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default()
-}
-
-fn new_sim() -> HeliSim {
-    HeliSim::new(HeliParams::default(), ControllerConfig::default())
 }
 
 impl Drop for App {

@@ -2,10 +2,12 @@
 //! controller and the simulated helicopter that joins them.
 
 pub mod controller;
+pub mod hold;
 pub mod model;
 pub mod params;
 pub mod run;
 pub mod sim;
+pub mod station;
 
 pub use controller::{Angles, ControllerConfig, EmbeddedController};
 pub use model::{HeliState, MotorForces};

@@ -1,0 +1,115 @@
+//! The simulated UR5 as a [`Platform`] (ur5-sim): the arm in its scene with its own
+//! Commander, since its painting mapper turns gestures into motion on its own clock.
+
+use super::kinematics::{forward, position, rotation};
+use super::sim::{Ur5Sim, CONTROL_DT_S, HOME, HOME_PRESET};
+use crate::control::ur5::{Ur5Command, Ur5Mapper, Ur5Mapping};
+use crate::control::{Commander, HeliLimits, HeliSetpoint, ImuCalibration, WatchdogConfig};
+use crate::platform::{Drive, Platform, PlatformKind, PlatformStatus, Steer, Step};
+
+/// The simulated UR5 with its own Commander.
+pub struct Ur5Station {
+    /// Gestures and armband → painting commands, behind the watchdog.
+    pub commander: Commander<Ur5Mapper>,
+    /// The arm in its scene.
+    pub sim: Ur5Sim,
+    /// The last command applied.
+    pub last: Option<Ur5Command>,
+    /// Tool position error, m.
+    pub e_p_m: f64,
+    /// Angle to the active preset's orientation, degrees.
+    pub angle_deg: f64,
+    pending_s: f64,
+}
+
+impl Ur5Station {
+    /// The arm at home, holding its pose, with the user's command settings and the forearm's
+    /// calibrated neutral pose (the first attitude seen when there is none).
+    pub fn new(mapping: Ur5Mapping, imu: Option<ImuCalibration>) -> Ur5Station {
+        let p0 = forward(&HOME);
+        let mut station = Ur5Station {
+            commander: Commander::new(
+                Ur5Mapper::new(mapping, [p0[(0, 3)], p0[(1, 3)], p0[(2, 3)]], HOME_PRESET),
+                WatchdogConfig::default(),
+            ),
+            sim: Ur5Sim::new(super::Ur5Gains::default(), HOME),
+            last: None,
+            e_p_m: 0.0,
+            angle_deg: 0.0,
+            pending_s: 0.0,
+        };
+        station.use_imu_calibration(imu);
+        station
+    }
+}
+
+impl Platform for Ur5Station {
+    fn kind(&self) -> PlatformKind {
+        PlatformKind::Ur5Sim
+    }
+
+    fn own_commander(&mut self) -> Option<&mut dyn Steer> {
+        Some(&mut self.commander)
+    }
+
+    fn own_commander_ref(&self) -> Option<&dyn Steer> {
+        Some(&self.commander)
+    }
+
+    /// The helicopter's setpoint does not drive the arm (its own Commander does).
+    fn apply(&mut self, _now_s: f64, _setpoint: Option<HeliSetpoint>, _limits: &HeliLimits) {}
+
+    fn step(&mut self, drive: Drive<'_>) -> Step {
+        let (command, safety) = self.commander.command(drive.now_s);
+        // Disarmed or stopped: the arm holds (zero joint speed, gun off).
+        let applied = if drive.armed {
+            self.commander.mapping.step(drive.dt_s);
+            command
+        } else {
+            Ur5Command {
+                hold: true,
+                gun_on: false,
+                ..command
+            }
+        };
+        self.pending_s += drive.dt_s;
+        while self.pending_s >= CONTROL_DT_S - 1e-9 {
+            self.pending_s -= CONTROL_DT_S;
+            self.sim.step(&applied);
+        }
+        self.last = Some(applied);
+        let tool = forward(&self.sim.controller.q);
+        self.e_p_m = (nalgebra::Vector3::from(applied.p_ref) - position(&tool)).norm();
+        let rel =
+            super::scene::preset_rotation(applied.preset_active) * rotation(&tool).transpose();
+        self.angle_deg = nalgebra::Rotation3::from_matrix_unchecked(rel)
+            .angle()
+            .to_degrees();
+        Step {
+            safety,
+            handed: None,
+        }
+    }
+
+    fn status(&self) -> PlatformStatus<'_> {
+        PlatformStatus {
+            kind: self.kind(),
+            heli: None,
+            radio: false,
+            link: None,
+            ur5: Some(self),
+        }
+    }
+
+    fn stop_words(&self) -> &'static str {
+        "STOP — the arm holds, gun off; disarmed. a arms again"
+    }
+
+    fn no_modes(&self) -> Option<&'static str> {
+        Some("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed")
+    }
+
+    fn use_imu_calibration(&mut self, imu: Option<ImuCalibration>) {
+        self.commander.mapping.neutral = imu.map(|c| c.neutral);
+    }
+}
