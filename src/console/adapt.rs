@@ -13,13 +13,14 @@
 //! feedback scored by both before either learns from it); until then, and after a reset when
 //! it falls behind, the model as loaded does.
 
-use super::app::App;
+use super::effect::{Disarm, Effect};
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{check_with_model, estimate_rotation, take_pattern, SyncError};
 use crate::hgr::day::{
     clone_model, implied_labels, FeedbackLearner, FeedbackLimits, FeedbackUpdate,
 };
 use crate::hgr::{copy_vars, Episode};
+use crate::runtime::LivePipeline;
 use crate::session::{EpnSample, Split};
 use crate::signal::EMG_CHANNELS;
 use candle_nn::VarMap;
@@ -64,7 +65,21 @@ pub struct LearnResult {
     pub learner: FeedbackLearner,
 }
 
-/// Adaptation state of the console.
+/// What adaptation reads of the console (and the one part it changes in place: the pipeline in
+/// use, its rotation and weights).
+pub struct AdaptCtx<'a> {
+    /// The recognition pipeline in use (None: no profile).
+    pub pipeline: Option<&'a mut LivePipeline>,
+    /// The bundled demo excerpt when the demo profile is in use (nothing to save; its old
+    /// takes).
+    pub bundled_takes: Option<&'static [u8]>,
+    /// Scripts: updates run in place, so the same script gives the same screens.
+    pub deterministic: bool,
+    /// The last recognised gesture (what feedback is about).
+    pub last_event: Option<Gesture>,
+}
+
+/// Adaptation state of the console: a component (its actions return [`Effect`]s for the App).
 #[derive(Default)]
 pub struct AdaptState {
     /// The sync take in progress.
@@ -91,12 +106,16 @@ pub struct AdaptState {
 }
 
 /// The calibration takes saved with a profile (`calibration/*.jsonl` and their labels), as EPN
-/// samples; the bundled demo profile uses the bundled excerpt's training samples.
-pub fn calibration_samples(dir: &std::path::Path, bundled: bool) -> Result<Vec<EpnSample>, String> {
-    if bundled {
+/// samples; the bundled demo profile (`bundled`: its excerpt) uses the excerpt's training
+/// samples.
+pub fn calibration_samples(
+    dir: &std::path::Path,
+    bundled: Option<&[u8]>,
+) -> Result<Vec<EpnSample>, String> {
+    if let Some(excerpt) = bundled {
         let user = crate::session::read_epn_bytes(
             std::path::Path::new("user-12345-excerpt.json (bundled)"),
-            super::setup::DEMO_EXCERPT,
+            excerpt,
         )
         .map_err(|e| e.to_string())?;
         return Ok(user.split(Split::Training).cloned().collect());
@@ -133,7 +152,10 @@ pub fn calibration_samples(dir: &std::path::Path, bundled: bool) -> Result<Vec<E
                 .collect::<Vec<bool>>()
         });
         out.push(EpnSample {
-            id: crate::console::app::file_label(&f),
+            id: f
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
             split: Split::Training,
             gesture: Some(gesture),
             emg: frames.iter().map(|fr| fr.frame.emg).collect(),
@@ -150,62 +172,60 @@ pub fn calibration_samples(dir: &std::path::Path, bundled: bool) -> Result<Vec<E
     Ok(out)
 }
 
-impl App {
-    /// True while the bundled demo profile is in use (it lives in the binary: nothing to save).
-    pub(crate) fn profile_is_bundled(&self) -> bool {
-        self.profile_name == "demo"
-    }
-
+impl AdaptState {
     /// Start a sync take (the operator performs the sync gesture once).
-    pub(crate) fn start_sync_take(&mut self) {
-        let Some(pl) = &self.pipeline else {
-            self.say("no profile in use: nothing to correct");
-            return;
+    pub fn start_sync_take(&mut self, ctx: AdaptCtx<'_>) -> Vec<Effect> {
+        let Some(pl) = ctx.pipeline else {
+            return vec![Effect::Say("no profile in use: nothing to correct".into())];
         };
         let Some(reference) = &pl.profile.file.sync else {
-            self.say(SyncError::NoReference(Gesture::WaveOut.name()).to_string());
-            return;
+            return vec![Effect::Say(
+                SyncError::NoReference(Gesture::WaveOut.name()).to_string(),
+            )];
         };
         let g = reference.gesture;
-        // The take's gesture is for the rotation estimate, not for the platform.
-        self.interlock(super::interlock::Change::CalibrationTake);
-        self.adapt.sync_take = Some(SyncTake::default());
-        if let Some(s) = &mut self.synthetic {
-            s.cue(Some(g));
-        }
-        self.say(format!(
-            "sync take: perform {} now, firmly, for a second",
-            g.name()
-        ));
+        self.sync_take = Some(SyncTake::default());
+        vec![
+            // The take's gesture is for the rotation estimate, not for the platform.
+            Effect::Interlock(Disarm::CalibrationTake),
+            Effect::Cue(Some(g)),
+            Effect::Say(format!(
+                "sync take: perform {} now, firmly, for a second",
+                g.name()
+            )),
+        ]
     }
 
-    /// Frames for the sync take (raw, before rotation), called by `advance`.
-    pub(crate) fn sync_frames(&mut self, frames: &[crate::session::TimedFrame], dt_s: f64) {
-        let Some(take) = &mut self.adapt.sync_take else {
-            return;
+    /// Frames for the sync take (raw, before rotation), every tick.
+    pub fn sync_frames(
+        &mut self,
+        frames: &[crate::session::TimedFrame],
+        dt_s: f64,
+        ctx: AdaptCtx<'_>,
+    ) -> Vec<Effect> {
+        let Some(take) = &mut self.sync_take else {
+            return Vec::new();
         };
         take.elapsed_s += dt_s;
         take.frames.extend(frames.iter().map(|f| f.frame));
         if take.elapsed_s < SYNC_TAKE_S {
-            return;
+            return Vec::new();
         }
-        let Some(take) = self.adapt.sync_take.take() else {
-            return;
+        let Some(take) = self.sync_take.take() else {
+            return Vec::new();
         };
-        if let Some(s) = &mut self.synthetic {
-            s.cue(None);
-        }
-        let Some(pl) = &mut self.pipeline else { return };
+        let mut fx = vec![Effect::Cue(None)];
+        let Some(pl) = ctx.pipeline else { return fx };
         let Some(reference) = pl.profile.file.sync.clone() else {
-            return;
+            return fx;
         };
         let emg: Vec<[f32; EMG_CHANNELS]> = take.frames.iter().map(|f| f.emg).collect();
         let mut featurizer =
             match crate::signal::Featurizer::new(pl.profile.file.featurizer.featurizer()) {
                 Ok(f) => f,
                 Err(e) => {
-                    self.say(format!("sync take: {e}; rotation unchanged"));
-                    return;
+                    fx.push(Effect::Say(format!("sync take: {e}; rotation unchanged")));
+                    return fx;
                 }
             };
         let result = take_pattern("sync take", &emg, None, reference.gesture)
@@ -226,13 +246,13 @@ impl App {
             });
         match result {
             Ok(est) if !est.is_clear() => {
-                self.say(format!(
+                fx.push(Effect::Say(format!(
                     "rotation unclear ({} at confidence {:.2}, correlation {:.2}): not applied — repeat the sync take with a firm {}",
                     est.describe(),
                     est.confidence(),
                     est.similarity,
                     reference.gesture.name()
-                ));
+                )));
             }
             Ok(est) => {
                 pl.rotation = est.rotation;
@@ -244,21 +264,22 @@ impl App {
                     est.confidence(),
                     est.similarity
                 );
-                self.record_note(&text);
-                self.say(text);
+                fx.push(Effect::RecordNote(text.clone()));
+                fx.push(Effect::Say(text));
             }
-            Err(e) => self.say(format!("{e}; rotation unchanged")),
+            Err(e) => fx.push(Effect::Say(format!("{e}; rotation unchanged"))),
         }
+        fx
     }
 
-    fn calibration_episodes(&mut self) -> Result<Arc<Vec<Episode>>, String> {
-        if let Some(c) = &self.adapt.calibration {
+    fn calibration_episodes(
+        &mut self,
+        pl: &LivePipeline,
+        bundled: Option<&[u8]>,
+    ) -> Result<Arc<Vec<Episode>>, String> {
+        if let Some(c) = &self.calibration {
             return Ok(c.clone());
         }
-        let bundled = self.profile_is_bundled();
-        let Some(pl) = &self.pipeline else {
-            return Err("no profile in use".into());
-        };
         let samples = calibration_samples(&pl.profile.dir, bundled)?;
         let mut f = crate::signal::Featurizer::new(pl.profile.file.featurizer.featurizer())
             .map_err(|e| e.to_string())?;
@@ -270,43 +291,40 @@ impl App {
             return Err("the profile has no calibration takes to check learning against (calibrate this user in the console first)".into());
         }
         let eps = Arc::new(eps);
-        self.adapt.calibration = Some(eps.clone());
+        self.calibration = Some(eps.clone());
         Ok(eps)
     }
 
     /// The operator's feedback on the last recognised gesture: one bounded update in the
     /// background.
-    pub(crate) fn give_feedback(&mut self, feedback: Feedback) {
-        if self.adapt.learning.is_some() {
-            self.say("still learning from the last feedback: a moment");
-            return;
+    pub fn give_feedback(&mut self, feedback: Feedback, ctx: AdaptCtx<'_>) -> Vec<Effect> {
+        let say = |m: String| vec![Effect::Say(m)];
+        if self.learning.is_some() {
+            return say("still learning from the last feedback: a moment".into());
         }
-        let Some(last) = self.events.back().map(|e| e.gesture) else {
-            self.say("no gesture recognised yet: nothing to give feedback on");
-            return;
+        let Some(last) = ctx.last_event else {
+            return say("no gesture recognised yet: nothing to give feedback on".into());
         };
         let truth = match feedback {
             Feedback::Right => last,
             Feedback::Wrong => Gesture::NoGesture,
             Feedback::Was(g) => g,
         };
-        let calibration = match self.calibration_episodes() {
-            Ok(c) => c,
-            Err(e) => {
-                self.say(format!("feedback not learned: {e}"));
-                return;
-            }
+        let Some(pl) = ctx.pipeline else {
+            return say("feedback not learned: no profile in use".into());
         };
-        let Some(pl) = &self.pipeline else { return };
+        let calibration = match self.calibration_episodes(pl, ctx.bundled_takes) {
+            Ok(c) => c,
+            Err(e) => return say(format!("feedback not learned: {e}")),
+        };
         let recent = pl.recent_windows();
         if recent.is_empty() {
-            self.say("no windows to learn from yet");
-            return;
+            return say("no windows to learn from yet".into());
         }
         let observations = recent;
         let implied = implied_labels(&observations, truth);
         let episode = Episode {
-            id: format!("feedback {}", self.adapt.kept + self.adapt.reverted + 1),
+            id: format!("feedback {}", self.kept + self.reverted + 1),
             gesture: truth,
             ground_truth: None,
             points: 300 + 40 * (observations.len().saturating_sub(1)),
@@ -316,27 +334,23 @@ impl App {
             stride: 40,
         };
         // Learning continues on the learning model (which may not be the one in use).
-        let (from_net, from_vars) = match &self.adapt.learning_model {
+        let (from_net, from_vars) = match &self.learning_model {
             Some((n, v)) => (n, v),
             None => (&pl.profile.net, &pl.profile.varmap),
         };
         let (net, varmap) = match clone_model(from_net, from_vars) {
             Ok(m) => m,
-            Err(e) => {
-                self.say(format!("feedback not learned: {e}"));
-                return;
-            }
+            Err(e) => return say(format!("feedback not learned: {e}")),
         };
-        if self.adapt.snapshot.is_none() {
-            self.adapt.snapshot = clone_model(&pl.profile.net, &pl.profile.varmap)
+        if self.snapshot.is_none() {
+            self.snapshot = clone_model(&pl.profile.net, &pl.profile.varmap)
                 .ok()
                 .map(|(_, v)| v);
         }
         let hyper = pl.profile.file.training;
-        let seed = self.adapt.kept as u64 * 7919 + self.adapt.reverted as u64;
+        let seed = self.kept as u64 * 7919 + self.reverted as u64;
         let (tx, rx) = mpsc::channel();
         let mut learner = self
-            .adapt
             .learner
             .take()
             .unwrap_or_else(|| FeedbackLearner::new(FeedbackLimits::default()));
@@ -362,46 +376,49 @@ impl App {
                 .map_err(|e| e.to_string());
             let _ = tx.send(r);
         };
-        self.adapt.learning = Some(rx);
-        if self.config.deterministic {
+        self.learning = Some(rx);
+        if ctx.deterministic {
             job();
         } else {
             std::thread::spawn(job);
         }
-        self.say(format!(
+        let mut fx = say(format!(
             "learning from your feedback: {}",
             describe(feedback, last)
         ));
-        self.poll_learning();
+        fx.extend(self.poll_learning(Some(pl)));
+        fx
     }
 
     /// Forgets what feedback learning knew of the model in use (the learner with its model as
     /// loaded, the learning model, the undo snapshot, the cached calibration takes, an update
-    /// still running): called whenever the model in use is replaced — another profile, a
+    /// still running): whenever the model in use is replaced — another profile, a
     /// recalibration accepted, an earlier version restored — so nothing learned on one model
     /// is ever copied onto another.
-    pub(crate) fn forget_feedback_learning(&mut self) {
-        self.adapt.learning = None;
-        self.adapt.learner = None;
-        self.adapt.learning_model = None;
-        self.adapt.learned_in_use = false;
-        self.adapt.kept = 0;
-        self.adapt.reverted = 0;
-        self.adapt.snapshot = None;
-        self.adapt.calibration = None;
+    pub fn forget(&mut self) {
+        self.learning = None;
+        self.learner = None;
+        self.learning_model = None;
+        self.learned_in_use = false;
+        self.kept = 0;
+        self.reverted = 0;
+        self.snapshot = None;
+        self.calibration = None;
     }
 
-    /// Picks up a finished background update (called by `advance`).
-    pub(crate) fn poll_learning(&mut self) {
-        let Some(rx) = &self.adapt.learning else {
-            return;
+    /// Picks up a finished background update (every tick): its weights go into `pipeline`'s
+    /// model when the learning model is ahead (the model as loaded's when it is not).
+    pub fn poll_learning(&mut self, pipeline: Option<&mut LivePipeline>) -> Vec<Effect> {
+        let mut fx = Vec::new();
+        let Some(rx) = &self.learning else {
+            return fx;
         };
         let Ok(result) = rx.try_recv() else {
-            return;
+            return fx;
         };
-        self.adapt.learning = None;
+        self.learning = None;
         let result = result.map(|mut r| {
-            self.adapt.learner = Some(std::mem::replace(
+            self.learner = Some(std::mem::replace(
                 &mut r.learner,
                 FeedbackLearner::new(FeedbackLimits::default()),
             ));
@@ -410,12 +427,11 @@ impl App {
         let r = match result {
             Ok(r) => r,
             Err(e) => {
-                self.say(format!("feedback not learned: {e}"));
-                return;
+                fx.push(Effect::Say(format!("feedback not learned: {e}")));
+                return fx;
             }
         };
         let ahead = self
-            .adapt
             .learner
             .as_ref()
             .is_some_and(FeedbackLearner::learned_is_ahead);
@@ -423,21 +439,20 @@ impl App {
         let in_use = if ahead {
             Some(&r.varmap)
         } else {
-            self.adapt
-                .learner
+            self.learner
                 .as_ref()
                 .and_then(|l| l.loaded())
                 .map(|(_, v)| v)
         };
-        if let (Some(v), Some(pl)) = (in_use, &self.pipeline) {
+        if let (Some(v), Some(pl)) = (in_use, &pipeline) {
             if let Err(e) = copy_vars(v, &pl.profile.varmap, 1.0) {
-                self.say(format!("feedback update not applied: {e}"));
-                return;
+                fx.push(Effect::Say(format!("feedback update not applied: {e}")));
+                return fx;
             }
         }
-        self.adapt.learned_in_use = ahead;
+        self.learned_in_use = ahead;
         let update = r.update;
-        self.adapt.learning_model = Some((r.net, r.varmap));
+        self.learning_model = Some((r.net, r.varmap));
         let in_use_text = if ahead {
             "in use (u undoes, W keeps it in the profile)"
         } else {
@@ -445,104 +460,99 @@ impl App {
         };
         match update {
             FeedbackUpdate::Kept => {
-                self.adapt.kept += 1;
+                self.kept += 1;
                 let text = format!(
                     "learned from feedback ({} kept, {} reverted): {in_use_text}",
-                    self.adapt.kept, self.adapt.reverted
+                    self.kept, self.reverted
                 );
-                self.record_note(&text);
-                self.say(text);
+                fx.push(Effect::RecordNote(text.clone()));
+                fx.push(Effect::Say(text));
             }
             FeedbackUpdate::Reverted => {
-                self.adapt.reverted += 1;
-                self.say(format!(
+                self.reverted += 1;
+                fx.push(Effect::Say(format!(
                     "feedback update reverted: it lowered accuracy on the calibration takes; {in_use_text}"
-                ));
+                )));
             }
             FeedbackUpdate::Reset => {
-                self.adapt.kept = 0;
+                self.kept = 0;
                 let text = "feedback learning reset: the model as loaded classified your recent feedback better than what was learned; back to it".to_string();
-                self.record_note(&text);
-                self.say(text);
+                fx.push(Effect::RecordNote(text.clone()));
+                fx.push(Effect::Say(text));
             }
         }
+        fx
     }
 
     /// Undo: first what feedback taught since loading; else the profile's previous saved
     /// version.
-    pub(crate) fn revert_model(&mut self) {
-        if let Some(snapshot) = self.adapt.snapshot.take() {
-            if let Some(pl) = &self.pipeline {
+    pub fn revert_model(&mut self, ctx: AdaptCtx<'_>) -> Vec<Effect> {
+        let say = |m: String| Effect::Say(m);
+        if let Some(snapshot) = self.snapshot.take() {
+            if let Some(pl) = &ctx.pipeline {
                 if let Err(e) = copy_vars(&snapshot, &pl.profile.varmap, 1.0) {
-                    self.say(format!("not reverted: {e}"));
-                    return;
+                    return vec![say(format!("not reverted: {e}"))];
                 }
             }
-            self.interlock(super::interlock::Change::Profile);
-            let n = std::mem::take(&mut self.adapt.kept);
-            self.adapt.learner = None;
-            self.adapt.learning_model = None;
-            self.adapt.learned_in_use = false;
-            self.say(format!("undid {n} feedback update(s): the model as loaded"));
-            return;
+            let n = std::mem::take(&mut self.kept);
+            self.learner = None;
+            self.learning_model = None;
+            self.learned_in_use = false;
+            return vec![
+                Effect::Interlock(Disarm::Profile),
+                say(format!("undid {n} feedback update(s): the model as loaded")),
+            ];
         }
-        if self.profile_is_bundled() {
-            self.say("the bundled demo profile has no earlier version");
-            return;
+        if ctx.bundled_takes.is_some() {
+            return vec![say("the bundled demo profile has no earlier version".into())];
         }
-        let Some(pl) = &mut self.pipeline else {
-            self.say("no profile in use");
-            return;
+        let Some(pl) = ctx.pipeline else {
+            return vec![say("no profile in use".into())];
         };
         match pl.profile.revert() {
             Ok(v) => {
                 pl.reset();
-                self.interlock(super::interlock::Change::Profile);
-                self.forget_feedback_learning();
-                self.say(format!("profile reverted to model v{v}"));
+                self.forget();
+                vec![
+                    Effect::Interlock(Disarm::Profile),
+                    say(format!("profile reverted to model v{v}")),
+                ]
             }
-            Err(e) => self.say(format!("not reverted: {e}")),
+            Err(e) => vec![say(format!("not reverted: {e}"))],
         }
     }
 
     /// Keep what feedback taught: save it as the profile's next model version.
-    pub(crate) fn save_model(&mut self) {
-        if self.adapt.kept == 0 {
-            self.say("nothing learned to keep");
-            return;
+    pub fn save_model(&mut self, ctx: AdaptCtx<'_>) -> Vec<Effect> {
+        let say = |m: &str| vec![Effect::Say(m.to_string())];
+        if self.kept == 0 {
+            return say("nothing learned to keep");
         }
-        if !self.adapt.learned_in_use {
-            self.say("the learned model is not in use yet (it has not classified your recent feedback better than the model as loaded): nothing to keep");
-            return;
+        if !self.learned_in_use {
+            return say("the learned model is not in use yet (it has not classified your recent feedback better than the model as loaded): nothing to keep");
         }
-        if self.profile_is_bundled() {
-            self.say(
+        if ctx.bundled_takes.is_some() {
+            return say(
                 "the bundled demo profile cannot be changed: calibrate a user of your own (2)",
             );
-            return;
         }
-        let Some(pl) = &mut self.pipeline else { return };
-        let note = format!("{} feedback update(s) in the console", self.adapt.kept);
+        let Some(pl) = ctx.pipeline else {
+            return Vec::new();
+        };
+        let note = format!("{} feedback update(s) in the console", self.kept);
         let varmap = pl.profile.varmap.clone();
         match pl.profile.save_new_version(&varmap, &note) {
             Ok(v) => {
-                self.adapt.kept = 0;
-                self.adapt.snapshot = None;
+                self.kept = 0;
+                self.snapshot = None;
                 // The saved model is the new "as loaded": learning starts afresh from it.
-                self.adapt.learner = None;
-                self.adapt.learning_model = None;
-                self.adapt.learned_in_use = false;
-                self.say(format!("saved as model v{v} (u goes back)"));
+                self.learner = None;
+                self.learning_model = None;
+                self.learned_in_use = false;
+                say(&format!("saved as model v{v} (u goes back)"))
             }
-            Err(e) => self.say(format!("not saved: {e}")),
+            Err(e) => say(&format!("not saved: {e}")),
         }
-    }
-
-    pub(crate) fn record_note(&mut self, text: &str) {
-        self.record_event(crate::session::Record::Note {
-            t: 0.0,
-            text: text.to_string(),
-        });
     }
 }
 

@@ -125,7 +125,21 @@ pub fn draw(app: &App, frame: &mut Frame) {
     match app.screen {
         Screen::Operate => draw_operate(app, frame, body, &theme),
         Screen::Replay => draw_replay(app, frame, body, &theme),
-        Screen::Calibrate => super::calibrate::draw(app, frame, body),
+        Screen::Calibrate => {
+            use super::calibrate::view;
+            let ctx = view::ViewCtx {
+                source_line: view::source_line(
+                    app.live.is_some(),
+                    app.synthetic.is_some(),
+                    app.player.is_some(),
+                ),
+                envelope: &app.envelope,
+                attitude: app.attitude,
+                clock_s: app.clock_s,
+                deterministic: app.config.deterministic,
+            };
+            view::draw(&app.calibration, &ctx, frame, body)
+        }
     }
     frame.render_widget(
         Paragraph::new(msg.to_string()).wrap(Wrap { trim: true }),

@@ -3,6 +3,7 @@
 //! Commander and its watchdog, the platform). No terminal here: `draw` renders an `App`, the
 //! terminal loop and the script runner drive one.
 
+mod components;
 pub mod interlock;
 pub mod jobs;
 

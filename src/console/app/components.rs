@@ -1,0 +1,171 @@
+//! The App's side of its components (Calibrate with its recalibration, adaptation): each gets
+//! what it reads of the console in its context, and the App applies the effects it returns, in
+//! order. The components never see the App.
+
+use super::{App, Screen};
+use crate::console::action::Action;
+use crate::console::adapt::{AdaptCtx, Feedback};
+use crate::console::calibrate::{self, Calibration};
+use crate::console::effect::{Disarm, Effect};
+use crate::console::interlock::Change;
+use crate::control::Attitude;
+use crate::session::TimedFrame;
+
+impl App {
+    /// True while the bundled demo profile is in use (it lives in the binary: nothing to save).
+    pub(crate) fn profile_is_bundled(&self) -> bool {
+        self.profile_name == "demo"
+    }
+
+    /// The bundled demo excerpt (the demo profile's old takes) while the demo profile is in use.
+    fn bundled_takes(&self) -> Option<&'static [u8]> {
+        self.profile_is_bundled()
+            .then_some(crate::console::setup::DEMO_EXCERPT)
+    }
+
+    /// Applies a component's effects, in order.
+    pub(crate) fn apply_effects(&mut self, effects: Vec<Effect>) {
+        for effect in effects {
+            match effect {
+                Effect::Notice(m) => self.message = Some((self.clock_s, m)),
+                Effect::Say(m) => self.say(m),
+                Effect::Interlock(why) => self.interlock(match why {
+                    Disarm::Profile => Change::Profile,
+                    Disarm::CalibrationTake => Change::CalibrationTake,
+                }),
+                Effect::Cue(g) => {
+                    if let Some(s) = &mut self.synthetic {
+                        s.cue(g);
+                    }
+                }
+                Effect::CueSweep(on) => {
+                    if let Some(s) = &mut self.synthetic {
+                        s.cue_sweep(on);
+                    }
+                }
+                Effect::RecordNote(text) => self.record_note(&text),
+                Effect::ForgetFeedbackLearning => self.forget_feedback_learning(),
+                Effect::UseProfileSettings(file) => self.use_profile_settings(&file),
+                Effect::UseProfile { name, pipeline } => {
+                    self.use_profile_settings(&pipeline.profile.file);
+                    self.forget_feedback_learning();
+                    self.pipeline = Some(*pipeline);
+                    self.profile_name = name;
+                }
+            }
+        }
+    }
+
+    /// Runs `step` on the calibration with its context, then applies its effects.
+    fn calibration_step(
+        &mut self,
+        step: impl FnOnce(&mut Calibration, calibrate::Ctx<'_>) -> Vec<Effect>,
+    ) {
+        let has_imu = self.source().is_some_and(|s| s.has_imu());
+        let bundled_takes = self.bundled_takes();
+        let ctx = calibrate::Ctx {
+            clock_s: self.clock_s,
+            deterministic: self.config.deterministic,
+            profiles_dir: &self.config.profiles_dir,
+            profile_name: &self.profile_name,
+            pipeline: self.pipeline.as_mut(),
+            has_imu,
+            heli_mapping: self.commander.mapping.mapper.mapping,
+            source_name: self.player.as_ref().map(|p| p.name.as_str()).or(self
+                .synthetic
+                .as_ref()
+                .map(|_| "synthetic practice armband")),
+            bundled_takes,
+        };
+        let effects = step(&mut self.calibration, ctx);
+        self.apply_effects(effects);
+    }
+
+    /// Runs `step` on the adaptation state with its context, then applies its effects.
+    fn adapt_step(
+        &mut self,
+        step: impl FnOnce(&mut crate::console::adapt::AdaptState, AdaptCtx<'_>) -> Vec<Effect>,
+    ) {
+        let ctx = AdaptCtx {
+            bundled_takes: self.bundled_takes(),
+            deterministic: self.config.deterministic,
+            last_event: self.events.back().map(|e| e.gesture),
+            pipeline: self.pipeline.as_mut(),
+        };
+        let effects = step(&mut self.adapt, ctx);
+        self.apply_effects(effects);
+    }
+
+    /// Takes were made and are not in a saved profile yet (quitting asks first).
+    pub fn calibration_unsaved(&self) -> bool {
+        self.calibration.unsaved()
+    }
+
+    /// The calibration's text field is taking keys (the Setup phase).
+    pub fn calibrate_typing(&self) -> bool {
+        self.screen == Screen::Calibrate && self.calibration.typing()
+    }
+
+    /// A typed character / backspace on the Setup phase.
+    pub(crate) fn calibrate_text(&mut self, c: Option<char>) {
+        self.calibration.text(c);
+    }
+
+    /// One of the Calibrate screen's actions.
+    pub(crate) fn calibrate_key_action(&mut self, action: Action) {
+        self.calibration_step(|cal, ctx| cal.update(action, ctx));
+    }
+
+    /// A forearm attitude arriving (called by `advance` with every IMU sample).
+    pub(crate) fn calibrate_attitude(&mut self, a: Attitude) {
+        self.calibration.on_attitude(a);
+    }
+
+    /// Frames arriving (called by `advance` every tick).
+    pub(crate) fn calibrate_frames(&mut self, frames: &[TimedFrame], dt_s: f64) {
+        self.calibration_step(|cal, ctx| cal.on_frames(frames, dt_s, ctx));
+    }
+
+    /// Start a sync take (the operator performs the sync gesture once).
+    pub(crate) fn start_sync_take(&mut self) {
+        self.adapt_step(|a, ctx| a.start_sync_take(ctx));
+    }
+
+    /// Frames for the sync take (raw, before rotation), called by `advance`.
+    pub(crate) fn sync_frames(&mut self, frames: &[TimedFrame], dt_s: f64) {
+        self.adapt_step(|a, ctx| a.sync_frames(frames, dt_s, ctx));
+    }
+
+    /// The operator's feedback on the last recognised gesture.
+    pub(crate) fn give_feedback(&mut self, feedback: Feedback) {
+        self.adapt_step(|a, ctx| a.give_feedback(feedback, ctx));
+    }
+
+    /// Picks up a finished background update (called by `advance`).
+    pub(crate) fn poll_learning(&mut self) {
+        self.adapt_step(|a, ctx| a.poll_learning(ctx.pipeline));
+    }
+
+    /// Forgets what feedback learning knew of the model in use (it was replaced).
+    pub(crate) fn forget_feedback_learning(&mut self) {
+        self.adapt.forget();
+    }
+
+    /// Undo what feedback taught, else go back to the profile's previous version.
+    pub(crate) fn revert_model(&mut self) {
+        self.adapt_step(|a, ctx| a.revert_model(ctx));
+    }
+
+    /// Keep what feedback taught as the profile's next model version.
+    pub(crate) fn save_model(&mut self) {
+        self.adapt_step(|a, ctx| a.save_model(ctx));
+    }
+
+    /// A note into the recording, when one runs.
+    pub(crate) fn record_note(&mut self, text: &str) {
+        self.record_event(crate::session::Record::Note {
+            t: 0.0,
+            text: text.to_string(),
+        });
+    }
+}

@@ -1,0 +1,597 @@
+//! Calibrate a new user on site: name, a guided protocol of N repetitions of each gesture (5 s
+//! takes: 1 s relax lead-in, a 3 s cue, 1 s relax), each take's gesture span found from the cue
+//! window refined by the EMG energy onset/offset and shown for the operator to accept or nudge,
+//! quality advice; the forearm's IMU neutral pose (a still hold) and comfortable range (a
+//! sweep) for the IMU modes, when the source has an IMU; then training (in the background, with
+//! progress) and a report on held-out takes; accepted, the profile is saved with its
+//! calibration recordings and put in use. Or, with Tab, recalibrate the profile in use from a
+//! few takes ([`crate::console::recalibrate`]).
+//!
+//! A component: [`Calibration`] holds the state and its phase machine; what it needs of the
+//! console comes in a [`Ctx`], what it asks of the console goes out as [`Effect`]s.
+//! `takes` is the pure analysis, `training` the worker and the profile writing, `view` the
+//! drawing.
+
+pub mod takes;
+pub mod training;
+pub mod view;
+
+pub use takes::*;
+pub use training::TrainMsg;
+pub use view::draw;
+
+use super::action::Action;
+use super::effect::{Disarm, Effect};
+use super::recalibrate::{self, RecalResult};
+use crate::control::{Attitude, HeliMapping, ImuCalibration};
+use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::hgr::{Hyper, UserOutcome};
+use crate::runtime::LivePipeline;
+use crate::session::{EpnSample, EpnUser, Split, TimedFrame};
+use std::path::Path;
+use std::sync::mpsc;
+
+/// Where the calibration is.
+pub enum Phase {
+    /// Naming the user and choosing repetitions.
+    Setup,
+    /// Recording a take.
+    Recording {
+        /// The gesture cued.
+        gesture: Gesture,
+        /// Its repetition.
+        rep: usize,
+        /// Seconds into the take.
+        elapsed_s: f64,
+        /// EMG so far.
+        emg: Vec<[f32; crate::signal::EMG_CHANNELS]>,
+    },
+    /// Reviewing the take just recorded.
+    Review(Take),
+    /// Measuring the forearm's IMU neutral pose (a still hold), then its range (a sweep).
+    Pose {
+        /// False: the neutral hold; true: the sweep.
+        sweeping: bool,
+        /// Seconds into this step.
+        elapsed_s: f64,
+        /// Attitudes of the hold (after its settling second).
+        hold: Vec<Attitude>,
+        /// Attitudes of the sweep.
+        sweep: Vec<Attitude>,
+    },
+    /// The IMU neutral pose and range measured, with advice, waiting for accept or redo.
+    PoseReview(Result<(ImuCalibration, Vec<String>), String>),
+    /// Training.
+    Training {
+        /// Epochs finished.
+        done: usize,
+        /// Window accuracy per finished epoch.
+        curve: Vec<f64>,
+        /// Console time training started.
+        started_s: f64,
+        /// Progress and the result from the training thread.
+        rx: mpsc::Receiver<TrainMsg>,
+    },
+    /// The held-out report.
+    Report {
+        /// The outcome.
+        outcome: Box<UserOutcome>,
+        /// Gesture selected for "redo" (6 = all).
+        selected: usize,
+    },
+    /// A recalibration finished: its figures, waiting for accept.
+    Recalibrated(Box<RecalResult>),
+    /// Saved and in use.
+    Saved(String),
+    /// Training or saving failed.
+    Failed(String),
+}
+
+/// What the calibration reads of the console (and the one part it changes in place: the
+/// pipeline in use, when a recalibration is accepted).
+pub struct Ctx<'a> {
+    /// Console time, seconds.
+    pub clock_s: f64,
+    /// Scripts: training runs in place, so the same script gives the same screens.
+    pub deterministic: bool,
+    /// Where profiles are saved.
+    pub profiles_dir: &'a Path,
+    /// The profile in use's display name.
+    pub profile_name: &'a str,
+    /// The recognition pipeline in use (None: no profile).
+    pub pipeline: Option<&'a mut LivePipeline>,
+    /// The source has an IMU (then the IMU step runs).
+    pub has_imu: bool,
+    /// The helicopter command settings in use (the IMU dead band; saved with a new profile).
+    pub heli_mapping: HeliMapping,
+    /// The source's name, for the saved takes' headers.
+    pub source_name: Option<&'a str>,
+    /// The bundled demo excerpt when the demo profile is in use (its old takes).
+    pub bundled_takes: Option<&'static [u8]>,
+}
+
+/// The calibration in progress.
+pub struct Calibration {
+    /// The user's name (the profile folder's name).
+    pub name: String,
+    /// Repetitions of each gesture.
+    pub reps: usize,
+    /// Accepted takes.
+    pub takes: Vec<Take>,
+    /// Where it is.
+    pub phase: Phase,
+    /// Training settings.
+    pub hyper: Hyper,
+    /// Recalibrating the profile in use (a few takes, a short fine-tune) instead of
+    /// calibrating a new user.
+    pub recalibrate: bool,
+    /// The IMU neutral pose and range accepted (None: not measured, or the source has none).
+    pub imu: Option<ImuCalibration>,
+    /// The IMU step is behind (accepted or skipped), so redone takes go straight to training.
+    pub pose_done: bool,
+}
+
+impl Calibration {
+    /// A fresh calibration with `hyper` for training.
+    pub fn new(hyper: Hyper) -> Calibration {
+        Calibration {
+            name: String::new(),
+            reps: 5,
+            takes: Vec::new(),
+            phase: Phase::Setup,
+            hyper,
+            recalibrate: false,
+            imu: None,
+            pose_done: false,
+        }
+    }
+
+    /// The next (gesture, repetition) still to record, in protocol order.
+    pub fn next_needed(&self) -> Option<(Gesture, usize)> {
+        for g in Gesture::ALL {
+            let have = self.takes.iter().filter(|t| t.gesture == g).count();
+            if have < self.reps {
+                return Some((g, have));
+            }
+        }
+        None
+    }
+
+    /// Total takes of the protocol.
+    pub fn total(&self) -> usize {
+        self.reps * GESTURE_COUNT
+    }
+
+    /// The takes as an EPN user: the last repetition of each gesture held out as testing (when
+    /// there are two or more), the rest training.
+    pub fn as_epn_user(&self) -> EpnUser {
+        let mut samples = Vec::new();
+        for (i, t) in self.takes.iter().enumerate() {
+            let split = if self.reps >= 2 && t.rep == self.reps - 1 {
+                Split::Testing
+            } else {
+                Split::Training
+            };
+            samples.push(take_as_sample(t, &format!("idx_{}", i + 1), split));
+        }
+        EpnUser {
+            path: format!("calibration of {}", self.name).into(),
+            name: self.name.clone(),
+            general_info: serde_json::Value::Null,
+            user_info: serde_json::json!({ "name": self.name }),
+            samples,
+        }
+    }
+
+    /// Takes were made and are not in a saved profile yet (quitting asks first).
+    pub fn unsaved(&self) -> bool {
+        !self.takes.is_empty() && !matches!(self.phase, Phase::Saved(_) | Phase::Failed(_))
+    }
+
+    /// The text field (the user's name) is open: the Setup phase.
+    pub fn typing(&self) -> bool {
+        matches!(self.phase, Phase::Setup)
+    }
+
+    /// A typed character / backspace (None) on the Setup phase.
+    pub fn text(&mut self, c: Option<char>) {
+        if self.recalibrate {
+            return;
+        }
+        match c {
+            Some(c) if (c.is_ascii_alphanumeric() || c == '-' || c == '_') => {
+                if self.name.len() < 40 {
+                    self.name.push(c);
+                }
+            }
+            Some(_) => {}
+            None => {
+                self.name.pop();
+            }
+        }
+    }
+
+    /// One of the Calibrate screen's actions.
+    pub fn update(&mut self, action: Action, ctx: Ctx<'_>) -> Vec<Effect> {
+        let mut fx = Vec::new();
+        match (&mut self.phase, action) {
+            (Phase::Setup, Action::MoreReps) => self.reps = (self.reps + 1).min(MAX_REPS),
+            (Phase::Setup, Action::FewerReps) => {
+                let min = if self.recalibrate { 1 } else { 2 };
+                self.reps = self.reps.saturating_sub(1).max(min)
+            }
+            (Phase::Setup, Action::Recalibrate) => {
+                if ctx.pipeline.is_none() {
+                    fx.push(notice(
+                        "no profile in use to recalibrate: pick one (o) or calibrate a new user",
+                    ));
+                    return fx;
+                }
+                self.recalibrate = !self.recalibrate;
+                if self.recalibrate {
+                    self.name = ctx.profile_name.to_string();
+                    self.reps = 1;
+                } else {
+                    self.name.clear();
+                    self.reps = 5;
+                }
+            }
+            (Phase::Setup, Action::StartTake) => {
+                let name = safe_name(&self.name);
+                if name.is_empty() {
+                    fx.push(notice("name the user first (letters, digits, - or _)"));
+                    return fx;
+                }
+                let taken = !self.recalibrate
+                    && (name == "demo"
+                        || ctx.profiles_dir.join(&name).join("profile.toml").exists());
+                if taken {
+                    fx.push(notice(&format!(
+                        "a profile named {name} exists in {}: choose another name, or pick it (o) and recalibrate it (Tab)",
+                        ctx.profiles_dir.display()
+                    )));
+                    return fx;
+                }
+                self.name = name;
+                self.begin_take(ctx, &mut fx);
+            }
+            (Phase::Review(take), Action::NudgeEarlier | Action::NudgeLater) => {
+                if let Some((a, b)) = take.span {
+                    let n = take.emg.len();
+                    let (a, b) = if action == Action::NudgeEarlier {
+                        let d = a.min(NUDGE_POINTS);
+                        (a - d, b - d)
+                    } else {
+                        let d = (n - b).min(NUDGE_POINTS);
+                        (a + d, b + d)
+                    };
+                    take.span = Some((a, b));
+                }
+            }
+            (Phase::Review(_), Action::Accept) => {
+                if let Phase::Review(take) = std::mem::replace(&mut self.phase, Phase::Setup) {
+                    if take.gesture != Gesture::NoGesture && take.span.is_none() {
+                        self.phase = Phase::Review(take);
+                        fx.push(notice("this take has no gesture span: redo it (n)"));
+                        return fx;
+                    }
+                    self.takes.push(take);
+                }
+                if self.next_needed().is_some() {
+                    self.begin_take(ctx, &mut fx);
+                } else {
+                    self.after_takes(ctx, &mut fx);
+                }
+            }
+            (Phase::Review(_), Action::Redo) => self.begin_take(ctx, &mut fx),
+            (Phase::PoseReview(result), Action::Accept) => {
+                match result {
+                    Ok((c, _)) => self.imu = Some(*c),
+                    Err(_) => {
+                        self.imu = None;
+                        fx.push(notice("no IMU calibration: the IMU modes will take the first attitude as neutral"));
+                    }
+                }
+                self.pose_done = true;
+                self.start_training(ctx);
+            }
+            (Phase::PoseReview(_), Action::Redo) => self.begin_pose(&mut fx),
+            (Phase::Report { selected, .. }, Action::NudgeEarlier) => {
+                *selected = (*selected + GESTURE_COUNT) % (GESTURE_COUNT + 1);
+            }
+            (Phase::Report { selected, .. }, Action::NudgeLater) => {
+                *selected = (*selected + 1) % (GESTURE_COUNT + 1);
+            }
+            (Phase::Report { selected, .. }, Action::Redo) => {
+                let sel = *selected;
+                if sel >= GESTURE_COUNT {
+                    self.takes.clear();
+                } else if let Some(g) = Gesture::from_index(sel) {
+                    self.takes.retain(|t| t.gesture != g);
+                }
+                self.begin_take(ctx, &mut fx);
+            }
+            (Phase::Report { .. }, Action::Accept) => self.save(ctx, &mut fx),
+            (Phase::Recalibrated(_), Action::Accept) => self.accept_recalibration(ctx, &mut fx),
+            (Phase::Recalibrated(_), Action::Redo) => {
+                self.takes.clear();
+                self.begin_take(ctx, &mut fx);
+            }
+            (Phase::Saved(_) | Phase::Failed(_), Action::StartTake) => {
+                *self = Calibration::new(self.hyper);
+            }
+            _ => {}
+        }
+        fx
+    }
+
+    /// A forearm attitude arriving (with every IMU sample): kept while the IMU step measures.
+    pub fn on_attitude(&mut self, a: Attitude) {
+        if let Phase::Pose {
+            sweeping,
+            elapsed_s,
+            hold,
+            sweep,
+        } = &mut self.phase
+        {
+            if *sweeping {
+                sweep.push(a);
+            } else if *elapsed_s >= HOLD_SETTLE_S {
+                hold.push(a);
+            }
+        }
+    }
+
+    /// Time passing with the frames that arrived (every tick): a take records, the IMU step
+    /// times its hold and sweep, training's progress is picked up.
+    pub fn on_frames(&mut self, frames: &[TimedFrame], dt_s: f64, ctx: Ctx<'_>) -> Vec<Effect> {
+        let mut fx = Vec::new();
+        let Phase::Recording {
+            gesture,
+            elapsed_s,
+            emg,
+            rep,
+        } = &mut self.phase
+        else {
+            self.advance_pose(dt_s, &ctx, &mut fx);
+            self.poll_training();
+            return fx;
+        };
+        let before = *elapsed_s;
+        *elapsed_s += dt_s;
+        for f in frames {
+            if emg.len() < TAKE_POINTS {
+                emg.push(f.frame.emg);
+            }
+        }
+        // Cue the practice armband at the cue's start and end.
+        if before < LEAD_IN_S && *elapsed_s >= LEAD_IN_S {
+            fx.push(Effect::Cue(Some(*gesture)));
+        }
+        if before < LEAD_IN_S + CUE_S && *elapsed_s >= LEAD_IN_S + CUE_S {
+            fx.push(Effect::Cue(None));
+        }
+        if emg.len() >= TAKE_POINTS || *elapsed_s >= TAKE_S + 1.0 {
+            let (g, r) = (*gesture, *rep);
+            let emg = std::mem::take(emg);
+            self.phase = Phase::Review(finish_take(g, r, emg));
+        }
+        fx
+    }
+
+    fn begin_take(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
+        let Some((gesture, rep)) = self.next_needed() else {
+            self.after_takes(ctx, fx);
+            return;
+        };
+        self.phase = Phase::Recording {
+            gesture,
+            rep,
+            elapsed_s: 0.0,
+            emg: Vec::with_capacity(TAKE_POINTS),
+        };
+        fx.push(Effect::Cue(None));
+    }
+
+    /// Every take is in: the IMU step when the source has an IMU and it is not behind yet, then
+    /// training.
+    fn after_takes(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
+        if !self.pose_done && ctx.has_imu {
+            self.begin_pose(fx);
+            return;
+        }
+        if !self.pose_done {
+            self.pose_done = true;
+            fx.push(notice(
+                "this source has no IMU: the IMU neutral pose and range are skipped",
+            ));
+        }
+        self.start_training(ctx);
+    }
+
+    fn begin_pose(&mut self, fx: &mut Vec<Effect>) {
+        self.phase = Phase::Pose {
+            sweeping: false,
+            elapsed_s: 0.0,
+            hold: Vec::new(),
+            sweep: Vec::new(),
+        };
+        fx.push(Effect::Cue(None));
+        fx.push(Effect::CueSweep(false));
+    }
+
+    fn advance_pose(&mut self, dt_s: f64, ctx: &Ctx<'_>, fx: &mut Vec<Effect>) {
+        let min_reach = ctx.heli_mapping.imu_dead_band_deg + MIN_REACH_BEYOND_DEAD_BAND_DEG;
+        let Phase::Pose {
+            sweeping,
+            elapsed_s,
+            hold,
+            sweep,
+        } = &mut self.phase
+        else {
+            return;
+        };
+        *elapsed_s += dt_s;
+        if !*sweeping && *elapsed_s >= HOLD_SETTLE_S + HOLD_S {
+            *sweeping = true;
+            *elapsed_s = 0.0;
+            fx.push(Effect::CueSweep(true));
+        } else if *sweeping && *elapsed_s >= SWEEP_S {
+            let result =
+                ImuCalibration::from_poses(hold, sweep, min_reach).map_err(|e| e.to_string());
+            self.phase = Phase::PoseReview(result);
+            fx.push(Effect::CueSweep(false));
+        }
+    }
+
+    fn start_training(&mut self, ctx: Ctx<'_>) {
+        if self.recalibrate {
+            self.start_recalibration(ctx);
+            return;
+        }
+        let (tx, rx) = mpsc::channel();
+        let job = training::training_job(self.as_epn_user(), self.hyper, tx);
+        self.launch(rx, job, &ctx);
+    }
+
+    /// Show the Training phase and run `job` (its messages arrive on `rx`).
+    fn launch(
+        &mut self,
+        rx: mpsc::Receiver<TrainMsg>,
+        job: impl FnOnce() + Send + 'static,
+        ctx: &Ctx<'_>,
+    ) {
+        self.phase = Phase::Training {
+            done: 0,
+            curve: Vec::new(),
+            started_s: ctx.clock_s,
+            rx,
+        };
+        training::run(job, ctx.deterministic);
+        self.poll_training();
+    }
+
+    fn poll_training(&mut self) {
+        let Phase::Training {
+            done, curve, rx, ..
+        } = &mut self.phase
+        else {
+            return;
+        };
+        let mut finished = None;
+        while let Ok(m) = rx.try_recv() {
+            match m {
+                TrainMsg::Epoch(s) => {
+                    *done = s.epoch;
+                    curve.push(s.window_accuracy);
+                }
+                TrainMsg::Done(r) => finished = Some(r),
+                TrainMsg::Recalibrated(r) => {
+                    self.phase = match r {
+                        Ok(res) => Phase::Recalibrated(res),
+                        Err(e) => Phase::Failed(format!("recalibration failed: {e}")),
+                    };
+                    return;
+                }
+            }
+        }
+        match finished {
+            Some(Ok(outcome)) => {
+                self.phase = Phase::Report {
+                    outcome,
+                    selected: GESTURE_COUNT,
+                }
+            }
+            Some(Err(e)) => self.phase = Phase::Failed(format!("training failed: {e}")),
+            None => {}
+        }
+    }
+
+    /// The report accepted: the profile and its takes are written and it is put in use.
+    fn save(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
+        let Phase::Report { outcome, .. } = std::mem::replace(&mut self.phase, Phase::Setup) else {
+            return;
+        };
+        let name = self.name.clone();
+        let dir = ctx.profiles_dir.join(&name);
+        let new = training::NewProfile {
+            name: &name,
+            takes: &self.takes,
+            reps: self.reps,
+            imu: self.imu,
+            hyper: self.hyper,
+            heli: ctx.heli_mapping,
+            source_name: ctx.source_name,
+        };
+        match training::save_profile(&dir, &new, &outcome) {
+            Ok(profile) => {
+                match LivePipeline::new(profile) {
+                    Ok(p) => fx.push(Effect::UseProfile {
+                        name: name.clone(),
+                        pipeline: Box::new(p),
+                    }),
+                    Err(e) => fx.push(notice(&format!("saved, but not usable here: {e}"))),
+                }
+                self.phase = Phase::Saved(name);
+            }
+            Err(e) => {
+                self.phase = Phase::Failed(format!("not saved: {e}"));
+            }
+        }
+    }
+
+    fn start_recalibration(&mut self, ctx: Ctx<'_>) {
+        let Some(pl) = ctx.pipeline.as_deref() else {
+            self.phase = Phase::Failed("no profile in use to recalibrate".into());
+            return;
+        };
+        let samples: Vec<EpnSample> = self
+            .takes
+            .iter()
+            .enumerate()
+            .map(|(i, t)| take_as_sample(t, &format!("new_{}", i + 1), Split::Training))
+            .collect();
+        let work = match recalibrate::job(pl, samples, ctx.bundled_takes) {
+            Ok(w) => w,
+            Err(e) => {
+                self.phase = Phase::Failed(format!("recalibration failed: {e}"));
+                return;
+            }
+        };
+        let (tx, rx) = mpsc::channel();
+        let job = move || {
+            let _ = tx.send(TrainMsg::Recalibrated(work()));
+        };
+        self.launch(rx, job, &ctx);
+    }
+
+    fn accept_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
+        let Phase::Recalibrated(res) = std::mem::replace(&mut self.phase, Phase::Setup) else {
+            return;
+        };
+        fx.push(Effect::Interlock(Disarm::Profile));
+        fx.push(Effect::ForgetFeedbackLearning);
+        let Some(pl) = ctx.pipeline else { return };
+        let name = ctx.profile_name.to_string();
+        let bundled = ctx.bundled_takes.is_some();
+        match recalibrate::accept(&res, pl, self.imu, self.takes.len(), &name, bundled) {
+            Ok(m) => {
+                if self.imu.is_some() {
+                    fx.push(Effect::UseProfileSettings(Box::new(
+                        pl.profile.file.clone(),
+                    )));
+                }
+                self.phase = Phase::Saved(name);
+                fx.push(notice(&m));
+            }
+            Err(e) => {
+                self.phase = Phase::Failed(format!("not saved: {e}"));
+            }
+        }
+        self.recalibrate = false;
+    }
+}
+
+fn notice(m: &str) -> Effect {
+    Effect::Notice(m.to_string())
+}

@@ -1,0 +1,157 @@
+//! The calibration's background work and what it writes: the training worker (a thread, or in
+//! place in scripts so the same script gives the same screens) reporting epochs and its result
+//! on one channel, and the accepted profile written with its calibration takes.
+
+use super::takes::{take_as_sample, Take};
+use crate::console::recalibrate::RecalResult;
+use crate::control::{HeliMapping, ImuCalibration};
+use crate::gesture::Gesture;
+use crate::hgr::{self, Hyper, TimePoint, UserOutcome};
+use crate::session::{EpnUser, Split};
+use std::path::Path;
+use std::sync::mpsc;
+
+/// Messages from the training thread.
+pub enum TrainMsg {
+    /// An epoch finished.
+    Epoch(hgr::EpochStats),
+    /// Training finished.
+    Done(Result<Box<UserOutcome>, String>),
+    /// A recalibration finished.
+    Recalibrated(Result<Box<RecalResult>, String>),
+}
+
+/// The training of a new user's model on `user`'s takes, reporting on `tx`.
+pub fn training_job(
+    user: EpnUser,
+    hyper: Hyper,
+    tx: mpsc::Sender<TrainMsg>,
+) -> impl FnOnce() + Send + 'static {
+    move || {
+        let progress_tx = tx.clone();
+        let r = hgr::train_and_score(&user, &hyper, TimePoint::First, |s| {
+            let _ = progress_tx.send(TrainMsg::Epoch(*s));
+        })
+        .map(Box::new)
+        .map_err(|e| e.to_string());
+        let _ = tx.send(TrainMsg::Done(r));
+    }
+}
+
+/// Runs `job`: in a thread, or in place when `deterministic` (scripts), so a scripted
+/// calibration shows the same screens every time.
+pub fn run(job: impl FnOnce() + Send + 'static, deterministic: bool) {
+    if deterministic {
+        job();
+    } else {
+        std::thread::spawn(job);
+    }
+}
+
+/// The waveOut takes' pattern, stored for rotation correction on another day.
+pub fn sync_reference(takes: &[Take]) -> Option<hgr::adapt::SyncReference> {
+    let samples: Vec<crate::session::EpnSample> = takes
+        .iter()
+        .filter(|t| t.gesture == Gesture::WaveOut)
+        .map(|t| take_as_sample(t, "sync", Split::Training))
+        .collect();
+    hgr::adapt::reference_from(&samples.iter().collect::<Vec<_>>(), Gesture::WaveOut).ok()
+}
+
+/// What an accepted calibration saves: who, the takes, and the settings that go with them.
+pub struct NewProfile<'a> {
+    /// The user's name (the profile folder's name).
+    pub name: &'a str,
+    /// The accepted takes.
+    pub takes: &'a [Take],
+    /// Repetitions of each gesture.
+    pub reps: usize,
+    /// The IMU neutral pose and range, when measured.
+    pub imu: Option<ImuCalibration>,
+    /// The training settings used.
+    pub hyper: Hyper,
+    /// The helicopter command settings in use (they go with the profile).
+    pub heli: HeliMapping,
+    /// The source the takes came from, for the takes' headers.
+    pub source_name: Option<&'a str>,
+}
+
+/// Writes the profile (`dir/profile.toml`, the weights, the report) and its takes
+/// (`dir/calibration/`), returning the profile as saved.
+pub fn save_profile(
+    dir: &Path,
+    p: &NewProfile<'_>,
+    outcome: &UserOutcome,
+) -> Result<crate::profile::Profile, String> {
+    let file = crate::profile::ProfileFile {
+        heli: Some(p.heli),
+        ur5: Some(crate::control::ur5::Ur5Mapping::default()),
+        imu: p.imu,
+        ..crate::profile::ProfileFile::trained(
+            p.name,
+            "calibration/ (recorded in the console)".into(),
+            crate::signal::ChannelSet::Emg,
+            outcome.trained.net.config(),
+            p.hyper,
+            sync_reference(p.takes),
+        )
+    };
+    let report = serde_json::json!({
+        "user": p.name,
+        "held_out": outcome.score,
+        "train_seconds": outcome.train_s,
+        "curve": outcome.trained.curve,
+        "takes": p.takes.len(),
+        "repetitions": p.reps,
+    });
+    crate::profile::Profile::save(dir, &file, &outcome.trained.varmap, &report)
+        .map_err(|e| e.to_string())?;
+    save_takes(&dir.join("calibration"), p)?;
+    Ok(crate::profile::Profile {
+        dir: dir.to_path_buf(),
+        file,
+        net: outcome.trained.net.clone(),
+        varmap: outcome.trained.varmap.clone(),
+    })
+}
+
+/// Each take as a session file with its span as a label (what feedback learning and a later
+/// recalibration replay).
+fn save_takes(dir: &Path, p: &NewProfile<'_>) -> Result<(), String> {
+    use crate::session::{
+        labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let stamp = crate::session::rfc3339_utc_now().replace(':', "-");
+    for t in p.takes {
+        let path = dir.join(format!("{stamp}-{}-{}.jsonl", t.gesture.name(), t.rep + 1));
+        let mut header = SessionHeader::new_myo(Some(p.name.to_string()), ImuKind::None);
+        header.source = Some(serde_json::json!({
+            "kind": "calibration",
+            "gesture": t.gesture.name(),
+            "repetition": t.rep + 1,
+            "source": p.source_name,
+        }));
+        let mut w = SessionWriter::create(&path, &header).map_err(|e| e.to_string())?;
+        for (i, pair) in t.emg.chunks(2).enumerate() {
+            let frames = pair.iter().map(|f| f.map(crate::signal::raw_of)).collect();
+            let tt = (i * 2 + pair.len() - 1) as f64 / 200.0;
+            w.append(&Record::Emg { t: tt, frames })
+                .map_err(|e| e.to_string())?;
+        }
+        let p = w.finish().map_err(|e| e.to_string())?;
+        if let Some((a, b)) = t.span {
+            write_labels(
+                &labels_path(&p),
+                &[Label {
+                    start_s: a as f64 / 200.0,
+                    end_s: b as f64 / 200.0,
+                    gesture: t.gesture,
+                    note: "calibration span".into(),
+                }],
+            )
+            .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,423 @@
+//! Drawing the Calibrate screen, pure: one panel per phase of the [`Calibration`] (setup, the
+//! take's cue, its review with the energy and span, the IMU hold and sweep, training's
+//! progress, the held-out report, a recalibration's result, saved or failed).
+
+use super::{Calibration, Phase, Take};
+use super::{CUE_S, HOLD_S, HOLD_SETTLE_S, LEAD_IN_S, MAX_REPS, SWEEP_S, TAKE_POINTS, TAKE_S};
+use crate::console::recalibrate;
+use crate::control::Attitude;
+use crate::gesture::{Gesture, GESTURE_COUNT};
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Modifier, Style};
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Gauge, Paragraph, Sparkline};
+use ratatui::Frame;
+
+/// What the Calibrate screen shows of the console beside the calibration.
+pub struct ViewCtx<'a> {
+    /// The line naming the source (see [`source_line`]).
+    pub source_line: &'static str,
+    /// EMG envelope per channel, 0..1 (bars while a take records).
+    pub envelope: &'a [f32; 8],
+    /// The latest forearm attitude (the IMU step).
+    pub attitude: Option<Attitude>,
+    /// Console time, seconds (training's time left).
+    pub clock_s: f64,
+    /// Scripts: no wall-clock figures on screen.
+    pub deterministic: bool,
+}
+
+/// The line naming the source the takes come from (the live armband first, as the console
+/// picks it).
+pub fn source_line(live: bool, synthetic: bool, player: bool) -> &'static str {
+    match (live, player, synthetic) {
+        (true, _, _) => "Source: the live armband.",
+        (false, _, true) => {
+            "Source: synthetic practice armband (no real EMG: for learning the flow)."
+        }
+        (false, true, _) => "Source: a replayed session (its EMG does not follow the cues).",
+        _ => "Source: none.",
+    }
+}
+
+fn energy_row(take: &Take, width: usize) -> (Vec<u64>, String) {
+    let n = take.energy.len().max(1);
+    let bins: Vec<u64> = (0..width)
+        .map(|c| {
+            let a = c * n / width;
+            let b = ((c + 1) * n / width).max(a + 1).min(n);
+            let m = take.energy[a.min(n - 1)..b]
+                .iter()
+                .copied()
+                .fold(0.0f32, f32::max);
+            (m * 1000.0) as u64
+        })
+        .collect();
+    let mut marks = vec![' '; width];
+    if let Some((a, b)) = take.span {
+        let ca = a * width / n;
+        let cb = (b * width / n).min(width.saturating_sub(1));
+        for m in marks.iter_mut().take(cb + 1).skip(ca) {
+            *m = '─';
+        }
+        marks[ca.min(width - 1)] = '[';
+        marks[cb] = ']';
+    }
+    (bins, marks.into_iter().collect())
+}
+
+/// Draw the Calibrate screen: `cal` as it is, with what `ctx` shows of the console.
+pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect) {
+    let block = Block::bordered().title(if cal.recalibrate {
+        " recalibrate the profile in use "
+    } else {
+        " calibrate a new user "
+    });
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    match &cal.phase {
+        Phase::Setup if cal.recalibrate => {
+            let lines = vec![
+                Line::from(""),
+                Line::styled(format!("Recalibrate {} (the profile in use)", cal.name), bold),
+                Line::from(format!(
+                    "Takes per gesture: {} (up/down, 1..{MAX_REPS})   → {} takes of 5 s",
+                    cal.reps,
+                    cal.total()
+                )),
+                Line::from(""),
+                Line::from("For the day the armband sits differently: the network is trained a little further"),
+                Line::from("on the new takes, old takes replayed (seconds)."),
+                Line::from("The model before is kept: u in Operate goes back to it."),
+                Line::from(""),
+                Line::styled("Enter to start · Tab back to a new user", bold),
+                Line::from(ctx.source_line),
+            ];
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Setup => {
+            let lines = vec![
+                Line::from(""),
+                Line::from(format!("User name: {}▏", cal.name)),
+                Line::from(format!(
+                    "Repetitions per gesture: {} (up/down, 2..{MAX_REPS})   → {} takes of 5 s",
+                    cal.reps,
+                    cal.total()
+                )),
+                Line::from(""),
+                Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
+                Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
+                Line::from("The last repetition of each gesture is held out to report the accuracy."),
+                Line::from(""),
+                Line::styled("Type the name, then press Enter to start · Tab recalibrates the profile in use instead", bold),
+                Line::from(ctx.source_line),
+            ];
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Recording {
+            gesture,
+            rep,
+            elapsed_s,
+            emg,
+        } => {
+            let [cue, gauge, bars] = Layout::vertical([
+                Constraint::Length(5),
+                Constraint::Length(1),
+                Constraint::Min(3),
+            ])
+            .areas(inner);
+            let in_cue = *elapsed_s >= LEAD_IN_S && *elapsed_s < LEAD_IN_S + CUE_S;
+            let (text, left) = if *elapsed_s < LEAD_IN_S {
+                (format!("relax… {} next", gesture.label()), LEAD_IN_S - elapsed_s)
+            } else if in_cue {
+                (format!("{} — NOW", gesture.label().to_uppercase()), LEAD_IN_S + CUE_S - elapsed_s)
+            } else {
+                ("relax".to_string(), (TAKE_S - elapsed_s).max(0.0))
+            };
+            let done = cal.takes.len();
+            frame.render_widget(
+                Paragraph::new(vec![
+                    Line::from(format!(
+                        "take {} of {} — {} repetition {} of {}",
+                        done + 1,
+                        cal.total(),
+                        gesture.label(),
+                        rep + 1,
+                        cal.reps
+                    )),
+                    Line::from(""),
+                    Line::styled(format!("   {text}   "), bold.add_modifier(Modifier::REVERSED)),
+                    Line::from(format!("{left:.1} s")),
+                ]),
+                cue,
+            );
+            frame.render_widget(
+                Gauge::default().ratio((elapsed_s / TAKE_S).clamp(0.0, 1.0)).label(format!(
+                    "{} / {TAKE_POINTS} points",
+                    emg.len()
+                )),
+                gauge,
+            );
+            let lines: Vec<Line> = ctx
+                .envelope
+                .iter()
+                .enumerate()
+                .map(|(i, e)| {
+                    let w = (inner.width as usize).saturating_sub(12).max(4);
+                    let n = ((e * 4.0).min(1.0) * w as f32) as usize;
+                    Line::from(format!("ch{} {}", i + 1, "█".repeat(n)))
+                })
+                .collect();
+            frame.render_widget(Paragraph::new(lines), bars);
+        }
+        Phase::Review(take) => {
+            let w = inner.width.saturating_sub(2) as usize;
+            let (bins, marks) = energy_row(take, w.max(10));
+            let [head, spark, mark, advice] = Layout::vertical([
+                Constraint::Length(2),
+                Constraint::Length(4),
+                Constraint::Length(1),
+                Constraint::Min(3),
+            ])
+            .areas(inner);
+            let span_text = match take.span {
+                Some((a, b)) => format!("gesture span {:.2}–{:.2} s", a as f64 / 200.0, b as f64 / 200.0),
+                None if take.gesture == Gesture::NoGesture => "relax take: no span".into(),
+                None => "no gesture span found".into(),
+            };
+            frame.render_widget(
+                Paragraph::new(vec![
+                    Line::from(format!(
+                        "take {} of {}: {} repetition {} — {span_text}",
+                        cal.takes.len() + 1,
+                        cal.total(),
+                        take.gesture.label(),
+                        take.rep + 1
+                    )),
+                    Line::from("energy of the take (the span is marked below it):"),
+                ]),
+                head,
+            );
+            // A fixed floor for the scale, so a quiet relax take looks quiet.
+            let top = bins.iter().copied().max().unwrap_or(0).max(100);
+            frame.render_widget(Sparkline::default().max(top).data(&bins), spark);
+            frame.render_widget(Paragraph::new(marks), mark);
+            let mut lines: Vec<Line> = take.advice.iter().map(|a| Line::from(format!("! {a}"))).collect();
+            if lines.is_empty() {
+                lines.push(Line::from("quality: fine"));
+            }
+            lines.push(Line::from(""));
+            lines.push(Line::styled("y accept · n redo · left/right nudge the span by 0.1 s", bold));
+            frame.render_widget(Paragraph::new(lines), advice);
+        }
+        Phase::Pose {
+            sweeping,
+            elapsed_s,
+            hold,
+            sweep,
+        } => draw_pose(ctx, frame, inner, *sweeping, *elapsed_s, hold.len() + sweep.len()),
+        Phase::PoseReview(result) => {
+            let mut lines = vec![Line::styled("IMU neutral pose and range", bold), Line::from("")];
+            match result {
+                Ok((c, advice)) => {
+                    let n = c.neutral;
+                    lines.push(Line::from(format!(
+                        "neutral: roll {:+.1}°  pitch {:+.1}°  yaw {:+.1}°",
+                        n.roll_deg, n.pitch_deg, n.yaw_deg
+                    )));
+                    for (axis, [lo, hi], maps) in [
+                        ("pitch", c.pitch_range_deg, "spans the helicopter's elevation range (IMU mode)"),
+                        ("roll", c.roll_range_deg, "spans the helicopter's pitch range (IMU mode)"),
+                        ("yaw", c.yaw_range_deg, "the UR5 measures from the neutral"),
+                    ] {
+                        lines.push(Line::from(format!(
+                            "{axis:<5} reach {lo:+6.1}° … {hi:+6.1}° from neutral → {maps}"
+                        )));
+                    }
+                    lines.push(Line::from(""));
+                    if advice.is_empty() {
+                        lines.push(Line::from("quality: fine"));
+                    }
+                    lines.extend(advice.iter().map(|a| Line::from(format!("! {a}"))));
+                    lines.push(Line::from(""));
+                    lines.push(Line::styled("y accept · n redo the hold and the sweep", bold));
+                }
+                Err(e) => {
+                    lines.push(Line::from(format!("! {e}")));
+                    lines.push(Line::from(""));
+                    lines.push(Line::styled(
+                        "y go on without IMU calibration (the IMU modes take the first attitude as neutral) · n redo",
+                        bold,
+                    ));
+                }
+            }
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Training {
+            done,
+            curve,
+            started_s,
+            ..
+        } => {
+            let total = cal.hyper.epochs.max(1);
+            let mut lines = vec![
+                Line::from(format!(
+                    "training {}'s model on {} takes ({:?}, {} epochs)…",
+                    cal.name,
+                    cal.takes.len(),
+                    cal.hyper.method,
+                    total
+                )),
+            ];
+            if !ctx.deterministic && *done > 0 {
+                let per = (ctx.clock_s - started_s) / *done as f64;
+                lines.push(Line::from(format!(
+                    "about {:.0} s left",
+                    per * (total - done) as f64
+                )));
+            }
+            let [text, gauge, spark] = Layout::vertical([
+                Constraint::Length(3),
+                Constraint::Length(1),
+                Constraint::Min(3),
+            ])
+            .areas(inner);
+            frame.render_widget(Paragraph::new(lines), text);
+            frame.render_widget(
+                Gauge::default()
+                    .ratio((*done as f64 / total as f64).clamp(0.0, 1.0))
+                    .label(format!("epoch {done} / {total}")),
+                gauge,
+            );
+            let data: Vec<u64> = curve.iter().map(|a| (a * 100.0) as u64).collect();
+            frame.render_widget(
+                Sparkline::default()
+                    .block(Block::bordered().title(" training window accuracy "))
+                    .max(100)
+                    .data(&data),
+                spark,
+            );
+        }
+        Phase::Report { outcome, selected } => {
+            let s = &outcome.score;
+            let mut lines = vec![
+                Line::from(format!(
+                    "held-out takes: {}   classification {:.1} %   recognition {:.1} %   (trained in {:.1} s)",
+                    s.samples,
+                    100.0 * s.classification,
+                    100.0 * s.recognition,
+                    if ctx.deterministic { 0.0 } else { outcome.train_s }
+                )),
+                Line::from(""),
+                Line::styled("true \\ predicted  relax  wIn   wOut  fist  open  pinch   accuracy", bold),
+            ];
+            for g in Gesture::ALL {
+                let row = s.confusion[g.index()];
+                let n: usize = row.iter().sum();
+                let acc = if n > 0 {
+                    format!("{:5.1} %", 100.0 * row[g.index()] as f64 / n as f64)
+                } else {
+                    "   —".into()
+                };
+                let cells: String = row.iter().map(|c| format!("{c:>6}")).collect();
+                let marker = if *selected == g.index() { "▶" } else { " " };
+                lines.push(Line::from(format!("{marker}{:<16}{cells}   {acc}", g.label())));
+            }
+            lines.push(Line::from(format!(
+                "{}all gestures",
+                if *selected == GESTURE_COUNT { "▶" } else { " " }
+            )));
+            lines.push(Line::from(""));
+            lines.push(Line::styled(
+                "y accept and save the profile · n redo the gesture marked ▶ (left/right choose)",
+                bold,
+            ));
+            frame.render_widget(Paragraph::new(lines), inner);
+        }
+        Phase::Recalibrated(r) => frame.render_widget(
+            Paragraph::new(recalibrate::result_lines(r, &cal.name, ctx.deterministic)),
+            inner,
+        ),
+        Phase::Saved(dir) => frame.render_widget(
+            Paragraph::new(vec![
+                Line::from(format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use.")),
+                Line::from("Enter starts another calibration; F1 goes to Operate."),
+            ]),
+            inner,
+        ),
+        Phase::Failed(m) => frame.render_widget(
+            Paragraph::new(vec![
+                Line::from(m.clone()),
+                Line::from("Enter starts again."),
+            ]),
+            inner,
+        ),
+    }
+}
+
+fn draw_pose(
+    ctx: &ViewCtx<'_>,
+    frame: &mut Frame,
+    area: Rect,
+    sweeping: bool,
+    elapsed_s: f64,
+    samples: usize,
+) {
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let (text, left, total) = if !sweeping && elapsed_s < HOLD_SETTLE_S {
+        (
+            "get ready: forearm as you will fly (level, relaxed)".to_string(),
+            HOLD_SETTLE_S + HOLD_S - elapsed_s,
+            HOLD_SETTLE_S + HOLD_S,
+        )
+    } else if !sweeping {
+        (
+            "HOLD STILL — this is your neutral pose".to_string(),
+            HOLD_SETTLE_S + HOLD_S - elapsed_s,
+            HOLD_SETTLE_S + HOLD_S,
+        )
+    } else {
+        (
+            "SWEEP — raise and lower the forearm, roll the wrist both ways, as far as is comfortable".to_string(),
+            SWEEP_S - elapsed_s,
+            SWEEP_S,
+        )
+    };
+    let [cue, gauge, now] = Layout::vertical([
+        Constraint::Length(5),
+        Constraint::Length(1),
+        Constraint::Min(2),
+    ])
+    .areas(area);
+    frame.render_widget(
+        Paragraph::new(vec![
+            Line::from(format!(
+                "IMU step {} of 2 — {} (for the IMU modes)",
+                if sweeping { 2 } else { 1 },
+                if sweeping { "range" } else { "neutral pose" }
+            )),
+            Line::from(""),
+            Line::styled(
+                format!("   {text}   "),
+                bold.add_modifier(Modifier::REVERSED),
+            ),
+            Line::from(format!("{:.1} s", left.max(0.0))),
+        ]),
+        cue,
+    );
+    frame.render_widget(
+        Gauge::default()
+            .ratio((elapsed_s / total).clamp(0.0, 1.0))
+            .label(format!("{samples} IMU samples")),
+        gauge,
+    );
+    let attitude = match ctx.attitude {
+        Some(a) => format!(
+            "forearm now: roll {:+.1}°  pitch {:+.1}°  yaw {:+.1}°",
+            a.roll_deg, a.pitch_deg, a.yaw_deg
+        ),
+        None => "forearm now: no IMU data yet".into(),
+    };
+    frame.render_widget(Paragraph::new(attitude), now);
+}

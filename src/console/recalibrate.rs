@@ -1,0 +1,189 @@
+//! Recalibrating the profile in use from a few new takes (the Calibrate screen's Tab): the
+//! worker (the rotation the waveOut take shows, taken out of the takes when clear, then a short
+//! fine-tune with the profile's old takes replayed), accepting its result into the pipeline as
+//! the profile's next model version, and the result's panel. The takes and the phases are the
+//! Calibrate screen's ([`crate::console::calibrate`]); this module knows nothing of them.
+
+use crate::control::ImuCalibration;
+use crate::gesture::Gesture;
+use crate::hgr;
+use crate::runtime::LivePipeline;
+use crate::session::EpnSample;
+use ratatui::style::{Modifier, Style};
+use ratatui::text::Line;
+
+/// What a recalibration produced.
+pub struct RecalResult {
+    /// The adapted weights (the profile in use is untouched until accepted).
+    pub varmap: candle_nn::VarMap,
+    /// The rotation the waveOut take shows. When clear ([`hgr::adapt::RotationEstimate::is_clear`])
+    /// it was applied to the takes before the fine-tune, and accepting applies it to the frames:
+    /// the network stays in its calibration's frame of pods.
+    pub rotation: Option<hgr::adapt::RotationEstimate>,
+    /// Why there is no rotation, when there is none.
+    pub rotation_note: Option<String>,
+    /// Window accuracy on the new takes before and after (the takes it trained on, so this
+    /// shows it learned them, not how it generalises).
+    pub before: f64,
+    /// After.
+    pub after: f64,
+    /// Seconds it took.
+    pub secs: f64,
+    /// Old calibration takes replayed.
+    pub replayed: usize,
+}
+
+/// The recalibration of `pl`'s model on the new takes `samples` (`bundled`: the demo profile's
+/// bundled excerpt, whose training samples are its old takes), as a job for a worker; the
+/// profile in use is only read (the job works on a copy).
+pub fn job(
+    pl: &LivePipeline,
+    samples: Vec<EpnSample>,
+    bundled: Option<&[u8]>,
+) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
+    let reference = pl.profile.file.sync.clone();
+    let featurizer = pl.profile.file.featurizer.featurizer();
+    let (net, varmap) =
+        hgr::day::clone_model(&pl.profile.net, &pl.profile.varmap).map_err(|e| e.to_string())?;
+    let hyper = pl.profile.file.training;
+    let old_samples =
+        super::adapt::calibration_samples(&pl.profile.dir, bundled).unwrap_or_default();
+    Ok(move || {
+        let started = std::time::Instant::now();
+        use hgr::adapt::{estimate_rotation, take_pattern};
+        let (rotation, rotation_note) = match (
+            &reference,
+            samples.iter().find(|s| s.gesture == Some(Gesture::WaveOut)),
+        ) {
+            (Some(r), Some(s)) => {
+                match take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), r.gesture)
+                    .and_then(|p| estimate_rotation(r, &[p], false))
+                {
+                    Ok(e) => (Some(e), None),
+                    Err(e) => (None, Some(e.to_string())),
+                }
+            }
+            (None, _) => (
+                None,
+                Some("the profile has no sync reference: rotation not corrected".into()),
+            ),
+            (Some(_), None) => (None, Some("no waveOut take: rotation not corrected".into())),
+        };
+        // A clear turn is taken out of the takes first (as the sync take would), so the
+        // fine-tune only learns what the turn does not explain (measured on the shared
+        // data: README → Adaptation); the old takes are in the calibration's frame.
+        let turn = rotation
+            .filter(hgr::adapt::RotationEstimate::is_clear)
+            .map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
+        let mut f = crate::signal::Featurizer::new(featurizer).map_err(|e| e.to_string())?;
+        let new: Vec<hgr::Episode> = samples
+            .iter()
+            .map(|s| turn.apply_sample(s))
+            .filter_map(|s| hgr::Episode::from_sample(&s, &mut f))
+            .collect();
+        let old: Vec<hgr::Episode> = old_samples
+            .iter()
+            .filter_map(|s| hgr::Episode::from_sample(s, &mut f))
+            .collect();
+        let before = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+        hgr::adapt::recalibrate(
+            &net,
+            &varmap,
+            &hyper,
+            &new,
+            &old,
+            &Default::default(),
+            |_| {},
+        )
+        .map_err(|e| e.to_string())?;
+        let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+        Ok(Box::new(RecalResult {
+            varmap,
+            rotation,
+            rotation_note,
+            before,
+            after,
+            secs: started.elapsed().as_secs_f64(),
+            replayed: old.len(),
+        }))
+    })
+}
+
+/// Accepts `res` into `pl` (the profile `name`, recalibrated from `takes` takes): the frames
+/// get the clear rotation the network learned the takes under, today's IMU pose and range
+/// (`imu`, when measured) go with the new model version, saved (the bundled demo profile only
+/// changes for this session). Returns the status line, or why it was not saved (then the
+/// profile's IMU settings are as before).
+pub fn accept(
+    res: &RecalResult,
+    pl: &mut LivePipeline,
+    imu: Option<ImuCalibration>,
+    takes: usize,
+    name: &str,
+    bundled: bool,
+) -> Result<String, String> {
+    // The network learned the takes turned by their clear rotation (raw when none was
+    // clear): the frames get the same from now on.
+    let clear = res.rotation.filter(hgr::adapt::RotationEstimate::is_clear);
+    pl.rotation = clear.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
+    pl.rotation_estimate = clear;
+    pl.reset();
+    // Today's IMU neutral pose and range go with the new version (the old stay if none,
+    // and come back if saving fails).
+    let kept_imu = pl.profile.file.imu;
+    pl.profile.file.imu = imu.or(kept_imu);
+    let outcome = if bundled {
+        hgr::copy_vars(&res.varmap, &pl.profile.varmap, 1.0)
+            .map(|_| {
+                format!(
+                    "{name}: recalibrated for this session (the bundled demo profile is not saved)"
+                )
+            })
+            .map_err(|e| e.to_string())
+    } else {
+        pl.profile
+            .save_new_version(&res.varmap, &format!("recalibrated from {takes} takes"))
+            .map(|v| format!("{name}: recalibrated, saved as model v{v} (u in Operate goes back)"))
+            .map_err(|e| e.to_string())
+    };
+    if outcome.is_err() {
+        pl.profile.file.imu = kept_imu;
+    }
+    outcome
+}
+
+/// The result's panel: the rotation found, the accuracy before and after, the keys.
+/// `deterministic` (scripts) leaves the seconds out.
+pub fn result_lines(r: &RecalResult, name: &str, deterministic: bool) -> Vec<Line<'static>> {
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let rot = match (&r.rotation, &r.rotation_note) {
+        (Some(e), _) if e.is_clear() => format!(
+            "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
+            e.describe(),
+            e.confidence(),
+            e.similarity
+        ),
+        (Some(e), _) => format!(
+            "the waveOut take shows a rotation of {} but unclearly (confidence {:.2}, correlation {:.2}): not applied, the fine-tune learns the placement",
+            e.describe(),
+            e.confidence(),
+            e.similarity
+        ),
+        (None, Some(n)) => n.clone(),
+        (None, None) => "rotation not estimated".into(),
+    };
+    vec![
+        Line::styled(format!("recalibration of {name}"), bold),
+        Line::from(rot),
+        Line::from(format!(
+            "window accuracy on the new takes: {:.1} % before, {:.1} % after ({} old takes replayed{})",
+            100.0 * r.before,
+            100.0 * r.after,
+            r.replayed,
+            if deterministic { String::new() } else { format!(", {:.1} s", r.secs) }
+        )),
+        Line::from("(the takes it trained on: this shows it took them in, not how it generalises)"),
+        Line::from(""),
+        Line::styled("y accept (a new model version; u in Operate goes back) · n redo the takes", bold),
+    ]
+}
