@@ -1,6 +1,8 @@
 //! Adapting the profile in use while operating: the sync take that corrects the armband's
 //! rotation, learning from the operator's feedback on recognised gestures, keeping or undoing
-//! what was learned, and recalibration from a few new takes (driven from the Calibrate screen).
+//! what was learned, and the profile's saved calibration takes (which feedback learning and
+//! [`crate::console::recalibrate`] replay). A component: [`AdaptState`]'s actions read an
+//! [`AdaptCtx`] and return [`Effect`]s for the App.
 //!
 //! Feedback becomes rewards in the paper's scheme through labels (for a DQN profile the trainer
 //! turns them into the per-window ±1 and the +10 recognition reward): the operator confirms the
