@@ -50,6 +50,15 @@ pub struct LivePipeline {
 /// 25 windows = 5 s at the 0.2 s stride).
 pub const RECENT_WINDOWS: usize = 25;
 
+impl std::fmt::Debug for LivePipeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LivePipeline")
+            .field("profile", &self.profile.dir)
+            .field("windows", &self.windows)
+            .finish_non_exhaustive()
+    }
+}
+
 /// Softmax share of the largest value (0 when `q` holds a NaN or no finite value).
 pub fn softmax_confidence(q: &[f32]) -> f32 {
     crate::hgr::log_softmax(q, crate::hgr::best_index(q)).exp()

@@ -1,9 +1,13 @@
-//! What a console component asks the console's `App` to do. A component (Replay, the pickers,
-//! Help) changes only its own state in `update`; everything that touches the shared parts (the
-//! status line, the interlock, the pipeline, the background jobs, the platform) comes back as
-//! effects, which the App applies in order. Lowest of the console's files: it imports none.
+//! What a console component asks the console's `App` to do. A component (Calibrate with its
+//! recalibration, adaptation, Replay, the pickers, Help) changes only its own state in `update`;
+//! everything that touches the shared parts (the status line, the interlock, the pipeline, the
+//! practice armband's cues, the recording, the profile in use, the background jobs, the
+//! platform) comes back as effects, which the App applies in order. Lowest of the console's
+//! files: it imports no other console file, so no component needs the App.
 
 use crate::gesture::Gesture;
+use crate::profile::ProfileFile;
+use crate::runtime::LivePipeline;
 use std::path::PathBuf;
 
 /// What changed what drives the platform (the interlock's reason).
@@ -44,8 +48,11 @@ impl Change {
 }
 
 /// One request from a component to the App.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 pub enum Effect {
+    /// Put this on the status line as it is (the interlock's word of this action is not
+    /// joined to it).
+    Notice(String),
     /// Put this on the status line (the interlock's word is joined to it).
     Say(String),
     /// The interlock: `Change` is about to alter what drives the platform (disarm, safe
@@ -83,4 +90,22 @@ pub enum Effect {
     UsePort(String),
     /// Feedback: the last recognised event really was this gesture.
     GestureWas(Gesture),
+    /// Cue the practice armband: this gesture now (None: relax).
+    Cue(Option<Gesture>),
+    /// Start (true) or end the practice armband's range sweep.
+    CueSweep(bool),
+    /// Write a note into the recording, when one runs.
+    RecordNote(String),
+    /// The model in use was replaced: forget what feedback learning knew of it.
+    ForgetFeedbackLearning,
+    /// Take a profile's command settings into use (heli and UR5 mappings, IMU pose).
+    UseProfileSettings(Box<ProfileFile>),
+    /// A new profile is in use: its settings, its pipeline and its name (feedback learning
+    /// forgotten).
+    UseProfile {
+        /// The profile's display name.
+        name: String,
+        /// Its recognition pipeline.
+        pipeline: Box<LivePipeline>,
+    },
 }

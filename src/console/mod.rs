@@ -12,6 +12,7 @@ pub mod files;
 pub mod help;
 pub mod keymap;
 pub mod pickers;
+pub mod recalibrate;
 pub mod replay;
 pub mod script;
 pub mod setup;

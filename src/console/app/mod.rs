@@ -3,6 +3,7 @@
 //! Commander and its watchdog, the platform). No terminal here: `draw` renders an `App`, the
 //! terminal loop and the script runner drive one.
 
+mod components;
 pub mod interlock;
 pub mod jobs;
 mod quit;
@@ -821,7 +822,7 @@ impl App {
     }
 
     /// Carry out components' requests, in order.
-    fn apply_effects(&mut self, effects: Vec<Effect>) {
+    pub(crate) fn apply_effects(&mut self, effects: Vec<Effect>) {
         for e in effects {
             self.apply_effect(e);
         }
@@ -834,8 +835,28 @@ impl App {
         use jobs::{JobKind, Running};
         let busy = |app: &App, kind: JobKind| app.jobs.get(kind).map(|j| j.what.clone());
         match effect {
+            Effect::Notice(m) => self.message = Some((self.clock_s, m)),
             Effect::Say(text) => self.say(text),
             Effect::Interlock(change) => self.interlock(change),
+            Effect::Cue(g) => {
+                if let Some(s) = &mut self.synthetic {
+                    s.cue(g);
+                }
+            }
+            Effect::CueSweep(on) => {
+                if let Some(s) = &mut self.synthetic {
+                    s.cue_sweep(on);
+                }
+            }
+            Effect::RecordNote(text) => self.record_note(&text),
+            Effect::ForgetFeedbackLearning => self.forget_feedback_learning(),
+            Effect::UseProfileSettings(file) => self.use_profile_settings(&file),
+            Effect::UseProfile { name, pipeline } => {
+                self.use_profile_settings(&pipeline.profile.file);
+                self.forget_feedback_learning();
+                self.pipeline = Some(*pipeline);
+                self.profile_name = name;
+            }
             Effect::ResetPipeline => {
                 if let Some(pl) = &mut self.pipeline {
                     pl.reset();

@@ -205,23 +205,21 @@ mod tests {
         ]);
         assert!(p.update(Action::PickerUp).is_empty());
         assert_eq!(p.selected, 1, "up from the top wraps to the bottom");
-        assert_eq!(
-            p.update(Action::Accept),
-            vec![Effect::LoadProfile {
-                dir: Some("profiles/alice".into()),
-                label: "alice".into()
-            }]
-        );
+        assert!(matches!(
+            p.update(Action::Accept).as_slice(),
+            [Effect::LoadProfile { dir: Some(d), label }]
+                if d.as_path() == std::path::Path::new("profiles/alice") && label == "alice"
+        ));
         p.update(Action::PickerDown);
         assert_eq!(p.selected, 0, "down from the bottom wraps to the top");
-        assert_eq!(
-            p.update(Action::Accept),
-            vec![Effect::LoadProfile {
-                dir: None,
-                label: "demo (bundled)".into()
-            }]
-        );
-        assert_eq!(p.update(Action::Back), vec![Effect::ClosePicker]);
+        assert!(matches!(
+            p.update(Action::Accept).as_slice(),
+            [Effect::LoadProfile { dir: None, label }] if label == "demo (bundled)"
+        ));
+        assert!(matches!(
+            p.update(Action::Back).as_slice(),
+            [Effect::ClosePicker]
+        ));
     }
 
     #[test]
@@ -229,7 +227,10 @@ mod tests {
         let mut p = picker(Vec::new());
         p.update(Action::PickerDown);
         assert_eq!(p.selected, 0);
-        assert_eq!(p.update(Action::Accept), vec![Effect::ClosePicker]);
+        assert!(matches!(
+            p.update(Action::Accept).as_slice(),
+            [Effect::ClosePicker]
+        ));
     }
 
     #[test]

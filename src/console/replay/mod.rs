@@ -201,17 +201,20 @@ mod tests {
         let (mut path, dir) = (None, std::env::temp_dir());
         let mut r = Replay::default();
         let fx = run(&mut r, Action::SeekForward, &mut p, &mut path, &dir);
-        assert_eq!(fx, vec![Effect::ResetPipeline]);
+        assert!(matches!(fx.as_slice(), [Effect::ResetPipeline]));
         assert!((p.position_s - 5.0).abs() < 0.1, "at {}", p.position_s);
         let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
         assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("select a label")));
         run(&mut r, Action::NextLabel, &mut p, &mut path, &dir);
         assert_eq!(r.selected, Some(1));
         let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
-        assert_eq!(fx, vec![Effect::Interlock(Change::TextField)]);
+        assert!(matches!(
+            fx.as_slice(),
+            [Effect::Interlock(Change::TextField)]
+        ));
         assert!(r.note_input.is_some());
         let fx = run(&mut r, Action::Back, &mut p, &mut path, &dir);
-        assert_eq!(fx, vec![Effect::Say("note not changed".into())]);
+        assert!(matches!(fx.as_slice(), [Effect::Say(m)] if m == "note not changed"));
         assert!(r.note_input.is_none());
     }
 
