@@ -284,8 +284,8 @@ pub enum ExportCommand {
     Epn {
         /// Session files, or folders whose *.jsonl sessions are all exported.
         inputs: Vec<PathBuf>,
-        /// The EPN JSON file to write, through a temporary file beside it renamed over it (a
-        /// failure leaves no file, or the old one). An existing FILE is refused without --force.
+        /// The EPN JSON file to write (atomically: a failure leaves no file, or the old one);
+        /// an existing one needs --force.
         #[arg(long)]
         out: PathBuf,
         /// userInfo.name to write (default: the sessions' user).
