@@ -1,6 +1,8 @@
 //! The operator console (ratatui + crossterm + tokio): screens, actions, keymaps, the script
-//! runner, and the terminal loop. `App` holds the state; `draw::draw` renders it as a pure
-//! function; events become actions, actions update the state.
+//! runner, and the terminal loop. `App` holds the shared state and routes actions; the
+//! components (`replay`, `pickers`, `help`) hold their own state, answer an action with
+//! [`effect::Effect`]s the App applies, and draw themselves purely; `draw::draw` renders the
+//! whole console as a pure function.
 
 pub mod action;
 pub mod adapt;

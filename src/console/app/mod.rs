@@ -1,7 +1,8 @@
 //! The console's state and how it changes: `App::update(action)` for what the operator asks,
 //! `App::advance(dt_s)` for time passing (frames from the source through the pipeline, the
-//! Commander and its watchdog, the platform). No terminal here: `draw` renders an `App`, the
-//! terminal loop and the script runner drive one.
+//! Commander and its watchdog, the platform). Replay, picker and help actions go to those
+//! components, and the App carries out the effects they hand back. No terminal here: `draw`
+//! renders an `App`, the terminal loop and the script runner drive one.
 
 pub mod interlock;
 pub mod jobs;
