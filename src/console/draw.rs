@@ -4,34 +4,33 @@
 use super::action::Action;
 use super::app::{App, Screen};
 use super::keymap::Scope;
-use crate::control::{HeliMode, Mapping, SafetyState};
+use crate::control::SafetyState;
 use crate::gesture::Gesture;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
-use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, Paragraph, Wrap};
+use ratatui::widgets::{Block, Clear, Paragraph, Wrap};
 use ratatui::Frame;
 
 /// Smallest terminal the console lays out in.
 pub const MIN_SIZE: (u16, u16) = (80, 24);
 
-struct Theme {
-    color: bool,
+pub(super) struct Theme {
+    pub(super) color: bool,
 }
 
 impl Theme {
-    fn fg(&self, rgb: (u8, u8, u8)) -> Style {
+    pub(super) fn fg(&self, rgb: (u8, u8, u8)) -> Style {
         if self.color {
             Style::new().fg(Color::Rgb(rgb.0, rgb.1, rgb.2))
         } else {
             Style::new()
         }
     }
-    fn gesture(&self, g: Gesture) -> Style {
+    pub(super) fn gesture(&self, g: Gesture) -> Style {
         self.fg(g.rgb())
     }
-    fn alert(&self) -> Style {
+    pub(super) fn alert(&self) -> Style {
         if self.color {
             Style::new()
                 .fg(Color::White)
@@ -41,7 +40,7 @@ impl Theme {
             Style::new().add_modifier(Modifier::REVERSED | Modifier::BOLD)
         }
     }
-    fn good(&self) -> Style {
+    pub(super) fn good(&self) -> Style {
         if self.color {
             Style::new()
                 .fg(Color::Black)
@@ -51,14 +50,14 @@ impl Theme {
             Style::new().add_modifier(Modifier::BOLD)
         }
     }
-    fn dim(&self) -> Style {
+    pub(super) fn dim(&self) -> Style {
         if self.color {
             Style::new().fg(Color::DarkGray)
         } else {
             Style::new()
         }
     }
-    fn level(&self, v: f32) -> Style {
+    pub(super) fn level(&self, v: f32) -> Style {
         if !self.color {
             return Style::new();
         }
@@ -73,7 +72,7 @@ impl Theme {
     }
 }
 
-fn bar(value: f64, width: usize) -> String {
+pub(super) fn bar(value: f64, width: usize) -> String {
     let v = if value.is_finite() {
         value.clamp(0.0, 1.0)
     } else {
@@ -123,7 +122,7 @@ pub fn draw(app: &App, frame: &mut Frame) {
     .areas(area);
     draw_status(app, frame, status, &theme);
     match app.screen {
-        Screen::Operate => draw_operate(app, frame, body, &theme),
+        Screen::Operate => super::operate::view(app, frame, body, &theme),
         Screen::Replay => draw_replay(app, frame, body, &theme),
         Screen::Calibrate => super::calibrate::draw(app, frame, body),
     }
@@ -420,440 +419,6 @@ fn draw_help(app: &App, frame: &mut Frame, body: Rect) {
     } else {
         frame.render_widget(Paragraph::new(lines), inner);
     }
-}
-
-fn draw_operate(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
-    let [top, timeline] =
-        Layout::vertical([Constraint::Min(12), Constraint::Length(5)]).areas(body);
-    let [left, middle, right] = Layout::horizontal([
-        Constraint::Length(30),
-        Constraint::Length(38),
-        Constraint::Min(20),
-    ])
-    .areas(top);
-    draw_signals(app, frame, left, t);
-    draw_gesture(app, frame, middle, t);
-    match app.platform.status().ur5 {
-        Some(u) => draw_ur5(u, frame, right, t),
-        None => draw_heli(app, frame, right, t),
-    }
-    draw_timeline(app, frame, timeline, t);
-}
-
-fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
-    let mut lines = Vec::new();
-    let width = (area.width as usize).saturating_sub(14).max(4);
-    for (i, e) in app.envelope.iter().enumerate() {
-        // Envelope of |raw|/128; ×4 so a firm contraction fills the bar.
-        let v = (e * 4.0).min(1.0);
-        lines.push(Line::from(vec![
-            Span::raw(format!("ch{} ", i + 1)),
-            Span::styled(bar(v as f64, width), t.level(v)),
-            Span::raw(format!(" {:4.2}", e)),
-        ]));
-    }
-    lines.push(Line::from(""));
-    match (&app.attitude, app.source().is_some_and(|s| s.has_imu())) {
-        (Some(a), true) => {
-            lines.push(Line::from(format!("roll  {:+7.1}°", a.roll_deg)));
-            lines.push(Line::from(format!("pitch {:+7.1}°", a.pitch_deg)));
-            lines.push(Line::from(format!("yaw   {:+7.1}°", a.yaw_deg)));
-            if app.source().is_some_and(|s| s.imu_is_synthetic()) {
-                lines.push(Line::styled("(synthetic IMU)", t.dim()));
-            }
-        }
-        _ => lines.push(Line::styled("IMU: none in this source", t.dim())),
-    }
-    frame.render_widget(
-        Paragraph::new(lines).block(Block::bordered().title(" EMG envelope ")),
-        area,
-    );
-}
-
-fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
-    let mut lines = Vec::new();
-    // The practice wearer's round (synthetic source on Operate): what it makes now or next.
-    let practice = app
-        .synthetic
-        .as_ref()
-        .filter(|_| app.live.is_none())
-        .and_then(|s| s.practice_cue());
-    match &app.last_output {
-        Some(out) => {
-            let g = out.gesture;
-            let big = format!("  {}  ", g.label().to_uppercase());
-            let style = if t.color {
-                let (r, gg, b) = g.rgb();
-                Style::new()
-                    .fg(Color::Black)
-                    .bg(Color::Rgb(r, gg, b))
-                    .add_modifier(Modifier::BOLD)
-            } else {
-                Style::new().add_modifier(Modifier::BOLD | Modifier::REVERSED)
-            };
-            lines.push(match practice {
-                Some(c) if c.active => Line::styled(
-                    format!("practice wearer: making {} now", c.gesture.label()),
-                    t.alert(),
-                ),
-                Some(c) => Line::styled(
-                    format!(
-                        "practice wearer: {} in {:.0} s",
-                        c.gesture.label(),
-                        c.starts_in_s.ceil()
-                    ),
-                    t.dim(),
-                ),
-                None => Line::from(""),
-            });
-            lines.push(Line::from(Span::styled(big, style)));
-            let truth = app
-                .timeline
-                .back()
-                .and_then(|p| p.truth)
-                .map(|g| format!("   true: {}", g.label()))
-                .unwrap_or_default();
-            let floor = app.steering().confidence_floor();
-            let mark = if out.confidence >= floor {
-                "✓"
-            } else {
-                "✗ below floor"
-            };
-            lines.push(Line::from(format!(
-                "confidence {:.2} {mark}{truth}",
-                out.confidence
-            )));
-            lines.push(Line::from(""));
-            let qmin = out.q.iter().copied().fold(f32::INFINITY, f32::min);
-            let qmax = out.q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let width = (area.width as usize).saturating_sub(22).max(4);
-            for gi in Gesture::ALL {
-                let q = out.q[gi.index()];
-                let v = if qmax > qmin {
-                    ((q - qmin) / (qmax - qmin)) as f64
-                } else {
-                    0.0
-                };
-                lines.push(Line::from(vec![
-                    Span::raw(format!("{:<9}", gi.label())),
-                    Span::styled(bar(v, width), t.gesture(gi)),
-                    Span::raw(format!(" {:+7.2}", q)),
-                ]));
-            }
-        }
-        None => lines.push(Line::styled("waiting for the first window…", t.dim())),
-    }
-    lines.push(Line::from(""));
-    match app.platform.status().ur5 {
-        Some(u) => {
-            use crate::control::ur5::PRESET_NAMES;
-            let c = u.commander.mapping.current();
-            lines.push(Line::from(format!(
-                "gun {}  speed {:.2} m/s",
-                if c.gun_on { "ON" } else { "off" },
-                c.speed_mps
-            )));
-            lines.push(Line::from(format!(
-                "preset {}",
-                PRESET_NAMES[c.preset_active]
-            )));
-            if c.preset_selected != c.preset_active {
-                lines.push(Line::from(format!(
-                    "next {} (pinch)",
-                    PRESET_NAMES[c.preset_selected]
-                )));
-            }
-        }
-        None => {
-            let sp = app.commander.mapping.current();
-            lines.push(Line::from(format!(
-                "mode: {}  (fist toggles)",
-                match sp.mode {
-                    HeliMode::Gesture => "GESTURE",
-                    HeliMode::Imu => "IMU",
-                }
-            )));
-        }
-    }
-    frame.render_widget(
-        Paragraph::new(lines).block(Block::bordered().title(" gesture ")),
-        area,
-    );
-}
-
-fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
-    let block = Block::bordered().title(format!(" {} ", app.platform_name()));
-    let inner = block.inner(area);
-    frame.render_widget(block, area);
-    let [text, chart] = Layout::vertical([Constraint::Length(6), Constraint::Min(4)]).areas(inner);
-    let mut lines = Vec::new();
-    let sp = app.last_command.map(|c| c.1);
-    let fmt_sp = |v: Option<f64>| {
-        v.map(|v| format!("{v:+6.1}°"))
-            .unwrap_or_else(|| "   —  ".into())
-    };
-    let status = app.platform.status();
-    match app.telemetry() {
-        Some(tm) => {
-            let a = tm.angles;
-            lines.push(Line::from(format!(
-                "travel    {:+7.1}°  setpoint {}",
-                a.travel_deg,
-                fmt_sp(sp.map(|s| s.travel_deg))
-            )));
-            lines.push(Line::from(format!(
-                "elevation {:+7.1}°  setpoint {}",
-                a.elevation_deg,
-                fmt_sp(sp.map(|s| s.elevation_deg))
-            )));
-            lines.push(Line::from(format!(
-                "pitch     {:+7.1}°  motors {:.2} / {:.2} N",
-                a.pitch_deg, tm.front_n, tm.back_n
-            )));
-            if tm.safe_hold {
-                lines.push(Line::styled(
-                    "board: SAFE HOLD (no fresh setpoint)",
-                    t.alert(),
-                ));
-            }
-        }
-        None => lines.push(Line::styled("no telemetry", t.dim())),
-    }
-    match &app.last_command {
-        Some((at, c)) => lines.push(Line::from(format!(
-            "{} {:.1} s ago: {} travel {:+.1}° elev {:+.1}° pitch {:+.1}°",
-            match status.link {
-                Some(s) if s.state == crate::platform::link::LinkState::Down => {
-                    "link down, last handed over"
-                }
-                _ => "last sent",
-            },
-            (app.clock_s - at).max(0.0),
-            c.mode.label(),
-            c.travel_deg,
-            c.elevation_deg,
-            c.pitch_deg
-        ))),
-        None => lines.push(Line::styled("nothing sent yet (disarmed)", t.dim())),
-    }
-    if status.radio {
-        if let Some(s) = status.link {
-            let err = s.error.clone().unwrap_or_default();
-            lines.push(Line::from(format!(
-                "link {}: sent {} recv {} {}",
-                s.state.label(),
-                s.sent,
-                s.received,
-                err
-            )));
-        }
-    }
-    frame.render_widget(Paragraph::new(lines), text);
-    // Angles against setpoints over the last seconds.
-    let t0 = app.clock_s - super::app::HISTORY_S;
-    let series = |f: &dyn Fn(&super::app::HistoryPoint) -> Option<f64>| -> Vec<(f64, f64)> {
-        app.history
-            .iter()
-            .filter_map(|p| f(p).map(|v| (p.t - t0, v)))
-            .collect()
-    };
-    let travel = series(&|p| p.angles.map(|a| a[0]));
-    let elev = series(&|p| p.angles.map(|a| a[1]));
-    let pitch = series(&|p| p.angles.map(|a| a[2]));
-    let travel_sp = series(&|p| {
-        p.setpoint
-            .filter(|s| s.mode == HeliMode::Gesture)
-            .map(|s| s.travel_deg)
-    });
-    let elev_sp = series(&|p| p.setpoint.map(|s| s.elevation_deg));
-    let all = [&travel, &elev, &pitch, &travel_sp, &elev_sp];
-    let (lo, hi) = all
-        .iter()
-        .flat_map(|s| s.iter().map(|p| p.1))
-        .fold((-10.0f64, 10.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    let pad = 0.1 * (hi - lo);
-    let (lo, hi) = ((lo - pad).floor(), (hi + pad).ceil());
-    let colors = if t.color {
-        [Color::Cyan, Color::Yellow, Color::Magenta, Color::Gray]
-    } else {
-        [Color::Reset; 4]
-    };
-    let datasets = vec![
-        Dataset::default()
-            .name("travel sp")
-            .marker(Marker::Dot)
-            .graph_type(GraphType::Scatter)
-            .style(Style::new().fg(colors[3]))
-            .data(&travel_sp),
-        Dataset::default()
-            .name("elev sp")
-            .marker(Marker::Dot)
-            .graph_type(GraphType::Scatter)
-            .style(Style::new().fg(colors[3]))
-            .data(&elev_sp),
-        Dataset::default()
-            .name("travel")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(colors[0]))
-            .data(&travel),
-        Dataset::default()
-            .name("elevation")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(colors[1]))
-            .data(&elev),
-        Dataset::default()
-            .name("pitch")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(colors[2]))
-            .data(&pitch),
-    ];
-    let chart_widget = Chart::new(datasets)
-        .x_axis(
-            Axis::default()
-                .bounds([0.0, super::app::HISTORY_S])
-                .labels([
-                    format!("-{:.0} s", super::app::HISTORY_S),
-                    "now".to_string(),
-                ]),
-        )
-        .y_axis(
-            Axis::default()
-                .bounds([lo, hi])
-                .labels([format!("{lo:.0}°"), format!("{hi:.0}°")]),
-        );
-    frame.render_widget(chart_widget, chart);
-}
-
-fn draw_ur5(
-    u: &crate::platform::ur5::station::Ur5Station,
-    frame: &mut Frame,
-    area: Rect,
-    t: &Theme,
-) {
-    use crate::platform::ur5::kinematics::{forward, position};
-    use crate::platform::ur5::scene::WALL_X;
-    let block = Block::bordered().title(" ur5-sim — the wall (Y–Z plane) ");
-    let inner = block.inner(area);
-    frame.render_widget(block, area);
-    let [text, chart] = Layout::vertical([Constraint::Length(5), Constraint::Min(4)]).areas(inner);
-    let tool = forward(&u.sim.controller.q);
-    let p = position(&tool);
-    let q = u.sim.controller.q;
-    let mut lines = vec![
-        Line::from(format!(
-            "tool x {:+.3} y {:+.3} z {:+.3} m, {:.0} mm to wall",
-            p.x,
-            p.y,
-            p.z,
-            (p.x - WALL_X).abs() * 1000.0
-        )),
-        Line::from(format!(
-            "errors: position {:.1} mm, orientation {:.1}°",
-            u.e_p_m * 1000.0,
-            u.angle_deg
-        )),
-        Line::from(format!(
-            "q [deg] {:+.0} {:+.0} {:+.0} {:+.0} {:+.0} {:+.0}",
-            q[0].to_degrees(),
-            q[1].to_degrees(),
-            q[2].to_degrees(),
-            q[3].to_degrees(),
-            q[4].to_degrees(),
-            q[5].to_degrees()
-        )),
-    ];
-    if let Some(s) = u.sim.stopped_by {
-        lines.push(Line::styled(
-            format!("STOPPED: a link touched the {s}"),
-            t.alert(),
-        ));
-    } else if u.last.is_some_and(|c| c.hold) {
-        lines.push(Line::styled("holding (zero joint speed, gun off)", t.dim()));
-    }
-    frame.render_widget(Paragraph::new(lines), text);
-    let paint: Vec<(f64, f64)> = u
-        .sim
-        .scene
-        .paint
-        .iter()
-        .filter(|p| (p[0] - WALL_X).abs() < 1e-3)
-        .map(|p| (p[1], p[2]))
-        .collect();
-    let tool_pt = [(p.y, p.z)];
-    let color = |c: Color| if t.color { c } else { Color::Reset };
-    let datasets = vec![
-        Dataset::default()
-            .name("paint")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Scatter)
-            .style(Style::new().fg(color(Color::Cyan)))
-            .data(&paint),
-        Dataset::default()
-            .name("tool")
-            .marker(Marker::Block)
-            .graph_type(GraphType::Scatter)
-            .style(Style::new().fg(color(Color::Yellow)))
-            .data(&tool_pt),
-    ];
-    frame.render_widget(
-        Chart::new(datasets)
-            .x_axis(
-                Axis::default()
-                    .bounds([-0.5, 0.5])
-                    .labels(["y −0.5 m".to_string(), "+0.5".to_string()]),
-            )
-            .y_axis(
-                Axis::default()
-                    .bounds([0.0, 0.8])
-                    .labels(["z 0".to_string(), "0.8 m".to_string()]),
-            ),
-        chart,
-    );
-}
-
-fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
-    let block = Block::bordered().title(" last windows: predicted / true / events ");
-    let inner = block.inner(area);
-    frame.render_widget(block, area);
-    let w = inner.width as usize;
-    let cells = |pick: &dyn Fn(&super::app::TimelinePoint) -> Option<Gesture>| -> Line<'static> {
-        let pts: Vec<_> = app.timeline.iter().rev().take(w).collect();
-        let mut spans: Vec<Span<'static>> = Vec::new();
-        for _ in pts.len()..w {
-            spans.push(Span::raw(" "));
-        }
-        for p in pts.iter().rev() {
-            match pick(p) {
-                Some(g) => spans.push(Span::styled(
-                    g.label()
-                        .chars()
-                        .next()
-                        .map(|c| if g == Gesture::NoGesture { '·' } else { c })
-                        .unwrap_or('?')
-                        .to_string(),
-                    t.gesture(g),
-                )),
-                None => spans.push(Span::raw(" ")),
-            }
-        }
-        Line::from(spans)
-    };
-    let predicted = cells(&|p| Some(p.predicted));
-    let truth = cells(&|p| p.truth);
-    // Events at their window's column.
-    let pts: Vec<_> = app.timeline.iter().rev().take(w).collect();
-    let mut marks = vec![' '; w];
-    for e in &app.events {
-        if let Some(pos) = pts.iter().position(|p| p.t <= e.t + 1e-9) {
-            let col = w - 1 - pos;
-            marks[col] = if e.applied { '▲' } else { '△' };
-        }
-    }
-    let events = Line::from(marks.into_iter().collect::<String>());
-    frame.render_widget(Paragraph::new(vec![predicted, truth, events]), inner);
 }
 
 fn fmt_time(s: f64) -> String {

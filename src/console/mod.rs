@@ -9,6 +9,7 @@ pub mod app;
 pub mod calibrate;
 pub mod draw;
 pub mod keymap;
+pub mod operate;
 pub mod script;
 pub mod setup;
 pub mod source;
