@@ -13,6 +13,7 @@ pub mod effect;
 pub mod files;
 pub mod help;
 pub mod keymap;
+pub mod operate;
 pub mod pickers;
 pub mod recalibrate;
 pub mod replay;
