@@ -244,6 +244,13 @@ struct EvalArgs {
     jobs: Option<usize>,
     #[command(flatten)]
     day: commands::adapt::DayArgs,
+    /// With --train-each: the on-site flow. For each recording session, train on its first K
+    /// takes of each gesture (and K rest chunks) and score the rest of that session; sessions
+    /// come from FOLDER.recording-sessions.json beside the files' folder, else the file's own
+    /// splits are the session (the first K of trainingSamples, all testingSamples scored).
+    /// --responses then holds only the scored takes, each under its split and key in the file.
+    #[arg(long, value_name = "K", requires = "train_each")]
+    within_session: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -1396,6 +1403,50 @@ fn eval_command(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             })
             .clamp(1, files.len().max(1));
         let adaptations = args.day.adaptations()?;
+        if let Some(k) = args.within_session {
+            if !adaptations.is_empty() {
+                bail!("--within-session trains each session anew: it takes no adaptation");
+            }
+            say(out, args.json, &format!("within-session protocol: per recording session, train on the first {k} takes of each gesture (and {k} rest chunks), score the rest of the session; {}", settings.describe()))?;
+            let done = std::sync::atomic::AtomicUsize::new(0);
+            let outcomes = commands::for_each_file(&files, jobs, |path| {
+                let user = read_epn(path)?;
+                let index = hgr::within::SessionIndex::find_for(path)?;
+                let index = index.as_ref().map(|(_, i)| i);
+                let o = hgr::within::train_and_score_within(&user, index, k, &h, time_point)
+                    .with_context(|| format!("{}", path.display()))?;
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "user {n}/{} {}: {:.1} / {:.1} % over {} session(s), {} scored takes, in {:.1} s (classification / recognition, train time)",
+                    files.len(), o.user, 100.0 * o.score.classification, 100.0 * o.score.recognition,
+                    o.sessions.len(), o.score.samples, o.train_s
+                );
+                Ok(o)
+            })?;
+            let rows: Vec<_> = outcomes
+                .iter()
+                .map(|o| (o.user.clone(), o.train_s, o.score.clone()))
+                .collect();
+            if args.json {
+                writeln!(out, "{}", serde_json::to_string_pretty(&rows)?)?;
+            } else {
+                print_score_table(out, &rows)?;
+                print_confusion(out, &rows)?;
+            }
+            if let Some(path) = &args.responses {
+                write_json_atomically(path, &hgr::within::responses(&outcomes))?;
+                say(
+                    out,
+                    args.json,
+                    &format!(
+                        "responses of the scored takes written to {}",
+                        path.display()
+                    ),
+                )?;
+            }
+            return Ok(());
+        }
         if !adaptations.is_empty() {
             let per_user = commands::adapt::day_eval(
                 out,

@@ -22,7 +22,18 @@ towards no correction by N0 windows' weight), matches the training sessions': th
 per-pod level correction `cargo run --release --example pod_levels` measures for the network,
 given to LDA alike (README -> Recognition, "Per-pod levels").
 
+With `--within-session K`, the on-site flow of `myopilot eval --within-session K`: for each
+recording session (from `<folder>.recording-sessions.json` beside the data folder; a file it does
+not cover is its own session: the first K trainingSamples of each gesture calibrate, every
+testingSample is scored), LDA is fitted on the first K takes of each gesture (and K rest chunks)
+and scores the rest of that session: the same takes as the Rust command. It also reports EPN's
+recognition: labels post-processed by the mode rule, each window's label at its first point
+(`--time-point first`, the Rust default), EPN's validity rule, Dice overlap with groundTruth
+>= 0.25, noGesture takes left out; per-participant figures pool the participant's sessions, and
+the std is over participants with N - 1, as the Rust table's.
+
 Usage: python3 tools/lda_features.py [--features mav,zc,ssc,wl] [--levels N0] [DIR_OR_FILES...]
+       python3 tools/lda_features.py --within-session K [--features ...] [DIR_OR_FILES...]
        (any comma-separated subset of mav, rms, zc, ssc, wl)
 Needs numpy.
 """
@@ -118,16 +129,138 @@ def score_user(doc, names, levels=None):
     return np.trace(confusion) / confusion.sum(), confusion
 
 
+def fit(samples, names):
+    """LDA (pooled covariance, priors from the windows) on the windows of `samples`."""
+    xs, ys = [], []
+    for s in samples:
+        f = window_features(emg_of(s), names)
+        xs.append(f)
+        ys += window_labels(s, len(f))
+    x, y = np.vstack(xs), np.array(ys)
+    present = [k for k in range(6) if np.any(y == k)]
+    means = np.array([x[y == k].mean(axis=0) if k in present else np.zeros(x.shape[1])
+                      for k in range(6)])
+    within = sum((x[y == k] - means[k]).T @ (x[y == k] - means[k]) for k in present)
+    inv = np.linalg.pinv(within / max(len(x) - len(present), 1))
+    with np.errstate(divide="ignore"):
+        priors = np.log(np.array([np.mean(y == k) for k in range(6)]))
+    return means, inv, priors
+
+
+def predict(model, f):
+    means, inv, priors = model
+    scores = f @ inv @ means.T - 0.5 * np.sum(means @ inv * means, axis=1) + priors
+    return scores.argmax(axis=1)
+
+
+def is_valid(labels):
+    runs = [labels[0]] + [b for a, b in zip(labels, labels[1:]) if a != b] if len(labels) else []
+    if len(runs) == 1:
+        return True
+    if len(runs) == 2:
+        return (runs[0] == 0) != (runs[1] == 0)
+    if len(runs) == 3:
+        return runs[0] == 0 and runs[1] != 0 and runs[2] == 0
+    return False
+
+
+def verdict(sample, labels):
+    """(classified, recognised or None for noGesture) of one take, EPN's rules."""
+    truth = GESTURES.index(sample["gestureName"])
+    gestures = labels[labels > 0]
+    cls = int(np.bincount(gestures, minlength=6).argmax()) if len(gestures) else 0
+    if truth == 0:
+        return cls == truth, None
+    post = np.where(labels > 0, cls, 0)
+    if cls != truth or not is_valid(list(post)):
+        return False, False
+    points = len(sample["emg"]["ch1"])
+    time_points = np.arange(len(post)) * STRIDE + 1  # each window's first point, 1-based
+    # Point k takes the first label whose time point is >= k; points past the last, the last.
+    idx = np.minimum(np.searchsorted(time_points, np.arange(1, points + 1)), len(post) - 1)
+    eq = post[idx] == truth
+    gt = np.array(sample.get("groundTruth", [0] * points), dtype=bool)[:points]
+    a, b, ab = gt.sum(), eq.sum(), (gt & eq).sum()
+    overlap = 2.0 * ab / (a + b) if a + b else 0.0
+    return True, overlap >= 0.25
+
+
+def key_number(key):
+    return int(key.split("_")[1])
+
+
+def session_plans(doc, index, k):
+    """[(session, calibration takes, scored takes)], as myopilot's hgr::within::plan."""
+    name = doc["userInfo"]["name"]
+    ordered = [(split, key, doc[split + "Samples"][key]) for split in ("training", "testing")
+               for key in sorted(doc.get(split + "Samples", {}), key=key_number)]
+    if index is not None and name in index:
+        sessions = {}
+        for split, key, s in ordered:
+            sessions.setdefault(index[name][split][key], []).append(s)
+        groups = [(str(n), sessions[n]) for n in sorted(sessions)]
+        plans = []
+        for n, takes in groups:
+            seen, cal, rest = {}, [], []
+            for s in takes:
+                g = s["gestureName"]
+                seen[g] = seen.get(g, 0) + 1
+                (cal if seen[g] <= k else rest).append(s)
+            plans.append((n, cal, rest))
+    else:
+        seen, cal = {}, []
+        for split, key, s in ordered:
+            if split == "training":
+                g = s["gestureName"]
+                seen[g] = seen.get(g, 0) + 1
+                if seen[g] <= k:
+                    cal.append(s)
+        plans = [("file", cal, [s for split, _, s in ordered if split == "testing"])]
+    return [p for p in plans if p[2]]
+
+
+def within_session(files, names, k):
+    cls_all, rec_all = [], []
+    for f in files:
+        doc = json.load(open(f))
+        folder = os.path.dirname(os.path.abspath(f))
+        index_path = folder + ".recording-sessions.json"
+        index = json.load(open(index_path)) if os.path.isfile(index_path) else None
+        classified, recognised, count = [], [], 0
+        for _, cal, scored in session_plans(doc, index, k):
+            model = fit(cal, names)
+            for s in scored:
+                feats = window_features(emg_of(s), names)
+                c, r = verdict(s, predict(model, feats)) if len(feats) else (False, False)
+                classified.append(c)
+                if r is not None:
+                    recognised.append(r)
+                count += 1
+        cls_all.append(np.mean(classified))
+        rec_all.append(np.mean(recognised) if recognised else 0.0)
+        print("%-8s %4d %6.1f %6.1f" % (doc["userInfo"]["name"], count, 100 * cls_all[-1],
+                                         100 * rec_all[-1]))
+    sd = (lambda v: np.std(v, ddof=1)) if len(files) > 1 else (lambda v: 0.0)
+    print("within-session K = %d, LDA on %s: classification %.1f ± %.1f %%, recognition "
+          "%.1f ± %.1f %% over %d participants"
+          % (k, "+".join(names), 100 * np.mean(cls_all), 100 * sd(cls_all),
+             100 * np.mean(rec_all), 100 * sd(rec_all), len(files)))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--features", default="mav,zc,ssc,wl")
     ap.add_argument("--levels", type=float, default=None, metavar="N0")
+    ap.add_argument("--within-session", type=int, default=None, metavar="K")
     ap.add_argument("paths", nargs="*", default=["../shared/data/myo-readings"])
     args = ap.parse_args()
     names = args.features.split(",")
     files = []
     for p in args.paths:
         files += sorted(glob.glob(os.path.join(p, "*.json"))) if os.path.isdir(p) else [p]
+    if args.within_session is not None:
+        within_session(files, names, args.within_session)
+        return
     accs = []
     for f in files:
         doc = json.load(open(f))

@@ -13,6 +13,7 @@ mod net;
 mod ops;
 mod recognizer;
 mod train;
+pub mod within;
 
 pub use agent::{answer, best_index, log_softmax, q_values, score, Answer};
 pub use episode::{window_label, Episode, LABEL_OVERLAP};
