@@ -237,6 +237,13 @@ pub struct EvalArgs {
     pub jobs: Option<usize>,
     #[command(flatten)]
     pub day: DayArgs,
+    /// With --train-each: the on-site flow. For each recording session, train on its first K
+    /// takes of each gesture (and K rest chunks) and score the rest of that session; sessions
+    /// come from FOLDER.recording-sessions.json beside the files' folder, else the file's own
+    /// splits are the session (the first K of trainingSamples, all testingSamples scored).
+    /// --responses then holds only the scored takes, each under its split and key in the file.
+    #[arg(long, value_name = "K", requires = "train_each")]
+    pub within_session: Option<usize>,
 }
 
 /// `myopilot session …`

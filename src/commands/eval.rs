@@ -185,6 +185,73 @@ fn say(out: &mut impl Write, json: bool, line: &str) -> Result<()> {
     Ok(())
 }
 
+/// `eval --train-each FILES --within-session K`: per recording session, train on its first K
+/// takes of each gesture and score the rest of the session; a progress line per user on
+/// stderr, then the score table and confusion matrix (or JSON), and the scored takes'
+/// responses with `--responses`.
+fn within_session_eval(
+    out: &mut impl Write,
+    args: &EvalArgs,
+    k: usize,
+    files: &[PathBuf],
+    jobs: usize,
+    settings: &super::train::Settings,
+) -> Result<()> {
+    let h = settings.hyper;
+    let time_point = args.time_point.get();
+    say(
+        out,
+        args.json,
+        &format!(
+            "within-session protocol: per recording session, train on the first {k} takes of each gesture (and {k} rest chunks), score the rest of the session; {}",
+            settings.describe()
+        ),
+    )?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let outcomes = for_each_file(files, jobs, |path| {
+        let user = read_epn(path)?;
+        let index = hgr::within::SessionIndex::find_for(path)?;
+        let index = index.as_ref().map(|(_, i)| i);
+        let o = hgr::within::train_and_score_within(&user, index, k, &h, time_point)
+            .with_context(|| format!("{}", path.display()))?;
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        let _ = writeln!(
+            std::io::stderr(),
+            "user {n}/{} {}: {:.1} / {:.1} % over {} session(s), {} scored takes, in {:.1} s (classification / recognition, train time)",
+            files.len(),
+            o.user,
+            100.0 * o.score.classification,
+            100.0 * o.score.recognition,
+            o.sessions.len(),
+            o.score.samples,
+            o.train_s
+        );
+        Ok(o)
+    })?;
+    let rows: Vec<_> = outcomes
+        .iter()
+        .map(|o| (o.user.clone(), o.train_s, o.score.clone()))
+        .collect();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&rows)?)?;
+    } else {
+        print_score_table(out, &rows)?;
+        print_confusion(out, &rows)?;
+    }
+    if let Some(path) = &args.responses {
+        write_json_atomically(path, &hgr::within::responses(&outcomes))?;
+        say(
+            out,
+            args.json,
+            &format!(
+                "responses of the scored takes written to {}",
+                path.display()
+            ),
+        )?;
+    }
+    Ok(())
+}
+
 /// `eval`: a profile scored on a user's testingSamples, or the user-specific protocol over
 /// many users (`--train-each`, with its adaptation runs in [`super::adapt`]); the score table
 /// and confusion matrix, or JSON.
@@ -208,6 +275,12 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             })
             .clamp(1, files.len().max(1));
         let adaptations = args.day.adaptations()?;
+        if let Some(k) = args.within_session {
+            if !adaptations.is_empty() {
+                bail!("--within-session trains each session anew: it takes no adaptation");
+            }
+            return within_session_eval(out, args, k, &files, jobs, &settings);
+        }
         if !adaptations.is_empty() {
             let per_user = super::adapt::day_eval(
                 out,
