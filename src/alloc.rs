@@ -14,18 +14,10 @@
 /// memory: up to 64 MiB more may stay mapped after a burst (the console stays far below it).
 pub fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    {
-        // glibc's <malloc.h>.
-        const M_TRIM_THRESHOLD: std::ffi::c_int = -1;
-        const M_MMAP_THRESHOLD: std::ffi::c_int = -3;
-        extern "C" {
-            fn mallopt(param: std::ffi::c_int, value: std::ffi::c_int) -> std::ffi::c_int;
-        }
-        // SAFETY: mallopt only changes two malloc tunables; it is safe to call at any time
-        // from any thread (glibc takes its arena lock), and both values are in range.
-        unsafe {
-            mallopt(M_TRIM_THRESHOLD, 64 << 20);
-            mallopt(M_MMAP_THRESHOLD, 32 << 20);
-        }
+    // SAFETY: mallopt only changes two malloc tunables; it is safe to call at any time from any
+    // thread (glibc takes its arena lock), and both values are in range.
+    unsafe {
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
     }
 }

@@ -16,6 +16,7 @@ pub mod myo;
 pub mod platform;
 pub mod plot;
 pub mod profile;
+pub mod rng;
 pub mod runtime;
 pub mod session;
 pub mod signal;

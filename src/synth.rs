@@ -12,39 +12,9 @@ use crate::session::{EpnSample, EpnUser, Split};
 use crate::signal::{ImuSample, EMG_CHANNELS};
 use std::path::PathBuf;
 
-/// A small, fast, seedable generator (SplitMix64): the same seed gives the same data on every
-/// machine.
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform integer in [lo, hi).
-    pub fn range(&mut self, lo: usize, hi: usize) -> usize {
-        lo + (self.uniform() * (hi - lo) as f64) as usize % (hi - lo).max(1)
-    }
-    /// Standard normal (Box–Muller).
-    pub fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
+/// The seeded generator the synthetic sources draw from (the crate's own, re-exported so the
+/// generators' callers need one import).
+pub use crate::rng::Rng;
 
 /// What to generate.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -70,6 +70,7 @@ fn sync_reference_and_take(user: &myopilot::session::EpnUser) -> (SyncReference,
 
 #[test]
 fn a_turned_armband_is_found_from_one_real_waveout_take() {
+    common::portable_kernels();
     let user = excerpt();
     let (reference, take) = sync_reference_and_take(&user);
     let pattern = |s: &EpnSample| {
@@ -95,6 +96,7 @@ fn a_turned_armband_is_found_from_one_real_waveout_take() {
 
 #[test]
 fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
+    common::portable_kernels();
     let user = excerpt();
     // Small, but trained long enough to know waveOut's pods.
     let t = trained(
@@ -206,6 +208,7 @@ fn the_model_check_moves_an_estimate_one_pod_off_to_the_turn() {
 
 #[test]
 fn recalibration_without_every_gesture_is_refused_and_changes_nothing() {
+    common::portable_kernels();
     let user = excerpt();
     let h = tiny();
     let t = trained(&user, &h);
@@ -236,6 +239,7 @@ fn recalibration_without_every_gesture_is_refused_and_changes_nothing() {
 
 #[test]
 fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
+    common::portable_kernels();
     let user = excerpt();
     let h = tiny();
     let t = trained(&user, &h);
@@ -276,6 +280,7 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
 
 #[test]
 fn day_experiments_run_end_to_end_on_real_data() {
+    common::portable_kernels();
     let user = excerpt();
     let h = tiny();
     let t = trained(&user, &h);
@@ -325,6 +330,7 @@ fn day_experiments_run_end_to_end_on_real_data() {
 
 #[test]
 fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
+    common::portable_kernels();
     let user = excerpt();
     let h = Hyper {
         epochs: 2,
@@ -433,6 +439,7 @@ fn feedback_learning_goes_back_to_the_model_as_loaded_when_the_day_disagrees() {
 
 #[test]
 fn feedback_counts_a_right_class_in_scattered_runs_or_away_from_the_gesture_as_wrong() {
+    common::portable_kernels();
     let g = Gesture::Fist;
     let n = Gesture::NoGesture;
     let response = |labels: Vec<Gesture>| hgr::Response {
@@ -470,6 +477,7 @@ fn feedback_counts_a_right_class_in_scattered_runs_or_away_from_the_gesture_as_w
 
 #[test]
 fn feedback_labels_follow_the_operator() {
+    common::portable_kernels();
     let obs: Vec<myopilot::signal::Observation> = (0..6)
         .map(|k| myopilot::signal::Observation {
             data: vec![k as f32; 8 * 13 * 24],
@@ -498,6 +506,7 @@ fn feedback_labels_follow_the_operator() {
 
 #[test]
 fn the_console_explains_bad_adaptation_input_and_changes_nothing() {
+    common::portable_kernels();
     let mut app = build(&ConsoleOptions::demo().scripted()).unwrap();
     app.update(Action::FeedbackRight);
     let msg = app.message.clone().unwrap().1;
@@ -520,6 +529,7 @@ fn the_console_explains_bad_adaptation_input_and_changes_nothing() {
 /// the learner, its learning model and the undo snapshot.
 #[test]
 fn picking_a_profile_forgets_feedback_learning() {
+    common::portable_kernels();
     let mut app = build(&ConsoleOptions::demo().scripted()).unwrap();
     for _ in 0..(12.0 / 0.05) as usize {
         app.advance(0.05);

@@ -8,6 +8,7 @@ use std::process::{Command, Output};
 
 fn myopilot(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_myopilot"))
+        .env(myopilot::hgr::PORTABLE_KERNELS_ENV, "1")
         .args(args)
         .output()
         .expect("binary runs")
@@ -330,7 +331,8 @@ fn myo_commands_decode_captures_and_explain_a_missing_bluetooth_in_one_line() {
     );
     // Without Bluetooth (as on CI): one line saying what is missing; with it, a list. Never a
     // panic, and a failed recording leaves no file.
-    let out = std::env::temp_dir().join(format!("myopilot-cli-rec-{}.jsonl", std::process::id()));
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let out = scratch.path().join("rec.jsonl");
     for args in [
         vec!["devices", "--seconds", "0.5"],
         vec!["record", "--out", out.to_str().unwrap(), "--seconds", "0.5"],

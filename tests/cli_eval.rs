@@ -17,6 +17,7 @@ const TINY: [&str; 4] = ["--filters", "2", "--epochs", "1"];
 
 fn myopilot(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_myopilot"))
+        .env(myopilot::hgr::PORTABLE_KERNELS_ENV, "1")
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(args)
         .output()

@@ -158,7 +158,8 @@ fn quitting_with_unsaved_labels_asks() {
     let saved = read_labels(&labels_path(&copy)).expect("saved on the way out");
     assert_eq!(saved.len(), labels(&app).len());
 
-    let mut app = console(SourceSpec::Demo, &common::tmpdir("annotate-quit-n"));
+    let scratch = common::tmpdir("annotate-quit-n");
+    let mut app = console(SourceSpec::Demo, &scratch);
     let (a, b) = gap(&app);
     mark(&mut app, a, b);
     key(&mut app, "q");
@@ -166,7 +167,8 @@ fn quitting_with_unsaved_labels_asks() {
     assert!(app.quit, "n quits without saving");
 
     // Nothing unsaved: q quits at once.
-    let mut app = console(SourceSpec::Demo, &common::tmpdir("annotate-quit-clean"));
+    let scratch = common::tmpdir("annotate-quit-clean");
+    let mut app = console(SourceSpec::Demo, &scratch);
     key(&mut app, "q");
     assert!(app.quit);
 }

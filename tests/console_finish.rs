@@ -11,7 +11,7 @@ use ratatui::Terminal;
 
 use common::{key, message};
 
-fn console(platform: PlatformSpec, name: &str) -> App {
+fn console(platform: PlatformSpec, name: &str) -> common::ScratchConsole {
     common::console(SourceSpec::Demo, platform, &format!("finish-{name}"))
 }
 

@@ -17,12 +17,12 @@ use myopilot::console::terminal::{LoopStats, LOOP_BUDGET};
 use myopilot::console::{Action, App};
 use myopilot::myo::fake::FakeArmband;
 use myopilot::myo::{DriverConfig, LiveArmband};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 /// A console as the terminal runs it (`deterministic` false: jobs on threads), colours off,
 /// its sessions and profiles in a scratch folder; the bundled demo session copied there.
-fn console(source: SourceSpec, name: &str, deterministic: bool) -> (App, PathBuf) {
+fn console(source: SourceSpec, name: &str, deterministic: bool) -> (App, common::Scratch) {
     let scratch = common::tmpdir(&format!("jobs-{name}"));
     let mut options = ConsoleOptions::demo();
     options.deterministic = deterministic;
@@ -79,6 +79,7 @@ fn advance_until_done(app: &mut App) -> u32 {
 
 #[test]
 fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
+    common::portable_kernels();
     let (mut app, scratch) = console(SourceSpec::Synthetic { seed: 3 }, "session", false);
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
@@ -135,6 +136,7 @@ fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
 
 #[test]
 fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
+    common::portable_kernels();
     let (mut app, _) = console(SourceSpec::Synthetic { seed: 4 }, "rearm", false);
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
@@ -154,6 +156,7 @@ fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
 
 #[test]
 fn a_profile_picked_loads_in_the_background() {
+    common::portable_kernels();
     let (mut app, _) = console(SourceSpec::Demo, "profile", false);
     app.profile_name = "before".into();
     arm(&mut app);
@@ -181,6 +184,7 @@ fn a_profile_picked_loads_in_the_background() {
 
 #[test]
 fn a_broken_profile_says_why_and_leaves_the_old_one_disarmed() {
+    common::portable_kernels();
     let (mut app, scratch) = console(SourceSpec::Demo, "badprofile", false);
     let bad = scratch.join("profiles/broken");
     std::fs::create_dir_all(&bad).expect("folder");
@@ -203,6 +207,7 @@ fn a_broken_profile_says_why_and_leaves_the_old_one_disarmed() {
 /// `MAX_SESSION_BYTES`.
 #[test]
 fn a_2_gb_session_picked_says_why_on_one_line_and_nothing_is_lost() {
+    common::portable_kernels();
     let (mut app, scratch) = console(SourceSpec::Synthetic { seed: 5 }, "huge", false);
     let huge = scratch.join("sessions/huge.jsonl");
     let size = 2 * myopilot::session::MAX_SESSION_BYTES + 12_345;
@@ -231,6 +236,7 @@ fn a_2_gb_session_picked_says_why_on_one_line_and_nothing_is_lost() {
 
 #[test]
 fn scripted_runs_load_inline_as_before() {
+    common::portable_kernels();
     let (mut app, scratch) = console(SourceSpec::Synthetic { seed: 6 }, "inline", true);
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
@@ -263,6 +269,7 @@ fn scripted_runs_load_inline_as_before() {
 
 #[test]
 fn the_armband_is_released_on_a_worker() {
+    common::portable_kernels();
     let (mut app, _) = console(SourceSpec::Synthetic { seed: 7 }, "release", false);
     app.synthetic = None;
     let fake = FakeArmband::new(Default::default());
@@ -298,6 +305,7 @@ fn the_armband_is_released_on_a_worker() {
 
 #[test]
 fn results_come_through_one_channel() {
+    common::portable_kernels();
     let (mut app, _) = console(SourceSpec::Demo, "channel", false);
     // A scan report handed in on the jobs' channel opens the picker (or says why not).
     let tx = app.jobs.sender();
@@ -343,6 +351,7 @@ fn results_come_through_one_channel() {
 
 #[test]
 fn the_status_line_shows_a_job_in_flight() {
+    common::portable_kernels();
     let (mut app, _) = console(SourceSpec::Demo, "spinner", false);
     pick(&mut app, Action::PickSession, "copy.jsonl");
     let mut terminal =
@@ -367,6 +376,7 @@ fn the_status_line_shows_a_job_in_flight() {
 
 #[test]
 fn loop_stats_keep_the_longest_iteration() {
+    common::portable_kernels();
     let mut s = LoopStats::default();
     s.record("advance", Duration::from_millis(2));
     s.record("draw", Duration::from_millis(5));
@@ -381,6 +391,7 @@ fn loop_stats_keep_the_longest_iteration() {
 
 #[test]
 fn the_pickers_in_a_script_apply_at_once() {
+    common::portable_kernels();
     let scratch = common::tmpdir("jobs-script");
     let mut base = ConsoleOptions::demo();
     base.sessions_dir = scratch.join("sessions");
@@ -401,6 +412,7 @@ fn the_pickers_in_a_script_apply_at_once() {
 
 #[test]
 fn leaving_waits_for_the_armband_to_let_go() {
+    common::portable_kernels();
     let (mut app, _) = console(SourceSpec::Demo, "leave", false);
     let fake = FakeArmband::new(Default::default());
     app.use_live(LiveArmband::start_thread(

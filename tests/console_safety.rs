@@ -16,7 +16,7 @@ use myopilot::platform::link::LinkConfig;
 use std::time::Duration;
 use tokio::time::Instant;
 
-fn console(source: SourceSpec, name: &str) -> App {
+fn console(source: SourceSpec, name: &str) -> common::ScratchConsole {
     console_on(source, PlatformSpec::HeliSim, name)
 }
 
@@ -25,7 +25,7 @@ fn on_xbee() -> PlatformSpec {
     PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9"))
 }
 
-fn console_on(source: SourceSpec, platform: PlatformSpec, name: &str) -> App {
+fn console_on(source: SourceSpec, platform: PlatformSpec, name: &str) -> common::ScratchConsole {
     common::console(source, platform, &format!("safety-{name}"))
 }
 

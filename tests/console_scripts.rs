@@ -8,7 +8,8 @@ use myopilot::console::script::{prepare, run_script};
 use myopilot::console::setup::ConsoleOptions;
 use std::path::Path;
 
-fn run(stem: &str) -> std::path::PathBuf {
+fn run(stem: &str) -> common::Scratch {
+    common::portable_kernels();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scripts");
     let path = dir.join(format!("{stem}.script"));
     let text = std::fs::read_to_string(&path).expect("script");

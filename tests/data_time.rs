@@ -126,19 +126,12 @@ async fn windows_queued_behind_a_stall_are_dropped_even_when_the_clock_catches_u
 }
 
 /// A fresh folder for this test's recordings.
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("myopilot-data-time-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
 #[tokio::test(start_paused = true)]
 async fn a_recording_across_a_stall_keeps_the_frames_arrival_times() {
     use myopilot::session::{read_session, Record};
-    let dir = temp_dir("stall");
+    let dir = common::tmpdir("stall");
     let mut options = ConsoleOptions::demo().scripted();
-    options.sessions_dir = dir.clone();
+    options.sessions_dir = dir.to_path_buf();
     let mut app = live_console(&options);
     let t0 = Instant::now();
     // Scanning and connecting take about 2 s; record once the armband streams.
@@ -222,7 +215,6 @@ async fn a_recording_across_a_stall_keeps_the_frames_arrival_times() {
         min > 0.008 && max < 0.012,
         "EMG record gaps {min:.4} … {max:.4} s"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The runtime (shared by the console, the commands and these tests) stamps each window with its

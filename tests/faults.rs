@@ -153,7 +153,7 @@ fn a_full_disk_stops_the_recording_and_the_flight_goes_on() {
         .arg("trap '' XFSZ; ulimit -f 128; exec \"$0\" --exact disk_full_child --include-ignored --nocapture --test-threads=1")
         .arg(&exe)
         .env(ROLE, "disk-full")
-        .env(PATH, &dir)
+        .env(PATH, dir.as_os_str())
         .stderr(Stdio::null())
         .output()
         .expect("sh");

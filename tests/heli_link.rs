@@ -445,10 +445,11 @@ fn spawn_board() -> (
 fn a_serial_device_unplugged_and_plugged_back_reconnects() {
     // The port the console opens is a name that comes and goes (as /dev/ttyUSB0 does): a
     // symlink to the current pty.
-    let dir = std::env::temp_dir().join(format!("myopilot-replug-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let name = dir.join("ttyXBEE");
-    let _ = std::fs::remove_file(&name);
+    let dir = tempfile::Builder::new()
+        .prefix("myopilot-replug-")
+        .tempdir()
+        .expect("temp dir");
+    let name = dir.path().join("ttyXBEE");
     let (board, stop, path, slave) = spawn_board();
     std::os::unix::fs::symlink(&path, &name).expect("symlink");
     let link = HeliLink::start(LinkConfig::new(&name.to_string_lossy()), None);
@@ -506,8 +507,6 @@ fn a_serial_device_unplugged_and_plugged_back_reconnects() {
     stop.store(true, Ordering::Relaxed);
     let second = board.join().expect("board thread").expect("board ran");
     drop(slave);
-    let _ = std::fs::remove_file(&name);
-    let _ = std::fs::remove_dir(&dir);
     assert!(back, "{status:?}");
     // The backoff is capped at 4 s; a safety bound with room for a loaded machine.
     assert!(reconnect_s <= 6.0, "reconnected after {reconnect_s:.3} s");

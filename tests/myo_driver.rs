@@ -376,8 +376,9 @@ async fn an_armband_out_of_range_is_waited_for() {
 
 #[tokio::test(start_paused = true)]
 async fn record_writes_a_session_that_reads_back() {
-    let dir = std::env::temp_dir().join(format!("myopilot-record-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let scratch = tempfile::tempdir().expect("temp dir");
+    // A folder that does not exist yet: recording creates it.
+    let dir = scratch.path().join("record");
     let out = dir.join("fake.jsonl");
     let fake = FakeArmband::new(FakeConfig::default());
     let mut reports = 0;
@@ -448,7 +449,6 @@ async fn record_writes_a_session_that_reads_back() {
         Err(RecordError::Bluetooth(TransportError::NoAdapter))
     ));
     assert!(!none.exists());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(start_paused = true)]

@@ -57,6 +57,7 @@ fn tiny_supervised(epochs: usize) -> Hyper {
 
 #[test]
 fn supervised_training_learns_synthetic_gestures() {
+    common::portable_kernels();
     let (tr, te) = data(11);
     let h = tiny_supervised(8);
     let trained = train(&tr, tiny(), &h, |_| {}).unwrap();
@@ -75,6 +76,7 @@ fn supervised_training_learns_synthetic_gestures() {
 
 #[test]
 fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
+    common::portable_kernels();
     let (tr, _) = data(12);
     let h = Hyper {
         filters: 2,
@@ -98,6 +100,7 @@ fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
 
 #[test]
 fn bad_training_data_and_settings_are_errors() {
+    common::portable_kernels();
     let (tr, _) = data(13);
     let h = Hyper {
         filters: 2,
@@ -161,6 +164,7 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
 
 #[test]
 fn profiles_round_trip_and_bad_profiles_are_clear_errors() {
+    common::portable_kernels();
     let (tr, te) = data(14);
     let h = Hyper {
         filters: 2,
@@ -268,6 +272,7 @@ fn profiles_round_trip_and_bad_profiles_are_clear_errors() {
 
 #[test]
 fn figures_are_drawn_as_svg() {
+    common::portable_kernels();
     let dir = tmpdir("plots");
     let mut confusion = [[0usize; 6]; 6];
     confusion[0][0] = 5;
@@ -303,6 +308,7 @@ fn figures_are_drawn_as_svg() {
 /// testing samples of its participant (session 3, not seen in training).
 #[test]
 fn the_demo_profile_classifies_the_bundled_recording() {
+    common::portable_kernels();
     let profile = Profile::load(std::path::Path::new("profiles/demo")).unwrap();
     assert_eq!(profile.file.user, "12345");
     let user = myopilot::session::read_epn(std::path::Path::new(common::EXCERPT)).unwrap();
@@ -318,6 +324,7 @@ fn the_demo_profile_classifies_the_bundled_recording() {
 
 #[test]
 fn weight_averaging_keeps_the_mean_of_the_last_epochs() {
+    common::portable_kernels();
     use myopilot::hgr::{QNetwork, WeightAverage};
     // Every weight, in variable-name order.
     let values = |m: &candle_nn::VarMap| -> Vec<f32> {

@@ -1,19 +1,15 @@
 //! Session files: writer and reader round trip, torn tails, unknown records, bad input.
 
+mod common;
+
+use common::tmpdir;
 use myopilot::gesture::Gesture;
 use myopilot::session::{
     export_epn, labels_path, read_epn, read_labels, read_session, write_labels, ImuKind, Label,
     Record, SessionHeader, SessionInfo, SessionWriter, Split,
 };
 use std::io::Write;
-use std::path::{Path, PathBuf};
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("myopilot-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::Path;
 
 fn header() -> SessionHeader {
     SessionHeader::new_myo(Some("tester".into()), ImuKind::Real)

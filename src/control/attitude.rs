@@ -1,5 +1,6 @@
 //! The forearm's attitude from the armband's orientation quaternion.
 
+use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 /// Roll, pitch and yaw of the armband in degrees (Z-Y-X Tait–Bryan angles of the Myo's
@@ -49,8 +50,37 @@ impl Attitude {
         ]
     }
 
-    /// This attitude relative to a neutral pose, each angle wrapped to −180..180.
+    /// This attitude's rotation (Z-Y-X: roll, then pitch, then yaw).
+    pub fn rotation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_euler_angles(
+            self.roll_deg.to_radians(),
+            self.pitch_deg.to_radians(),
+            self.yaw_deg.to_radians(),
+        )
+    }
+
+    /// The roll, pitch and yaw of a rotation (the inverse of [`Attitude::rotation`]).
+    pub fn from_rotation(q: &UnitQuaternion<f64>) -> Attitude {
+        let (roll, pitch, yaw) = q.euler_angles();
+        Attitude {
+            roll_deg: roll.to_degrees(),
+            pitch_deg: pitch.to_degrees(),
+            yaw_deg: yaw.to_degrees(),
+        }
+    }
+
+    /// This attitude relative to a neutral pose: the roll, pitch and yaw of q_n⁻¹·q, the
+    /// rotation from the neutral to this pose in the neutral's own frame. Subtracting the
+    /// angles instead is wrong as soon as the neutral is far from level (a pitch from a rolled
+    /// neutral would read as part roll, part yaw).
     pub fn relative_to(&self, neutral: &Attitude) -> Attitude {
+        Attitude::from_rotation(&(neutral.rotation().inverse() * self.rotation()))
+    }
+
+    /// Each angle minus the neutral's, wrapped to −180..180: the relative attitude to first
+    /// order, used only to average a steady hold (offsets of a few degrees, where it is exact
+    /// enough and a mean of angles is well defined).
+    fn euler_offset(&self, neutral: &Attitude) -> Attitude {
         Attitude {
             roll_deg: wrap_deg(self.roll_deg - neutral.roll_deg),
             pitch_deg: wrap_deg(self.pitch_deg - neutral.pitch_deg),
@@ -138,7 +168,7 @@ impl ImuCalibration {
             }
         }
         let first = hold[0];
-        let offsets: Vec<Attitude> = hold.iter().map(|a| a.relative_to(&first)).collect();
+        let offsets: Vec<Attitude> = hold.iter().map(|a| a.euler_offset(&first)).collect();
         let n = offsets.len() as f64;
         let mean = |f: fn(&Attitude) -> f64| offsets.iter().map(f).sum::<f64>() / n;
         let mean_off = Attitude {
@@ -312,6 +342,39 @@ mod tests {
         };
         assert!((a.relative_to(&n).yaw_deg + 20.0).abs() < 1e-9);
         assert_eq!(wrap_deg(f64::INFINITY), 0.0);
+    }
+
+    #[test]
+    fn relative_attitude_is_the_rotation_from_neutral_not_the_angle_difference() {
+        // A neutral far from level in two axes and near the ±180° yaw wrap, and a move from it
+        // of 10° roll, 25° pitch and 15° yaw in the neutral's own frame.
+        let neutral = pose(50.0, 30.0, 170.0);
+        let step = pose(10.0, 25.0, 15.0);
+        let q = neutral.rotation() * step.rotation();
+        let moved = Attitude::from_quaternion([q.w, q.i, q.j, q.k]);
+        let rel = moved.relative_to(&neutral);
+        for (got, want) in [
+            (rel.roll_deg, step.roll_deg),
+            (rel.pitch_deg, step.pitch_deg),
+            (rel.yaw_deg, step.yaw_deg),
+        ] {
+            assert!((got - want).abs() < 1e-9, "{rel:?}");
+        }
+        // What subtracting the angles gives is off by degrees.
+        let naive = moved.euler_offset(&neutral);
+        assert!(
+            (naive.roll_deg - step.roll_deg).abs() > 5.0
+                || (naive.pitch_deg - step.pitch_deg).abs() > 5.0,
+            "{naive:?}"
+        );
+        // The rotation agrees with the hand-written quaternion.
+        let p = pose(-20.0, 40.0, -120.0);
+        let (a, b) = (p.rotation(), p.to_quaternion());
+        let same = [a.w, a.i, a.j, a.k]
+            .iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() < 1e-12);
+        assert!(same, "{a:?} {b:?}");
     }
 
     fn pose(roll_deg: f64, pitch_deg: f64, yaw_deg: f64) -> Attitude {

@@ -382,28 +382,25 @@ mod tests {
         // Gesture mode ignores the forearm.
         assert_eq!(m.on_attitude(neutral, 12.0).travel_deg, 0.0);
         m.on_gesture(Gesture::Fist);
-        let inside = Attitude {
-            roll_deg: 14.0,
-            pitch_deg: -1.0,
-            yaw_deg: 0.0,
+        // Poses reached from the neutral by a rotation in its own frame.
+        let from_neutral = |roll_deg, pitch_deg, yaw_deg| {
+            let d = Attitude {
+                roll_deg,
+                pitch_deg,
+                yaw_deg,
+            };
+            Attitude::from_rotation(&(neutral.rotation() * d.rotation()))
         };
+        let inside = from_neutral(4.0, 4.0, -90.0);
         let s = m.on_attitude(inside, 12.0);
         assert_eq!(
             (s.elevation_deg, s.pitch_deg, s.travel_deg),
             (0.0, 0.0, 12.0)
         );
-        let raised = Attitude {
-            roll_deg: 10.0 - 25.0,
-            pitch_deg: -5.0 + 25.0,
-            yaw_deg: 0.0,
-        };
+        let raised = from_neutral(-25.0, 25.0, -90.0);
         let s = m.on_attitude(raised, 13.0);
         assert!((s.elevation_deg - 10.0).abs() < 1e-9 && (s.pitch_deg + 10.0).abs() < 1e-9);
-        let extreme = Attitude {
-            roll_deg: 170.0,
-            pitch_deg: 85.0,
-            yaw_deg: 0.0,
-        };
+        let extreme = from_neutral(160.0, 80.0, -90.0);
         let s = m.on_attitude(extreme, 13.0);
         assert_eq!((s.elevation_deg, s.pitch_deg), (20.0, 30.0));
     }
@@ -439,7 +436,7 @@ mod tests {
             (s.mode, s.travel_deg, s.pitch_deg),
             (HeliMode::Gesture, -180.0, 0.0)
         );
-        assert_eq!(s.elevation_deg, 7.5);
+        assert!((s.elevation_deg - 7.5).abs() < 1e-9, "{s:?}");
         // The forearm no longer moves it; fist enters IMU mode again.
         assert_eq!(m.on_attitude(tilted, -200.0), s);
         assert_eq!(m.on_gesture(Gesture::Fist).mode, HeliMode::Imu);
@@ -459,11 +456,16 @@ mod tests {
             yaw_range_deg: [-30.0, 30.0],
         });
         m.on_gesture(Gesture::Fist);
-        // The first attitude is not taken as neutral: the calibration's is.
-        let at = |roll, pitch| Attitude {
-            roll_deg: roll,
-            pitch_deg: pitch,
-            yaw_deg: 0.0,
+        // The first attitude is not taken as neutral: the calibration's is. `at` is the pose
+        // whose roll and pitch from that neutral, in its own frame, are roll − 20 and pitch + 10.
+        let neutral = m.calibration.map(|c| c.neutral).unwrap_or_default();
+        let at = |roll: f64, pitch: f64| {
+            let d = Attitude {
+                roll_deg: roll - 20.0,
+                pitch_deg: pitch + 10.0,
+                yaw_deg: 0.0,
+            };
+            Attitude::from_rotation(&(neutral.rotation() * d.rotation()))
         };
         let s = m.on_attitude(at(20.0, -10.0), 0.0);
         assert_eq!((s.elevation_deg, s.pitch_deg), (0.0, 0.0));

@@ -24,9 +24,9 @@ use super::episode::{window_label, Episode};
 use super::net::QNetwork;
 use super::train::{continue_training, EpochStats, Hyper, TrainError};
 use crate::gesture::Gesture;
+use crate::rng::Rng;
 use crate::session::EpnSample;
 use crate::signal::{Featurizer, Frame, Observation, Padding, EMG_CHANNELS};
-use crate::synth::Rng;
 use candle_nn::VarMap;
 use serde::{Deserialize, Serialize};
 

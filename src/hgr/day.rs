@@ -16,10 +16,11 @@ use super::experiment::{channels_for, episodes};
 use super::net::QNetwork;
 use super::train::{continue_training, copy_vars, Hyper, TrainError};
 use crate::gesture::Gesture;
+use crate::rng::Rng;
 use crate::session::{EpnSample, EpnUser, Split};
 use crate::signal::{Featurizer, FeaturizerConfig, Observation};
-use crate::synth::Rng;
 use candle_nn::VarMap;
+use rand::RngCore;
 use serde::Serialize;
 use std::time::Instant;
 

@@ -25,7 +25,10 @@ pub use experiment::{
     channels_for, episodes, event_delays, median_p90, train_and_score, EventDelays, UserOutcome,
 };
 pub use net::{parameter_count, Head, NetConfig, QNetwork};
-pub use ops::{BiasRelu, ConvNhwc, Im2Col, MaxPool3};
+pub use ops::{
+    force_portable_kernels, portable_kernels_forced, BiasRelu, ConvNhwc, Im2Col, MaxPool3,
+    PORTABLE_KERNELS_ENV,
+};
 pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
     batch_tensor, batch_tensor_augmented, continue_training, copy_vars, seed_weights, train,

@@ -10,6 +10,33 @@
 //!   plain formulation the direct convolution is tested against.
 
 use candle_core::{bail, CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Storage, Tensor};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
+
+/// Set by [`force_portable_kernels`].
+static FORCE_PORTABLE: AtomicBool = AtomicBool::new(false);
+
+/// The environment variable that forces the portable kernels when set to `1`.
+pub const PORTABLE_KERNELS_ENV: &str = "MYOPILOT_PORTABLE_KERNELS";
+
+/// Makes every [`ConvNhwc`] in this process run its portable kernel (plain multiply, then add)
+/// instead of the AVX2 + FMA one, forward and backward: a fused multiply-add rounds once where
+/// the portable kernel rounds twice, so a trained model's last digits depend on the kernel.
+/// Tests that compare a trained model's digits call this first, so they give the same digits on
+/// any x86-64 or aarch64 CPU. `MYOPILOT_PORTABLE_KERNELS=1` forces it too (this call cannot
+/// undo that). Costs speed only.
+pub fn force_portable_kernels(on: bool) {
+    FORCE_PORTABLE.store(on, Ordering::Relaxed);
+}
+
+/// Whether the portable kernels are forced (by [`force_portable_kernels`] or
+/// `MYOPILOT_PORTABLE_KERNELS=1`, read once).
+pub fn portable_kernels_forced() -> bool {
+    static FROM_ENV: OnceLock<bool> = OnceLock::new();
+    FORCE_PORTABLE.load(Ordering::Relaxed)
+        || *FROM_ENV
+            .get_or_init(|| std::env::var_os(PORTABLE_KERNELS_ENV).is_some_and(|v| v == "1"))
+}
 
 fn contiguous<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<&'a [f32]> {
     let CpuStorage::F32(data) = storage else {
@@ -501,6 +528,7 @@ impl ConvNhwc {
         g: &[f32],
         dims: (usize, usize, usize, usize),
         o: usize,
+        portable: bool,
     ) -> Vec<f32> {
         let taps = self.k * self.k * dims.3;
         let o8 = o.div_ceil(8) * 8;
@@ -516,7 +544,7 @@ impl ConvNhwc {
             std::borrow::Cow::Owned(g8)
         };
         let mut gt = vec![0.0f32; taps * o8];
-        self.dispatch(Pass::WeightGradient, false, x, &g8, &mut gt, dims, o8);
+        self.dispatch(Pass::WeightGradient, portable, x, &g8, &mut gt, dims, o8);
         let mut gw = vec![0.0f32; o * taps];
         for t in 0..taps {
             for oo in 0..o {
@@ -526,7 +554,7 @@ impl ConvNhwc {
         gw
     }
 
-    /// The convolution; `portable` forces the plain kernel (for the test that both agree).
+    /// The convolution; `portable` forces the plain kernel (the tests compare both).
     fn forward(
         &self,
         x: &[f32],
@@ -547,6 +575,38 @@ impl ConvNhwc {
         let mut out = vec![0.0f32; n * h * w * o];
         self.dispatch(Pass::Output, portable, x, &wt, &mut out, dims, o);
         out
+    }
+
+    /// The input and weight gradients (`[N·H·W·C]`, `[O, k·k·C]`) from the input `x`, the weight
+    /// and the output gradient `g`; `portable` forces the plain kernels (the tests compare both).
+    fn backward(
+        &self,
+        x: &[f32],
+        wv: &[f32],
+        g: &[f32],
+        dims: (usize, usize, usize, usize),
+        o: usize,
+        portable: bool,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let (n, h, w, c) = dims;
+        let k = self.k;
+        let taps = k * k * c;
+        // The adjoint of a "same" stride-1 convolution is the convolution of the output
+        // gradient with the kernel flipped in both axes and its channel roles swapped: the same
+        // fast kernel, no column matrix.
+        let mut flipped = vec![0.0f32; c * k * k * o];
+        for oo in 0..o {
+            for dy in 0..k {
+                for dx in 0..k {
+                    for cc in 0..c {
+                        let from = oo * taps + ((k - 1 - dy) * k + (k - 1 - dx)) * c + cc;
+                        flipped[cc * (k * k * o) + (dy * k + dx) * o + oo] = wv[from];
+                    }
+                }
+            }
+        }
+        let gx = self.forward(g, &flipped, (n, h, w, o), c, portable);
+        (gx, self.weight_gradient(x, g, dims, o, portable))
     }
 }
 
@@ -576,7 +636,7 @@ impl CustomOp2 for ConvNhwc {
         };
         let x = contiguous(s1, l1, self.name())?;
         let weight = contiguous(s2, l2, self.name())?;
-        let out = self.forward(x, weight, dims, o, false);
+        let out = self.forward(x, weight, dims, o, portable_kernels_forced());
         Ok((CpuStorage::F32(out), Shape::from((n * h * w, o))))
     }
 
@@ -588,29 +648,12 @@ impl CustomOp2 for ConvNhwc {
         grad_res: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let dims = x.dims4()?;
-        let (n, h, w, c) = dims;
         let (o, taps) = weight.dims2()?;
-        let k = self.k;
+        let portable = portable_kernels_forced();
         let (gx, gw) = with_values(x, self.name(), |xv| {
             with_values(grad_res, self.name(), |g| {
                 with_values(weight, self.name(), |wv| {
-                    // The adjoint of a "same" stride-1 convolution is the convolution of the
-                    // output gradient with the kernel flipped in both axes and its channel
-                    // roles swapped: the same fast kernel, no column matrix.
-                    let mut flipped = vec![0.0f32; c * k * k * o];
-                    for oo in 0..o {
-                        for dy in 0..k {
-                            for dx in 0..k {
-                                for cc in 0..c {
-                                    let from =
-                                        oo * taps + ((k - 1 - dy) * k + (k - 1 - dx)) * c + cc;
-                                    flipped[cc * (k * k * o) + (dy * k + dx) * o + oo] = wv[from];
-                                }
-                            }
-                        }
-                    }
-                    let gx = self.forward(g, &flipped, (n, h, w, o), c, false);
-                    (gx, self.weight_gradient(xv, g, dims, o))
+                    self.backward(xv, wv, g, dims, o, portable)
                 })
             })
         })???;
@@ -968,9 +1011,20 @@ mod tests {
                 .unwrap()
                 .to_vec1::<f32>()
                 .unwrap();
-            let portable = op.forward(&x, &wv, (n, h, w, c), o, true);
+            let dims = (n, h, w, c);
+            let portable = op.forward(&x, &wv, dims, o, true);
             for ((a, b), p) in reference.iter().zip(&fast).zip(&portable) {
                 assert!((a - b).abs() < 1e-4 && (a - p).abs() < 1e-4, "{a} {b} {p}");
+            }
+            // Both backward kernels (on x86 with AVX2 + FMA the first is the fused one).
+            let g: Vec<f32> = (0..n * h * w * o)
+                .map(|i| ((i * 29 % 19) as f32 - 9.0) / 5.0)
+                .collect();
+            let (gx_f, gw_f) = op.backward(&x, &wv, &g, dims, o, false);
+            let (gx_p, gw_p) = op.backward(&x, &wv, &g, dims, o, true);
+            assert_eq!((gx_f.len(), gw_f.len()), (x.len(), wv.len()));
+            for (a, b) in gx_f.iter().zip(&gx_p).chain(gw_f.iter().zip(&gw_p)) {
+                assert!((a - b).abs() < 1e-4 * b.abs().max(1.0), "{a} vs {b}");
             }
             // Gradients against the im2col + matmul graph.
             let (vx, vw) = (

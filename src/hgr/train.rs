@@ -20,9 +20,11 @@ use super::episode::Episode;
 use super::eval::{equivalent_vector, is_valid, overlap_factor, post_process, TimePoint};
 use super::net::{NetConfig, QNetwork};
 use crate::gesture::{Gesture, GESTURE_COUNT};
-use crate::synth::Rng;
+use crate::rng::Rng;
 use candle_core::{Device, Tensor, D};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use rand::seq::SliceRandom;
+use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
 /// How to train.
@@ -319,9 +321,8 @@ fn random_shifts(n: usize, max: usize, rng: &mut Rng) -> Vec<i32> {
     if max == 0 {
         return Vec::new();
     }
-    (0..n)
-        .map(|_| (rng.next_u64() % (2 * max as u64 + 1)) as i32 - max as i32)
-        .collect()
+    let max = max as i32;
+    (0..n).map(|_| rng.random_range(-max..=max)).collect()
 }
 
 /// What the trainer reports as it goes (drives progress bars and training curves).
@@ -516,7 +517,7 @@ fn train_supervised(
         None
     };
     for epoch in 1..=h.epochs {
-        shuffle(&mut order, &mut rng);
+        order.shuffle(&mut rng);
         let (mut loss_sum, mut batches, mut right) = (0.0, 0usize, 0usize);
         for chunk in order.chunks(h.batch) {
             let obs: Vec<&crate::signal::Observation> =
@@ -593,13 +594,6 @@ impl WeightAverage {
     }
 }
 
-fn shuffle(v: &mut [usize], rng: &mut Rng) {
-    for i in (1..v.len()).rev() {
-        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-        v.swap(i, j);
-    }
-}
-
 /// One stored transition; observations are referenced by (episode, window).
 #[derive(Clone, Copy)]
 struct Transition {
@@ -650,7 +644,7 @@ fn train_dqn(
     let mut order: Vec<usize> = (0..episodes.len()).collect();
     let mut curve = Vec::new();
     for epoch in 1..=h.epochs {
-        shuffle(&mut order, &mut rng);
+        order.shuffle(&mut rng);
         let (mut reward_sum, mut right, mut total, mut loss_sum, mut updates) =
             (0.0, 0usize, 0usize, 0.0, 0usize);
         for &ei in &order {
@@ -660,7 +654,7 @@ fn train_dqn(
             let mut actions = Vec::with_capacity(all.len());
             for (t, &g) in greedy.iter().enumerate() {
                 let a = if rng.uniform() < epsilon {
-                    (rng.next_u64() % GESTURE_COUNT as u64) as usize
+                    rng.random_range(0..GESTURE_COUNT)
                 } else {
                     g as usize
                 };
@@ -723,7 +717,7 @@ fn dqn_update(
     rng: &mut Rng,
 ) -> Result<f64, TrainError> {
     let batch: Vec<Transition> = (0..h.batch)
-        .map(|_| buffer[(rng.next_u64() % buffer.len() as u64) as usize])
+        .map(|_| buffer[rng.random_range(0..buffer.len())])
         .collect();
     let obs: Vec<&crate::signal::Observation> = batch
         .iter()

@@ -1,6 +1,9 @@
-//! Wall-clock time as RFC 3339 text, without a date-time dependency.
+//! Wall-clock time as RFC 3339 text (the `time` crate's formatter), for session headers and
+//! profiles.
 
 use std::time::{SystemTime, UNIX_EPOCH};
+use time::format_description::well_known::Rfc3339;
+use time::OffsetDateTime;
 
 /// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ`, for session headers.
 pub fn rfc3339_utc_now() -> String {
@@ -11,25 +14,14 @@ pub fn rfc3339_utc_now() -> String {
     rfc3339_from_unix(secs)
 }
 
-/// Formats seconds since the Unix epoch as RFC 3339 UTC (civil-from-days, proleptic Gregorian).
+/// Formats whole seconds since the Unix epoch as RFC 3339 UTC (`…Z`, no fraction); the epoch
+/// itself for an instant past year 9999, which RFC 3339 cannot write.
 pub(crate) fn rfc3339_from_unix(secs: u64) -> String {
-    let days = (secs / 86_400) as i64;
-    let rem = secs % 86_400;
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        (rem / 60) % 60,
-        rem % 60
-    )
+    i64::try_from(secs)
+        .ok()
+        .and_then(|s| OffsetDateTime::from_unix_timestamp(s).ok())
+        .and_then(|t| t.format(&Rfc3339).ok())
+        .unwrap_or_else(|| "1970-01-01T00:00:00Z".to_string())
 }
 
 #[cfg(test)]
@@ -44,6 +36,10 @@ mod tests {
         assert_eq!(
             super::rfc3339_from_unix(1_797_120_000),
             "2026-12-13T00:00:00Z"
+        );
+        assert_eq!(
+            super::rfc3339_from_unix(1_797_120_000 + 3600 + 2 * 60 + 3),
+            "2026-12-13T01:02:03Z"
         );
     }
 }

@@ -24,12 +24,59 @@ pub fn shared_data(test: &str) -> Option<PathBuf> {
     }
 }
 
-/// A fresh temporary folder for one test.
-pub fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("myopilot-it-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// Forces the portable kernels in this test process, so trained models' digits (and the
+/// figures and snapshots that show them) are the same on any x86-64 or aarch64 CPU.
+pub fn portable_kernels() {
+    myopilot::hgr::force_portable_kernels(true);
+}
+
+/// A test's scratch folder: unique (parallel tests and runs never collide) and removed with
+/// everything in it when dropped. Reads as the folder's `Path`.
+#[derive(Debug)]
+pub struct Scratch(tempfile::TempDir);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+/// A fresh scratch folder for one test, named after `name` (for a reader of the temp folder).
+pub fn tmpdir(name: &str) -> Scratch {
+    let d = tempfile::Builder::new()
+        .prefix(&format!("myopilot-it-{name}-"))
+        .tempdir()
+        .expect("temporary folder");
+    Scratch(d)
+}
+
+/// A console and the scratch folder that holds its sessions and profiles (removed after the
+/// console is dropped). Reads as the `App`.
+pub struct ScratchConsole {
+    /// The console.
+    pub app: myopilot::console::App,
+    /// Its folders; dropped after `app` (field order).
+    pub scratch: Scratch,
+}
+
+impl std::ops::Deref for ScratchConsole {
+    type Target = myopilot::console::App;
+    fn deref(&self) -> &myopilot::console::App {
+        &self.app
+    }
+}
+
+impl std::ops::DerefMut for ScratchConsole {
+    fn deref_mut(&mut self) -> &mut myopilot::console::App {
+        &mut self.app
+    }
 }
 
 /// The committed real excerpt (myo-readings, MIT).
@@ -61,14 +108,16 @@ pub fn console(
     source: myopilot::console::setup::SourceSpec,
     platform: myopilot::console::setup::PlatformSpec,
     name: &str,
-) -> myopilot::console::App {
+) -> ScratchConsole {
+    portable_kernels();
     let scratch = tmpdir(name);
     let mut options = myopilot::console::setup::ConsoleOptions::demo().scripted();
     options.source = source;
     options.platform = platform;
     options.sessions_dir = scratch.join("sessions");
     options.profiles_dir = scratch.join("profiles");
-    myopilot::console::setup::build(&options).expect("console")
+    let app = myopilot::console::setup::build(&options).expect("console");
+    ScratchConsole { app, scratch }
 }
 
 /// One key press, in keymap syntax (`a`, `space`, `ctrl-c`, …).
