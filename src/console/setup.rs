@@ -113,12 +113,13 @@ impl ConsoleOptions {
 impl ConsoleOptions {
     /// These options as scripts and tests run them: reproducible screens (no wall-clock
     /// figures, calibration trained in place), no colour, a tiny calibration model (F = 4,
-    /// 4 epochs) so a scripted calibration trains in a few seconds.
+    /// 8 epochs) so a scripted calibration trains in a few seconds and still flies the practice
+    /// round (4 epochs did on one random stream and not on the next).
     pub fn scripted(mut self) -> ConsoleOptions {
         self.deterministic = true;
         self.color = false;
         self.calibration_hyper.filters = 4;
-        self.calibration_hyper.epochs = 4;
+        self.calibration_hyper.epochs = 8;
         self
     }
 }

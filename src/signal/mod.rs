@@ -14,6 +14,7 @@ pub use featurizer::{ChannelSet, Featurizer, FeaturizerConfig, Observation, Padd
 pub use filter::{butterworth_lowpass_sos, Biquad, FilterSpec, SosBank, SosFilter};
 pub use imu::{hold_imu_onto_emg, ImuSample};
 pub(crate) use spectrogram::has_avx2_fma;
+pub use spectrogram::{force_portable_kernels, portable_kernels_forced, PORTABLE_KERNELS_ENV};
 pub use spectrogram::{
     hamming_symmetric, power_spectrogram, power_spectrogram_fft, SpectrogramConfig, SpectrogramPlan,
 };

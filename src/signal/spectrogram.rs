@@ -14,6 +14,8 @@
 use super::SignalError;
 use rustfft::{num_complex::Complex64, FftPlanner};
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 
 /// Geometry of the spectrogram: segment length, hop, FFT length, bins kept, sampling rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -193,11 +195,39 @@ impl SpectrogramPlan {
     }
 }
 
-/// Whether this CPU runs the AVX2 + FMA kernels (checked once per call; the standard library
-/// caches the answer).
+/// Set by [`force_portable_kernels`].
+static FORCE_PORTABLE: AtomicBool = AtomicBool::new(false);
+
+/// The environment variable that forces the portable kernels when set to `1`.
+pub const PORTABLE_KERNELS_ENV: &str = "MYOPILOT_PORTABLE_KERNELS";
+
+/// Makes every hand-written kernel in this process (the network's `hgr::ConvNhwc`, forward and
+/// backward, and the spectrogram plans made after the call) run its portable code (plain
+/// multiply, then add) instead of the AVX2 + FMA one: a fused multiply-add rounds once where
+/// the portable kernel rounds twice, so a trained model's last digits depend on the kernel.
+/// Tests that compare a trained model's digits call this first, so they give the same digits on
+/// any x86-64 or aarch64 CPU. `MYOPILOT_PORTABLE_KERNELS=1` forces it too (this call cannot
+/// undo that). Costs speed only.
+pub fn force_portable_kernels(on: bool) {
+    FORCE_PORTABLE.store(on, Ordering::Relaxed);
+}
+
+/// Whether the portable kernels are forced (by [`force_portable_kernels`] or
+/// `MYOPILOT_PORTABLE_KERNELS=1`, read once).
+pub fn portable_kernels_forced() -> bool {
+    static FROM_ENV: OnceLock<bool> = OnceLock::new();
+    FORCE_PORTABLE.load(Ordering::Relaxed)
+        || *FROM_ENV
+            .get_or_init(|| std::env::var_os(PORTABLE_KERNELS_ENV).is_some_and(|v| v == "1"))
+}
+
+/// Whether the AVX2 + FMA kernels run: this CPU has them and the portable kernels are not
+/// forced (checked once per call; the standard library caches the detection).
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx2_fma() -> bool {
-    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    !portable_kernels_forced()
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
 }
 
 /// Whether this CPU runs the AVX2 + FMA kernels: never off x86-64.
