@@ -15,24 +15,6 @@ use ratatui::Frame;
 /// Smallest terminal the console lays out in.
 pub const MIN_SIZE: (u16, u16) = (80, 24);
 
-pub(super) fn bar(value: f64, width: usize) -> String {
-    let v = if value.is_finite() {
-        value.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let eighths = (v * width as f64 * 8.0).round() as usize;
-    let full = eighths / 8;
-    let part = eighths % 8;
-    let mut s = "█".repeat(full.min(width));
-    if full < width {
-        const P: [&str; 8] = [" ", "▏", "▎", "▍", "▌", "▋", "▊", "▉"];
-        s.push_str(P[part]);
-        s.push_str(&" ".repeat(width - full - 1));
-    }
-    s
-}
-
 /// Draw the whole console.
 pub fn draw(app: &App, frame: &mut Frame) {
     let area = frame.area();
@@ -294,17 +276,3 @@ fn short_name(a: Action) -> &'static str {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn bars_fill_by_eighths_and_clamp() {
-        assert_eq!(bar(0.0, 4), "    ");
-        assert_eq!(bar(1.0, 4), "████");
-        assert_eq!(bar(0.5, 4), "██  ");
-        assert_eq!(bar(f64::NAN, 3), "   ");
-        assert_eq!(bar(9.0, 2), "██");
-        assert_eq!(bar(0.0625, 2).chars().count(), 2);
-    }
-}

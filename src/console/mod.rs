@@ -7,6 +7,7 @@
 pub mod action;
 pub mod adapt;
 pub mod app;
+pub mod bundled;
 pub mod calibrate;
 pub mod draw;
 pub mod effect;

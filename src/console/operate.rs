@@ -2,8 +2,7 @@
 //! platform's panel and charts, the timeline), drawn from the [`App`] as a pure function.
 
 use super::app::App;
-use super::draw::bar;
-use super::theme::Theme;
+use super::theme::{bar, Theme};
 use crate::control::{HeliMode, Mapping};
 use crate::gesture::Gesture;
 use ratatui::layout::{Constraint, Layout, Rect};

@@ -1,30 +1,18 @@
 //! Building a console from command-line choices: the source, the profile, the platform, the
-//! keymap. The bundled demo session and demo profile are compiled in, so the bare `myopilot`
-//! works from anywhere with no files, no armband, no radio and no network.
+//! keymap. The bundled demo session and demo profile (compiled in, [`super::bundled`]) make the
+//! bare `myopilot` work from anywhere with no files, no armband, no radio and no network.
 
 use super::app::{App, ConsoleConfig};
+pub use super::bundled::{
+    demo_player, load_profile, SetupError, DEMO_EXCERPT, DEMO_LABELS, DEMO_MODEL,
+    DEMO_PROFILE_TOML, DEMO_SESSION,
+};
 use super::keymap::Keymap;
 use super::source::{Player, SyntheticArmband};
 use crate::hgr::Hyper;
 use crate::platform::link::LinkConfig;
-use crate::profile::Profile;
-use crate::session::{labels_path, read_labels, read_session, read_session_bytes, Label};
-use std::path::{Path, PathBuf};
-
-/// The bundled demo session (real held-out recordings, see sessions/README.md).
-pub const DEMO_SESSION: &[u8] = include_bytes!("../../sessions/demo-12345.jsonl");
-/// Its labels.
-pub const DEMO_LABELS: &str = include_str!("../../sessions/demo-12345.labels.jsonl");
-/// The bundled real recording: one training and one testing sample of each gesture of
-/// participant 12345 (myo-readings-dataset, MIT, © 2021 Aljaž Frančič), in the EPN layout. The
-/// `demo` command runs the pipeline over it, and it is the demo profile's calibration data
-/// (its user's other sessions) for feedback learning and recalibration.
-pub const DEMO_EXCERPT: &[u8] =
-    include_bytes!("../../tests/data/myo-readings/user-12345-excerpt.json");
-/// The bundled demo profile's settings.
-pub const DEMO_PROFILE_TOML: &str = include_str!("../../profiles/demo/profile.toml");
-/// The bundled demo profile's weights.
-pub const DEMO_MODEL: &[u8] = include_bytes!("../../profiles/demo/model.safetensors");
+use crate::session::{labels_path, read_labels, read_session};
+use std::path::PathBuf;
 
 /// Where frames come from.
 #[derive(Debug, Clone, PartialEq)]
@@ -121,59 +109,6 @@ impl ConsoleOptions {
         self.calibration_hyper.filters = 4;
         self.calibration_hyper.epochs = 8;
         self
-    }
-}
-
-/// A console that cannot start: one line saying what and where.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct SetupError(pub String);
-
-/// The bundled demo session as a player.
-pub fn demo_player() -> Result<Player, SetupError> {
-    let name = Path::new("sessions/demo-12345.jsonl (bundled)");
-    let session = read_session_bytes(name, DEMO_SESSION).map_err(|e| SetupError(e.to_string()))?;
-    let labels: Vec<Label> = DEMO_LABELS
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect();
-    Ok(Player::new("demo-12345 (bundled)", &session, labels))
-}
-
-/// A profile by name or folder under `dir` (None: the bundled demo), with its display name.
-pub fn load_profile(spec: &Option<String>, dir: &Path) -> Result<(String, Profile), SetupError> {
-    let bundled = || {
-        Profile::from_parts(Path::new("profiles/demo"), DEMO_PROFILE_TOML, DEMO_MODEL)
-            .map(|p| ("demo".to_string(), p))
-            .map_err(|e| SetupError(e.to_string()))
-    };
-    match spec {
-        None => bundled(),
-        Some(s) => {
-            let as_path = PathBuf::from(s);
-            let folder = if as_path.join("profile.toml").is_file() {
-                as_path
-            } else {
-                dir.join(s)
-            };
-            if !folder.join("profile.toml").is_file() {
-                if s == "demo" {
-                    return bundled();
-                }
-                return Err(SetupError(format!(
-                    "--profile {s}: no profile.toml in {} (calibrate one, or train with `myopilot train`)",
-                    folder.display()
-                )));
-            }
-            let name = folder
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| s.clone());
-            Profile::load(&folder)
-                .map(|p| (name, p))
-                .map_err(|e| SetupError(e.to_string()))
-        }
     }
 }
 
@@ -285,6 +220,8 @@ pub fn dirs_config() -> Option<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::profile::Profile;
+    use std::path::Path;
 
     #[test]
     fn the_bundled_demo_profile_carries_command_settings_and_a_bad_table_is_refused() {

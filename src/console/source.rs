@@ -559,7 +559,7 @@ mod tests {
     use super::*;
 
     fn demo() -> Player {
-        super::super::setup::demo_player().expect("bundled demo")
+        super::super::bundled::demo_player().expect("bundled demo")
     }
 
     #[test]

@@ -68,3 +68,38 @@ impl Theme {
         Style::new().fg(c)
     }
 }
+
+/// A horizontal bar `width` cells wide filled to `value` (0..1, clamped; non-finite: empty), in
+/// eighths of a cell.
+pub(super) fn bar(value: f64, width: usize) -> String {
+    let v = if value.is_finite() {
+        value.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let eighths = (v * width as f64 * 8.0).round() as usize;
+    let full = eighths / 8;
+    let part = eighths % 8;
+    let mut s = "█".repeat(full.min(width));
+    if full < width {
+        const P: [&str; 8] = [" ", "▏", "▎", "▍", "▌", "▋", "▊", "▉"];
+        s.push_str(P[part]);
+        s.push_str(&" ".repeat(width - full - 1));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bars_fill_by_eighths_and_clamp() {
+        assert_eq!(bar(0.0, 4), "    ");
+        assert_eq!(bar(1.0, 4), "████");
+        assert_eq!(bar(0.5, 4), "██  ");
+        assert_eq!(bar(f64::NAN, 3), "   ");
+        assert_eq!(bar(9.0, 2), "██");
+        assert_eq!(bar(0.0625, 2).chars().count(), 2);
+    }
+}

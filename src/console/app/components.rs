@@ -19,7 +19,7 @@ impl App {
     /// The bundled demo excerpt (the demo profile's old takes) while the demo profile is in use.
     fn bundled_takes(&self) -> Option<&'static [u8]> {
         self.profile_is_bundled()
-            .then_some(crate::console::setup::DEMO_EXCERPT)
+            .then_some(crate::console::bundled::DEMO_EXCERPT)
     }
 
     /// Runs `step` on the calibration with its context, then applies its effects.

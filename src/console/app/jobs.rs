@@ -232,7 +232,7 @@ fn run_caught(kind: JobKind, work: impl FnOnce() -> JobResult) -> JobResult {
 /// Loads a profile (`spec`: a folder, None: the bundled demo) and builds its pipeline.
 pub fn load_profile_job(spec: Option<String>, profiles_dir: PathBuf) -> JobResult {
     JobResult::Profile(
-        crate::console::setup::load_profile(&spec, &profiles_dir)
+        crate::console::bundled::load_profile(&spec, &profiles_dir)
             .map_err(|e| e.to_string())
             .and_then(|(name, prof)| {
                 LivePipeline::new(prof)
@@ -256,7 +256,7 @@ pub fn load_session_job(file: Option<PathBuf>, label: String) -> JobResult {
                 };
                 Ok((Box::new(Player::new(&label, &s, labels)), Some(f)))
             }),
-        None => crate::console::setup::demo_player()
+        None => crate::console::bundled::demo_player()
             .map(|p| (Box::new(p), None))
             .map_err(|e| e.to_string()),
     })
@@ -268,7 +268,7 @@ pub fn stop_armband_job(mut live: crate::myo::LiveArmband, need_fallback: bool) 
     live.stop();
     drop(live);
     let fallback = if need_fallback {
-        crate::console::setup::demo_player().ok().map(Box::new)
+        crate::console::bundled::demo_player().ok().map(Box::new)
     } else {
         None
     };

@@ -789,7 +789,7 @@ impl App {
         let ctx = super::pickers::ListCtx {
             profiles_dir: &self.config.profiles_dir,
             sessions_dir: &self.config.sessions_dir,
-            bundled_profile_toml: super::setup::DEMO_PROFILE_TOML,
+            bundled_profile_toml: super::bundled::DEMO_PROFILE_TOML,
             have_events: !self.events.is_empty(),
         };
         match super::pickers::open(action, &ctx) {
@@ -816,7 +816,7 @@ impl App {
             player: self.player.as_mut(),
             session_path: &mut self.config.session_path,
             sessions_dir: &self.config.sessions_dir,
-            demo_session: super::setup::DEMO_SESSION,
+            demo_session: super::bundled::DEMO_SESSION,
         };
         let effects = self.replay.update(action, ctx);
         self.apply_effects(effects);
@@ -1155,7 +1155,7 @@ impl App {
             self.interlock(Change::Source);
             self.live = None;
             if self.player.is_none() && self.synthetic.is_none() {
-                self.player = super::setup::demo_player().ok();
+                self.player = super::bundled::demo_player().ok();
             }
             self.say(format!(
                 "{err} — replaying the bundled demo (O opens a session)"

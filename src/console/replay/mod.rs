@@ -174,7 +174,7 @@ fn seek_to(player: &mut Player, t: f64, out: &mut Vec<Effect>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::console::setup::{demo_player, DEMO_SESSION};
+    use crate::console::bundled::{demo_player, DEMO_SESSION};
 
     /// Apply `action` to `r` over `player` (annotated from the bundled demo, copies in `dir`).
     fn run(
