@@ -171,7 +171,15 @@ fn the_shared_index_places_every_take_of_the_16_participants() {
                         .iter()
                         .filter(|s| s.gesture == Some(g))
                         .count();
-                    assert_eq!(n, k, "{} session {}: {g:?}", user.name, p.session);
+                    // A session can lack a gesture altogether (69069's first has no `open`):
+                    // then it has nothing of it to calibrate on or to score.
+                    let recorded = p
+                        .calibration
+                        .iter()
+                        .chain(&p.scored)
+                        .any(|s| s.gesture == Some(g));
+                    let want = if recorded { k } else { 0 };
+                    assert_eq!(n, want, "{} session {}: {g:?}", user.name, p.session);
                 }
                 // A session never spans the file's splits (the test session is its own).
                 let split = p.scored[0].split;

@@ -275,4 +275,3 @@ fn short_name(a: Action) -> &'static str {
         other => other.describe(),
     }
 }
-

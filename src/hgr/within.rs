@@ -326,7 +326,7 @@ pub fn responses(outcomes: &[WithinOutcome]) -> serde_json::Value {
         let mut splits: BTreeMap<&str, serde_json::Map<String, serde_json::Value>> =
             BTreeMap::new();
         for t in o.sessions.iter().flat_map(|s| &s.scored) {
-            splits.entry(t.split.key()).or_default().insert(
+            splits.entry(t.split.short()).or_default().insert(
                 t.answer.id.clone(),
                 serde_json::to_value(&t.answer.response).unwrap_or_default(),
             );
@@ -438,7 +438,7 @@ mod tests {
         let (mut user, index) = user_and_index();
         user.samples[0].id = "idx_999".into();
         let e = plan(&user, Some(&index), 1).unwrap_err().to_string();
-        assert!(e.contains("training/idx_999"), "{e}");
+        assert!(e.contains("trainingSamples/idx_999"), "{e}");
         assert!(SessionIndex::parse(r#"{"u": {"sync": {"idx_1": 1}}}"#).is_err());
         assert!(SessionIndex::parse(r#"{"u": {"training": {"idx_1": "one"}}}"#).is_err());
     }
@@ -479,7 +479,7 @@ mod tests {
             v
         };
         for split in [Split::Training, Split::Testing] {
-            let mut keys: Vec<String> = u[split.key()]
+            let mut keys: Vec<String> = u[split.short()]
                 .as_object()
                 .unwrap()
                 .keys()
@@ -491,8 +491,11 @@ mod tests {
         }
         // The last take of each gesture of each session is scored, never a calibration take.
         assert!(u["training"].get("idx_1").is_none());
-        assert!(u["training"].get("idx_13").is_some());
-        let first = &u["testing"]["idx_13"];
-        assert!(first["class"].is_string() && first["vectorOfLabels"].is_array());
+        let first_scored = scored_ids(Split::Testing)[0].clone();
+        let first = &u["testing"][first_scored.as_str()];
+        assert!(
+            first["class"].is_string() && first["vectorOfLabels"].is_array(),
+            "{first}"
+        );
     }
 }
