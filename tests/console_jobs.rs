@@ -137,7 +137,7 @@ fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
 #[test]
 fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
     common::portable_kernels();
-    let (mut app, _) = console(SourceSpec::Synthetic { seed: 4 }, "rearm", false);
+    let (mut app, _scratch) = console(SourceSpec::Synthetic { seed: 4 }, "rearm", false);
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
     assert!(!app.armed);
@@ -157,7 +157,7 @@ fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
 #[test]
 fn a_profile_picked_loads_in_the_background() {
     common::portable_kernels();
-    let (mut app, _) = console(SourceSpec::Demo, "profile", false);
+    let (mut app, _scratch) = console(SourceSpec::Demo, "profile", false);
     app.profile_name = "before".into();
     arm(&mut app);
     pick(&mut app, Action::PickProfile, "demo (bundled)");
@@ -270,7 +270,7 @@ fn scripted_runs_load_inline_as_before() {
 #[test]
 fn the_armband_is_released_on_a_worker() {
     common::portable_kernels();
-    let (mut app, _) = console(SourceSpec::Synthetic { seed: 7 }, "release", false);
+    let (mut app, _scratch) = console(SourceSpec::Synthetic { seed: 7 }, "release", false);
     app.synthetic = None;
     let fake = FakeArmband::new(Default::default());
     app.use_live(LiveArmband::start_thread(
@@ -306,7 +306,7 @@ fn the_armband_is_released_on_a_worker() {
 #[test]
 fn results_come_through_one_channel() {
     common::portable_kernels();
-    let (mut app, _) = console(SourceSpec::Demo, "channel", false);
+    let (mut app, _scratch) = console(SourceSpec::Demo, "channel", false);
     // A scan report handed in on the jobs' channel opens the picker (or says why not).
     let tx = app.jobs.sender();
     tx.send(JobResult::ArmbandScan(Ok(Vec::new())))
@@ -352,7 +352,7 @@ fn results_come_through_one_channel() {
 #[test]
 fn the_status_line_shows_a_job_in_flight() {
     common::portable_kernels();
-    let (mut app, _) = console(SourceSpec::Demo, "spinner", false);
+    let (mut app, _scratch) = console(SourceSpec::Demo, "spinner", false);
     pick(&mut app, Action::PickSession, "copy.jsonl");
     let mut terminal =
         ratatui::Terminal::new(ratatui::backend::TestBackend::new(220, 40)).expect("terminal");
@@ -413,7 +413,7 @@ fn the_pickers_in_a_script_apply_at_once() {
 #[test]
 fn leaving_waits_for_the_armband_to_let_go() {
     common::portable_kernels();
-    let (mut app, _) = console(SourceSpec::Demo, "leave", false);
+    let (mut app, _scratch) = console(SourceSpec::Demo, "leave", false);
     let fake = FakeArmband::new(Default::default());
     app.use_live(LiveArmband::start_thread(
         DriverConfig::default(),
