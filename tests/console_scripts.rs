@@ -42,6 +42,11 @@ fn default_start() {
 }
 
 #[test]
+fn help_scroll() {
+    run("help-scroll");
+}
+
+#[test]
 fn operate_flight() {
     run("operate-flight");
 }

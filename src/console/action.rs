@@ -102,6 +102,14 @@ pub enum Action {
     PickerUp,
     /// Move down in a picker.
     PickerDown,
+    /// Scroll the help overlay up one line.
+    ScrollUp,
+    /// Scroll the help overlay down one line.
+    ScrollDown,
+    /// Scroll the help overlay up one page.
+    PageUp,
+    /// Scroll the help overlay down one page.
+    PageDown,
     /// A typed character (text input).
     #[serde(skip)]
     Char(char),
@@ -177,6 +185,10 @@ impl Action {
             Action::PickArmband => "scan for armbands and pick one",
             Action::PickerUp => "picker: up",
             Action::PickerDown => "picker: down",
+            Action::ScrollUp => "scroll up a line",
+            Action::ScrollDown => "scroll down a line",
+            Action::PageUp => "scroll up a page",
+            Action::PageDown => "scroll down a page",
             Action::Char(_) | Action::Backspace | Action::Enter => "text input",
         }
     }

@@ -96,7 +96,13 @@ pub fn draw(app: &App, frame: &mut Frame) {
     );
     draw_hints(app, frame, hints, &theme);
     if app.help.open {
-        super::help::view(&app.config.keymap, app.screen.scope(), frame, body);
+        super::help::view(
+            &app.help,
+            &app.config.keymap,
+            app.screen.scope(),
+            frame,
+            body,
+        );
     }
     if let Some(p) = &app.picker {
         super::pickers::view::draw(p, frame, body);

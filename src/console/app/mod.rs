@@ -698,7 +698,11 @@ impl App {
                     self.start_recording(path);
                 }
             }
-            Action::Help => {
+            Action::Help
+            | Action::ScrollUp
+            | Action::ScrollDown
+            | Action::PageUp
+            | Action::PageDown => {
                 let effects = self.help.update(action);
                 self.apply_effects(effects);
             }
