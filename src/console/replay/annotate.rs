@@ -111,9 +111,16 @@ impl Replay {
             self.copy_note = Some(note);
         }
         let labels = player.labels.clone();
+        if self.undo.len() < self.saved_depth {
+            self.saved_lost = true;
+        }
         self.undo.push(UndoStep { what, labels });
         if self.undo.len() > UNDO_DEPTH {
             self.undo.remove(0);
+            match self.saved_depth.checked_sub(1) {
+                Some(d) => self.saved_depth = d,
+                None => self.saved_lost = true,
+            }
         }
         true
     }
@@ -286,7 +293,8 @@ impl Replay {
                 self.selected
                     .filter(|&i| i < n)
                     .or(if n > 0 { Some(n - 1) } else { None });
-            self.dirty = true;
+            // Back where the labels were saved (or loaded): nothing left to lose.
+            self.dirty = self.saved_lost || self.undo.len() != self.saved_depth;
         }
         let left = self.undo.len();
         say(out, format!("undone: {} ({left} more to undo)", step.what));
@@ -307,6 +315,8 @@ impl Replay {
         match write_labels(&lp, &labels) {
             Ok(()) => {
                 self.dirty = false;
+                self.saved_depth = self.undo.len();
+                self.saved_lost = false;
                 let name = file_label(&lp);
                 say(out, format!("saved {} label(s) to {name}", labels.len()));
             }

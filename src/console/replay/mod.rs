@@ -34,6 +34,12 @@ pub struct Replay {
     pub dirty: bool,
     /// The labels before each change, newest last (`u` undoes).
     pub undo: Vec<UndoStep>,
+    /// How many undo steps deep the labels equal the saved (or loaded) ones: undoing back to
+    /// that depth leaves them clean again.
+    pub saved_depth: usize,
+    /// The saved labels can no longer be reached by undoing (undone past them, then changed,
+    /// or their step fell off the undo list).
+    pub saved_lost: bool,
     /// A copy of the session was just made to annotate: the next label message keeps these
     /// words about it.
     pub copy_note: Option<String>,
@@ -245,5 +251,38 @@ mod tests {
         let fx = run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
         assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("undone: added")));
         assert!(p.labels.is_empty());
+    }
+
+    #[test]
+    fn undoing_back_to_the_saved_labels_leaves_them_clean() {
+        let dir =
+            std::env::temp_dir().join(format!("myopilot-replay-clean-{}", std::process::id()));
+        let mut p = demo_player().expect("demo");
+        p.labels.clear();
+        let mut path = None;
+        let mut r = Replay::default();
+        let span = |r: &mut Replay, p: &mut Player, path: &mut Option<PathBuf>, at: f64| {
+            p.seek(at);
+            run(r, Action::MarkSpan, p, path, &dir);
+            p.seek(at + 1.0);
+            run(r, Action::MarkSpan, p, path, &dir);
+        };
+        span(&mut r, &mut p, &mut path, 0.0);
+        run(&mut r, Action::SaveLabels, &mut p, &mut path, &dir);
+        assert!(!r.dirty);
+        span(&mut r, &mut p, &mut path, 3.0);
+        span(&mut r, &mut p, &mut path, 6.0);
+        assert!(r.dirty);
+        run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
+        assert!(r.dirty, "one change since the save is left");
+        run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
+        assert!(!r.dirty, "back at the saved labels");
+        run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
+        assert!(r.dirty, "undone past the save");
+        // Undone past the save and changed again: the saved labels cannot come back.
+        span(&mut r, &mut p, &mut path, 9.0);
+        run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(r.dirty);
     }
 }
