@@ -68,6 +68,11 @@ fn calibrate_synthetic() {
 }
 
 #[test]
+fn calibrate_finish() {
+    run("calibrate-finish");
+}
+
+#[test]
 fn ur5_operate() {
     run("ur5-operate");
 }

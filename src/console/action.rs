@@ -86,6 +86,14 @@ pub enum Action {
     NudgeEarlier,
     /// Calibrate: move the take's gesture span later.
     NudgeLater,
+    /// Calibrate: move the take's gesture span's start earlier (its end stays).
+    SpanStartEarlier,
+    /// Calibrate: move the take's gesture span's start later (its end stays).
+    SpanStartLater,
+    /// Calibrate: move the take's gesture span's end earlier (its start stays).
+    SpanEndEarlier,
+    /// Calibrate: move the take's gesture span's end later (its start stays).
+    SpanEndLater,
     /// Calibrate: more repetitions per gesture.
     MoreReps,
     /// Calibrate: fewer repetitions per gesture.
@@ -169,6 +177,10 @@ impl Action {
             Action::Redo => "redo",
             Action::NudgeEarlier => "span earlier",
             Action::NudgeLater => "span later",
+            Action::SpanStartEarlier => "span start earlier",
+            Action::SpanStartLater => "span start later",
+            Action::SpanEndEarlier => "span end earlier",
+            Action::SpanEndLater => "span end later",
             Action::MoreReps => "more repetitions",
             Action::FewerReps => "fewer repetitions",
             Action::PickProfile => "pick a profile",

@@ -220,17 +220,8 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
             Action::ExportLabels,
             Action::Help,
         ],
-        Scope::Calibrate => &[
-            Action::Stop,
-            Action::StartTake,
-            Action::Accept,
-            Action::Redo,
-            Action::NudgeEarlier,
-            Action::NudgeLater,
-            Action::MoreReps,
-            Action::Back,
-            Action::Help,
-        ],
+        // Calibrate's follow its phase: `Calibration::hints`.
+        Scope::Calibrate => &[],
         Scope::Picker => &[
             Action::Stop,
             Action::PickerUp,
@@ -245,16 +236,28 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
 fn draw_hints(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let scope = app.scope();
     let mut spans = Vec::new();
-    for a in hint_actions(scope) {
-        if let Some(k) = app.config.keymap.key_for(scope, *a) {
-            if !spans.is_empty() {
+    let hints: Vec<(Action, &str)> = if scope == Scope::Calibrate {
+        app.calibration.hints()
+    } else {
+        let acts = hint_actions(scope);
+        acts.iter().map(|a| (*a, short_name(*a))).collect()
+    };
+    let mut joined = false;
+    for (a, word) in hints {
+        if let Some(k) = app.config.keymap.key_for(scope, a) {
+            if joined {
+                spans.push(Span::raw("/"));
+            } else if !spans.is_empty() {
                 spans.push(Span::styled(" │ ", t.dim()));
             }
+            joined = word.is_empty();
             spans.push(Span::styled(
                 k.to_string(),
                 Style::new().add_modifier(Modifier::BOLD),
             ));
-            spans.push(Span::raw(format!(" {}", short_name(*a))));
+            if !joined {
+                spans.push(Span::raw(format!(" {word}")));
+            }
         }
     }
     frame.render_widget(Paragraph::new(Line::from(spans)), area);

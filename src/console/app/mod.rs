@@ -778,6 +778,10 @@ impl App {
             | Action::Redo
             | Action::NudgeEarlier
             | Action::NudgeLater
+            | Action::SpanStartEarlier
+            | Action::SpanStartLater
+            | Action::SpanEndEarlier
+            | Action::SpanEndLater
             | Action::MoreReps
             | Action::FewerReps
             | Action::Recalibrate => self.calibrate_action(action),

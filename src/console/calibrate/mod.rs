@@ -78,6 +78,8 @@ pub enum Phase {
         outcome: Box<UserOutcome>,
         /// Gesture selected for "redo" (6 = all).
         selected: usize,
+        /// Redo of every take asked, waiting for y (redo all) or n (keep them).
+        confirm_all: bool,
     },
     /// A recalibration finished: its figures, waiting for accept.
     Recalibrated(Box<RecalResult>),
@@ -193,6 +195,61 @@ impl Calibration {
         matches!(self.phase, Phase::Setup)
     }
 
+    /// The keys the hint line shows for the phase, with a word each: only what the phase
+    /// takes (while the name is typed, space and `?` are text, so neither STOP nor help). An
+    /// empty word joins the key to the next one's (`left/right span`).
+    pub fn hints(&self) -> Vec<(Action, &'static str)> {
+        use Action::*;
+        let always = [(Stop, "STOP")];
+        let mut h: Vec<(Action, &'static str)> = match &self.phase {
+            Phase::Setup => {
+                let mut h = vec![
+                    (StartTake, "start"),
+                    (MoreReps, "reps+"),
+                    (FewerReps, "reps−"),
+                ];
+                h.push((
+                    Recalibrate,
+                    if self.recalibrate {
+                        "new user"
+                    } else {
+                        "recalibrate"
+                    },
+                ));
+                h.push((Back, "back"));
+                return h;
+            }
+            Phase::Review(take) if take.span.is_some() => vec![
+                (Accept, "accept"),
+                (Redo, "redo"),
+                (NudgeEarlier, ""),
+                (NudgeLater, "span"),
+                (SpanStartEarlier, ""),
+                (SpanStartLater, "start"),
+                (SpanEndEarlier, ""),
+                (SpanEndLater, "end"),
+            ],
+            Phase::Review(_) => vec![(Accept, "accept"), (Redo, "redo")],
+            Phase::PoseReview(_) | Phase::Recalibrated(_) => {
+                vec![(Accept, "accept"), (Redo, "redo")]
+            }
+            Phase::Report {
+                confirm_all: true, ..
+            } => vec![(Accept, "redo all"), (Redo, "keep")],
+            Phase::Report { .. } => vec![
+                (Accept, "accept & save"),
+                (Redo, "redo ▶"),
+                (NudgeEarlier, ""),
+                (NudgeLater, "choose"),
+            ],
+            Phase::Saved(_) | Phase::Failed(_) => vec![(StartTake, "new calibration")],
+            Phase::Recording { .. } | Phase::Pose { .. } | Phase::Training { .. } => Vec::new(),
+        };
+        h.splice(0..0, always);
+        h.push((Help, "help"));
+        h
+    }
+
     /// A typed character / backspace (None) on the Setup phase.
     pub fn text(&mut self, c: Option<char>) {
         if self.recalibrate {
@@ -268,6 +325,19 @@ impl Calibration {
                     take.span = Some((a, b));
                 }
             }
+            (
+                Phase::Review(take),
+                a @ (Action::SpanStartEarlier
+                | Action::SpanStartLater
+                | Action::SpanEndEarlier
+                | Action::SpanEndLater),
+            ) => {
+                if let Some(span) = take.span {
+                    let start = matches!(a, Action::SpanStartEarlier | Action::SpanStartLater);
+                    let later = matches!(a, Action::SpanStartLater | Action::SpanEndLater);
+                    take.span = Some(nudge_edge(span, take.emg.len(), start, later));
+                }
+            }
             (Phase::Review(_), Action::Accept) => {
                 if let Phase::Review(take) = std::mem::replace(&mut self.phase, Phase::Setup) {
                     if take.gesture != Gesture::NoGesture && take.span.is_none() {
@@ -296,16 +366,41 @@ impl Calibration {
                 self.start_training(ctx);
             }
             (Phase::PoseReview(_), Action::Redo) => self.begin_pose(&mut fx),
+            // Asked to redo every take: y redoes them, anything else keeps them (as quitting
+            // with unsaved work asks first).
+            (
+                Phase::Report {
+                    confirm_all: confirm @ true,
+                    ..
+                },
+                a,
+            ) => {
+                *confirm = false;
+                if a == Action::Accept {
+                    self.takes.clear();
+                    self.begin_take(ctx, &mut fx);
+                } else {
+                    fx.push(notice("the takes are kept"));
+                }
+            }
             (Phase::Report { selected, .. }, Action::NudgeEarlier) => {
                 *selected = (*selected + GESTURE_COUNT) % (GESTURE_COUNT + 1);
             }
             (Phase::Report { selected, .. }, Action::NudgeLater) => {
                 *selected = (*selected + 1) % (GESTURE_COUNT + 1);
             }
-            (Phase::Report { selected, .. }, Action::Redo) => {
+            (
+                Phase::Report {
+                    selected,
+                    confirm_all,
+                    ..
+                },
+                Action::Redo,
+            ) => {
                 let sel = *selected;
                 if sel >= GESTURE_COUNT {
-                    self.takes.clear();
+                    *confirm_all = true;
+                    return fx;
                 } else if let Some(g) = Gesture::from_index(sel) {
                     self.takes.retain(|t| t.gesture != g);
                 }
@@ -500,6 +595,7 @@ impl Calibration {
                 self.phase = Phase::Report {
                     outcome,
                     selected: GESTURE_COUNT,
+                    confirm_all: false,
                 }
             }
             Some(Err(e)) => self.phase = Phase::Failed(format!("training failed: {e}")),

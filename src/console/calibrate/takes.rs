@@ -166,9 +166,44 @@ pub fn finish_take(gesture: Gesture, rep: usize, emg: Vec<[f32; EMG_CHANNELS]>) 
     }
 }
 
+/// Move one edge of the span `(a, b)` (points of a take of `n`) by a nudge: the start when
+/// `start`, else the end; later when `later`, else earlier. The edges stay inside the take
+/// and at least a nudge apart, so a span never turns empty or inside out.
+pub fn nudge_edge(span: (usize, usize), n: usize, start: bool, later: bool) -> (usize, usize) {
+    let (a, b) = span;
+    match (start, later) {
+        (true, false) => (a.saturating_sub(NUDGE_POINTS), b),
+        (true, true) => (
+            (a + NUDGE_POINTS)
+                .min(b.saturating_sub(NUDGE_POINTS))
+                .max(a),
+            b,
+        ),
+        (false, false) => (
+            a,
+            b.saturating_sub(NUDGE_POINTS).max(a + NUDGE_POINTS).min(b),
+        ),
+        (false, true) => (a, (b + NUDGE_POINTS).min(n).max(b)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edges_move_alone_and_stay_apart_inside_the_take() {
+        let n = TAKE_POINTS;
+        assert_eq!(nudge_edge((200, 800), n, true, false), (180, 800));
+        assert_eq!(nudge_edge((200, 800), n, true, true), (220, 800));
+        assert_eq!(nudge_edge((200, 800), n, false, false), (200, 780));
+        assert_eq!(nudge_edge((200, 800), n, false, true), (200, 820));
+        assert_eq!(nudge_edge((10, 800), n, true, false), (0, 800));
+        assert_eq!(nudge_edge((200, 990), n, false, true), (200, n));
+        // At a nudge apart neither edge crosses the other.
+        assert_eq!(nudge_edge((200, 220), n, true, true), (200, 220));
+        assert_eq!(nudge_edge((200, 220), n, false, false), (200, 220));
+    }
 
     fn take_with_burst(from: usize, to: usize, amp: f32) -> Vec<[f32; EMG_CHANNELS]> {
         let mut rng = crate::synth::Rng::new(3);

@@ -66,6 +66,27 @@ fn energy_row(take: &Take, width: usize) -> (Vec<u64>, String) {
     (bins, marks.into_iter().collect())
 }
 
+/// The time axis under a take's energy plot of `width` columns over `n` points at 200 Hz: a
+/// tick label per whole second at its column ("0 s" at the left), skipped where it would
+/// overlap the one before.
+pub fn time_axis(n: usize, width: usize) -> String {
+    let mut row = vec![' '; width];
+    let n = n.max(1);
+    let mut free = 0;
+    for s in 0..=n / 200 {
+        let label: Vec<char> = if s == 0 { "0 s".into() } else { s.to_string() }
+            .chars()
+            .collect();
+        let c = (s * 200 * width / n).min(width.saturating_sub(label.len()));
+        if c < free || c + label.len() > width {
+            continue;
+        }
+        row[c..c + label.len()].copy_from_slice(&label);
+        free = c + label.len() + 1;
+    }
+    row.into_iter().collect()
+}
+
 /// Draw the Calibrate screen: `cal` as it is, with what `ctx` shows of the console.
 pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect) {
     let block = Block::bordered().title(if cal.recalibrate {
@@ -174,9 +195,10 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
         Phase::Review(take) => {
             let w = inner.width.saturating_sub(2) as usize;
             let (bins, marks) = energy_row(take, w.max(10));
-            let [head, spark, mark, advice] = Layout::vertical([
+            let [head, spark, mark, axis, advice] = Layout::vertical([
                 Constraint::Length(2),
                 Constraint::Length(4),
+                Constraint::Length(1),
                 Constraint::Length(1),
                 Constraint::Min(3),
             ])
@@ -203,12 +225,16 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             let top = bins.iter().copied().max().unwrap_or(0).max(100);
             frame.render_widget(Sparkline::default().max(top).data(&bins), spark);
             frame.render_widget(Paragraph::new(marks), mark);
+            frame.render_widget(Paragraph::new(time_axis(take.energy.len(), w.max(10))), axis);
             let mut lines: Vec<Line> = take.advice.iter().map(|a| Line::from(format!("! {a}"))).collect();
             if lines.is_empty() {
                 lines.push(Line::from("quality: fine"));
             }
             lines.push(Line::from(""));
-            lines.push(Line::styled("y accept · n redo · left/right nudge the span by 0.1 s", bold));
+            lines.push(Line::styled(
+                "y accept · n redo · ←/→ move the span 0.1 s · [ ] its start · { } its end",
+                bold,
+            ));
             frame.render_widget(Paragraph::new(lines), advice);
         }
         Phase::Pose {
@@ -299,7 +325,11 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 spark,
             );
         }
-        Phase::Report { outcome, selected } => {
+        Phase::Report {
+            outcome,
+            selected,
+            confirm_all,
+        } => {
             let s = &outcome.score;
             let mut lines = vec![
                 Line::from(format!(
@@ -329,10 +359,17 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 if *selected == GESTURE_COUNT { "▶" } else { " " }
             )));
             lines.push(Line::from(""));
-            lines.push(Line::styled(
-                "y accept and save the profile · n redo the gesture marked ▶ (left/right choose)",
-                bold,
-            ));
+            lines.push(if *confirm_all {
+                Line::styled(
+                    format!("Redo all {} takes? y redo them all · n keep them", cal.takes.len()),
+                    bold.add_modifier(Modifier::REVERSED),
+                )
+            } else {
+                Line::styled(
+                    "y accept and save the profile · n redo the gesture marked ▶ (left/right choose)",
+                    bold,
+                )
+            });
             frame.render_widget(Paragraph::new(lines), inner);
         }
         Phase::Recalibrated(r) => frame.render_widget(
@@ -420,4 +457,27 @@ fn draw_pose(
         None => "forearm now: no IMU data yet".into(),
     };
     frame.render_widget(Paragraph::new(attitude), now);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_axis_labels_each_second_at_its_column() {
+        let a = time_axis(1000, 50);
+        assert_eq!(a.chars().count(), 50);
+        assert!(a.starts_with("0 s"), "{a:?}");
+        for s in 1..5 {
+            assert_eq!(
+                a.chars().nth(s * 10),
+                char::from_digit(s as u32, 10),
+                "{a:?}"
+            );
+        }
+        // The last label is pulled in to fit.
+        assert!(a.ends_with('5'), "{a:?}");
+        // Too narrow for every label: none overlaps.
+        assert!(time_axis(1000, 10).starts_with("0 s"));
+    }
 }
