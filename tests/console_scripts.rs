@@ -73,6 +73,11 @@ fn calibrate_synthetic() {
 }
 
 #[test]
+fn calibrate_finish() {
+    run("calibrate-finish");
+}
+
+#[test]
 fn ur5_operate() {
     run("ur5-operate");
 }
