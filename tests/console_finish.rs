@@ -77,3 +77,18 @@ fn a_long_message_is_shown_whole_and_the_arm_state_is_never_cut() {
     assert!(first.contains("ARMED"), "{first}");
     assert!(first.contains("watchdog"), "{first}");
 }
+
+#[test]
+fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
+    let mut app = console(PlatformSpec::HeliSim, "stale");
+    for _ in 0..100 {
+        app.advance(0.01);
+    }
+    let before = screen(&app, 100, 30);
+    assert!(!before.contains("stale"), "{before}");
+    app.commander.stale.windows = 3;
+    app.commander.stale.gestures = 1;
+    let after = screen(&app, 100, 30);
+    assert!(after.contains("stale (>300 ms), dropped:"), "{after}");
+    assert!(after.contains("windows 3, gestures 1"), "{after}");
+}

@@ -19,10 +19,11 @@ use ratatui::Frame;
 pub(super) fn view(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
     let [top, timeline] =
         Layout::vertical([Constraint::Min(12), Constraint::Length(5)]).areas(body);
+    let [lw, mw, _] = columns(top.width);
     let [left, middle, right] = Layout::horizontal([
-        Constraint::Length(30),
-        Constraint::Length(38),
-        Constraint::Min(20),
+        Constraint::Length(lw),
+        Constraint::Length(mw),
+        Constraint::Fill(1),
     ])
     .areas(top);
     draw_signals(app, frame, left, t);
@@ -32,6 +33,29 @@ pub(super) fn view(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
         None => draw_heli(app, frame, right, t),
     }
     draw_timeline(app, frame, timeline, t);
+}
+
+/// The widths of the signals, gesture and platform columns for a body `width` cells wide:
+/// shares of about 22 %, 30 % and the rest, the first two held within readable bounds so the
+/// platform's panel (setpoints, chart) keeps about 30 cells at 80 columns and no column
+/// stretches past what its text needs on a wide terminal.
+fn columns(width: u16) -> [u16; 3] {
+    let share = |pct: u32, lo: u16, hi: u16| ((u32::from(width) * pct / 100) as u16).clamp(lo, hi);
+    let left = share(22, 22, 34);
+    let middle = share(30, 28, 44);
+    [left, middle, width.saturating_sub(left + middle)]
+}
+
+/// The strip's letter for a gesture: one each, none shared (`·` for relax).
+fn letter(g: Gesture) -> char {
+    match g {
+        Gesture::NoGesture => '·',
+        Gesture::WaveIn => 'i',
+        Gesture::WaveOut => 'o',
+        Gesture::Fist => 'f',
+        Gesture::Open => 'h',
+        Gesture::Pinch => 'p',
+    }
 }
 
 fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
@@ -101,23 +125,31 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 None => Line::from(""),
             });
             lines.push(Line::from(Span::styled(big, style)));
-            let truth = app
-                .timeline
-                .back()
-                .and_then(|p| p.truth)
-                .map(|g| format!("   true: {}", g.label()))
-                .unwrap_or_default();
+            // The confidence against the watchdog's floor, in words: a mark beside it would
+            // read as "right" even when the prediction is wrong.
             let floor = app.steering().confidence_floor();
-            let mark = if out.confidence >= floor {
-                "✓"
+            let word = if area.width >= 32 {
+                "confidence"
             } else {
-                "✗ below floor"
+                "conf."
             };
-            lines.push(Line::from(format!(
-                "confidence {:.2} {mark}{truth}",
-                out.confidence
-            )));
-            lines.push(Line::from(""));
+            let side = if out.confidence >= floor {
+                "above"
+            } else {
+                "below"
+            };
+            lines.push(Line::from(if area.width >= 32 {
+                format!("{word} {:.2} {side} floor {floor:.2}", out.confidence)
+            } else {
+                format!("{word} {:.2} {side} floor", out.confidence)
+            }));
+            // Right or wrong only against the replay's label for this window.
+            let label = app.timeline.back().and_then(|p| p.truth);
+            lines.push(match label {
+                Some(l) if l == g => Line::from(format!("✓ matches label {}", l.label())),
+                Some(l) => Line::styled(format!("✗ label: {}", l.label()), t.alert()),
+                None => Line::from(""),
+            });
             let qmin = out.q.iter().copied().fold(f32::INFINITY, f32::min);
             let qmax = out.q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             let width = (area.width as usize).saturating_sub(22).max(4);
@@ -161,13 +193,34 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         None => {
             let sp = app.commander.mapping.current();
             lines.push(Line::from(format!(
-                "mode: {}  (fist toggles)",
+                "mode: {1}  (fist{0})",
+                if area.width >= 32 { " toggles" } else { "" },
                 match sp.mode {
                     HeliMode::Gesture => "GESTURE",
                     HeliMode::Imu => "IMU",
                 }
             )));
         }
+    }
+    let (stale, timeout_s) = match app.platform.status().ur5 {
+        Some(u) => (u.commander.stale, u.commander.watchdog.config.timeout_s),
+        None => (app.commander.stale, app.commander.watchdog.config.timeout_s),
+    };
+    if stale.total() > 0 {
+        lines.push(Line::styled(
+            format!("stale (>{:.0} ms), dropped:", timeout_s * 1000.0),
+            t.alert(),
+        ));
+        let parts: Vec<String> = [
+            (stale.windows, "windows"),
+            (stale.gestures, "gestures"),
+            (stale.attitudes, "IMU"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{what} {n}"))
+        .collect();
+        lines.push(Line::from(parts.join(", ")));
     }
     frame.render_widget(
         Paragraph::new(lines).block(Block::bordered().title(" gesture ")),
@@ -179,7 +232,15 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let block = Block::bordered().title(format!(" {} ", app.platform_name()));
     let inner = block.inner(area);
     frame.render_widget(block, area);
-    let [text, chart] = Layout::vertical([Constraint::Length(6), Constraint::Min(4)]).areas(inner);
+    // Under 36 cells the long form would cut the setpoints off: a compact one keeps them.
+    let narrow = inner.width < 36;
+    let legend_rows = if narrow { 2 } else { 1 };
+    let [text, legend, chart] = Layout::vertical([
+        Constraint::Length(6),
+        Constraint::Length(legend_rows),
+        Constraint::Min(4),
+    ])
+    .areas(inner);
     let mut lines = Vec::new();
     let sp = app.last_command.map(|c| c.1);
     let fmt_sp = |v: Option<f64>| {
@@ -190,20 +251,37 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     match app.telemetry() {
         Some(tm) => {
             let a = tm.angles;
-            lines.push(Line::from(format!(
-                "travel    {:+7.1}°  setpoint {}",
-                a.travel_deg,
-                fmt_sp(sp.map(|s| s.travel_deg))
-            )));
-            lines.push(Line::from(format!(
-                "elevation {:+7.1}°  setpoint {}",
-                a.elevation_deg,
-                fmt_sp(sp.map(|s| s.elevation_deg))
-            )));
-            lines.push(Line::from(format!(
-                "pitch     {:+7.1}°  motors {:.2} / {:.2} N",
-                a.pitch_deg, tm.front_n, tm.back_n
-            )));
+            if narrow {
+                lines.push(Line::from(format!(
+                    "travel {:+6.1}°  sp {}",
+                    a.travel_deg,
+                    fmt_sp(sp.map(|s| s.travel_deg))
+                )));
+                lines.push(Line::from(format!(
+                    "elev   {:+6.1}°  sp {}",
+                    a.elevation_deg,
+                    fmt_sp(sp.map(|s| s.elevation_deg))
+                )));
+                lines.push(Line::from(format!(
+                    "pitch  {:+6.1}°  {:.2}/{:.2} N",
+                    a.pitch_deg, tm.front_n, tm.back_n
+                )));
+            } else {
+                lines.push(Line::from(format!(
+                    "travel    {:+7.1}°  setpoint {}",
+                    a.travel_deg,
+                    fmt_sp(sp.map(|s| s.travel_deg))
+                )));
+                lines.push(Line::from(format!(
+                    "elevation {:+7.1}°  setpoint {}",
+                    a.elevation_deg,
+                    fmt_sp(sp.map(|s| s.elevation_deg))
+                )));
+                lines.push(Line::from(format!(
+                    "pitch     {:+7.1}°  motors {:.2} / {:.2} N",
+                    a.pitch_deg, tm.front_n, tm.back_n
+                )));
+            }
             if tm.safe_hold {
                 lines.push(Line::styled(
                     "board: SAFE HOLD (no fresh setpoint)",
@@ -267,44 +345,77 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         .fold((-10.0f64, 10.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let pad = 0.1 * (hi - lo);
     let (lo, hi) = ((lo - pad).floor(), (hi + pad).ceil());
-    let colors = if t.color {
-        [Color::Cyan, Color::Yellow, Color::Magenta, Color::Gray]
+    // Without colour each series needs its own marker to be told apart; the names go in a
+    // row of their own above the plot (ratatui's legend covers the plot and cuts names).
+    let (colors, markers) = if t.color {
+        (
+            [
+                Color::Cyan,
+                Color::Yellow,
+                Color::Magenta,
+                Color::Gray,
+                Color::Gray,
+            ],
+            [
+                Marker::Braille,
+                Marker::Braille,
+                Marker::Braille,
+                Marker::Dot,
+                Marker::Dot,
+            ],
+        )
     } else {
-        [Color::Reset; 4]
+        (
+            [Color::Reset; 5],
+            [
+                Marker::Braille,
+                Marker::Dot,
+                Marker::Quadrant,
+                Marker::Block,
+                Marker::Bar,
+            ],
+        )
     };
-    let datasets = vec![
-        Dataset::default()
-            .name("travel sp")
-            .marker(Marker::Dot)
-            .graph_type(GraphType::Scatter)
-            .style(Style::new().fg(colors[3]))
-            .data(&travel_sp),
-        Dataset::default()
-            .name("elev sp")
-            .marker(Marker::Dot)
-            .graph_type(GraphType::Scatter)
-            .style(Style::new().fg(colors[3]))
-            .data(&elev_sp),
-        Dataset::default()
-            .name("travel")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(colors[0]))
-            .data(&travel),
-        Dataset::default()
-            .name("elevation")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(colors[1]))
-            .data(&elev),
-        Dataset::default()
-            .name("pitch")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(colors[2]))
-            .data(&pitch),
+    // travel, elevation, pitch, travel setpoint, elevation setpoint.
+    let names = ["travel", "elev", "pitch", "travel sp", "elev sp"];
+    let glyph = |m: Marker| match m {
+        Marker::Braille => "⣿",
+        Marker::Dot => "•",
+        Marker::Quadrant => "▚",
+        Marker::Block => "█",
+        _ => "▄",
+    };
+    let mut key: Vec<Span> = Vec::new();
+    for i in 0..5 {
+        key.push(Span::styled(glyph(markers[i]), Style::new().fg(colors[i])));
+        key.push(Span::raw(format!(" {}  ", names[i])));
+    }
+    frame.render_widget(
+        Paragraph::new(Line::from(key)).wrap(ratatui::widgets::Wrap { trim: true }),
+        legend,
+    );
+    let data = [&travel, &elev, &pitch, &travel_sp, &elev_sp];
+    let kinds = [
+        GraphType::Line,
+        GraphType::Line,
+        GraphType::Line,
+        GraphType::Scatter,
+        GraphType::Scatter,
     ];
+    // Setpoints first so the measured angles draw over them.
+    let datasets: Vec<Dataset> = [3, 4, 0, 1, 2]
+        .into_iter()
+        .map(|i| {
+            Dataset::default()
+                .name(names[i])
+                .marker(markers[i])
+                .graph_type(kinds[i])
+                .style(Style::new().fg(colors[i]))
+                .data(data[i])
+        })
+        .collect();
     let chart_widget = Chart::new(datasets)
+        .legend_position(None)
         .x_axis(
             Axis::default()
                 .bounds([0.0, super::app::HISTORY_S])
@@ -409,7 +520,14 @@ fn draw_ur5(
 }
 
 fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
-    let block = Block::bordered().title(" last windows: predicted / true / events ");
+    let legend = if area.width >= 84 {
+        " · relax  i wave in  o wave out  f fist  h open  p pinch  ▲ applied  △ not applied "
+    } else {
+        " ·relax i wave in o wave out f fist h open p pinch ▲applied △not "
+    };
+    let block = Block::bordered()
+        .title(" last windows: predicted / true / events ")
+        .title_bottom(legend);
     let inner = block.inner(area);
     frame.render_widget(block, area);
     let w = inner.width as usize;
@@ -421,15 +539,7 @@ fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         }
         for p in pts.iter().rev() {
             match pick(p) {
-                Some(g) => spans.push(Span::styled(
-                    g.label()
-                        .chars()
-                        .next()
-                        .map(|c| if g == Gesture::NoGesture { '·' } else { c })
-                        .unwrap_or('?')
-                        .to_string(),
-                    t.gesture(g),
-                )),
+                Some(g) => spans.push(Span::styled(letter(g).to_string(), t.gesture(g))),
                 None => spans.push(Span::raw(" ")),
             }
         }
@@ -448,4 +558,26 @@ fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     }
     let events = Line::from(marks.into_iter().collect::<String>());
     frame.render_widget(Paragraph::new(vec![predicted, truth, events]), inner);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_platform_column_keeps_room_at_80_and_no_column_stretches_at_160() {
+        let [l, m, r] = columns(80);
+        assert_eq!(l + m + r, 80);
+        assert!(r >= 30, "{l} {m} {r}");
+        let [l, m, r] = columns(160);
+        assert!(l <= 34 && m <= 44 && r > m, "{l} {m} {r}");
+    }
+
+    #[test]
+    fn every_gesture_has_its_own_letter() {
+        let mut seen: Vec<char> = Gesture::ALL.iter().map(|g| letter(*g)).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), Gesture::ALL.len());
+    }
 }
