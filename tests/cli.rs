@@ -525,7 +525,8 @@ fn the_script_command_and_cargo_test_share_the_stored_snapshots() {
         );
     }
     // --update writes exactly what insta writes (header and screen), so `cargo test` passes.
-    let dir = tmpdir("cli-script-update").join("tests/scripts");
+    let scratch = tmpdir("cli-script-update");
+    let dir = scratch.join("tests/scripts");
     std::fs::create_dir_all(&dir).unwrap();
     let copy = dir.join("default-start.script");
     std::fs::copy("tests/scripts/default-start.script", &copy).unwrap();

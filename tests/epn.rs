@@ -299,7 +299,8 @@ fn the_demo_session_exports_one_sample_per_labelled_span() {
     let mut labels = read_labels(&labels_path(demo)).unwrap();
     labels.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
     assert_eq!(labels.len(), 18);
-    let out = tmpdir("epn-demo").join("demo-12345.epn.json");
+    let scratch = tmpdir("epn-demo");
+    let out = scratch.join("demo-12345.epn.json");
     assert_eq!(export_epn(&[demo.to_path_buf()], &out, None).unwrap(), 18);
     let user = read_epn(&out).unwrap();
     assert_eq!(user.samples.len(), 18);
