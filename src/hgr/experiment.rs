@@ -5,7 +5,7 @@ use super::agent::{q_values, score, Answer};
 use super::episode::Episode;
 use super::eval::{TimePoint, UserScore};
 use super::recognizer::{Recognizer, RecognizerConfig};
-use super::train::{train, EpochStats, Hyper, TrainError, Trained};
+use super::train::{train_checked, EpochStats, Hyper, TrainError, Trained};
 use crate::gesture::Gesture;
 use crate::session::{EpnUser, Split};
 use crate::signal::Observation;
@@ -136,6 +136,18 @@ pub fn train_and_score(
     time_point: TimePoint,
     progress: impl FnMut(&EpochStats),
 ) -> Result<UserOutcome, TrainError> {
+    train_and_score_checked(user, hyper, time_point, true, progress)
+}
+
+/// [`train_and_score`] that, with `every_gesture` false, also trains on data missing some
+/// gestures ([`super::train::train_checked`]).
+pub fn train_and_score_checked(
+    user: &EpnUser,
+    hyper: &Hyper,
+    time_point: TimePoint,
+    every_gesture: bool,
+    progress: impl FnMut(&EpochStats),
+) -> Result<UserOutcome, TrainError> {
     let channels = channels_for(user);
     let mut featurizer = Featurizer::new(FeaturizerConfig {
         channels,
@@ -152,10 +164,11 @@ pub fn train_and_score(
     }
     let net = hyper.net_config(channels.count());
     let started = std::time::Instant::now();
-    let trained = train(&training, net, hyper, progress).map_err(|e| match e {
-        TrainError::Data(m) => TrainError::Data(format!("user {}: {m}", user.name)),
-        other => other,
-    })?;
+    let trained =
+        train_checked(&training, net, hyper, every_gesture, progress).map_err(|e| match e {
+            TrainError::Data(m) => TrainError::Data(format!("user {}: {m}", user.name)),
+            other => other,
+        })?;
     let train_s = started.elapsed().as_secs_f64();
     let (score, answers) = score(&trained.net, &testing, time_point)?;
     let windows: usize = answers.iter().map(|a| a.response.processing_s.len()).sum();

@@ -454,15 +454,32 @@ fn optimizer(varmap: &VarMap, h: &Hyper) -> candle_core::Result<AdamW> {
     )
 }
 
-/// Trains a network on `episodes` with `hyper`, calling `progress` after each epoch.
+/// Trains a network on `episodes` with `hyper`, calling `progress` after each epoch. Every
+/// gesture must have a sample: a model that never saw one cannot be asked for it.
 pub fn train(
     episodes: &[Episode],
     net_config: NetConfig,
     hyper: &Hyper,
+    progress: impl FnMut(&EpochStats),
+) -> Result<Trained, TrainError> {
+    train_checked(episodes, net_config, hyper, true, progress)
+}
+
+/// [`train`] that also accepts data missing some gestures (`every_gesture` false): for a
+/// recording session that never recorded one (participant 69069's first session has no
+/// `open`), whose scored takes then never ask for it either.
+pub fn train_checked(
+    episodes: &[Episode],
+    net_config: NetConfig,
+    hyper: &Hyper,
+    every_gesture: bool,
     mut progress: impl FnMut(&EpochStats),
 ) -> Result<Trained, TrainError> {
     hyper.validate().map_err(TrainError::Setting)?;
-    check_data(episodes, net_config)?;
+    match check_data(episodes, net_config) {
+        Err(TrainError::Data(m)) if !every_gesture && m.contains("every gesture needs") => {}
+        other => other?,
+    }
     let (net, varmap) = QNetwork::fresh(net_config)?;
     seed_weights(&varmap, hyper.seed)?;
     let curve = match hyper.method {

@@ -9,7 +9,7 @@
 
 use super::agent::Answer;
 use super::eval::{SampleResult, TimePoint, UserScore};
-use super::experiment::train_and_score;
+use super::experiment::train_and_score_checked;
 use super::train::{Hyper, TrainError};
 use crate::gesture::GESTURE_COUNT;
 use crate::session::{EpnSample, EpnUser, Split};
@@ -275,7 +275,9 @@ pub fn train_and_score_within(
                 .chain(as_split(&p.scored, Split::Testing))
                 .collect(),
         };
-        let o = train_and_score(&session_user, hyper, time_point, |_| {})?;
+        // A session that never recorded a gesture (69069's first has no `open`) trains on the
+        // gestures it has; its scored takes cannot ask for the missing one either.
+        let o = train_and_score_checked(&session_user, hyper, time_point, false, |_| {})?;
         if o.answers.len() != p.scored.len() {
             return Err(WithinError::Split {
                 user: user.name.clone(),
@@ -447,6 +449,25 @@ mod tests {
     fn the_index_is_found_beside_the_data_folder() {
         let p = SessionIndex::path_for(Path::new("/d/myo-readings/user-1.json")).unwrap();
         assert_eq!(p, Path::new("/d/myo-readings.recording-sessions.json"));
+    }
+
+    #[test]
+    fn a_session_that_never_recorded_a_gesture_trains_on_the_ones_it_has() {
+        let (mut user, index) = user_and_index();
+        // Session 2 (the testing split) loses every `open` take.
+        user.samples
+            .retain(|s| !(s.split == Split::Testing && s.gesture == Some(Gesture::Open)));
+        let hyper = Hyper {
+            method: super::super::train::Method::Supervised,
+            filters: 2,
+            epochs: 1,
+            batch: 16,
+            ..Hyper::paper()
+        };
+        let o = train_and_score_within(&user, Some(&index), 2, &hyper, TimePoint::First).unwrap();
+        assert_eq!(o.sessions.len(), 2);
+        assert_eq!(o.sessions[1].calibration, 10);
+        assert_eq!(o.sessions[1].scored.len(), 5);
     }
 
     #[test]
