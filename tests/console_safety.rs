@@ -302,10 +302,312 @@ fn quitting_mid_calibration_asks_and_an_existing_profile_name_is_refused() {
     assert!(app.calibration_unsaved(), "a take was accepted");
     key(&mut app, "q");
     assert!(!app.quit, "q mid-calibration asks first");
-    assert!(message(&app).contains("not saved yet"), "{}", message(&app));
+    assert!(message(&app).contains("are not saved"), "{}", message(&app));
     key(&mut app, "esc");
     assert!(!app.quit);
     key(&mut app, "q");
     key(&mut app, "y");
     assert!(app.quit);
+}
+
+/// Unsaved calibration takes (one accepted on the Calibrate screen) and changed, unsaved
+/// replay labels (one deleted on the Replay screen), back on Operate.
+fn takes_and_labels_unsaved(name: &str) -> common::ScratchConsole {
+    let mut app = console(SourceSpec::Demo, name);
+    key(&mut app, "3");
+    key(&mut app, "down");
+    key(&mut app, "delete");
+    assert!(app.replay.dirty, "a label was deleted: {}", message(&app));
+    key(&mut app, "2");
+    for c in "zoe".chars() {
+        key(&mut app, &c.to_string());
+    }
+    key(&mut app, "enter");
+    wait(&mut app, 5.3);
+    key(&mut app, "y");
+    assert!(app.calibration_unsaved(), "a take was accepted");
+    key(&mut app, "1");
+    app
+}
+
+#[test]
+fn quitting_asks_about_the_unsaved_takes_and_then_about_the_unsaved_labels() {
+    // n on the takes' question stays (it used to quit, losing the labels unasked).
+    let mut app = takes_and_labels_unsaved("quit-both-n");
+    key(&mut app, "q");
+    assert!(!app.quit);
+    let m = message(&app);
+    assert!(m.contains("take(s) are not saved"), "{m}");
+    assert!(
+        m.contains("n or esc stay"),
+        "every key says what it does: {m}"
+    );
+    key(&mut app, "n");
+    assert!(!app.quit, "n on the takes' question stays");
+    assert!(app.replay.dirty && app.calibration_unsaved());
+    // y loses the takes, then the labels are asked about on their own.
+    key(&mut app, "q");
+    key(&mut app, "y");
+    assert!(!app.quit, "the labels are not answered for yet");
+    let m = message(&app);
+    assert!(
+        m.contains("y save labels and quit")
+            && m.contains("n quit without saving")
+            && m.contains("esc stay"),
+        "{m}"
+    );
+    key(&mut app, "esc");
+    assert!(!app.quit, "esc stays");
+    assert!(
+        app.replay.dirty && app.calibration_unsaved(),
+        "nothing lost"
+    );
+    key(&mut app, "q");
+    key(&mut app, "y");
+    key(&mut app, "n");
+    assert!(app.quit, "both answered: quit without saving");
+}
+
+#[test]
+fn the_stop_acts_while_the_quit_question_is_open() {
+    let mut app = takes_and_labels_unsaved("quit-stop");
+    key(&mut app, "a");
+    assert!(app.armed, "{}", message(&app));
+    key(&mut app, "q");
+    assert!(app.quit_asked.is_some());
+    key(&mut app, "space");
+    assert!(!app.armed && app.stopped, "the stop stopped");
+    assert!(!app.quit && app.quit_asked.is_none(), "and stayed");
+}
+
+#[test]
+fn an_open_picker_or_the_help_owns_the_keyboard_but_the_stop_still_stops() {
+    for opener in ["o", "?"] {
+        let mut app = console(SourceSpec::Demo, "modal");
+        armed_and_flying(&mut app);
+        key(&mut app, opener);
+        assert!(app.picker.is_some() || app.help.open, "{opener} opened");
+        let platform = app.platform_name();
+        for k in ["2", "3", "a", "p", "m", "r", "q", "O", "z"] {
+            key(&mut app, k);
+        }
+        assert_eq!(
+            app.screen,
+            Screen::Operate,
+            "{opener}: no screen change behind"
+        );
+        assert!(app.armed, "{opener}: the arm key did not reach the console");
+        assert_eq!(
+            app.platform_name(),
+            platform,
+            "{opener}: no platform switch"
+        );
+        assert!(app.recording().is_none(), "{opener}: no recording");
+        assert!(!app.quit, "{opener}: q is not the overlay's");
+        assert!(
+            app.picker.is_some() || app.help.open,
+            "{opener}: still open"
+        );
+        key(&mut app, "space");
+        assert!(!app.armed && app.stopped, "{opener}: the stop stopped");
+        key(&mut app, "esc");
+        assert!(
+            app.picker.is_none() && !app.help.open,
+            "{opener}: esc closed it"
+        );
+    }
+}
+
+#[test]
+fn typing_while_a_picker_is_open_never_fills_the_calibration_name() {
+    let mut app = console(SourceSpec::Demo, "modal-name");
+    key(&mut app, "2");
+    assert!(app.text_field_open(), "the name field is open");
+    // A picker opening over the field (an armband scan's report does).
+    app.picker = Some(myopilot::console::pickers::Picker {
+        kind: myopilot::console::pickers::PickerKind::Gesture,
+        items: Vec::new(),
+        selected: 0,
+    });
+    for c in "zoe".chars() {
+        key(&mut app, &c.to_string());
+    }
+    assert_eq!(app.calibration.name, "", "the picker took the keys");
+    key(&mut app, "esc");
+    assert!(app.picker.is_none());
+    key(&mut app, "z");
+    assert_eq!(app.calibration.name, "z", "the field has the keys again");
+}
+
+#[test]
+fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
+    let mut app = console(SourceSpec::Demo, "small");
+    armed_and_flying(&mut app);
+    app.size = Some((70, 20));
+    let platform = app.platform_name();
+    for k in ["2", "3", "a", "p", "o", "?", "r", "m"] {
+        key(&mut app, k);
+    }
+    assert_eq!(app.screen, Screen::Operate);
+    assert!(app.armed, "the arm key did nothing");
+    assert_eq!(app.platform_name(), platform);
+    assert!(app.picker.is_none() && !app.help.open && app.recording().is_none());
+    key(&mut app, "space");
+    assert!(!app.armed && app.stopped, "the stop stopped");
+    key(&mut app, "q");
+    assert!(app.quit, "q quits");
+}
+
+#[test]
+fn each_platform_switch_says_disarmed_once() {
+    let mut app = console_on(SourceSpec::Demo, on_xbee(), "disarm-once");
+    // heli-xbee → ur5-sim → heli-sim → heli-xbee, armed before each switch.
+    for next in ["ur5-sim", "heli-sim", "heli-xbee"] {
+        key(&mut app, "a");
+        assert!(app.armed, "{}", message(&app));
+        key(&mut app, "p");
+        assert_eq!(app.platform_name(), next);
+        let m = message(&app);
+        assert_eq!(
+            m.to_lowercase().matches("disarm").count(),
+            1,
+            "{next}: disarmed said once: {m}"
+        );
+    }
+}
+
+#[test]
+fn a_recording_made_during_a_4x_replay_keeps_the_sessions_own_timeline() {
+    use myopilot::session::{read_session, Record};
+    let mut app = console(SourceSpec::Demo, "rec4x");
+    key(&mut app, "3");
+    key(&mut app, "]");
+    key(&mut app, "]");
+    let speed = app.player.as_ref().map(|p| p.speed);
+    assert_eq!(speed, Some(4.0), "{}", message(&app));
+    key(&mut app, "r");
+    assert!(app.recording().is_some(), "{}", message(&app));
+    wait(&mut app, 2.0);
+    key(&mut app, "r");
+    let dir = app.config.sessions_dir.clone();
+    let path = std::fs::read_dir(&dir)
+        .expect("sessions dir")
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| {
+            p.extension().is_some_and(|x| x == "jsonl") && !p.to_string_lossy().contains(".labels.")
+        })
+        .expect("the recording");
+    let session = read_session(&path).expect("a valid session");
+    let emg: Vec<f64> = session
+        .records
+        .iter()
+        .filter_map(|r| match r {
+            Record::Emg { t, .. } => Some(*t),
+            _ => None,
+        })
+        .collect();
+    // 2 s of console time at 4×: 8 s of the session, 200 frames/s, two frames a record.
+    assert!(
+        (795..=805).contains(&emg.len()),
+        "{} EMG records",
+        emg.len()
+    );
+    let span = emg.last().copied().unwrap_or(0.0) - emg.first().copied().unwrap_or(0.0);
+    assert!(
+        (span - 8.0).abs() < 0.05,
+        "the EMG spans {span:.3} s: the session's own 8 s, not the console's 2 s"
+    );
+}
+
+/// The UR5 tool's position, m.
+fn tool_position(app: &App) -> [f64; 3] {
+    use myopilot::platform::ur5::kinematics::{forward, position};
+    let u = app.platform.status().ur5.expect("ur5-sim");
+    let p = position(&forward(&u.sim.controller.q));
+    [p.x, p.y, p.z]
+}
+
+fn moved_m(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
+    use myopilot::control::{Attitude, ImuCalibration};
+    // The practice armband's forearm rests about 35° of yaw from this neutral: past the
+    // mapping's 15°, so the reference moves along x at the slow speed (0.01 m/s).
+    let mut app = console_on(
+        SourceSpec::Synthetic { seed: 1 },
+        PlatformSpec::Ur5Sim,
+        "ur5-move",
+    );
+    app.platform.use_imu_calibration(Some(ImuCalibration {
+        neutral: Attitude {
+            roll_deg: 0.0,
+            pitch_deg: 0.0,
+            yaw_deg: 0.0,
+        },
+        pitch_range_deg: [-40.0, 40.0],
+        roll_range_deg: [-40.0, 40.0],
+        yaw_range_deg: [-40.0, 40.0],
+    }));
+    if !app.armed {
+        key(&mut app, "a");
+    }
+    // Before the first recognised gesture: the forearm alone moves the tool (the Commander's
+    // safe hold at start used to last until a gesture).
+    wait(&mut app, 1.0);
+    let p0 = tool_position(&app);
+    wait(&mut app, 3.0);
+    let p1 = tool_position(&app);
+    assert!(
+        moved_m(p0, p1) > 0.02,
+        "armed, forearm past the limit: the tool moved {:.4} m ({} events)",
+        moved_m(p0, p1),
+        app.events.len()
+    );
+    key(&mut app, "space");
+    wait(&mut app, 0.5);
+    let p2 = tool_position(&app);
+    wait(&mut app, 2.0);
+    assert!(
+        moved_m(p2, tool_position(&app)) < 1e-4,
+        "stopped: the tool holds"
+    );
+    key(&mut app, "a");
+    assert!(app.armed, "{}", message(&app));
+    wait(&mut app, 2.0);
+    assert!(
+        moved_m(p2, tool_position(&app)) > 0.01,
+        "armed again: the forearm moves the tool again"
+    );
+}
+
+#[test]
+fn armed_on_the_ur5_with_a_source_without_an_imu_the_screen_says_why_the_tool_is_still() {
+    let mut app = console_on(SourceSpec::Demo, PlatformSpec::Ur5Sim, "ur5-still");
+    if !app.armed {
+        key(&mut app, "a");
+    }
+    wait(&mut app, 13.0);
+    assert!(!app.events.is_empty(), "gestures were recognised");
+    let hint = "tool still: no IMU here, only forearm angles move it";
+    assert!(screen(&app).contains(hint), "{}", screen(&app));
+    key(&mut app, "space");
+    wait(&mut app, 0.1);
+    assert!(!screen(&app).contains(hint), "disarmed: no hint");
+}
+
+/// The console drawn at 120×40.
+fn screen(app: &App) -> String {
+    let mut t =
+        ratatui::Terminal::new(ratatui::backend::TestBackend::new(120, 40)).expect("terminal");
+    t.draw(|f| myopilot::console::draw::draw(app, f))
+        .expect("draw");
+    myopilot::console::script::screen_text(&t)
 }

@@ -12,8 +12,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Wrap};
 use ratatui::Frame;
 
-/// Smallest terminal the console lays out in.
-pub const MIN_SIZE: (u16, u16) = (80, 24);
+pub use super::app::MIN_SIZE;
 
 /// Draw the whole console.
 pub fn draw(app: &App, frame: &mut Frame) {
@@ -22,10 +21,14 @@ pub fn draw(app: &App, frame: &mut Frame) {
         color: app.config.color,
     };
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
-        let msg = format!(
+        let mut msg = format!(
             "terminal too small: {}×{}; myopilot needs at least {}×{}. Enlarge the window (q quits).",
             area.width, area.height, MIN_SIZE.0, MIN_SIZE.1
         );
+        // A quit question asked here must be seen to be answered.
+        if let (Some(_), Some((_, m))) = (app.quit_asked, &app.message) {
+            msg = format!("{msg}\n{m}");
+        }
         frame.render_widget(Paragraph::new(msg).wrap(Wrap { trim: true }), area);
         return;
     }

@@ -418,6 +418,20 @@ impl Keymap {
         }
     }
 
+    /// The action of `key` while an overlay (a picker, the help) owns the keyboard: its own
+    /// table only, so no key reaches the screen behind it, besides the stop and the terminal's
+    /// ctrl-c quit, which act everywhere (stopping must always work).
+    pub fn overlay_action(&self, scope: Scope, key: Key) -> Option<Action> {
+        if let Some(bound) = self.tables.get(&scope).and_then(|t| t.get(&key)) {
+            return *bound;
+        }
+        match self.action(Scope::Global, key) {
+            Some(Action::Stop) => Some(Action::Stop),
+            Some(Action::Quit) if Key::parse("ctrl-c").ok() == Some(key) => Some(Action::Quit),
+            _ => None,
+        }
+    }
+
     /// Bindings of one table, sorted by key.
     pub fn bindings(&self, scope: Scope) -> Vec<(Key, Action)> {
         self.tables

@@ -28,7 +28,24 @@ pub(super) fn view(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
     draw_signals(app, frame, left, t);
     draw_gesture(app, frame, middle, t);
     match app.platform.status().ur5 {
-        Some(u) => draw_ur5(u, frame, right, t),
+        Some(u) => {
+            // Armed and the reference still: say why (gestures set the gun, the preset and
+            // the speed; only the forearm's angles move the tool).
+            let still = app.armed
+                && u.last
+                    .is_some_and(|c| !c.hold && c.v_ref.iter().all(|v| *v == 0.0));
+            let hint = still.then(|| {
+                if app.source().is_some_and(|s| s.has_imu()) {
+                    format!(
+                        "tool still: turn the forearm past ±{:.0}° to move it",
+                        u.commander.mapping.mapping.angle_limit_deg
+                    )
+                } else {
+                    "tool still: no IMU here, only forearm angles move it".to_string()
+                }
+            });
+            draw_ur5(u, hint, frame, right, t)
+        }
         None => draw_heli(app, frame, right, t),
     }
     draw_timeline(app, frame, timeline, t);
@@ -433,6 +450,7 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
 
 fn draw_ur5(
     u: &crate::platform::ur5::station::Ur5Station,
+    hint: Option<String>,
     frame: &mut Frame,
     area: Rect,
     t: &Theme,
@@ -476,6 +494,8 @@ fn draw_ur5(
         ));
     } else if u.last.is_some_and(|c| c.hold) {
         lines.push(Line::styled("holding (zero joint speed, gun off)", t.dim()));
+    } else if let Some(h) = hint {
+        lines.push(Line::from(h));
     }
     frame.render_widget(Paragraph::new(lines), text);
     let paint: Vec<(f64, f64)> = u

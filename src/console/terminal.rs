@@ -156,6 +156,10 @@ async fn event_loop(
     let mut frame = tokio::time::interval(FRAME);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     frame.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    // The size the keys are judged by (below the minimum only stop and quit act).
+    if let Ok(s) = terminal.size() {
+        app.size = Some((s.width, s.height));
+    }
     let mut last = Instant::now();
     while !app.quit {
         #[cfg(unix)]
@@ -205,7 +209,8 @@ async fn event_loop(
                         app.handle_key(k);
                         stats.record("key", t0.elapsed());
                     }
-                    Some(Event::Resize(_, _)) => {
+                    Some(Event::Resize(w, h)) => {
+                        app.size = Some((w, h));
                         terminal.autoresize()?;
                         terminal.draw(|f| draw(app, f))?;
                         stats.record("resize", t0.elapsed());

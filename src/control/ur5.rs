@@ -161,6 +161,9 @@ impl Mapping for Ur5Mapper {
     }
 
     fn on_attitude(&mut self, attitude: Attitude) {
+        // An attitude applied is the operator's input as a gesture is: it ends the safe hold
+        // (else after a stop or a watchdog trip the forearm moved nothing until a gesture).
+        self.command.hold = false;
         let neutral = *self.neutral.get_or_insert(attitude);
         let rel = attitude.relative_to(&neutral);
         let lim = self.mapping.angle_limit_deg;

@@ -9,6 +9,8 @@ pub mod interlock;
 pub mod jobs;
 mod quit;
 
+pub use quit::QuitQuestion;
+
 use super::action::Action;
 use super::effect::Effect;
 use super::help::Help;
@@ -33,6 +35,9 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use interlock::Change;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
+
+/// Smallest terminal the console lays out in (columns, rows).
+pub const MIN_SIZE: (u16, u16) = (80, 24);
 
 /// Seconds of history the Operate screen keeps (timeline and charts).
 pub const HISTORY_S: f64 = 20.0;
@@ -130,15 +135,22 @@ pub struct ConsoleConfig {
     pub vibrate_on_gesture: bool,
 }
 
-/// A recording in progress. Records are stamped with the recording's clock: console seconds
-/// since the recording started, plus `shift_s`. Data records (EMG, IMU, predictions, gestures)
-/// take their data's arrival ([`super::source::ArrivedFrame::arrived_s`]), the rest the
-/// console's clock when they happen, so a recording made across a stall of the console's loop
-/// keeps the frames' real spacing instead of piling them onto one tick.
+/// A recording in progress. Records are stamped with the recording's clock: the source's own
+/// seconds since the recording started ([`Recorder::rate`] of them per console second: a
+/// replay's speed), plus `shift_s`. Data records (EMG, IMU, predictions, gestures) take their
+/// data's arrival ([`super::source::ArrivedFrame::arrived_s`]), the rest the console's clock
+/// when they happen, so a recording made across a stall of the console's loop keeps the
+/// frames' real spacing instead of piling them onto one tick, and one made while a replay runs
+/// at 4× stores the session's own 1× spacing, not a sped-up stream.
 struct Recorder {
     writer: SessionWriter,
-    /// Console time the recording started at, seconds.
-    started_clock: f64,
+    /// Console time the recording's clock was last re-anchored at (its start, or a change of
+    /// rate), seconds.
+    anchor_clock: f64,
+    /// The recording's time at `anchor_clock` (before `shift_s`), seconds.
+    anchor_t: f64,
+    /// Source seconds per console second since `anchor_clock`: a playing replay's speed, else 1.
+    rate: f64,
     /// Seconds added to console times so the file's clock never runs backwards: where the
     /// console's clock advanced less than a stall lasted (the terminal clamps a tick to
     /// 0.1 s), data that arrived during the stall is stamped before what was already written;
@@ -165,7 +177,7 @@ impl Recorder {
     /// The recording's time, seconds, for console time `console_s`: never before the last
     /// time written (see [`Recorder::shift_s`]), never negative.
     fn stamp(&mut self, console_s: f64) -> f64 {
-        let mut t = console_s - self.started_clock + self.shift_s;
+        let mut t = self.source_time(console_s) + self.shift_s;
         if !t.is_finite() {
             t = self.last_t;
         }
@@ -180,6 +192,25 @@ impl Recorder {
         }
         self.last_t = t.max(0.0);
         self.last_t
+    }
+
+    /// The recording's time at console time `console_s`, before `shift_s`.
+    fn source_time(&self, console_s: f64) -> f64 {
+        self.anchor_t + (console_s - self.anchor_clock) * self.rate
+    }
+
+    /// From console time `console_s` on, `rate` source seconds pass per console second.
+    fn set_rate(&mut self, console_s: f64, rate: f64) {
+        let rate = if rate.is_finite() && rate > 0.0 {
+            rate
+        } else {
+            1.0
+        };
+        if rate != self.rate {
+            self.anchor_t = self.source_time(console_s);
+            self.anchor_clock = console_s;
+            self.rate = rate;
+        }
     }
 
     /// Append `record` stamped at console time `console_s` (its own `t` is replaced).
@@ -218,8 +249,9 @@ pub struct App {
     pub picker: Option<Picker>,
     /// Quit requested.
     pub quit: bool,
-    /// Quitting with unsaved labels asked y / n / esc; the next key answers.
-    pub quit_asked: bool,
+    /// The quit question waiting for its answer (unsaved takes or labels); the next key
+    /// answers it.
+    pub quit_asked: Option<quit::QuitQuestion>,
     /// Console time since start, seconds (simulated in scripts).
     pub clock_s: f64,
     /// The replayed source.
@@ -290,8 +322,9 @@ pub struct App {
     pub replay: Replay,
     recorder: Option<Recorder>,
     next_history: f64,
-    /// Terminal size (columns, rows) the app was last drawn at.
-    pub size: (u16, u16),
+    /// Terminal size (columns, rows) the console is drawn at (None: not drawn yet); below
+    /// [`MIN_SIZE`] only the stop and quit keys act.
+    pub size: Option<(u16, u16)>,
 }
 
 fn mapper() -> HeliMapper {
@@ -348,7 +381,7 @@ impl App {
             help: Help::default(),
             picker: None,
             quit: false,
-            quit_asked: false,
+            quit_asked: None,
             clock_s: 0.0,
             player,
             synthetic,
@@ -384,7 +417,7 @@ impl App {
             replay: Replay::default(),
             recorder: None,
             next_history: 0.0,
-            size: (0, 0),
+            size: None,
             config,
         };
         if let Some(path) = app.config.record.clone() {
@@ -570,9 +603,12 @@ impl App {
 
     pub(crate) fn say(&mut self, text: impl Into<String>) {
         let mut text = text.into();
-        // The interlock's word stays on screen beside whatever else this action or tick says.
+        // The interlock's word stays on screen beside whatever else this action or tick says,
+        // unless that already says the platform is disarmed (each disarm is said once).
         if let Some(note) = &self.interlock_note {
-            text = format!("{text} — {note}");
+            if !text.to_lowercase().contains("disarm") {
+                text = format!("{text} — {note}");
+            }
         }
         self.message = Some((self.clock_s, text));
     }
@@ -588,20 +624,41 @@ impl App {
         }
     }
 
-    /// A terminal key: an open text field takes it (every printable key is text, space
-    /// included; Enter accepts, Esc cancels, ctrl-c quits), else the keymap of the scope in
-    /// force. No key typed into a field ever runs a command: the interlock disarmed the
-    /// platform when the field opened, so no stop key is needed there.
+    /// A terminal key. Whatever owns the keyboard takes it, in this order: the quit question
+    /// (y / n / Esc), a terminal below [`MIN_SIZE`] (nothing to see, so only stop and quit
+    /// act), an overlay (a picker or the help: its own keys only), an open text field (every
+    /// printable key is text, space included; Enter accepts, Esc cancels, ctrl-c quits), else
+    /// the keymap of the screen. The stop key acts under every one of them but the text field:
+    /// no key typed into a field ever runs a command, and the interlock disarmed the platform
+    /// when the field opened, so no stop is needed there.
     pub fn handle_key(&mut self, event: KeyEvent) {
         let Some(key) = Key::from_event(&event) else {
             return;
         };
-        if self.quit_asked {
+        let global = self.config.keymap.action(Scope::Global, key);
+        if self.quit_asked.is_some() {
             let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
             match event.code {
+                // The stop is never held up by a question: stop, and stay.
+                _ if global == Some(Action::Stop) => {
+                    self.quit_asked = None;
+                    self.update(Action::Stop);
+                }
                 KeyCode::Char('y' | 'Y') if !ctrl => self.answer_quit(Some(true)),
                 KeyCode::Char('n' | 'N') if !ctrl => self.answer_quit(Some(false)),
                 _ => self.answer_quit(None),
+            }
+            return;
+        }
+        if self.too_small() {
+            if let Some(a @ (Action::Stop | Action::Quit)) = global {
+                self.update(a);
+            }
+            return;
+        }
+        if self.picker.is_some() || self.help.open {
+            if let Some(action) = self.config.keymap.overlay_action(self.scope(), key) {
+                self.update(action);
             }
             return;
         }
@@ -612,6 +669,12 @@ impl App {
         if let Some(action) = self.config.keymap.action(self.scope(), key) {
             self.update(action);
         }
+    }
+
+    /// The terminal is below [`MIN_SIZE`]: the screen only says so.
+    pub fn too_small(&self) -> bool {
+        self.size
+            .is_some_and(|(w, h)| w < MIN_SIZE.0 || h < MIN_SIZE.1)
     }
 
     /// Leave now: the platform gets its safe command, a recording is finished.
@@ -979,11 +1042,11 @@ impl App {
         match (next, self.config.link.clone()) {
             (PlatformKind::HeliSim, _) => {
                 self.platform = Box::new(SimHeli::new());
-                self.say("heli-sim: the built-in simulated helicopter (disarmed: a arms)");
+                self.say("heli-sim: the built-in simulated helicopter — DISARMED, a arms");
             }
             (PlatformKind::Ur5Sim, _) => {
                 self.platform = Box::new(Ur5Station::new(self.ur5_mapping, self.imu_calibration));
-                self.say("ur5-sim: the simulated UR5 painting arm (disarmed: a arms)");
+                self.say("ur5-sim: the simulated UR5 painting arm — DISARMED, a arms");
             }
             (PlatformKind::HeliXbee, Some(link)) => {
                 self.platform = Box::new(XbeeHeli::start(link));
@@ -1041,9 +1104,12 @@ impl App {
         }));
         match SessionWriter::create(&path, &header) {
             Ok(writer) => {
+                let rate = self.source_rate();
                 self.recorder = Some(Recorder {
                     writer,
-                    started_clock: self.clock_s,
+                    anchor_clock: self.clock_s,
+                    anchor_t: 0.0,
+                    rate,
                     shift_s: 0.0,
                     last_t: 0.0,
                     pending_frame: None,
@@ -1057,6 +1123,15 @@ impl App {
                 self.say(format!("recording to {name} in {dir}/ (r stops)"));
             }
             Err(e) => self.say(format!("cannot record: {e}")),
+        }
+    }
+
+    /// Source seconds per console second: a playing replay's speed (when it is the source),
+    /// else 1 (the live and practice armbands run in real time; a paused replay sends nothing).
+    fn source_rate(&self) -> f64 {
+        match (&self.live, &self.synthetic, &self.player) {
+            (None, None, Some(p)) if !p.paused => p.speed,
+            _ => 1.0,
         }
     }
 
@@ -1114,6 +1189,12 @@ impl App {
     pub fn advance(&mut self, dt_s: f64) {
         if dt_s.is_nan() || dt_s <= 0.0 {
             return;
+        }
+        // The recording's clock runs at the source's rate over this tick (a replay's speed as
+        // it hands this tick's frames over).
+        let rate = self.source_rate();
+        if let Some(r) = &mut self.recorder {
+            r.set_rate(self.clock_s, rate);
         }
         self.clock_s += dt_s;
         let now = self.clock_s;

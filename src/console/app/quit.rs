@@ -1,45 +1,79 @@
 //! Leaving without losing work: quitting with a calibration's unsaved takes or the replay's
-//! unsaved labels asks first (y / n / esc); the next key answers.
+//! unsaved labels asks about each kind in turn (takes first, then labels), each question saying
+//! what every key does; the next key answers. Nothing unsaved is lost without its own answer.
 
 use super::App;
 use crate::console::action::Action;
 
+/// The question a quit is waiting on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QuitQuestion {
+    /// The calibration's takes are not saved (they cannot be saved from here: a profile is
+    /// written when the calibration finishes): y loses them, n or Esc stays.
+    Takes,
+    /// The replay's labels changed and are not saved: y saves and quits, n quits without
+    /// saving, Esc stays.
+    Labels,
+}
+
 impl App {
-    /// Quit, unless work is unsaved: then ask (for labels: y saves and quits, n quits without
-    /// saving, Esc stays).
+    /// Quit, unless work is unsaved: then ask about the first kind of it. Keys never get here
+    /// while a question is open (they answer it); a second request then is a signal's
+    /// (SIGTERM, SIGHUP, the terminal gone), which insists: it quits.
     pub(crate) fn request_quit(&mut self) {
-        if self.calibration_unsaved() && !self.quit_asked {
-            self.quit_asked = true;
-            let n = self.calibration.takes.len();
-            self.say(format!(
-                "the calibration's {n} take(s) are not saved yet: y or n quits (they are lost) · esc stays"
-            ));
+        if self.quit_asked.is_some() {
+            self.quit_now();
             return;
         }
-        if self.replay.dirty && !self.quit_asked {
-            self.quit_asked = true;
-            let n = self.player.as_ref().map_or(0, |p| p.labels.len());
-            self.say(format!(
-                "labels changed and not saved ({n} in the list): y saves and quits · n quits without saving · esc stays"
-            ));
-            return;
+        if self.calibration_unsaved() {
+            self.ask_quit(QuitQuestion::Takes);
+        } else if self.replay.dirty {
+            self.ask_quit(QuitQuestion::Labels);
+        } else {
+            self.quit_now();
         }
-        self.quit_now();
     }
 
-    /// The answer to [`App::request_quit`]'s question: `Some(true)` save and quit,
-    /// `Some(false)` quit without saving, `None` stay.
-    pub(crate) fn answer_quit(&mut self, save: Option<bool>) {
-        self.quit_asked = false;
-        if self.calibration_unsaved() {
-            match save {
-                Some(_) => self.quit_now(),
-                None => self.say("not quitting: the calibration goes on"),
+    fn ask_quit(&mut self, question: QuitQuestion) {
+        self.quit_asked = Some(question);
+        let text = match question {
+            QuitQuestion::Takes => {
+                let n = self.calibration.takes.len();
+                let then = if self.replay.dirty {
+                    "lose them (the unsaved labels are asked next)"
+                } else {
+                    "quit and lose them"
+                };
+                format!(
+                    "quit? the calibration's {n} take(s) are not saved: y {then} │ n or esc stay"
+                )
             }
+            QuitQuestion::Labels => {
+                let n = self.player.as_ref().map_or(0, |p| p.labels.len());
+                format!(
+                    "quit? labels changed and not saved ({n} in the list): y save labels and quit │ n quit without saving │ esc stay"
+                )
+            }
+        };
+        self.say(text);
+    }
+
+    /// The answer to the open quit question: `Some(true)` is y, `Some(false)` n, `None` any
+    /// other key (stay).
+    pub(crate) fn answer_quit(&mut self, yes: Option<bool>) {
+        let Some(question) = self.quit_asked.take() else {
             return;
-        }
-        match save {
-            Some(true) => {
+        };
+        match (question, yes) {
+            (QuitQuestion::Takes, Some(true)) => {
+                if self.replay.dirty {
+                    self.ask_quit(QuitQuestion::Labels);
+                } else {
+                    self.quit_now();
+                }
+            }
+            (QuitQuestion::Takes, _) => self.say("not quitting: the calibration goes on"),
+            (QuitQuestion::Labels, Some(true)) => {
                 self.replay_update(Action::SaveLabels);
                 if self.replay.dirty {
                     // Not saved: stay, the message says why.
@@ -47,8 +81,10 @@ impl App {
                 }
                 self.quit_now();
             }
-            Some(false) => self.quit_now(),
-            None => self.say("not quitting: the labels are still unsaved (s saves)"),
+            (QuitQuestion::Labels, Some(false)) => self.quit_now(),
+            (QuitQuestion::Labels, None) => {
+                self.say("not quitting: the labels are still unsaved (s saves)")
+            }
         }
     }
 }
