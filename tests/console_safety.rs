@@ -488,6 +488,9 @@ fn a_recording_made_during_a_4x_replay_keeps_the_sessions_own_timeline() {
     key(&mut app, "r");
     assert!(app.recording().is_some(), "{}", message(&app));
     wait(&mut app, 2.0);
+    // Slower mid-recording: 1 s at 2×.
+    key(&mut app, "[");
+    wait(&mut app, 1.0);
     key(&mut app, "r");
     let dir = app.config.sessions_dir.clone();
     let path = std::fs::read_dir(&dir)
@@ -507,16 +510,17 @@ fn a_recording_made_during_a_4x_replay_keeps_the_sessions_own_timeline() {
             _ => None,
         })
         .collect();
-    // 2 s of console time at 4×: 8 s of the session, 200 frames/s, two frames a record.
+    // 2 s of console time at 4× and 1 s at 2×: 10 s of the session, 200 frames/s, two frames
+    // a record.
     assert!(
-        (795..=805).contains(&emg.len()),
+        (995..=1005).contains(&emg.len()),
         "{} EMG records",
         emg.len()
     );
     let span = emg.last().copied().unwrap_or(0.0) - emg.first().copied().unwrap_or(0.0);
     assert!(
-        (span - 8.0).abs() < 0.05,
-        "the EMG spans {span:.3} s: the session's own 8 s, not the console's 2 s"
+        (span - 10.0).abs() < 0.05,
+        "the EMG spans {span:.3} s: the session's own 10 s, not the console's 3 s"
     );
 }
 
