@@ -609,9 +609,32 @@ fn armed_on_the_ur5_with_a_source_without_an_imu_the_screen_says_why_the_tool_is
 
 /// The console drawn at 120×40.
 fn screen(app: &App) -> String {
-    let mut t =
-        ratatui::Terminal::new(ratatui::backend::TestBackend::new(120, 40)).expect("terminal");
+    screen_at(app, 120, 40)
+}
+
+/// The console drawn at `w`×`h`.
+fn screen_at(app: &App, w: u16, h: u16) -> String {
+    let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(w, h)).expect("terminal");
     t.draw(|f| myopilot::console::draw::draw(app, f))
         .expect("draw");
     myopilot::console::script::screen_text(&t)
+}
+
+#[test]
+fn a_quit_question_asked_on_a_terminal_too_small_is_shown_there() {
+    let mut app = console(SourceSpec::Demo, "small-quit");
+    key(&mut app, "3");
+    key(&mut app, "down");
+    key(&mut app, "delete");
+    assert!(app.replay.dirty);
+    app.size = Some((70, 20));
+    key(&mut app, "q");
+    assert!(!app.quit, "unsaved labels: asked first");
+    let shown = screen_at(&app, 70, 20);
+    assert!(
+        shown.contains("terminal too small") && shown.contains("n quit without saving"),
+        "{shown}"
+    );
+    key(&mut app, "n");
+    assert!(app.quit);
 }
