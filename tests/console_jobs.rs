@@ -426,3 +426,114 @@ fn leaving_waits_for_the_armband_to_let_go() {
         .wait_for(JobKind::ArmbandStop, Duration::from_secs(30)));
     assert!(!app.jobs.busy());
 }
+
+#[test]
+fn a_calibration_takes_only_the_results_of_the_job_it_waits_for() {
+    use myopilot::console::calibrate::Phase;
+    use myopilot::console::job_result::JobId;
+    common::portable_kernels();
+    let (mut app, _scratch) = console(SourceSpec::Demo, "training-ids", false);
+    let tx = app.jobs.sender();
+    let (waiting, stale) = (JobId::next(), JobId::next());
+    app.calibration.phase = Phase::Training {
+        done: 0,
+        curve: Vec::new(),
+        started_s: 0.0,
+        job: waiting,
+    };
+    let epoch = |n| myopilot::hgr::EpochStats {
+        epoch: n,
+        mean_reward: 0.0,
+        window_accuracy: 0.5,
+        epsilon: 0.0,
+        loss: 0.0,
+    };
+    // Another job's progress and end (one superseded or abandoned) leave the phase alone.
+    tx.send(JobResult::TrainingProgress {
+        job: stale,
+        epoch: epoch(7),
+    })
+    .expect("send");
+    tx.send(JobResult::TrainingDone {
+        job: stale,
+        outcome: Err("stale".into()),
+    })
+    .expect("send");
+    tx.send(JobResult::RecalibrationDone {
+        job: stale,
+        result: Err("stale".into()),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert!(
+        matches!(&app.calibration.phase, Phase::Training { done: 0, curve, .. } if curve.is_empty())
+    );
+    // Its own progress, then its end, are taken.
+    tx.send(JobResult::TrainingProgress {
+        job: waiting,
+        epoch: epoch(1),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert!(matches!(
+        &app.calibration.phase,
+        Phase::Training { done: 1, curve, .. } if curve == &vec![0.5]
+    ));
+    tx.send(JobResult::TrainingDone {
+        job: waiting,
+        outcome: Err("no takes".into()),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert!(matches!(&app.calibration.phase, Phase::Failed(m) if m == "training failed: no takes"));
+    // Once the phase has moved on, even its own job's late result is ignored.
+    tx.send(JobResult::RecalibrationDone {
+        job: waiting,
+        result: Err("late".into()),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert!(matches!(&app.calibration.phase, Phase::Failed(m) if m == "training failed: no takes"));
+}
+
+#[test]
+fn a_forgotten_or_superseded_feedback_update_is_ignored() {
+    use myopilot::console::job_result::JobId;
+    common::portable_kernels();
+    let (mut app, _scratch) = console(SourceSpec::Demo, "learning-ids", false);
+    let tx = app.jobs.sender();
+    let (in_flight, superseded) = (JobId::next(), JobId::next());
+    app.adapt.learning = Some(in_flight);
+    tx.send(JobResult::FeedbackLearned {
+        job: superseded,
+        result: Err("superseded".into()),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert_eq!(app.adapt.learning, Some(in_flight));
+    assert!(!message(&app).contains("superseded"), "{}", message(&app));
+    // The model in use was replaced: the update in flight is forgotten, its result ignored.
+    app.adapt.forget();
+    tx.send(JobResult::FeedbackLearned {
+        job: in_flight,
+        result: Err("forgotten".into()),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert!(!message(&app).contains("forgotten"), "{}", message(&app));
+    // The update in flight reports: taken, and learning is free again.
+    let next = JobId::next();
+    app.adapt.learning = Some(next);
+    tx.send(JobResult::FeedbackLearned {
+        job: next,
+        result: Err("no calibration takes".into()),
+    })
+    .expect("send");
+    app.advance(0.01);
+    assert_eq!(app.adapt.learning, None);
+    assert!(
+        message(&app).contains("feedback not learned: no calibration takes"),
+        "{}",
+        message(&app)
+    );
+}

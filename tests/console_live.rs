@@ -83,10 +83,11 @@ async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after
 #[test]
 fn an_armband_scan_opens_a_picker_or_says_why_not() {
     use myopilot::console::app::{PickItem, PickerKind};
+    use myopilot::console::jobs::JobResult;
     use myopilot::myo::{Advert, DeviceReport, TransportError};
     let mut app = build(&ConsoleOptions::demo().scripted()).expect("console");
-    let (tx, rx) = std::sync::mpsc::channel();
-    app.armband_scan = Some(rx);
+    // A scan's report arrives on the jobs' one channel, as the console's own scan job's does.
+    let tx = app.jobs.sender();
     let advert = |mac: &str, rssi| Advert {
         id: mac.into(),
         mac: Some(mac.into()),
@@ -94,7 +95,7 @@ fn an_armband_scan_opens_a_picker_or_says_why_not() {
         rssi: Some(rssi),
         services: vec![myopilot::myo::protocol::CONTROL_SERVICE],
     };
-    tx.send(Ok(vec![
+    tx.send(JobResult::ArmbandScan(Ok(vec![
         DeviceReport {
             advert: advert("D2:3B:85:94:32:8E", -60),
             battery: Some(87),
@@ -107,7 +108,7 @@ fn an_armband_scan_opens_a_picker_or_says_why_not() {
             firmware: None,
             note: Some("connect timed out".into()),
         },
-    ]))
+    ])))
     .unwrap();
     app.advance(0.01);
     let picker = app.picker.as_ref().expect("picker open");
@@ -120,9 +121,8 @@ fn an_armband_scan_opens_a_picker_or_says_why_not() {
     );
     // No Bluetooth: one line, no picker.
     app.picker = None;
-    let (tx, rx) = std::sync::mpsc::channel();
-    app.armband_scan = Some(rx);
-    tx.send(Err(TransportError::NoAdapter)).unwrap();
+    tx.send(JobResult::ArmbandScan(Err(TransportError::NoAdapter)))
+        .unwrap();
     app.advance(0.01);
     assert!(app.picker.is_none());
     let msg = app.message.clone().unwrap().1;

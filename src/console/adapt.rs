@@ -16,6 +16,7 @@
 //! it falls behind, the model as loaded does.
 
 use super::effect::{Change, Effect};
+use super::job_result::{JobId, JobKind, JobResult, Worker};
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{check_with_model, estimate_rotation, take_pattern, SyncError};
 use crate::hgr::day::{
@@ -26,7 +27,7 @@ use crate::runtime::LivePipeline;
 use crate::session::{EpnSample, Split};
 use crate::signal::EMG_CHANNELS;
 use candle_nn::VarMap;
-use std::sync::{mpsc, Arc};
+use std::sync::Arc;
 
 /// Length of a sync take, seconds.
 pub const SYNC_TAKE_S: f64 = 4.0;
@@ -54,18 +55,7 @@ pub struct SyncTake {
     pub frames: Vec<crate::signal::Frame>,
 }
 
-/// Result of a background feedback update.
-pub struct LearnResult {
-    /// What the update did (kept, reverted by the guard, or reset to the model as loaded).
-    pub update: FeedbackUpdate,
-    /// The learning model after it (its weights: updated when kept, as before when reverted,
-    /// the model as loaded when reset).
-    pub varmap: VarMap,
-    /// The network on those weights.
-    pub net: crate::hgr::QNetwork,
-    /// The learner (its feedback so far), handed back.
-    pub learner: FeedbackLearner,
-}
+pub use super::job_result::LearnResult;
 
 /// What adaptation reads of the console (and the one part it changes in place: the pipeline in
 /// use, its rotation and weights).
@@ -75,8 +65,6 @@ pub struct AdaptCtx<'a> {
     /// The bundled demo excerpt when the demo profile is in use (nothing to save; its old
     /// takes).
     pub bundled_takes: Option<&'static [u8]>,
-    /// Scripts: updates run in place, so the same script gives the same screens.
-    pub deterministic: bool,
     /// The last recognised gesture (what feedback is about).
     pub last_event: Option<Gesture>,
 }
@@ -86,8 +74,8 @@ pub struct AdaptCtx<'a> {
 pub struct AdaptState {
     /// The sync take in progress.
     pub sync_take: Option<SyncTake>,
-    /// An update running in the background.
-    pub learning: Option<mpsc::Receiver<Result<LearnResult, String>>>,
+    /// The feedback update running in the background (its job: only its result is taken).
+    pub learning: Option<JobId>,
     /// Updates kept since the profile was loaded or saved.
     pub kept: usize,
     /// Updates the guard reverted.
@@ -351,12 +339,12 @@ impl AdaptState {
         }
         let hyper = pl.profile.file.training;
         let seed = self.kept as u64 * 7919 + self.reverted as u64;
-        let (tx, rx) = mpsc::channel();
+        let job_id = JobId::next();
         let mut learner = self
             .learner
             .take()
             .unwrap_or_else(|| FeedbackLearner::new(FeedbackLimits::default()));
-        let job = move || {
+        let work = move |_: &std::sync::mpsc::Sender<JobResult>| {
             let check: Vec<Episode> = calibration.iter().step_by(3).cloned().collect();
             let mut rng = crate::synth::Rng::new(seed);
             let r = learner
@@ -376,19 +364,24 @@ impl AdaptState {
                     learner,
                 })
                 .map_err(|e| e.to_string());
-            let _ = tx.send(r);
+            JobResult::FeedbackLearned {
+                job: job_id,
+                result: r,
+            }
         };
-        self.learning = Some(rx);
-        if ctx.deterministic {
-            job();
-        } else {
-            std::thread::spawn(job);
-        }
+        self.learning = Some(job_id);
         let mut fx = say(format!(
             "learning from your feedback: {}",
             describe(feedback, last)
         ));
-        fx.extend(self.poll_learning(Some(pl)));
+        fx.push(Effect::Start(Worker {
+            kind: JobKind::FeedbackLearning,
+            work: Box::new(work),
+            failed: JobResult::FeedbackLearned {
+                job: job_id,
+                result: Err("the learning worker stopped (a bug: see the log)".into()),
+            },
+        }));
         fx
     }
 
@@ -408,16 +401,20 @@ impl AdaptState {
         self.calibration = None;
     }
 
-    /// Picks up a finished background update (every tick): its weights go into `pipeline`'s
-    /// model when the learning model is ahead (the model as loaded's when it is not).
-    pub fn poll_learning(&mut self, pipeline: Option<&mut LivePipeline>) -> Vec<Effect> {
+    /// A background update's result (from the App's jobs channel): taken only when it is the
+    /// update in flight (`job`; one forgotten since, or superseded, is ignored). Its weights go
+    /// into `pipeline`'s model when the learning model is ahead (the model as loaded's when it
+    /// is not).
+    pub fn on_learned(
+        &mut self,
+        job: JobId,
+        result: Result<LearnResult, String>,
+        pipeline: Option<&mut LivePipeline>,
+    ) -> Vec<Effect> {
         let mut fx = Vec::new();
-        let Some(rx) = &self.learning else {
+        if self.learning != Some(job) {
             return fx;
-        };
-        let Ok(result) = rx.try_recv() else {
-            return fx;
-        };
+        }
         self.learning = None;
         let result = result.map(|mut r| {
             self.learner = Some(std::mem::replace(

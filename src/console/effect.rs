@@ -2,9 +2,11 @@
 //! recalibration, adaptation, Replay, the pickers, Help) changes only its own state in `update`;
 //! everything that touches the shared parts (the status line, the interlock, the pipeline, the
 //! practice armband's cues, the recording, the profile in use, the background jobs, the
-//! platform) comes back as effects, which the App applies in order. Lowest of the console's
-//! files: it imports no other console file, so no component needs the App.
+//! platform) comes back as effects, which the App applies in order. Low among the console's
+//! files: it imports only what background work hands back (`job_result`), so no component
+//! needs the App.
 
+use crate::console::job_result::Worker;
 use crate::gesture::Gesture;
 use crate::profile::ProfileFile;
 use crate::runtime::LivePipeline;
@@ -100,6 +102,9 @@ pub enum Effect {
     ForgetFeedbackLearning,
     /// Take a profile's command settings into use (heli and UR5 mappings, IMU pose).
     UseProfileSettings(Box<ProfileFile>),
+    /// Run this worker off the loop (inline in scripted runs); its progress and result come
+    /// back on the App's jobs channel to the component that asked.
+    Start(Worker),
     /// A new profile is in use: its settings, its pipeline and its name (feedback learning
     /// forgotten).
     UseProfile {

@@ -13,6 +13,7 @@ pub mod draw;
 pub mod effect;
 pub mod files;
 pub mod help;
+pub mod job_result;
 pub mod keymap;
 pub mod operate;
 pub mod pickers;

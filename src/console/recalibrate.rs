@@ -12,26 +12,7 @@ use crate::session::EpnSample;
 use ratatui::style::{Modifier, Style};
 use ratatui::text::Line;
 
-/// What a recalibration produced.
-pub struct RecalResult {
-    /// The adapted weights (the profile in use is untouched until accepted).
-    pub varmap: candle_nn::VarMap,
-    /// The rotation the waveOut take shows. When clear ([`hgr::adapt::RotationEstimate::is_clear`])
-    /// it was applied to the takes before the fine-tune, and accepting applies it to the frames:
-    /// the network stays in its calibration's frame of pods.
-    pub rotation: Option<hgr::adapt::RotationEstimate>,
-    /// Why there is no rotation, when there is none.
-    pub rotation_note: Option<String>,
-    /// Window accuracy on the new takes before and after (the takes it trained on, so this
-    /// shows it learned them, not how it generalises).
-    pub before: f64,
-    /// After.
-    pub after: f64,
-    /// Seconds it took.
-    pub secs: f64,
-    /// Old calibration takes replayed.
-    pub replayed: usize,
-}
+pub use super::job_result::RecalResult;
 
 /// The recalibration of `pl`'s model on the new takes `samples` (`bundled`: the demo profile's
 /// bundled excerpt, whose training samples are its old takes), as a job for a worker; the

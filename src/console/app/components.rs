@@ -1,12 +1,14 @@
 //! The App's side of its components (Calibrate with its recalibration, adaptation): each gets
-//! what it reads of the console in its context, and the App applies the effects it returns, in
-//! order. The components never see the App.
+//! what it reads of the console in its context (its workers' results, routed from the jobs
+//! channel, included), and the App applies the effects it returns, in order. The components
+//! never see the App.
 
 use super::{App, Screen};
 use crate::console::action::Action;
 use crate::console::adapt::{AdaptCtx, Feedback};
 use crate::console::calibrate::{self, Calibration};
 use crate::console::effect::Effect;
+use crate::console::job_result::{JobId, JobResult};
 use crate::control::Attitude;
 use crate::session::TimedFrame;
 
@@ -31,7 +33,6 @@ impl App {
         let bundled_takes = self.bundled_takes();
         let ctx = calibrate::Ctx {
             clock_s: self.clock_s,
-            deterministic: self.config.deterministic,
             profiles_dir: &self.config.profiles_dir,
             profile_name: &self.profile_name,
             pipeline: self.pipeline.as_mut(),
@@ -54,7 +55,6 @@ impl App {
     ) {
         let ctx = AdaptCtx {
             bundled_takes: self.bundled_takes(),
-            deterministic: self.config.deterministic,
             last_event: self.events.back().map(|e| e.gesture),
             pipeline: self.pipeline.as_mut(),
         };
@@ -82,6 +82,11 @@ impl App {
         self.calibration_step(|cal, ctx| cal.update(action, ctx));
     }
 
+    /// A training or recalibration result (from the jobs channel) to the calibration.
+    pub(crate) fn calibration_result(&mut self, result: JobResult) {
+        self.calibration_step(|cal, _| cal.on_job_result(result));
+    }
+
     /// A forearm attitude arriving (called by `advance` with every IMU sample).
     pub(crate) fn calibrate_attitude(&mut self, a: Attitude) {
         self.calibration.on_attitude(a);
@@ -107,9 +112,13 @@ impl App {
         self.adapt_step(|a, ctx| a.give_feedback(feedback, ctx));
     }
 
-    /// Picks up a finished background update (called by `advance`).
-    pub(crate) fn poll_learning(&mut self) {
-        self.adapt_step(|a, ctx| a.poll_learning(ctx.pipeline));
+    /// A feedback update's result (from the jobs channel) to adaptation.
+    pub(crate) fn feedback_learned(
+        &mut self,
+        job: JobId,
+        result: Result<crate::console::adapt::LearnResult, String>,
+    ) {
+        self.adapt_step(|a, ctx| a.on_learned(job, result, ctx.pipeline));
     }
 
     /// Forgets what feedback learning knew of the model in use (it was replaced).

@@ -1,8 +1,12 @@
-//! Slow work off the console's loop: loading a session or a profile picked in a picker,
-//! stopping the live armband (its driver takes up to 3 s to let go) and scanning for armbands
-//! run on worker threads, each reporting back through one channel owned by the [`App`]
-//! ([`App::jobs`]). `advance` polls it once per tick (`try_recv`, never blocking) and applies
-//! what arrived, so the screen keeps drawing and the watchdog keeps running while a job works.
+//! Slow work off the console's loop, all reporting through one channel owned by the [`App`]
+//! ([`App::jobs`]): loading a session or a profile picked in a picker, stopping the live armband
+//! (its driver takes up to 3 s to let go) and scanning for armbands (the App's own jobs), and
+//! the components' workers — a calibration's training (with its epochs as progress), a
+//! recalibration, a feedback update — which a component hands over as an
+//! [`Effect::Start`](crate::console::effect::Effect::Start). `advance` drains the channel once
+//! per tick (`try_recv`, never blocking) and routes each result: the App's own to
+//! `finish_job`, a component's to that component's handler, whose effects the App applies. So
+//! the screen keeps drawing and the watchdog keeps running while a job works.
 //!
 //! Rules:
 //! - The interlock runs when the operator makes the pick (the intent to change what drives the
@@ -13,63 +17,19 @@
 //!   still disarmed: re-arming is the operator's arm key.
 //! - One job of each kind at a time: a second pick of the same kind while one runs is refused
 //!   with "still loading …" (the picker stays open, so the operator picks again once it is done).
+//! - A component's result carries its job's [`JobId`]: the component takes it only while it
+//!   waits for that job (a calibration still on its Training phase, a feedback update not
+//!   forgotten since), so a result of an abandoned or superseded job is ignored.
 //! - In scripted runs (`ConsoleConfig::deterministic`: scripts and tests) a job runs inline and its
-//!   result is applied at once, so screens are reproducible and read as before.
+//!   results are applied at once, so screens are reproducible and read as before.
 
 use super::interlock::Change;
 use super::App;
+pub use crate::console::job_result::{JobId, JobKind, JobResult, ScanReport, Worker};
 use crate::console::source::Player;
 use crate::runtime::LivePipeline;
 use std::path::PathBuf;
 use std::sync::mpsc;
-
-/// What a job does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum JobKind {
-    /// Loads a profile and builds its pipeline.
-    Profile,
-    /// Reads a session file (and its labels) into a replay.
-    Session,
-    /// Stops the live armband's driver (and, when the console would have no source left, reads
-    /// the bundled demo to replay instead).
-    ArmbandStop,
-    /// Scans for armbands in range (about 3 s of Bluetooth).
-    ArmbandScan,
-}
-
-/// What a scan for armbands reports: the armbands found, or why Bluetooth cannot scan.
-pub type ScanReport = Result<Vec<crate::myo::DeviceReport>, crate::myo::TransportError>;
-
-/// What a finished job hands back to the console's loop.
-pub enum JobResult {
-    /// A profile: its display name and pipeline, or why it cannot be used.
-    Profile(Result<(String, Box<LivePipeline>), String>),
-    /// A session to replay and its file (None: the bundled demo), or why it cannot be opened.
-    Session(Result<(Box<Player>, Option<PathBuf>), String>),
-    /// The live armband is released; `fallback` is the bundled demo replay when the console had
-    /// no other source when the armband was let go (None when it had one, or the demo failed).
-    ArmbandStopped {
-        /// The replay to go on with, if one was needed.
-        fallback: Option<Box<Player>>,
-    },
-    /// A scan for armbands finished.
-    ArmbandScan(ScanReport),
-    /// The worker of this kind panicked: no result (the panic is in the log).
-    Panicked(JobKind),
-}
-
-impl JobResult {
-    /// The kind of job that produced this result.
-    pub fn kind(&self) -> JobKind {
-        match self {
-            JobResult::Profile(_) => JobKind::Profile,
-            JobResult::Session(_) => JobKind::Session,
-            JobResult::ArmbandStopped { .. } => JobKind::ArmbandStop,
-            JobResult::ArmbandScan(_) => JobKind::ArmbandScan,
-            JobResult::Panicked(k) => *k,
-        }
-    }
-}
 
 /// A job in flight, as the console's loop remembers it.
 #[derive(Debug, Clone)]
@@ -155,16 +115,36 @@ impl Jobs {
         job: Running,
         work: impl FnOnce() -> JobResult + Send + 'static,
     ) -> Result<(), String> {
-        let tx = self.tx.clone();
         let kind = job.kind;
+        self.spawn_thread(kind, move |_| work(), JobResult::Panicked(kind))?;
+        self.running.push(job);
+        Ok(())
+    }
+
+    /// Runs a component's worker on a thread: its progress and its result (or its `failed`
+    /// result, when it panics) come back on the channel. The status line's spinner is for the
+    /// App's own jobs only (a component shows its own progress). Err: the thread could not
+    /// start.
+    pub(crate) fn spawn_worker(&self, worker: Worker) -> Result<(), String> {
+        let Worker { kind, work, failed } = worker;
+        self.spawn_thread(kind, work, failed)
+    }
+
+    fn spawn_thread(
+        &self,
+        kind: JobKind,
+        work: impl FnOnce(&mpsc::Sender<JobResult>) -> JobResult + Send + 'static,
+        failed: JobResult,
+    ) -> Result<(), String> {
+        let tx = self.tx.clone();
         std::thread::Builder::new()
             .name(format!("job-{kind:?}").to_lowercase())
             .spawn(move || {
-                let _ = tx.send(run_caught(kind, work));
+                let result = run_caught(kind, || work(&tx), failed);
+                let _ = tx.send(result);
             })
-            .map_err(|e| e.to_string())?;
-        self.running.push(job);
-        Ok(())
+            .map(drop)
+            .map_err(|e| e.to_string())
     }
 
     /// Waits (up to `timeout`) until no job of `kind` is in flight, dropping the results that
@@ -218,13 +198,13 @@ fn drop_elsewhere<T: Send + 'static>(value: T) {
         .spawn(move || drop(value));
 }
 
-/// `work`, with a panic turned into [`JobResult::Panicked`] (logged).
-fn run_caught(kind: JobKind, work: impl FnOnce() -> JobResult) -> JobResult {
+/// `work`, with a panic turned into `failed` (logged).
+fn run_caught(kind: JobKind, work: impl FnOnce() -> JobResult, failed: JobResult) -> JobResult {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
         Ok(r) => r,
         Err(_) => {
             tracing::error!("job {kind:?} panicked");
-            JobResult::Panicked(kind)
+            failed
         }
     }
 }
@@ -284,7 +264,7 @@ impl App {
         work: impl FnOnce() -> JobResult + Send + 'static,
     ) {
         if self.config.deterministic {
-            let result = run_caught(job.kind, work);
+            let result = run_caught(job.kind, work, JobResult::Panicked(job.kind));
             self.finish_job(Some(job), result);
             return;
         }
@@ -298,11 +278,45 @@ impl App {
         }
     }
 
+    /// Runs a component's worker (an [`Effect::Start`](crate::console::effect::Effect::Start)):
+    /// on a thread, or inline in scripted runs, its progress and result then routed at once
+    /// (in the order the worker sent them), as a threaded worker's are by the next tick.
+    pub(crate) fn start_worker(&mut self, worker: Worker) {
+        if self.config.deterministic {
+            let Worker { kind, work, failed } = worker;
+            // The worker's own channel: nothing else that waits on the App's is taken early.
+            let (tx, rx) = mpsc::channel();
+            let result = run_caught(kind, || work(&tx), failed);
+            drop(tx);
+            for progress in rx.try_iter() {
+                self.route_result(None, progress);
+            }
+            self.route_result(None, result);
+            return;
+        }
+        let kind = worker.kind;
+        if let Err(e) = self.jobs.spawn_worker(worker) {
+            self.say(format!("cannot start the {kind:?} worker: {e}"));
+        }
+    }
+
     /// Applies every job result that has arrived (called by `advance` once per tick; never
     /// waits).
     pub(crate) fn poll_jobs(&mut self) {
         while let Some((job, result)) = self.jobs.try_next() {
-            self.finish_job(job, result);
+            self.route_result(job, result);
+        }
+    }
+
+    /// One result to where it belongs: a component's to that component's handler (whose
+    /// effects are applied), the App's own to [`App::finish_job`].
+    fn route_result(&mut self, job: Option<Running>, result: JobResult) {
+        match result {
+            r @ (JobResult::TrainingProgress { .. }
+            | JobResult::TrainingDone { .. }
+            | JobResult::RecalibrationDone { .. }) => self.calibration_result(r),
+            JobResult::FeedbackLearned { job, result } => self.feedback_learned(job, result),
+            r => self.finish_job(job, r),
         }
     }
 
@@ -373,6 +387,11 @@ impl App {
                 }
             }
             JobResult::ArmbandScan(report) => self.armband_scan_done(report),
+            // Routed to their components before (`route_result`).
+            JobResult::TrainingProgress { .. }
+            | JobResult::TrainingDone { .. }
+            | JobResult::RecalibrationDone { .. }
+            | JobResult::FeedbackLearned { .. } => {}
             JobResult::Panicked(_) => {
                 restore_note(self);
                 self.say(format!("{what} failed (a bug: see the log)"));
@@ -392,5 +411,70 @@ impl App {
         };
         self.use_live(crate::myo::LiveArmband::start_ble(config));
         self.say(format!("armband {label}: connecting"));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panicking_worker_reports_its_failure_not_nothing() {
+        let jobs = Jobs::new();
+        let job = JobId::next();
+        jobs.spawn_worker(Worker {
+            kind: JobKind::Training,
+            work: Box::new(|_| panic!("a bug in the worker")),
+            failed: JobResult::TrainingDone {
+                job,
+                outcome: Err("stopped".into()),
+            },
+        })
+        .expect("thread");
+        // A generous bound, not a timing: the result is there long before.
+        let got = jobs.rx.recv_timeout(std::time::Duration::from_secs(60));
+        assert!(
+            matches!(got, Ok(JobResult::TrainingDone { job: j, outcome: Err(e) }) if j == job && e == "stopped")
+        );
+    }
+
+    #[test]
+    fn a_worker_reports_progress_then_its_result_on_the_one_channel() {
+        let jobs = Jobs::new();
+        let job = JobId::next();
+        let epoch = |n| crate::hgr::EpochStats {
+            epoch: n,
+            mean_reward: 0.0,
+            window_accuracy: 0.25,
+            epsilon: 0.0,
+            loss: 0.0,
+        };
+        jobs.spawn_worker(Worker {
+            kind: JobKind::Training,
+            work: Box::new(move |tx| {
+                for n in 1..=2 {
+                    let _ = tx.send(JobResult::TrainingProgress {
+                        job,
+                        epoch: epoch(n),
+                    });
+                }
+                JobResult::TrainingDone {
+                    job,
+                    outcome: Err("done".into()),
+                }
+            }),
+            failed: JobResult::Panicked(JobKind::Training),
+        })
+        .expect("thread");
+        let wait = std::time::Duration::from_secs(60);
+        let mut seen = Vec::new();
+        for _ in 0..3 {
+            match jobs.rx.recv_timeout(wait) {
+                Ok(JobResult::TrainingProgress { epoch, .. }) => seen.push(epoch.epoch),
+                Ok(JobResult::TrainingDone { .. }) => seen.push(0),
+                _ => break,
+            }
+        }
+        assert_eq!(seen, vec![1, 2, 0]);
     }
 }

@@ -94,10 +94,6 @@ pub struct EventPoint {
     pub applied: bool,
 }
 
-/// A scan report handed in from outside the console's own jobs (tests inject one this way);
-/// the console's own scans run as a job and report on [`App::jobs`].
-pub type ArmbandScan = std::sync::mpsc::Receiver<jobs::ScanReport>;
-
 /// Console settings from the command line.
 pub struct ConsoleConfig {
     /// The keymap in force.
@@ -230,11 +226,9 @@ pub struct App {
     pub live: Option<crate::myo::LiveArmband>,
     /// Sync take, feedback learning, undo.
     pub adapt: super::adapt::AdaptState,
-    /// A scan report channel handed in from outside (polled by `advance`; the picker opens
-    /// when it reports). The console's own scans run on `jobs`.
-    pub armband_scan: Option<ArmbandScan>,
     /// Slow work on worker threads (session and profile loads, the armband's stop, armband
-    /// scans), reporting through one channel that `advance` polls.
+    /// scans, the components' training, recalibration and feedback updates), reporting
+    /// through one channel that `advance` drains once per tick.
     pub jobs: jobs::Jobs,
     /// The calibration in progress.
     pub calibration: super::calibrate::Calibration,
@@ -354,7 +348,6 @@ impl App {
             synthetic,
             live: None,
             adapt: Default::default(),
-            armband_scan: None,
             jobs: Default::default(),
             calibration: super::calibrate::Calibration::new(config.calibration_hyper),
             pipeline,
@@ -471,7 +464,7 @@ impl App {
             self.say("armband: not available in scripted runs");
             return;
         }
-        if self.armband_scan.is_some() || self.jobs.get(JobKind::ArmbandScan).is_some() {
+        if self.jobs.get(JobKind::ArmbandScan).is_some() {
             self.say("still scanning for armbands");
             return;
         }
@@ -500,22 +493,6 @@ impl App {
                     }),
             )
         });
-    }
-
-    /// Picks up a scan report handed in through `armband_scan` (called by `advance`).
-    pub(crate) fn poll_armband_scan(&mut self) {
-        let Some(rx) = &self.armband_scan else {
-            return;
-        };
-        let result = match rx.try_recv() {
-            Ok(r) => r,
-            Err(std::sync::mpsc::TryRecvError::Empty) => return,
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                Err(crate::myo::TransportError::Other("the scan stopped".into()))
-            }
-        };
-        self.armband_scan = None;
-        self.armband_scan_done(result);
     }
 
     /// A finished armband scan: the picker, or why not.
@@ -872,6 +849,7 @@ impl App {
                 }
             }
             Effect::ClosePicker => self.picker = None,
+            Effect::Start(worker) => self.start_worker(worker),
             Effect::LoadProfile { dir, label } => {
                 if let Some(what) = busy(self, JobKind::Profile) {
                     self.say(format!("still {what} … (pick again when it is done)"));
@@ -1324,8 +1302,6 @@ impl App {
         self.finish_advance(now);
         self.calibrate_frames(&emitted.frames, dt_s);
         self.sync_frames(&emitted.frames, dt_s);
-        self.poll_learning();
-        self.poll_armband_scan();
         self.poll_jobs();
         self.interlock_note = None;
     }

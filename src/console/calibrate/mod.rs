@@ -17,11 +17,11 @@ pub mod training;
 pub mod view;
 
 pub use takes::*;
-pub use training::TrainMsg;
 pub use view::draw;
 
 use super::action::Action;
 use super::effect::{Change, Effect};
+use super::job_result::{JobId, JobKind, JobResult, Worker};
 use super::recalibrate::{self, RecalResult};
 use crate::control::{Attitude, HeliMapping, ImuCalibration};
 use crate::gesture::{Gesture, GESTURE_COUNT};
@@ -29,7 +29,6 @@ use crate::hgr::{Hyper, UserOutcome};
 use crate::runtime::LivePipeline;
 use crate::session::{EpnSample, EpnUser, Split, TimedFrame};
 use std::path::Path;
-use std::sync::mpsc;
 
 /// Where the calibration is.
 pub enum Phase {
@@ -69,8 +68,9 @@ pub enum Phase {
         curve: Vec<f64>,
         /// Console time training started.
         started_s: f64,
-        /// Progress and the result from the training thread.
-        rx: mpsc::Receiver<TrainMsg>,
+        /// The training (or recalibration) job whose progress and result this phase takes;
+        /// any other job's are ignored.
+        job: JobId,
     },
     /// The held-out report.
     Report {
@@ -94,8 +94,6 @@ pub enum Phase {
 pub struct Ctx<'a> {
     /// Console time, seconds.
     pub clock_s: f64,
-    /// Scripts: training runs in place, so the same script gives the same screens.
-    pub deterministic: bool,
     /// Where profiles are saved.
     pub profiles_dir: &'a Path,
     /// The profile in use's display name.
@@ -363,7 +361,7 @@ impl Calibration {
                     }
                 }
                 self.pose_done = true;
-                self.start_training(ctx);
+                self.start_training(ctx, &mut fx);
             }
             (Phase::PoseReview(_), Action::Redo) => self.begin_pose(&mut fx),
             // Asked to redo every take: y redoes them, anything else keeps them (as quitting
@@ -438,7 +436,7 @@ impl Calibration {
     }
 
     /// Time passing with the frames that arrived (every tick): a take records, the IMU step
-    /// times its hold and sweep, training's progress is picked up.
+    /// times its hold and sweep.
     pub fn on_frames(&mut self, frames: &[TimedFrame], dt_s: f64, ctx: Ctx<'_>) -> Vec<Effect> {
         let mut fx = Vec::new();
         let Phase::Recording {
@@ -449,7 +447,6 @@ impl Calibration {
         } = &mut self.phase
         else {
             self.advance_pose(dt_s, &ctx, &mut fx);
-            self.poll_training();
             return fx;
         };
         let before = *elapsed_s;
@@ -501,7 +498,7 @@ impl Calibration {
                 "this source has no IMU: the IMU neutral pose and range are skipped",
             ));
         }
-        self.start_training(ctx);
+        self.start_training(ctx, fx);
     }
 
     fn begin_pose(&mut self, fx: &mut Vec<Effect>) {
@@ -539,68 +536,64 @@ impl Calibration {
         }
     }
 
-    fn start_training(&mut self, ctx: Ctx<'_>) {
+    fn start_training(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
         if self.recalibrate {
-            self.start_recalibration(ctx);
+            self.start_recalibration(ctx, fx);
             return;
         }
-        let (tx, rx) = mpsc::channel();
-        let job = training::training_job(self.as_epn_user(), self.hyper, tx);
-        self.launch(rx, job, &ctx);
+        let job = JobId::next();
+        let worker = training::training_worker(self.as_epn_user(), self.hyper, job);
+        self.launch(job, worker, &ctx, fx);
     }
 
-    /// Show the Training phase and run `job` (its messages arrive on `rx`).
-    fn launch(
-        &mut self,
-        rx: mpsc::Receiver<TrainMsg>,
-        job: impl FnOnce() + Send + 'static,
-        ctx: &Ctx<'_>,
-    ) {
+    /// Show the Training phase, waiting for `job`, and ask the App to run its `worker`.
+    fn launch(&mut self, job: JobId, worker: Worker, ctx: &Ctx<'_>, fx: &mut Vec<Effect>) {
         self.phase = Phase::Training {
             done: 0,
             curve: Vec::new(),
             started_s: ctx.clock_s,
-            rx,
+            job,
         };
-        training::run(job, ctx.deterministic);
-        self.poll_training();
+        fx.push(Effect::Start(worker));
     }
 
-    fn poll_training(&mut self) {
+    /// A training or recalibration worker's progress or result (from the App's jobs channel):
+    /// taken only while the Training phase waits for that job, ignored otherwise (the
+    /// calibration moved on, or the job is not this calibration's).
+    pub fn on_job_result(&mut self, result: JobResult) -> Vec<Effect> {
         let Phase::Training {
-            done, curve, rx, ..
+            done,
+            curve,
+            job: waiting,
+            ..
         } = &mut self.phase
         else {
-            return;
+            return Vec::new();
         };
-        let mut finished = None;
-        while let Ok(m) = rx.try_recv() {
-            match m {
-                TrainMsg::Epoch(s) => {
-                    *done = s.epoch;
-                    curve.push(s.window_accuracy);
-                }
-                TrainMsg::Done(r) => finished = Some(r),
-                TrainMsg::Recalibrated(r) => {
-                    self.phase = match r {
-                        Ok(res) => Phase::Recalibrated(res),
-                        Err(e) => Phase::Failed(format!("recalibration failed: {e}")),
-                    };
-                    return;
-                }
+        match result {
+            JobResult::TrainingProgress { job, epoch } if job == *waiting => {
+                *done = epoch.epoch;
+                curve.push(epoch.window_accuracy);
             }
-        }
-        match finished {
-            Some(Ok(outcome)) => {
-                self.phase = Phase::Report {
-                    outcome,
-                    selected: GESTURE_COUNT,
-                    confirm_all: false,
-                }
+            JobResult::TrainingDone { job, outcome } if job == *waiting => {
+                self.phase = match outcome {
+                    Ok(outcome) => Phase::Report {
+                        outcome,
+                        selected: GESTURE_COUNT,
+                        confirm_all: false,
+                    },
+                    Err(e) => Phase::Failed(format!("training failed: {e}")),
+                };
             }
-            Some(Err(e)) => self.phase = Phase::Failed(format!("training failed: {e}")),
-            None => {}
+            JobResult::RecalibrationDone { job, result } if job == *waiting => {
+                self.phase = match result {
+                    Ok(res) => Phase::Recalibrated(res),
+                    Err(e) => Phase::Failed(format!("recalibration failed: {e}")),
+                };
+            }
+            _ => {}
         }
+        Vec::new()
     }
 
     /// The report accepted: the profile and its takes are written and it is put in use.
@@ -636,7 +629,7 @@ impl Calibration {
         }
     }
 
-    fn start_recalibration(&mut self, ctx: Ctx<'_>) {
+    fn start_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
         let Some(pl) = ctx.pipeline.as_deref() else {
             self.phase = Phase::Failed("no profile in use to recalibrate".into());
             return;
@@ -654,11 +647,19 @@ impl Calibration {
                 return;
             }
         };
-        let (tx, rx) = mpsc::channel();
-        let job = move || {
-            let _ = tx.send(TrainMsg::Recalibrated(work()));
+        let job = JobId::next();
+        let worker = Worker {
+            kind: JobKind::Recalibration,
+            work: Box::new(move |_| JobResult::RecalibrationDone {
+                job,
+                result: work(),
+            }),
+            failed: JobResult::RecalibrationDone {
+                job,
+                result: Err("the recalibration worker stopped (a bug: see the log)".into()),
+            },
         };
-        self.launch(rx, job, &ctx);
+        self.launch(job, worker, &ctx, fx);
     }
 
     fn accept_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {

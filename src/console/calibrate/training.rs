@@ -1,50 +1,34 @@
-//! The calibration's background work and what it writes: the training worker (a thread, or in
-//! place in scripts so the same script gives the same screens) reporting epochs and its result
-//! on one channel, and the accepted profile written with its calibration takes.
+//! The calibration's background work and what it writes: the training worker (run by the App
+//! on a thread, or in place in scripts so the same script gives the same screens) reporting
+//! epochs and its result on the App's jobs channel, and the accepted profile written with its
+//! calibration takes.
 
 use super::takes::{take_as_sample, Take};
-use crate::console::recalibrate::RecalResult;
+use crate::console::job_result::{JobId, JobKind, JobResult, Worker};
 use crate::control::{HeliMapping, ImuCalibration};
 use crate::gesture::Gesture;
 use crate::hgr::{self, Hyper, TimePoint, UserOutcome};
 use crate::session::{EpnUser, Split};
 use std::path::Path;
-use std::sync::mpsc;
 
-/// Messages from the training thread.
-pub enum TrainMsg {
-    /// An epoch finished.
-    Epoch(hgr::EpochStats),
-    /// Training finished.
-    Done(Result<Box<UserOutcome>, String>),
-    /// A recalibration finished.
-    Recalibrated(Result<Box<RecalResult>, String>),
-}
-
-/// The training of a new user's model on `user`'s takes, reporting on `tx`.
-pub fn training_job(
-    user: EpnUser,
-    hyper: Hyper,
-    tx: mpsc::Sender<TrainMsg>,
-) -> impl FnOnce() + Send + 'static {
-    move || {
-        let progress_tx = tx.clone();
-        let r = hgr::train_and_score(&user, &hyper, TimePoint::First, |s| {
-            let _ = progress_tx.send(TrainMsg::Epoch(*s));
-        })
-        .map(Box::new)
-        .map_err(|e| e.to_string());
-        let _ = tx.send(TrainMsg::Done(r));
-    }
-}
-
-/// Runs `job`: in a thread, or in place when `deterministic` (scripts), so a scripted
-/// calibration shows the same screens every time.
-pub fn run(job: impl FnOnce() + Send + 'static, deterministic: bool) {
-    if deterministic {
-        job();
-    } else {
-        std::thread::spawn(job);
+/// The training of a new user's model on `user`'s takes, as the worker of job `job`: each
+/// epoch reported as [`JobResult::TrainingProgress`], the held-out report (or why not) as
+/// [`JobResult::TrainingDone`].
+pub fn training_worker(user: EpnUser, hyper: Hyper, job: JobId) -> Worker {
+    Worker {
+        kind: JobKind::Training,
+        work: Box::new(move |tx| {
+            let outcome = hgr::train_and_score(&user, &hyper, TimePoint::First, |s| {
+                let _ = tx.send(JobResult::TrainingProgress { job, epoch: *s });
+            })
+            .map(Box::new)
+            .map_err(|e| e.to_string());
+            JobResult::TrainingDone { job, outcome }
+        }),
+        failed: JobResult::TrainingDone {
+            job,
+            outcome: Err("the training worker stopped (a bug: see the log)".into()),
+        },
     }
 }
 
