@@ -357,11 +357,13 @@ impl AdaptState {
                     &check,
                     &mut rng,
                 )
-                .map(|update| LearnResult {
-                    update,
-                    varmap,
-                    net,
-                    learner,
+                .map(|update| {
+                    Box::new(LearnResult {
+                        update,
+                        varmap,
+                        net,
+                        learner,
+                    })
                 })
                 .map_err(|e| e.to_string());
             JobResult::FeedbackLearned {
@@ -374,14 +376,14 @@ impl AdaptState {
             "learning from your feedback: {}",
             describe(feedback, last)
         ));
-        fx.push(Effect::Start(Worker {
+        fx.push(Effect::Start(Box::new(Worker {
             kind: JobKind::FeedbackLearning,
             work: Box::new(work),
             failed: JobResult::FeedbackLearned {
                 job: job_id,
                 result: Err("the learning worker stopped (a bug: see the log)".into()),
             },
-        }));
+        })));
         fx
     }
 
@@ -408,7 +410,7 @@ impl AdaptState {
     pub fn on_learned(
         &mut self,
         job: JobId,
-        result: Result<LearnResult, String>,
+        result: Result<Box<LearnResult>, String>,
         pipeline: Option<&mut LivePipeline>,
     ) -> Vec<Effect> {
         let mut fx = Vec::new();

@@ -104,7 +104,7 @@ pub enum Effect {
     UseProfileSettings(Box<ProfileFile>),
     /// Run this worker off the loop (inline in scripted runs); its progress and result come
     /// back on the App's jobs channel to the component that asked.
-    Start(Worker),
+    Start(Box<Worker>),
     /// A new profile is in use: its settings, its pipeline and its name (feedback learning
     /// forgotten).
     UseProfile {

@@ -90,7 +90,7 @@ pub enum JobResult {
         /// The update's job.
         job: JobId,
         /// What it produced.
-        result: Result<LearnResult, String>,
+        result: Result<Box<LearnResult>, String>,
     },
     /// The worker of this kind panicked: no result (the panic is in the log).
     Panicked(JobKind),
@@ -114,6 +114,9 @@ impl JobResult {
     }
 }
 
+/// A worker's work: given the channel for its progress, it returns its final result.
+pub type Work = Box<dyn FnOnce(&mpsc::Sender<JobResult>) -> JobResult + Send>;
+
 /// The work a component hands the App to run off the loop: on a worker thread, or in place in
 /// scripted runs (so their screens are reproducible). It may report progress on the channel
 /// it is given and returns its final result; `failed` is what reaches the component instead
@@ -122,7 +125,7 @@ pub struct Worker {
     /// What it does (names the thread).
     pub kind: JobKind,
     /// The work.
-    pub work: Box<dyn FnOnce(&mpsc::Sender<JobResult>) -> JobResult + Send>,
+    pub work: Work,
     /// The result that stands for the work when it panics.
     pub failed: JobResult,
 }

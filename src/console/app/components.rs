@@ -116,7 +116,7 @@ impl App {
     pub(crate) fn feedback_learned(
         &mut self,
         job: JobId,
-        result: Result<crate::console::adapt::LearnResult, String>,
+        result: Result<Box<crate::console::adapt::LearnResult>, String>,
     ) {
         self.adapt_step(|a, ctx| a.on_learned(job, result, ctx.pipeline));
     }

@@ -284,7 +284,8 @@ impl App {
     pub(crate) fn start_worker(&mut self, worker: Worker) {
         if self.config.deterministic {
             let Worker { kind, work, failed } = worker;
-            // The worker's own channel: nothing else that waits on the App's is taken early.
+            // Its progress gathered apart and routed at once: results already waiting on the
+            // App's channel keep their turn (the next tick).
             let (tx, rx) = mpsc::channel();
             let result = run_caught(kind, || work(&tx), failed);
             drop(tx);

@@ -849,7 +849,7 @@ impl App {
                 }
             }
             Effect::ClosePicker => self.picker = None,
-            Effect::Start(worker) => self.start_worker(worker),
+            Effect::Start(worker) => self.start_worker(*worker),
             Effect::LoadProfile { dir, label } => {
                 if let Some(what) = busy(self, JobKind::Profile) {
                     self.say(format!("still {what} … (pick again when it is done)"));

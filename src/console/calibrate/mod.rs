@@ -554,7 +554,7 @@ impl Calibration {
             started_s: ctx.clock_s,
             job,
         };
-        fx.push(Effect::Start(worker));
+        fx.push(Effect::Start(Box::new(worker)));
     }
 
     /// A training or recalibration worker's progress or result (from the App's jobs channel):
