@@ -385,3 +385,79 @@ fn weight_averaging_keeps_the_mean_of_the_last_epochs() {
     let err = train(&tr, tiny(), &dqn, |_| {}).err().unwrap().to_string();
     assert!(err.contains("supervised training only"), "{err}");
 }
+
+/// Sets every variable from a formula of its index (no random draws, no libm), in name order.
+fn formula_weights(varmap: &candle_nn::VarMap) {
+    let data = varmap.data().lock().expect("varmap");
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    for name in names {
+        let var = &data[name];
+        let n = var.elem_count();
+        let values: Vec<f32> = (0..n)
+            .map(|i| ((i * 7919 + name.len() * 31) % 1000) as f32 / 4000.0 - 0.12)
+            .collect();
+        let t = candle_core::Tensor::from_vec(values, var.shape(), var.device()).expect("values");
+        var.set(&t).expect("set");
+    }
+}
+
+/// FNV-1a over the bits of `values`, folded into `h`.
+fn fold_bits(mut h: u64, values: &[f32]) -> u64 {
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// With the portable kernels forced, the network's Q-values and weight gradients have fixed
+/// bits: its matrix products (the 1×1 convolutions, the time mean, the head) go through the
+/// portable 1×1 kernel, not candle's gemm, whose kernel (FMA, AVX-512, NEON, scalar) and
+/// splitting of the sums (from the cache sizes) follow the CPU. The bits below are the portable
+/// path's, the same on any x86-64 CPU; gemm's differ, so this fails if a product goes back to
+/// gemm in the forced mode (what the snapshots and the trained-model digits rely on).
+#[test]
+fn forced_portable_network_digits_do_not_depend_on_the_cpu() {
+    use candle_core::{Device, Tensor};
+    use myopilot::hgr::{Head, QNetwork};
+    common::portable_kernels();
+    let mut got = Vec::new();
+    for head in [Head::Dense, Head::TimePooled] {
+        let cfg = NetConfig {
+            in_channels: 8,
+            filters: 4,
+            head,
+            ..NetConfig::default()
+        };
+        let (net, varmap) = QNetwork::fresh(cfg).expect("network");
+        formula_weights(&varmap);
+        let n = 2 * 8 * 13 * 24;
+        let x: Vec<f32> = (0..n).map(|i| ((i * 37) % 101) as f32 / 101.0).collect();
+        let x = Tensor::from_vec(x, (2, 8, 13, 24), &Device::Cpu).expect("input");
+        let q = net.forward(&x).expect("forward");
+        let mut h = fold_bits(
+            0xcbf2_9ce4_8422_2325,
+            &q.flatten_all().and_then(|t| t.to_vec1()).expect("q"),
+        );
+        let grads = q
+            .sqr()
+            .and_then(|s| s.sum_all())
+            .and_then(|s| s.backward())
+            .expect("backward");
+        let data = varmap.data().lock().expect("varmap");
+        let mut names: Vec<&String> = data.keys().filter(|k| k.ends_with("weight")).collect();
+        names.sort();
+        for name in names {
+            let g = grads.get(data[name].as_tensor()).expect("a gradient");
+            h = fold_bits(h, &g.flatten_all().and_then(|t| t.to_vec1()).expect("g"));
+        }
+        got.push(h);
+    }
+    assert_eq!(
+        got,
+        [17_837_982_176_610_225_655, 3_922_434_237_247_700_872],
+        "the portable path's bits changed"
+    );
+}

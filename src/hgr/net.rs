@@ -4,14 +4,15 @@
 //! Each block runs, side by side, a 1×1 convolution, 1×1 → 3×3, 1×1 → 5×5 and 3×3 max-pool →
 //! 1×1, each with F filters and ReLU, concatenated to 4F channels. Residuals: block 1's output is
 //! added to block 3's, and that sum to block 5's. Activations are channel-last (NHWC) inside the
-//! network: a 1×1 convolution is one matrix multiplication over all pixels of the batch, the
+//! network: a 1×1 convolution is one matrix multiplication over all pixels of the batch (the
+//! portable 1×1 [`ConvNhwc`] when the portable kernels are forced, as every product here), the
 //! 3×3 and 5×5 ones run directly ([`ConvNhwc`], whose backward goes through [`Im2Col`] and
 //! matrix products); every convolution ends in one fused bias + ReLU ([`BiasRelu`]); the three
 //! 1×1 convolutions that read the block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6)
 //! as Fig. 3 draws it ([`Head::Dense`]), or ReLU → mean over the 24 time frames → linear(13·4F → 6)
 //! ([`Head::TimePooled`], what the supervised preset trains: see [`Head`]).
 
-use super::ops::{BiasRelu, ConvNhwc, MaxPool3};
+use super::ops::{portable_kernels_forced, BiasRelu, ConvNhwc, MaxPool3};
 use crate::gesture::GESTURE_COUNT;
 use candle_core::{DType, Device, Module, Result, Tensor, D};
 use candle_nn::{Init, VarBuilder, VarMap};
@@ -123,7 +124,7 @@ impl Conv {
     fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
         let (n, h, w, c) = x.dims4()?;
         let x = x.contiguous()?;
-        let pre = if self.k == 1 {
+        let pre = if self.k == 1 && !portable_kernels_forced() {
             x.reshape((n * h * w, c))?.matmul(&self.weight.t()?)?
         } else {
             x.apply_op2(&self.weight, ConvNhwc { k: self.k })?
@@ -178,6 +179,22 @@ pub struct QNetwork {
     /// divided by the frame count, so the mean over frames of each bin's `[frames, 4F]` row is
     /// one matrix product (candle's reduction over a middle axis took 0.1 ms a window).
     time_mean: Option<Tensor>,
+    /// `time_mean` transposed (`[4F, frames · 4F]`, contiguous): the weight of the same mean
+    /// as a 1×1 [`ConvNhwc`] when the portable kernels are forced.
+    time_mean_t: Option<Tensor>,
+}
+
+/// `x · wᵀ` for `x: [M, K]` and `w: [N, K]` (contiguous) as `[M, N]`, through the portable
+/// 1×1 [`ConvNhwc`]: what the network's matrix products are when the portable kernels are
+/// forced. candle's `matmul` (gemm) picks its kernel (FMA, AVX-512, NEON or scalar) and how it
+/// splits the K sum (from the cache sizes) on the machine it runs on, so its last bits differ
+/// between CPUs, and a trained model's digits with them; this one sums in one fixed order,
+/// the same bits on any CPU.
+fn portable_matmul_t(x: &Tensor, w: &Tensor) -> Result<Tensor> {
+    let (m, k) = x.dims2()?;
+    x.contiguous()?
+        .reshape((m, 1, 1, k))?
+        .apply_op2(w, ConvNhwc { k: 1 })
 }
 
 impl QNetwork {
@@ -206,11 +223,16 @@ impl QNetwork {
                 Some((stacked / config.frames as f64)?)
             }
         };
+        let time_mean_t = match &time_mean {
+            Some(m) => Some(m.t()?.contiguous()?),
+            None => None,
+        };
         Ok(QNetwork {
             config,
             blocks,
             head,
             time_mean,
+            time_mean_t,
         })
     }
 
@@ -238,15 +260,24 @@ impl QNetwork {
         let o6 = self.blocks[5].forward(&o5)?.relu()?;
         let n = o6.dim(0)?;
         // NHWC: dim 2 is the time frames.
-        let o6 = match &self.time_mean {
-            None => o6,
-            Some(m) => {
+        let portable = portable_kernels_forced();
+        let o6 = match (&self.time_mean, &self.time_mean_t) {
+            (Some(m), Some(mt)) => {
                 let (_, h, w, c) = o6.dims4()?;
-                o6.reshape((n * h, w * c))?.matmul(m)?
+                let rows = o6.reshape((n * h, w * c))?;
+                if portable {
+                    portable_matmul_t(&rows, mt)?
+                } else {
+                    rows.matmul(m)?
+                }
             }
+            _ => o6,
         };
         let flat = o6.reshape((n, ()))?;
-        self.head.forward(&flat)
+        match (portable, self.head.bias()) {
+            (true, Some(bias)) => portable_matmul_t(&flat, self.head.weight())?.broadcast_add(bias),
+            _ => self.head.forward(&flat),
+        }
     }
 
     /// Greedy gesture indices for a batch: argmax of the Q-values.
@@ -279,6 +310,25 @@ mod tests {
         let n = parameter_count(&varmap);
         assert!(n > 13 * 24 * 16 * 6, "{n}");
         assert_eq!(varmap.all_vars().len(), 6 * 4 * 2 + 2);
+    }
+
+    #[test]
+    fn the_portable_product_is_the_matrix_product() {
+        // The shapes the network multiplies: a fused 1×1 convolution over pixels, the time
+        // mean, the dense head's long sums.
+        for (m, k, n) in [
+            (2 * 13 * 24, 8, 12),
+            (26, 24 * 16, 16),
+            (3, 13 * 24 * 16, 6),
+        ] {
+            let x = Tensor::rand(-1f32, 1.0, (m, k), &Device::Cpu).unwrap();
+            let w = Tensor::rand(-1f32, 1.0, (n, k), &Device::Cpu).unwrap();
+            let portable = portable_matmul_t(&x, &w).unwrap();
+            let gemm = x.matmul(&w.t().unwrap()).unwrap();
+            assert_eq!(portable.dims(), &[m, n]);
+            let diff = super::super::ops::max_abs_diff(&portable, &gemm);
+            assert!(diff < 1e-5 * (k as f32).sqrt(), "{m}×{k}×{n}: {diff}");
+        }
     }
 
     #[test]
