@@ -446,6 +446,11 @@ pub fn practice_cue_at(t: f64) -> PracticeCue {
     }
 }
 
+/// The practice armband's gesture level, a share of `synth::activation`'s: low enough that a
+/// gesture's EMG does not reach the 8-bit full scale (a saturation warning a practice user
+/// could not act on), far above the rest noise.
+pub const PRACTICE_LEVEL: f64 = 0.5;
+
 /// The synthetic wearer's forearm at rest, degrees (roll, pitch, yaw).
 pub const SYNTHETIC_NEUTRAL_DEG: [f64; 3] = [4.0, -6.0, 35.0];
 /// How far the synthetic wearer sweeps when asked (pitch, roll amplitude), degrees.
@@ -526,7 +531,7 @@ impl SyntheticArmband {
             let amp = active.map(crate::synth::activation).unwrap_or([0.0; 8]);
             let rng = &mut self.rng;
             let emg: [i8; 8] = std::array::from_fn(|c| {
-                let v = 0.012 * rng.normal() + amp[c] * rng.normal();
+                let v = 0.012 * rng.normal() + PRACTICE_LEVEL * amp[c] * rng.normal();
                 (v * 128.0).round().clamp(-128.0, 127.0) as i8
             });
             out.frames.push(ArrivedFrame {
@@ -593,6 +598,38 @@ mod tests {
         );
         let cued = energy(&mut a, PRACTICE_PERIOD_S);
         assert!(cued < 2.0 * rest, "{rest} {cued}");
+    }
+
+    #[test]
+    fn the_practice_armbands_cued_takes_do_not_saturate() {
+        use crate::console::calibrate::{analyse_take, CUE_S, LEAD_IN_S, TAKE_S};
+        let mut a = SyntheticArmband::new(1);
+        for round in 0..3 {
+            for g in Gesture::ALL {
+                let mut emg = Vec::new();
+                let ticks = |s: f64| (s * 100.0).round() as usize;
+                a.cue(None);
+                for i in 0..ticks(TAKE_S) {
+                    if i == ticks(LEAD_IN_S) {
+                        a.cue(Some(g));
+                    }
+                    if i == ticks(LEAD_IN_S + CUE_S) {
+                        a.cue(None);
+                    }
+                    let out = a.advance(a.t_s + 0.01, 0.01);
+                    emg.extend(out.frames.iter().map(|f| f.frame.emg));
+                }
+                let (span, advice, _) = analyse_take(g, &emg);
+                assert!(
+                    !advice.iter().any(|m| m.contains("saturates")),
+                    "round {round} {g:?}: {advice:?}"
+                );
+                assert!(
+                    g == Gesture::NoGesture || span.is_some(),
+                    "round {round} {g:?}: {advice:?}"
+                );
+            }
+        }
     }
 
     #[test]

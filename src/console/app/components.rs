@@ -74,7 +74,9 @@ impl App {
 
     /// A typed character / backspace on the Setup phase.
     pub(crate) fn calibrate_text(&mut self, c: Option<char>) {
-        self.calibration.text(c);
+        if let Some(why) = self.calibration.text(c) {
+            self.say(why);
+        }
     }
 
     /// One of the Calibrate screen's actions.

@@ -216,7 +216,15 @@ impl Calibration {
                         "recalibrate"
                     },
                 ));
-                h.push((Back, "back"));
+                // `?` is text here: the way to help is out of the field.
+                h.push((
+                    Back,
+                    if self.recalibrate {
+                        "back, then ? help"
+                    } else {
+                        "leaves the field, then ? help"
+                    },
+                ));
                 return h;
             }
             Phase::Review(take) if take.span.is_some() => vec![
@@ -228,6 +236,13 @@ impl Calibration {
                 (SpanStartLater, "start"),
                 (SpanEndEarlier, ""),
                 (SpanEndLater, "end"),
+            ],
+            Phase::Review(take) if take.gesture != Gesture::NoGesture => vec![
+                (Redo, "redo"),
+                (SpanStartEarlier, ""),
+                (SpanStartLater, ""),
+                (SpanEndEarlier, ""),
+                (SpanEndLater, "draw span"),
             ],
             Phase::Review(_) => vec![(Accept, "accept"), (Redo, "redo")],
             Phase::PoseReview(_) | Phase::Recalibrated(_) => {
@@ -250,20 +265,27 @@ impl Calibration {
         h
     }
 
-    /// A typed character / backspace (None) on the Setup phase.
-    pub fn text(&mut self, c: Option<char>) {
+    /// A typed character / backspace (None) on the Setup phase. A character a profile name
+    /// cannot hold is not typed; the line to show the user says why (None: nothing to say).
+    pub fn text(&mut self, c: Option<char>) -> Option<String> {
         if self.recalibrate {
-            return;
+            return None;
         }
         match c {
             Some(c) if (c.is_ascii_alphanumeric() || c == '-' || c == '_') => {
                 if self.name.len() < 40 {
                     self.name.push(c);
+                    None
+                } else {
+                    Some("a profile name has at most 40 characters".into())
                 }
             }
-            Some(_) => {}
+            Some(c) => Some(format!(
+                "'{c}' can't be in a profile name (letters, digits, - and _); to get help, esc leaves the field, then ?"
+            )),
             None => {
                 self.name.pop();
+                None
             }
         }
     }
@@ -312,6 +334,22 @@ impl Calibration {
                 self.name = name;
                 self.begin_take(ctx, &mut fx);
             }
+            // No span found (a replayed source's EMG does not follow the cues): a span key
+            // draws one over the cue window, to move into place by hand.
+            (
+                Phase::Review(take),
+                Action::NudgeEarlier
+                | Action::NudgeLater
+                | Action::SpanStartEarlier
+                | Action::SpanStartLater
+                | Action::SpanEndEarlier
+                | Action::SpanEndLater,
+            ) if take.span.is_none() && take.gesture != Gesture::NoGesture => {
+                take.span = Some(cue_span(take.emg.len()));
+                fx.push(notice(
+                    "span drawn over the cue window: move it with ←/→ [ ] { }, then y accepts",
+                ));
+            }
             (Phase::Review(take), Action::NudgeEarlier | Action::NudgeLater) => {
                 if let Some((a, b)) = take.span {
                     let n = take.emg.len();
@@ -342,7 +380,9 @@ impl Calibration {
                 if let Phase::Review(take) = std::mem::replace(&mut self.phase, Phase::Setup) {
                     if take.gesture != Gesture::NoGesture && take.span.is_none() {
                         self.phase = Phase::Review(take);
-                        fx.push(notice("this take has no gesture span: redo it (n)"));
+                        fx.push(notice(
+                            "this take has no gesture span: draw one ([ ] { } or ←/→) or redo it (n)",
+                        ));
                         return fx;
                     }
                     self.takes.push(take);

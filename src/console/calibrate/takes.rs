@@ -166,6 +166,16 @@ pub fn finish_take(gesture: Gesture, rep: usize, emg: Vec<[f32; EMG_CHANNELS]>) 
     }
 }
 
+/// The cue window of a take of `n` points, [start, end) in points: the span drawn by hand
+/// when none was found (a replayed source's EMG does not follow the cues).
+pub fn cue_span(n: usize) -> (usize, usize) {
+    let a = ((LEAD_IN_S * 200.0) as usize).min(n.saturating_sub(NUDGE_POINTS));
+    let b = (((LEAD_IN_S + CUE_S) * 200.0) as usize)
+        .min(n)
+        .max(a + NUDGE_POINTS.min(n));
+    (a, b)
+}
+
 /// Move one edge of the span `(a, b)` (points of a take of `n`) by a nudge: the start when
 /// `start`, else the end; later when `later`, else earlier. The edges stay inside the take
 /// and at least a nudge apart, so a span never turns empty or inside out.
@@ -190,6 +200,13 @@ pub fn nudge_edge(span: (usize, usize), n: usize, start: bool, later: bool) -> (
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_span_drawn_by_hand_covers_the_cue_window_inside_the_take() {
+        assert_eq!(cue_span(TAKE_POINTS), (200, 800));
+        let (a, b) = cue_span(300);
+        assert!(a < b && b <= 300, "{a}..{b}");
+    }
 
     #[test]
     fn edges_move_alone_and_stay_apart_inside_the_take() {

@@ -206,7 +206,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             let span_text = match take.span {
                 Some((a, b)) => format!("gesture span {:.2}–{:.2} s", a as f64 / 200.0, b as f64 / 200.0),
                 None if take.gesture == Gesture::NoGesture => "relax take: no span".into(),
-                None => "no gesture span found".into(),
+                None => "no gesture span found: [ ] { } draw one".into(),
             };
             frame.render_widget(
                 Paragraph::new(vec![
@@ -232,7 +232,11 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             }
             lines.push(Line::from(""));
             lines.push(Line::styled(
-                "y accept · n redo · ←/→ move the span 0.1 s · [ ] its start · { } its end",
+                match take.span {
+                    Some(_) => "y accept · n redo · ←/→ move the span 0.1 s · [ ] its start · { } its end",
+                    None if take.gesture == Gesture::NoGesture => "y accept · n redo",
+                    None => "n redo · [ ] { } or ←/→ draw a span over the cue window, then move it",
+                },
                 bold,
             ));
             frame.render_widget(Paragraph::new(lines), advice);
