@@ -1,5 +1,6 @@
 //! Annotating keeps the user's work: the bundled demo (or a session beside which no labels
 //! file can be written) is annotated as a copy under the sessions folder from the first mark,
+//! the copy written with the first save (quitting without saving leaves none behind),
 //! every label change can be undone, a span may not overlap a label, and quitting with unsaved
 //! labels asks first.
 
@@ -57,17 +58,14 @@ fn the_bundled_demo_is_annotated_as_a_copy_from_the_first_mark() {
     let (a, b) = gap(&app);
     mark(&mut app, a, b);
     assert_eq!(labels(&app).len(), before + 1, "{}", message(&app));
-    let copy = app.config.session_path.clone().expect("annotating a copy");
-    assert!(
-        copy.starts_with(scratch.join("sessions")),
-        "{}",
-        copy.display()
-    );
-    assert_eq!(std::fs::read(&copy).expect("the copy"), DEMO_SESSION);
     assert!(
         message(&app).contains("annotating a copy"),
         "{}",
         message(&app)
+    );
+    assert!(
+        app.config.session_path.is_none(),
+        "the copy is written with the first save"
     );
     // Said once: the next change does not say it again.
     key(&mut app, "g");
@@ -77,6 +75,13 @@ fn the_bundled_demo_is_annotated_as_a_copy_from_the_first_mark() {
         message(&app)
     );
     key(&mut app, "s");
+    let copy = app.config.session_path.clone().expect("annotating a copy");
+    assert!(
+        copy.starts_with(scratch.join("sessions")),
+        "{}",
+        copy.display()
+    );
+    assert_eq!(std::fs::read(&copy).expect("the copy"), DEMO_SESSION);
     let saved = read_labels(&labels_path(&copy)).expect("labels saved beside the copy");
     assert_eq!(saved.len(), before + 1);
     assert!(message(&app).contains("saved"), "{}", message(&app));
@@ -99,15 +104,13 @@ fn a_session_whose_folder_cannot_take_labels_is_annotated_as_a_copy() {
         &scratch,
     );
     mark(&mut app, 1.0, 1.5);
+    let said = message(&app);
+    key(&mut app, "s");
     let copy = app.config.session_path.clone().expect("a session");
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).expect("chmod back");
     assert_ne!(copy, session, "{}", message(&app));
     assert!(copy.starts_with(scratch.join("sessions")));
-    assert!(
-        message(&app).contains("cannot take a labels file"),
-        "{}",
-        message(&app)
-    );
+    assert!(said.contains("cannot take a labels file"), "{said}");
 }
 
 #[test]
@@ -165,6 +168,11 @@ fn quitting_with_unsaved_labels_asks() {
     key(&mut app, "q");
     key(&mut app, "n");
     assert!(app.quit, "n quits without saving");
+    // Nothing was written: no copy of the demo is left behind for the next run to number.
+    let left: Vec<_> = std::fs::read_dir(scratch.join("sessions"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "{left:?}");
 
     // Nothing unsaved: q quits at once.
     let scratch = common::tmpdir("annotate-quit-clean");
@@ -187,14 +195,14 @@ fn the_shipped_demo_file_is_annotated_as_a_copy_and_listed_once() {
     );
     let (a, b) = gap(&app);
     mark(&mut app, a, b);
-    let copy = app.config.session_path.clone().expect("a session");
-    assert_ne!(copy, shipped, "{}", message(&app));
     assert!(
         message(&app).contains("kept as shipped"),
         "{}",
         message(&app)
     );
     key(&mut app, "s");
+    let copy = app.config.session_path.clone().expect("a session");
+    assert_ne!(copy, shipped, "{}", message(&app));
     assert_eq!(
         std::fs::read(labels_path(&shipped)).expect("labels"),
         before,

@@ -78,6 +78,9 @@ pub enum Effect {
         /// Its name for the status line.
         label: String,
     },
+    /// Use the practice (synthetic) armband as the source from now on (a live armband lets go
+    /// first).
+    UsePracticeArmband,
     /// Connect this armband (the one in use lets go first). Refused while an armband is being
     /// released (the picker stays open).
     ConnectArmband {

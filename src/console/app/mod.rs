@@ -908,6 +908,21 @@ impl App {
                 );
                 self.start_job(job, move || jobs::load_session_job(file, label));
             }
+            Effect::UsePracticeArmband => {
+                self.picker = None;
+                self.interlock(Change::Source);
+                // The live armband comes before it: it lets go (no fall-back replay needed).
+                self.synthetic = Some(super::source::SyntheticArmband::new(1));
+                if self.live.is_some() {
+                    self.toggle_armband();
+                }
+                if let Some(pl) = &mut self.pipeline {
+                    pl.reset();
+                }
+                self.say(
+                    "practice armband in use (synthetic EMG: it follows the calibration cues)",
+                );
+            }
             Effect::GestureWas(g) => {
                 self.picker = None;
                 self.give_feedback(super::adapt::Feedback::Was(g));

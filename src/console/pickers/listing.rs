@@ -30,8 +30,12 @@ pub fn profiles(dir: &Path, bundled_toml: &str) -> Vec<(String, PickItem)> {
     items
 }
 
+/// The source picker's entry for the practice armband.
+pub const PRACTICE_ARMBAND: &str = "practice armband (synthetic, follows the cues)";
+
 /// The bundled demo session, then every session file in `dir` (`*.jsonl`, not labels files,
-/// not the repository's copy of the bundled demo).
+/// not the repository's copy of the bundled demo), then the practice armband (so a source
+/// picked before can always give way to it again).
 pub fn sessions(dir: &Path) -> Vec<(String, PickItem)> {
     let mut items = vec![("demo-12345 (bundled)".to_string(), PickItem::BundledSession)];
     let is_session = |p: &Path| {
@@ -42,6 +46,7 @@ pub fn sessions(dir: &Path) -> Vec<(String, PickItem)> {
     for f in sorted_entries(dir, is_session) {
         items.push((file_label(&f), PickItem::SessionFile(f)));
     }
+    items.push((PRACTICE_ARMBAND.to_string(), PickItem::PracticeArmband));
     items
 }
 

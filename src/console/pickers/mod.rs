@@ -38,6 +38,8 @@ pub enum PickItem {
     BundledSession,
     /// A session file.
     SessionFile(PathBuf),
+    /// The practice (synthetic) armband, a source beside the sessions.
+    PracticeArmband,
     /// A serial port.
     Port(String),
     /// A gesture.
@@ -175,6 +177,7 @@ impl Picker {
                 file: Some(f),
                 label,
             },
+            PickItem::PracticeArmband => Effect::UsePracticeArmband,
             PickItem::Gesture(g) => Effect::GestureWas(g),
             PickItem::Armband(id) => Effect::ConnectArmband { id, label },
             PickItem::Port(port) => Effect::UsePort(port),
@@ -252,12 +255,20 @@ mod tests {
         let p = open(Action::FeedbackName, &ctx).expect("picker");
         assert_eq!(p.kind, PickerKind::Gesture);
         assert_eq!(p.items.len(), Gesture::ALL.len());
-        // An unreadable folder lists the bundled entry only.
-        let p = open(Action::PickSession, &ctx).expect("picker");
+        // An unreadable folder lists the bundled entry and the practice armband only.
+        let mut p = open(Action::PickSession, &ctx).expect("picker");
         assert_eq!(
             p.items,
-            vec![("demo-12345 (bundled)".into(), PickItem::BundledSession)]
+            vec![
+                ("demo-12345 (bundled)".into(), PickItem::BundledSession),
+                (listing::PRACTICE_ARMBAND.into(), PickItem::PracticeArmband)
+            ]
         );
+        p.update(Action::PickerUp);
+        assert!(matches!(
+            p.update(Action::Accept).as_slice(),
+            [Effect::UsePracticeArmband]
+        ));
     }
 
     #[test]
@@ -272,6 +283,14 @@ mod tests {
             .map(|(l, _)| l)
             .collect();
         let _ = std::fs::remove_dir_all(&dir);
-        assert_eq!(names, ["demo-12345 (bundled)", "a.jsonl", "b.jsonl"]);
+        assert_eq!(
+            names,
+            [
+                "demo-12345 (bundled)",
+                "a.jsonl",
+                "b.jsonl",
+                listing::PRACTICE_ARMBAND
+            ]
+        );
     }
 }

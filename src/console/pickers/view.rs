@@ -21,7 +21,7 @@ pub(crate) fn draw(p: &Picker, frame: &mut Frame, body: Rect) {
     frame.render_widget(Clear, area);
     let title = match p.kind {
         PickerKind::Profile => " pick a profile ",
-        PickerKind::Session => " pick a session to replay ",
+        PickerKind::Session => " pick a session to replay, or the practice armband ",
         PickerKind::Port => " pick the radio's serial port ",
         PickerKind::Gesture => " what was the last gesture really? ",
         PickerKind::Armband => " pick the armband ",

@@ -35,6 +35,15 @@ fn free_session_path(dir: &Path, stem: &str) -> PathBuf {
         .unwrap_or(first)
 }
 
+/// A copy of the session to annotate, written with the first save.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PendingCopy {
+    /// The copy's name before `.jsonl` (a free name is taken when it is written).
+    pub stem: String,
+    /// The session copied (None: the bundled demo's bytes).
+    pub from: Option<PathBuf>,
+}
+
 /// Whether a labels file can be written beside `session` (its folder is writable).
 fn labels_writable(session: &Path) -> bool {
     let dir = match session.parent() {
@@ -70,8 +79,9 @@ impl Replay {
             None => true,
             Some(p) => !labels_writable(p) || is_the_bundled_demo(p),
         };
-        if needs_copy {
-            let dir = ctx.sessions_dir;
+        if needs_copy && self.pending_copy.is_none() {
+            // The copy is written with the first save, not now: edits quit unsaved leave no
+            // stray copies in the sessions folder.
             let stem = player
                 .name
                 .split_whitespace()
@@ -79,22 +89,7 @@ impl Replay {
                 .unwrap_or("session")
                 .trim_end_matches(".jsonl")
                 .to_string();
-            let to = free_session_path(dir, &stem);
-            let copied = std::fs::create_dir_all(dir)
-                .map_err(|e| format!("{}: {e}", dir.display()))
-                .and_then(|_| match ctx.session_path.as_deref() {
-                    Some(from) => std::fs::read(from)
-                        .map_err(|e| format!("{}: {e}", from.display()))
-                        .and_then(|bytes| write_atomically(&to, &bytes).map_err(|e| e.to_string())),
-                    None => write_atomically(&to, ctx.demo_session).map_err(|e| e.to_string()),
-                });
-            if let Err(e) = copied {
-                say(
-                    out,
-                    format!("labels not changed: cannot make a copy to annotate ({e})"),
-                );
-                return false;
-            }
+            let to = free_session_path(ctx.sessions_dir, &stem);
             let was = match ctx.session_path.as_deref() {
                 None => "the bundled demo is read-only".to_string(),
                 Some(p) if is_the_bundled_demo(p) => {
@@ -103,11 +98,14 @@ impl Replay {
                 Some(p) => format!("{} cannot take a labels file", file_label(p)),
             };
             let note = format!(
-                "annotating a copy, {} ({was}); s saves its labels",
+                "annotating a copy, {} ({was}); s writes it with its labels",
                 to.display()
             );
             say(out, note.clone());
-            *ctx.session_path = Some(to);
+            self.pending_copy = Some(PendingCopy {
+                stem,
+                from: ctx.session_path.clone(),
+            });
             self.copy_note = Some(note);
         }
         let labels = player.labels.clone();
@@ -300,8 +298,45 @@ impl Replay {
         say(out, format!("undone: {} ({left} more to undo)", step.what));
     }
 
-    /// `s` on Replay: write the labels beside the session (a copy for the bundled demo).
-    pub(super) fn save_labels(&mut self, ctx: Ctx<'_>, out: &mut Vec<Effect>) {
+    /// Write the copy the labels go with (the first save after a change to a session that
+    /// cannot take them); the session path becomes the copy's. False (and said why) when it
+    /// cannot be written.
+    fn write_pending_copy(&mut self, ctx: &mut Ctx<'_>, out: &mut Vec<Effect>) -> bool {
+        let Some(pending) = self.pending_copy.as_ref() else {
+            return true;
+        };
+        let dir = ctx.sessions_dir;
+        let to = free_session_path(dir, &pending.stem);
+        let copied = std::fs::create_dir_all(dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))
+            .and_then(|_| match pending.from.as_deref() {
+                Some(from) => std::fs::read(from)
+                    .map_err(|e| format!("{}: {e}", from.display()))
+                    .and_then(|bytes| write_atomically(&to, &bytes).map_err(|e| e.to_string())),
+                None => write_atomically(&to, ctx.demo_session).map_err(|e| e.to_string()),
+            });
+        match copied {
+            Ok(()) => {
+                *ctx.session_path = Some(to);
+                self.pending_copy = None;
+                true
+            }
+            Err(e) => {
+                say(
+                    out,
+                    format!("not saved: cannot write the copy to annotate ({e})"),
+                );
+                false
+            }
+        }
+    }
+
+    /// `s` on Replay: write the labels beside the session (with the first save after a change
+    /// to the bundled demo, its copy first).
+    pub(super) fn save_labels(&mut self, mut ctx: Ctx<'_>, out: &mut Vec<Effect>) {
+        if !self.write_pending_copy(&mut ctx, out) {
+            return;
+        }
         let Some(path) = ctx.session_path.clone() else {
             say(out, "nothing to save: the bundled demo is annotated as a copy from the first change (m marks a span)");
             return;
@@ -326,19 +361,37 @@ impl Replay {
 
     /// `e` on Replay: save, then export the labelled spans as EPN JSON beside the session.
     pub(super) fn export_labels(&mut self, ctx: Ctx<'_>, out: &mut Vec<Effect>) {
-        let Some(path) = ctx.session_path.clone() else {
+        let mut path = ctx.session_path.clone();
+        if self.dirty || self.pending_copy.is_some() {
+            let Ctx {
+                player,
+                session_path,
+                sessions_dir,
+                demo_session,
+            } = ctx;
+            let mut saved_to = session_path.clone();
+            self.save_labels(
+                Ctx {
+                    player,
+                    session_path: &mut saved_to,
+                    sessions_dir,
+                    demo_session,
+                },
+                out,
+            );
+            *session_path = saved_to.clone();
+            path = saved_to;
+            if self.dirty {
+                return;
+            }
+        }
+        let Some(path) = path else {
             say(
                 out,
                 "the bundled demo cannot be exported: replay a session file",
             );
             return;
         };
-        if self.dirty {
-            self.save_labels(ctx, out);
-            if self.dirty {
-                return;
-            }
-        }
         let target = path.with_extension("epn.json");
         match crate::session::export_epn(std::slice::from_ref(&path), &target, None) {
             Ok(n) => {

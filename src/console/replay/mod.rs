@@ -43,6 +43,9 @@ pub struct Replay {
     /// A copy of the session was just made to annotate: the next label message keeps these
     /// words about it.
     pub copy_note: Option<String>,
+    /// The labels are edited for a copy of the session not written yet (the first save
+    /// writes it).
+    pub pending_copy: Option<annotate::PendingCopy>,
 }
 
 /// The shared parts Replay works on, lent by the App for one update.
@@ -234,10 +237,10 @@ mod tests {
         run(&mut r, Action::MarkSpan, &mut p, &mut path, &dir);
         p.seek(1.0);
         let fx = run(&mut r, Action::MarkSpan, &mut p, &mut path, &dir);
-        let copy = path.clone();
-        let _ = std::fs::remove_dir_all(&dir);
-        let copy = copy.expect("a copy to annotate");
-        assert!(copy.starts_with(&dir), "{}", copy.display());
+        // Nothing is written before the save: the copy goes with the labels.
+        assert!(path.is_none());
+        assert!(r.pending_copy.is_some());
+        assert!(!dir.join("demo-12345.jsonl").exists());
         // The copy's word, then the label's message keeping it.
         match &fx[..] {
             [Effect::Say(a), Effect::Say(b)] => {
@@ -251,6 +254,13 @@ mod tests {
         let fx = run(&mut r, Action::UndoLabel, &mut p, &mut path, &dir);
         assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("undone: added")));
         assert!(p.labels.is_empty());
+        run(&mut r, Action::SaveLabels, &mut p, &mut path, &dir);
+        let copy = path.clone();
+        let written = copy.as_ref().is_some_and(|c| c.is_file());
+        let _ = std::fs::remove_dir_all(&dir);
+        let copy = copy.expect("the save writes the copy");
+        assert!(copy.starts_with(&dir) && written, "{}", copy.display());
+        assert!(r.pending_copy.is_none());
     }
 
     #[test]
