@@ -92,3 +92,45 @@ fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
     assert!(after.contains("stale (>300 ms), dropped:"), "{after}");
     assert!(after.contains("windows 3, gestures 1"), "{after}");
 }
+
+#[test]
+fn a_sync_take_on_a_replay_says_it_takes_the_replay_not_a_performer() {
+    let mut app = console(PlatformSpec::HeliSim, "syncreplay");
+    key(&mut app, "s");
+    let m = message(&app);
+    assert!(m.contains("from the replay"), "{m}");
+    assert!(!m.contains("perform "), "{m}");
+}
+
+#[test]
+fn the_interlock_on_the_ur5_does_not_say_fly() {
+    let mut app = console(PlatformSpec::Ur5Sim, "ur5interlock");
+    if !app.armed {
+        key(&mut app, "a");
+    }
+    assert!(app.armed, "{}", message(&app));
+    key(&mut app, "3");
+    let m = message(&app);
+    assert!(m.contains("DISARMED") && m.contains("move the arm"), "{m}");
+    assert!(!m.contains("fly"), "{m}");
+}
+
+#[test]
+fn a_recording_of_the_practice_armband_names_it_in_its_header() {
+    let mut app = common::console(
+        SourceSpec::Synthetic { seed: 1 },
+        PlatformSpec::HeliSim,
+        "finish-practicerec",
+    );
+    key(&mut app, "r");
+    for _ in 0..50 {
+        app.advance(0.01);
+    }
+    let path = app.recording().expect("recording").to_path_buf();
+    key(&mut app, "r");
+    let session = myopilot::session::read_session(&path).expect("the recording");
+    assert_eq!(
+        session.header.device.name,
+        myopilot::console::app::PRACTICE_DEVICE
+    );
+}

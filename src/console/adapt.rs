@@ -79,6 +79,9 @@ pub struct AdaptCtx<'a> {
     pub deterministic: bool,
     /// The last recognised gesture (what feedback is about).
     pub last_event: Option<Gesture>,
+    /// The frames come from a replayed session (nobody performs: the take is the replay's
+    /// next stretch).
+    pub replayed: bool,
 }
 
 /// Adaptation state of the console: a component (its actions return [`Effect`]s for the App).
@@ -191,10 +194,14 @@ impl AdaptState {
             // The take's gesture is for the rotation estimate, not for the platform.
             Effect::Interlock(Change::CalibrationTake),
             Effect::Cue(Some(g)),
-            Effect::Say(format!(
-                "sync take: perform {} now, firmly, for a second",
-                g.name()
-            )),
+            Effect::Say(if ctx.replayed {
+                format!(
+                    "sync take from the replay: its next stretch is taken as the {} (nobody performs on a replay)",
+                    g.name()
+                )
+            } else {
+                format!("sync take: perform {} now, firmly, for a second", g.name())
+            }),
         ]
     }
 

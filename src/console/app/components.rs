@@ -56,6 +56,7 @@ impl App {
             bundled_takes: self.bundled_takes(),
             deterministic: self.config.deterministic,
             last_event: self.events.back().map(|e| e.gesture),
+            replayed: self.live.is_none() && self.synthetic.is_none() && self.player.is_some(),
             pipeline: self.pipeline.as_mut(),
         };
         let effects = step(&mut self.adapt, ctx);

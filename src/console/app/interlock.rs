@@ -26,8 +26,13 @@ impl App {
         self.stopped = true;
         self.interlocked = true;
         let note = format!(
-            "DISARMED ({}): safe command held, arm again (a) to fly",
-            change.describe()
+            "DISARMED ({}): safe command held, arm again (a) to {}",
+            change.describe(),
+            if self.platform_name().starts_with("ur5") {
+                "move the arm"
+            } else {
+                "fly"
+            }
         );
         self.message = Some((self.clock_s, note.clone()));
         self.interlock_note = Some(note);

@@ -156,6 +156,10 @@ struct Recorder {
 /// (seconds): stamped at the last time written instead of moving the clock on.
 const RECORDING_SLIP_S: f64 = 0.05;
 
+/// The device name a recording of the practice armband carries in its header (its EMG is
+/// synthetic: no armband was worn).
+pub const PRACTICE_DEVICE: &str = "practice armband (synthetic EMG)";
+
 /// Where a record that slipped back by a stall lands after the last one written (seconds): the
 /// stream's own spacing, one EMG record (two frames at 200 Hz), so a stream that ran on
 /// through the stall stays evenly spaced in the file.
@@ -1047,6 +1051,10 @@ impl App {
         if let Some(d) = self.live.as_ref().and_then(|l| l.device.as_ref()) {
             header.device.mac = d.mac.clone();
             header.device.firmware = d.firmware.map(|f| f.to_string());
+        }
+        // No armband was worn: `session info` and a replay say so, not "Myo Armband".
+        if self.live.is_none() && self.synthetic.is_some() {
+            header.device.name = PRACTICE_DEVICE.into();
         }
         header.source = Some(serde_json::json!({
             "kind": "console",

@@ -158,11 +158,12 @@ impl Replay {
         if n == 0 {
             return;
         }
+        // Nothing selected yet: either key selects the first label.
         let cur = self.selected.unwrap_or(0);
-        let next = if action == Action::PrevLabel {
-            cur.saturating_sub(1)
-        } else {
-            (cur + 1).min(n - 1)
+        let next = match (self.selected, action) {
+            (None, _) => 0,
+            (Some(_), Action::PrevLabel) => cur.saturating_sub(1),
+            (Some(_), _) => (cur + 1).min(n - 1),
         };
         self.selected = Some(next);
         // The first label is sought to even when already selected (up at the top replays it).
@@ -214,6 +215,12 @@ mod tests {
         assert!((p.position_s - 5.0).abs() < 0.1, "at {}", p.position_s);
         let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
         assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("select a label")));
+        run(&mut r, Action::NextLabel, &mut p, &mut path, &dir);
+        assert_eq!(
+            r.selected,
+            Some(0),
+            "the first down selects the first label"
+        );
         run(&mut r, Action::NextLabel, &mut p, &mut path, &dir);
         assert_eq!(r.selected, Some(1));
         let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
