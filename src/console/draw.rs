@@ -38,11 +38,12 @@ pub fn draw(app: &App, frame: &mut Frame) {
     } else {
         1
     };
+    let hint_rows = hint_lines(app, area.width, &theme);
     let [status, body, message, hints] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(10),
         Constraint::Length(msg_rows),
-        Constraint::Length(1),
+        Constraint::Length((hint_rows.len() as u16).clamp(1, 3)),
     ])
     .areas(area);
     draw_status(app, frame, status, &theme);
@@ -76,7 +77,7 @@ pub fn draw(app: &App, frame: &mut Frame) {
         Paragraph::new(msg.to_string()).wrap(Wrap { trim: true }),
         message,
     );
-    draw_hints(app, frame, hints, &theme);
+    frame.render_widget(Paragraph::new(hint_rows), hints);
     if app.help.open {
         super::help::view(
             &app.help,
@@ -221,34 +222,55 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
     }
 }
 
-fn draw_hints(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+/// The hint line's keys laid out in rows of `width`: a key and its word never split, and a
+/// row that would overflow starts the next (so no hint is cut at 80 columns).
+fn hint_lines(app: &App, width: u16, t: &Theme) -> Vec<Line<'static>> {
     let scope = app.scope();
-    let mut spans = Vec::new();
     let hints: Vec<(Action, &str)> = if scope == Scope::Calibrate {
         app.calibration.hints()
     } else {
         let acts = hint_actions(scope);
         acts.iter().map(|a| (*a, short_name(*a))).collect()
     };
+    // One group per hint: its key(s) and word ("left/right span" is one group).
+    let mut groups: Vec<Vec<Span<'static>>> = Vec::new();
     let mut joined = false;
     for (a, word) in hints {
         if let Some(k) = app.config.keymap.key_for(scope, a) {
-            if joined {
-                spans.push(Span::raw("/"));
-            } else if !spans.is_empty() {
-                spans.push(Span::styled(" │ ", t.dim()));
+            let key = Span::styled(k.to_string(), Style::new().add_modifier(Modifier::BOLD));
+            match groups.last_mut() {
+                Some(g) if joined => {
+                    g.push(Span::raw("/"));
+                    g.push(key);
+                }
+                _ => groups.push(vec![key]),
             }
             joined = word.is_empty();
-            spans.push(Span::styled(
-                k.to_string(),
-                Style::new().add_modifier(Modifier::BOLD),
-            ));
             if !joined {
-                spans.push(Span::raw(format!(" {word}")));
+                if let Some(g) = groups.last_mut() {
+                    g.push(Span::raw(format!(" {word}")));
+                }
             }
         }
     }
-    frame.render_widget(Paragraph::new(Line::from(spans)), area);
+    let width = width as usize;
+    let mut lines: Vec<Vec<Span<'static>>> = vec![Vec::new()];
+    let mut used = 0usize;
+    for g in groups {
+        let w: usize = g.iter().map(|s| s.width()).sum();
+        if used > 0 && used + 3 + w > width {
+            lines.push(Vec::new());
+            used = 0;
+        }
+        let row = lines.last_mut().expect("a row");
+        if used > 0 {
+            row.push(Span::styled(" │ ", t.dim()));
+            used += 3;
+        }
+        row.extend(g);
+        used += w;
+    }
+    lines.into_iter().map(Line::from).collect()
 }
 
 fn short_name(a: Action) -> &'static str {

@@ -79,7 +79,7 @@ fn draw_signals(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 lines.push(Line::styled("(synthetic IMU)", t.dim()));
             }
         }
-        _ => lines.push(Line::styled("IMU: none in this source", t.dim())),
+        _ => lines.push(Line::styled("IMU: none", t.dim())),
     }
     frame.render_widget(
         Paragraph::new(lines).block(Block::bordered().title(" EMG envelope ")),
@@ -178,8 +178,9 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 if c.gun_on { "ON" } else { "off" },
                 c.speed_mps
             )));
+            // The preset is the tool's orientation; the panel beside always draws the wall.
             lines.push(Line::from(format!(
-                "preset {}",
+                "tool faces {}",
                 PRESET_NAMES[c.preset_active]
             )));
             if c.preset_selected != c.preset_active {
@@ -291,19 +292,23 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         None => lines.push(Line::styled("no telemetry", t.dim())),
     }
     match &app.last_command {
+        // Travel and elevation setpoints are in the column above: here the age and mode, and
+        // the pitch setpoint where the panel has room (80 columns would cut it).
         Some((at, c)) => lines.push(Line::from(format!(
-            "{} {:.1} s ago: {} travel {:+.1}° elev {:+.1}° pitch {:+.1}°",
+            "{} {:.1} s ago ({}){}",
             match status.link {
                 Some(s) if s.state == crate::platform::link::LinkState::Down => {
-                    "link down, last handed over"
+                    "link down, handed over"
                 }
-                _ => "last sent",
+                _ => "sent",
             },
             (app.clock_s - at).max(0.0),
             c.mode.label(),
-            c.travel_deg,
-            c.elevation_deg,
-            c.pitch_deg
+            if narrow {
+                String::new()
+            } else {
+                format!("  pitch setpoint {:+.1}°", c.pitch_deg)
+            }
         ))),
         None => lines.push(Line::styled("nothing sent yet (disarmed)", t.dim())),
     }
@@ -439,10 +444,13 @@ fn draw_ur5(
 ) {
     use crate::platform::ur5::kinematics::{forward, position};
     use crate::platform::ur5::scene::WALL_X;
-    let block = Block::bordered().title(" ur5-sim — the wall (Y–Z plane) ");
+    let block = Block::bordered().title(" ur5-sim · paint on the wall (Y–Z) ");
     let inner = block.inner(area);
     frame.render_widget(block, area);
-    let [text, chart] = Layout::vertical([Constraint::Length(5), Constraint::Min(4)]).areas(inner);
+    // A narrow panel wraps the figures rather than cutting them.
+    let text_rows = if inner.width < 48 { 9 } else { 6 };
+    let [text, chart] =
+        Layout::vertical([Constraint::Length(text_rows), Constraint::Min(4)]).areas(inner);
     let tool = forward(&u.sim.controller.q);
     let p = position(&tool);
     let q = u.sim.controller.q;
@@ -477,7 +485,12 @@ fn draw_ur5(
     } else if u.last.is_some_and(|c| c.hold) {
         lines.push(Line::styled("holding (zero joint speed, gun off)", t.dim()));
     }
-    frame.render_widget(Paragraph::new(lines), text);
+    // The chart's legend above it, not over the plot.
+    lines.push(Line::styled("⣿ paint  █ tool", t.dim()));
+    frame.render_widget(
+        Paragraph::new(lines).wrap(ratatui::widgets::Wrap { trim: true }),
+        text,
+    );
     let paint: Vec<(f64, f64)> = u
         .sim
         .scene
@@ -504,6 +517,7 @@ fn draw_ur5(
     ];
     frame.render_widget(
         Chart::new(datasets)
+            .legend_position(None)
             .x_axis(
                 Axis::default()
                     .bounds([-0.5, 0.5])

@@ -65,8 +65,8 @@ pub enum Phase {
     Training {
         /// Epochs finished.
         done: usize,
-        /// Window accuracy per finished epoch.
-        curve: Vec<f64>,
+        /// Per finished epoch: the training windows' accuracy (0..1) and the mean loss.
+        curve: Vec<(f64, f64)>,
         /// Console time training started.
         started_s: f64,
         /// Progress and the result from the training thread.
@@ -618,7 +618,7 @@ impl Calibration {
             match m {
                 TrainMsg::Epoch(s) => {
                     *done = s.epoch;
-                    curve.push(s.window_accuracy);
+                    curve.push((s.window_accuracy, s.loss));
                 }
                 TrainMsg::Done(r) => finished = Some(r),
                 TrainMsg::Recalibrated(r) => {

@@ -9,8 +9,9 @@ use crate::control::Attitude;
 use crate::gesture::{Gesture, GESTURE_COUNT};
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
+use ratatui::symbols::Marker;
 use ratatui::text::Line;
-use ratatui::widgets::{Block, Gauge, Paragraph, Sparkline};
+use ratatui::widgets::{Axis, Block, Chart, Dataset, Gauge, GraphType, Paragraph, Sparkline};
 use ratatui::Frame;
 
 /// What the Calibrate screen shows of the console beside the calibration.
@@ -320,14 +321,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     .label(format!("epoch {done} / {total}")),
                 gauge,
             );
-            let data: Vec<u64> = curve.iter().map(|a| (a * 100.0) as u64).collect();
-            frame.render_widget(
-                Sparkline::default()
-                    .block(Block::bordered().title(" training window accuracy "))
-                    .max(100)
-                    .data(&data),
-                spark,
-            );
+            training_charts(curve, total, frame, spark);
         }
         Phase::Report {
             outcome,
@@ -395,6 +389,71 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             inner,
         ),
     }
+}
+
+/// Training's progress as two charts side by side over the whole height: the training windows'
+/// accuracy (0–100 %) and the mean loss, each per epoch on an axis of all `total` epochs (so
+/// the lines grow as epochs finish and any number of epochs fits the width).
+fn training_charts(curve: &[(f64, f64)], total: usize, frame: &mut Frame, area: Rect) {
+    let [left, right] = Layout::horizontal([Constraint::Fill(1), Constraint::Fill(1)]).areas(area);
+    let total_f = total.max(1) as f64;
+    let acc: Vec<(f64, f64)> = curve
+        .iter()
+        .enumerate()
+        .map(|(i, (a, _))| ((i + 1) as f64, 100.0 * a))
+        .collect();
+    let loss: Vec<(f64, f64)> = curve
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, l))| l.is_finite())
+        .map(|(i, (_, l))| ((i + 1) as f64, *l))
+        .collect();
+    let top = loss.iter().map(|p| p.1).fold(0.0f64, f64::max);
+    let top = if top > 0.0 { top * 1.1 } else { 1.0 };
+    let epoch_axis = || {
+        Axis::default()
+            .title("epoch")
+            .bounds([0.0, total_f])
+            .labels([
+                "0".to_string(),
+                format!("{}", total.div_ceil(2)),
+                format!("{total}"),
+            ])
+    };
+    fn chart<'a>(title: &'a str, data: &'a [(f64, f64)], x: Axis<'a>, y: Axis<'a>) -> Chart<'a> {
+        Chart::new(vec![Dataset::default()
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .data(data)])
+        .block(Block::bordered().title(title))
+        .legend_position(None)
+        .x_axis(x)
+        .y_axis(y)
+    }
+    frame.render_widget(
+        chart(
+            " training windows' accuracy ",
+            &acc,
+            epoch_axis(),
+            Axis::default()
+                .bounds([0.0, 100.0])
+                .labels(["0 %", "50 %", "100 %"]),
+        ),
+        left,
+    );
+    frame.render_widget(
+        chart(
+            " training loss ",
+            &loss,
+            epoch_axis(),
+            Axis::default().bounds([0.0, top]).labels([
+                "0".to_string(),
+                format!("{:.2}", top / 2.0),
+                format!("{top:.2}"),
+            ]),
+        ),
+        right,
+    );
 }
 
 fn draw_pose(
@@ -466,6 +525,52 @@ fn draw_pose(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn training_screen(w: u16, h: u16, epochs: usize) -> String {
+        let mut cal = Calibration::new(crate::hgr::Hyper::default());
+        cal.name = "bo".into();
+        cal.hyper.epochs = epochs;
+        let (_tx, rx) = std::sync::mpsc::channel();
+        let curve: Vec<(f64, f64)> = (0..epochs)
+            .map(|i| (0.3 + 0.6 * i as f64 / epochs as f64, 1.8 / (1.0 + i as f64)))
+            .collect();
+        cal.phase = Phase::Training {
+            done: epochs,
+            curve,
+            started_s: 0.0,
+            rx,
+        };
+        let envelope = [0.0f32; 8];
+        let ctx = ViewCtx {
+            source_line: "",
+            envelope: &envelope,
+            attitude: None,
+            clock_s: 0.0,
+            deterministic: true,
+        };
+        let mut t =
+            ratatui::Terminal::new(ratatui::backend::TestBackend::new(w, h)).expect("terminal");
+        t.draw(|f| draw(&cal, &ctx, f, f.area())).expect("draw");
+        crate::console::script::screen_text(&t)
+    }
+
+    #[test]
+    fn the_training_charts_have_axes_and_use_the_height() {
+        let s = training_screen(80, 20, 8);
+        for want in ["epoch", "100 %", "0 %", "training loss", "accuracy"] {
+            assert!(s.contains(want), "{want}:\n{s}");
+        }
+        // At 160×48 (the body of 160×50) the charts fill the screen: few empty rows.
+        let s = training_screen(160, 48, 8);
+        let empty = s
+            .lines()
+            .filter(|l| l.trim_matches([' ', '│']).is_empty())
+            .count();
+        assert!(empty < 10, "{empty} empty rows:\n{s}");
+        // Many epochs fit the width (a line, not a bar per epoch).
+        let s = training_screen(80, 20, 200);
+        assert!(s.contains("200"), "{s}");
+    }
 
     #[test]
     fn time_axis_labels_each_second_at_its_column() {

@@ -203,7 +203,18 @@ impl Replay {
             .filter(|_| self.mark_start.is_none())
             .and_then(|i| Some((i, ctx.player.as_deref()?.labels.get(i)?.clone())));
         let Some((i, old)) = selected else {
-            say(out, format!("new labels: {}", next.name()));
+            say(
+                out,
+                format!(
+                    "g: labels marked from now are {} ({})",
+                    next.name(),
+                    if self.mark_start.is_some() {
+                        "the span being marked too"
+                    } else {
+                        "no label selected to retag: ↑/↓ selects one"
+                    }
+                ),
+            );
             return;
         };
         let what = format!(
