@@ -106,3 +106,8 @@ fn adapt() {
 fn feedback() {
     run("feedback");
 }
+
+#[test]
+fn finish_replay_source() {
+    run("finish-replay-source");
+}

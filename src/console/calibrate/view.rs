@@ -11,7 +11,11 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::Line;
-use ratatui::widgets::{Axis, Block, Chart, Dataset, Gauge, GraphType, Paragraph, Sparkline};
+use ratatui::widgets::{Axis, Block, Chart, Dataset, Gauge, GraphType, Paragraph, Sparkline, Wrap};
+
+/// Text panels wrap at the screen's width (80 columns would cut their ends), keeping the
+/// leading spaces that align the report's table.
+const WRAP: Wrap = Wrap { trim: false };
 use ratatui::Frame;
 
 /// What the Calibrate screen shows of the console beside the calibration.
@@ -116,7 +120,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 Line::styled("Enter to start · Tab back to a new user", bold),
                 Line::from(ctx.source_line),
             ];
-            frame.render_widget(Paragraph::new(lines), inner);
+            frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
         Phase::Setup => {
             let lines = vec![
@@ -135,7 +139,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 Line::styled("Type the name, then press Enter to start · Tab recalibrates the profile in use instead", bold),
                 Line::from(ctx.source_line),
             ];
-            frame.render_widget(Paragraph::new(lines), inner);
+            frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
         Phase::Recording {
             gesture,
@@ -240,7 +244,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 },
                 bold,
             ));
-            frame.render_widget(Paragraph::new(lines), advice);
+            frame.render_widget(Paragraph::new(lines).wrap(WRAP), advice);
         }
         Phase::Pose {
             sweeping,
@@ -283,7 +287,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     ));
                 }
             }
-            frame.render_widget(Paragraph::new(lines), inner);
+            frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
         Phase::Training {
             done,
@@ -368,17 +372,18 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     bold,
                 )
             });
-            frame.render_widget(Paragraph::new(lines), inner);
+            frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
         Phase::Recalibrated(r) => frame.render_widget(
-            Paragraph::new(recalibrate::result_lines(r, &cal.name, ctx.deterministic)),
+            Paragraph::new(recalibrate::result_lines(r, &cal.name, ctx.deterministic)).wrap(WRAP),
             inner,
         ),
         Phase::Saved(dir) => frame.render_widget(
             Paragraph::new(vec![
                 Line::from(format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use.")),
                 Line::from("Enter starts another calibration; F1 goes to Operate."),
-            ]),
+            ])
+            .wrap(WRAP),
             inner,
         ),
         Phase::Failed(m) => frame.render_widget(
