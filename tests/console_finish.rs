@@ -134,3 +134,21 @@ fn a_recording_of_the_practice_armband_names_it_in_its_header() {
         myopilot::console::app::PRACTICE_DEVICE
     );
 }
+
+#[test]
+fn heli_xbee_at_80x24_keeps_the_link_state_and_every_hint() {
+    let mut app = console(
+        PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9")),
+        "xbee80",
+    );
+    for _ in 0..30 {
+        app.advance(0.01);
+    }
+    let s = screen(&app, 80, 24);
+    assert!(s.contains("link down: sent 0 recv 0"), "{s}");
+    // The port's error is shown whole (wrapped), not cut after its first characters.
+    assert!(s.contains("ttyUSB9"), "{s}");
+    for hint in ["space STOP", "? help", "q quit"] {
+        assert!(s.contains(hint), "{hint}:\n{s}");
+    }
+}

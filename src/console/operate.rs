@@ -166,7 +166,7 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 ]));
             }
         }
-        None => lines.push(Line::styled("waiting for the first window…", t.dim())),
+        None => lines.push(Line::styled("waiting for a window…", t.dim())),
     }
     lines.push(Line::from(""));
     match app.platform.status().ur5 {
@@ -314,17 +314,22 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     }
     if status.radio {
         if let Some(s) = status.link {
-            let err = s.error.clone().unwrap_or_default();
             lines.push(Line::from(format!(
-                "link {}: sent {} recv {} {}",
+                "link {}: sent {} recv {}",
                 s.state.label(),
                 s.sent,
                 s.received,
-                err
             )));
+            // The port's error on its own lines, wrapped: at 80 columns it was cut to "/no".
+            if let Some(err) = &s.error {
+                lines.push(Line::styled(err.clone(), t.alert()));
+            }
         }
     }
-    frame.render_widget(Paragraph::new(lines), text);
+    frame.render_widget(
+        Paragraph::new(lines).wrap(ratatui::widgets::Wrap { trim: true }),
+        text,
+    );
     // Angles against setpoints over the last seconds.
     let t0 = app.clock_s - super::app::HISTORY_S;
     let series = |f: &dyn Fn(&super::app::HistoryPoint) -> Option<f64>| -> Vec<(f64, f64)> {
