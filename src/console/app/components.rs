@@ -56,6 +56,7 @@ impl App {
         let ctx = AdaptCtx {
             bundled_takes: self.bundled_takes(),
             last_event: self.events.back().map(|e| e.gesture),
+            replayed: self.live.is_none() && self.synthetic.is_none() && self.player.is_some(),
             pipeline: self.pipeline.as_mut(),
         };
         let effects = step(&mut self.adapt, ctx);
@@ -74,7 +75,9 @@ impl App {
 
     /// A typed character / backspace on the Setup phase.
     pub(crate) fn calibrate_text(&mut self, c: Option<char>) {
-        self.calibration.text(c);
+        if let Some(why) = self.calibration.text(c) {
+            self.say(why);
+        }
     }
 
     /// One of the Calibrate screen's actions.
