@@ -182,9 +182,32 @@ pub struct HyperArgs {
 /// Arguments of `train`.
 #[derive(Args)]
 pub struct TrainArgs {
-    /// The user's EPN JSON file (trains on its trainingSamples).
+    /// The user's EPN JSON file (trains on its trainingSamples); with --general, many users'
+    /// files or folders of them.
+    #[arg(long, num_args = 1.., required = true)]
+    pub data: Vec<PathBuf>,
+    /// One general model over every user in --data (supervised, EMG pods only), each user
+    /// first turned to a canonical pod order by their own waveOut pattern; users are streamed
+    /// (never all in memory) and a checkpoint is kept in PROFILE/checkpoint/.
     #[arg(long)]
-    pub data: PathBuf,
+    pub general: bool,
+    /// With --general: continue the run whose checkpoint is in PROFILE/checkpoint/ (the same
+    /// --data; its training settings are the checkpoint's).
+    #[arg(long, requires = "general")]
+    pub resume: bool,
+    /// With --general: users whose windows are shuffled together in each block (default 3).
+    #[arg(long, requires = "general")]
+    pub mix_users: Option<usize>,
+    /// With --general: take a checkpoint every N users (default 4) and at each pass's end.
+    #[arg(long, requires = "general")]
+    pub checkpoint_every: Option<usize>,
+    /// With --general: stop after N users in this run, with a checkpoint (go on with --resume).
+    #[arg(long, requires = "general")]
+    pub stop_after: Option<usize>,
+    /// With --general: let a user's pod order also be reversed when turning them to the
+    /// canonical frame.
+    #[arg(long, requires = "general")]
+    pub allow_reversed: bool,
     /// The profile folder to write (profile.toml, model.safetensors, report.json). An existing
     /// profile.toml's [training] table is the starting point when no --preset is given (and
     /// --method, if given, names its method); else the supervised preset (--method dqn: fast).
@@ -203,6 +226,22 @@ pub struct EvalArgs {
     /// A trained profile folder to score (with --data).
     #[arg(long, conflicts_with = "train_each")]
     pub profile: Option<PathBuf>,
+    /// With --train-each and --sync / --recalibrate: adapt this profile (e.g. a general
+    /// model) to each user instead of training a model per user; the rotation is found
+    /// against its [sync] reference, recalibration replays none of the user's old takes.
+    #[arg(long, requires = "train_each", conflicts_with = "general")]
+    pub base: Option<PathBuf>,
+    /// With --train-each: user-disjoint folds (--folds): per fold a general model pretrained
+    /// on the other users, the fold's users scored as new people (sync only; recalibrate
+    /// K = 1, 2, 4).
+    #[arg(long, requires = "train_each")]
+    pub general: bool,
+    /// Folds of --general (default 4).
+    #[arg(long, requires = "general")]
+    pub folds: Option<usize>,
+    /// With --general: score only the first N folds (each still pretrained on all others).
+    #[arg(long, requires = "general")]
+    pub only_folds: Option<usize>,
     /// The user's EPN JSON file whose testingSamples are scored (with --profile).
     #[arg(long)]
     pub data: Option<PathBuf>,

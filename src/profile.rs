@@ -84,6 +84,22 @@ pub struct ProfileFile {
     /// versions are kept in `history/` for revert.
     #[serde(default = "first_model_version")]
     pub model_version: u32,
+    /// Present in a general model (`[general]`): trained over many users in the canonical
+    /// pod order that `sync` holds, so a user's waveOut take turns them into it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub general: Option<GeneralModel>,
+}
+
+/// `[general]`: what a general model was trained on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeneralModel {
+    /// The users' names, in input order.
+    pub users: Vec<String>,
+    /// Users skipped (unreadable, or with no usable waveOut take), with why.
+    #[serde(default)]
+    pub skipped: Vec<String>,
+    /// Rounds of the canonical mean.
+    pub canonical_rounds: usize,
 }
 
 fn first_model_version() -> u32 {
@@ -161,6 +177,7 @@ impl ProfileFile {
             sync,
             imu: None,
             model_version: 1,
+            general: None,
         }
     }
 

@@ -159,6 +159,7 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         sync: None,
         imu: None,
         model_version: 1,
+        general: None,
     }
 }
 

@@ -4,7 +4,7 @@
 use super::shared::{for_each_file, progress_bars};
 use crate::cli::DayArgs;
 use anyhow::{Context, Result};
-use myopilot::hgr::day::{adapt_and_score, Adaptation, DayOutcome};
+use myopilot::hgr::day::{adapt_and_score, adapt_and_score_from, Adaptation, Base, DayOutcome};
 use myopilot::hgr::{self, Hyper, TimePoint};
 use myopilot::profile::Profile;
 use myopilot::session::{read_epn, EpnUser, Split};
@@ -112,7 +112,7 @@ fn title(a: Adaptation) -> String {
     }
 }
 
-fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Result<()> {
+pub fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Result<()> {
     writeln!(out, "\n{}", title(a))?;
     writeln!(
         out,
@@ -183,6 +183,23 @@ pub fn short_name(a: Adaptation) -> String {
     }
 }
 
+/// A given base model that every user is adapted from (`eval --base`, a fold's general
+/// model) instead of a model trained per user.
+pub struct GivenBase<'a> {
+    /// The network.
+    pub net: &'a myopilot::hgr::QNetwork,
+    /// Its weights.
+    pub varmap: &'a candle_nn::VarMap,
+    /// Its sync reference (a general model's canonical one).
+    pub reference: &'a myopilot::hgr::adapt::SyncReference,
+    /// The channels it takes.
+    pub channels: myopilot::signal::ChannelSet,
+    /// The settings it was trained with (recalibration continues with its method).
+    pub hyper: Hyper,
+    /// What it is, in words, for the header.
+    pub what: String,
+}
+
 /// Runs the adaptations over every user file, prints one table per adaptation and returns the
 /// outcomes: one list per user (in `files` order), one outcome per adaptation (in
 /// [`DayArgs::adaptations`] order), each with the adapted model's answers on exactly its scored
@@ -197,6 +214,7 @@ pub fn day_eval(
     args: &DayArgs,
     time_point: TimePoint,
     jobs: usize,
+    given: Option<&GivenBase<'_>>,
 ) -> Result<Vec<Vec<DayOutcome>>> {
     let adaptations = args.adaptations()?;
     let live = progress_bars();
@@ -210,13 +228,32 @@ pub fn day_eval(
             indicatif::ProgressBar::hidden()
         };
         bar.set_message(format!("{}: base model", user.name));
-        let (base, train_s, cached) = base_model(&user, h, args.models.as_deref())
-            .with_context(|| format!("{}", path.display()))?;
+        let own = match given {
+            Some(_) => None,
+            None => Some(
+                base_model(&user, h, args.models.as_deref())
+                    .with_context(|| format!("{}", path.display()))?,
+            ),
+        };
+        let (train_s, cached) = own.as_ref().map_or((0.0, true), |o| (o.1, o.2));
         let mut v: Vec<DayOutcome> = Vec::new();
         for &a in &adaptations {
             bar.set_message(format!("{}: {}", user.name, short_name(a)));
-            v.push(
-                adapt_and_score(
+            let outcome = match (given, &own) {
+                (Some(g), _) => adapt_and_score_from(
+                    &user,
+                    g.net,
+                    g.varmap,
+                    &g.hyper,
+                    a,
+                    time_point,
+                    args.allow_reversed,
+                    &Base::Given {
+                        reference: g.reference,
+                        channels: g.channels,
+                    },
+                ),
+                (None, Some((base, _, _))) => adapt_and_score(
                     &user,
                     &base.net,
                     &base.varmap,
@@ -224,9 +261,10 @@ pub fn day_eval(
                     a,
                     time_point,
                     args.allow_reversed,
-                )
-                .with_context(|| format!("{}", path.display()))?,
-            );
+                ),
+                (None, None) => unreachable!("a base model per user is trained when none is given"),
+            };
+            v.push(outcome.with_context(|| format!("{}", path.display()))?);
         }
         bar.finish_and_clear();
         if !live {
@@ -242,7 +280,9 @@ pub fn day_eval(
                     )
                 })
                 .collect();
-            let base_s = if cached {
+            let base_s = if let Some(g) = given {
+                g.what.clone()
+            } else if cached {
                 "base model from --models".to_string()
             } else {
                 format!("base model trained in {train_s:.1} s")
@@ -265,15 +305,22 @@ pub fn day_eval(
         }
         per_user.push(v);
     }
-    writeln!(
-        out,
-        "cross-session adaptation: base model per user trained on trainingSamples ({settings}){}; testingSamples are the new session",
-        if trained.is_empty() {
-            " — reused from --models".to_string()
-        } else {
-            format!(", {:.1} s per user", trained.iter().sum::<f64>() / trained.len() as f64)
-        }
-    )?;
+    match given {
+        Some(g) => writeln!(
+            out,
+            "adaptation of a given base model to each user: {}; testingSamples are the new session, the user's trainingSamples unused",
+            g.what
+        )?,
+        None => writeln!(
+            out,
+            "cross-session adaptation: base model per user trained on trainingSamples ({settings}){}; testingSamples are the new session",
+            if trained.is_empty() {
+                " — reused from --models".to_string()
+            } else {
+                format!(", {:.1} s per user", trained.iter().sum::<f64>() / trained.len() as f64)
+            }
+        )?,
+    }
     for (k, &a) in adaptations.iter().enumerate() {
         let rows: Vec<&DayOutcome> = per_user.iter().filter_map(|v| v.get(k)).collect();
         print_table(out, a, &rows)?;

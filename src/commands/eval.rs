@@ -36,7 +36,7 @@ fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::V
 /// online feedback scores every sample, before its feedback), in [`responses_json`]'s layout.
 /// One adaptation: FILE; several: one file each, named by [`adaptation_responses_path`].
 /// `per_user`: one list per user, one outcome per adaptation in `adaptations` order.
-fn write_day_responses(
+pub fn write_day_responses(
     out: &mut impl Write,
     path: &Path,
     adaptations: &[hgr::day::Adaptation],
@@ -281,6 +281,45 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             }
             return within_session_eval(out, args, k, &files, jobs, &settings);
         }
+        if args.general {
+            return super::general::fold_eval(out, args, &files, &settings, jobs);
+        }
+        let base = match &args.base {
+            Some(dir) => {
+                if adaptations.is_empty() {
+                    bail!(
+                        "--base {}: say how each user adapts it: --sync 1 or --recalibrate K",
+                        dir.display()
+                    );
+                }
+                let p = myopilot::profile::Profile::load(dir)?;
+                let Some(reference) = p.file.sync.clone() else {
+                    bail!(
+                        "{}: the profile has no [sync] reference to turn users to (train it with waveOut takes, or train --general)",
+                        dir.join("profile.toml").display()
+                    );
+                };
+                Some((p, reference))
+            }
+            None => None,
+        };
+        let given = base.as_ref().map(|(p, reference)| super::adapt::GivenBase {
+            net: &p.net,
+            varmap: &p.varmap,
+            reference,
+            channels: p.file.featurizer.channels,
+            hyper: p.file.training,
+            what: format!(
+                "{} ({}{})",
+                args.base.as_deref().unwrap_or(Path::new("")).display(),
+                if p.file.general.is_some() {
+                    "a general model, "
+                } else {
+                    ""
+                },
+                p.file.trained_on
+            ),
+        });
         if !adaptations.is_empty() {
             let per_user = super::adapt::day_eval(
                 out,
@@ -290,6 +329,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
                 &args.day,
                 time_point,
                 jobs,
+                given.as_ref(),
             )?;
             if let Some(path) = &args.responses {
                 write_day_responses(out, path, &adaptations, &per_user)?;

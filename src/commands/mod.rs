@@ -6,6 +6,7 @@ pub mod console;
 pub mod demo;
 pub mod eval;
 pub mod features;
+pub mod general;
 pub mod myo;
 pub mod platform;
 pub mod profile;

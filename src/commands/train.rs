@@ -133,19 +133,28 @@ impl TimePointArg {
 /// `train`: a user's model from their trainingSamples, scored on their testingSamples, saved
 /// as a profile.
 pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
+    if args.general {
+        return super::general::train_general(out, args);
+    }
+    let data = match args.data.as_slice() {
+        [one] => one.clone(),
+        _ => anyhow::bail!(
+            "--data: one user's file (many users' files train a general model: add --general)"
+        ),
+    };
     let existing = std::fs::read_to_string(args.profile.join("profile.toml"))
         .ok()
         .and_then(|t| toml::from_str::<myopilot::profile::ProfileFile>(&t).ok())
         .map(|p| p.training);
     let settings = args.hyper.resolve(existing)?;
     let h = settings.hyper;
-    let user = read_epn(&args.data)?;
+    let user = read_epn(&data)?;
     let time_point = args.time_point.get();
     writeln!(
         out,
         "training {} on the trainingSamples of {}; {}",
         user.name,
-        args.data.display(),
+        data.display(),
         settings.describe()
     )?;
     let live = progress_bars();
@@ -172,7 +181,7 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
             );
         }
     })
-    .with_context(|| format!("{}", args.data.display()))?;
+    .with_context(|| format!("{}", data.display()))?;
     bar.finish_and_clear();
     let channels = hgr::channels_for(&user);
     let file = myopilot::profile::ProfileFile {
@@ -180,7 +189,7 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
         ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
         ..myopilot::profile::ProfileFile::trained(
             &user.name,
-            args.data.display().to_string(),
+            data.display().to_string(),
             channels,
             outcome.trained.net.config(),
             h,

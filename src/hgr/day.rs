@@ -5,7 +5,7 @@
 
 use super::adapt::{
     check_with_model, estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration,
-    Rotation, RotationEstimate, SyncError,
+    Rotation, RotationEstimate, SyncError, SyncReference,
 };
 use super::agent::{score, Answer};
 use super::episode::Episode;
@@ -18,7 +18,7 @@ use super::train::{continue_training, copy_vars, Hyper, TrainError};
 use crate::gesture::Gesture;
 use crate::rng::Rng;
 use crate::session::{EpnSample, EpnUser, Split};
-use crate::signal::{Featurizer, FeaturizerConfig, Observation};
+use crate::signal::{ChannelSet, Featurizer, FeaturizerConfig, Observation};
 use candle_nn::VarMap;
 use rand::RngCore;
 use serde::Serialize;
@@ -133,6 +133,7 @@ fn rotation_from(
     takes: &[EpnSample],
     allow_reversed: bool,
     check: Option<(&QNetwork, &mut Featurizer)>,
+    base: &Base<'_>,
 ) -> Result<Option<RotationEstimate>, SyncError> {
     let sync: Vec<&EpnSample> = takes
         .iter()
@@ -141,8 +142,13 @@ fn rotation_from(
     if sync.is_empty() {
         return Ok(None);
     }
-    let training: Vec<&EpnSample> = user.split(Split::Training).collect();
-    let reference = reference_from(&training, Gesture::WaveOut)?;
+    let reference = match base {
+        Base::Own => {
+            let training: Vec<&EpnSample> = user.split(Split::Training).collect();
+            reference_from(&training, Gesture::WaveOut)?
+        }
+        Base::Given { reference, .. } => (*reference).clone(),
+    };
     let patterns = sync
         .iter()
         .map(|s| take_pattern(&s.id, &s.emg, s.ground_truth.as_deref(), Gesture::WaveOut))
@@ -168,6 +174,23 @@ fn rotate_all(samples: &[EpnSample], r: Rotation) -> Vec<EpnSample> {
     samples.iter().map(|s| r.apply_sample(s)).collect()
 }
 
+/// The model a user's new session is adapted from.
+#[derive(Debug, Clone, Copy)]
+pub enum Base<'a> {
+    /// The user's own, trained on their training split: the rotation is found against their
+    /// training waveOut takes, and recalibration replays their training takes.
+    Own,
+    /// A given model (e.g. a general one, `eval --base`): the rotation is found against its
+    /// reference, recalibration replays nothing (a new user has no old takes), and the
+    /// windows have its channels.
+    Given {
+        /// The model's sync reference (a general model's canonical one).
+        reference: &'a SyncReference,
+        /// The channels its network takes.
+        channels: ChannelSet,
+    },
+}
+
 /// Runs one adaptation on one user, starting from the base model trained on their training
 /// split (`net`, `varmap`: left unchanged).
 pub fn adapt_and_score(
@@ -179,14 +202,50 @@ pub fn adapt_and_score(
     time_point: TimePoint,
     allow_reversed: bool,
 ) -> Result<DayOutcome, TrainError> {
-    let mut f = featurizer_for(user)?;
+    adapt_and_score_from(
+        user,
+        net,
+        varmap,
+        hyper,
+        adaptation,
+        time_point,
+        allow_reversed,
+        &Base::Own,
+    )
+}
+
+/// [`adapt_and_score`] from a chosen base. With [`Base::Given`], recalibration applies the
+/// sync rotation found against the base's reference whenever the takes' waveOut gives one
+/// (clear or not: a general model knows only its canonical frame, so an unturned user is
+/// further from it than a doubtful turn), and online feedback is refused (it checks against
+/// the user's own calibration takes).
+#[allow(clippy::too_many_arguments)]
+pub fn adapt_and_score_from(
+    user: &EpnUser,
+    net: &QNetwork,
+    varmap: &VarMap,
+    hyper: &Hyper,
+    adaptation: Adaptation,
+    time_point: TimePoint,
+    allow_reversed: bool,
+    base: &Base<'_>,
+) -> Result<DayOutcome, TrainError> {
+    let mut f = match base {
+        Base::Own => featurizer_for(user)?,
+        Base::Given { channels, .. } => Featurizer::new(FeaturizerConfig {
+            channels: *channels,
+            ..FeaturizerConfig::default()
+        })
+        .map_err(|e| TrainError::Setting(e.to_string()))?,
+    };
+    let given = matches!(base, Base::Given { .. });
     let data = |e: SyncError| TrainError::Data(format!("user {}: {e}", user.name));
     match adaptation {
         Adaptation::Sync(k) => {
             let (takes, scored) = split_first(user, k, &[Gesture::WaveOut]);
             let started = Instant::now();
-            let est =
-                rotation_from(user, &takes, allow_reversed, Some((net, &mut f))).map_err(data)?;
+            let est = rotation_from(user, &takes, allow_reversed, Some((net, &mut f)), base)
+                .map_err(data)?;
             let adapt_s = started.elapsed().as_secs_f64();
             let frozen = score(net, &episodes_of(&scored, &mut f), time_point)?.0;
             let r = est.map_or(Rotation::IDENTITY, |e| e.rotation);
@@ -206,9 +265,9 @@ pub fn adapt_and_score(
             // The pattern's estimate alone: the fine-tune learns a residual pod itself (the
             // model's check here measured lower, README → Adaptation).
             let (takes, scored) = split_first(user, k, &Gesture::ALL);
-            let est = rotation_from(user, &takes, allow_reversed, None).map_err(data)?;
+            let est = rotation_from(user, &takes, allow_reversed, None, base).map_err(data)?;
             let turn = est
-                .filter(RotationEstimate::is_clear)
+                .filter(|e| given || e.is_clear())
                 .map_or(Rotation::IDENTITY, |e| e.rotation);
             let scored_eps = episodes_of(&scored, &mut f);
             if scored_eps.is_empty() {
@@ -223,7 +282,11 @@ pub fn adapt_and_score(
                 ((frozen.clone(), frozen_answers), 0.0)
             } else {
                 let new = episodes_of(&rotate_all(&takes, turn), &mut f);
-                let old = episodes(user, Split::Training, &mut f);
+                let old = if given {
+                    Vec::new()
+                } else {
+                    episodes(user, Split::Training, &mut f)
+                };
                 let (n2, v2) = clone_model(net, varmap)?;
                 recalibrate(
                     &n2,
@@ -250,6 +313,9 @@ pub fn adapt_and_score(
                 user, adaptation, est, frozen, adapted, adapt_s,
             ))
         }
+        Adaptation::OnlineFeedback(_) if given => Err(TrainError::Setting(
+            "online feedback adapts the user's own model (its calibration takes are its check): not with a given base".into(),
+        )),
         Adaptation::OnlineFeedback(p) => online_feedback(user, net, varmap, hyper, p, time_point),
     }
 }

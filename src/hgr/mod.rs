@@ -9,6 +9,7 @@ pub mod day;
 mod episode;
 mod eval;
 mod experiment;
+pub mod general;
 mod net;
 mod ops;
 mod recognizer;
