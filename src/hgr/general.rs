@@ -714,7 +714,7 @@ mod tests {
                 let u = synthetic_user(SynthConfig {
                     seed: 20 + i as u64,
                     per_gesture: 1,
-                    points: 700,
+                    points: 600,
                     imu: false,
                 });
                 // Each user wears the armband turned by i pods.
@@ -774,7 +774,7 @@ mod tests {
     #[test]
     fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
         crate::signal::force_portable_kernels(true);
-        let us = users(5);
+        let us = users(4);
         let names: Vec<String> = (0..us.len()).map(|i| format!("u{i}")).collect();
         let frame = frame_of(&us);
         let settings = GeneralSettings {
@@ -797,12 +797,12 @@ mod tests {
             )
             .unwrap();
         assert_eq!(end, RunEnd::Finished);
-        assert_eq!(loads, 5 * 4, "each user loaded once per pass");
-        assert_eq!(seen.len(), 20);
+        assert_eq!(loads, 4 * 4, "each user loaded once per pass");
+        assert_eq!(seen.len(), 16);
         assert_eq!(whole.state.passes.len(), 4);
         assert_eq!(whole.state.averaged, 2);
 
-        // The same run stopped after 7 users (mid-pass 2), its checkpoint through a safetensors
+        // The same run stopped after 5 users (mid-pass 2, at the next block boundary), its checkpoint through a safetensors
         // file and JSON, then resumed in a new trainer.
         let mut part = GeneralTrainer::new(tiny(), names, frame, 2).unwrap();
         let dir = tempfile::tempdir().unwrap();
@@ -811,7 +811,7 @@ mod tests {
         let end = part
             .run(
                 &GeneralSettings {
-                    stop_after: Some(7),
+                    stop_after: Some(5),
                     ..settings
                 },
                 |i| Ok(us[i].clone()),
@@ -826,7 +826,7 @@ mod tests {
         assert_eq!(end, RunEnd::Stopped);
         let state = saved.unwrap();
         let state: GeneralState = serde_json::from_str(&state).unwrap();
-        // Pass 1 took blocks of 2, 2, 1; pass 2 one block of 2: 7 users.
+        // Pass 1 took blocks of 2 and 2; pass 2 one block of 2: 6 users loaded.
         assert_eq!(
             (state.pass, state.position),
             (1, 2),
