@@ -206,6 +206,7 @@ pub struct GivenBase<'a> {
 /// samples (for `--responses`). `settings` says in words what the base model is (the header).
 /// Progress: a spinner per user on a terminal (stdout and stderr both), else one line per user
 /// on stderr as each finishes (CI logs, `| tee`), since a bar drawn nowhere tells nothing.
+#[allow(clippy::too_many_arguments)]
 pub fn day_eval(
     out: &mut impl Write,
     files: &[PathBuf],
