@@ -177,6 +177,10 @@ pub struct HyperArgs {
     /// Seed: the same seed and data give the same model.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Label a window the gesture once it ends inside the gesture's groundTruth with at least
+    /// this many points (200 Hz) of it inside, besides the half-window rule (0: half only).
+    #[arg(long)]
+    pub onset_label_points: Option<usize>,
 }
 
 /// Arguments of `train`.

@@ -89,6 +89,12 @@ pub fn settings_in_words(h: &Hyper) -> String {
         augment.push("no augmentation".into());
     }
     parts.extend(augment);
+    if h.onset_label_points > 0 {
+        parts.push(format!(
+            "a window ending inside the gesture labelled it from {} points in",
+            h.onset_label_points
+        ));
+    }
     parts.push(format!("seed {}", h.seed));
     parts.join(", ")
 }

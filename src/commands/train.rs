@@ -107,7 +107,8 @@ impl HyperArgs {
             augment_shift,
             augment_gain,
             average_last,
-            seed
+            seed,
+            onset_label_points
         );
         h.validate()
             .map_err(|m| anyhow::anyhow!("bad training setting: {m}"))?;

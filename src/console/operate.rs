@@ -168,7 +168,14 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         }
         None => lines.push(Line::styled("waiting for the first window…", t.dim())),
     }
-    lines.push(Line::from(""));
+    // The last event's delay after its label's onset: only a labelled source knows the onset.
+    lines.push(match app.last_event_delay {
+        Some(super::app::EventDelay {
+            delay_s: Some(d), ..
+        }) => Line::from(format!("event delay {d:.2} s")),
+        Some(_) => Line::from("event delay —"),
+        None => Line::from(""),
+    });
     match app.platform.status().ur5 {
         Some(u) => {
             use crate::control::ur5::PRESET_NAMES;

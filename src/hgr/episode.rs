@@ -36,6 +36,36 @@ pub fn window_label(
     }
 }
 
+/// The training label of a window under the onset rule: [`window_label`]'s half-window rule, or
+/// the gesture when the window's last point is inside `groundTruth` and at least
+/// `onset_points` of its points are (0 = the half-window rule alone). Only the onset side moves:
+/// a window that ends inside the gesture is where a live recognizer must already see it, while
+/// a window whose end has left the gesture keeps the half rule.
+pub fn onset_window_label(
+    gesture: Gesture,
+    ground_truth: Option<&[bool]>,
+    start: usize,
+    len: usize,
+    onset_points: usize,
+) -> Gesture {
+    let half = window_label(gesture, ground_truth, start, len);
+    if half != Gesture::NoGesture || onset_points == 0 || len == 0 {
+        return half;
+    }
+    let Some(gt) = ground_truth else {
+        return half;
+    };
+    let end_inside = gt.get(start + len - 1).copied().unwrap_or(false);
+    let inside = (start..start + len)
+        .filter(|&i| gt.get(i).copied().unwrap_or(false))
+        .count();
+    if end_inside && inside >= onset_points {
+        gesture
+    } else {
+        Gesture::NoGesture
+    }
+}
+
 /// One sample as the agent sees it: one observation and one true label per window.
 #[derive(Debug, Clone)]
 pub struct Episode {
@@ -58,6 +88,28 @@ pub struct Episode {
 }
 
 impl Episode {
+    /// The labels training uses: [`Episode::labels`] when `onset_points` is 0, else each
+    /// window relabelled by [`onset_window_label`].
+    pub fn training_labels(&self, onset_points: usize) -> std::borrow::Cow<'_, [Gesture]> {
+        if onset_points == 0 {
+            return std::borrow::Cow::Borrowed(&self.labels);
+        }
+        std::borrow::Cow::Owned(
+            self.observations
+                .iter()
+                .map(|o| {
+                    onset_window_label(
+                        self.gesture,
+                        self.ground_truth.as_deref(),
+                        o.start_frame as usize,
+                        self.window,
+                        onset_points,
+                    )
+                })
+                .collect(),
+        )
+    }
+
     /// Featurizes a labelled sample (EPN's zero padding: ⌈N/stride⌉ windows). `None` when the
     /// sample's gesture is hidden.
     pub fn from_sample(sample: &EpnSample, featurizer: &mut Featurizer) -> Option<Episode> {
@@ -112,5 +164,33 @@ mod tests {
         let all = vec![true; 1000];
         assert_eq!(window_label(g, Some(&all), 860, 300), Gesture::NoGesture);
         assert_eq!(window_label(g, Some(&all), 850, 300), Gesture::Fist);
+    }
+
+    #[test]
+    fn the_onset_rule_labels_a_window_ending_inside_the_gesture_once_enough_is_inside() {
+        let mut gt = vec![false; 1000];
+        gt[200..600].iter_mut().for_each(|v| *v = true);
+        let g = Gesture::Fist;
+        // Window [0, 300): its last 100 points inside, the end inside.
+        assert_eq!(onset_window_label(g, Some(&gt), 0, 300, 100), g);
+        assert_eq!(
+            onset_window_label(g, Some(&gt), 0, 300, 101),
+            Gesture::NoGesture
+        );
+        assert_eq!(
+            onset_window_label(g, Some(&gt), 0, 300, 0),
+            Gesture::NoGesture
+        );
+        // Window [460, 760): 140 inside at its start, its end outside: the half rule says no.
+        assert_eq!(
+            onset_window_label(g, Some(&gt), 460, 300, 60),
+            Gesture::NoGesture
+        );
+        // The half rule still labels, whatever onset_points says.
+        assert_eq!(onset_window_label(g, Some(&gt), 50, 300, 200), g);
+        assert_eq!(
+            onset_window_label(Gesture::NoGesture, Some(&gt), 0, 300, 60),
+            Gesture::NoGesture
+        );
     }
 }

@@ -40,6 +40,15 @@ pub struct EventDelays {
     pub delays_s: Vec<f64>,
     /// Gesture samples with no event of the right gesture.
     pub missed: usize,
+    /// Gesture samples whose first event named another gesture (the right one may follow).
+    #[serde(default)]
+    pub wrong_first: usize,
+    /// noGesture samples replayed.
+    #[serde(default)]
+    pub rest_samples: usize,
+    /// Events fired during noGesture samples (each would move the platform unasked).
+    #[serde(default)]
+    pub rest_events: usize,
 }
 
 /// Median and 90th percentile of a set of values (nearest rank), `None` when empty.
@@ -53,9 +62,123 @@ pub fn median_p90(values: &[f64]) -> Option<(f64, f64)> {
     Some((rank(0.5), rank(0.9)))
 }
 
-/// Replays each labelled gesture sample through the featurizer (at `stride`), the agent
-/// (greedy labels) and the streaming recognizer, and measures the delay from the sample's
-/// groundTruth onset to the end of the window at which the right event fired.
+/// One test sample replayed through the featurizer and the agent: its greedy window labels.
+#[derive(Debug, Clone)]
+pub struct ReplayedSample {
+    /// The sample's gesture.
+    pub gesture: Gesture,
+    /// First groundTruth point (frame index) of a gesture sample; `None` for noGesture.
+    pub onset: Option<usize>,
+    /// The agent's greedy label per window, in order.
+    pub labels: Vec<Gesture>,
+    /// Frame index just past each window's last frame.
+    pub ends: Vec<u64>,
+}
+
+/// Replays each labelled sample of `split` through the featurizer (at `stride`, no padding,
+/// as live) and the agent's greedy labels. Gesture samples without a groundTruth onset are
+/// left out.
+pub fn replay_labels(
+    net: &super::net::QNetwork,
+    user: &EpnUser,
+    split: Split,
+    channels: ChannelSet,
+    stride: usize,
+) -> Result<Vec<ReplayedSample>, TrainError> {
+    let mut featurizer = Featurizer::new(FeaturizerConfig {
+        channels,
+        stride,
+        ..FeaturizerConfig::default()
+    })
+    .map_err(|e| TrainError::Setting(e.to_string()))?;
+    let window = featurizer.config().window;
+    let mut out = Vec::new();
+    for sample in user.split(split) {
+        let Some(g) = sample.gesture else {
+            continue;
+        };
+        let onset = match g {
+            Gesture::NoGesture => None,
+            _ => match sample
+                .ground_truth
+                .as_ref()
+                .and_then(|gt| gt.iter().position(|&v| v))
+            {
+                Some(onset) => Some(onset),
+                None => continue,
+            },
+        };
+        let obs = featurizer.featurize_recording(&sample.frames(), crate::signal::Padding::None);
+        let refs: Vec<&Observation> = obs.iter().collect();
+        if refs.is_empty() {
+            continue;
+        }
+        let q = q_values(net, &refs)?;
+        let labels = q
+            .iter()
+            .map(|row| {
+                let best = row
+                    .iter()
+                    .enumerate()
+                    .fold(0, |b, (i, v)| if *v > row[b] { i } else { b });
+                Gesture::from_index(best).unwrap_or(Gesture::NoGesture)
+            })
+            .collect();
+        out.push(ReplayedSample {
+            gesture: g,
+            onset,
+            labels,
+            ends: obs.iter().map(|o| o.end_frame(window)).collect(),
+        });
+    }
+    Ok(out)
+}
+
+/// The streaming recognizer on replayed samples: the delay from each gesture sample's onset to
+/// the end of the window at which the right event fired, the samples without one, those whose
+/// first event was wrong, and the events fired during noGesture samples.
+pub fn delays_of(
+    replayed: &[ReplayedSample],
+    stride: usize,
+    recognizer: RecognizerConfig,
+) -> EventDelays {
+    let mut out = EventDelays {
+        stride,
+        ..EventDelays::default()
+    };
+    for s in replayed {
+        let mut rec = Recognizer::new(recognizer);
+        let mut found = None;
+        let mut first = None;
+        let mut events = 0;
+        for (&label, &end) in s.labels.iter().zip(&s.ends) {
+            if let Some(ev) = rec.push(label) {
+                events += 1;
+                first.get_or_insert(ev.gesture);
+                if ev.gesture == s.gesture && s.onset.is_some() {
+                    found = Some(end);
+                    break;
+                }
+            }
+        }
+        let Some(onset) = s.onset else {
+            out.rest_samples += 1;
+            out.rest_events += events;
+            continue;
+        };
+        if first.is_some_and(|f| f != s.gesture) {
+            out.wrong_first += 1;
+        }
+        match found {
+            Some(end) => out.delays_s.push((end as f64 - onset as f64) / 200.0),
+            None => out.missed += 1,
+        }
+    }
+    out
+}
+
+/// Replays each labelled sample through the featurizer (at `stride`), the agent (greedy
+/// labels) and the streaming recognizer ([`replay_labels`], then [`delays_of`]).
 pub fn event_delays(
     net: &super::net::QNetwork,
     user: &EpnUser,
@@ -64,53 +187,11 @@ pub fn event_delays(
     stride: usize,
     recognizer: RecognizerConfig,
 ) -> Result<EventDelays, TrainError> {
-    let mut featurizer = Featurizer::new(FeaturizerConfig {
-        channels,
+    Ok(delays_of(
+        &replay_labels(net, user, split, channels, stride)?,
         stride,
-        ..FeaturizerConfig::default()
-    })
-    .map_err(|e| TrainError::Setting(e.to_string()))?;
-    let mut out = EventDelays {
-        stride,
-        ..EventDelays::default()
-    };
-    for sample in user.split(split) {
-        let (Some(g), Some(gt)) = (sample.gesture, sample.ground_truth.as_ref()) else {
-            continue;
-        };
-        if g == Gesture::NoGesture {
-            continue;
-        }
-        let Some(onset) = gt.iter().position(|&v| v) else {
-            continue;
-        };
-        let obs = featurizer.featurize_recording(&sample.frames(), crate::signal::Padding::None);
-        let refs: Vec<&Observation> = obs.iter().collect();
-        if refs.is_empty() {
-            continue;
-        }
-        let q = q_values(net, &refs)?;
-        let mut rec = Recognizer::new(recognizer);
-        let mut found = None;
-        for (o, row) in obs.iter().zip(&q) {
-            let best = row
-                .iter()
-                .enumerate()
-                .fold(0, |b, (i, v)| if *v > row[b] { i } else { b });
-            let label = Gesture::from_index(best).unwrap_or(Gesture::NoGesture);
-            if let Some(ev) = rec.push(label) {
-                if ev.gesture == g {
-                    found = Some(o.end_frame(featurizer.config().window));
-                    break;
-                }
-            }
-        }
-        match found {
-            Some(end) => out.delays_s.push((end as f64 - onset as f64) / 200.0),
-            None => out.missed += 1,
-        }
-    }
-    Ok(out)
+        recognizer,
+    ))
 }
 
 /// The channel set a user's data supports: 12 channels when every sample has IMU, else 8.
@@ -191,4 +272,58 @@ pub fn train_and_score(
         trained,
         per_window_s,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Gesture::*;
+
+    fn sample(gesture: Gesture, onset: Option<usize>, labels: &[Gesture]) -> ReplayedSample {
+        ReplayedSample {
+            gesture,
+            onset,
+            labels: labels.to_vec(),
+            ends: (0..labels.len() as u64).map(|k| 300 + 40 * k).collect(),
+        }
+    }
+
+    #[test]
+    fn delays_count_from_onset_to_the_right_events_window_end() {
+        let replayed = [
+            // Fires Fist at window 3 (end frame 420): 420 − 300 = 120 frames = 0.6 s.
+            sample(Fist, Some(300), &[NoGesture, Fist, Fist, Fist, Fist]),
+            // Open first (wrong), then Pinch after a clear rest: counted wrong first, delay kept.
+            sample(
+                Pinch,
+                Some(340),
+                &[Open, Open, Open, NoGesture, NoGesture, Pinch, Pinch, Pinch],
+            ),
+            // Never the right event.
+            sample(WaveIn, Some(300), &[NoGesture; 6]),
+            // A rest sample that fires once.
+            sample(NoGesture, None, &[WaveOut, WaveOut, WaveOut, NoGesture]),
+        ];
+        let fast = RecognizerConfig {
+            min_windows: 3,
+            ..RecognizerConfig::default()
+        };
+        let d = delays_of(&replayed, 40, fast);
+        assert_eq!(d.delays_s.len(), 2);
+        assert!((d.delays_s[0] - 0.6).abs() < 1e-12, "{:?}", d.delays_s);
+        // Pinch fires at window 7: end 580, onset 340 → 1.2 s.
+        assert!((d.delays_s[1] - 1.2).abs() < 1e-12, "{:?}", d.delays_s);
+        assert_eq!((d.missed, d.wrong_first), (1, 1));
+        assert_eq!((d.rest_samples, d.rest_events), (1, 1));
+        // One window fires at once: Fist at window 1 (end 340) → 0.2 s.
+        let one = delays_of(
+            &replayed[..1],
+            40,
+            RecognizerConfig {
+                min_windows: 1,
+                ..RecognizerConfig::default()
+            },
+        );
+        assert!((one.delays_s[0] - 0.2).abs() < 1e-12, "{:?}", one.delays_s);
+    }
 }

@@ -23,7 +23,8 @@ pub use eval::{
     STRICT_THRESHOLD,
 };
 pub use experiment::{
-    channels_for, episodes, event_delays, median_p90, train_and_score, EventDelays, UserOutcome,
+    channels_for, delays_of, episodes, event_delays, median_p90, replay_labels, train_and_score,
+    EventDelays, ReplayedSample, UserOutcome,
 };
 pub use net::{parameter_count, Head, NetConfig, QNetwork};
 pub use ops::{

@@ -96,6 +96,16 @@ pub struct Hyper {
     pub average_last: usize,
     /// Seed for initial weights, shuffling, exploration and replay sampling.
     pub seed: u64,
+    /// Training labels at a gesture's onset: a window that ends inside `groundTruth` with at
+    /// least this many points (200 Hz frames) of it inside is labelled the gesture
+    /// ([`super::episode::onset_window_label`]), so the network learns to see a gesture before
+    /// half a window holds it (0 = the half-window rule alone, as the paper's code).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub onset_label_points: usize,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
 }
 
 impl Default for Hyper {
@@ -131,6 +141,7 @@ impl Hyper {
             augment_gain: 0.0,
             average_last: 0,
             seed: 1,
+            onset_label_points: 0,
         }
     }
 
@@ -502,9 +513,14 @@ fn train_supervised(
     h: &Hyper,
     progress: &mut impl FnMut(&EpochStats),
 ) -> Result<Vec<EpochStats>, TrainError> {
+    let labels: Vec<_> = episodes
+        .iter()
+        .map(|e| e.training_labels(h.onset_label_points))
+        .collect();
     let windows: Vec<(&crate::signal::Observation, Gesture)> = episodes
         .iter()
-        .flat_map(|e| e.observations.iter().zip(e.labels.iter().copied()))
+        .zip(&labels)
+        .flat_map(|(e, l)| e.observations.iter().zip(l.iter().copied()))
         .collect();
     let mut opt = optimizer(varmap, h)?;
     let mut rng = Rng::new(h.seed ^ 0x5EED);
@@ -649,6 +665,7 @@ fn train_dqn(
             (0.0, 0usize, 0usize, 0.0, 0usize);
         for &ei in &order {
             let e = &episodes[ei];
+            let labels = e.training_labels(h.onset_label_points);
             let all: Vec<&crate::signal::Observation> = e.observations.iter().collect();
             let greedy = net.greedy(&batch_tensor(&all)?)?;
             let mut actions = Vec::with_capacity(all.len());
@@ -660,13 +677,13 @@ fn train_dqn(
                 };
                 let gesture = Gesture::from_index(a).unwrap_or(Gesture::NoGesture);
                 actions.push(gesture);
-                let mut reward = if gesture == e.labels[t] { 1.0 } else { -1.0 };
+                let mut reward = if gesture == labels[t] { 1.0 } else { -1.0 };
                 let done = t + 1 == all.len();
                 if done && episode_recognised(e, &actions, h.recognition_overlap) {
                     reward += h.recognition_reward;
                 }
                 reward_sum += reward;
-                right += usize::from(gesture == e.labels[t]);
+                right += usize::from(gesture == labels[t]);
                 total += 1;
                 let tr = Transition {
                     episode: ei,

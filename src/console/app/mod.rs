@@ -81,6 +81,16 @@ pub struct TimelinePoint {
     pub truth: Option<Gesture>,
 }
 
+/// How long after its labelled onset the last event fired, on a source with labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventDelay {
+    /// The event's gesture.
+    pub gesture: Gesture,
+    /// Seconds of data time from the onset of the labelled span under the event to the
+    /// event's window end; `None` when no span of that gesture is under it (a wrong event).
+    pub delay_s: Option<f64>,
+}
+
 /// A recognised gesture event on the timeline.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EventPoint {
@@ -275,6 +285,8 @@ pub struct App {
     pub timeline: VecDeque<TimelinePoint>,
     /// Gesture events of the last [`HISTORY_S`].
     pub events: VecDeque<EventPoint>,
+    /// The last event's delay after its labelled onset (only when the source has labels).
+    pub last_event_delay: Option<EventDelay>,
     /// Platform chart history.
     pub history: VecDeque<HistoryPoint>,
     /// Status message and when it was set.
@@ -375,6 +387,7 @@ impl App {
             last_output: None,
             timeline: VecDeque::new(),
             events: VecDeque::new(),
+            last_event_delay: None,
             history: VecDeque::new(),
             message,
             latency_s: None,
@@ -1243,6 +1256,18 @@ impl App {
                         l.vibrate(crate::myo::protocol::Vibration::Short);
                     }
                 }
+                // What the operator feels: how long after the labelled onset it fired.
+                self.last_event_delay =
+                    self.player
+                        .as_ref()
+                        .filter(|p| !p.labels.is_empty())
+                        .map(|p| EventDelay {
+                            gesture: ev.gesture,
+                            delay_s: p
+                                .label_at(f.t)
+                                .filter(|l| l.gesture == ev.gesture)
+                                .map(|l| f.t - l.start_s),
+                        });
                 self.events.push_back(EventPoint {
                     t: now,
                     gesture: ev.gesture,
