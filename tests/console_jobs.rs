@@ -477,7 +477,7 @@ fn a_calibration_takes_only_the_results_of_the_job_it_waits_for() {
     app.advance(0.01);
     assert!(matches!(
         &app.calibration.phase,
-        Phase::Training { done: 1, curve, .. } if curve == &vec![0.5]
+        Phase::Training { done: 1, curve, .. } if curve == &vec![(0.5, 0.0)]
     ));
     tx.send(JobResult::TrainingDone {
         job: waiting,

@@ -535,7 +535,6 @@ mod tests {
         let mut cal = Calibration::new(crate::hgr::Hyper::default());
         cal.name = "bo".into();
         cal.hyper.epochs = epochs;
-        let (_tx, rx) = std::sync::mpsc::channel();
         let curve: Vec<(f64, f64)> = (0..epochs)
             .map(|i| (0.3 + 0.6 * i as f64 / epochs as f64, 1.8 / (1.0 + i as f64)))
             .collect();
@@ -543,7 +542,7 @@ mod tests {
             done: epochs,
             curve,
             started_s: 0.0,
-            rx,
+            job: crate::console::job_result::JobId::next(),
         };
         let envelope = [0.0f32; 8];
         let ctx = ViewCtx {
