@@ -141,10 +141,16 @@ fn heli_xbee_at_80x24_keeps_the_link_state_and_every_hint() {
         PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9")),
         "xbee80",
     );
-    for _ in 0..30 {
+    // The port is opened in the background: wait (bounded) until its failure has come back.
+    let mut s = String::new();
+    for _ in 0..1000 {
         app.advance(0.01);
+        s = screen(&app, 80, 24);
+        if !s.contains("link connecting") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
     }
-    let s = screen(&app, 80, 24);
     assert!(s.contains("link down: sent 0 recv 0"), "{s}");
     // The port's error is shown whole (wrapped), not cut after its first characters.
     assert!(s.contains("ttyUSB9"), "{s}");
