@@ -88,6 +88,11 @@ pub struct ProfileFile {
     /// pod order that `sync` holds, so a user's waveOut take turns them into it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub general: Option<GeneralModel>,
+    /// This user's armband turn against the model's pod order (`[rotation]`), applied to
+    /// every frame from load: set in a profile made from a general model (whose pod order is
+    /// the canonical one, not this user's); absent = none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<crate::hgr::adapt::Rotation>,
 }
 
 /// `[general]`: what a general model was trained on.
@@ -178,6 +183,7 @@ impl ProfileFile {
             imu: None,
             model_version: 1,
             general: None,
+            rotation: None,
         }
     }
 

@@ -39,7 +39,7 @@ pub struct LivePipeline {
     /// Windows processed.
     pub windows: u64,
     /// The armband's rotation today (from a sync take), applied to every frame before the
-    /// Featurizer; identity until a sync take is made.
+    /// Featurizer; until a sync take is made, the profile's `[rotation]` (identity if none).
     pub rotation: crate::hgr::adapt::Rotation,
     /// How the rotation was estimated, for the status line.
     pub rotation_estimate: Option<crate::hgr::adapt::RotationEstimate>,
@@ -68,13 +68,18 @@ impl LivePipeline {
     /// A pipeline for `profile`, from rest.
     pub fn new(profile: Profile) -> Result<LivePipeline, SignalError> {
         let featurizer = Featurizer::new(profile.file.featurizer.featurizer())?;
+        // A profile made from a general model carries its user's turn to the model's pods.
+        let rotation = profile
+            .file
+            .rotation
+            .unwrap_or(crate::hgr::adapt::Rotation::IDENTITY);
         Ok(LivePipeline {
             profile,
             featurizer,
             recognizer: Recognizer::new(RecognizerConfig::default()),
             pending_s: 0.0,
             windows: 0,
-            rotation: crate::hgr::adapt::Rotation::IDENTITY,
+            rotation,
             rotation_estimate: None,
             recent: std::collections::VecDeque::new(),
         })

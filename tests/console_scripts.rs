@@ -73,6 +73,29 @@ fn calibrate_synthetic() {
 }
 
 #[test]
+fn calibrate_quick() {
+    let scratch = run("calibrate-quick");
+    // The saved profile is the general model's shape with this user's weights, takes and
+    // report, no longer a general model, and it loads.
+    let dir = scratch.join("profiles/cleo");
+    let profile = myopilot::profile::Profile::load(&dir).expect("profile");
+    assert!(profile.file.general.is_none());
+    assert!(profile.file.trained_on.contains("quick calibration"));
+    assert!(profile.file.imu.is_some());
+    let report = std::fs::read_to_string(dir.join("report.json")).expect("report");
+    assert!(report.contains("\"calibration\": \"quick\""), "{report}");
+    let takes = std::fs::read_dir(dir.join("calibration"))
+        .expect("takes")
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "jsonl"))
+        })
+        .count();
+    // One take of each gesture (and a labels file beside each gesture's).
+    assert!(takes >= 6, "{takes}");
+}
+
+#[test]
 fn calibrate_finish() {
     run("calibrate-finish");
 }

@@ -160,6 +160,7 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         imu: None,
         model_version: 1,
         general: None,
+        rotation: None,
     }
 }
 

@@ -1,5 +1,5 @@
 //! What the console brings with it: the bundled demo session, its labels, the real excerpt the
-//! demo profile was calibrated on, and the demo profile, compiled into the binary; and how a
+//! demo profile was calibrated on, the demo profile and the general model, compiled into the binary; and how a
 //! profile or the demo player is made from them. Below the App (which loads profiles and falls
 //! back to the demo on its workers) and above nothing of the console's, so the App and
 //! [`super::setup`] (which builds an App) never import each other.
@@ -23,6 +23,22 @@ pub const DEMO_EXCERPT: &[u8] =
 pub const DEMO_PROFILE_TOML: &str = include_str!("../../profiles/demo/profile.toml");
 /// The bundled demo profile's weights.
 pub const DEMO_MODEL: &[u8] = include_bytes!("../../profiles/demo/model.safetensors");
+
+/// The bundled general model's settings (`profiles/general`: trained with `train --general`
+/// on the 16 participants of the myo-readings-dataset, MIT; see profiles/general/README.md).
+pub const GENERAL_PROFILE_TOML: &str = include_str!("../../profiles/general/profile.toml");
+/// The bundled general model's weights.
+pub const GENERAL_MODEL: &[u8] = include_bytes!("../../profiles/general/model.safetensors");
+
+/// The bundled general model, what the quick and none calibrations start a new user from.
+pub fn general_profile() -> Result<Profile, SetupError> {
+    Profile::from_parts(
+        Path::new("profiles/general"),
+        GENERAL_PROFILE_TOML,
+        GENERAL_MODEL,
+    )
+    .map_err(|e| SetupError(e.to_string()))
+}
 
 /// A console that cannot start: one line saying what and where.
 #[derive(Debug, thiserror::Error)]

@@ -22,13 +22,26 @@ pub fn job(
     samples: Vec<EpnSample>,
     bundled: Option<&[u8]>,
 ) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
-    let reference = pl.profile.file.sync.clone();
-    let featurizer = pl.profile.file.featurizer.featurizer();
-    let (net, varmap) =
-        hgr::day::clone_model(&pl.profile.net, &pl.profile.varmap).map_err(|e| e.to_string())?;
-    let hyper = pl.profile.file.training;
     let old_samples =
         super::adapt::calibration_samples(&pl.profile.dir, bundled).unwrap_or_default();
+    adaptation_job(&pl.profile, samples, old_samples, true)
+}
+
+/// A copy of `profile`'s model adapted to the takes `samples`, as a job for a worker: the
+/// rotation the waveOut take shows against the profile's `[sync]` reference, taken out of the
+/// takes when clear, then (`fine_tune`) a short fine-tune with `old_samples` replayed. Without
+/// `fine_tune` the weights are the profile's (a general model turned to a user by one take).
+pub fn adaptation_job(
+    profile: &crate::profile::Profile,
+    samples: Vec<EpnSample>,
+    old_samples: Vec<EpnSample>,
+    fine_tune: bool,
+) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
+    let reference = profile.file.sync.clone();
+    let featurizer = profile.file.featurizer.featurizer();
+    let (net, varmap) =
+        hgr::day::clone_model(&profile.net, &profile.varmap).map_err(|e| e.to_string())?;
+    let hyper = profile.file.training;
     Ok(move || {
         let started = std::time::Instant::now();
         use hgr::adapt::{estimate_rotation, take_pattern};
@@ -67,16 +80,18 @@ pub fn job(
             .filter_map(|s| hgr::Episode::from_sample(s, &mut f))
             .collect();
         let before = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
-        hgr::adapt::recalibrate(
-            &net,
-            &varmap,
-            &hyper,
-            &new,
-            &old,
-            &Default::default(),
-            |_| {},
-        )
-        .map_err(|e| e.to_string())?;
+        if fine_tune {
+            hgr::adapt::recalibrate(
+                &net,
+                &varmap,
+                &hyper,
+                &new,
+                &old,
+                &Default::default(),
+                |_| {},
+            )
+            .map_err(|e| e.to_string())?;
+        }
         let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
         Ok(Box::new(RecalResult {
             varmap,
@@ -108,6 +123,10 @@ pub fn accept(
     let clear = res.rotation.filter(hgr::adapt::RotationEstimate::is_clear);
     pl.rotation = clear.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
     pl.rotation_estimate = clear;
+    // A profile made from a general model keeps its user's turn with the model it goes with.
+    if pl.profile.file.rotation.is_some() {
+        pl.profile.file.rotation = Some(pl.rotation);
+    }
     pl.reset();
     // Today's IMU neutral pose and range go with the new version (the old stay if none,
     // and come back if saving fails).
@@ -137,7 +156,67 @@ pub fn accept(
 /// `deterministic` (scripts) leaves the seconds out.
 pub fn result_lines(r: &RecalResult, name: &str, deterministic: bool) -> Vec<Line<'static>> {
     let bold = Style::new().add_modifier(Modifier::BOLD);
-    let rot = match (&r.rotation, &r.rotation_note) {
+    vec![
+        Line::styled(format!("recalibration of {name}"), bold),
+        Line::from(rotation_line(r)),
+        Line::from(format!(
+            "window accuracy on the new takes: {:.1} % before, {:.1} % after ({} old takes replayed{})",
+            100.0 * r.before,
+            100.0 * r.after,
+            r.replayed,
+            if deterministic { String::new() } else { format!(", {:.1} s", r.secs) }
+        )),
+        Line::from("(the takes it trained on: this shows it took them in, not how it generalises)"),
+        Line::from(""),
+        Line::styled("y accept (a new model version; u in Operate goes back) · n redo the takes", bold),
+    ]
+}
+
+/// The panel of a new user's quick (or none) calibration from the general model: the mode,
+/// the rotation found, the accuracy on the takes before and after, the keys. `deterministic`
+/// (scripts) leaves the seconds out.
+pub fn general_result_lines(
+    r: &RecalResult,
+    name: &str,
+    mode: super::calibrate::CalibrationMode,
+    deterministic: bool,
+) -> Vec<Line<'static>> {
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let secs = if deterministic {
+        String::new()
+    } else {
+        format!(" in {:.1} s", r.secs)
+    };
+    let what = if mode == super::calibrate::CalibrationMode::Quick {
+        format!("{} calibration of {name}: the general model turned to you, then fine-tuned on your takes{secs}", mode.name())
+    } else {
+        format!("{} calibration of {name}: the general model turned to you by the waveOut take, not trained{secs}", mode.name())
+    };
+    let accuracy = if mode == super::calibrate::CalibrationMode::Quick {
+        format!(
+            "window accuracy on your takes: {:.1} % turned, before the fine-tune; {:.1} % after",
+            100.0 * r.before,
+            100.0 * r.after
+        )
+    } else {
+        format!(
+            "window accuracy on the waveOut take: {:.1} %",
+            100.0 * r.after
+        )
+    };
+    vec![
+        Line::styled(what, bold),
+        Line::from(rotation_line(r)),
+        Line::from(accuracy),
+        Line::from("(no take is held out: this shows the takes were understood, not how it generalises; try it in Operate)"),
+        Line::from(""),
+        Line::styled(format!("y save as profile {name} and use it · n redo the takes"), bold),
+    ]
+}
+
+/// What the waveOut take showed of the armband's rotation, in a line.
+fn rotation_line(r: &RecalResult) -> String {
+    match (&r.rotation, &r.rotation_note) {
         (Some(e), _) if e.is_clear() => format!(
             "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
             e.describe(),
@@ -152,19 +231,5 @@ pub fn result_lines(r: &RecalResult, name: &str, deterministic: bool) -> Vec<Lin
         ),
         (None, Some(n)) => n.clone(),
         (None, None) => "rotation not estimated".into(),
-    };
-    vec![
-        Line::styled(format!("recalibration of {name}"), bold),
-        Line::from(rot),
-        Line::from(format!(
-            "window accuracy on the new takes: {:.1} % before, {:.1} % after ({} old takes replayed{})",
-            100.0 * r.before,
-            100.0 * r.after,
-            r.replayed,
-            if deterministic { String::new() } else { format!(", {:.1} s", r.secs) }
-        )),
-        Line::from("(the takes it trained on: this shows it took them in, not how it generalises)"),
-        Line::from(""),
-        Line::styled("y accept (a new model version; u in Operate goes back) · n redo the takes", bold),
-    ]
+    }
 }

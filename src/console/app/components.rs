@@ -43,6 +43,7 @@ impl App {
                 .as_ref()
                 .map(|_| "synthetic practice armband")),
             bundled_takes,
+            general: self.general.as_ref(),
         };
         let effects = step(&mut self.calibration, ctx);
         self.apply_effects(effects);

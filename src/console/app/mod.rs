@@ -335,6 +335,9 @@ pub struct App {
     /// Terminal size (columns, rows) the console is drawn at (None: not drawn yet); below
     /// [`MIN_SIZE`] only the stop and quit keys act.
     pub size: Option<(u16, u16)>,
+    /// The bundled general model (the quick and none calibrations start from it; None if it
+    /// did not load, then only the full calibration works).
+    pub general: Option<Profile>,
 }
 
 fn mapper() -> HeliMapper {
@@ -428,6 +431,7 @@ impl App {
             recorder: None,
             next_history: 0.0,
             size: None,
+            general: super::bundled::general_profile().ok(),
             config,
         };
         if let Some(path) = app.config.record.clone() {
@@ -694,6 +698,8 @@ impl App {
             KeyCode::Up if calibrating => self.update(Action::MoreReps),
             KeyCode::Down if calibrating => self.update(Action::FewerReps),
             KeyCode::Tab if calibrating => self.update(Action::Recalibrate),
+            KeyCode::Left if calibrating => self.update(Action::NudgeEarlier),
+            KeyCode::Right if calibrating => self.update(Action::NudgeLater),
             KeyCode::F(_) => {
                 if let Some(a) = self.config.keymap.action(Scope::Global, key) {
                     self.update(a);

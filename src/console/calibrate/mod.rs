@@ -89,6 +89,55 @@ pub enum Phase {
     Failed(String),
 }
 
+/// How a new user is calibrated (chosen with ←/→ on the setup screen).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CalibrationMode {
+    /// The full protocol: N takes of each gesture, a model trained from nothing, a report on
+    /// the held-out takes.
+    Full,
+    /// One take of each gesture: the general model turned to the user by the waveOut take,
+    /// then fine-tuned on the six takes for a few seconds.
+    Quick,
+    /// One waveOut take alone: the general model turned to the user, no training.
+    SyncOnly,
+}
+
+impl CalibrationMode {
+    /// The next mode (`forward`) or the previous one.
+    pub fn cycle(self, forward: bool) -> CalibrationMode {
+        use CalibrationMode::*;
+        match (self, forward) {
+            (Full, true) | (SyncOnly, false) => Quick,
+            (Quick, true) | (Full, false) => SyncOnly,
+            (SyncOnly, true) | (Quick, false) => Full,
+        }
+    }
+
+    /// Its name on screen and in the saved profile's report.
+    pub fn name(self) -> &'static str {
+        match self {
+            CalibrationMode::Full => "full",
+            CalibrationMode::Quick => "quick",
+            CalibrationMode::SyncOnly => "none",
+        }
+    }
+
+    /// What it does, in a line.
+    pub fn describe(self) -> &'static str {
+        match self {
+            CalibrationMode::Full => {
+                "full: N takes of each gesture, a model of your own trained (about 1–3 min)"
+            }
+            CalibrationMode::Quick => {
+                "quick: one take of each gesture; the general model, turned to you by the waveOut take, fine-tuned for a few seconds"
+            }
+            CalibrationMode::SyncOnly => {
+                "none: one waveOut take; the general model turned to you, no training"
+            }
+        }
+    }
+}
+
 /// What the calibration reads of the console (and the one part it changes in place: the
 /// pipeline in use, when a recalibration is accepted).
 pub struct Ctx<'a> {
@@ -108,6 +157,9 @@ pub struct Ctx<'a> {
     pub source_name: Option<&'a str>,
     /// The bundled demo excerpt when the demo profile is in use (its old takes).
     pub bundled_takes: Option<&'static [u8]>,
+    /// The general model new users start from in the quick and none modes (None: not
+    /// available, then only the full mode works).
+    pub general: Option<&'a crate::profile::Profile>,
 }
 
 /// The calibration in progress.
@@ -129,6 +181,8 @@ pub struct Calibration {
     pub imu: Option<ImuCalibration>,
     /// The IMU step is behind (accepted or skipped), so redone takes go straight to training.
     pub pose_done: bool,
+    /// How a new user is calibrated (recalibration ignores it).
+    pub mode: CalibrationMode,
 }
 
 impl Calibration {
@@ -143,12 +197,31 @@ impl Calibration {
             recalibrate: false,
             imu: None,
             pose_done: false,
+            mode: CalibrationMode::Full,
+        }
+    }
+
+    /// The mode in effect: a recalibration is always of the profile in use.
+    fn new_user_mode(&self) -> CalibrationMode {
+        if self.recalibrate {
+            CalibrationMode::Full
+        } else {
+            self.mode
+        }
+    }
+
+    /// The gestures the protocol takes: every gesture, or the waveOut alone for a sync take.
+    fn protocol_gestures(&self) -> &'static [Gesture] {
+        if self.new_user_mode() == CalibrationMode::SyncOnly {
+            &[Gesture::WaveOut]
+        } else {
+            &Gesture::ALL
         }
     }
 
     /// The next (gesture, repetition) still to record, in protocol order.
     pub fn next_needed(&self) -> Option<(Gesture, usize)> {
-        for g in Gesture::ALL {
+        for &g in self.protocol_gestures() {
             let have = self.takes.iter().filter(|t| t.gesture == g).count();
             if have < self.reps {
                 return Some((g, have));
@@ -159,7 +232,7 @@ impl Calibration {
 
     /// Total takes of the protocol.
     pub fn total(&self) -> usize {
-        self.reps * GESTURE_COUNT
+        self.reps * self.protocol_gestures().len()
     }
 
     /// The takes as an EPN user: the last repetition of each gesture held out as testing (when
@@ -201,11 +274,13 @@ impl Calibration {
         let always = [(Stop, "STOP")];
         let mut h: Vec<(Action, &'static str)> = match &self.phase {
             Phase::Setup => {
-                let mut h = vec![
-                    (StartTake, "start"),
-                    (MoreReps, "reps+"),
-                    (FewerReps, "reps−"),
-                ];
+                let mut h = vec![(StartTake, "start")];
+                if self.new_user_mode() == CalibrationMode::Full {
+                    h.extend([(MoreReps, "reps+"), (FewerReps, "reps−")]);
+                }
+                if !self.recalibrate {
+                    h.extend([(NudgeEarlier, ""), (NudgeLater, "mode")]);
+                }
                 h.push((
                     Recalibrate,
                     if self.recalibrate {
@@ -291,7 +366,20 @@ impl Calibration {
     /// One of the Calibrate screen's actions.
     pub fn update(&mut self, action: Action, ctx: Ctx<'_>) -> Vec<Effect> {
         let mut fx = Vec::new();
+        let full = self.new_user_mode() == CalibrationMode::Full;
         match (&mut self.phase, action) {
+            (Phase::Setup, Action::NudgeEarlier | Action::NudgeLater) if !self.recalibrate => {
+                let mode = self.mode.cycle(action == Action::NudgeLater);
+                if mode != CalibrationMode::Full && ctx.general.is_none() {
+                    fx.push(notice(
+                        "no general model in this build: only the full calibration works",
+                    ));
+                    return fx;
+                }
+                self.mode = mode;
+                self.reps = if mode == CalibrationMode::Full { 5 } else { 1 };
+            }
+            (Phase::Setup, Action::MoreReps | Action::FewerReps) if !full => {}
             (Phase::Setup, Action::MoreReps) => self.reps = (self.reps + 1).min(MAX_REPS),
             (Phase::Setup, Action::FewerReps) => {
                 let min = if self.recalibrate { 1 } else { 2 };
@@ -304,13 +392,27 @@ impl Calibration {
                     ));
                     return fx;
                 }
+                let general_in_use = ctx
+                    .pipeline
+                    .as_ref()
+                    .is_some_and(|p| p.profile.file.general.is_some());
+                if general_in_use && !self.recalibrate {
+                    fx.push(notice(
+                        "the general model is everyone's: calibrate a new user from it (←/→ quick or none) instead of recalibrating it",
+                    ));
+                    return fx;
+                }
                 self.recalibrate = !self.recalibrate;
                 if self.recalibrate {
                     self.name = ctx.profile_name.to_string();
                     self.reps = 1;
                 } else {
                     self.name.clear();
-                    self.reps = 5;
+                    self.reps = if self.mode == CalibrationMode::Full {
+                        5
+                    } else {
+                        1
+                    };
                 }
             }
             (Phase::Setup, Action::StartTake) => {
@@ -445,13 +547,21 @@ impl Calibration {
                 self.begin_take(ctx, &mut fx);
             }
             (Phase::Report { .. }, Action::Accept) => self.save(ctx, &mut fx),
+            (Phase::Recalibrated(_), Action::Accept) if !self.recalibrate => {
+                self.save_from_general(ctx, &mut fx)
+            }
             (Phase::Recalibrated(_), Action::Accept) => self.accept_recalibration(ctx, &mut fx),
             (Phase::Recalibrated(_), Action::Redo) => {
                 self.takes.clear();
                 self.begin_take(ctx, &mut fx);
             }
             (Phase::Saved(_) | Phase::Failed(_), Action::StartTake) => {
+                let mode = self.mode;
                 *self = Calibration::new(self.hyper);
+                self.mode = mode;
+                if mode != CalibrationMode::Full {
+                    self.reps = 1;
+                }
             }
             _ => {}
         }
@@ -581,6 +691,10 @@ impl Calibration {
             self.start_recalibration(ctx, fx);
             return;
         }
+        if self.mode != CalibrationMode::Full {
+            self.start_from_general(ctx, fx);
+            return;
+        }
         let job = JobId::next();
         let worker = training::training_worker(self.as_epn_user(), self.hyper, job);
         self.launch(job, worker, &ctx, fx);
@@ -700,6 +814,78 @@ impl Calibration {
             },
         };
         self.launch(job, worker, &ctx, fx);
+    }
+
+    /// Quick and none: the general model turned to this user by the waveOut take (and, quick,
+    /// fine-tuned on the takes), on a worker; its result waits in the Recalibrated phase.
+    fn start_from_general(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
+        let Some(general) = ctx.general else {
+            self.phase = Phase::Failed("no general model in this build".into());
+            return;
+        };
+        let samples: Vec<EpnSample> = self
+            .takes
+            .iter()
+            .enumerate()
+            .map(|(i, t)| take_as_sample(t, &format!("idx_{}", i + 1), Split::Training))
+            .collect();
+        let fine_tune = self.mode == CalibrationMode::Quick;
+        let work = match recalibrate::adaptation_job(general, samples, Vec::new(), fine_tune) {
+            Ok(w) => w,
+            Err(e) => {
+                self.phase = Phase::Failed(format!("calibration failed: {e}"));
+                return;
+            }
+        };
+        let job = JobId::next();
+        let worker = Worker {
+            kind: JobKind::Recalibration,
+            work: Box::new(move |_| JobResult::RecalibrationDone {
+                job,
+                result: work(),
+            }),
+            failed: JobResult::RecalibrationDone {
+                job,
+                result: Err("the calibration worker stopped (a bug: see the log)".into()),
+            },
+        };
+        self.launch(job, worker, &ctx, fx);
+    }
+
+    /// Quick and none accepted: a new profile (the general model's settings and this user's
+    /// weights, turn, takes and command settings) is written and put in use.
+    fn save_from_general(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
+        let Phase::Recalibrated(res) = std::mem::replace(&mut self.phase, Phase::Setup) else {
+            return;
+        };
+        let Some(general) = ctx.general else {
+            self.phase = Phase::Failed("not saved: no general model in this build".into());
+            return;
+        };
+        let name = self.name.clone();
+        let dir = ctx.profiles_dir.join(&name);
+        let new = training::NewProfile {
+            name: &name,
+            takes: &self.takes,
+            reps: self.reps,
+            imu: self.imu,
+            hyper: general.file.training,
+            heli: ctx.heli_mapping,
+            source_name: ctx.source_name,
+        };
+        match training::save_from_general(&dir, &new, general, &res, self.mode) {
+            Ok(profile) => {
+                match LivePipeline::new(profile) {
+                    Ok(p) => fx.push(Effect::UseProfile {
+                        name: name.clone(),
+                        pipeline: Box::new(p),
+                    }),
+                    Err(e) => fx.push(notice(&format!("saved, but not usable here: {e}"))),
+                }
+                self.phase = Phase::Saved(name);
+            }
+            Err(e) => self.phase = Phase::Failed(format!("not saved: {e}")),
+        }
     }
 
     fn accept_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {

@@ -99,6 +99,53 @@ pub fn save_profile(
     })
 }
 
+/// Writes the profile a quick (or sync-only) calibration made from the general model
+/// `general`: its network shape, featurizer and `[sync]` (the canonical pod order), this
+/// user's weights from `res` and turn (`[rotation]`, when the waveOut take showed a clear one),
+/// command settings, IMU calibration and takes. Returns the profile as saved.
+pub fn save_from_general(
+    dir: &Path,
+    p: &NewProfile<'_>,
+    general: &crate::profile::Profile,
+    res: &crate::console::job_result::RecalResult,
+    mode: super::CalibrationMode,
+) -> Result<crate::profile::Profile, String> {
+    let rotation = res
+        .rotation
+        .filter(hgr::adapt::RotationEstimate::is_clear)
+        .map(|e| e.rotation);
+    let users = general.file.general.as_ref().map_or(0, |g| g.users.len());
+    let file = crate::profile::ProfileFile {
+        user: p.name.to_string(),
+        created: crate::session::rfc3339_utc_now(),
+        trained_on: format!(
+            "the general model ({users} users) + calibration/ ({} take(s), {} calibration in the console)",
+            p.takes.len(),
+            mode.name()
+        ),
+        heli: Some(p.heli),
+        ur5: Some(crate::control::ur5::Ur5Mapping::default()),
+        imu: p.imu,
+        model_version: 1,
+        general: None,
+        rotation,
+        ..general.file.clone()
+    };
+    let report = serde_json::json!({
+        "user": p.name,
+        "calibration": mode.name(),
+        "rotation": res.rotation.map(|e| e.describe()),
+        "rotation_note": res.rotation_note,
+        "window_accuracy_before": res.before,
+        "window_accuracy_after": res.after,
+        "seconds": res.secs,
+        "takes": p.takes.len(),
+    });
+    crate::profile::Profile::save(dir, &file, &res.varmap, &report).map_err(|e| e.to_string())?;
+    save_takes(&dir.join("calibration"), p)?;
+    crate::profile::Profile::load(dir).map_err(|e| e.to_string())
+}
+
 /// Each take as a session file with its span as a label (what feedback learning and a later
 /// recalibration replay).
 fn save_takes(dir: &Path, p: &NewProfile<'_>) -> Result<(), String> {

@@ -123,22 +123,55 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
         Phase::Setup => {
-            let lines = vec![
+            let modes: Vec<String> = [
+                super::CalibrationMode::Full,
+                super::CalibrationMode::Quick,
+                super::CalibrationMode::SyncOnly,
+            ]
+            .iter()
+            .map(|m| {
+                if *m == cal.mode {
+                    format!("[{}]", m.name())
+                } else {
+                    format!(" {} ", m.name())
+                }
+            })
+            .collect();
+            let mut lines = vec![
                 Line::from(""),
                 Line::from(format!("User name: {}▏", cal.name)),
-                Line::from(format!(
-                    "Repetitions per gesture: {} (up/down, 2..{MAX_REPS})   → {} takes of 5 s",
-                    cal.reps,
-                    cal.total()
-                )),
-                Line::from(""),
-                Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
-                Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
-                Line::from("The last repetition of each gesture is held out to report the accuracy."),
+                Line::from(format!("Calibration: {}   (←/→)", modes.join(" "))),
+                Line::from(cal.mode.describe()),
+            ];
+            match cal.mode {
+                super::CalibrationMode::Full => lines.extend([
+                    Line::from(format!(
+                        "Repetitions per gesture: {} (up/down, 2..{MAX_REPS})   → {} takes of 5 s",
+                        cal.reps,
+                        cal.total()
+                    )),
+                    Line::from(""),
+                    Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
+                    Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
+                    Line::from("The last repetition of each gesture is held out to report the accuracy."),
+                ]),
+                super::CalibrationMode::Quick => lines.extend([
+                    Line::from(format!("{} takes of 5 s, one of each gesture.", cal.total())),
+                    Line::from(""),
+                    Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
+                    Line::from("No take is held out (one of each): try the profile in Operate, recalibrate (Tab) or run full."),
+                ]),
+                super::CalibrationMode::SyncOnly => lines.extend([
+                    Line::from("1 take of 5 s: wave out (the hand bent outwards) for about 3 s."),
+                    Line::from(""),
+                    Line::from("It finds how the armband sits on you against the general model's pod order."),
+                ]),
+            }
+            lines.extend([
                 Line::from(""),
                 Line::styled("Type the name, then press Enter to start · Tab recalibrates the profile in use instead", bold),
                 Line::from(ctx.source_line),
-            ];
+            ]);
             frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
         Phase::Recording {
@@ -374,6 +407,16 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             });
             frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
         }
+        Phase::Recalibrated(r) if !cal.recalibrate => frame.render_widget(
+            Paragraph::new(recalibrate::general_result_lines(
+                r,
+                &cal.name,
+                cal.mode,
+                ctx.deterministic,
+            ))
+            .wrap(WRAP),
+            inner,
+        ),
         Phase::Recalibrated(r) => frame.render_widget(
             Paragraph::new(recalibrate::result_lines(r, &cal.name, ctx.deterministic)).wrap(WRAP),
             inner,
