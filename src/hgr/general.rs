@@ -23,7 +23,9 @@
 use super::adapt::{estimate_rotation, reference_from, Rotation, SyncError, SyncReference};
 use super::episode::Episode;
 use super::net::{NetConfig, QNetwork};
-use super::train::{batch_tensor_augmented, seed_weights, Augmentation, Hyper, Method, TrainError};
+use super::train::{
+    batch_tensor_augmented, l2_penalty, seed_weights, Augmentation, Hyper, Method, TrainError,
+};
 use crate::gesture::Gesture;
 use crate::rng::Rng;
 use crate::session::{EpnUser, Split};
@@ -269,21 +271,6 @@ impl Adam {
         }
         Ok(())
     }
-}
-
-fn l2_penalty(varmap: &VarMap, l2: f64) -> candle_core::Result<Option<Tensor>> {
-    if l2 == 0.0 {
-        return Ok(None);
-    }
-    let mut total: Option<Tensor> = None;
-    for v in varmap.all_vars() {
-        let s = v.as_tensor().sqr()?.sum_all()?;
-        total = Some(match total {
-            Some(t) => (t + s)?,
-            None => s,
-        });
-    }
-    total.map(|t| t * (l2 / 2.0)).transpose()
 }
 
 /// The window stream's generator for one block of one pass: a fixed function of the seed, the

@@ -401,7 +401,8 @@ pub fn seed_weights(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
     Ok(())
 }
 
-fn l2_penalty(varmap: &VarMap, l2: f64) -> candle_core::Result<Option<Tensor>> {
+/// The L2 penalty `l2 / 2 · Σ w²` over every variable (None when `l2` is 0), added to a loss.
+pub(crate) fn l2_penalty(varmap: &VarMap, l2: f64) -> candle_core::Result<Option<Tensor>> {
     if l2 == 0.0 {
         return Ok(None);
     }

@@ -788,16 +788,32 @@ impl Calibration {
             self.phase = Phase::Failed("no profile in use to recalibrate".into());
             return;
         };
-        let samples: Vec<EpnSample> = self
-            .takes
+        let work = recalibrate::job(pl, self.samples("new"), ctx.bundled_takes);
+        self.launch_adaptation(work, "recalibration", ctx, fx);
+    }
+
+    /// The accepted takes as training samples, ids `PREFIX_N`.
+    fn samples(&self, prefix: &str) -> Vec<EpnSample> {
+        self.takes
             .iter()
             .enumerate()
-            .map(|(i, t)| take_as_sample(t, &format!("new_{}", i + 1), Split::Training))
-            .collect();
-        let work = match recalibrate::job(pl, samples, ctx.bundled_takes) {
+            .map(|(i, t)| take_as_sample(t, &format!("{prefix}_{}", i + 1), Split::Training))
+            .collect()
+    }
+
+    /// Runs an adaptation `work` (a recalibration, or a new user's from the general model) on a
+    /// worker, its result awaited in the Training phase; `what` names it in failures.
+    fn launch_adaptation(
+        &mut self,
+        work: Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String>,
+        what: &str,
+        ctx: Ctx<'_>,
+        fx: &mut Vec<Effect>,
+    ) {
+        let work = match work {
             Ok(w) => w,
             Err(e) => {
-                self.phase = Phase::Failed(format!("recalibration failed: {e}"));
+                self.phase = Phase::Failed(format!("{what} failed: {e}"));
                 return;
             }
         };
@@ -810,7 +826,7 @@ impl Calibration {
             }),
             failed: JobResult::RecalibrationDone {
                 job,
-                result: Err("the recalibration worker stopped (a bug: see the log)".into()),
+                result: Err(format!("the {what} worker stopped (a bug: see the log)")),
             },
         };
         self.launch(job, worker, &ctx, fx);
@@ -823,33 +839,9 @@ impl Calibration {
             self.phase = Phase::Failed("no general model in this build".into());
             return;
         };
-        let samples: Vec<EpnSample> = self
-            .takes
-            .iter()
-            .enumerate()
-            .map(|(i, t)| take_as_sample(t, &format!("idx_{}", i + 1), Split::Training))
-            .collect();
         let fine_tune = self.mode == CalibrationMode::Quick;
-        let work = match recalibrate::adaptation_job(general, samples, Vec::new(), fine_tune) {
-            Ok(w) => w,
-            Err(e) => {
-                self.phase = Phase::Failed(format!("calibration failed: {e}"));
-                return;
-            }
-        };
-        let job = JobId::next();
-        let worker = Worker {
-            kind: JobKind::Recalibration,
-            work: Box::new(move |_| JobResult::RecalibrationDone {
-                job,
-                result: work(),
-            }),
-            failed: JobResult::RecalibrationDone {
-                job,
-                result: Err("the calibration worker stopped (a bug: see the log)".into()),
-            },
-        };
-        self.launch(job, worker, &ctx, fx);
+        let work = recalibrate::adaptation_job(general, self.samples("idx"), Vec::new(), fine_tune);
+        self.launch_adaptation(work, "calibration", ctx, fx);
     }
 
     /// Quick and none accepted: a new profile (the general model's settings and this user's
