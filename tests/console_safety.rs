@@ -459,6 +459,60 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
 }
 
 #[test]
+fn a_new_platform_starts_from_its_rest_pose_not_the_old_ones_setpoint() {
+    let mut app = console(SourceSpec::Demo, "switch-rest");
+    let rest = app.commander.mapping.mapper.setpoint();
+    // The helicopter flown away from rest (as a wave out held for a while would).
+    let mut away = rest;
+    away.travel_deg = -60.0;
+    away.elevation_deg = -5.0;
+    app.commander.mapping.mapper.set(away);
+    // heli-sim → ur5-sim → a fresh heli-sim, then armed: nothing jumps to −60°.
+    key(&mut app, "p");
+    key(&mut app, "p");
+    assert_eq!(app.platform_name(), "heli-sim");
+    assert_eq!(app.commander.mapping.mapper.setpoint(), rest);
+    key(&mut app, "a");
+    assert!(app.armed, "{}", message(&app));
+    app.advance(0.01);
+    let sent = last_setpoint(&app).expect("a setpoint");
+    assert!(sent.travel_deg.abs() < 1e-9, "{sent:?}");
+}
+
+#[test]
+fn leaving_the_calibrate_screen_mid_take_drops_the_take_and_typing_comes_back_to_the_name() {
+    let mut app = console(SourceSpec::Synthetic { seed: 1 }, "leave-take");
+    key(&mut app, "2");
+    for ch in ["e", "v", "a"] {
+        key(&mut app, ch);
+    }
+    key(&mut app, "enter");
+    wait(&mut app, 2.0);
+    assert!(matches!(
+        app.calibration.phase,
+        myopilot::console::calibrate::Phase::Recording { .. }
+    ));
+    key(&mut app, "esc");
+    assert_eq!(app.screen, Screen::Operate);
+    assert!(
+        message(&app).contains("take in progress was dropped"),
+        "{}",
+        message(&app)
+    );
+    // Nothing records out of sight.
+    wait(&mut app, 6.0);
+    assert!(matches!(
+        app.calibration.phase,
+        myopilot::console::calibrate::Phase::Setup
+    ));
+    // Back on Calibrate the name field has the keys again: `q` is a letter, not quit.
+    key(&mut app, "2");
+    key(&mut app, "q");
+    assert!(!app.quit);
+    assert_eq!(app.calibration.name, "evaq");
+}
+
+#[test]
 fn each_platform_switch_says_disarmed_once() {
     let mut app = console_on(SourceSpec::Demo, on_xbee(), "disarm-once");
     // heli-xbee → ur5-sim → heli-sim → heli-xbee, armed before each switch.

@@ -97,7 +97,8 @@ pub fn draw(app: &App, frame: &mut Frame) {
 
 fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     // What matters for safety comes first, so a narrow terminal never cuts it: the arm state,
-    // the watchdog, recording; then the screen, source, profile and platform.
+    // the watchdog, recording; then the screen, what drives what (profile → platform, its
+    // link), the source; parts that do not fit are left out whole.
     let mut spans = vec![Span::styled(" myopilot ", t.good())];
     let sep = || Span::styled(" │ ", t.dim());
     if app.armed {
@@ -127,18 +128,6 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     };
     spans.push(sep());
     spans.push(Span::raw(screen.to_string()));
-    spans.push(sep());
-    match app.source() {
-        Some(s) => spans.push(Span::raw(s.describe())),
-        None => spans.push(Span::raw("no source".to_string())),
-    }
-    // The live armband's line carries the driver's own measured rates.
-    if app.live.is_none() {
-        spans.push(Span::raw(format!(" EMG {:.0} Hz", app.emg_rate_hz)));
-        if app.imu_rate_hz > 0.0 {
-            spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));
-        }
-    }
     spans.push(sep());
     spans.push(Span::raw(format!(
         "{} → {}",
@@ -173,13 +162,47 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             t.alert(),
         ));
     }
+    spans.push(sep());
+    match app.source() {
+        Some(s) => spans.push(Span::raw(s.describe())),
+        None => spans.push(Span::raw("no source".to_string())),
+    }
+    // The live armband's line carries the driver's own measured rates.
+    if app.live.is_none() {
+        spans.push(Span::raw(format!(" EMG {:.0} Hz", app.emg_rate_hz)));
+        if app.imu_rate_hz > 0.0 {
+            spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));
+        }
+    }
     if !app.config.deterministic {
         if let Some(l) = app.latency_s {
             spans.push(sep());
             spans.push(Span::raw(format!("{:.2} ms/window", l * 1e3)));
         }
     }
-    frame.render_widget(Paragraph::new(Line::from(spans)), area);
+    frame.render_widget(
+        Paragraph::new(Line::from(whole_spans(spans, area.width))),
+        area,
+    );
+}
+
+/// The spans that fit `width` whole, in order: a part that does not fit is left out rather
+/// than cut mid-word (and a separator left hanging at the end goes too).
+fn whole_spans(spans: Vec<Span<'static>>, width: u16) -> Vec<Span<'static>> {
+    let mut used = 0usize;
+    let mut kept = Vec::new();
+    for s in spans {
+        let w = s.width();
+        if used + w > width as usize {
+            break;
+        }
+        used += w;
+        kept.push(s);
+    }
+    if kept.last().is_some_and(|s| s.content == " │ ") {
+        kept.pop();
+    }
+    kept
 }
 
 fn hint_actions(scope: Scope) -> &'static [Action] {

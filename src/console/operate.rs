@@ -126,13 +126,12 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 Style::new().add_modifier(Modifier::BOLD | Modifier::REVERSED)
             };
             lines.push(match practice {
-                Some(c) if c.active => Line::styled(
-                    format!("practice wearer: making {} now", c.gesture.label()),
-                    t.alert(),
-                ),
+                Some(c) if c.active => {
+                    Line::styled(format!("practice: {} NOW", c.gesture.label()), t.alert())
+                }
                 Some(c) => Line::styled(
                     format!(
-                        "practice wearer: {} in {:.0} s",
+                        "practice: {} in {:.0} s",
                         c.gesture.label(),
                         c.starts_in_s.ceil()
                     ),

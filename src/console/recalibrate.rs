@@ -190,7 +190,7 @@ pub fn general_result_lines(
     let what = if mode == super::calibrate::CalibrationMode::Quick {
         format!("{} calibration of {name}: the general model turned to you, then fine-tuned on your takes{secs}", mode.name())
     } else {
-        format!("{} calibration of {name}: the general model turned to you by the waveOut take, not trained{secs}", mode.name())
+        format!("{} calibration of {name}: the general model turned to you by the waveOut take (no training{})", mode.name(), secs.replacen(" in ", ", ", 1))
     };
     let accuracy = if mode == super::calibrate::CalibrationMode::Quick {
         format!(

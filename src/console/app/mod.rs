@@ -1039,6 +1039,10 @@ impl App {
         if screen != self.screen {
             self.interlock(Change::Screen);
         }
+        if self.screen == Screen::Calibrate && screen != Screen::Calibrate {
+            let fx = self.calibration.leave();
+            self.apply_effects(fx);
+        }
         self.screen = screen;
         self.help.close();
     }
@@ -1060,9 +1064,17 @@ impl App {
                 self.platform = Box::new(SimHeli::new());
                 self.say("heli-sim: the built-in simulated helicopter — DISARMED, a arms");
             }
-            (PlatformKind::Ur5Sim, _) => {
+            (PlatformKind::Ur5Sim, link) => {
                 self.platform = Box::new(Ur5Station::new(self.ur5_mapping, self.imu_calibration));
-                self.say("ur5-sim: the simulated UR5 painting arm — DISARMED, a arms");
+                // Without a port heli-xbee is not in the turn: say how it gets there.
+                let xbee = if link.is_none() {
+                    " (heli-xbee joins the turn once its port is picked: P)"
+                } else {
+                    ""
+                };
+                self.say(format!(
+                    "ur5-sim: the simulated UR5 painting arm — DISARMED, a arms{xbee}"
+                ));
             }
             (PlatformKind::HeliXbee, Some(link)) => {
                 self.platform = Box::new(XbeeHeli::start(link));
@@ -1072,6 +1084,13 @@ impl App {
                 self.say("heli-xbee needs --port PATH on the command line")
             }
         }
+        // The new platform starts from its rest pose: the helicopter Commander's setpoint (held
+        // from the platform before) starts there too, so arming never drives the new machine
+        // to where the old one was.
+        let m = &mut self.commander.mapping.mapper;
+        let rest = HeliMapper::new(m.mapping, m.limits).setpoint();
+        m.set(rest);
+        self.commander.mapping.measured_travel_deg = 0.0;
     }
 
     /// The safe command to the platform at once.

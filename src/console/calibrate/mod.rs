@@ -431,6 +431,16 @@ impl Calibration {
                     )));
                     return fx;
                 }
+                // A fresh line replaces whatever the name field said before.
+                fx.push(notice(&format!(
+                    "calibrating {name} ({}): {} take(s) of 5 s",
+                    if self.recalibrate {
+                        "recalibration"
+                    } else {
+                        self.mode.name()
+                    },
+                    self.total()
+                )));
                 self.name = name;
                 self.begin_take(ctx, &mut fx);
             }
@@ -566,6 +576,30 @@ impl Calibration {
             _ => {}
         }
         fx
+    }
+
+    /// The Calibrate screen left (Esc, another screen): a take or an IMU step in progress is
+    /// dropped, so nothing records out of sight; the accepted takes and the name are kept, and
+    /// the setup screen goes on from the next take.
+    pub fn leave(&mut self) -> Vec<Effect> {
+        if !matches!(self.phase, Phase::Recording { .. } | Phase::Pose { .. }) {
+            return Vec::new();
+        }
+        let what = if matches!(self.phase, Phase::Pose { .. }) {
+            "the IMU step"
+        } else {
+            "the take"
+        };
+        self.phase = Phase::Setup;
+        self.pose_done = false;
+        vec![
+            Effect::Cue(None),
+            Effect::CueSweep(false),
+            notice(&format!(
+                "calibration paused: {what} in progress was dropped, {} take(s) kept; 2 then Enter goes on",
+                self.takes.len()
+            )),
+        ]
     }
 
     /// A forearm attitude arriving (with every IMU sample): kept while the IMU step measures.

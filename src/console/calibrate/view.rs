@@ -167,6 +167,16 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     Line::from("It finds how the armband sits on you against the general model's pod order."),
                 ]),
             }
+            if !cal.takes.is_empty() {
+                lines.push(Line::styled(
+                    format!(
+                        "{} of {} takes kept: Enter goes on from the next one",
+                        cal.takes.len(),
+                        cal.total()
+                    ),
+                    bold,
+                ));
+            }
             lines.extend([
                 Line::from(""),
                 Line::styled("Type the name, then press Enter to start · Tab recalibrates the profile in use instead", bold),
@@ -527,7 +537,7 @@ fn draw_pose(
         )
     } else {
         (
-            "SWEEP — raise and lower the forearm, roll the wrist both ways, as far as is comfortable".to_string(),
+            "SWEEP — raise, lower, roll the wrist both ways, as far as is comfortable".to_string(),
             SWEEP_S - elapsed_s,
             SWEEP_S,
         )
@@ -551,7 +561,8 @@ fn draw_pose(
                 bold.add_modifier(Modifier::REVERSED),
             ),
             Line::from(format!("{:.1} s", left.max(0.0))),
-        ]),
+        ])
+        .wrap(WRAP),
         cue,
     );
     frame.render_widget(
