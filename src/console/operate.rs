@@ -323,6 +323,8 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 Some(s) if s.state == crate::platform::link::LinkState::Down => {
                     "link down, handed over"
                 }
+                // Stopped or interlocked, what leaves is the safe command, not the operator's.
+                _ if app.stopped => "safe hold sent",
                 _ => "sent",
             },
             (app.clock_s - at).max(0.0),

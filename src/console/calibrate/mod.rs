@@ -89,6 +89,12 @@ pub enum Phase {
     Failed(String),
 }
 
+/// Repetitions of each gesture a full calibration starts with: 3 to train on, the last one
+/// held out for the report. Three training takes is where the within-session curve on the
+/// shared data flattens (docs/results.md → Within-session: LDA 93.3 → 96.6 % from 2 to 3 takes
+/// and +2 points more at 4; the network 94.8 % at 2).
+pub const FULL_DEFAULT_REPS: usize = 4;
+
 /// How a new user is calibrated (chosen with ←/→ on the setup screen).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CalibrationMode {
@@ -190,7 +196,7 @@ impl Calibration {
     pub fn new(hyper: Hyper) -> Calibration {
         Calibration {
             name: String::new(),
-            reps: 5,
+            reps: FULL_DEFAULT_REPS,
             takes: Vec::new(),
             phase: Phase::Setup,
             hyper,
@@ -377,7 +383,11 @@ impl Calibration {
                     return fx;
                 }
                 self.mode = mode;
-                self.reps = if mode == CalibrationMode::Full { 5 } else { 1 };
+                self.reps = if mode == CalibrationMode::Full {
+                    FULL_DEFAULT_REPS
+                } else {
+                    1
+                };
             }
             (Phase::Setup, Action::MoreReps | Action::FewerReps) if !full => {}
             (Phase::Setup, Action::MoreReps) => self.reps = (self.reps + 1).min(MAX_REPS),
@@ -409,7 +419,7 @@ impl Calibration {
                 } else {
                     self.name.clear();
                     self.reps = if self.mode == CalibrationMode::Full {
-                        5
+                        FULL_DEFAULT_REPS
                     } else {
                         1
                     };
