@@ -146,6 +146,10 @@ pub struct RecalResult {
     pub rotation: Option<hgr::adapt::RotationEstimate>,
     /// Why there is no rotation, when there is none.
     pub rotation_note: Option<String>,
+    /// The rotation was applied to the takes (and is applied to the frames once accepted):
+    /// when clear, or always from a general model (it knows only its canonical pod order, so
+    /// an unturned user is further from it than a doubtful turn, as `eval --base` measures).
+    pub rotation_applied: bool,
     /// Window accuracy on the new takes before and after (the takes it trained on, so this
     /// shows it learned them, not how it generalises).
     pub before: f64,

@@ -24,18 +24,20 @@ pub fn job(
 ) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
     let old_samples =
         super::adapt::calibration_samples(&pl.profile.dir, bundled).unwrap_or_default();
-    adaptation_job(&pl.profile, samples, old_samples, true)
+    adaptation_job(&pl.profile, samples, old_samples, true, false)
 }
 
 /// A copy of `profile`'s model adapted to the takes `samples`, as a job for a worker: the
 /// rotation the waveOut take shows against the profile's `[sync]` reference, taken out of the
 /// takes when clear, then (`fine_tune`) a short fine-tune with `old_samples` replayed. Without
 /// `fine_tune` the weights are the profile's (a general model turned to a user by one take).
+/// From a `general` model any rotation found is taken out, clear or not.
 pub fn adaptation_job(
     profile: &crate::profile::Profile,
     samples: Vec<EpnSample>,
     old_samples: Vec<EpnSample>,
     fine_tune: bool,
+    general: bool,
 ) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
     let reference = profile.file.sync.clone();
     let featurizer = profile.file.featurizer.featurizer();
@@ -66,9 +68,8 @@ pub fn adaptation_job(
         // A clear turn is taken out of the takes first (as the sync take would), so the
         // fine-tune only learns what the turn does not explain (measured on the shared
         // data: README → Adaptation); the old takes are in the calibration's frame.
-        let turn = rotation
-            .filter(hgr::adapt::RotationEstimate::is_clear)
-            .map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
+        let applied = rotation.filter(|e| general || e.is_clear());
+        let turn = applied.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
         let mut f = crate::signal::Featurizer::new(featurizer).map_err(|e| e.to_string())?;
         let new: Vec<hgr::Episode> = samples
             .iter()
@@ -97,6 +98,7 @@ pub fn adaptation_job(
             varmap,
             rotation,
             rotation_note,
+            rotation_applied: applied.is_some(),
             before,
             after,
             secs: started.elapsed().as_secs_f64(),
@@ -120,7 +122,7 @@ pub fn accept(
 ) -> Result<String, String> {
     // The network learned the takes turned by their clear rotation (raw when none was
     // clear): the frames get the same from now on.
-    let clear = res.rotation.filter(hgr::adapt::RotationEstimate::is_clear);
+    let clear = res.rotation.filter(|_| res.rotation_applied);
     pl.rotation = clear.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
     pl.rotation_estimate = clear;
     // A profile made from a general model keeps its user's turn with the model it goes with.
@@ -217,7 +219,13 @@ pub fn general_result_lines(
 /// What the waveOut take showed of the armband's rotation, in a line.
 fn rotation_line(r: &RecalResult) -> String {
     match (&r.rotation, &r.rotation_note) {
-        (Some(e), _) if e.is_clear() => format!(
+        (Some(e), _) if r.rotation_applied && !e.is_clear() => format!(
+            "the waveOut take shows a rotation of {} (unclear: confidence {:.2}, correlation {:.2}): applied all the same, a general model knows only its own pod order",
+            e.describe(),
+            e.confidence(),
+            e.similarity
+        ),
+        (Some(e), _) if r.rotation_applied => format!(
             "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
             e.describe(),
             e.confidence(),

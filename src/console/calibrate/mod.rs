@@ -884,7 +884,8 @@ impl Calibration {
             return;
         };
         let fine_tune = self.mode == CalibrationMode::Quick;
-        let work = recalibrate::adaptation_job(general, self.samples("idx"), Vec::new(), fine_tune);
+        let work =
+            recalibrate::adaptation_job(general, self.samples("idx"), Vec::new(), fine_tune, true);
         self.launch_adaptation(work, "calibration", ctx, fx);
     }
 

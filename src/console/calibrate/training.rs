@@ -112,7 +112,7 @@ pub fn save_from_general(
 ) -> Result<crate::profile::Profile, String> {
     let rotation = res
         .rotation
-        .filter(hgr::adapt::RotationEstimate::is_clear)
+        .filter(|_| res.rotation_applied)
         .map(|e| e.rotation);
     let users = general.file.general.as_ref().map_or(0, |g| g.users.len());
     let file = crate::profile::ProfileFile {
