@@ -73,7 +73,7 @@ pub(crate) fn view(help: &Help, keymap: &Keymap, screen: Scope, frame: &mut Fram
     }
     lines.push(Line::from(""));
     lines.push(Line::from(
-        "Bindings come from keymaps/default.toml plus your --keymap file.",
+        "Keys from keymaps/default.toml + your --keymap file.",
     ));
     // Two columns when one would not hold every binding and the terminal is wide enough.
     let rows = lines.len() as u16;
