@@ -452,6 +452,15 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
     assert!(app.armed, "the arm key did nothing");
     assert_eq!(app.platform_name(), platform);
     assert!(app.picker.is_none() && !app.help.open && app.recording().is_none());
+    // The arm state and the stop stay in sight.
+    let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(70, 20)).expect("tty");
+    t.draw(|f| myopilot::console::draw::draw(&app, f))
+        .expect("draw");
+    let shown = myopilot::console::script::screen_text(&t);
+    assert!(
+        shown.contains("ARMED") && shown.contains("space stops"),
+        "{shown}"
+    );
     key(&mut app, "space");
     assert!(!app.armed && app.stopped, "the stop stopped");
     key(&mut app, "q");
@@ -686,7 +695,8 @@ fn a_quit_question_asked_on_a_terminal_too_small_is_shown_there() {
     assert!(!app.quit, "unsaved labels: asked first");
     let shown = screen_at(&app, 70, 20);
     assert!(
-        shown.contains("terminal too small") && shown.contains("n quit without saving"),
+        shown.to_lowercase().contains("terminal too small")
+            && shown.contains("n quit without saving"),
         "{shown}"
     );
     key(&mut app, "n");

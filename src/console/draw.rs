@@ -21,9 +21,21 @@ pub fn draw(app: &App, frame: &mut Frame) {
         color: app.config.color,
     };
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+        // The arm state and the stop stay in sight whatever the size.
+        let state = if app.armed {
+            "ARMED"
+        } else if app.stopped {
+            "STOPPED"
+        } else {
+            "disarmed"
+        };
         let mut msg = format!(
-            "terminal too small: {}×{}; myopilot needs at least {}×{}. Enlarge the window (q quits).",
-            area.width, area.height, MIN_SIZE.0, MIN_SIZE.1
+            "{state} → {}: space stops. Terminal too small: {}×{}; myopilot needs at least {}×{}. Enlarge the window (q quits).",
+            app.platform_name(),
+            area.width,
+            area.height,
+            MIN_SIZE.0,
+            MIN_SIZE.1
         );
         // A quit question asked here must be seen to be answered.
         if let (Some(_), Some((_, m))) = (app.quit_asked, &app.message) {
