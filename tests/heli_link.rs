@@ -383,6 +383,16 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
     );
     let status = app.platform.link_now();
     eprintln!("link status after the freeze: {status:?}");
+    // The safe form the link sends once brings the board out of its hold for the hold time:
+    // stop the board only once its latest telemetry, after the last setpoint, says it holds
+    // again (a loaded machine may take a while).
+    wait_for(3.0, || {
+        let log = log.lock().expect("log");
+        let last_setpoint = log.setpoints.last().map(|(t, _)| *t);
+        log.telemetry
+            .last()
+            .is_some_and(|(t, hold)| *hold && last_setpoint.is_none_or(|s| *t > s))
+    });
     stop.store(true, Ordering::Relaxed);
     drop(app);
     let stats = board.join().expect("board thread").expect("board ran");
@@ -544,4 +554,64 @@ fn a_link_that_closes_leaves_the_board_with_the_safe_command() {
         (0.0, 0.0),
         "the last setpoint the board got was not the safe one: {last:?}"
     );
+}
+
+#[test]
+fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
+    let dir = tempfile::Builder::new()
+        .prefix("myopilot-radiolost-")
+        .tempdir()
+        .expect("temp dir");
+    let name = dir.path().join("ttyXBEE");
+    let (board, stop, path, slave) = spawn_board();
+    std::os::unix::fs::symlink(&path, &name).expect("symlink");
+    let options = ConsoleOptions {
+        platform: PlatformSpec::HeliXbee(LinkConfig::new(&name.to_string_lossy())),
+        ..ConsoleOptions::demo().scripted()
+    };
+    let mut app = build(&options).expect("console");
+    app.player = None;
+    app.pipeline = None;
+    let link_is =
+        |app: &myopilot::console::App, want: LinkState| app.radio_link_state() == Some(want);
+    let tick = |app: &mut myopilot::console::App| {
+        app.advance(0.01);
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let up = (0..500).any(|_| {
+        tick(&mut app);
+        link_is(&app, LinkState::Connected)
+    });
+    assert!(up, "the link came up");
+    app.update(Action::ToggleArm);
+    assert!(app.armed);
+    // Unplugged while armed: disarmed, the safe command held.
+    std::fs::remove_file(&name).expect("unlink");
+    stop.store(true, Ordering::Relaxed);
+    board.join().expect("board thread").expect("board ran");
+    drop(slave);
+    let down = (0..500).any(|_| {
+        tick(&mut app);
+        !app.armed
+    });
+    assert!(down, "disarmed when the link went");
+    let said = app
+        .message
+        .as_ref()
+        .map(|m| m.1.clone())
+        .unwrap_or_default();
+    assert!(said.contains("radio link lost"), "{said}");
+    // Plugged back: the link reconnects, and nothing is armed until the operator arms.
+    let (board, stop, path, slave) = spawn_board();
+    std::os::unix::fs::symlink(&path, &name).expect("symlink");
+    let back = (0..800).any(|_| {
+        tick(&mut app);
+        link_is(&app, LinkState::Connected)
+    });
+    assert!(back, "the link came back");
+    assert!(!app.armed, "re-arming is the operator's act");
+    drop(app);
+    stop.store(true, Ordering::Relaxed);
+    board.join().expect("board thread").expect("board ran");
+    drop(slave);
 }

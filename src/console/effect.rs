@@ -22,6 +22,8 @@ pub enum Change {
     Source,
     /// The live armband's link dropped.
     ArmbandLost,
+    /// The radio link to the helicopter (heli-xbee) went down or silent.
+    RadioLost,
     /// Another model is in use (a profile picked, a version reverted, a recalibration
     /// accepted).
     Profile,
@@ -41,6 +43,7 @@ impl Change {
             Change::Screen => "screen changed",
             Change::Source => "source changed",
             Change::ArmbandLost => "armband link lost",
+            Change::RadioLost => "radio link lost",
             Change::Profile => "model changed",
             Change::Platform => "platform changed",
             Change::TextField => "typing",

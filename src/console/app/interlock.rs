@@ -62,6 +62,23 @@ impl App {
         self.replay.note_input.is_some() || self.calibrate_typing()
     }
 
+    /// Watches the radio link (called by `advance`): a link that was connected and went down
+    /// or silent disarms, so setpoints do not resume by themselves when it comes back (the
+    /// operator arms again).
+    pub(crate) fn watch_radio_link(&mut self) {
+        use crate::platform::link::LinkState;
+        match self.platform.status().link.map(|s| s.state) {
+            Some(LinkState::Connected) => self.radio_connected = true,
+            Some(LinkState::Down | LinkState::Silent) => {
+                if std::mem::take(&mut self.radio_connected) {
+                    self.interlock(Change::RadioLost);
+                }
+            }
+            Some(LinkState::Connecting) => {}
+            None => self.radio_connected = false,
+        }
+    }
+
     /// Watches the live armband's link (called by `advance`): a link that was streaming and
     /// dropped is a source change the operator did not make.
     pub(crate) fn watch_armband_link(&mut self) {

@@ -297,6 +297,8 @@ pub struct App {
     pub stopped: bool,
     /// The live armband was streaming at the last look (a drop is a source change).
     pub(crate) armband_streaming: bool,
+    /// The radio link (heli-xbee) was connected at the last tick: its loss disarms.
+    pub(crate) radio_connected: bool,
     /// The safe command is held because the interlock disarmed (not the stop key).
     pub interlocked: bool,
     /// The interlock's word, joined to every status message of the same action or tick.
@@ -411,6 +413,7 @@ impl App {
             armed,
             stopped: false,
             armband_streaming: false,
+            radio_connected: false,
             interlocked: false,
             interlock_note: None,
             safety: SafetyState::NoInput,
@@ -443,6 +446,11 @@ impl App {
     /// The platform's display name.
     pub fn platform_name(&self) -> &'static str {
         self.platform.kind().name()
+    }
+
+    /// The radio link's state at the last tick (None: no radio link on this platform).
+    pub fn radio_link_state(&self) -> Option<crate::platform::link::LinkState> {
+        self.platform.status().link.map(|s| s.state)
     }
 
     /// The helicopter's latest telemetry (None: none yet, or not a helicopter).
@@ -1247,6 +1255,7 @@ impl App {
             None => Default::default(),
         };
         self.watch_armband_link();
+        self.watch_radio_link();
         // This tick's records, each with its console time (data: its arrival), written in time
         // order once the tick's data is through (IMU samples interleave with the frames).
         let recording = self.recorder.is_some();
