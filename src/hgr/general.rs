@@ -245,22 +245,15 @@ impl Adam {
         let t = self.step as i32;
         let scale_m = 1.0 / (1.0 - self.beta1.powi(t));
         let scale_v = 1.0 / (1.0 - self.beta2.powi(t));
-        let data = varmap
-            .data()
-            .lock()
-            .map_err(|_| candle_core::Error::Msg("varmap poisoned".into()))?;
-        let mut names: Vec<&String> = data.keys().collect();
-        names.sort();
-        for name in names {
-            let var = &data[name];
+        for (name, var) in super::train::vars_by_name(varmap)? {
             let Some(g) = grads.get(var.as_tensor()) else {
                 continue;
             };
-            let m = match self.m.get(name) {
+            let m = match self.m.get(&name) {
                 Some(m) => ((m * self.beta1)? + (g * (1.0 - self.beta1))?)?,
                 None => (g * (1.0 - self.beta1))?,
             };
-            let v = match self.v.get(name) {
+            let v = match self.v.get(&name) {
                 Some(v) => ((v * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?,
                 None => (g.sqr()? * (1.0 - self.beta2))?,
             };

@@ -375,18 +375,26 @@ pub enum TrainError {
     Tensor(#[from] candle_core::Error),
 }
 
-/// Re-initialises every variable from `seed` (He-normal weights, zero biases), so a seed makes
-/// a run repeatable (candle's own initialisers draw from an unseeded generator).
-pub fn seed_weights(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
-    let mut rng = Rng::new(seed);
+/// The variables of `varmap` in name order: a fixed order, so a seed draws the same values and
+/// an optimiser steps the same way whatever the order of the map's hash table.
+pub(crate) fn vars_by_name(
+    varmap: &VarMap,
+) -> candle_core::Result<Vec<(String, candle_core::Var)>> {
     let data = varmap
         .data()
         .lock()
         .map_err(|_| candle_core::Error::Msg("varmap poisoned".into()))?;
-    let mut names: Vec<&String> = data.keys().collect();
-    names.sort();
-    for name in names {
-        let var = &data[name];
+    let mut vars: Vec<(String, candle_core::Var)> =
+        data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    vars.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(vars)
+}
+
+/// Re-initialises every variable from `seed` (He-normal weights, zero biases), so a seed makes
+/// a run repeatable (candle's own initialisers draw from an unseeded generator).
+pub fn seed_weights(varmap: &VarMap, seed: u64) -> candle_core::Result<()> {
+    let mut rng = Rng::new(seed);
+    for (name, var) in vars_by_name(varmap)? {
         let dims = var.dims().to_vec();
         let n: usize = dims.iter().product();
         let values: Vec<f32> = if name.ends_with("bias") {

@@ -799,18 +799,43 @@ impl Calibration {
         let Phase::Report { outcome, .. } = std::mem::replace(&mut self.phase, Phase::Setup) else {
             return;
         };
-        let name = self.name.clone();
-        let dir = ctx.profiles_dir.join(&name);
-        let new = training::NewProfile {
-            name: &name,
+        let (name, dir) = self.profile_dir(&ctx);
+        let saved =
+            training::save_profile(&dir, &self.new_profile(&name, self.hyper, &ctx), &outcome);
+        self.put_in_use(saved, name, fx);
+    }
+
+    /// The new profile's name and folder.
+    fn profile_dir(&self, ctx: &Ctx<'_>) -> (String, std::path::PathBuf) {
+        (self.name.clone(), ctx.profiles_dir.join(&self.name))
+    }
+
+    /// What an accepted calibration saves, trained with `hyper`.
+    fn new_profile<'a>(
+        &'a self,
+        name: &'a str,
+        hyper: Hyper,
+        ctx: &Ctx<'a>,
+    ) -> training::NewProfile<'a> {
+        training::NewProfile {
+            name,
             takes: &self.takes,
             reps: self.reps,
             imu: self.imu,
-            hyper: self.hyper,
+            hyper,
             heli: ctx.heli_mapping,
             source_name: ctx.source_name,
-        };
-        match training::save_profile(&dir, &new, &outcome) {
+        }
+    }
+
+    /// A profile just saved (or why not) put in use, the phase saying which.
+    fn put_in_use(
+        &mut self,
+        saved: Result<crate::profile::Profile, String>,
+        name: String,
+        fx: &mut Vec<Effect>,
+    ) {
+        match saved {
             Ok(profile) => {
                 match LivePipeline::new(profile) {
                     Ok(p) => fx.push(Effect::UseProfile {
@@ -821,9 +846,7 @@ impl Calibration {
                 }
                 self.phase = Phase::Saved(name);
             }
-            Err(e) => {
-                self.phase = Phase::Failed(format!("not saved: {e}"));
-            }
+            Err(e) => self.phase = Phase::Failed(format!("not saved: {e}")),
         }
     }
 
@@ -899,30 +922,10 @@ impl Calibration {
             self.phase = Phase::Failed("not saved: no general model in this build".into());
             return;
         };
-        let name = self.name.clone();
-        let dir = ctx.profiles_dir.join(&name);
-        let new = training::NewProfile {
-            name: &name,
-            takes: &self.takes,
-            reps: self.reps,
-            imu: self.imu,
-            hyper: general.file.training,
-            heli: ctx.heli_mapping,
-            source_name: ctx.source_name,
-        };
-        match training::save_from_general(&dir, &new, general, &res, self.mode) {
-            Ok(profile) => {
-                match LivePipeline::new(profile) {
-                    Ok(p) => fx.push(Effect::UseProfile {
-                        name: name.clone(),
-                        pipeline: Box::new(p),
-                    }),
-                    Err(e) => fx.push(notice(&format!("saved, but not usable here: {e}"))),
-                }
-                self.phase = Phase::Saved(name);
-            }
-            Err(e) => self.phase = Phase::Failed(format!("not saved: {e}")),
-        }
+        let (name, dir) = self.profile_dir(&ctx);
+        let new = self.new_profile(&name, general.file.training, &ctx);
+        let saved = training::save_from_general(&dir, &new, general, &res, self.mode);
+        self.put_in_use(saved, name, fx);
     }
 
     fn accept_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
