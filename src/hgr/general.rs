@@ -376,12 +376,7 @@ impl GeneralTrainer {
     pub fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
         let mut tensors = HashMap::new();
         {
-            let data = self
-                .varmap
-                .data()
-                .lock()
-                .map_err(|_| TrainError::Data("varmap poisoned".into()))?;
-            for (name, var) in data.iter() {
+            for (name, var) in super::train::vars_by_name(&self.varmap)? {
                 tensors.insert(format!("w.{name}"), var.as_tensor().copy()?);
             }
         }
@@ -546,13 +541,8 @@ impl GeneralTrainer {
             }
         }
         if !self.average.is_empty() {
-            let data = self
-                .varmap
-                .data()
-                .lock()
-                .map_err(|_| TrainError::Data("varmap poisoned".into()))?;
-            for (name, var) in data.iter() {
-                if let Some(a) = self.average.get(name) {
+            for (name, var) in super::train::vars_by_name(&self.varmap)? {
+                if let Some(a) = self.average.get(&name) {
                     var.set(a)?;
                 }
             }
@@ -573,18 +563,13 @@ impl GeneralTrainer {
             // Running mean: the n-th pass's weights enter with weight 1/n.
             self.state.averaged += 1;
             let w = 1.0 / self.state.averaged as f64;
-            let data = self
-                .varmap
-                .data()
-                .lock()
-                .map_err(|_| TrainError::Data("varmap poisoned".into()))?;
-            for (name, var) in data.iter() {
+            for (name, var) in super::train::vars_by_name(&self.varmap)? {
                 let now = var.as_tensor();
-                let next = match self.average.get(name) {
+                let next = match self.average.get(&name) {
                     Some(a) => ((a * (1.0 - w))? + (now * w)?)?,
                     None => now.copy()?,
                 };
-                self.average.insert(name.clone(), next);
+                self.average.insert(name, next);
             }
         }
         self.state.pass += 1;
