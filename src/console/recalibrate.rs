@@ -184,15 +184,17 @@ pub fn general_result_lines(
     deterministic: bool,
 ) -> Vec<Line<'static>> {
     let bold = Style::new().add_modifier(Modifier::BOLD);
-    let secs = if deterministic {
-        String::new()
-    } else {
-        format!(" in {:.1} s", r.secs)
+    let secs = |lead: &str| {
+        if deterministic {
+            String::new()
+        } else {
+            format!("{lead}{:.1} s", r.secs)
+        }
     };
     let what = if mode == super::calibrate::CalibrationMode::Quick {
-        format!("{} calibration of {name}: the general model turned to you, then fine-tuned on your takes{secs}", mode.name())
+        format!("{} calibration of {name}: the general model turned to you, then fine-tuned on your takes{}", mode.name(), secs(" in "))
     } else {
-        format!("{} calibration of {name}: the general model turned to you by the waveOut take (no training{})", mode.name(), secs.replacen(" in ", ", ", 1))
+        format!("{} calibration of {name}: the general model turned to you by the waveOut take (no training{})", mode.name(), secs(", "))
     };
     let accuracy = if mode == super::calibrate::CalibrationMode::Quick {
         format!(

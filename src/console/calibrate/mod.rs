@@ -601,7 +601,6 @@ impl Calibration {
             "the take"
         };
         self.phase = Phase::Setup;
-        self.pose_done = false;
         vec![
             Effect::Cue(None),
             Effect::CueSweep(false),
