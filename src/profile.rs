@@ -231,6 +231,14 @@ impl ProfileFile {
             c.validate()
                 .map_err(|m| invalid(path, format!("[imu] {m}")))?;
         }
+        if let Some(r) = &self.rotation {
+            if usize::from(r.shift) >= crate::signal::EMG_CHANNELS {
+                return Err(invalid(
+                    path,
+                    format!("[rotation] shift is {}, not 0..7 pods", r.shift),
+                ));
+            }
+        }
         let (bins, frames, _) = self.featurizer.featurizer().observation_shape();
         if self.network.bins != bins
             || self.network.frames != frames

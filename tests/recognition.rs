@@ -199,6 +199,19 @@ fn profiles_round_trip_and_bad_profiles_are_clear_errors() {
     assert!(err.contains("model.safetensors"), "{err}");
     std::fs::write(&model, &bytes).unwrap();
 
+    // A [rotation] beyond the armband's 8 pods.
+    let mut turned = profile_file(tiny(), h);
+    turned.rotation = Some(myopilot::hgr::adapt::Rotation {
+        shift: 9,
+        reversed: false,
+    });
+    std::fs::write(dir.join("profile.toml"), toml::to_string(&turned).unwrap()).unwrap();
+    let err = Profile::load(&dir).err().unwrap().to_string();
+    assert!(
+        err.contains("profile.toml") && err.contains("[rotation]"),
+        "{err}"
+    );
+
     // Weights that do not fit the declared network.
     let wider = NetConfig {
         filters: 3,
