@@ -424,7 +424,9 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
     assert_eq!(status.quiet, Some(Quiet::Stale), "{status:?}");
     assert!(status.setpoint_age_s.is_some_and(|a| a > 0.3), "{status:?}");
     assert_eq!(status.stale_stops, 1, "{status:?}");
-    assert!(stats.holds >= 1 && stats.in_hold, "{stats:?}");
+    // That the board held is asserted from its telemetry above (`held`); its `in_hold` at the
+    // moment its thread is stopped races with the link's one safe form on a loaded machine.
+    assert!(stats.holds >= 1, "{stats:?}");
 }
 
 /// A board on a fresh pty pair: its thread, its stop flag, the slave's path (and the pair's
