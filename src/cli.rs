@@ -486,31 +486,15 @@ pub enum MyoCommand {
     Decode(DecodeArgs),
 }
 
-/// What the bytes are.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum KindArg {
-    /// EMG notification (16 bytes, two frames).
-    Emg,
-    /// IMU notification (20 bytes).
-    Imu,
-    /// Battery level (1 byte).
-    Battery,
-    /// Firmware version (8 bytes).
-    Firmware,
-    /// Firmware info (20 bytes).
-    Info,
-    /// Classifier event (3 or 6 bytes).
-    Classifier,
-    /// Motion event (3 bytes).
-    Motion,
-}
-
 /// Arguments of `myo decode`.
 #[derive(Args)]
 pub struct DecodeArgs {
-    /// Characteristic.
-    #[arg(long, value_enum)]
-    pub kind: KindArg,
+    /// Characteristic: emg (16 bytes, two frames), imu (20), battery (1), firmware (8), info
+    /// (20), classifier (3 or 6), motion (3).
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(
+        myopilot::myo::protocol::CharKind::EACH.map(|k| k.name())
+    ))]
+    pub kind: String,
     /// The bytes, hex (spaces and colons allowed).
     pub hex: Vec<String>,
 }
@@ -589,8 +573,20 @@ pub enum FrameArg {
 /// Arguments of `heli-sim`.
 #[derive(Args)]
 pub struct HeliSimArgs {
-    /// Serial device to serve (the helicopter's end of the radio link, or one end of a
-    /// pseudo-terminal pair / null-modem cable).
+    #[command(flatten)]
+    pub serial: SerialArgs,
+    /// Request type the console sends (decides the receive frames sent back).
+    #[arg(long, value_enum, default_value = "tx")]
+    pub frame: FrameArg,
+    /// Rig file.
+    #[arg(long)]
+    pub rig: Option<PathBuf>,
+}
+
+/// The serial end of a radio link that `heli-sim` serves and `link monitor` reads.
+#[derive(Args)]
+pub struct SerialArgs {
+    /// Serial device: a radio's port, or one end of a pseudo-terminal pair / null-modem cable.
     #[arg(long)]
     pub port: String,
     /// Baud rate.
@@ -599,12 +595,6 @@ pub struct HeliSimArgs {
     /// Radio AP mode.
     #[arg(long, value_enum, default_value = "0")]
     pub api: ApiArg,
-    /// Request type the console sends (decides the receive frames sent back).
-    #[arg(long, value_enum, default_value = "tx")]
-    pub frame: FrameArg,
-    /// Rig file.
-    #[arg(long)]
-    pub rig: Option<PathBuf>,
     /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -670,18 +660,8 @@ pub struct FrameArgs {
 /// Arguments of `link monitor`.
 #[derive(Args)]
 pub struct MonitorArgs {
-    /// Serial device.
-    #[arg(long)]
-    pub port: String,
-    /// Baud rate.
-    #[arg(long, default_value_t = 9600)]
-    pub baud: u32,
-    /// Radio AP mode.
-    #[arg(long, value_enum, default_value = "0")]
-    pub api: ApiArg,
-    /// Stop after this many seconds (default: until Ctrl-C).
-    #[arg(long)]
-    pub seconds: Option<f64>,
+    #[command(flatten)]
+    pub serial: SerialArgs,
 }
 
 /// Adaptation options of `eval --train-each`.

@@ -40,6 +40,18 @@ impl Default for SynthConfig {
     }
 }
 
+/// An 8-pod activity pattern peaking at pod `peak` and falling off with the distance round the
+/// ring by `falloff[d]` (d = 0..4 pods away): the shape of a waveOut take, for tests of the sync
+/// rotation and the canonical frame.
+pub fn ring_pattern(peak: usize, falloff: [f32; 5]) -> [f32; EMG_CHANNELS] {
+    std::array::from_fn(|c| {
+        let d = (c as i32 - peak as i32)
+            .rem_euclid(8)
+            .min((peak as i32 - c as i32).rem_euclid(8));
+        falloff[d as usize]
+    })
+}
+
 /// Per-pod activation amplitude of a gesture in this synthetic model (raw/128 units): each
 /// gesture lights a different arc of pods (fist all of them), so a model can tell them apart.
 pub fn activation(g: Gesture) -> [f64; EMG_CHANNELS] {

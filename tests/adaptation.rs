@@ -14,8 +14,8 @@ use myopilot::hgr::adapt::{
     Rotation, SyncError, SyncReference,
 };
 use myopilot::hgr::day::{
-    adapt_and_score, clone_model, feedback_right, implied_labels, Adaptation, FeedbackLearner,
-    FeedbackLimits, FeedbackUpdate,
+    adapt_and_score, clone_model, feedback_right, implied_labels, Adaptation, Base,
+    FeedbackLearner, FeedbackLimits, FeedbackUpdate,
 };
 use myopilot::hgr::{self, Hyper, Method, NetConfig, TimePoint};
 use myopilot::profile::Profile;
@@ -292,6 +292,7 @@ fn day_experiments_run_end_to_end_on_real_data() {
         Adaptation::Sync(1),
         TimePoint::First,
         false,
+        &Base::Own,
     )
     .unwrap();
     assert_eq!(sync.adapted.samples, 5, "the sync take is not scored");
@@ -306,6 +307,7 @@ fn day_experiments_run_end_to_end_on_real_data() {
         Adaptation::Recalibrate(1),
         TimePoint::First,
         false,
+        &Base::Own,
     )
     .expect_err("nothing to score")
     .to_string();
@@ -318,6 +320,7 @@ fn day_experiments_run_end_to_end_on_real_data() {
         Adaptation::OnlineFeedback(1.0),
         TimePoint::First,
         false,
+        &Base::Own,
     )
     .unwrap();
     let (kept, reverted, resets) = online.updates.unwrap();

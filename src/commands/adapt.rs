@@ -4,7 +4,7 @@
 use super::shared::{for_each_file, progress_bars};
 use crate::cli::DayArgs;
 use anyhow::{Context, Result};
-use myopilot::hgr::day::{adapt_and_score, adapt_and_score_from, Adaptation, Base, DayOutcome};
+use myopilot::hgr::day::{adapt_and_score, Adaptation, Base, DayOutcome};
 use myopilot::hgr::{self, Hyper, TimePoint};
 use myopilot::profile::Profile;
 use myopilot::session::{read_epn, EpnUser, Split};
@@ -240,31 +240,29 @@ pub fn day_eval(
         let mut v: Vec<DayOutcome> = Vec::new();
         for &a in &adaptations {
             bar.set_message(format!("{}: {}", user.name, short_name(a)));
-            let outcome = match (given, &own) {
-                (Some(g), _) => adapt_and_score_from(
-                    &user,
+            let (net, varmap, hyper, base) = match (given, &own) {
+                (Some(g), _) => (
                     g.net,
                     g.varmap,
                     &g.hyper,
-                    a,
-                    time_point,
-                    args.allow_reversed,
-                    &Base::Given {
+                    Base::Given {
                         reference: g.reference,
                         channels: g.channels,
                     },
                 ),
-                (None, Some((base, _, _))) => adapt_and_score(
-                    &user,
-                    &base.net,
-                    &base.varmap,
-                    h,
-                    a,
-                    time_point,
-                    args.allow_reversed,
-                ),
+                (None, Some((own, _, _))) => (&own.net, &own.varmap, h, Base::Own),
                 (None, None) => unreachable!("a base model per user is trained when none is given"),
             };
+            let outcome = adapt_and_score(
+                &user,
+                net,
+                varmap,
+                hyper,
+                a,
+                time_point,
+                args.allow_reversed,
+                &base,
+            );
             v.push(outcome.with_context(|| format!("{}", path.display()))?);
         }
         bar.finish_and_clear();

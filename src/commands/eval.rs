@@ -185,6 +185,24 @@ fn say(out: &mut impl Write, json: bool, line: &str) -> Result<()> {
     Ok(())
 }
 
+/// The streaming recognizer's onset → event delays pooled over every replayed sample of
+/// `sets` (one per model), a line per stride (40, then 20 frames): median, 90th percentile,
+/// events, and gesture samples that never got the right event.
+fn print_delays(out: &mut impl Write, json: bool, sets: &[[hgr::EventDelays; 2]]) -> Result<()> {
+    for (k, stride) in [(0usize, 40usize), (1, 20)] {
+        let all: Vec<f64> = sets
+            .iter()
+            .flat_map(|d| d[k].delays_s.iter().copied())
+            .collect();
+        let missed: usize = sets.iter().map(|d| d[k].missed).sum();
+        if let Some((med, p90)) = hgr::median_p90(&all) {
+            let line = format!("streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len());
+            say(out, json, &line)?;
+        }
+    }
+    Ok(())
+}
+
 /// `eval --train-each FILES --within-session K`: per recording session, train on its first K
 /// takes of each gesture and score the rest of the session; a progress line per user on
 /// stderr, then the score table and confusion matrix (or JSON), and the scored takes'
@@ -238,6 +256,11 @@ fn within_session_eval(
         print_score_table(out, &rows)?;
         print_confusion(out, &rows)?;
     }
+    let delay_sets: Vec<[hgr::EventDelays; 2]> = outcomes
+        .iter()
+        .flat_map(|o| o.sessions.iter().map(|s| s.delays.clone()))
+        .collect();
+    print_delays(out, args.json, &delay_sets)?;
     if let Some(path) = &args.responses {
         write_json_atomically(path, &hgr::within::responses(&outcomes))?;
         say(
@@ -384,17 +407,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             delay_sets.push(o.delays.clone());
             curves.push((o.user.clone(), o.trained.curve.clone()));
         }
-        for (k, stride) in [(0usize, 40usize), (1, 20)] {
-            let all: Vec<f64> = delay_sets
-                .iter()
-                .flat_map(|d| d[k].delays_s.iter().copied())
-                .collect();
-            let missed: usize = delay_sets.iter().map(|d| d[k].missed).sum();
-            if let Some((med, p90)) = hgr::median_p90(&all) {
-                let line = format!("streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len());
-                say(out, args.json, &line)?;
-            }
-        }
+        print_delays(out, args.json, &delay_sets)?;
     } else {
         let (Some(profile), Some(data)) = (&args.profile, &args.data) else {
             bail!("say what to evaluate: --profile DIR --data USER.json, or --train-each FILES...");

@@ -101,50 +101,40 @@ pub fn features(out: &mut impl Write, args: &FeaturesArgs) -> Result<()> {
         .into_iter()
         .nth(args.window)
         .context("window vanished")?;
+    print_observation(out, &recording, args, &obs, total)?;
+    Ok(())
+}
+
+/// One observation as JSON (`--json`: the array and its axes) or as text tables per channel.
+fn print_observation(
+    out: &mut impl Write,
+    rec: &Recording,
+    args: &FeaturesArgs,
+    obs: &Observation,
+    total: usize,
+) -> Result<()> {
     if args.json {
-        print_observation_json(out, &recording, args, &obs, total)?;
-    } else {
-        print_observation_text(out, &recording, args, &obs, total)?;
+        let data: Vec<Vec<Vec<f32>>> = (0..obs.bins)
+            .map(|f| {
+                (0..obs.frames)
+                    .map(|t| (0..obs.channels).map(|c| obs.at(f, t, c)).collect())
+                    .collect()
+            })
+            .collect();
+        let value = serde_json::json!({
+            "recording": rec.label,
+            "window": args.window,
+            "windows": total,
+            "start_frame": obs.start_frame,
+            "end_frame": obs.end_frame(args.window_len),
+            "shape": [obs.bins, obs.frames, obs.channels],
+            "axes": ["frequency_hz (0..12)", "time_frame (24-point Hamming, hop 12)", "channel (emg1..8, qw, qx, qy, qz)"],
+            "units": "|STFT|^2 of the rectified, 15 Hz low-passed signal (raw/128 units)",
+            "data": data,
+        });
+        writeln!(out, "{}", serde_json::to_string(&value)?)?;
+        return Ok(());
     }
-    Ok(())
-}
-
-fn print_observation_json(
-    out: &mut impl Write,
-    rec: &Recording,
-    args: &FeaturesArgs,
-    obs: &Observation,
-    total: usize,
-) -> Result<()> {
-    let data: Vec<Vec<Vec<f32>>> = (0..obs.bins)
-        .map(|f| {
-            (0..obs.frames)
-                .map(|t| (0..obs.channels).map(|c| obs.at(f, t, c)).collect())
-                .collect()
-        })
-        .collect();
-    let value = serde_json::json!({
-        "recording": rec.label,
-        "window": args.window,
-        "windows": total,
-        "start_frame": obs.start_frame,
-        "end_frame": obs.end_frame(args.window_len),
-        "shape": [obs.bins, obs.frames, obs.channels],
-        "axes": ["frequency_hz (0..12)", "time_frame (24-point Hamming, hop 12)", "channel (emg1..8, qw, qx, qy, qz)"],
-        "units": "|STFT|^2 of the rectified, 15 Hz low-passed signal (raw/128 units)",
-        "data": data,
-    });
-    writeln!(out, "{}", serde_json::to_string(&value)?)?;
-    Ok(())
-}
-
-fn print_observation_text(
-    out: &mut impl Write,
-    rec: &Recording,
-    args: &FeaturesArgs,
-    obs: &Observation,
-    total: usize,
-) -> Result<()> {
     let names = [
         "emg1", "emg2", "emg3", "emg4", "emg5", "emg6", "emg7", "emg8", "qw", "qx", "qy", "qz",
     ];

@@ -143,18 +143,19 @@ fn load_checkpoint(dir: &Path) -> Result<(Checkpoint, Vec<String>)> {
     ))
 }
 
-/// Progress of a general run: a bar over all user-passes on a terminal, else a line per user
-/// on stderr with the elapsed time and an ETA from this run's pace.
+/// Progress of a general run: a bar over all user-passes on a terminal (when `bars`), else a
+/// line per user on stderr, after `label`, with the elapsed time and an ETA from this run's pace.
 struct Progress {
     bar: indicatif::ProgressBar,
     live: bool,
+    label: String,
     started: Instant,
     at_start: usize,
 }
 
 impl Progress {
-    fn new(total: usize, at: usize) -> Progress {
-        let live = progress_bars();
+    fn new(total: usize, at: usize, label: &str, bars: bool) -> Progress {
+        let live = bars && progress_bars();
         let bar = if live {
             let b = indicatif::ProgressBar::new(total as u64);
             b.set_style(
@@ -172,6 +173,7 @@ impl Progress {
         Progress {
             bar,
             live,
+            label: label.to_string(),
             started: Instant::now(),
             at_start: at,
         }
@@ -194,7 +196,8 @@ impl Progress {
             let eta = elapsed / done as f64 * total.saturating_sub(at) as f64;
             let _ = writeln!(
                 std::io::stderr(),
-                "pass {}/{}, user {}/{} {}{loss}; {:.0} s elapsed, eta {:.0} s",
+                "{}pass {}/{}, user {}/{} {}{loss}; {:.0} s elapsed, eta {:.0} s",
+                self.label,
                 p.pass + 1,
                 p.passes,
                 p.done,
@@ -224,22 +227,14 @@ pub fn pretrain(
         frame.clone(),
         settings.mix_users,
     )?;
-    let started = Instant::now();
     let n = r.files.len();
     let files = r.files.clone();
+    // Folds run beside other output on stdout: lines on stderr, never a bar.
+    let progress = Progress::new(h.epochs * n, 0, &format!("{label}: pretraining "), false);
     t.run(
         settings,
         |i| load_user(&files[i]),
-        |p| {
-            let _ = writeln!(
-                std::io::stderr(),
-                "{label}: pretraining pass {}/{}, user {}/{n}, {:.0} s",
-                p.pass + 1,
-                p.passes,
-                p.done,
-                started.elapsed().as_secs_f64()
-            );
-        },
+        |p| progress.user(p),
         |_| Ok(()),
     )?;
     Ok((t, frame))
@@ -298,6 +293,8 @@ pub fn train_general(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     let progress = Progress::new(
         trainer.state.hyper.epochs * n,
         trainer.state.pass * n + trainer.state.position,
+        "",
+        true,
     );
     let end = trainer.run(
         &settings,

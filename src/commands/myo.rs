@@ -1,6 +1,6 @@
 //! `devices`, `record`, `myo decode`: the armband on the command line.
 
-use crate::cli::{DecodeArgs, DevicesArgs, KindArg, RecordArgs};
+use crate::cli::{DecodeArgs, DevicesArgs, RecordArgs};
 use anyhow::{Context, Result};
 use myopilot::myo::ble::BleTransport;
 use myopilot::myo::protocol::{self, CharKind};
@@ -121,15 +121,9 @@ pub fn record_command(out: &mut impl Write, args: &RecordArgs) -> Result<()> {
 pub fn decode(out: &mut impl Write, args: &DecodeArgs) -> Result<()> {
     let text = args.hex.join(" ");
     let bytes = protocol::parse_hex(&text).map_err(|e| anyhow::anyhow!("hex {text:?}: {e}"))?;
-    let kind = match args.kind {
-        KindArg::Emg => CharKind::Emg(0),
-        KindArg::Imu => CharKind::Imu,
-        KindArg::Battery => CharKind::Battery,
-        KindArg::Firmware => CharKind::Firmware,
-        KindArg::Info => CharKind::Info,
-        KindArg::Classifier => CharKind::Classifier,
-        KindArg::Motion => CharKind::Motion,
-    };
+    // clap has checked the name against CharKind::EACH.
+    let kind = CharKind::from_name(&args.kind)
+        .with_context(|| format!("--kind {}: not a characteristic", args.kind))?;
     let decoded = protocol::decode(kind, &bytes)?;
     let mut json = serde_json::to_value(&decoded)?;
     if let protocol::Decoded::Info(i) = &decoded {

@@ -394,9 +394,9 @@ fn open_port(port: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>> {
 /// `heli-sim`.
 pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
     let rig = rig(&args.rig)?;
-    let mut port = open_port(&args.port, args.baud)?;
+    let mut port = open_port(&args.serial.port, args.serial.baud)?;
     let stop = stop_flag();
-    if let Some(s) = args.seconds {
+    if let Some(s) = args.serial.seconds {
         let st = stop.clone();
         std::thread::spawn(move || {
             std::thread::sleep(Duration::from_secs_f64(s.clamp(0.0, 1e7)));
@@ -404,14 +404,14 @@ pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
         });
     }
     let config = BoardConfig {
-        mode: args.api.into(),
+        mode: args.serial.api.into(),
         frame: args.frame.into(),
         ..BoardConfig::default()
     };
     writeln!(
         out,
         "heli-sim: serving {} ({} baud, {:?}); Ctrl-C to stop",
-        args.port, args.baud, config.mode
+        args.serial.port, args.serial.baud, config.mode
     )?;
     out.flush()?;
     let sim = HeliSim::new(rig.model, rig.controller);
@@ -429,7 +429,7 @@ pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
             s.lines.checksum + s.lines.field + s.lines.shape + s.lines.too_long + s.lines.version,
         );
     })
-    .with_context(|| format!("{}: serial port failed", args.port))?;
+    .with_context(|| format!("{}: serial port failed", args.serial.port))?;
     writeln!(
         out,
         "heli-sim: stopped; {} setpoints, {} telemetry, {} safe holds",
@@ -488,9 +488,9 @@ pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
 
 /// `link monitor`.
 pub fn link_monitor(out: &mut impl Write, args: &MonitorArgs) -> Result<()> {
-    let mut port = open_port(&args.port, args.baud)?;
+    let mut port = open_port(&args.serial.port, args.serial.baud)?;
     let stop = stop_flag();
-    let mode: ApiMode = args.api.into();
+    let mode: ApiMode = args.serial.api.into();
     let mut frames = FrameDecoder::new(mode);
     let mut lines = LineDecoder::new();
     let started = Instant::now();
@@ -498,17 +498,18 @@ pub fn link_monitor(out: &mut impl Write, args: &MonitorArgs) -> Result<()> {
     writeln!(
         out,
         "monitoring {} ({} baud, {:?}); Ctrl-C to stop",
-        args.port, args.baud, mode
+        args.serial.port, args.serial.baud, mode
     )?;
     while !stop.load(Ordering::Relaxed)
         && args
+            .serial
             .seconds
             .is_none_or(|s| started.elapsed().as_secs_f64() < s)
     {
         let n = match port.read(&mut buf) {
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
-            Err(e) => return Err(e).with_context(|| format!("{}: read failed", args.port)),
+            Err(e) => return Err(e).with_context(|| format!("{}: read failed", args.serial.port)),
         };
         let t = started.elapsed().as_secs_f64();
         let payloads: Vec<Vec<u8>> = if mode == ApiMode::Transparent {

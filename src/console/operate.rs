@@ -274,37 +274,34 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     match app.telemetry() {
         Some(tm) => {
             let a = tm.angles;
-            if narrow {
-                lines.push(Line::from(format!(
-                    "travel {:+6.1}°  sp {}",
-                    a.travel_deg,
-                    fmt_sp(sp.map(|s| s.travel_deg))
-                )));
-                lines.push(Line::from(format!(
-                    "elev   {:+6.1}°  sp {}",
-                    a.elevation_deg,
-                    fmt_sp(sp.map(|s| s.elevation_deg))
-                )));
-                lines.push(Line::from(format!(
-                    "pitch  {:+6.1}°  {:.2}/{:.2} N",
-                    a.pitch_deg, tm.front_n, tm.back_n
-                )));
+            // The compact form: short labels, "sp" for setpoint; the same rows either way.
+            let (label_w, deg_w, sp_word) = if narrow {
+                (6, 6, "sp")
             } else {
-                lines.push(Line::from(format!(
-                    "travel    {:+7.1}°  setpoint {}",
-                    a.travel_deg,
-                    fmt_sp(sp.map(|s| s.travel_deg))
-                )));
-                lines.push(Line::from(format!(
-                    "elevation {:+7.1}°  setpoint {}",
-                    a.elevation_deg,
-                    fmt_sp(sp.map(|s| s.elevation_deg))
-                )));
-                lines.push(Line::from(format!(
-                    "pitch     {:+7.1}°  motors {:.2} / {:.2} N",
-                    a.pitch_deg, tm.front_n, tm.back_n
-                )));
-            }
+                (9, 7, "setpoint")
+            };
+            let row = |long: &str, short: &str, deg: f64, tail: String| {
+                let label = if narrow { short } else { long };
+                Line::from(format!("{label:<label_w$} {deg:+deg_w$.1}°  {tail}"))
+            };
+            lines.push(row(
+                "travel",
+                "travel",
+                a.travel_deg,
+                format!("{sp_word} {}", fmt_sp(sp.map(|s| s.travel_deg))),
+            ));
+            lines.push(row(
+                "elevation",
+                "elev",
+                a.elevation_deg,
+                format!("{sp_word} {}", fmt_sp(sp.map(|s| s.elevation_deg))),
+            ));
+            let motors = if narrow {
+                format!("{:.2}/{:.2} N", tm.front_n, tm.back_n)
+            } else {
+                format!("motors {:.2} / {:.2} N", tm.front_n, tm.back_n)
+            };
+            lines.push(row("pitch", "pitch", a.pitch_deg, motors));
             if tm.safe_hold {
                 lines.push(Line::styled(
                     "board: SAFE HOLD (no fresh setpoint)",

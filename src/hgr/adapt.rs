@@ -545,12 +545,7 @@ mod tests {
     use super::*;
 
     fn pattern(peak: usize) -> [f32; 8] {
-        std::array::from_fn(|c| {
-            let d = (c as i32 - peak as i32)
-                .rem_euclid(8)
-                .min((peak as i32 - c as i32).rem_euclid(8));
-            [1.0, 0.5, 0.15, 0.05, 0.02][d as usize]
-        })
+        crate::synth::ring_pattern(peak, [1.0, 0.5, 0.15, 0.05, 0.02])
     }
 
     #[test]

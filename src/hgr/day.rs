@@ -191,36 +191,14 @@ pub enum Base<'a> {
     },
 }
 
-/// Runs one adaptation on one user, starting from the base model trained on their training
-/// split (`net`, `varmap`: left unchanged).
-pub fn adapt_and_score(
-    user: &EpnUser,
-    net: &QNetwork,
-    varmap: &VarMap,
-    hyper: &Hyper,
-    adaptation: Adaptation,
-    time_point: TimePoint,
-    allow_reversed: bool,
-) -> Result<DayOutcome, TrainError> {
-    adapt_and_score_from(
-        user,
-        net,
-        varmap,
-        hyper,
-        adaptation,
-        time_point,
-        allow_reversed,
-        &Base::Own,
-    )
-}
-
-/// [`adapt_and_score`] from a chosen base. With [`Base::Given`], recalibration applies the
+/// Runs one adaptation on one user from a base model (`net`, `varmap`: left unchanged):
+/// [`Base::Own`], the model trained on their own training split; with [`Base::Given`], recalibration applies the
 /// sync rotation found against the base's reference whenever the takes' waveOut gives one
 /// (clear or not: a general model knows only its canonical frame, so an unturned user is
 /// further from it than a doubtful turn), and online feedback is refused (it checks against
 /// the user's own calibration takes).
 #[allow(clippy::too_many_arguments)]
-pub fn adapt_and_score_from(
+pub fn adapt_and_score(
     user: &EpnUser,
     net: &QNetwork,
     varmap: &VarMap,

@@ -613,12 +613,10 @@ mod tests {
     use crate::synth::{synthetic_user, SynthConfig};
 
     fn bump(peak: usize) -> [f32; 8] {
-        unit(std::array::from_fn(|c| {
-            let d = (c as i32 - peak as i32)
-                .rem_euclid(8)
-                .min((peak as i32 - c as i32).rem_euclid(8));
-            [1.0, 0.55, 0.2, 0.08, 0.03][d as usize]
-        }))
+        unit(crate::synth::ring_pattern(
+            peak,
+            [1.0, 0.55, 0.2, 0.08, 0.03],
+        ))
     }
 
     #[test]

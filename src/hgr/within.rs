@@ -9,7 +9,7 @@
 
 use super::agent::Answer;
 use super::eval::{SampleResult, TimePoint, UserScore};
-use super::experiment::train_and_score_checked;
+use super::experiment::{train_and_score_checked, EventDelays};
 use super::train::{Hyper, TrainError};
 use crate::gesture::GESTURE_COUNT;
 use crate::session::{EpnSample, EpnUser, Split};
@@ -232,6 +232,9 @@ pub struct SessionOutcome {
     pub score: UserScore,
     /// The answers on the scored takes, in recording order.
     pub scored: Vec<ScoredTake>,
+    /// Onset → event delays of the streaming recognizer replaying the scored takes, at strides
+    /// 40 and 20 (as the cross-session eval reports them).
+    pub delays: [EventDelays; 2],
 }
 
 /// One user's within-session result: a model per session, scores pooled over the sessions.
@@ -304,6 +307,7 @@ pub fn train_and_score_within(
             train_s: o.train_s,
             score: o.score,
             scored,
+            delays: o.delays,
         });
     }
     let results: Vec<SampleResult> = sessions

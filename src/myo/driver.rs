@@ -364,7 +364,10 @@ impl Driver {
             format!("connecting to {}", dev.label()),
         );
         limited("connect", self.config.connect_timeout, t.connect(id)).await?;
-        let result = self.set_up_and_stream(t, dev, commands).await;
+        let result = match self.set_up(t, dev).await {
+            Ok((events, since)) => self.stream(t, id, events, since, commands).await,
+            Err(e) => Err(e),
+        };
         if let Ok(Ended::Lost(_)) | Err(_) = &result {
             let _ = limited("disconnect", op, t.disconnect(id)).await;
             self.monitor.end_stretch();
@@ -372,12 +375,13 @@ impl Driver {
         result
     }
 
-    async fn set_up_and_stream<T: Transport>(
+    /// Discovers, reads, subscribes and starts raw streaming; returns the notification queue
+    /// and the instant streaming began.
+    async fn set_up<T: Transport>(
         &mut self,
         t: &T,
         dev: &Advert,
-        commands: &mut UnboundedReceiver<DriverCommand>,
-    ) -> Result<Ended, TransportError> {
+    ) -> Result<(UnboundedReceiver<LinkEvent>, Instant), TransportError> {
         let id = dev.id.as_str();
         let op = self.config.op_timeout;
         let chars = limited("discover services", op, t.discover(id)).await?;
@@ -389,7 +393,7 @@ impl Driver {
                 });
             }
         }
-        let mut events = t.events(id).await?;
+        let events = t.events(id).await?;
         let firmware = match limited("read firmware", op, t.read(id, FIRMWARE_CHAR)).await {
             Ok(bytes) => protocol::decode_firmware(&bytes).ok(),
             Err(_) => None,
@@ -437,6 +441,19 @@ impl Driver {
             LinkState::Streaming,
             format!("{} connected{fw}: raw EMG 200 Hz + IMU 50 Hz", dev.label()),
         );
+        Ok((events, now))
+    }
+
+    /// Streams until the link is lost or a stop arrives: notifications decoded, the keep-alive
+    /// sent, a stall asked to stream again once and then dropped, rates reported.
+    async fn stream<T: Transport>(
+        &mut self,
+        t: &T,
+        id: &str,
+        mut events: UnboundedReceiver<LinkEvent>,
+        now: Instant,
+        commands: &mut UnboundedReceiver<DriverCommand>,
+    ) -> Result<Ended, TransportError> {
         let mut keep_alive =
             tokio::time::interval_at(now + self.config.keep_alive, self.config.keep_alive);
         let mut tick = tokio::time::interval(Duration::from_millis(250));

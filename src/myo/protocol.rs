@@ -90,6 +90,22 @@ impl CharKind {
         })
     }
 
+    /// One of each kind (EMG as its first characteristic), in the order `myo decode` lists them.
+    pub const EACH: [CharKind; 7] = [
+        CharKind::Emg(0),
+        CharKind::Imu,
+        CharKind::Battery,
+        CharKind::Firmware,
+        CharKind::Info,
+        CharKind::Classifier,
+        CharKind::Motion,
+    ];
+
+    /// The kind of a [`CharKind::name`], None for another word.
+    pub fn from_name(name: &str) -> Option<CharKind> {
+        CharKind::EACH.into_iter().find(|k| k.name() == name)
+    }
+
     /// The name used in messages and on the command line (`myo decode --kind NAME`).
     pub fn name(self) -> &'static str {
         match self {

@@ -107,11 +107,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             let lines = vec![
                 Line::from(""),
                 Line::styled(format!("Recalibrate {} (the profile in use)", cal.name), bold),
-                Line::from(format!(
-                    "Takes per gesture: {} (up/down, 1..{MAX_REPS})   → {} takes of 5 s",
-                    cal.reps,
-                    cal.total()
-                )),
+                reps_line("Takes per gesture", 1, cal),
                 Line::from(""),
                 Line::from("For the day the armband sits differently: the network is trained a little further"),
                 Line::from("on the new takes, old takes replayed (seconds)."),
@@ -145,11 +141,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             ];
             match cal.mode {
                 super::CalibrationMode::Full => lines.extend([
-                    Line::from(format!(
-                        "Repetitions per gesture: {} (up/down, 2..{MAX_REPS})   → {} takes of 5 s",
-                        cal.reps,
-                        cal.total()
-                    )),
+                    reps_line("Repetitions per gesture", 2, cal),
                     Line::from(""),
                     Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
                     Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
@@ -647,4 +639,14 @@ mod tests {
         // Too narrow for every label: none overlaps.
         assert!(time_axis(1000, 10).starts_with("0 s"));
     }
+}
+
+/// The setup's line of repetitions: how many per gesture (and the keys' range from `min`),
+/// and the takes that makes.
+fn reps_line(label: &str, min: usize, cal: &Calibration) -> Line<'static> {
+    Line::from(format!(
+        "{label}: {} (up/down, {min}..{MAX_REPS})   → {} takes of 5 s",
+        cal.reps,
+        cal.total()
+    ))
 }
