@@ -243,9 +243,10 @@ pub struct EvalArgs {
     /// Folds of --general (default 4).
     #[arg(long, requires = "general")]
     pub folds: Option<usize>,
-    /// With --general: score only the first N folds (each still pretrained on all others).
-    #[arg(long, requires = "general")]
-    pub only_folds: Option<usize>,
+    /// With --general: score only these folds, numbered from 1 (e.g. `--only-folds 3,4`; each
+    /// still pretrained on all the others), so folds can run in separate processes.
+    #[arg(long, requires = "general", value_delimiter = ',')]
+    pub only_folds: Vec<usize>,
     /// The user's EPN JSON file whose testingSamples are scored (with --profile).
     #[arg(long)]
     pub data: Option<PathBuf>,

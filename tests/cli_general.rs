@@ -279,7 +279,7 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
         "--folds",
         "3",
         "--only-folds",
-        "1",
+        "2",
         "--train-each",
         data.to_str().unwrap(),
         "--filters",
@@ -292,10 +292,15 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
         "1",
         "--responses",
         r.to_str().unwrap(),
+        "--models",
+        dir.join("models").to_str().unwrap(),
     ]);
     assert!(out.contains("3 folds of 3 users (1 run)"), "{out}");
-    assert!(out.contains("fold 1/3: pretrained on 2 users in"), "{out}");
-    assert!(out.contains("held out: a"), "{out}");
+    // The within-session split beside the cross-session one, from the same fold model.
+    assert!(out.contains("within-session split"), "{out}");
+    assert_eq!(out.matches("recalibrate K = 1").count(), 4, "{out}");
+    assert!(out.contains("fold 2/3: pretrained on 2 users in"), "{out}");
+    assert!(out.contains("held out: b"), "{out}");
     assert!(out.contains("all 1 held-out users of 1 fold(s)"), "{out}");
     for title in ["rotation correction from the first 1", "recalibrate K = 1"] {
         assert!(out.contains(title), "{title}: {out}");
@@ -303,5 +308,51 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
     // One responses file per adaptation, the held-out user only.
     let v: Value =
         serde_json::from_slice(&std::fs::read(dir.join("r.sync-1.json")).unwrap()).unwrap();
-    assert_eq!(v.as_object().unwrap().keys().collect::<Vec<_>>(), ["a"]);
+    assert_eq!(v.as_object().unwrap().keys().collect::<Vec<_>>(), ["b"]);
+    // The fold's model was kept: a second run reads it back instead of pretraining.
+    assert!(dir
+        .join("models/general-fold-2-of-3/profile.toml")
+        .is_file());
+    let d = data.to_str().unwrap();
+    let m = dir.join("models");
+    let again = [
+        "eval",
+        "--general",
+        "--folds",
+        "3",
+        "--only-folds",
+        "2",
+        "--train-each",
+        d,
+        "--filters",
+        "2",
+        "--epochs",
+        "1",
+        "--sync",
+        "1",
+        "--models",
+        m.to_str().unwrap(),
+    ];
+    let (out2, _) = ok(&again);
+    assert!(out2.contains("pretrained on 2 users, read from"), "{out2}");
+    // Other settings than the kept model's are refused, not silently mixed.
+    let mut other = again.to_vec();
+    other[11] = "2";
+    let err = fails(&other);
+    assert!(err.contains("other users or settings"), "{err}");
+    // A fold that does not exist is named, before any pretraining.
+    let err = fails(&[
+        "eval",
+        "--general",
+        "--folds",
+        "3",
+        "--only-folds",
+        "1,4",
+        "--train-each",
+        d,
+    ]);
+    assert!(
+        err.contains("--only-folds 4") && err.contains("1 to 3"),
+        "{err}"
+    );
 }

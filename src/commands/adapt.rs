@@ -91,8 +91,13 @@ fn base_model(user: &EpnUser, h: &Hyper, models: Option<&Path>) -> Result<(Profi
     ))
 }
 
-fn title(a: Adaptation) -> String {
+/// A table's title in words; `given`: adapting a given base model (no old takes to replay,
+/// its rotation applied clear or not, as `adapt_and_score` does with `Base::Given`).
+fn title(a: Adaptation, given: bool) -> String {
     match a {
+        Adaptation::Recalibrate(k) if given && k > 0 => format!(
+            "recalibrate K = {k}: fine-tuning the given model on the first {k} take(s) of each gesture alone (left out of scoring), after the rotation their waveOut take(s) show against its reference"
+        ),
         Adaptation::Sync(k) => format!(
             "rotation correction from the first {k} waveOut take(s) of the new session (left out of scoring; the pattern's estimate checked by the model within ±{} pod), no retraining",
             hgr::adapt::MODEL_CHECK_PODS
@@ -112,8 +117,15 @@ fn title(a: Adaptation) -> String {
     }
 }
 
-pub fn print_table(out: &mut impl Write, a: Adaptation, rows: &[&DayOutcome]) -> Result<()> {
-    writeln!(out, "\n{}", title(a))?;
+/// One adaptation's table: a row per user (scored takes, rotation, frozen and adapted scores,
+/// adaptation time), then mean ± std; `given` as [`title`] takes it.
+pub fn print_table(
+    out: &mut impl Write,
+    a: Adaptation,
+    given: bool,
+    rows: &[&DayOutcome],
+) -> Result<()> {
+    writeln!(out, "\n{}", title(a, given))?;
     writeln!(
         out,
         "{:<8} {:>7} {:>28} {:>18} {:>18} {:>9}",
@@ -322,7 +334,7 @@ pub fn day_eval(
     }
     for (k, &a) in adaptations.iter().enumerate() {
         let rows: Vec<&DayOutcome> = per_user.iter().filter_map(|v| v.get(k)).collect();
-        print_table(out, a, &rows)?;
+        print_table(out, a, given.is_some(), &rows)?;
         if let (Adaptation::OnlineFeedback(_), Some(path)) = (a, &args.plot_online) {
             plot_online(path, &rows)?;
             writeln!(out, "running accuracy drawn to {}", path.display())?;

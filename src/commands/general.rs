@@ -210,6 +210,105 @@ impl Progress {
     }
 }
 
+/// The `profile.toml` of a general model just trained over the users `names` (in input order),
+/// `skipped` naming those left out: its canonical frame as the `[sync]` reference, default
+/// command mappings.
+fn general_file(names: Vec<String>, skipped: Vec<String>, t: &GeneralTrainer) -> ProfileFile {
+    let st = &t.state;
+    let n = names.len();
+    ProfileFile {
+        general: Some(GeneralModel {
+            users: names,
+            skipped,
+            canonical_rounds: st.frame.rounds,
+        }),
+        heli: Some(myopilot::control::HeliMapping::default()),
+        ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
+        ..ProfileFile::trained(
+            "general",
+            format!("{n} users' trainingSamples (train --general)"),
+            GENERAL_CHANNELS,
+            t.net.config(),
+            st.hyper,
+            Some(st.frame.reference.clone()),
+        )
+    }
+}
+
+/// A fold's general model: pretrained here, or read back from `--models DIR/general-fold-K-of-N`
+/// where an earlier run with the same users and settings left it.
+struct FoldModel {
+    net: myopilot::hgr::QNetwork,
+    varmap: candle_nn::VarMap,
+    reference: myopilot::hgr::adapt::SyncReference,
+    hyper: Hyper,
+    /// Seconds pretraining took; `None` when it was read from the cache.
+    pretrain_s: Option<f64>,
+}
+
+fn fold_model(
+    others: &[PathBuf],
+    h: &Hyper,
+    label: &str,
+    cache: Option<&Path>,
+) -> Result<FoldModel> {
+    let names = stems(others);
+    if let Some(dir) = cache.filter(|d| d.join("profile.toml").is_file()) {
+        let p = Profile::load(dir)?;
+        let users = p.file.general.as_ref().map(|g| g.users.clone());
+        if users.as_ref() != Some(&names) || p.file.training != *h {
+            bail!(
+                "{}: pretrained on other users or settings than this run's; remove it to pretrain again",
+                dir.display()
+            );
+        }
+        let Some(reference) = p.file.sync.clone() else {
+            bail!(
+                "{}: no [sync] reference",
+                dir.join("profile.toml").display()
+            );
+        };
+        return Ok(FoldModel {
+            net: p.net,
+            varmap: p.varmap,
+            reference,
+            hyper: p.file.training,
+            pretrain_s: None,
+        });
+    }
+    let started = Instant::now();
+    let (t, frame) = pretrain(others, h, &GeneralSettings::default(), label)?;
+    let secs = started.elapsed().as_secs_f64();
+    if let Some(dir) = cache {
+        let report = serde_json::json!({ "fold": label, "pretrain_seconds": secs });
+        Profile::save(
+            dir,
+            &general_file(names, Vec::new(), &t),
+            &t.varmap,
+            &report,
+        )?;
+    }
+    Ok(FoldModel {
+        hyper: t.state.hyper,
+        net: t.net,
+        varmap: t.varmap,
+        reference: frame.reference,
+        pretrain_s: Some(secs),
+    })
+}
+
+/// The files' stems (`user-10000.json` → `user-10000`).
+fn stems(files: &[PathBuf]) -> Vec<String> {
+    files
+        .iter()
+        .map(|f| {
+            f.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
 /// Trains a general model over `files` (a fresh run) in memory, no checkpoints: what
 /// `eval --general` pretrains each fold with; a line per user on stderr, prefixed by `label`.
 /// Returns the trainer (its weights the model) and the frame.
@@ -317,31 +416,8 @@ pub fn train_general(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
         return Ok(());
     }
     let st = &trainer.state;
-    let names: Vec<String> = roster_files
-        .iter()
-        .map(|f| {
-            f.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        })
-        .collect();
-    let file = ProfileFile {
-        general: Some(GeneralModel {
-            users: names,
-            skipped: skipped.clone(),
-            canonical_rounds: st.frame.rounds,
-        }),
-        heli: Some(myopilot::control::HeliMapping::default()),
-        ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
-        ..ProfileFile::trained(
-            "general",
-            format!("{} users' trainingSamples (train --general)", n),
-            GENERAL_CHANNELS,
-            trainer.net.config(),
-            st.hyper,
-            Some(st.frame.reference.clone()),
-        )
-    };
+    let names = stems(&roster_files);
+    let file = general_file(names, skipped.clone(), &trainer);
     let report = serde_json::json!({
         "general": true,
         "users": st.users,
@@ -396,39 +472,67 @@ pub fn fold_eval(
         bail!("--general: online feedback adapts a user's own model, not a general one");
     }
     let adaptations = day.adaptations()?;
-    let run_folds = args.only_folds.unwrap_or(folds).clamp(1, folds);
+    let mut chosen: Vec<usize> = if args.only_folds.is_empty() {
+        (1..=folds).collect()
+    } else {
+        args.only_folds.clone()
+    };
+    chosen.sort_unstable();
+    chosen.dedup();
+    if let Some(bad) = chosen.iter().find(|&&f| f == 0 || f > folds) {
+        bail!("--only-folds {bad}: folds are numbered 1 to {folds}");
+    }
+    let run_folds = chosen.len();
     writeln!(
         out,
         "user-disjoint folds: {folds} folds of {} users ({run_folds} run); per fold a general model pretrained on the other folds' users ({}), the fold's users adapted from it as new people",
         files.len(),
         settings.describe()
     )?;
-    let gs = GeneralSettings::default();
     let mut all: Vec<Vec<myopilot::hgr::day::DayOutcome>> = Vec::new();
-    for k in 0..run_folds {
+    let mut all_within: Vec<Vec<myopilot::hgr::day::DayOutcome>> = Vec::new();
+    for k in chosen.iter().map(|f| f - 1) {
         let (lo, hi) = (k * files.len() / folds, (k + 1) * files.len() / folds);
         let held: Vec<PathBuf> = files[lo..hi].to_vec();
         let others: Vec<PathBuf> = files[..lo].iter().chain(&files[hi..]).cloned().collect();
-        let started = Instant::now();
-        let (t, frame) = pretrain(&others, &settings.hyper, &gs, &format!("fold {}", k + 1))?;
-        let pretrain_s = started.elapsed().as_secs_f64();
+        let cache = day
+            .models
+            .as_ref()
+            .map(|d| d.join(format!("general-fold-{}-of-{folds}", k + 1)));
+        let m = fold_model(
+            &others,
+            &settings.hyper,
+            &format!("fold {}", k + 1),
+            cache.as_deref(),
+        )?;
+        let how = match m.pretrain_s {
+            Some(s) => format!(
+                "pretrained on {} users in {s:.1} s ({:.2} s per user-pass)",
+                others.len(),
+                s / (settings.hyper.epochs * others.len()).max(1) as f64
+            ),
+            None => format!(
+                "pretrained on {} users, read from {}",
+                others.len(),
+                cache.as_deref().unwrap_or(Path::new("")).display()
+            ),
+        };
         writeln!(
             out,
-            "\nfold {}/{folds}: pretrained on {} users in {pretrain_s:.1} s ({:.2} s per user-pass); held out: {}",
+            "\nfold {}/{folds}: {how}; held out: {}",
             k + 1,
-            others.len(),
-            pretrain_s / (settings.hyper.epochs * others.len()).max(1) as f64,
-            held.iter()
-                .map(|f| f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
+            stems(&held)
+                .iter()
+                .map(|s| s.trim_start_matches("user-"))
                 .collect::<Vec<_>>()
                 .join(", ")
         )?;
         let given = super::adapt::GivenBase {
-            net: &t.net,
-            varmap: &t.varmap,
-            reference: &frame.reference,
+            net: &m.net,
+            varmap: &m.varmap,
+            reference: &m.reference,
             channels: GENERAL_CHANNELS,
-            hyper: t.state.hyper,
+            hyper: m.hyper,
             what: format!("fold {}'s general model", k + 1),
         };
         let per_user = super::adapt::day_eval(
@@ -442,6 +546,14 @@ pub fn fold_eval(
             Some(&given),
         )?;
         all.extend(per_user);
+        all_within.extend(within_eval(
+            out,
+            &held,
+            &given,
+            &adaptations,
+            args.time_point.get(),
+            jobs,
+        )?);
     }
     writeln!(
         out,
@@ -451,10 +563,67 @@ pub fn fold_eval(
     for (k, &a) in adaptations.iter().enumerate() {
         let rows: Vec<&myopilot::hgr::day::DayOutcome> =
             all.iter().filter_map(|v| v.get(k)).collect();
-        super::adapt::print_table(out, a, &rows)?;
+        super::adapt::print_table(out, a, true, &rows)?;
+    }
+    writeln!(
+        out,
+        "\n{WITHIN_TITLE}, all {} held-out users:",
+        all_within.len()
+    )?;
+    for (k, &a) in adaptations.iter().enumerate() {
+        let rows: Vec<&myopilot::hgr::day::DayOutcome> =
+            all_within.iter().filter_map(|v| v.get(k)).collect();
+        super::adapt::print_table(out, a, true, &rows)?;
     }
     if let Some(path) = &args.responses {
         super::eval::write_day_responses(out, path, &adaptations, &all)?;
     }
     Ok(())
+}
+
+const WITHIN_TITLE: &str = "within-session split (per recording session: the adaptation's takes from its start, the rest of the session scored, as eval --within-session K scores it)";
+
+/// The within-session tables of one fold: each held-out user adapted from `given` per
+/// recording session ([`myopilot::hgr::within::adapt_within`]), one table per adaptation.
+fn within_eval(
+    out: &mut impl Write,
+    held: &[PathBuf],
+    given: &super::adapt::GivenBase<'_>,
+    adaptations: &[myopilot::hgr::day::Adaptation],
+    time_point: myopilot::hgr::TimePoint,
+    jobs: usize,
+) -> Result<Vec<Vec<myopilot::hgr::day::DayOutcome>>> {
+    use myopilot::hgr::within::{adapt_within, SessionIndex};
+    let base = myopilot::hgr::day::Base::Given {
+        reference: given.reference,
+        channels: given.channels,
+    };
+    let per_user = super::shared::for_each_file(held, jobs, |path| {
+        let user = read_epn(path)?;
+        let index = SessionIndex::find_for(path)?;
+        let index = index.as_ref().map(|(_, i)| i);
+        adaptations
+            .iter()
+            .map(|&a| {
+                adapt_within(
+                    &user,
+                    index,
+                    a,
+                    given.net,
+                    given.varmap,
+                    &given.hyper,
+                    time_point,
+                    &base,
+                )
+                .with_context(|| format!("{}", path.display()))
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    writeln!(out, "\n{WITHIN_TITLE}:")?;
+    for (k, &a) in adaptations.iter().enumerate() {
+        let rows: Vec<&myopilot::hgr::day::DayOutcome> =
+            per_user.iter().filter_map(|v| v.get(k)).collect();
+        super::adapt::print_table(out, a, true, &rows)?;
+    }
+    Ok(per_user)
 }

@@ -224,6 +224,40 @@ impl UserScore {
     }
 }
 
+impl UserScore {
+    /// The score of several disjoint sets of samples taken together: what [`UserScore::of`]
+    /// gives on all their results (classification over every sample, recognition over the
+    /// gesture samples, the confusion counts summed).
+    pub fn pooled(parts: &[&UserScore]) -> UserScore {
+        let mut confusion = [[0usize; GESTURE_COUNT]; GESTURE_COUNT];
+        let (mut samples, mut gestures) = (0usize, 0usize);
+        let (mut classified, mut recognised, mut strict) = (0.0, 0.0, 0.0);
+        for p in parts {
+            for (row, part) in confusion.iter_mut().zip(&p.confusion) {
+                for (c, n) in row.iter_mut().zip(part) {
+                    *c += n;
+                }
+            }
+            let rest: usize = p.confusion[Gesture::NoGesture.index()].iter().sum();
+            let g = p.samples.saturating_sub(rest);
+            samples += p.samples;
+            gestures += g;
+            classified += p.classification * p.samples as f64;
+            recognised += p.recognition * g as f64;
+            strict += p.recognition_strict * g as f64;
+        }
+        // Fractions of counts: rounded back to the count they came from.
+        let frac = |x: f64, n: usize| if n == 0 { 0.0 } else { x.round() / n as f64 };
+        UserScore {
+            samples,
+            classification: frac(classified, samples),
+            recognition: frac(recognised, gestures),
+            recognition_strict: frac(strict, gestures),
+            confusion,
+        }
+    }
+}
+
 /// Mean and sample standard deviation (N − 1, as MATLAB's `std`).
 pub fn mean_std(values: &[f64]) -> (f64, f64) {
     let n = values.len();
@@ -242,6 +276,42 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
 mod tests {
     use super::*;
     use Gesture::*;
+
+    #[test]
+    fn pooled_scores_equal_the_score_of_all_results() {
+        let r = |truth, predicted, recognised: Option<bool>| SampleResult {
+            truth,
+            predicted,
+            classified: truth == predicted,
+            recognised,
+            recognised_strict: recognised.map(|b| b && truth == Fist),
+            overlap: None,
+        };
+        let a = [
+            r(NoGesture, NoGesture, None),
+            r(Fist, Fist, Some(true)),
+            r(WaveIn, WaveOut, Some(false)),
+        ];
+        let b = [
+            r(Fist, Fist, Some(true)),
+            r(NoGesture, Pinch, None),
+            r(Open, Open, Some(false)),
+            r(Pinch, Pinch, Some(true)),
+        ];
+        let all: Vec<SampleResult> = a.iter().chain(&b).copied().collect();
+        let want = UserScore::of(&all);
+        let got = UserScore::pooled(&[&UserScore::of(&a), &UserScore::of(&b)]);
+        assert_eq!(got.samples, 7);
+        assert_eq!(got.confusion, want.confusion);
+        for (g, w) in [
+            (got.classification, want.classification),
+            (got.recognition, want.recognition),
+            (got.recognition_strict, want.recognition_strict),
+        ] {
+            assert!((g - w).abs() < 1e-12, "{g} vs {w}");
+        }
+        assert_eq!(UserScore::pooled(&[]).samples, 0);
+    }
 
     #[test]
     fn the_toolbox_example() {

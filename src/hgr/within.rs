@@ -8,11 +8,14 @@
 //! gesture of its trainingSamples calibrate, its testingSamples are scored.
 
 use super::agent::Answer;
+use super::day::{adapt_and_score, Adaptation, Base, DayOutcome};
 use super::eval::{SampleResult, TimePoint, UserScore};
 use super::experiment::{train_and_score_checked, EventDelays};
+use super::net::QNetwork;
 use super::train::{Hyper, TrainError};
-use crate::gesture::GESTURE_COUNT;
+use crate::gesture::{Gesture, GESTURE_COUNT};
 use crate::session::{EpnSample, EpnUser, Split};
+use candle_nn::VarMap;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -319,6 +322,100 @@ pub fn train_and_score_within(
         score: UserScore::of(&results),
         train_s: sessions.iter().map(|s| s.train_s).sum(),
         sessions,
+    })
+}
+
+/// One user's within-session adaptation of a given base model (a general one): per recording
+/// session, the adaptation's takes come from the start of that session, as a new user's
+/// calibration would — recalibrate K: the first K takes of each gesture, the takes
+/// [`train_and_score_within`] trains on; sync K: the first K waveOut takes among them — and
+/// the rest of the session ([`plan`]'s scored takes at K) is scored, so the figures sit beside
+/// per-user training from scratch on the same takes. The sessions' scores are pooled; the
+/// rotation is the first session's. Online feedback is refused (it adapts a user's own model).
+#[allow(clippy::too_many_arguments)]
+pub fn adapt_within(
+    user: &EpnUser,
+    index: Option<&SessionIndex>,
+    adaptation: Adaptation,
+    net: &QNetwork,
+    varmap: &VarMap,
+    hyper: &Hyper,
+    time_point: TimePoint,
+    base: &Base<'_>,
+) -> Result<DayOutcome, WithinError> {
+    let k = match adaptation {
+        Adaptation::Sync(k) | Adaptation::Recalibrate(k) => k,
+        Adaptation::OnlineFeedback(_) => {
+            return Err(WithinError::Split {
+                user: user.name.clone(),
+                why: "online feedback adapts a user's own model, not a given one".into(),
+            })
+        }
+    };
+    let mut parts: Vec<DayOutcome> = Vec::new();
+    for p in plan(user, index, k)? {
+        let takes: Vec<EpnSample> = match adaptation {
+            Adaptation::Sync(k) => p
+                .calibration
+                .iter()
+                .filter(|s| s.gesture == Some(Gesture::WaveOut))
+                .take(k)
+                .cloned()
+                .collect(),
+            _ => p.calibration.clone(),
+        };
+        // The session as a new session of its own: the adaptation takes its first takes of
+        // each gesture from the testing split, which here begins with exactly these.
+        let session_user = EpnUser {
+            path: user.path.clone(),
+            name: user.name.clone(),
+            general_info: user.general_info.clone(),
+            user_info: user.user_info.clone(),
+            samples: takes
+                .into_iter()
+                .chain(p.scored.iter().cloned())
+                .map(|mut s| {
+                    s.split = Split::Testing;
+                    s
+                })
+                .collect(),
+        };
+        let o = adapt_and_score(
+            &session_user,
+            net,
+            varmap,
+            hyper,
+            adaptation,
+            time_point,
+            false,
+            base,
+        )?;
+        if o.adapted.samples != p.scored.len() {
+            return Err(WithinError::Split {
+                user: user.name.clone(),
+                why: format!(
+                    "session {}: {} scored for {} takes after the calibration",
+                    p.session,
+                    o.adapted.samples,
+                    p.scored.len()
+                ),
+            });
+        }
+        parts.push(o);
+    }
+    let pool = |f: &dyn Fn(&DayOutcome) -> &UserScore| {
+        UserScore::pooled(&parts.iter().map(f).collect::<Vec<_>>())
+    };
+    Ok(DayOutcome {
+        user: user.name.clone(),
+        adaptation,
+        rotation: parts.first().and_then(|o| o.rotation),
+        frozen: pool(&|o| &o.frozen),
+        adapted: pool(&|o| &o.adapted),
+        adapt_s: parts.iter().map(|o| o.adapt_s).sum(),
+        running: None,
+        updates: None,
+        answers: parts.into_iter().flat_map(|o| o.answers).collect(),
     })
 }
 
