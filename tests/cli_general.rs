@@ -273,7 +273,9 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
     let dir = tmpdir("general-folds");
     let data = users(&dir);
     let r = dir.join("r.json");
-    let (out, _) = ok(&[
+    let (d, m) = (data.to_str().unwrap(), dir.join("models"));
+    // Fold 2 of 3 with a tiny network, its model kept in --models.
+    let fold2 = [
         "eval",
         "--general",
         "--folds",
@@ -281,20 +283,19 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
         "--only-folds",
         "2",
         "--train-each",
-        data.to_str().unwrap(),
+        d,
         "--filters",
         "2",
         "--epochs",
         "1",
         "--sync",
         "1",
-        "--recalibrate",
-        "1",
-        "--responses",
-        r.to_str().unwrap(),
         "--models",
-        dir.join("models").to_str().unwrap(),
-    ]);
+        m.to_str().unwrap(),
+    ];
+    let mut first = fold2.to_vec();
+    first.extend(["--recalibrate", "1", "--responses", r.to_str().unwrap()]);
+    let (out, _) = ok(&first);
     assert!(out.contains("3 folds of 3 users (1 run)"), "{out}");
     // The within-session split beside the cross-session one, from the same fold model.
     assert!(out.contains("within-session split"), "{out}");
@@ -313,30 +314,10 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
     assert!(dir
         .join("models/general-fold-2-of-3/profile.toml")
         .is_file());
-    let d = data.to_str().unwrap();
-    let m = dir.join("models");
-    let again = [
-        "eval",
-        "--general",
-        "--folds",
-        "3",
-        "--only-folds",
-        "2",
-        "--train-each",
-        d,
-        "--filters",
-        "2",
-        "--epochs",
-        "1",
-        "--sync",
-        "1",
-        "--models",
-        m.to_str().unwrap(),
-    ];
-    let (out2, _) = ok(&again);
+    let (out2, _) = ok(&fold2);
     assert!(out2.contains("pretrained on 2 users, read from"), "{out2}");
     // Other settings than the kept model's are refused, not silently mixed.
-    let mut other = again.to_vec();
+    let mut other = fold2.to_vec();
     other[11] = "2";
     let err = fails(&other);
     assert!(err.contains("other users or settings"), "{err}");

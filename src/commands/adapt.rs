@@ -185,6 +185,20 @@ pub fn print_table(
     Ok(())
 }
 
+/// [`print_table`] for each adaptation: `per_user` holds one outcome per adaptation per user.
+pub fn print_tables(
+    out: &mut impl Write,
+    adaptations: &[Adaptation],
+    given: bool,
+    per_user: &[Vec<DayOutcome>],
+) -> Result<()> {
+    for (k, &a) in adaptations.iter().enumerate() {
+        let rows: Vec<&DayOutcome> = per_user.iter().filter_map(|v| v.get(k)).collect();
+        print_table(out, a, given, &rows)?;
+    }
+    Ok(())
+}
+
 /// A short name of an adaptation, as its flag says it (`sync 1`, `recalibrate 2`,
 /// `online feedback 0.5`): for progress lines.
 pub fn short_name(a: Adaptation) -> String {

@@ -560,21 +560,13 @@ pub fn fold_eval(
         "\nall {} held-out users of {run_folds} fold(s):",
         all.len()
     )?;
-    for (k, &a) in adaptations.iter().enumerate() {
-        let rows: Vec<&myopilot::hgr::day::DayOutcome> =
-            all.iter().filter_map(|v| v.get(k)).collect();
-        super::adapt::print_table(out, a, true, &rows)?;
-    }
+    super::adapt::print_tables(out, &adaptations, true, &all)?;
     writeln!(
         out,
         "\n{WITHIN_TITLE}, all {} held-out users:",
         all_within.len()
     )?;
-    for (k, &a) in adaptations.iter().enumerate() {
-        let rows: Vec<&myopilot::hgr::day::DayOutcome> =
-            all_within.iter().filter_map(|v| v.get(k)).collect();
-        super::adapt::print_table(out, a, true, &rows)?;
-    }
+    super::adapt::print_tables(out, &adaptations, true, &all_within)?;
     if let Some(path) = &args.responses {
         super::eval::write_day_responses(out, path, &adaptations, &all)?;
     }
@@ -620,10 +612,6 @@ fn within_eval(
             .collect::<Result<Vec<_>>>()
     })?;
     writeln!(out, "\n{WITHIN_TITLE}:")?;
-    for (k, &a) in adaptations.iter().enumerate() {
-        let rows: Vec<&myopilot::hgr::day::DayOutcome> =
-            per_user.iter().filter_map(|v| v.get(k)).collect();
-        super::adapt::print_table(out, a, true, &rows)?;
-    }
+    super::adapt::print_tables(out, adaptations, true, &per_user)?;
     Ok(per_user)
 }
