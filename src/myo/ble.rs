@@ -145,26 +145,21 @@ impl Transport for BleTransport {
         Ok(p.characteristics().into_iter().map(|c| c.uuid).collect())
     }
 
-    async fn subscribe(&self, id: &str, characteristic: Uuid) -> Result<(), TransportError> {
+    async fn subscribe(&self, id: &str, uuid: Uuid) -> Result<(), TransportError> {
         let p = self.peripheral(id)?;
-        let c = Self::characteristic(&p, characteristic)?;
+        let c = Self::characteristic(&p, uuid)?;
         p.subscribe(&c).await.map_err(map_error)
     }
 
-    async fn read(&self, id: &str, characteristic: Uuid) -> Result<Vec<u8>, TransportError> {
+    async fn read(&self, id: &str, uuid: Uuid) -> Result<Vec<u8>, TransportError> {
         let p = self.peripheral(id)?;
-        let c = Self::characteristic(&p, characteristic)?;
+        let c = Self::characteristic(&p, uuid)?;
         p.read(&c).await.map_err(map_error)
     }
 
-    async fn write(
-        &self,
-        id: &str,
-        characteristic: Uuid,
-        bytes: &[u8],
-    ) -> Result<(), TransportError> {
+    async fn write(&self, id: &str, uuid: Uuid, bytes: &[u8]) -> Result<(), TransportError> {
         let p = self.peripheral(id)?;
-        let c = Self::characteristic(&p, characteristic)?;
+        let c = Self::characteristic(&p, uuid)?;
         p.write(&c, bytes, WriteType::WithResponse)
             .await
             .map_err(map_error)

@@ -413,14 +413,14 @@ impl Transport for FakeArmband {
         Ok(chars)
     }
 
-    async fn subscribe(&self, id: &str, characteristic: Uuid) -> Result<(), TransportError> {
-        self.connected(id)?.subscribed.insert(characteristic);
+    async fn subscribe(&self, id: &str, uuid: Uuid) -> Result<(), TransportError> {
+        self.connected(id)?.subscribed.insert(uuid);
         Ok(())
     }
 
-    async fn read(&self, id: &str, characteristic: Uuid) -> Result<Vec<u8>, TransportError> {
+    async fn read(&self, id: &str, uuid: Uuid) -> Result<Vec<u8>, TransportError> {
         drop(self.connected(id)?);
-        Ok(match characteristic {
+        Ok(match uuid {
             FIRMWARE_CHAR => vec![1, 0, 5, 0, 0xb2, 0x07, 2, 0],
             BATTERY_CHAR => vec![self.config.battery],
             INFO_CHAR => {
@@ -444,16 +444,11 @@ impl Transport for FakeArmband {
         })
     }
 
-    async fn write(
-        &self,
-        id: &str,
-        characteristic: Uuid,
-        bytes: &[u8],
-    ) -> Result<(), TransportError> {
+    async fn write(&self, id: &str, uuid: Uuid, bytes: &[u8]) -> Result<(), TransportError> {
         let mut s = self.connected(id)?;
-        if characteristic != COMMAND_CHAR {
+        if uuid != COMMAND_CHAR {
             return Err(TransportError::Other(format!(
-                "characteristic {characteristic} is not writable"
+                "characteristic {uuid} is not writable"
             )));
         }
         let t = self.seconds(Instant::now());
