@@ -680,6 +680,11 @@ pub struct DayArgs {
     /// groundTruth on this fraction of samples (0..1); compare with the frozen model.
     #[arg(long)]
     pub online_feedback: Option<f64>,
+    /// With --base or --general: fine-tune the given model on each user's own trainingSamples
+    /// (their earlier sessions, turned to it by their waveOut takes) and score it frozen on the
+    /// testingSamples, as a per-user model is scored: no take of the new session used.
+    #[arg(long)]
+    pub own_sessions: bool,
     /// Also try the armband worn reversed when estimating the rotation.
     #[arg(long)]
     pub allow_reversed: bool,

@@ -314,8 +314,20 @@ fn folds_pretrain_on_the_others_and_score_the_held_out_as_new_people() {
     assert!(dir
         .join("models/general-fold-2-of-3/profile.toml")
         .is_file());
-    let (out2, _) = ok(&fold2);
+    let mut again = fold2.to_vec();
+    again.push("--own-sessions");
+    let (out2, _) = ok(&again);
     assert!(out2.contains("pretrained on 2 users, read from"), "{out2}");
+    // The general model fine-tuned on the user's own earlier sessions: cross-session only.
+    assert_eq!(
+        out2.matches("fine-tuned on the user's own trainingSamples")
+            .count(),
+        2,
+        "{out2}"
+    );
+    // A user's own model has nothing given to fine-tune.
+    let err = fails(&["eval", "--train-each", d, "--own-sessions"]);
+    assert!(err.contains("given base model"), "{err}");
     // Other settings than the kept model's are refused, not silently mixed.
     let mut other = fold2.to_vec();
     other[11] = "2";

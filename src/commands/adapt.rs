@@ -31,6 +31,9 @@ impl DayArgs {
             );
             v.push(Adaptation::OnlineFeedback(p));
         }
+        if self.own_sessions {
+            v.push(Adaptation::OwnSessions);
+        }
         Ok(v)
     }
 }
@@ -113,6 +116,11 @@ fn title(a: Adaptation, given: bool) -> String {
         Adaptation::OnlineFeedback(p) => format!(
             "online feedback on {:.0} % of samples, the session in order, each sample scored before its feedback",
             100.0 * p
+        ),
+        Adaptation::OwnSessions => format!(
+            "fine-tuned on the user's own trainingSamples ({} passes, learning rate {}), turned to the model by their waveOut takes; scored frozen on the new session (none of its takes used)",
+            hgr::day::OWN_SESSIONS_EPOCHS,
+            hgr::day::OWN_SESSIONS_LEARNING_RATE
         ),
     }
 }
@@ -206,6 +214,7 @@ pub fn short_name(a: Adaptation) -> String {
         Adaptation::Sync(k) => format!("sync {k}"),
         Adaptation::Recalibrate(k) => format!("recalibrate {k}"),
         Adaptation::OnlineFeedback(p) => format!("online feedback {p}"),
+        Adaptation::OwnSessions => "own sessions".to_string(),
     }
 }
 

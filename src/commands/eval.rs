@@ -74,6 +74,7 @@ fn adaptation_responses_path(path: &Path, a: hgr::day::Adaptation) -> PathBuf {
         Adaptation::Sync(k) => format!("sync-{k}"),
         Adaptation::Recalibrate(k) => format!("recalibrate-{k}"),
         Adaptation::OnlineFeedback(p) => format!("online-feedback-{p}"),
+        Adaptation::OwnSessions => "own-sessions".to_string(),
     };
     let stem = path
         .file_stem()
@@ -306,6 +307,9 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         }
         if args.general {
             return super::general::fold_eval(out, args, &files, &settings, jobs);
+        }
+        if args.day.own_sessions && args.base.is_none() {
+            bail!("--own-sessions fine-tunes a given base model: with --base PROFILE or --general");
         }
         let base = match &args.base {
             Some(dir) => {

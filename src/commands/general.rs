@@ -446,7 +446,8 @@ pub fn train_general(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
 /// `eval --general --folds N --train-each FILES…`: the users cut into N user-disjoint folds
 /// (contiguous in file order); per fold a general model is pretrained on the other folds'
 /// users (in memory, no checkpoint) and each of the fold's users is adapted from it as a new
-/// person (`--sync` / `--recalibrate` as given; by default sync 1 and recalibrate 1, 2, 4).
+/// person (`--sync` / `--recalibrate` / `--own-sessions` as given; by default sync 1 and
+/// recalibrate 1, 2, 4).
 /// Prints each fold's tables, then every user of the folds run, per adaptation, with mean ±
 /// std, and the time of each step.
 pub fn fold_eval(
@@ -464,7 +465,7 @@ pub fn fold_eval(
         );
     }
     let mut day = args.day.clone();
-    if day.sync.is_none() && day.recalibrate.is_empty() {
+    if day.sync.is_none() && day.recalibrate.is_empty() && !day.own_sessions {
         day.sync = Some(1);
         day.recalibrate = vec![1, 2, 4];
     }
@@ -472,6 +473,12 @@ pub fn fold_eval(
         bail!("--general: online feedback adapts a user's own model, not a general one");
     }
     let adaptations = day.adaptations()?;
+    // Within one session there are no earlier sessions to fine-tune on.
+    let within_adaptations: Vec<myopilot::hgr::day::Adaptation> = adaptations
+        .iter()
+        .copied()
+        .filter(|a| *a != myopilot::hgr::day::Adaptation::OwnSessions)
+        .collect();
     let mut chosen: Vec<usize> = if args.only_folds.is_empty() {
         (1..=folds).collect()
     } else {
@@ -546,11 +553,14 @@ pub fn fold_eval(
             Some(&given),
         )?;
         all.extend(per_user);
+        if within_adaptations.is_empty() {
+            continue;
+        }
         all_within.extend(within_eval(
             out,
             &held,
             &given,
-            &adaptations,
+            &within_adaptations,
             args.time_point.get(),
             jobs,
         )?);
@@ -561,12 +571,14 @@ pub fn fold_eval(
         all.len()
     )?;
     super::adapt::print_tables(out, &adaptations, true, &all)?;
-    writeln!(
-        out,
-        "\n{WITHIN_TITLE}, all {} held-out users:",
-        all_within.len()
-    )?;
-    super::adapt::print_tables(out, &adaptations, true, &all_within)?;
+    if !within_adaptations.is_empty() {
+        writeln!(
+            out,
+            "\n{WITHIN_TITLE}, all {} held-out users:",
+            all_within.len()
+        )?;
+        super::adapt::print_tables(out, &within_adaptations, true, &all_within)?;
+    }
     if let Some(path) = &args.responses {
         super::eval::write_day_responses(out, path, &adaptations, &all)?;
     }

@@ -35,7 +35,18 @@ pub enum Adaptation {
     Recalibrate(usize),
     /// The session replayed in order with simulated operator feedback on a fraction of events.
     OnlineFeedback(f64),
+    /// A given base model (a general one) fine-tuned on the user's own trainingSamples (their
+    /// earlier sessions, turned to it by their waveOut takes), then scored frozen on the new
+    /// session as a per-user model is: no take of the new session used.
+    OwnSessions,
 }
+
+/// Passes of the [`Adaptation::OwnSessions`] fine-tune over the user's own sessions (one fixed
+/// setting, not tuned: fewer than training from scratch, the weights start close).
+pub const OWN_SESSIONS_EPOCHS: usize = 3;
+
+/// Its Adam learning rate: the recalibration's, a third of training from scratch's.
+pub const OWN_SESSIONS_LEARNING_RATE: f64 = 3e-4;
 
 /// One user's result.
 #[derive(Debug, Clone, Serialize)]
@@ -287,6 +298,44 @@ pub fn adapt_and_score(
                 };
                 (adapted, s)
             };
+            Ok(DayOutcome::scored(
+                user, adaptation, est, frozen, adapted, adapt_s,
+            ))
+        }
+        Adaptation::OwnSessions if !given => Err(TrainError::Setting(
+            "fine-tuning on the user's own sessions starts from a given base model (--base or --general)".into(),
+        )),
+        Adaptation::OwnSessions => {
+            let labelled = |split| {
+                user.split(split)
+                    .filter(|s| s.gesture.is_some())
+                    .cloned()
+                    .collect::<Vec<EpnSample>>()
+            };
+            let (takes, scored) = (labelled(Split::Training), labelled(Split::Testing));
+            // The turn from the earlier sessions' waveOut takes (clear or not, as for any
+            // given base): nothing of the new session is looked at before scoring it.
+            let est = rotation_from(user, &takes, allow_reversed, None, base).map_err(data)?;
+            let turn = est.map_or(Rotation::IDENTITY, |e| e.rotation);
+            let scored_eps = episodes_of(&rotate_all(&scored, turn), &mut f);
+            if scored_eps.is_empty() {
+                return Err(TrainError::Data(format!(
+                    "user {}: no labelled testing samples to score",
+                    user.name
+                )));
+            }
+            let frozen = score(net, &scored_eps, time_point)?.0;
+            let started = Instant::now();
+            let (n2, v2) = clone_model(net, varmap)?;
+            let fine = Hyper {
+                epochs: OWN_SESSIONS_EPOCHS,
+                learning_rate: OWN_SESSIONS_LEARNING_RATE,
+                ..*hyper
+            };
+            let new = episodes_of(&rotate_all(&takes, turn), &mut f);
+            continue_training(&n2, &v2, &new, &fine, false, |_| {})?;
+            let adapt_s = started.elapsed().as_secs_f64();
+            let adapted = score(&n2, &scored_eps, time_point)?;
             Ok(DayOutcome::scored(
                 user, adaptation, est, frozen, adapted, adapt_s,
             ))

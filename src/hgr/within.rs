@@ -345,10 +345,10 @@ pub fn adapt_within(
 ) -> Result<DayOutcome, WithinError> {
     let k = match adaptation {
         Adaptation::Sync(k) | Adaptation::Recalibrate(k) => k,
-        Adaptation::OnlineFeedback(_) => {
+        Adaptation::OnlineFeedback(_) | Adaptation::OwnSessions => {
             return Err(WithinError::Split {
                 user: user.name.clone(),
-                why: "online feedback adapts a user's own model, not a given one".into(),
+                why: "within one session there are only its own takes to adapt from: sync or recalibrate".into(),
             })
         }
     };
