@@ -702,3 +702,24 @@ fn a_quit_question_asked_on_a_terminal_too_small_is_shown_there() {
     key(&mut app, "n");
     assert!(app.quit);
 }
+
+#[test]
+fn the_disarmed_messages_name_the_arm_key_the_keymap_binds() {
+    let mut app = console(SourceSpec::Demo, "arm-hint");
+    app.config
+        .keymap
+        .overlay(
+            "[global]\na = \"none\"\nx = \"toggle_arm\"\n",
+            "test overlay",
+        )
+        .unwrap();
+    key(&mut app, "p");
+    assert!(
+        message(&app).contains("DISARMED, x arms"),
+        "{}",
+        message(&app)
+    );
+    key(&mut app, "space");
+    assert!(message(&app).contains("x arms again"), "{}", message(&app));
+    assert!(!message(&app).contains("a arms"), "{}", message(&app));
+}

@@ -191,9 +191,9 @@ pub trait Platform {
     fn link_now(&self) -> Option<LinkStatus> {
         None
     }
-    /// What the stop did, for the status line.
+    /// What the stop did, for the status line (the console adds how to arm again).
     fn stop_words(&self) -> &'static str {
-        "STOP — safe command sent, disarmed. a arms again"
+        "STOP — safe command sent, disarmed."
     }
     /// Why the helicopter's mode key means nothing here (None: it toggles the mode).
     fn no_modes(&self) -> Option<&'static str> {

@@ -380,7 +380,10 @@ impl App {
             match (&config.link, config.start_on_xbee) {
                 (Some(link), true) => {
                     // A real machine: start disarmed.
-                    message = Some((0.0, "heli-xbee: DISARMED — press the arm key to fly".into()));
+                    message = Some((
+                        0.0,
+                        format!("heli-xbee: DISARMED — {}", arm_hint(&config.keymap)),
+                    ));
                     (Box::new(XbeeHeli::start(link.clone())), false)
                 }
                 _ => (Box::new(SimHeli::new()), true),
@@ -730,7 +733,7 @@ impl App {
                 self.replay_update(Action::Stop);
                 self.stop_platform();
                 let what = self.platform.stop_words();
-                self.say(what);
+                self.say(format!("{what} {} again", arm_hint(&self.config.keymap)));
             }
             Action::ToggleArm => {
                 if self.armed {
@@ -1037,7 +1040,8 @@ impl App {
                 self.armed = false;
                 self.stopped = false;
                 self.say(format!(
-                    "heli-xbee on {port}: DISARMED — press the arm key to fly"
+                    "heli-xbee on {port}: DISARMED — {}",
+                    arm_hint(&self.config.keymap)
                 ));
             }
         }
@@ -1070,7 +1074,10 @@ impl App {
         match (next, self.config.link.clone()) {
             (PlatformKind::HeliSim, _) => {
                 self.platform = Box::new(SimHeli::new());
-                self.say("heli-sim: the built-in simulated helicopter — DISARMED, a arms");
+                self.say(format!(
+                    "heli-sim: the built-in simulated helicopter — DISARMED, {}",
+                    arm_hint(&self.config.keymap)
+                ));
             }
             (PlatformKind::Ur5Sim, link) => {
                 self.platform = Box::new(Ur5Station::new(self.ur5_mapping, self.imu_calibration));
@@ -1081,12 +1088,16 @@ impl App {
                     ""
                 };
                 self.say(format!(
-                    "ur5-sim: the simulated UR5 painting arm — DISARMED, a arms{xbee}"
+                    "ur5-sim: the simulated UR5 painting arm — DISARMED, {}{xbee}",
+                    arm_hint(&self.config.keymap)
                 ));
             }
             (PlatformKind::HeliXbee, Some(link)) => {
                 self.platform = Box::new(XbeeHeli::start(link));
-                self.say("heli-xbee: DISARMED — press the arm key to fly");
+                self.say(format!(
+                    "heli-xbee: DISARMED — {}",
+                    arm_hint(&self.config.keymap)
+                ));
             }
             (PlatformKind::HeliXbee, None) => {
                 self.say("heli-xbee needs --port PATH on the command line")
@@ -1574,5 +1585,14 @@ impl Drop for App {
         // Leaving by any path: the platform gets its safe command and recordings are finished.
         self.make_safe_now();
         self.stop_recording();
+    }
+}
+
+/// How the operator arms, in the keymap's own words ("a arms"), for the messages that say a
+/// platform is disarmed.
+fn arm_hint(keymap: &Keymap) -> String {
+    match keymap.key_for(Scope::Operate, Action::ToggleArm) {
+        Some(k) => format!("{k} arms"),
+        None => "no key arms it (the keymap binds no toggle_arm)".into(),
     }
 }

@@ -102,7 +102,7 @@ impl Platform for Ur5Station {
     }
 
     fn stop_words(&self) -> &'static str {
-        "STOP — the arm holds, gun off; disarmed. a arms again"
+        "STOP — the arm holds, gun off; disarmed."
     }
 
     fn no_modes(&self) -> Option<&'static str> {
