@@ -88,7 +88,7 @@ pub fn open(action: Action, ctx: &ListCtx<'_>) -> Result<Picker, Vec<Effect>> {
             }
             let items = Gesture::ALL
                 .into_iter()
-                .map(|g| (g.name().to_string(), PickItem::Gesture(g)))
+                .map(|g| (g.label().to_string(), PickItem::Gesture(g)))
                 .collect();
             (PickerKind::Gesture, items)
         }

@@ -158,7 +158,7 @@ impl Replay {
         if let Some(o) = p.labels.iter().find(|l| l.start_s < b && a < l.end_s) {
             let msg = format!(
                 "{a:.2}–{b:.2} s overlaps the {} label at {:.2}–{:.2} s: refused (delete that label or mark outside it)",
-                o.gesture.name(),
+                o.gesture.label(),
                 o.start_s,
                 o.end_s
             );
@@ -166,7 +166,7 @@ impl Replay {
             return;
         }
         let g = self.gesture;
-        if !self.begin_label_change(format!("added {} {a:.2}–{b:.2} s", g.name()), &mut ctx, out)
+        if !self.begin_label_change(format!("added {} {a:.2}–{b:.2} s", g.label()), &mut ctx, out)
         {
             return;
         }
@@ -186,7 +186,7 @@ impl Replay {
         self.say_label(
             format!(
                 "label {} {a:.2}–{b:.2} s added (s saves, u undoes)",
-                g.name()
+                g.label()
             ),
             out,
         );
@@ -207,7 +207,7 @@ impl Replay {
                 out,
                 format!(
                     "g: labels marked from now are {} ({})",
-                    next.name(),
+                    next.label(),
                     if self.mark_start.is_some() {
                         "the span being marked too"
                     } else {
@@ -220,8 +220,8 @@ impl Replay {
         let what = format!(
             "label at {:.2} s {} → {}",
             old.start_s,
-            old.gesture.name(),
-            next.name()
+            old.gesture.label(),
+            next.label()
         );
         if !self.begin_label_change(what.clone(), &mut ctx, out) {
             return;
@@ -270,7 +270,7 @@ impl Replay {
         };
         let what = format!(
             "deleted label {} {:.2}–{:.2} s",
-            l.gesture.name(),
+            l.gesture.label(),
             l.start_s,
             l.end_s
         );

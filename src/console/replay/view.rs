@@ -51,7 +51,7 @@ pub(crate) fn draw(
         )),
         Line::from(vec![
             Span::raw("new labels: "),
-            Span::styled(r.gesture.name(), t.gesture(r.gesture)),
+            Span::styled(r.gesture.label(), t.gesture(r.gesture)),
             Span::raw(match r.mark_start {
                 Some(s) => format!("   marking from {s:.2} s"),
                 None => String::new(),
@@ -149,7 +149,7 @@ pub(crate) fn draw(
                 format!("{:>3} {:>8.2} {:>8.2}  ", i + 1, l.start_s, l.end_s),
                 style,
             ),
-            Span::styled(format!("{:<10}", l.gesture.name()), t.gesture(l.gesture)),
+            Span::styled(format!("{:<10}", l.gesture.label()), t.gesture(l.gesture)),
             Span::styled(format!(" {note}"), style),
         ]));
     }
