@@ -106,6 +106,11 @@ fn ur5_operate() {
 }
 
 #[test]
+fn ur5_narrow() {
+    run("ur5-narrow");
+}
+
+#[test]
 fn every_script_has_a_test() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scripts");
     let me = include_str!("console_scripts.rs");

@@ -476,35 +476,41 @@ fn draw_ur5(
     let inner = block.inner(area);
     frame.render_widget(block, area);
     // A narrow panel wraps the figures rather than cutting them.
-    let text_rows = if inner.width < 48 { 9 } else { 6 };
+    let narrow = inner.width < 48;
+    let text_rows = if narrow { 9 } else { 6 };
     let [text, chart] =
         Layout::vertical([Constraint::Length(text_rows), Constraint::Min(4)]).areas(inner);
     let tool = forward(&u.sim.controller.q);
     let p = position(&tool);
     let q = u.sim.controller.q;
-    let mut lines = vec![
-        Line::from(format!(
-            "tool x {:+.3} y {:+.3} z {:+.3} m, {:.0} mm to wall",
-            p.x,
-            p.y,
-            p.z,
-            (p.x - WALL_X).abs() * 1000.0
-        )),
-        Line::from(format!(
-            "errors: position {:.1} mm, orientation {:.1}°",
-            u.e_p_m * 1000.0,
-            u.angle_deg
-        )),
-        Line::from(format!(
-            "q [deg] {:+.0} {:+.0} {:+.0} {:+.0} {:+.0} {:+.0}",
-            q[0].to_degrees(),
-            q[1].to_degrees(),
-            q[2].to_degrees(),
-            q[3].to_degrees(),
-            q[4].to_degrees(),
-            q[5].to_degrees()
-        )),
-    ];
+    let to_wall_mm = (p.x - WALL_X).abs() * 1000.0;
+    let q_deg = q.map(|v| format!("{:+.0}", v.to_degrees())).join(" ");
+    // Narrow, each figure on a line that holds it whole (80 columns give the panel 28).
+    let mut lines = if narrow {
+        vec![
+            Line::from(format!("x {:+.3} y {:+.3} z {:+.3} m", p.x, p.y, p.z)),
+            Line::from(format!("tool {to_wall_mm:.0} mm from the wall")),
+            Line::from(format!(
+                "errors {:.1} mm, {:.1}°",
+                u.e_p_m * 1000.0,
+                u.angle_deg
+            )),
+            Line::from(format!("q° {q_deg}")),
+        ]
+    } else {
+        vec![
+            Line::from(format!(
+                "tool x {:+.3} y {:+.3} z {:+.3} m, {to_wall_mm:.0} mm to wall",
+                p.x, p.y, p.z
+            )),
+            Line::from(format!(
+                "errors: position {:.1} mm, orientation {:.1}°",
+                u.e_p_m * 1000.0,
+                u.angle_deg
+            )),
+            Line::from(format!("q [deg] {q_deg}")),
+        ]
+    };
     if let Some(s) = u.sim.stopped_by {
         lines.push(Line::styled(
             format!("STOPPED: a link touched the {s}"),
