@@ -219,7 +219,19 @@ def session_plans(doc, index, k):
     return [p for p in plans if p[2]]
 
 
-def within_session(files, names, k):
+def new_session_plans(doc, k):
+    """[("new", first K testing takes of each gesture, the rest)]: the takes myopilot's
+    `eval --recalibrate K` adapts on and scores (the cross-session split's new session)."""
+    seen, cal, rest = {}, [], []
+    for key in sorted(doc.get("testingSamples", {}), key=key_number):
+        s = doc["testingSamples"][key]
+        g = s["gestureName"]
+        seen[g] = seen.get(g, 0) + 1
+        (cal if seen[g] <= k else rest).append(s)
+    return [("new", cal, rest)] if rest else []
+
+
+def within_session(files, names, k, new_session=False):
     cls_all, rec_all = [], []
     for f in files:
         doc = json.load(open(f))
@@ -227,7 +239,8 @@ def within_session(files, names, k):
         index_path = folder + ".recording-sessions.json"
         index = json.load(open(index_path)) if os.path.isfile(index_path) else None
         classified, recognised, count = [], [], 0
-        for _, cal, scored in session_plans(doc, index, k):
+        plans = new_session_plans(doc, k) if new_session else session_plans(doc, index, k)
+        for _, cal, scored in plans:
             model = fit(cal, names)
             for s in scored:
                 feats = window_features(emg_of(s), names)
@@ -241,9 +254,10 @@ def within_session(files, names, k):
         print("%-8s %4d %6.1f %6.1f" % (doc["userInfo"]["name"], count, 100 * cls_all[-1],
                                          100 * rec_all[-1]))
     sd = (lambda v: np.std(v, ddof=1)) if len(files) > 1 else (lambda v: 0.0)
-    print("within-session K = %d, LDA on %s: classification %.1f ± %.1f %%, recognition "
+    print("%s K = %d, LDA on %s: classification %.1f ± %.1f %%, recognition "
           "%.1f ± %.1f %% over %d participants"
-          % (k, "+".join(names), 100 * np.mean(cls_all), 100 * sd(cls_all),
+          % ("new session (cross-session split)" if new_session else "within-session", k,
+             "+".join(names), 100 * np.mean(cls_all), 100 * sd(cls_all),
              100 * np.mean(rec_all), 100 * sd(rec_all), len(files)))
 
 
@@ -252,6 +266,9 @@ def main():
     ap.add_argument("--features", default="mav,zc,ssc,wl")
     ap.add_argument("--levels", type=float, default=None, metavar="N0")
     ap.add_argument("--within-session", type=int, default=None, metavar="K")
+    ap.add_argument("--new-session", type=int, default=None, metavar="K",
+                    help="LDA on the first K testing takes of each gesture, scored on the rest "
+                         "(the takes of eval --recalibrate K)")
     ap.add_argument("paths", nargs="*", default=["../shared/data/myo-readings"])
     args = ap.parse_args()
     names = args.features.split(",")
@@ -260,6 +277,9 @@ def main():
         files += sorted(glob.glob(os.path.join(p, "*.json"))) if os.path.isdir(p) else [p]
     if args.within_session is not None:
         within_session(files, names, args.within_session)
+        return
+    if args.new_session is not None:
+        within_session(files, names, args.new_session, new_session=True)
         return
     accs = []
     for f in files:
