@@ -573,6 +573,16 @@ fn draw_pose(
     frame.render_widget(Paragraph::new(attitude), now);
 }
 
+/// The setup's line of repetitions: how many per gesture (and the keys' range from `min`),
+/// and the takes that makes.
+fn reps_line(label: &str, min: usize, cal: &Calibration) -> Line<'static> {
+    Line::from(format!(
+        "{label}: {} (up/down, {min}..{MAX_REPS})   → {} takes of 5 s",
+        cal.reps,
+        cal.total()
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -639,14 +649,4 @@ mod tests {
         // Too narrow for every label: none overlaps.
         assert!(time_axis(1000, 10).starts_with("0 s"));
     }
-}
-
-/// The setup's line of repetitions: how many per gesture (and the keys' range from `min`),
-/// and the takes that makes.
-fn reps_line(label: &str, min: usize, cal: &Calibration) -> Line<'static> {
-    Line::from(format!(
-        "{label}: {} (up/down, {min}..{MAX_REPS})   → {} takes of 5 s",
-        cal.reps,
-        cal.total()
-    ))
 }

@@ -166,8 +166,11 @@ impl Replay {
             return;
         }
         let g = self.gesture;
-        if !self.begin_label_change(format!("added {} {a:.2}–{b:.2} s", g.label()), &mut ctx, out)
-        {
+        if !self.begin_label_change(
+            format!("added {} {a:.2}–{b:.2} s", g.label()),
+            &mut ctx,
+            out,
+        ) {
             return;
         }
         let Some(p) = ctx.player else {
