@@ -553,3 +553,32 @@ fn picking_a_profile_forgets_feedback_learning() {
     assert!(app.adapt.snapshot.is_none());
     assert_eq!(app.adapt.kept, 0);
 }
+
+#[test]
+fn a_session_without_a_gesture_is_left_out_of_a_within_session_recalibration() {
+    common::portable_kernels();
+    let mut user = excerpt();
+    let h = tiny();
+    let t = trained(&user, &h);
+    // The excerpt is one EPN-style session: its training takes calibrate; without any `open`
+    // there a recalibration (every gesture) has no session left, and says so.
+    user.samples
+        .retain(|s| !(s.split == Split::Training && s.gesture == Some(Gesture::Open)));
+    let within = |a: Adaptation| {
+        myopilot::hgr::within::adapt_within(
+            &user,
+            None,
+            a,
+            &t.net,
+            &t.varmap,
+            &h,
+            TimePoint::First,
+            &Base::Own,
+        )
+    };
+    let err = within(Adaptation::Recalibrate(1)).expect_err("no session to recalibrate");
+    assert!(
+        err.to_string().contains("no recording session has"),
+        "{err}"
+    );
+}

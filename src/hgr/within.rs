@@ -331,7 +331,8 @@ pub fn train_and_score_within(
 /// [`train_and_score_within`] trains on; sync K: the first K waveOut takes among them — and
 /// the rest of the session ([`plan`]'s scored takes at K) is scored, so the figures sit beside
 /// per-user training from scratch on the same takes. The sessions' scores are pooled; the
-/// rotation is the first session's. Online feedback is refused (it adapts a user's own model).
+/// rotation is the first session's. A session missing a gesture is left out of recalibration
+/// (it takes every gesture). Online feedback is refused (it adapts a user's own model).
 #[allow(clippy::too_many_arguments)]
 pub fn adapt_within(
     user: &EpnUser,
@@ -354,6 +355,14 @@ pub fn adapt_within(
     };
     let mut parts: Vec<DayOutcome> = Vec::new();
     for p in plan(user, index, k)? {
+        // A recalibration takes every gesture: a session that never recorded one (69069's
+        // first has no `open`) is left out of it, where training from scratch uses the rest.
+        let lacks_a_gesture = Gesture::ALL
+            .iter()
+            .any(|g| !p.calibration.iter().any(|s| s.gesture == Some(*g)));
+        if matches!(adaptation, Adaptation::Recalibrate(_)) && lacks_a_gesture {
+            continue;
+        }
         let takes: Vec<EpnSample> = match adaptation {
             Adaptation::Sync(k) => p
                 .calibration
@@ -402,6 +411,12 @@ pub fn adapt_within(
             });
         }
         parts.push(o);
+    }
+    if parts.is_empty() {
+        return Err(WithinError::Split {
+            user: user.name.clone(),
+            why: "no recording session has a take of every gesture to recalibrate on".into(),
+        });
     }
     let pool = |f: &dyn Fn(&DayOutcome) -> &UserScore| {
         UserScore::pooled(&parts.iter().map(f).collect::<Vec<_>>())
