@@ -6,8 +6,8 @@ use super::shared::{expand_inputs, progress_bars, settings_in_words};
 use crate::cli::TrainArgs;
 use anyhow::{bail, Context, Result};
 use myopilot::hgr::general::{
-    canonical_frame, user_pattern, CanonicalFrame, Checkpoint, GeneralSettings, GeneralState,
-    GeneralTrainer, RunEnd, UserProgress, GENERAL_CHANNELS,
+    canonical_frame, user_pattern, Checkpoint, GeneralSettings, GeneralState, GeneralTrainer,
+    RunEnd, UserProgress, GENERAL_CHANNELS,
 };
 use myopilot::hgr::{Hyper, TrainError};
 use myopilot::profile::{GeneralModel, Profile, ProfileFile};
@@ -277,7 +277,7 @@ fn fold_model(
         });
     }
     let started = Instant::now();
-    let (t, frame) = pretrain(others, h, &GeneralSettings::default(), label)?;
+    let t = pretrain(others, h, &GeneralSettings::default(), label)?;
     let secs = started.elapsed().as_secs_f64();
     if let Some(dir) = cache {
         let report = serde_json::json!({ "fold": label, "pretrain_seconds": secs });
@@ -292,7 +292,7 @@ fn fold_model(
         hyper: t.state.hyper,
         net: t.net,
         varmap: t.varmap,
-        reference: frame.reference,
+        reference: t.state.frame.reference.clone(),
         pretrain_s: Some(secs),
     })
 }
@@ -311,19 +311,19 @@ fn stems(files: &[PathBuf]) -> Vec<String> {
 
 /// Trains a general model over `files` (a fresh run) in memory, no checkpoints: what
 /// `eval --general` pretrains each fold with; a line per user on stderr, prefixed by `label`.
-/// Returns the trainer (its weights the model) and the frame.
+/// Returns the trainer: its weights are the model, its state holds the canonical frame.
 pub fn pretrain(
     files: &[PathBuf],
     h: &Hyper,
     settings: &GeneralSettings,
     label: &str,
-) -> Result<(GeneralTrainer, CanonicalFrame)> {
+) -> Result<GeneralTrainer> {
     let r = roster(files)?;
     let frame = canonical_frame(&r.patterns, false)?;
     let mut t = GeneralTrainer::new(
         *h,
         r.files.iter().map(|f| f.display().to_string()).collect(),
-        frame.clone(),
+        frame,
         settings.mix_users,
     )?;
     let n = r.files.len();
@@ -336,7 +336,7 @@ pub fn pretrain(
         |p| progress.user(p),
         |_| Ok(()),
     )?;
-    Ok((t, frame))
+    Ok(t)
 }
 
 fn load_user(f: &Path) -> Result<myopilot::session::EpnUser, TrainError> {
