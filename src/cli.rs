@@ -111,6 +111,24 @@ pub enum HeadArg {
     TimePooled,
 }
 
+/// `--replay`: how DQN minibatches are drawn from the experience buffer.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ReplayArg {
+    /// Uniformly, with replacement (the paper).
+    Uniform,
+    /// Each draw picks a window label the buffer holds, then one of its transitions.
+    Balanced,
+}
+
+/// `--recognition-timing`: when the DQN's recognition reward is paid.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum TimingArg {
+    /// On the episode's last step (the paper).
+    End,
+    /// Shared by the steps that were right on the gesture's windows.
+    Spread,
+}
+
 /// `--time-point`: which point of a window its answer is placed at when scoring.
 #[derive(Clone, Copy, ValueEnum)]
 pub enum TimePointArg {
@@ -124,7 +142,8 @@ pub enum TimePointArg {
 #[derive(Args, Clone)]
 pub struct HyperArgs {
     /// supervised (the default: the best measured on a new session), fast (the DQN in about a
-    /// minute a user), paper (the DQN of Table 2, one update per window).
+    /// minute a user), paper (the DQN of Table 2, one update per window), dqn (Table 2 with
+    /// what the paper leaves open chosen by measurement).
     #[arg(long)]
     pub preset: Option<String>,
     /// dqn or supervised. Without --preset it picks the method's preset: dqn → fast,
@@ -161,6 +180,28 @@ pub struct HyperArgs {
     /// DQN: ε decay per step.
     #[arg(long)]
     pub epsilon_decay: Option<f64>,
+    /// DQN: initial ε.
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// DQN: ε floor.
+    #[arg(long)]
+    pub epsilon_min: Option<f64>,
+    /// DQN: copy the online network into the target network whole every N updates (0: the
+    /// soft update by τ after each one).
+    #[arg(long)]
+    pub target_copy_every: Option<usize>,
+    /// DQN: Double DQN targets (true or false).
+    #[arg(long)]
+    pub double_dqn: Option<bool>,
+    /// DQN: how minibatches are drawn from the buffer.
+    #[arg(long, value_enum)]
+    pub replay: Option<ReplayArg>,
+    /// DQN: take each pass's episodes gesture by gesture in turn (true or false).
+    #[arg(long)]
+    pub interleave_gestures: Option<bool>,
+    /// DQN: when the recognition reward is paid.
+    #[arg(long, value_enum)]
+    pub recognition_timing: Option<TimingArg>,
     /// L2 regularisation factor.
     #[arg(long)]
     pub l2: Option<f64>,

@@ -74,21 +74,32 @@ fn supervised_training_learns_synthetic_gestures() {
     assert_eq!(answers[0].response.time_points[..3], [1, 41, 81]);
 }
 
-#[test]
-fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
-    common::portable_kernels();
-    let (tr, _) = data(12);
-    let h = Hyper {
+/// DQN settings for the tiny network, a short run of `base`.
+fn tiny_dqn(base: Hyper) -> Hyper {
+    Hyper {
         filters: 2,
         epochs: 2,
         batch: 8,
         train_every: 8,
         epsilon_decay: 5e-3,
-        ..Hyper::paper()
-    };
-    let a = train(&tr, tiny(), &h, |_| {}).unwrap();
-    let b = train(&tr, tiny(), &h, |_| {}).unwrap();
+        ..base
+    }
+}
+
+/// Trains twice with `h` and checks the runs are the same; returns one.
+fn trained_twice(tr: &[Episode], h: &Hyper) -> myopilot::hgr::Trained {
+    let a = train(tr, tiny(), h, |_| {}).unwrap();
+    let b = train(tr, tiny(), h, |_| {}).unwrap();
     assert_eq!(a.curve, b.curve, "same seed, same run");
+    a
+}
+
+#[test]
+fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
+    common::portable_kernels();
+    let (tr, _) = data(12);
+    let h = tiny_dqn(Hyper::paper());
+    let a = trained_twice(&tr, &h);
     let last = a.curve.last().unwrap();
     assert!(last.epsilon < h.epsilon && last.epsilon >= h.epsilon_min);
     // Rewards are ±1 per window plus +10 on recognition: bounded by the episode length.
@@ -96,6 +107,40 @@ fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
     assert!(last.mean_reward.abs() <= windows + 10.0);
     let c = train(&tr, tiny(), &Hyper { seed: 99, ..h }, |_| {}).unwrap();
     assert_ne!(a.curve, c.curve, "another seed, another run");
+}
+
+#[test]
+fn the_dqn_presets_open_choices_run_and_a_seed_repeats_them() {
+    common::portable_kernels();
+    let (tr, _) = data(14);
+    let h = Hyper {
+        target_copy_every: 3,
+        ..tiny_dqn(Hyper::preset("dqn").unwrap())
+    };
+    assert!(h.double_dqn && h.interleave_gestures);
+    let a = trained_twice(&tr, &h);
+    // Each open choice changes the run (none is silently ignored).
+    for other in [
+        Hyper {
+            double_dqn: false,
+            ..h
+        },
+        Hyper {
+            replay: myopilot::hgr::Replay::Uniform,
+            ..h
+        },
+        Hyper {
+            interleave_gestures: false,
+            ..h
+        },
+        Hyper {
+            target_copy_every: 0,
+            ..h
+        },
+    ] {
+        let c = train(&tr, tiny(), &other, |_| {}).unwrap();
+        assert_ne!(a.curve, c.curve, "{other:?}");
+    }
 }
 
 #[test]

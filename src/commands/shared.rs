@@ -71,6 +71,24 @@ pub fn settings_in_words(h: &Hyper) -> String {
             } else {
                 format!("one update every {} windows", h.train_every)
             });
+            if h.target_copy_every > 0 {
+                parts.push(format!(
+                    "the target network copied every {} updates",
+                    h.target_copy_every
+                ));
+            }
+            if h.double_dqn {
+                parts.push("Double DQN targets".into());
+            }
+            if h.replay == hgr::Replay::Balanced {
+                parts.push("replay balanced over the window labels".into());
+            }
+            if h.interleave_gestures {
+                parts.push("episodes gesture by gesture in turn".into());
+            }
+            if h.recognition_timing == hgr::RewardTiming::Spread {
+                parts.push("the recognition reward shared by the right steps".into());
+            }
         }
         Method::Supervised => parts.push(if h.average_last > 1 {
             format!("the weights of the last {} epochs averaged", h.average_last)

@@ -3,7 +3,7 @@
 
 use super::shared::settings_in_words;
 use super::shared::{epoch_bar, epoch_message, method_name, outcome_report, progress_bars};
-use crate::cli::{HeadArg, HyperArgs, MethodArg, TimePointArg, TrainArgs};
+use crate::cli::{HeadArg, HyperArgs, MethodArg, ReplayArg, TimePointArg, TimingArg, TrainArgs};
 use anyhow::{Context, Result};
 use myopilot::hgr::{self, Hyper, Method, TimePoint};
 use myopilot::session::read_epn;
@@ -48,7 +48,7 @@ impl HyperArgs {
         });
         let preset = |name: &str| {
             Hyper::preset(name).with_context(|| {
-                format!("--preset {name:?}: the presets are supervised, fast, paper")
+                format!("--preset {name:?}: the presets are supervised, fast, paper, dqn")
             })
         };
         let (mut h, origin) = match (&self.preset, base) {
@@ -87,6 +87,22 @@ impl HyperArgs {
             h.head = head;
             changed.push(format!("--head {name}"));
         }
+        if let Some(r) = self.replay {
+            let (replay, name) = match r {
+                ReplayArg::Uniform => (hgr::Replay::Uniform, "uniform"),
+                ReplayArg::Balanced => (hgr::Replay::Balanced, "balanced"),
+            };
+            h.replay = replay;
+            changed.push(format!("--replay {name}"));
+        }
+        if let Some(t) = self.recognition_timing {
+            let (timing, name) = match t {
+                TimingArg::End => (hgr::RewardTiming::End, "end"),
+                TimingArg::Spread => (hgr::RewardTiming::Spread, "spread"),
+            };
+            h.recognition_timing = timing;
+            changed.push(format!("--recognition-timing {name}"));
+        }
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(v) = self.$f {
                 h.$f = v;
@@ -103,6 +119,11 @@ impl HyperArgs {
             tau,
             buffer,
             epsilon_decay,
+            epsilon,
+            epsilon_min,
+            target_copy_every,
+            double_dqn,
+            interleave_gestures,
             l2,
             augment_shift,
             augment_gain,

@@ -35,6 +35,6 @@ pub use ops::{
 pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
 pub use train::{
     batch_tensor, batch_tensor_augmented, continue_training, copy_vars, seed_weights, train,
-    transform_observation, Augmentation, EpochStats, Hyper, Method, TrainError, Trained,
-    WeightAverage,
+    transform_observation, Augmentation, EpochStats, Hyper, Method, Replay, RewardTiming,
+    TrainError, Trained, WeightAverage,
 };

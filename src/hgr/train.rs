@@ -102,10 +102,72 @@ pub struct Hyper {
     /// half a window holds it (0 = the half-window rule alone, as the paper's code).
     #[serde(skip_serializing_if = "is_zero")]
     pub onset_label_points: usize,
+    /// DQN: how the target network follows the online one: 0 = softly after every update by
+    /// `tau` (Table 2's target smooth factor); N = copied whole every N updates (the paper's
+    /// text: "updated regularly every τ steps"), `tau` then unused.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub target_copy_every: usize,
+    /// DQN: Double DQN targets: the online network picks the next observation's action and
+    /// the target network values it (MATLAB's `rlDQNAgent` default; the paper does not say).
+    #[serde(skip_serializing_if = "is_false")]
+    pub double_dqn: bool,
+    /// DQN: how minibatches are drawn from the experience buffer.
+    #[serde(skip_serializing_if = "Replay::is_uniform")]
+    pub replay: Replay,
+    /// DQN: each pass takes the episodes gesture by gesture in turn (a shuffled round of the
+    /// six, each gesture's episodes shuffled) instead of one shuffle of all, so a short buffer
+    /// never holds one gesture alone.
+    #[serde(skip_serializing_if = "is_false")]
+    pub interleave_gestures: bool,
+    /// DQN: when the recognition reward is paid.
+    #[serde(skip_serializing_if = "RewardTiming::is_at_end")]
+    pub recognition_timing: RewardTiming,
 }
 
 fn is_zero(v: &usize) -> bool {
     *v == 0
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
+/// How a DQN minibatch is drawn from the experience buffer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Replay {
+    /// Each transition drawn uniformly, with replacement (the paper's experience replay).
+    #[default]
+    Uniform,
+    /// Each draw first picks one of the window labels held in the buffer uniformly, then one
+    /// of its transitions: rest windows, most of any buffer, no longer fill most minibatches.
+    Balanced,
+}
+
+impl Replay {
+    fn is_uniform(&self) -> bool {
+        *self == Replay::Uniform
+    }
+}
+
+/// When the DQN's recognition reward (+`recognition_reward` for a recognised sample) is paid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardTiming {
+    /// On the episode's last step (the paper: "once an episode is over"), a window that is
+    /// usually rest after the gesture.
+    #[default]
+    End,
+    /// Shared equally by the episode's steps whose action was right on the sample's gesture
+    /// windows (every right step of a rest sample), still in the buffer when the episode ends:
+    /// the same total, paid to the actions that earned it.
+    Spread,
+}
+
+impl RewardTiming {
+    fn is_at_end(&self) -> bool {
+        *self == RewardTiming::End
+    }
 }
 
 impl Default for Hyper {
@@ -142,6 +204,11 @@ impl Hyper {
             average_last: 0,
             seed: 1,
             onset_label_points: 0,
+            target_copy_every: 0,
+            double_dqn: false,
+            replay: Replay::Uniform,
+            interleave_gestures: false,
+            recognition_timing: RewardTiming::End,
         }
     }
 
@@ -166,6 +233,14 @@ impl Hyper {
                 gamma: 0.5,
                 train_every: 16,
                 augment_shift: 1,
+                ..paper
+            }),
+            "dqn" => Some(Hyper {
+                epochs: 4,
+                double_dqn: true,
+                replay: Replay::Balanced,
+                interleave_gestures: true,
+                recognition_timing: RewardTiming::Spread,
                 ..paper
             }),
             "supervised" => Some(Hyper {
@@ -645,6 +720,57 @@ struct Transition {
     reward: f32,
     /// Whether `window` is the episode's last (no next observation).
     done: bool,
+    /// The window's training label (what balanced replay draws by).
+    label: Gesture,
+}
+
+/// One pass's episode order: one shuffle of all, or with `interleave` the gestures in turn
+/// (each round a shuffled order of the gestures that still have episodes, each gesture's
+/// episodes shuffled).
+fn pass_order(episodes: &[Episode], interleave: bool, rng: &mut Rng) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..episodes.len()).collect();
+    order.shuffle(rng);
+    if !interleave {
+        return order;
+    }
+    let mut by_gesture: Vec<Vec<usize>> = vec![Vec::new(); GESTURE_COUNT];
+    for i in order {
+        by_gesture[episodes[i].gesture.index()].push(i);
+    }
+    let mut out = Vec::with_capacity(episodes.len());
+    let mut round: Vec<usize> = (0..GESTURE_COUNT).collect();
+    let mut next = vec![0usize; GESTURE_COUNT];
+    while out.len() < episodes.len() {
+        round.shuffle(rng);
+        for &g in &round {
+            if let Some(&i) = by_gesture[g].get(next[g]) {
+                out.push(i);
+                next[g] += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Draws a minibatch's buffer slots: uniformly with replacement, or balanced over the window
+/// labels the buffer holds.
+fn draw_slots(buffer: &[Transition], n: usize, replay: Replay, rng: &mut Rng) -> Vec<usize> {
+    match replay {
+        Replay::Uniform => (0..n).map(|_| rng.random_range(0..buffer.len())).collect(),
+        Replay::Balanced => {
+            let mut by_label: Vec<Vec<usize>> = vec![Vec::new(); GESTURE_COUNT];
+            for (slot, t) in buffer.iter().enumerate() {
+                by_label[t.label.index()].push(slot);
+            }
+            by_label.retain(|v| !v.is_empty());
+            (0..n)
+                .map(|_| {
+                    let group = &by_label[rng.random_range(0..by_label.len())];
+                    group[rng.random_range(0..group.len())]
+                })
+                .collect()
+        }
+    }
 }
 
 /// Whether an episode's actions, post-processed, recognise the sample at `overlap`.
@@ -683,10 +809,10 @@ fn train_dqn(
     let mut epsilon = h.epsilon;
     let tau_k = 1.0 - (1.0 - h.tau).powi(h.train_every as i32);
     let mut steps = 0usize;
-    let mut order: Vec<usize> = (0..episodes.len()).collect();
+    let mut total_updates = 0usize;
     let mut curve = Vec::new();
     for epoch in 1..=h.epochs {
-        order.shuffle(&mut rng);
+        let order = pass_order(episodes, h.interleave_gestures, &mut rng);
         let (mut reward_sum, mut right, mut total, mut loss_sum, mut updates) =
             (0.0, 0usize, 0usize, 0.0, 0usize);
         for &ei in &order {
@@ -695,6 +821,7 @@ fn train_dqn(
             let all: Vec<&crate::signal::Observation> = e.observations.iter().collect();
             let greedy = net.greedy(&batch_tensor(&all)?)?;
             let mut actions = Vec::with_capacity(all.len());
+            let mut slots = Vec::with_capacity(all.len());
             for (t, &g) in greedy.iter().enumerate() {
                 let a = if rng.uniform() < epsilon {
                     rng.random_range(0..GESTURE_COUNT)
@@ -705,7 +832,10 @@ fn train_dqn(
                 actions.push(gesture);
                 let mut reward = if gesture == labels[t] { 1.0 } else { -1.0 };
                 let done = t + 1 == all.len();
-                if done && episode_recognised(e, &actions, h.recognition_overlap) {
+                if done
+                    && h.recognition_timing == RewardTiming::End
+                    && episode_recognised(e, &actions, h.recognition_overlap)
+                {
                     reward += h.recognition_reward;
                 }
                 reward_sum += reward;
@@ -717,12 +847,14 @@ fn train_dqn(
                     action: a,
                     reward: reward as f32,
                     done,
+                    label: labels[t],
                 };
                 if buffer.len() < h.buffer {
                     buffer.push(tr);
                 } else {
                     buffer[next_slot] = tr;
                 }
+                slots.push(next_slot);
                 next_slot = (next_slot + 1) % h.buffer;
                 steps += 1;
                 epsilon = (epsilon * (1.0 - h.epsilon_decay)).max(h.epsilon_min);
@@ -731,8 +863,20 @@ fn train_dqn(
                         net, &target, varmap, &mut opt, episodes, &buffer, h, &mut rng,
                     )?;
                     updates += 1;
-                    copy_vars(varmap, &target_vars, tau_k)?;
+                    total_updates += 1;
+                    match h.target_copy_every {
+                        0 => copy_vars(varmap, &target_vars, tau_k)?,
+                        n if total_updates.is_multiple_of(n) => {
+                            copy_vars(varmap, &target_vars, 1.0)?
+                        }
+                        _ => {}
+                    }
                 }
+            }
+            if h.recognition_timing == RewardTiming::Spread
+                && episode_recognised(e, &actions, h.recognition_overlap)
+            {
+                reward_sum += pay_spread(&mut buffer, &slots, ei, e, &labels, &actions, h);
             }
         }
         let stats = EpochStats {
@@ -748,6 +892,39 @@ fn train_dqn(
     Ok(curve)
 }
 
+/// Pays a recognised episode's reward shared equally by its steps whose action was right on
+/// the gesture's windows (on every window of a rest sample) that the buffer still holds;
+/// returns what was paid.
+fn pay_spread(
+    buffer: &mut [Transition],
+    slots: &[usize],
+    ei: usize,
+    e: &Episode,
+    labels: &[Gesture],
+    actions: &[Gesture],
+    h: &Hyper,
+) -> f64 {
+    let earned: Vec<usize> = (0..actions.len())
+        .filter(|&t| {
+            actions[t] == labels[t]
+                && (labels[t] != Gesture::NoGesture || e.gesture == Gesture::NoGesture)
+        })
+        .filter(|&t| {
+            buffer
+                .get(slots[t])
+                .is_some_and(|tr| tr.episode == ei && tr.window == t)
+        })
+        .collect();
+    if earned.is_empty() {
+        return 0.0;
+    }
+    let share = h.recognition_reward / earned.len() as f64;
+    for &t in &earned {
+        buffer[slots[t]].reward += share as f32;
+    }
+    h.recognition_reward
+}
+
 #[allow(clippy::too_many_arguments)]
 fn dqn_update(
     net: &QNetwork,
@@ -759,8 +936,9 @@ fn dqn_update(
     h: &Hyper,
     rng: &mut Rng,
 ) -> Result<f64, TrainError> {
-    let batch: Vec<Transition> = (0..h.batch)
-        .map(|_| buffer[rng.random_range(0..buffer.len())])
+    let batch: Vec<Transition> = draw_slots(buffer, h.batch, h.replay, rng)
+        .into_iter()
+        .map(|slot| buffer[slot])
         .collect();
     let obs: Vec<&crate::signal::Observation> = batch
         .iter()
@@ -781,10 +959,15 @@ fn dqn_update(
         .collect();
     // The same transform for a step's observation and its successor (one armband placement).
     let aug = Augmentation::random(batch.len(), h.augment_shift, h.augment_gain, rng);
-    let q_next = target
-        .forward(&batch_tensor_augmented(&next, &aug)?)?
-        .max(D::Minus1)?
-        .to_vec1::<f32>()?;
+    let next_x = batch_tensor_augmented(&next, &aug)?;
+    let q_target = target.forward(&next_x)?;
+    let q_next = if h.double_dqn {
+        let picked = net.forward(&next_x)?.argmax_keepdim(D::Minus1)?;
+        q_target.gather(&picked, 1)?.squeeze(1)?
+    } else {
+        q_target.max(D::Minus1)?
+    }
+    .to_vec1::<f32>()?;
     let y: Vec<f32> = batch
         .iter()
         .zip(&q_next)
@@ -846,6 +1029,162 @@ mod tests {
             channels: 12,
             start_frame: 0,
         }
+    }
+
+    fn episode_of(gesture: Gesture, labels: Vec<Gesture>) -> Episode {
+        let n = labels.len();
+        Episode {
+            id: format!("{gesture:?}"),
+            gesture,
+            ground_truth: None,
+            points: 40 * n,
+            observations: vec![channel_index_observation(); n],
+            labels,
+            window: 300,
+            stride: 40,
+        }
+    }
+
+    fn transition(label: Gesture) -> Transition {
+        Transition {
+            episode: 0,
+            window: 0,
+            action: 0,
+            reward: 0.0,
+            done: false,
+            label,
+        }
+    }
+
+    #[test]
+    fn the_dqn_preset_changes_only_what_the_paper_leaves_open() {
+        let paper = Hyper::paper();
+        let dqn = Hyper::preset("dqn").unwrap();
+        // Table 2, as stated.
+        assert_eq!(
+            (dqn.learning_rate, dqn.beta1, dqn.l2, dqn.batch, dqn.tau),
+            (
+                paper.learning_rate,
+                paper.beta1,
+                paper.l2,
+                paper.batch,
+                paper.tau
+            )
+        );
+        assert_eq!(
+            (dqn.buffer, dqn.epsilon, dqn.gamma, dqn.head, dqn.filters),
+            (
+                paper.buffer,
+                paper.epsilon,
+                paper.gamma,
+                paper.head,
+                paper.filters
+            )
+        );
+        assert_eq!(
+            (dqn.recognition_reward, dqn.method, dqn.augment_shift),
+            (paper.recognition_reward, Method::Dqn, 0)
+        );
+        // The paper preset keeps the paper's reading of what it leaves open.
+        assert_eq!(paper.replay, Replay::Uniform);
+        assert_eq!(paper.recognition_timing, RewardTiming::End);
+        assert!(!paper.double_dqn && !paper.interleave_gestures);
+        assert_eq!(paper.target_copy_every, 0);
+        assert!(dqn.validate().is_ok());
+    }
+
+    #[test]
+    fn interleaved_passes_take_the_gestures_in_turn() {
+        let mut episodes = Vec::new();
+        for g in Gesture::ALL {
+            for _ in 0..3 {
+                episodes.push(episode_of(g, vec![g; 2]));
+            }
+        }
+        let mut rng = Rng::new(3);
+        let order = pass_order(&episodes, true, &mut rng);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..episodes.len()).collect::<Vec<_>>(), "each once");
+        for round in order.chunks(GESTURE_COUNT) {
+            let mut seen: Vec<usize> = round.iter().map(|&i| episodes[i].gesture.index()).collect();
+            seen.sort_unstable();
+            assert_eq!(seen, (0..GESTURE_COUNT).collect::<Vec<_>>(), "{order:?}");
+        }
+        // Without interleaving, one shuffle: some round repeats a gesture.
+        let plain = pass_order(&episodes, false, &mut rng);
+        assert!(plain.chunks(GESTURE_COUNT).any(|round| {
+            let mut g: Vec<usize> = round.iter().map(|&i| episodes[i].gesture.index()).collect();
+            g.sort_unstable();
+            g.dedup();
+            g.len() < GESTURE_COUNT
+        }));
+    }
+
+    #[test]
+    fn balanced_replay_draws_the_buffers_labels_equally() {
+        let mut buffer = vec![transition(Gesture::NoGesture); 50];
+        buffer.extend(vec![transition(Gesture::Fist); 10]);
+        let mut rng = Rng::new(4);
+        let share = |replay| {
+            let slots = draw_slots(&buffer, 6000, replay, &mut Rng::new(5));
+            slots
+                .iter()
+                .filter(|&&s| buffer[s].label == Gesture::Fist)
+                .count() as f64
+                / 6000.0
+        };
+        let (balanced, uniform) = (share(Replay::Balanced), share(Replay::Uniform));
+        assert!((balanced - 0.5).abs() < 0.03, "{balanced}");
+        assert!((uniform - 10.0 / 60.0).abs() < 0.03, "{uniform}");
+        assert!(draw_slots(&buffer, 3, Replay::Balanced, &mut rng)
+            .iter()
+            .all(|&s| s < buffer.len()));
+    }
+
+    #[test]
+    fn a_spread_recognition_reward_pays_the_right_gesture_steps_still_held() {
+        use Gesture::{Fist, NoGesture as R};
+        let labels = vec![R, Fist, Fist, Fist, R];
+        let e = episode_of(Fist, labels.clone());
+        let actions = vec![R, Fist, Fist, Gesture::Open, R];
+        let mut buffer: Vec<Transition> = (0..5)
+            .map(|t| Transition {
+                window: t,
+                label: labels[t],
+                ..transition(labels[t])
+            })
+            .collect();
+        // Window 2's slot was overwritten by another episode: it is not paid.
+        buffer[2].episode = 7;
+        let slots = [0, 1, 2, 3, 4];
+        let h = Hyper::paper();
+        let paid = pay_spread(&mut buffer, &slots, 0, &e, &labels, &actions, &h);
+        assert_eq!(paid, h.recognition_reward);
+        let rewards: Vec<f32> = buffer.iter().map(|t| t.reward).collect();
+        // Only window 1 (right on the gesture, still held) earns; rest windows and the wrong
+        // action do not.
+        assert_eq!(rewards, vec![0.0, 10.0, 0.0, 0.0, 0.0]);
+        // A rest sample pays each of its right steps.
+        let rest = episode_of(R, vec![R; 4]);
+        let mut b: Vec<Transition> = (0..4)
+            .map(|t| Transition {
+                window: t,
+                ..transition(R)
+            })
+            .collect();
+        pay_spread(
+            &mut b,
+            &[0, 1, 2, 3],
+            0,
+            &rest,
+            &[R; 4],
+            &[R, R, Fist, R],
+            &h,
+        );
+        let r: Vec<f32> = b.iter().map(|t| t.reward).collect();
+        let third = 10.0f32 / 3.0;
+        assert_eq!(r, vec![third, third, 0.0, third]);
     }
 
     #[test]
