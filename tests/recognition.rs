@@ -110,14 +110,17 @@ fn dqn_training_runs_the_paper_loop_and_a_seed_repeats_it() {
 }
 
 #[test]
-fn the_dqn_presets_open_choices_run_and_a_seed_repeats_them() {
+fn the_dqn_open_choices_run_and_a_seed_repeats_them() {
     common::portable_kernels();
     let (tr, _) = data(14);
     let h = Hyper {
         target_copy_every: 3,
-        ..tiny_dqn(Hyper::preset("dqn").unwrap())
+        double_dqn: true,
+        replay: myopilot::hgr::Replay::Balanced,
+        interleave_gestures: true,
+        recognition_timing: myopilot::hgr::RewardTiming::Spread,
+        ..tiny_dqn(Hyper::paper())
     };
-    assert!(h.double_dqn && h.interleave_gestures);
     let a = trained_twice(&tr, &h);
     // Each open choice changes the run (none is silently ignored).
     for other in [

@@ -213,8 +213,12 @@ impl Hyper {
     }
 
     /// A preset named on the command line: `paper` (Table 2, no augmentation), `fast` (the DQN
-    /// with one update per 16 windows, a larger buffer, γ 0.5 and ±1-pod rotation augmentation)
-    /// or `supervised` (cross-entropy, the time-pooled head, 8 epochs, no augmentation: the
+    /// with one update per 16 windows, a larger buffer, γ 0.5 and ±1-pod rotation augmentation),
+    /// `dqn` (Table 2 with the two stated settings that measurably stop it learning in a few
+    /// passes changed: learning rate 1e-3 for 0.07e-3 and γ 0 for 0.99, since a window's action
+    /// never changes the next window; 4 passes, one update every 8 windows; what the paper
+    /// leaves open at the paper's reading, as measured no better: docs/results.md) or
+    /// `supervised` (cross-entropy, the time-pooled head, 8 epochs, no augmentation: the
     /// armband's rotation is corrected from a sync take instead, see `hgr::day`; the weights of
     /// the last 2 epochs averaged).
     pub fn preset(name: &str) -> Option<Hyper> {
@@ -237,10 +241,9 @@ impl Hyper {
             }),
             "dqn" => Some(Hyper {
                 epochs: 4,
-                double_dqn: true,
-                replay: Replay::Balanced,
-                interleave_gestures: true,
-                recognition_timing: RewardTiming::Spread,
+                learning_rate: 1e-3,
+                gamma: 0.0,
+                train_every: 8,
                 ..paper
             }),
             "supervised" => Some(Hyper {
@@ -739,7 +742,7 @@ fn pass_order(episodes: &[Episode], interleave: bool, rng: &mut Rng) -> Vec<usiz
     }
     let mut out = Vec::with_capacity(episodes.len());
     let mut round: Vec<usize> = (0..GESTURE_COUNT).collect();
-    let mut next = vec![0usize; GESTURE_COUNT];
+    let mut next = [0usize; GESTURE_COUNT];
     while out.len() < episodes.len() {
         round.shuffle(rng);
         for &g in &round {
@@ -959,15 +962,20 @@ fn dqn_update(
         .collect();
     // The same transform for a step's observation and its successor (one armband placement).
     let aug = Augmentation::random(batch.len(), h.augment_shift, h.augment_gain, rng);
-    let next_x = batch_tensor_augmented(&next, &aug)?;
-    let q_target = target.forward(&next_x)?;
-    let q_next = if h.double_dqn {
-        let picked = net.forward(&next_x)?.argmax_keepdim(D::Minus1)?;
-        q_target.gather(&picked, 1)?.squeeze(1)?
+    // With γ = 0 the target is the reward alone: the next observations are not evaluated.
+    let q_next = if h.gamma == 0.0 {
+        vec![0.0f32; batch.len()]
     } else {
-        q_target.max(D::Minus1)?
-    }
-    .to_vec1::<f32>()?;
+        let next_x = batch_tensor_augmented(&next, &aug)?;
+        let q_target = target.forward(&next_x)?;
+        if h.double_dqn {
+            let picked = net.forward(&next_x)?.argmax_keepdim(D::Minus1)?;
+            q_target.gather(&picked, 1)?.squeeze(1)?
+        } else {
+            q_target.max(D::Minus1)?
+        }
+        .to_vec1::<f32>()?
+    };
     let y: Vec<f32> = batch
         .iter()
         .zip(&q_next)
@@ -1057,29 +1065,24 @@ mod tests {
     }
 
     #[test]
-    fn the_dqn_preset_changes_only_what_the_paper_leaves_open() {
+    fn the_dqn_preset_keeps_table_2_but_the_learning_rate_and_the_discount() {
         let paper = Hyper::paper();
         let dqn = Hyper::preset("dqn").unwrap();
-        // Table 2, as stated.
+        // Table 2, as stated, but for the two settings the measurements single out.
+        assert_eq!((dqn.learning_rate, dqn.gamma), (1e-3, 0.0));
         assert_eq!(
-            (dqn.learning_rate, dqn.beta1, dqn.l2, dqn.batch, dqn.tau),
-            (
-                paper.learning_rate,
-                paper.beta1,
-                paper.l2,
-                paper.batch,
-                paper.tau
-            )
+            (dqn.beta1, dqn.l2, dqn.batch),
+            (paper.beta1, paper.l2, paper.batch)
         );
         assert_eq!(
-            (dqn.buffer, dqn.epsilon, dqn.gamma, dqn.head, dqn.filters),
-            (
-                paper.buffer,
-                paper.epsilon,
-                paper.gamma,
-                paper.head,
-                paper.filters
-            )
+            (dqn.tau, dqn.epsilon_decay),
+            (paper.tau, paper.epsilon_decay)
+        );
+        assert_eq!((dqn.buffer, dqn.epsilon), (paper.buffer, paper.epsilon));
+        assert_eq!((dqn.head, dqn.filters), (paper.head, paper.filters));
+        assert_eq!(
+            (paper.learning_rate, paper.gamma, paper.train_every),
+            (0.07e-3, 0.99, 1)
         );
         assert_eq!(
             (dqn.recognition_reward, dqn.method, dqn.augment_shift),
