@@ -20,6 +20,16 @@ import os
 import sys
 
 
+def load_json(path):
+    """The JSON value in `path`, or None after printing a one-line error naming it."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        print(f"error: {path}: {e}", file=sys.stderr)
+        return None
+
+
 def main() -> int:
     here = os.path.dirname(os.path.abspath(__file__))
     default_data = os.path.join(here, "..", "..", "shared", "data", "myo-readings")
@@ -31,11 +41,8 @@ def main() -> int:
     a = p.parse_args()
 
     index_path = os.path.normpath(a.data) + ".recording-sessions.json"
-    try:
-        with open(index_path) as f:
-            index = json.load(f)
-    except (OSError, ValueError) as e:
-        print(f"error: {index_path}: {e}", file=sys.stderr)
+    index = load_json(index_path)
+    if index is None:
         return 1
     os.makedirs(os.path.join(a.out, "readings"), exist_ok=True)
     out_index = {}
@@ -44,11 +51,8 @@ def main() -> int:
         if uid not in index:
             print(f"error: {index_path} has no participant {uid}", file=sys.stderr)
             return 1
-        try:
-            with open(src) as f:
-                user = json.load(f)
-        except (OSError, ValueError) as e:
-            print(f"error: {src}: {e}", file=sys.stderr)
+        user = load_json(src)
+        if user is None:
             return 1
         kept_index = {}
         for split, key in (("training", "trainingSamples"), ("testing", "testingSamples")):

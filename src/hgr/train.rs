@@ -867,7 +867,9 @@ fn train_dqn(
                     )?;
                     updates += 1;
                     total_updates += 1;
+                    // With γ = 0 no target is ever read, so it is not kept up to date.
                     match h.target_copy_every {
+                        _ if h.gamma == 0.0 => {}
                         0 => copy_vars(varmap, &target_vars, tau_k)?,
                         n if total_updates.is_multiple_of(n) => {
                             copy_vars(varmap, &target_vars, 1.0)?
