@@ -349,32 +349,8 @@ impl Profile {
     /// `model_version` becomes N + 1 (each file through a temporary file renamed into place).
     /// The profile in memory is updated to match. Returns the new version.
     pub fn save_new_version(&mut self, varmap: &VarMap, note: &str) -> Result<u32, ProfileError> {
-        let history = self.dir.join("history");
-        std::fs::create_dir_all(&history).map_err(|source| ProfileError::Io {
-            path: history.clone(),
-            source,
-        })?;
+        let file = write_new_version(&self.dir, &self.file, varmap, note)?;
         let current = self.dir.join("model.safetensors");
-        let kept = history.join(format!("model-v{}.safetensors", self.file.model_version));
-        let old = std::fs::read(&current).map_err(|source| ProfileError::Io {
-            path: current.clone(),
-            source,
-        })?;
-        write_file(&kept, &old)?;
-        let tmp = self.dir.join(".model.safetensors.tmp");
-        varmap
-            .save(&tmp)
-            .map_err(|e| invalid(&current, format!("cannot save the weights: {e}")))?;
-        std::fs::rename(&tmp, &current).map_err(|source| ProfileError::Io {
-            path: current.clone(),
-            source,
-        })?;
-        let mut file = self.file.clone();
-        file.model_version += 1;
-        file.trained_on = format!("{} + v{}: {note}", self.file.trained_on, file.model_version);
-        let toml_text = toml::to_string_pretty(&file)
-            .map_err(|e| invalid(&self.dir.join("profile.toml"), e.to_string()))?;
-        write_file(&self.dir.join("profile.toml"), toml_text.as_bytes())?;
         crate::hgr::copy_vars(varmap, &self.varmap, 1.0)
             .map_err(|e| invalid(&current, e.to_string()))?;
         self.file = file;
@@ -385,43 +361,53 @@ impl Profile {
     /// model replaced is kept as `history/model-v<N>-reverted.safetensors`. An error, with
     /// nothing changed, when there is no earlier version.
     pub fn revert(&mut self) -> Result<u32, ProfileError> {
-        let v = self.file.model_version;
-        let history = self.dir.join("history");
-        let previous = history.join(format!("model-v{}.safetensors", v.saturating_sub(1)));
-        if v <= 1 || !previous.is_file() {
-            return Err(invalid(
-                &self.dir.join("profile.toml"),
-                format!("model version {v} has no earlier version to revert to"),
-            ));
-        }
-        let bytes = std::fs::read(&previous).map_err(|source| ProfileError::Io {
-            path: previous.clone(),
-            source,
-        })?;
-        let earlier = Profile::from_parts(
-            &self.dir,
-            &toml::to_string_pretty(&self.file).unwrap_or_default(),
-            &bytes,
-        )?;
+        let (file, _, varmap) = revert_version(&self.dir, &self.file)?;
         let current = self.dir.join("model.safetensors");
-        if let Ok(now) = std::fs::read(&current) {
-            write_file(
-                &history.join(format!("model-v{v}-reverted.safetensors")),
-                &now,
-            )?;
-        }
-        write_file(&current, &bytes)?;
-        let mut file = self.file.clone();
-        file.model_version = v - 1;
-        let toml_text = toml::to_string_pretty(&file)
-            .map_err(|e| invalid(&self.dir.join("profile.toml"), e.to_string()))?;
-        write_file(&self.dir.join("profile.toml"), toml_text.as_bytes())?;
-        let _ = std::fs::remove_file(&previous);
-        crate::hgr::copy_vars(&earlier.varmap, &self.varmap, 1.0)
+        crate::hgr::copy_vars(&varmap, &self.varmap, 1.0)
             .map_err(|e| invalid(&current, e.to_string()))?;
         self.file = file;
-        Ok(v - 1)
+        Ok(self.file.model_version)
     }
+}
+
+/// Goes back on disk from the profile in `dir` (whose `profile.toml` is `file`, at version N)
+/// to version N − 1 from `history/`; the model replaced is kept as
+/// `history/model-vN-reverted.safetensors`. Returns the file and the earlier network, built
+/// and loaded, for the caller to put in use; touches nothing in memory, so it runs on a
+/// worker. An error, with nothing changed, when there is no earlier version.
+pub fn revert_version(
+    dir: &Path,
+    file: &ProfileFile,
+) -> Result<(ProfileFile, QNetwork, VarMap), ProfileError> {
+    let v = file.model_version;
+    let history = dir.join("history");
+    let previous = history.join(format!("model-v{}.safetensors", v.saturating_sub(1)));
+    if v <= 1 || !previous.is_file() {
+        return Err(invalid(
+            &dir.join("profile.toml"),
+            format!("model version {v} has no earlier version to revert to"),
+        ));
+    }
+    let bytes = std::fs::read(&previous).map_err(|source| ProfileError::Io {
+        path: previous.clone(),
+        source,
+    })?;
+    let earlier = Profile::from_parts(dir, &toml::to_string_pretty(file).unwrap_or_default(), &bytes)?;
+    let current = dir.join("model.safetensors");
+    if let Ok(now) = std::fs::read(&current) {
+        write_file(
+            &history.join(format!("model-v{v}-reverted.safetensors")),
+            &now,
+        )?;
+    }
+    write_file(&current, &bytes)?;
+    let mut reverted = file.clone();
+    reverted.model_version = v - 1;
+    let toml_text = toml::to_string_pretty(&reverted)
+        .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
+    write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
+    let _ = std::fs::remove_file(&previous);
+    Ok((reverted, earlier.net, earlier.varmap))
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ProfileError> {
@@ -436,4 +422,44 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ProfileError> {
                 .replacen(&format!("{}: ", path.display()), "", 1),
         ),
     })
+}
+
+/// Writes `varmap` as the next model version of the profile in `dir` whose `profile.toml`
+/// is `file` (as it should be saved, at its present `model_version` N): the weights in use go
+/// to `history/model-vN.safetensors`, the new ones become `model.safetensors` and the file
+/// says version N + 1, each written through a temporary file. Touches nothing in memory, so it
+/// runs on a worker; the caller puts the returned file (and the weights) in use.
+pub fn write_new_version(
+    dir: &Path,
+    file: &ProfileFile,
+    varmap: &VarMap,
+    note: &str,
+) -> Result<ProfileFile, ProfileError> {
+    let history = dir.join("history");
+    std::fs::create_dir_all(&history).map_err(|source| ProfileError::Io {
+        path: history.clone(),
+        source,
+    })?;
+    let current = dir.join("model.safetensors");
+    let kept = history.join(format!("model-v{}.safetensors", file.model_version));
+    let old = std::fs::read(&current).map_err(|source| ProfileError::Io {
+        path: current.clone(),
+        source,
+    })?;
+    write_file(&kept, &old)?;
+    let tmp = dir.join(".model.safetensors.tmp");
+    varmap
+        .save(&tmp)
+        .map_err(|e| invalid(&current, format!("cannot save the weights: {e}")))?;
+    std::fs::rename(&tmp, &current).map_err(|source| ProfileError::Io {
+        path: current.clone(),
+        source,
+    })?;
+    let mut next = file.clone();
+    next.model_version += 1;
+    next.trained_on = format!("{} + v{}: {note}", file.trained_on, next.model_version);
+    let toml_text = toml::to_string_pretty(&next)
+        .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
+    write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
+    Ok(next)
 }

@@ -23,16 +23,17 @@ fn console(source: SourceSpec, scratch: &Path) -> App {
 }
 
 fn labels(app: &App) -> Vec<Label> {
-    app.player.as_ref().expect("player").labels.clone()
+    app.player().expect("player").labels.clone()
 }
 
 /// Mark a span `from_s`..`to_s` with the playhead, as `m` … `m` does.
 fn mark(app: &mut App, from_s: f64, to_s: f64) {
-    let p = app.player.as_mut().expect("player");
-    p.paused = true;
-    p.seek(from_s);
+    if !app.player().expect("player").paused() {
+        app.flight.toggle_pause();
+    }
+    app.flight.seek(from_s);
     key(app, "m");
-    app.player.as_mut().expect("player").seek(to_s);
+    app.flight.seek(to_s);
     key(app, "m");
 }
 

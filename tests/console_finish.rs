@@ -40,7 +40,7 @@ fn arming_with_the_radio_link_down_says_nothing_reaches_the_helicopter() {
         app.advance(0.01);
     }
     key(&mut app, "a");
-    assert!(app.armed);
+    assert!(app.armed());
     assert!(
         message(&app).contains("nothing reaches the helicopter"),
         "{}",
@@ -86,11 +86,14 @@ fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
     }
     let before = screen(&app, 100, 30);
     assert!(!before.contains("stale"), "{before}");
-    app.commander.stale.windows = 3;
-    app.commander.stale.gestures = 1;
+    // One long tick (a loop that stalled for a second): its first frames are older than the
+    // watchdog's 300 ms when their windows are processed, and are dropped.
+    app.advance(1.0);
+    let stale = app.flight.commander().stale;
+    assert!(stale.windows > 0, "{stale:?}");
     let after = screen(&app, 100, 30);
     assert!(after.contains("stale (>300 ms), dropped:"), "{after}");
-    assert!(after.contains("windows 3, gestures 1"), "{after}");
+    assert!(after.contains(&format!("windows {}", stale.windows)), "{after}");
 }
 
 #[test]
@@ -105,10 +108,10 @@ fn a_sync_take_on_a_replay_says_it_takes_the_replay_not_a_performer() {
 #[test]
 fn the_interlock_on_the_ur5_does_not_say_fly() {
     let mut app = console(PlatformSpec::Ur5Sim, "ur5interlock");
-    if !app.armed {
+    if !app.armed() {
         key(&mut app, "a");
     }
-    assert!(app.armed, "{}", message(&app));
+    assert!(app.armed(), "{}", message(&app));
     key(&mut app, "3");
     let m = message(&app);
     assert!(m.contains("DISARMED") && m.contains("move the arm"), "{m}");

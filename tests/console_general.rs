@@ -83,8 +83,8 @@ fn the_none_calibration_turns_the_general_model_to_the_user_without_training() {
     assert_eq!(saved.file.sync, general.file.sync);
     assert!(saved.file.trained_on.contains("none calibration"));
     // In use, with its turn applied to the frames.
-    assert_eq!(app.profile_name, "dan");
-    let pl = app.pipeline.as_ref().expect("in use");
+    assert_eq!(app.profile_name(), "dan");
+    let pl = app.pipeline().expect("in use");
     let want = saved
         .file
         .rotation
@@ -112,8 +112,10 @@ fn the_general_model_in_use_is_not_recalibrated_in_place() {
     let mut c = practice("general-inuse");
     let app = &mut c.app;
     let general = myopilot::console::bundled::general_profile().expect("general");
-    app.pipeline = Some(myopilot::runtime::LivePipeline::new(general).expect("pipeline"));
-    app.profile_name = "general".into();
+    app.flight.use_profile(
+        "general".into(),
+        myopilot::runtime::LivePipeline::new(general).expect("pipeline"),
+    );
     key(app, "2");
     key(app, "tab");
     assert!(!app.calibration.recalibrate);

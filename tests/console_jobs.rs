@@ -58,10 +58,10 @@ fn pick(app: &mut App, action: Action, label: &str) {
 
 /// Armed (the simulated helicopter starts armed; else the arm key).
 fn arm(app: &mut App) {
-    if !app.armed {
+    if !app.armed() {
         app.update(Action::ToggleArm);
     }
-    assert!(app.armed, "cannot arm: {}", message(app));
+    assert!(app.armed(), "cannot arm: {}", message(app));
 }
 
 /// Ticks of console time until no job is in flight (10 ms each, a short sleep between so the
@@ -86,12 +86,12 @@ fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
     // `update` came back before the session was read: the old source still plays, the new one
     // is not there yet, and the platform is disarmed from the pick on.
     assert!(app.picker.is_none());
-    assert!(app.player.is_none(), "the session was read inside `update`");
+    assert!(app.player().is_none(), "the session was read inside `update`");
     assert!(
-        app.synthetic.is_some(),
+        app.flight.synthetic().is_some(),
         "the old source is kept until the new one is read"
     );
-    assert!(!app.armed && app.stopped, "the pick must disarm at once");
+    assert!(!app.armed() && app.stopped(), "the pick must disarm at once");
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     assert!(
         message(&app).contains("loading copy.jsonl"),
@@ -115,16 +115,15 @@ fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
     assert!(app.clock_s > clock);
     assert!(ticks >= 1);
     let player = app
-        .player
-        .as_ref()
+        .player()
         .expect("the session replays once it is read");
     assert_eq!(player.name, "copy.jsonl");
-    assert!(app.synthetic.is_none());
+    assert!(app.flight.synthetic().is_none());
     assert_eq!(
         app.config.session_path.as_deref(),
         Some(scratch.join("sessions/copy.jsonl").as_path())
     );
-    assert!(!app.armed, "the new source arrives disarmed");
+    assert!(!app.armed(), "the new source arrives disarmed");
     assert!(
         message(&app).starts_with("replaying copy.jsonl"),
         "{}",
@@ -140,17 +139,15 @@ fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
     let (mut app, _scratch) = console(SourceSpec::Synthetic { seed: 4 }, "rearm", false);
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
-    assert!(!app.armed);
+    assert!(!app.armed());
     // The operator tries to arm on the old source while the new one loads: refused…
     app.update(Action::ToggleArm);
-    assert!(!app.armed, "arming refused while a session loads");
+    assert!(!app.armed(), "arming refused while a session loads");
     assert!(message(&app).contains("not armed"), "{}", message(&app));
-    // …even if it got through (an older console armed here), the arrival disarms.
-    app.armed = true;
     advance_until_done(&mut app);
     // …and the new source takes over disarmed all the same.
-    assert!(app.player.is_some());
-    assert!(!app.armed, "{}", message(&app));
+    assert!(app.player().is_some());
+    assert!(!app.armed(), "{}", message(&app));
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
 }
 
@@ -158,28 +155,27 @@ fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
 fn a_profile_picked_loads_in_the_background() {
     common::portable_kernels();
     let (mut app, _scratch) = console(SourceSpec::Demo, "profile", false);
-    app.profile_name = "before".into();
     arm(&mut app);
     pick(&mut app, Action::PickProfile, "demo (bundled)");
-    assert_eq!(
-        app.profile_name, "before",
+    assert!(
+        app.jobs.get(JobKind::Profile).is_some(),
         "the profile was loaded inside `update`"
     );
     assert!(
-        app.pipeline.is_some(),
+        app.pipeline().is_some(),
         "the old profile keeps recognising meanwhile"
     );
-    assert!(!app.armed, "the pick must disarm at once");
+    assert!(!app.armed(), "the pick must disarm at once");
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     assert!(app.jobs.get(JobKind::Profile).is_some());
     advance_until_done(&mut app);
-    assert_eq!(app.profile_name, "demo");
+    assert_eq!(app.profile_name(), "demo");
     assert!(
         message(&app).starts_with("profile demo (bundled) in use"),
         "{}",
         message(&app)
     );
-    assert!(!app.armed);
+    assert!(!app.armed());
 }
 
 #[test]
@@ -189,14 +185,13 @@ fn a_broken_profile_says_why_and_leaves_the_old_one_disarmed() {
     let bad = scratch.join("profiles/broken");
     std::fs::create_dir_all(&bad).expect("folder");
     std::fs::write(bad.join("profile.toml"), "not = [a profile").expect("write");
-    app.profile_name = "before".into();
     arm(&mut app);
     pick(&mut app, Action::PickProfile, "broken");
-    assert!(!app.armed);
+    assert!(!app.armed());
     advance_until_done(&mut app);
-    assert_eq!(app.profile_name, "before", "the old profile stays");
-    assert!(app.pipeline.is_some());
-    assert!(!app.armed, "still disarmed: re-arming is the operator's");
+    assert_eq!(app.profile_name(), "demo", "the old profile stays");
+    assert!(app.pipeline().is_some());
+    assert!(!app.armed(), "still disarmed: re-arming is the operator's");
     let msg = message(&app);
     assert!(msg.starts_with("profile not changed:"), "{msg}");
     assert!(!msg.contains('\n'), "one line: {msg}");
@@ -217,20 +212,20 @@ fn a_2_gb_session_picked_says_why_on_one_line_and_nothing_is_lost() {
     arm(&mut app);
     pick(&mut app, Action::PickSession, "huge.jsonl");
     assert!(app.jobs.get(JobKind::Session).is_some(), "read on a worker");
-    assert!(!app.armed);
+    assert!(!app.armed());
     advance_until_done(&mut app);
     let msg = message(&app);
     assert!(msg.starts_with("session not opened:"), "{msg}");
     assert!(msg.contains("huge.jsonl") && msg.contains("GB"), "{msg}");
     assert!(!msg.contains('\n'), "one line: {msg}");
     // Nothing lost: the old source still plays, nothing was replaced, the file is untouched.
-    assert!(app.synthetic.is_some() && app.player.is_none());
+    assert!(app.flight.synthetic().is_some() && app.player().is_none());
     assert!(app.config.session_path.is_none());
     assert_eq!(std::fs::metadata(&huge).map(|m| m.len()).ok(), Some(size));
     let clock = app.clock_s;
     app.advance(0.01);
     assert!(app.clock_s > clock);
-    assert!(!app.armed, "still disarmed: re-arming is the operator's");
+    assert!(!app.armed(), "still disarmed: re-arming is the operator's");
     arm(&mut app);
 }
 
@@ -242,7 +237,7 @@ fn scripted_runs_load_inline_as_before() {
     pick(&mut app, Action::PickSession, "copy.jsonl");
     assert!(!app.jobs.busy(), "no job left running in a scripted run");
     assert_eq!(
-        app.player.as_ref().map(|p| p.name.as_str()),
+        app.player().map(|p| p.name.as_str()),
         Some("copy.jsonl")
     );
     let msg = message(&app);
@@ -262,7 +257,7 @@ fn scripted_runs_load_inline_as_before() {
         message(&app)
     );
     assert_eq!(
-        app.player.as_ref().map(|p| p.name.as_str()),
+        app.player().map(|p| p.name.as_str()),
         Some("copy.jsonl")
     );
 }
@@ -271,7 +266,6 @@ fn scripted_runs_load_inline_as_before() {
 fn the_armband_is_released_on_a_worker() {
     common::portable_kernels();
     let (mut app, _scratch) = console(SourceSpec::Synthetic { seed: 7 }, "release", false);
-    app.synthetic = None;
     let fake = FakeArmband::new(Default::default());
     app.use_live(LiveArmband::start_thread(
         DriverConfig::default(),
@@ -280,13 +274,13 @@ fn the_armband_is_released_on_a_worker() {
     arm(&mut app);
     app.update(Action::ToggleArmband);
     // The armband is no longer the source from the key on; its driver lets go on a worker.
-    assert!(app.live.is_none());
-    assert!(!app.armed);
+    assert!(app.flight.live().is_none());
+    assert!(!app.armed());
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     assert!(app.jobs.get(JobKind::ArmbandStop).is_some());
     // The key again while it lets go: no second armband meanwhile.
     app.update(Action::ToggleArmband);
-    assert!(app.live.is_none());
+    assert!(app.flight.live().is_none());
     assert!(
         message(&app).contains("still releasing"),
         "{}",
@@ -298,9 +292,10 @@ fn the_armband_is_released_on_a_worker() {
         "{}",
         message(&app)
     );
-    // No source was left: the bundled demo replays (read on the worker too).
-    assert!(app.player.is_some());
-    assert!(!app.armed);
+    // The practice armband was still there: it is the source again (no fall-back replay).
+    assert!(app.flight.synthetic().is_some());
+    assert!(app.player().is_none());
+    assert!(!app.armed());
 }
 
 #[test]

@@ -39,7 +39,7 @@ async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after
         tokio::time::sleep_until(t0 + Duration::from_secs_f64(now) + Duration::from_micros(500))
             .await;
         app.advance(0.01);
-        if (20.0..30.0).contains(&now) && app.safety == SafetyState::Active {
+        if (20.0..30.0).contains(&now) && app.safety() == SafetyState::Active {
             active_before = true;
         }
         if step == 2500 {
@@ -48,10 +48,10 @@ async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after
                 .unwrap();
             status_streaming = myopilot::console::script::screen_text(&terminal);
         }
-        if now > 30.0 && tripped_at.is_none() && app.safety.is_tripped() {
+        if now > 30.0 && tripped_at.is_none() && app.safety().is_tripped() {
             tripped_at = Some(now);
         }
-        if now > 36.0 && app.safety == SafetyState::Active {
+        if now > 36.0 && app.safety() == SafetyState::Active {
             active_after = true;
         }
     }
@@ -66,7 +66,7 @@ async fn the_watchdog_trips_when_the_armband_link_drops_and_flight_resumes_after
         trip - 30.0
     );
     assert!(active_after, "recognition resumed after the reconnect");
-    let live = app.live.as_ref().expect("still live");
+    let live = app.flight.live().expect("still live");
     assert_eq!(live.connections(), 2);
     let first_line = status_streaming
         .lines()

@@ -36,16 +36,16 @@ fn wait(app: &mut App, s: f64) {
 }
 
 fn armed_and_flying(app: &mut App) {
-    if !app.armed {
+    if !app.armed() {
         key(app, "a");
     }
     wait(app, 3.0);
-    assert!(app.armed, "armed on {:?}: {}", app.screen, message(app));
+    assert!(app.armed(), "armed on {:?}: {}", app.screen, message(app));
 }
 
 /// The setpoint the platform was last sent.
 fn last_setpoint(app: &App) -> Option<HeliSetpoint> {
-    app.last_command.map(|c| c.1)
+    app.last_command().map(|c| c.1)
 }
 
 #[test]
@@ -54,10 +54,10 @@ fn calibrating_disarms_refuses_arming_and_its_takes_never_move_the_platform() {
     armed_and_flying(&mut app);
     key(&mut app, "2");
     assert_eq!(app.screen, Screen::Calibrate);
-    assert!(!app.armed);
+    assert!(!app.armed());
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     let held = last_setpoint(&app).expect("the safe command was sent");
-    let limits = app.commander.mapping.mapper.limits;
+    let limits = app.flight.commander().mapping.mapper.limits;
     assert_eq!(
         held,
         held.safe(&limits),
@@ -67,10 +67,10 @@ fn calibrating_disarms_refuses_arming_and_its_takes_never_move_the_platform() {
     for c in "anna".chars() {
         key(&mut app, &c.to_string());
     }
-    assert!(!app.armed);
+    assert!(!app.armed());
     key(&mut app, "enter");
     key(&mut app, "a");
-    assert!(!app.armed, "arming refused on the Calibrate screen");
+    assert!(!app.armed(), "arming refused on the Calibrate screen");
     assert!(message(&app).contains("not armed"), "{}", message(&app));
     // The guided takes (the practice armband makes each gesture): nothing but the safe command
     // leaves, whatever the loaded profile reads in them.
@@ -98,7 +98,7 @@ fn every_change_of_what_drives_the_platform_disarms_it() {
         for k in keys {
             key(&mut app, k);
         }
-        assert!(!app.armed, "{what}: still armed");
+        assert!(!app.armed(), "{what}: still armed");
         assert!(
             message(&app).contains("DISARMED"),
             "{what}: the status line does not say so: {}",
@@ -110,7 +110,7 @@ fn every_change_of_what_drives_the_platform_disarms_it() {
                 "the demo profile has a sync reference"
             );
             key(&mut app, "a");
-            assert!(!app.armed, "arming refused during the sync take");
+            assert!(!app.armed(), "arming refused during the sync take");
             wait(&mut app, 5.0);
             assert!(app.adapt.sync_take.is_none(), "the take ended");
         }
@@ -118,9 +118,9 @@ fn every_change_of_what_drives_the_platform_disarms_it() {
         key(&mut app, "esc");
         key(&mut app, "1");
         wait(&mut app, 0.5);
-        assert!(!app.armed, "{what}: armed again by itself");
+        assert!(!app.armed(), "{what}: armed again by itself");
         key(&mut app, "a");
-        assert!(app.armed, "{what}: cannot arm again: {}", message(&app));
+        assert!(app.armed(), "{what}: cannot arm again: {}", message(&app));
     }
 }
 
@@ -129,12 +129,12 @@ fn a_text_field_owns_the_keyboard_and_disarms() {
     let mut app = console(SourceSpec::Demo, "note");
     key(&mut app, "3");
     key(&mut app, "a");
-    assert!(app.armed, "arming works on Replay: {}", message(&app));
+    assert!(app.armed(), "arming works on Replay: {}", message(&app));
     key(&mut app, "down");
     assert!(app.replay.selected.is_some(), "the demo has labels");
     key(&mut app, "e");
     assert!(app.replay.note_input.is_some());
-    assert!(!app.armed, "an open text field disarms");
+    assert!(!app.armed(), "an open text field disarms");
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     // Keys that are commands elsewhere are text here: space (stop), o (profile picker),
     // q (quit), a (arm), m (mark), x (export), ? (help).
@@ -145,7 +145,7 @@ fn a_text_field_owns_the_keyboard_and_disarms() {
             crossterm::event::KeyModifiers::NONE,
         ));
     }
-    assert!(!app.quit && app.picker.is_none() && !app.help.open && !app.armed);
+    assert!(!app.quit && app.picker.is_none() && !app.help.open && !app.armed());
     assert_eq!(
         app.replay.note_input.as_deref().map(|n| n.ends_with(typed)),
         Some(true)
@@ -153,14 +153,14 @@ fn a_text_field_owns_the_keyboard_and_disarms() {
     key(&mut app, "enter");
     assert!(app.replay.note_input.is_none());
     let i = app.replay.selected.expect("selected");
-    let note = &app.player.as_ref().expect("player").labels[i].note;
+    let note = &app.player().expect("player").labels[i].note;
     assert!(note.ends_with(typed), "{note:?}");
     // Esc cancels.
     key(&mut app, "e");
     key(&mut app, "z");
     key(&mut app, "esc");
     assert!(app.replay.note_input.is_none());
-    let note = &app.player.as_ref().expect("player").labels[i].note;
+    let note = &app.player().expect("player").labels[i].note;
     assert!(!note.ends_with('z'));
 }
 
@@ -175,34 +175,34 @@ fn the_script_type_step_types_spaces() {
     let mut app = myopilot::console::script::prepare(text, "type.script", base).expect("prepare");
     myopilot::console::script::run_script(&mut app, text, "type.script").expect("runs");
     let i = app.replay.selected.expect("selected");
-    let note = &app.player.as_ref().expect("player").labels[i].note;
+    let note = &app.player().expect("player").labels[i].note;
     assert!(note.ends_with("two words and more"), "{note:?}");
 }
 
 #[test]
 fn an_armband_that_fails_while_armed_on_heli_xbee_disarms_before_the_fallback_replay() {
     let mut app = console_on(SourceSpec::Demo, on_xbee(), "fails");
-    assert!(!app.armed, "a real platform never starts armed");
+    assert!(!app.armed(), "a real platform never starts armed");
     let live = LiveArmband::start_thread(DriverConfig::default(), || async {
         Err::<FakeArmband, _>(TransportError::Other("no Bluetooth adapter (test)".into()))
     });
     app.use_live(live);
     key(&mut app, "a");
-    assert!(app.armed, "{}", message(&app));
+    assert!(app.armed(), "{}", message(&app));
     for _ in 0..300 {
         std::thread::sleep(std::time::Duration::from_millis(2));
         app.advance(0.01);
-        if app.live.is_none() {
+        if app.flight.live().is_none() {
             break;
         }
     }
-    assert!(app.live.is_none(), "the failed armband was dropped");
+    assert!(app.flight.live().is_none(), "the failed armband was dropped");
     assert!(
-        app.player.is_some(),
+        app.player().is_some(),
         "the console goes on with the demo replay"
     );
     assert!(
-        !app.armed,
+        !app.armed(),
         "the fallback replay must not fly: {}",
         message(&app)
     );
@@ -223,10 +223,10 @@ fn releasing_the_armband_disarms() {
         move || async move { Ok(fake) },
     ));
     key(&mut app, "a");
-    assert!(app.armed);
+    assert!(app.armed());
     app.update(Action::ToggleArmband);
-    assert!(app.live.is_none());
-    assert!(!app.armed);
+    assert!(app.flight.live().is_none());
+    assert!(!app.armed());
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
 }
 
@@ -252,9 +252,9 @@ async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarme
         app.advance(0.01);
         if step == 500 {
             key(&mut app, "a");
-            assert!(app.armed, "armed while streaming: {}", message(&app));
+            assert!(app.armed(), "armed while streaming: {}", message(&app));
         }
-        if step > 500 && disarmed_at.is_none() && !app.armed {
+        if step > 500 && disarmed_at.is_none() && !app.armed() {
             disarmed_at = Some(now);
             assert!(
                 message(&app).contains("armband link lost"),
@@ -268,11 +268,11 @@ async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarme
     eprintln!("armband lost at 10.0 s (armband time): disarmed at {at:.2} s console time");
     assert!((10.0..11.0).contains(&at), "disarmed at {at}");
     assert!(
-        !app.armed,
+        !app.armed(),
         "the armband came back; arming is still the operator's act"
     );
     assert!(
-        app.live.as_ref().is_some_and(|l| l.connections() >= 2),
+        app.flight.live().is_some_and(|l| l.connections() >= 2),
         "it reconnected"
     );
 }
@@ -372,11 +372,11 @@ fn quitting_asks_about_the_unsaved_takes_and_then_about_the_unsaved_labels() {
 fn the_stop_acts_while_the_quit_question_is_open() {
     let mut app = takes_and_labels_unsaved("quit-stop");
     key(&mut app, "a");
-    assert!(app.armed, "{}", message(&app));
+    assert!(app.armed(), "{}", message(&app));
     key(&mut app, "q");
     assert!(app.quit_asked.is_some());
     key(&mut app, "space");
-    assert!(!app.armed && app.stopped, "the stop stopped");
+    assert!(!app.armed() && app.stopped(), "the stop stopped");
     assert!(!app.quit && app.quit_asked.is_none(), "and stayed");
 }
 
@@ -396,7 +396,7 @@ fn an_open_picker_or_the_help_owns_the_keyboard_but_the_stop_still_stops() {
             Screen::Operate,
             "{opener}: no screen change behind"
         );
-        assert!(app.armed, "{opener}: the arm key did not reach the console");
+        assert!(app.armed(), "{opener}: the arm key did not reach the console");
         assert_eq!(
             app.platform_name(),
             platform,
@@ -409,7 +409,7 @@ fn an_open_picker_or_the_help_owns_the_keyboard_but_the_stop_still_stops() {
             "{opener}: still open"
         );
         key(&mut app, "space");
-        assert!(!app.armed && app.stopped, "{opener}: the stop stopped");
+        assert!(!app.armed() && app.stopped(), "{opener}: the stop stopped");
         key(&mut app, "esc");
         assert!(
             app.picker.is_none() && !app.help.open,
@@ -449,7 +449,7 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
         key(&mut app, k);
     }
     assert_eq!(app.screen, Screen::Operate);
-    assert!(app.armed, "the arm key did nothing");
+    assert!(app.armed(), "the arm key did nothing");
     assert_eq!(app.platform_name(), platform);
     assert!(app.picker.is_none() && !app.help.open && app.recording().is_none());
     // The arm state and the stop stay in sight.
@@ -462,7 +462,7 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
         "{shown}"
     );
     key(&mut app, "space");
-    assert!(!app.armed && app.stopped, "the stop stopped");
+    assert!(!app.armed() && app.stopped(), "the stop stopped");
     key(&mut app, "q");
     assert!(app.quit, "q quits");
 }
@@ -470,19 +470,15 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
 #[test]
 fn a_new_platform_starts_from_its_rest_pose_not_the_old_ones_setpoint() {
     let mut app = console(SourceSpec::Demo, "switch-rest");
-    let rest = app.commander.mapping.mapper.setpoint();
-    // The helicopter flown away from rest (as a wave out held for a while would).
-    let mut away = rest;
-    away.travel_deg = -60.0;
-    away.elevation_deg = -5.0;
-    app.commander.mapping.mapper.set(away);
-    // heli-sim → ur5-sim → a fresh heli-sim, then armed: nothing jumps to −60°.
+    let rest = app.flight.commander().mapping.mapper.setpoint();
+    // heli-sim → ur5-sim → a fresh heli-sim, then armed: nothing jumps to where the old one
+    // was.
     key(&mut app, "p");
     key(&mut app, "p");
     assert_eq!(app.platform_name(), "heli-sim");
-    assert_eq!(app.commander.mapping.mapper.setpoint(), rest);
+    assert_eq!(app.flight.commander().mapping.mapper.setpoint(), rest);
     key(&mut app, "a");
-    assert!(app.armed, "{}", message(&app));
+    assert!(app.armed(), "{}", message(&app));
     app.advance(0.01);
     let sent = last_setpoint(&app).expect("a setpoint");
     assert!(sent.travel_deg.abs() < 1e-9, "{sent:?}");
@@ -527,7 +523,7 @@ fn each_platform_switch_says_disarmed_once() {
     // heli-xbee → ur5-sim → heli-sim → heli-xbee, armed before each switch.
     for next in ["ur5-sim", "heli-sim", "heli-xbee"] {
         key(&mut app, "a");
-        assert!(app.armed, "{}", message(&app));
+        assert!(app.armed(), "{}", message(&app));
         key(&mut app, "p");
         assert_eq!(app.platform_name(), next);
         let m = message(&app);
@@ -546,7 +542,7 @@ fn a_recording_made_during_a_4x_replay_keeps_the_sessions_own_timeline() {
     key(&mut app, "3");
     key(&mut app, "]");
     key(&mut app, "]");
-    let speed = app.player.as_ref().map(|p| p.speed);
+    let speed = app.player().map(|p| p.speed());
     assert_eq!(speed, Some(4.0), "{}", message(&app));
     key(&mut app, "r");
     assert!(app.recording().is_some(), "{}", message(&app));
@@ -590,7 +586,7 @@ fn a_recording_made_during_a_4x_replay_keeps_the_sessions_own_timeline() {
 /// The UR5 tool's position, m.
 fn tool_position(app: &App) -> [f64; 3] {
     use myopilot::platform::ur5::kinematics::{forward, position};
-    let u = app.platform.status().ur5.expect("ur5-sim");
+    let u = app.flight.platform().status().ur5.expect("ur5-sim");
     let p = position(&forward(&u.sim.controller.q));
     [p.x, p.y, p.z]
 }
@@ -613,7 +609,9 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
         PlatformSpec::Ur5Sim,
         "ur5-move",
     );
-    app.platform.use_imu_calibration(Some(ImuCalibration {
+    // The profile's IMU calibration, as a calibration's pose step would save it, in use.
+    let mut file = app.pipeline().expect("profile").profile.file.clone();
+    file.imu = Some(ImuCalibration {
         neutral: Attitude {
             roll_deg: 0.0,
             pitch_deg: 0.0,
@@ -622,8 +620,15 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
         pitch_range_deg: [-40.0, 40.0],
         roll_range_deg: [-40.0, 40.0],
         yaw_range_deg: [-40.0, 40.0],
-    }));
-    if !app.armed {
+    });
+    app.flight.offer_model(myopilot::runtime::flight::ModelUpdate {
+        model: None,
+        file: Some(Box::new(file)),
+        rotation: None,
+        why: myopilot::runtime::Change::Profile,
+        learned: false,
+    });
+    if !app.armed() {
         key(&mut app, "a");
     }
     // Before the first recognised gesture: the forearm alone moves the tool (the Commander's
@@ -647,7 +652,7 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
         "stopped: the tool holds"
     );
     key(&mut app, "a");
-    assert!(app.armed, "{}", message(&app));
+    assert!(app.armed(), "{}", message(&app));
     wait(&mut app, 2.0);
     assert!(
         moved_m(p2, tool_position(&app)) > 0.01,
@@ -658,7 +663,7 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
 #[test]
 fn armed_on_the_ur5_with_a_source_without_an_imu_the_screen_says_why_the_tool_is_still() {
     let mut app = console_on(SourceSpec::Demo, PlatformSpec::Ur5Sim, "ur5-still");
-    if !app.armed {
+    if !app.armed() {
         key(&mut app, "a");
     }
     wait(&mut app, 13.0);

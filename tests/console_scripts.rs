@@ -63,11 +63,11 @@ fn calibrate_synthetic() {
     let profile =
         myopilot::profile::Profile::load(&scratch.join("profiles/anna")).expect("profile");
     let imu = profile.file.imu.expect("an [imu] table");
-    let [roll, pitch, yaw] = myopilot::console::source::SYNTHETIC_NEUTRAL_DEG;
+    let [roll, pitch, yaw] = myopilot::runtime::source::SYNTHETIC_NEUTRAL_DEG;
     assert!((imu.neutral.roll_deg - roll).abs() < 0.5, "{imu:?}");
     assert!((imu.neutral.pitch_deg - pitch).abs() < 0.5, "{imu:?}");
     assert!((imu.neutral.yaw_deg - yaw).abs() < 0.5, "{imu:?}");
-    let [pitch_amp, roll_amp] = myopilot::console::source::SYNTHETIC_SWEEP_DEG;
+    let [pitch_amp, roll_amp] = myopilot::runtime::source::SYNTHETIC_SWEEP_DEG;
     assert!((imu.pitch_range_deg[1] - pitch_amp).abs() < 3.0, "{imu:?}");
     assert!((imu.roll_range_deg[0] + roll_amp).abs() < 3.0, "{imu:?}");
 }

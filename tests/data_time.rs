@@ -24,7 +24,7 @@ fn live_console(options: &ConsoleOptions) -> App {
     let mut app = build(options).expect("console");
     app.use_live(LiveArmband::start_on(fake, DriverConfig::default()));
     app.update(Action::ToggleArm);
-    assert!(app.armed, "armed");
+    assert!(app.armed(), "armed");
     app
 }
 
@@ -41,7 +41,7 @@ async fn run_ticks(app: &mut App, t0: Instant, from_s: f64, to_s: f64) {
 
 /// The helicopter's setpoint as the mapping holds it: (travel, elevation), degrees.
 fn setpoint(app: &App) -> (f64, f64) {
-    let sp = app.commander.mapping.mapper.setpoint();
+    let sp = app.flight.commander().mapping.mapper.setpoint();
     (sp.travel_deg, sp.elevation_deg)
 }
 
@@ -64,7 +64,7 @@ async fn without_a_stall_the_demo_streams_wave_out_moves_the_setpoint() {
     assert!(wave.applied && wave.t < WAVE_OUT_BY_S, "{wave:?}");
     assert_eq!(setpoint(&app), (30.0, 0.0));
     assert_eq!(
-        app.commander.stale.total(),
+        app.flight.commander().stale.total(),
         0,
         "nothing is stale at 10 ms ticks"
     );
@@ -82,7 +82,7 @@ async fn stall_then_advance(tick_s: f64) {
     let events_before = app.events.len();
     tokio::time::sleep_until(t0 + Duration::from_secs(10)).await;
     app.advance(tick_s);
-    let stale = app.commander.stale;
+    let stale = app.flight.commander().stale;
     // 2 s of frames at once: ten windows, of which all but the newest one or two (arrived
     // within 0.3 s of the tick) are stale; the waveOut's among them.
     assert!(stale.windows >= 8, "{stale:?}");
@@ -105,14 +105,14 @@ async fn stall_then_advance(tick_s: f64) {
         "the setpoint did not move for stale windows"
     );
     // The newest windows were fresh: control resumes at once, from where it was.
-    assert_eq!(app.safety, myopilot::control::SafetyState::Active);
+    assert_eq!(app.safety(), myopilot::control::SafetyState::Active);
     run_ticks(&mut app, t0, 10.0, 12.0).await;
     assert_eq!(
         setpoint(&app),
         before,
         "the dropped waveOut never comes back"
     );
-    assert_eq!(app.safety, myopilot::control::SafetyState::Active);
+    assert_eq!(app.safety(), myopilot::control::SafetyState::Active);
 }
 
 #[tokio::test(start_paused = true)]

@@ -123,7 +123,7 @@ fn disk_full_child() {
             stopped_at = Some(f64::from(step) * 0.01);
             message = app.message.clone().map(|m| m.1).unwrap_or_default();
         }
-        if stopped_at.is_some() && app.last_command.is_some_and(|c| c.0 >= app.clock_s - 0.011) {
+        if stopped_at.is_some() && app.last_command().is_some_and(|c| c.0 >= app.clock_s - 0.011) {
             commands_after += 1;
         }
     }
@@ -132,7 +132,7 @@ fn disk_full_child() {
         serde_json::json!({
             "stopped_at_s": stopped_at,
             "message": message,
-            "armed": app.armed,
+            "armed": app.armed(),
             "commands_after": commands_after,
         })
     );

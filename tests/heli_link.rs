@@ -5,7 +5,7 @@
 //! device unplugged and plugged back: the link reports it down and reconnects. Also: a missing
 //! port is a status, not a panic.
 
-use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec};
+use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
 use myopilot::console::Action;
 use myopilot::control::{HeliLimits, HeliMode, HeliSetpoint};
 use myopilot::platform::heli::{ControllerConfig, HeliParams, HeliSim};
@@ -319,20 +319,29 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
     let mut link = LinkConfig::new(&path);
     link.mode = mode;
     link.frame = frame;
+    // The practice armband's wearer makes each gesture in turn (open, then wave out).
     let options = ConsoleOptions {
         platform: PlatformSpec::HeliXbee(link),
+        source: SourceSpec::Synthetic { seed: 1 },
         ..ConsoleOptions::demo().scripted()
     };
     let mut app = build(&options).expect("console");
-    // No source and no recognition: the console flies exactly the setpoint set here.
-    app.player = None;
-    app.pipeline = None;
-    app.commander.mapping.mapper.set(FLYING);
-    app.update(Action::ToggleArm);
-    assert!(app.armed, "armed");
+    // Armed once the link is up and the board's pose is known (arming never moves it: the
+    // setpoint starts at the board's hold); then the practice wearer's gestures fly it.
+    let mut up = false;
+    for _ in 0..500 {
+        app.advance(0.01);
+        std::thread::sleep(Duration::from_millis(10));
+        app.update(Action::ToggleArm);
+        if app.armed() {
+            up = true;
+            break;
+        }
+    }
+    assert!(up, "armed: {}", app.message.clone().unwrap_or_default().1);
     // The console's loop at its 100 Hz tick until the board's telemetry shows it flying.
     let mut last_tick = Instant::now();
-    let end = last_tick + Duration::from_secs(5);
+    let end = last_tick + Duration::from_secs(30);
     let mut moving = false;
     while Instant::now() < end && !moving {
         app.advance(0.01);
@@ -345,7 +354,7 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
     assert!(
         moving,
         "flying before the freeze: {:?}",
-        app.platform.status().link
+        app.flight.platform().status().link
     );
     // Freeze: the loop stops (no more `advance`, so nothing more is handed to the link).
     let frozen_at = last_tick;
@@ -381,7 +390,7 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
         first_hold.unwrap_or(f64::NAN),
         after.len()
     );
-    let status = app.platform.link_now();
+    let status = app.flight.platform().link_now();
     eprintln!("link status after the freeze: {status:?}");
     // The safe form the link sends once brings the board out of its hold for the hold time:
     // stop the board only once its latest telemetry, after the last setpoint, says it holds
@@ -572,8 +581,6 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
         ..ConsoleOptions::demo().scripted()
     };
     let mut app = build(&options).expect("console");
-    app.player = None;
-    app.pipeline = None;
     let link_is =
         |app: &myopilot::console::App, want: LinkState| app.radio_link_state() == Some(want);
     let tick = |app: &mut myopilot::console::App| {
@@ -586,7 +593,7 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
     });
     assert!(up, "the link came up");
     app.update(Action::ToggleArm);
-    assert!(app.armed);
+    assert!(app.armed());
     // Unplugged while armed: disarmed, the safe command held.
     std::fs::remove_file(&name).expect("unlink");
     stop.store(true, Ordering::Relaxed);
@@ -594,7 +601,7 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
     drop(slave);
     let down = (0..500).any(|_| {
         tick(&mut app);
-        !app.armed
+        !app.armed()
     });
     assert!(down, "disarmed when the link went");
     let said = app
@@ -611,7 +618,7 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
         link_is(&app, LinkState::Connected)
     });
     assert!(back, "the link came back");
-    assert!(!app.armed, "re-arming is the operator's act");
+    assert!(!app.armed(), "re-arming is the operator's act");
     drop(app);
     stop.store(true, Ordering::Relaxed);
     board.join().expect("board thread").expect("board ran");

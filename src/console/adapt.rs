@@ -16,13 +16,14 @@
 //! it falls behind, the model as loaded does.
 
 use super::effect::{Change, Effect};
-use super::job_result::{JobId, JobKind, JobResult, Worker};
+use super::job_result::{JobId, JobKind, JobResult, VersionFor, Worker};
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{check_with_model, estimate_rotation, take_pattern, SyncError};
 use crate::hgr::day::{
     clone_model, implied_labels, FeedbackLearner, FeedbackLimits, FeedbackUpdate,
 };
-use crate::hgr::{copy_vars, Episode};
+use crate::hgr::Episode;
+use crate::runtime::flight::ModelUpdate;
 use crate::runtime::LivePipeline;
 use crate::session::{EpnSample, Split};
 use crate::signal::EMG_CHANNELS;
@@ -57,11 +58,11 @@ pub struct SyncTake {
 
 pub use super::job_result::LearnResult;
 
-/// What adaptation reads of the console (and the one part it changes in place: the pipeline in
-/// use, its rotation and weights).
+/// What adaptation reads of the console.
 pub struct AdaptCtx<'a> {
-    /// The recognition pipeline in use (None: no profile).
-    pub pipeline: Option<&'a mut LivePipeline>,
+    /// The recognition pipeline in use (None: no profile), to read: changes to it go to the
+    /// flight loop as [`Effect::UseModel`].
+    pub pipeline: Option<&'a LivePipeline>,
     /// The bundled demo excerpt when the demo profile is in use (nothing to save; its old
     /// takes).
     pub bundled_takes: Option<&'static [u8]>,
@@ -83,8 +84,9 @@ pub struct AdaptState {
     pub kept: usize,
     /// Updates the guard reverted.
     pub reverted: usize,
-    /// The weights as loaded, for undoing what feedback taught.
-    pub snapshot: Option<VarMap>,
+    /// The model as loaded (handles on its weights, which nothing writes to), for undoing what
+    /// feedback taught.
+    pub snapshot: Option<(crate::hgr::QNetwork, VarMap)>,
     /// The profile's calibration takes as episodes (the replay and the guard's check set),
     /// loaded on the first feedback.
     pub calibration: Option<Arc<Vec<Episode>>>,
@@ -96,6 +98,8 @@ pub struct AdaptState {
     pub learning_model: Option<(crate::hgr::QNetwork, VarMap)>,
     /// Whether the learning model is the one in use.
     pub learned_in_use: bool,
+    /// A profile write or revert running on a worker (its job).
+    pub saving: Option<JobId>,
 }
 
 /// The calibration takes saved with a profile (`calibration/*.jsonl` and their labels), as EPN
@@ -252,9 +256,13 @@ impl AdaptState {
                 )));
             }
             Ok(est) => {
-                pl.rotation = est.rotation;
-                pl.rotation_estimate = Some(est);
-                pl.reset();
+                fx.push(Effect::UseModel(Box::new(ModelUpdate {
+                    model: None,
+                    file: None,
+                    rotation: Some((est.rotation, Some(est))),
+                    why: Change::Rotation,
+                    learned: false,
+                })));
                 let text = format!(
                     "armband rotation {} (confidence {:.2}, correlation {:.2}) from the sync take: applied",
                     est.describe(),
@@ -269,31 +277,9 @@ impl AdaptState {
         fx
     }
 
-    fn calibration_episodes(
-        &mut self,
-        pl: &LivePipeline,
-        bundled: Option<&[u8]>,
-    ) -> Result<Arc<Vec<Episode>>, String> {
-        if let Some(c) = &self.calibration {
-            return Ok(c.clone());
-        }
-        let samples = calibration_samples(&pl.profile.dir, bundled)?;
-        let mut f = crate::signal::Featurizer::new(pl.profile.file.featurizer.featurizer())
-            .map_err(|e| e.to_string())?;
-        let eps: Vec<Episode> = samples
-            .iter()
-            .filter_map(|s| Episode::from_sample(s, &mut f))
-            .collect();
-        if eps.is_empty() {
-            return Err("the profile has no calibration takes to check learning against (calibrate this user in the console first)".into());
-        }
-        let eps = Arc::new(eps);
-        self.calibration = Some(eps.clone());
-        Ok(eps)
-    }
-
     /// The operator's feedback on the last recognised gesture: one bounded update in the
-    /// background.
+    /// background (the model copied, the calibration takes read and the update run on the
+    /// worker: nothing of it on the loop).
     pub fn give_feedback(&mut self, feedback: Feedback, ctx: AdaptCtx<'_>) -> Vec<Effect> {
         let say = |m: String| vec![Effect::Say(m)];
         if self.learning.is_some() {
@@ -310,15 +296,10 @@ impl AdaptState {
         let Some(pl) = ctx.pipeline else {
             return say("feedback not learned: no profile in use".into());
         };
-        let calibration = match self.calibration_episodes(pl, ctx.bundled_takes) {
-            Ok(c) => c,
-            Err(e) => return say(format!("feedback not learned: {e}")),
-        };
-        let recent = pl.recent_windows();
-        if recent.is_empty() {
+        let observations = pl.recent_windows();
+        if observations.is_empty() {
             return say("no windows to learn from yet".into());
         }
-        let observations = recent;
         let implied = implied_labels(&observations, truth);
         let episode = Episode {
             id: format!("feedback {}", self.kept + self.reverted + 1),
@@ -330,19 +311,14 @@ impl AdaptState {
             window: 300,
             stride: 40,
         };
-        // Learning continues on the learning model (which may not be the one in use).
+        // Learning continues on the learning model (which may not be the one in use); handles
+        // only here, the copy is the worker's.
         let (from_net, from_vars) = match &self.learning_model {
-            Some((n, v)) => (n, v),
-            None => (&pl.profile.net, &pl.profile.varmap),
-        };
-        let (net, varmap) = match clone_model(from_net, from_vars) {
-            Ok(m) => m,
-            Err(e) => return say(format!("feedback not learned: {e}")),
+            Some((n, v)) => (n.clone(), v.clone()),
+            None => (pl.profile.net.clone(), pl.profile.varmap.clone()),
         };
         if self.snapshot.is_none() {
-            self.snapshot = clone_model(&pl.profile.net, &pl.profile.varmap)
-                .ok()
-                .map(|(_, v)| v);
+            self.snapshot = Some((pl.profile.net.clone(), pl.profile.varmap.clone()));
         }
         let hyper = pl.profile.file.training;
         let seed = self.kept as u64 * 7919 + self.reverted as u64;
@@ -351,28 +327,38 @@ impl AdaptState {
             .learner
             .take()
             .unwrap_or_else(|| FeedbackLearner::new(FeedbackLimits::default()));
+        let cached = self.calibration.clone();
+        let dir = pl.profile.dir.clone();
+        let bundled = ctx.bundled_takes;
+        let featurizer = pl.profile.file.featurizer.featurizer();
         let work = move |_: &std::sync::mpsc::Sender<JobResult>| {
-            let check: Vec<Episode> = calibration.iter().step_by(3).cloned().collect();
-            let mut rng = crate::synth::Rng::new(seed);
-            let r = learner
-                .learn(
-                    &net,
-                    &varmap,
-                    &hyper,
-                    episode,
-                    &calibration,
-                    &check,
-                    &mut rng,
-                )
-                .map(|update| {
-                    Box::new(LearnResult {
-                        update,
-                        varmap,
-                        net,
-                        learner,
-                    })
-                })
-                .map_err(|e| e.to_string());
+            let r = (|| {
+                let calibration = match cached {
+                    Some(c) => c,
+                    None => calibration_episodes(&dir, bundled, featurizer)?,
+                };
+                let (net, varmap) = clone_model(&from_net, &from_vars).map_err(|e| e.to_string())?;
+                let check: Vec<Episode> = calibration.iter().step_by(3).cloned().collect();
+                let mut rng = crate::synth::Rng::new(seed);
+                let update = learner
+                    .learn(
+                        &net,
+                        &varmap,
+                        &hyper,
+                        episode,
+                        &calibration,
+                        &check,
+                        &mut rng,
+                    )
+                    .map_err(|e| e.to_string())?;
+                Ok(Box::new(LearnResult {
+                    update,
+                    varmap,
+                    net,
+                    learner,
+                    calibration,
+                }))
+            })();
             JobResult::FeedbackLearned {
                 job: job_id,
                 result: r,
@@ -408,6 +394,7 @@ impl AdaptState {
         self.reverted = 0;
         self.snapshot = None;
         self.calibration = None;
+        self.saving = None;
     }
 
     /// A background update's result (from the App's jobs channel): taken only when it is the
@@ -418,45 +405,41 @@ impl AdaptState {
         &mut self,
         job: JobId,
         result: Result<Box<LearnResult>, String>,
-        pipeline: Option<&mut LivePipeline>,
     ) -> Vec<Effect> {
         let mut fx = Vec::new();
         if self.learning != Some(job) {
             return fx;
         }
         self.learning = None;
-        let result = result.map(|mut r| {
-            self.learner = Some(std::mem::replace(
-                &mut r.learner,
-                FeedbackLearner::new(FeedbackLimits::default()),
-            ));
-            r
-        });
-        let r = match result {
+        let mut r = match result {
             Ok(r) => r,
             Err(e) => {
                 fx.push(Effect::Say(format!("feedback not learned: {e}")));
                 return fx;
             }
         };
-        let ahead = self
-            .learner
-            .as_ref()
-            .is_some_and(FeedbackLearner::learned_is_ahead);
-        // The weights in use: the learning model once it is ahead, else the model as loaded.
+        self.calibration = Some(r.calibration.clone());
+        let learner = std::mem::replace(
+            &mut r.learner,
+            FeedbackLearner::new(FeedbackLimits::default()),
+        );
+        let ahead = learner.learned_is_ahead();
+        // The model in use: the learning model once it is ahead, else the model as loaded
+        // (handles: a swap in the flight loop, never a copy into weights in use).
         let in_use = if ahead {
-            Some(&r.varmap)
+            Some((r.net.clone(), r.varmap.clone()))
         } else {
-            self.learner
-                .as_ref()
-                .and_then(|l| l.loaded())
-                .map(|(_, v)| v)
+            learner.loaded().map(|(n, v)| (n.clone(), v.clone()))
         };
-        if let (Some(v), Some(pl)) = (in_use, &pipeline) {
-            if let Err(e) = copy_vars(v, &pl.profile.varmap, 1.0) {
-                fx.push(Effect::Say(format!("feedback update not applied: {e}")));
-                return fx;
-            }
+        self.learner = Some(learner);
+        if let Some(model) = in_use {
+            fx.push(Effect::UseModel(Box::new(ModelUpdate {
+                model: Some(model),
+                file: None,
+                rotation: None,
+                why: Change::Model,
+                learned: true,
+            })));
         }
         self.learned_in_use = ahead;
         let update = r.update;
@@ -492,22 +475,27 @@ impl AdaptState {
         fx
     }
 
-    /// Undo: first what feedback taught since loading; else the profile's previous saved
-    /// version.
+    /// Undo: first what feedback taught since loading (the model as loaded back in use); else
+    /// the profile's previous saved version (read on a worker). Either changes the model:
+    /// disarmed first.
     pub fn revert_model(&mut self, ctx: AdaptCtx<'_>) -> Vec<Effect> {
         let say = |m: String| Effect::Say(m);
         if let Some(snapshot) = self.snapshot.take() {
-            if let Some(pl) = &ctx.pipeline {
-                if let Err(e) = copy_vars(&snapshot, &pl.profile.varmap, 1.0) {
-                    return vec![say(format!("not reverted: {e}"))];
-                }
-            }
             let n = std::mem::take(&mut self.kept);
             self.learner = None;
             self.learning_model = None;
             self.learned_in_use = false;
+            // An update still running was learned on what is undone now.
+            self.learning = None;
             return vec![
-                Effect::Interlock(Change::Profile),
+                Effect::Interlock(Change::Model),
+                Effect::UseModel(Box::new(ModelUpdate {
+                    model: Some(snapshot),
+                    file: None,
+                    rotation: None,
+                    why: Change::Model,
+                    learned: false,
+                })),
                 say(format!("undid {n} feedback update(s): the model as loaded")),
             ];
         }
@@ -517,20 +505,29 @@ impl AdaptState {
         let Some(pl) = ctx.pipeline else {
             return vec![say("no profile in use".into())];
         };
-        match pl.profile.revert() {
-            Ok(v) => {
-                pl.reset();
-                self.forget();
-                vec![
-                    Effect::Interlock(Change::Profile),
-                    say(format!("profile reverted to model v{v}")),
-                ]
-            }
-            Err(e) => vec![say(format!("not reverted: {e}"))],
-        }
+        let (dir, file) = (pl.profile.dir.clone(), pl.profile.file.clone());
+        self.forget();
+        let mut fx = vec![Effect::Interlock(Change::Profile)];
+        fx.push(self.version_job(move || {
+            let (file, net, varmap) =
+                crate::profile::revert_version(&dir, &file).map_err(|e| format!("not reverted: {e}"))?;
+            let v = file.model_version;
+            Ok((
+                Box::new(ModelUpdate {
+                    model: Some((net, varmap)),
+                    file: Some(Box::new(file)),
+                    rotation: None,
+                    why: Change::Profile,
+                    learned: false,
+                }),
+                format!("profile reverted to model v{v}"),
+            ))
+        }));
+        fx
     }
 
-    /// Keep what feedback taught: save it as the profile's next model version.
+    /// Keep what feedback taught: the model in use written as the profile's next model version
+    /// (on a worker); disarmed first (a version kept).
     pub fn save_model(&mut self, ctx: AdaptCtx<'_>) -> Vec<Effect> {
         let say = |m: &str| vec![Effect::Say(m.to_string())];
         if self.kept == 0 {
@@ -544,24 +541,98 @@ impl AdaptState {
                 "the bundled demo profile cannot be changed: calibrate a user of your own (2)",
             );
         }
+        if self.saving.is_some() {
+            return say("still saving the model: a moment");
+        }
+        let Some((net, varmap)) = self.learning_model.clone() else {
+            return say("nothing learned to keep");
+        };
         let Some(pl) = ctx.pipeline else {
             return Vec::new();
         };
         let note = format!("{} feedback update(s) in the console", self.kept);
-        let varmap = pl.profile.varmap.clone();
-        match pl.profile.save_new_version(&varmap, &note) {
-            Ok(v) => {
-                self.kept = 0;
-                self.snapshot = None;
-                // The saved model is the new "as loaded": learning starts afresh from it.
-                self.learner = None;
-                self.learning_model = None;
-                self.learned_in_use = false;
-                say(&format!("saved as model v{v} (u goes back)"))
+        let (dir, file) = (pl.profile.dir.clone(), pl.profile.file.clone());
+        let mut fx = vec![Effect::Interlock(Change::Model)];
+        fx.push(self.version_job(move || {
+            let file = crate::profile::write_new_version(&dir, &file, &varmap, &note)
+                .map_err(|e| format!("not saved: {e}"))?;
+            let v = file.model_version;
+            Ok((
+                Box::new(ModelUpdate {
+                    model: Some((net, varmap)),
+                    file: Some(Box::new(file)),
+                    rotation: None,
+                    why: Change::Model,
+                    learned: false,
+                }),
+                format!("saved as model v{v} (u goes back)"),
+            ))
+        }));
+        fx
+    }
+
+    /// A profile write (or revert) as a worker whose result comes back to
+    /// [`AdaptState::on_version`].
+    fn version_job(
+        &mut self,
+        work: impl FnOnce() -> Result<(Box<ModelUpdate>, String), String> + Send + 'static,
+    ) -> Effect {
+        let job = JobId::next();
+        self.saving = Some(job);
+        Effect::Start(Box::new(Worker {
+            kind: JobKind::ModelVersion,
+            work: Box::new(move |_| JobResult::ModelVersion {
+                job,
+                from: VersionFor::Adapt,
+                outcome: work(),
+            }),
+            failed: JobResult::ModelVersion {
+                job,
+                from: VersionFor::Adapt,
+                outcome: Err("the saving worker stopped (a bug: see the log)".into()),
+            },
+        }))
+    }
+
+    /// A profile write or revert finished (from the jobs channel): the model goes to the
+    /// flight loop, or the status line says why not. A saved learned model is the new "as
+    /// loaded": learning starts afresh from it.
+    pub fn on_version(
+        &mut self,
+        job: JobId,
+        outcome: Result<(Box<ModelUpdate>, String), String>,
+    ) -> Vec<Effect> {
+        if self.saving != Some(job) {
+            return Vec::new();
+        }
+        self.saving = None;
+        match outcome {
+            Ok((update, message)) => {
+                self.forget();
+                vec![Effect::UseModel(update), Effect::Say(message)]
             }
-            Err(e) => say(&format!("not saved: {e}")),
+            Err(e) => vec![Effect::Say(e)],
         }
     }
+}
+
+/// The profile's calibration takes as episodes (the replay and the guard's check set): read
+/// from its folder (`bundled`: the demo's excerpt) on the feedback worker.
+fn calibration_episodes(
+    dir: &std::path::Path,
+    bundled: Option<&[u8]>,
+    featurizer: crate::signal::FeaturizerConfig,
+) -> Result<Arc<Vec<Episode>>, String> {
+    let samples = calibration_samples(dir, bundled)?;
+    let mut f = crate::signal::Featurizer::new(featurizer).map_err(|e| e.to_string())?;
+    let eps: Vec<Episode> = samples
+        .iter()
+        .filter_map(|s| Episode::from_sample(s, &mut f))
+        .collect();
+    if eps.is_empty() {
+        return Err("the profile has no calibration takes to check learning against (calibrate this user in the console first)".into());
+    }
+    Ok(Arc::new(eps))
 }
 
 fn describe(f: Feedback, last: Gesture) -> String {
@@ -612,7 +683,7 @@ mod tests {
         assert!(app.adapt.sync_take.is_none());
         let msg = app.message.clone().unwrap().1;
         assert!(msg.contains("applied") && msg.contains("-3 pods"), "{msg}");
-        let pl = app.pipeline.as_ref().unwrap();
+        let pl = app.pipeline().unwrap();
         assert_eq!(
             pl.rotation,
             Rotation {

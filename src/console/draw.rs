@@ -22,9 +22,9 @@ pub fn draw(app: &App, frame: &mut Frame) {
     };
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
         // The arm state and the stop stay in sight whatever the size.
-        let state = if app.armed {
+        let state = if app.armed() {
             "ARMED"
-        } else if app.stopped {
+        } else if app.stopped() {
             "STOPPED"
         } else {
             "disarmed"
@@ -66,7 +66,7 @@ pub fn draw(app: &App, frame: &mut Frame) {
         Screen::Operate => super::operate::view(app, frame, body, &theme),
         Screen::Replay => super::replay::view::draw(
             &app.replay,
-            app.player.as_ref(),
+            app.player(),
             app.last_output.map(|o| o.gesture),
             &theme,
             frame,
@@ -76,9 +76,9 @@ pub fn draw(app: &App, frame: &mut Frame) {
             use super::calibrate::view;
             let ctx = view::ViewCtx {
                 source_line: view::source_line(
-                    app.live.is_some(),
-                    app.synthetic.is_some(),
-                    app.player.is_some(),
+                    app.flight.live().is_some(),
+                    app.flight.synthetic().is_some(),
+                    app.player().is_some(),
                 ),
                 envelope: &app.envelope,
                 attitude: app.attitude,
@@ -113,16 +113,16 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     // link), the source; parts that do not fit are left out whole.
     let mut spans = vec![Span::styled(" myopilot ", t.good())];
     let sep = || Span::styled(" │ ", t.dim());
-    if app.armed {
+    if app.armed() {
         spans.push(Span::styled(" ARMED ", t.alert()));
-    } else if app.stopped && app.interlocked {
+    } else if app.stopped() && app.flight.interlocked() {
         spans.push(Span::styled(" DISARMED ", t.alert()));
-    } else if app.stopped {
+    } else if app.stopped() {
         spans.push(Span::styled(" STOPPED ", t.alert()));
     } else {
         spans.push(Span::styled(" disarmed ", t.dim()));
     }
-    let wd = app.safety;
+    let wd = app.safety();
     let wd_style = if wd == SafetyState::Active {
         Style::new()
     } else {
@@ -143,13 +143,13 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     spans.push(sep());
     spans.push(Span::raw(format!(
         "{} → {}",
-        app.profile_name,
+        app.profile_name(),
         app.platform_name()
     )));
-    if let Some(s) = app.platform.status().link {
+    if let Some(s) = app.flight.platform().status().link {
         spans.push(Span::raw(format!(" link {}", s.state.label())));
     }
-    if let Some(e) = app.pipeline.as_ref().and_then(|p| p.rotation_estimate) {
+    if let Some(e) = app.pipeline().and_then(|p| p.rotation_estimate) {
         spans.push(Span::raw(format!(
             " rot {} ({:.2})",
             e.rotation.describe(),
@@ -180,7 +180,7 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         None => spans.push(Span::raw("no source".to_string())),
     }
     // The live armband's line carries the driver's own measured rates.
-    if app.live.is_none() {
+    if app.flight.live().is_none() {
         spans.push(Span::raw(format!(" EMG {:.0} Hz", app.emg_rate_hz)));
         if app.imu_rate_hz > 0.0 {
             spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));

@@ -8,48 +8,25 @@
 
 use crate::console::job_result::Worker;
 use crate::gesture::Gesture;
-use crate::profile::ProfileFile;
 use crate::runtime::LivePipeline;
 use std::path::PathBuf;
 
-/// What changed what drives the platform (the interlock's reason).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Change {
-    /// Another screen was shown.
-    Screen,
-    /// The frames come from somewhere else now (an armband picked or released, a session
-    /// picked, the fall-back to the bundled demo).
-    Source,
-    /// The live armband's link dropped.
-    ArmbandLost,
-    /// The radio link to the helicopter (heli-xbee) went down or silent.
-    RadioLost,
-    /// Another model is in use (a profile picked, a version reverted, a recalibration
-    /// accepted).
-    Profile,
-    /// The platform was switched.
-    Platform,
-    /// A text field opened: every key is text until it closes.
-    TextField,
-    /// A take for calibration began (a sync take): its gesture is for the model, not the
-    /// platform.
-    CalibrationTake,
-}
+pub use crate::runtime::flight::{Change, ModelUpdate};
 
-impl Change {
-    /// Words for the status line.
-    pub fn describe(self) -> &'static str {
-        match self {
-            Change::Screen => "screen changed",
-            Change::Source => "source changed",
-            Change::ArmbandLost => "armband link lost",
-            Change::RadioLost => "radio link lost",
-            Change::Profile => "model changed",
-            Change::Platform => "platform changed",
-            Change::TextField => "typing",
-            Change::CalibrationTake => "calibration take",
-        }
-    }
+/// A replay transport request: the flight loop moves the replay (and disarms first, since the
+/// data that drives the platform changes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Transport {
+    /// Pause or resume.
+    PlayPause,
+    /// Twice as fast (at most 8×).
+    Faster,
+    /// Half as fast (at least 0.25×).
+    Slower,
+    /// The playhead by this many seconds (negative: back).
+    SeekBy(f64),
+    /// The playhead to this session time, seconds.
+    SeekTo(f64),
 }
 
 /// One request from a component to the App.
@@ -63,8 +40,8 @@ pub enum Effect {
     /// The interlock: `Change` is about to alter what drives the platform (disarm, safe
     /// command held).
     Interlock(Change),
-    /// The replay jumped (a seek): the pipeline forgets its half-filled windows.
-    ResetPipeline,
+    /// Move the replay (the flight loop does, disarming first).
+    Transport(Transport),
     /// Close the open picker.
     ClosePicker,
     /// Load a profile on a worker (None: the bundled demo); `label` names it in messages.
@@ -106,8 +83,9 @@ pub enum Effect {
     RecordNote(String),
     /// The model in use was replaced: forget what feedback learning knew of it.
     ForgetFeedbackLearning,
-    /// Take a profile's command settings into use (heli and UR5 mappings, IMU pose).
-    UseProfileSettings(Box<ProfileFile>),
+    /// New weights, a saved profile file or a rotation for the profile in use, offered to the
+    /// flight loop (it disarms first; a learned model waits while armed).
+    UseModel(Box<ModelUpdate>),
     /// Run this worker off the loop (inline in scripted runs); its progress and result come
     /// back on the App's jobs channel to the component that asked.
     Start(Box<Worker>),

@@ -4,7 +4,7 @@
 //! App (it imports only the replay's `Player`), so a component's worker can report on the
 //! channel without the component knowing the App.
 
-use crate::console::source::Player;
+use crate::runtime::source::Player;
 use crate::hgr::day::{FeedbackLearner, FeedbackUpdate};
 use crate::hgr::{self, EpochStats, UserOutcome};
 use crate::runtime::LivePipeline;
@@ -31,6 +31,9 @@ pub enum JobKind {
     Recalibration,
     /// One bounded update of the learning model from the operator's feedback (Operate).
     FeedbackLearning,
+    /// Writes a model version into the profile in use, or goes back to the previous one (the
+    /// learned model kept, a version reverted, a recalibration accepted): files off the loop.
+    ModelVersion,
 }
 
 /// Which run of a component's job a result belongs to: unique in the process, so a result of a
@@ -92,8 +95,27 @@ pub enum JobResult {
         /// What it produced.
         result: Result<Box<LearnResult>, String>,
     },
+    /// A model version was written or reverted on disk: the model to put in use with what
+    /// to say, or why not. `from` says which component asked.
+    ModelVersion {
+        /// The job.
+        job: JobId,
+        /// Which component waits for it.
+        from: VersionFor,
+        /// The update for the flight loop and the status line's words, or why it failed.
+        outcome: Result<(Box<crate::runtime::flight::ModelUpdate>, String), String>,
+    },
     /// The worker of this kind panicked: no result (the panic is in the log).
     Panicked(JobKind),
+}
+
+/// Which component a [`JobResult::ModelVersion`] goes back to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VersionFor {
+    /// Adaptation (the learned model kept, a version reverted).
+    Adapt,
+    /// The calibration (a recalibration accepted).
+    Calibration,
 }
 
 impl JobResult {
@@ -109,6 +131,7 @@ impl JobResult {
             }
             JobResult::RecalibrationDone { .. } => JobKind::Recalibration,
             JobResult::FeedbackLearned { .. } => JobKind::FeedbackLearning,
+            JobResult::ModelVersion { .. } => JobKind::ModelVersion,
             JobResult::Panicked(k) => *k,
         }
     }
@@ -140,6 +163,8 @@ impl std::fmt::Debug for Worker {
 pub struct RecalResult {
     /// The adapted weights (the profile in use is untouched until accepted).
     pub varmap: candle_nn::VarMap,
+    /// The network on them.
+    pub net: crate::hgr::QNetwork,
     /// The rotation the waveOut take shows. When clear ([`hgr::adapt::RotationEstimate::is_clear`])
     /// it was applied to the takes before the fine-tune, and accepting applies it to the frames:
     /// the network stays in its calibration's frame of pods.
@@ -172,4 +197,6 @@ pub struct LearnResult {
     pub net: crate::hgr::QNetwork,
     /// The learner (its feedback so far), handed back.
     pub learner: FeedbackLearner,
+    /// The profile's calibration takes as episodes (read once, kept for the next update).
+    pub calibration: std::sync::Arc<Vec<crate::hgr::Episode>>,
 }

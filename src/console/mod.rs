@@ -21,7 +21,6 @@ pub mod recalibrate;
 pub mod replay;
 pub mod script;
 pub mod setup;
-pub mod source;
 pub mod terminal;
 mod theme;
 

@@ -27,11 +27,11 @@ pub(super) fn view(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
     .areas(top);
     draw_signals(app, frame, left, t);
     draw_gesture(app, frame, middle, t);
-    match app.platform.status().ur5 {
+    match app.flight.platform().status().ur5 {
         Some(u) => {
             // Armed and the reference still: say why (gestures set the gun, the preset and
             // the speed; only the forearm's angles move the tool).
-            let still = app.armed
+            let still = app.armed()
                 && u.last
                     .is_some_and(|c| !c.hold && c.v_ref.iter().all(|v| *v == 0.0));
             let hint = still.then(|| {
@@ -108,9 +108,9 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let mut lines = Vec::new();
     // The practice wearer's round (synthetic source on Operate): what it makes now or next.
     let practice = app
-        .synthetic
-        .as_ref()
-        .filter(|_| app.live.is_none())
+        .flight
+        .synthetic()
+        .filter(|_| app.flight.live().is_none())
         .and_then(|s| s.practice_cue());
     match &app.last_output {
         Some(out) => {
@@ -192,7 +192,7 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         Some(_) => Line::from("event delay —"),
         None => Line::from(""),
     });
-    match app.platform.status().ur5 {
+    match app.flight.platform().status().ur5 {
         Some(u) => {
             use crate::control::ur5::PRESET_NAMES;
             let c = u.commander.mapping.current();
@@ -214,7 +214,7 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             }
         }
         None => {
-            let sp = app.commander.mapping.current();
+            let sp = app.flight.commander().mapping.current();
             lines.push(Line::from(format!(
                 "mode: {1}  (fist{0})",
                 if area.width >= 32 { " toggles" } else { "" },
@@ -225,9 +225,9 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             )));
         }
     }
-    let (stale, timeout_s) = match app.platform.status().ur5 {
+    let (stale, timeout_s) = match app.flight.platform().status().ur5 {
         Some(u) => (u.commander.stale, u.commander.watchdog.config.timeout_s),
-        None => (app.commander.stale, app.commander.watchdog.config.timeout_s),
+        None => (app.flight.commander().stale, app.flight.commander().watchdog.config.timeout_s),
     };
     if stale.total() > 0 {
         lines.push(Line::styled(
@@ -265,12 +265,12 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     ])
     .areas(inner);
     let mut lines = Vec::new();
-    let sp = app.last_command.map(|c| c.1);
+    let sp = app.last_command().map(|c| c.1);
     let fmt_sp = |v: Option<f64>| {
         v.map(|v| format!("{v:+6.1}°"))
             .unwrap_or_else(|| "   —  ".into())
     };
-    let status = app.platform.status();
+    let status = app.flight.platform().status();
     match app.telemetry() {
         Some(tm) => {
             let a = tm.angles;
@@ -311,7 +311,7 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         }
         None => lines.push(Line::styled("no telemetry", t.dim())),
     }
-    match &app.last_command {
+    match &app.last_command() {
         // Travel and elevation setpoints are in the column above: here the age and mode, and
         // the pitch setpoint where the panel has room (80 columns would cut it).
         Some((at, c)) => lines.push(Line::from(format!(
@@ -321,7 +321,7 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                     "link down, handed over"
                 }
                 // Stopped or interlocked, what leaves is the safe command, not the operator's.
-                _ if app.stopped => "safe hold sent",
+                _ if app.stopped() => "safe hold sent",
                 _ => "sent",
             },
             (app.clock_s - at).max(0.0),

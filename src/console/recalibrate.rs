@@ -7,6 +7,7 @@
 use crate::control::ImuCalibration;
 use crate::gesture::Gesture;
 use crate::hgr;
+use crate::runtime::flight::{Change, ModelUpdate};
 use crate::runtime::LivePipeline;
 use crate::session::EpnSample;
 use ratatui::style::{Modifier, Style};
@@ -22,8 +23,12 @@ pub fn job(
     samples: Vec<EpnSample>,
     bundled: Option<&[u8]>,
 ) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
-    let old_samples =
-        super::adapt::calibration_samples(&pl.profile.dir, bundled).unwrap_or_default();
+    // The old takes are read on the worker (files never on the loop).
+    let dir = pl.profile.dir.clone();
+    let bundled = bundled.map(<[u8]>::to_vec);
+    let old_samples = move || {
+        super::adapt::calibration_samples(&dir, bundled.as_deref()).unwrap_or_default()
+    };
     adaptation_job(&pl.profile, samples, old_samples, true, false)
 }
 
@@ -35,17 +40,20 @@ pub fn job(
 pub fn adaptation_job(
     profile: &crate::profile::Profile,
     samples: Vec<EpnSample>,
-    old_samples: Vec<EpnSample>,
+    old_samples: impl FnOnce() -> Vec<EpnSample> + Send + 'static,
     fine_tune: bool,
     general: bool,
 ) -> Result<impl FnOnce() -> Result<Box<RecalResult>, String> + Send + 'static, String> {
     let reference = profile.file.sync.clone();
     let featurizer = profile.file.featurizer.featurizer();
-    let (net, varmap) =
-        hgr::day::clone_model(&profile.net, &profile.varmap).map_err(|e| e.to_string())?;
+    // Handles on the weights in use (nothing writes to them): the copy is made on the worker.
+    let (from_net, from_vars) = (profile.net.clone(), profile.varmap.clone());
     let hyper = profile.file.training;
     Ok(move || {
         let started = std::time::Instant::now();
+        let (net, varmap) =
+            hgr::day::clone_model(&from_net, &from_vars).map_err(|e| e.to_string())?;
+        let old_samples = old_samples();
         use hgr::adapt::{estimate_rotation, take_pattern};
         let (rotation, rotation_note) = match (
             &reference,
@@ -96,6 +104,7 @@ pub fn adaptation_job(
         let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
         Ok(Box::new(RecalResult {
             varmap,
+            net,
             rotation,
             rotation_note,
             rotation_applied: applied.is_some(),
@@ -107,51 +116,64 @@ pub fn adaptation_job(
     })
 }
 
-/// Accepts `res` into `pl` (the profile `name`, recalibrated from `takes` takes): the frames
-/// get the clear rotation the network learned the takes under, today's IMU pose and range
-/// (`imu`, when measured) go with the new model version, saved (the bundled demo profile only
-/// changes for this session). Returns the status line, or why it was not saved (then the
-/// profile's IMU settings are as before).
-pub fn accept(
+/// Accepting `res` for the profile in use (`pl`, named `name`, recalibrated from `takes`
+/// takes), as work for a worker: the frames get the clear rotation the network learned the
+/// takes under, today's IMU pose and range (`imu`, when measured) go with the new model
+/// version, written to the profile's folder (the bundled demo profile only changes for this
+/// session). The work returns the update for the flight loop with the status line's words, or
+/// why it was not saved (then nothing changes).
+pub fn accept_job(
     res: &RecalResult,
-    pl: &mut LivePipeline,
+    pl: &LivePipeline,
     imu: Option<ImuCalibration>,
     takes: usize,
     name: &str,
     bundled: bool,
-) -> Result<String, String> {
+) -> impl FnOnce() -> Result<(Box<ModelUpdate>, String), String> + Send + 'static {
     // The network learned the takes turned by their clear rotation (raw when none was
     // clear): the frames get the same from now on.
     let clear = res.rotation.filter(|_| res.rotation_applied);
-    pl.rotation = clear.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
-    pl.rotation_estimate = clear;
+    let rotation = clear.map_or(hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
+    let mut file = pl.profile.file.clone();
     // A profile made from a general model keeps its user's turn with the model it goes with.
-    if pl.profile.file.rotation.is_some() {
-        pl.profile.file.rotation = Some(pl.rotation);
+    if file.rotation.is_some() {
+        file.rotation = Some(rotation);
     }
-    pl.reset();
-    // Today's IMU neutral pose and range go with the new version (the old stay if none,
-    // and come back if saving fails).
-    let kept_imu = pl.profile.file.imu;
-    pl.profile.file.imu = imu.or(kept_imu);
-    let outcome = if bundled {
-        hgr::copy_vars(&res.varmap, &pl.profile.varmap, 1.0)
-            .map(|_| {
-                format!(
-                    "{name}: recalibrated for this session (the bundled demo profile is not saved)"
-                )
-            })
-            .map_err(|e| e.to_string())
-    } else {
-        pl.profile
-            .save_new_version(&res.varmap, &format!("recalibrated from {takes} takes"))
-            .map(|v| format!("{name}: recalibrated, saved as model v{v} (u in Operate goes back)"))
-            .map_err(|e| e.to_string())
-    };
-    if outcome.is_err() {
-        pl.profile.file.imu = kept_imu;
+    file.imu = imu.or(file.imu);
+    let dir = pl.profile.dir.clone();
+    let (net, varmap) = (res.net.clone(), res.varmap.clone());
+    let name = name.to_string();
+    move || {
+        let (file, message) = if bundled {
+            (
+                file,
+                format!("{name}: recalibrated for this session (the bundled demo profile is not saved)"),
+            )
+        } else {
+            let saved = crate::profile::write_new_version(
+                &dir,
+                &file,
+                &varmap,
+                &format!("recalibrated from {takes} takes"),
+            )
+            .map_err(|e| e.to_string())?;
+            let v = saved.model_version;
+            (
+                saved,
+                format!("{name}: recalibrated, saved as model v{v} (u in Operate goes back)"),
+            )
+        };
+        Ok((
+            Box::new(ModelUpdate {
+                model: Some((net, varmap)),
+                file: Some(Box::new(file)),
+                rotation: Some((rotation, clear)),
+                why: Change::Profile,
+                learned: false,
+            }),
+            message,
+        ))
     }
-    outcome
 }
 
 /// The result's panel: the rotation found, the accuracy before and after, the keys.

@@ -8,7 +8,7 @@ pub use super::bundled::{
     DEMO_PROFILE_TOML, DEMO_SESSION,
 };
 use super::keymap::Keymap;
-use super::source::{Player, SyntheticArmband};
+use crate::runtime::source::{Player, SyntheticArmband};
 use crate::hgr::Hyper;
 use crate::platform::link::LinkConfig;
 use crate::session::{labels_path, read_labels, read_session};
@@ -140,11 +140,11 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| path.display().to_string());
-            let mut p = Player::new(&name, &session, labels);
+            let p = Player::new(&name, &session, labels);
             if !(speed.is_finite() && (0.25..=8.0).contains(speed)) {
                 return Err(SetupError(format!("--speed {speed}: 0.25 to 8")));
             }
-            p.speed = *speed;
+            let p = p.with_speed(*speed);
             if !session.warnings.is_empty() {
                 note = Some(format!(
                     "{}: {}",

@@ -177,7 +177,7 @@ async fn event_loop(
         // The live armband wakes the loop as its data arrives, so a frame reaches the pipeline
         // within microseconds instead of waiting for the next tick.
         let live = async {
-            match app.live.as_mut() {
+            match app.flight.live_mut() {
                 Some(l) => l.ready().await,
                 None => std::future::pending::<()>().await,
             }

@@ -129,6 +129,16 @@ impl Ur5Mapper {
         }
     }
 
+    /// Hold the tool at `p` (metres, the base frame; clamped to the box): no velocity, gun
+    /// off, held until the next gesture or attitude.
+    pub fn hold_at(&mut self, p: [f64; 3]) {
+        self.command.p_ref = p;
+        self.command.v_ref = [0.0; 3];
+        self.command.gun_on = false;
+        self.command.hold = true;
+        self.clamp();
+    }
+
     /// Move the reference along its velocity for `dt_s` (the caller's clock), clamped.
     pub fn step(&mut self, dt_s: f64) {
         if self.command.hold || !(dt_s.is_finite() && dt_s > 0.0) {

@@ -1000,6 +1000,11 @@ fn dqn_update(
 /// θ⁻ ← τθ + (1 − τ)θ⁻ for every variable (τ = 1 copies). Also how a model is snapshot
 /// before an adaptation and restored on revert.
 pub fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()> {
+    // The same map (clones of one VarMap share it): nothing to copy, and locking it twice
+    // would wait for ever.
+    if std::ptr::eq(from.data(), to.data()) {
+        return Ok(());
+    }
     let src = from
         .data()
         .lock()

@@ -201,4 +201,14 @@ pub trait Platform {
     }
     /// Take the profile's IMU neutral pose into use (a platform with its own mapping).
     fn use_imu_calibration(&mut self, _imu: Option<ImuCalibration>) {}
+    /// The helicopter setpoint the platform holds now, as of the last tick (its pose at rest:
+    /// what it flies, or the board's own hold), within `limits`; None when unknown (no
+    /// telemetry yet) or not a helicopter. While disarmed the console's Commander follows it,
+    /// so arming starts where the platform is (the flight loop's I2).
+    fn holding(&self, _limits: &HeliLimits) -> Option<HeliSetpoint> {
+        None
+    }
+    /// A platform with its own Commander: its mapping starts from the pose the platform holds
+    /// now (called every tick while disarmed, so arming never moves it).
+    fn hold_where_it_is(&mut self) {}
 }

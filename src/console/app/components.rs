@@ -15,7 +15,7 @@ use crate::session::TimedFrame;
 impl App {
     /// True while the bundled demo profile is in use (it lives in the binary: nothing to save).
     pub(crate) fn profile_is_bundled(&self) -> bool {
-        self.profile_name == "demo"
+        self.profile_name() == "demo"
     }
 
     /// The bundled demo excerpt (the demo profile's old takes) while the demo profile is in use.
@@ -31,17 +31,18 @@ impl App {
     ) {
         let has_imu = self.source().is_some_and(|s| s.has_imu());
         let bundled_takes = self.bundled_takes();
+        let f = &self.flight;
         let ctx = calibrate::Ctx {
             clock_s: self.clock_s,
             profiles_dir: &self.config.profiles_dir,
-            profile_name: &self.profile_name,
-            pipeline: self.pipeline.as_mut(),
+            profile_name: f.profile_name(),
+            pipeline: f.pipeline(),
             has_imu,
-            heli_mapping: self.commander.mapping.mapper.mapping,
-            source_name: self.player.as_ref().map(|p| p.name.as_str()).or(self
-                .synthetic
-                .as_ref()
-                .map(|_| "synthetic practice armband")),
+            heli_mapping: f.commander().mapping.mapper.mapping,
+            source_name: f
+                .player()
+                .map(|p| p.name.as_str())
+                .or(f.synthetic().map(|_| "synthetic practice armband")),
             bundled_takes,
             general: self.general.as_ref(),
         };
@@ -57,8 +58,8 @@ impl App {
         let ctx = AdaptCtx {
             bundled_takes: self.bundled_takes(),
             last_event: self.events.back().map(|e| e.gesture),
-            replayed: self.live.is_none() && self.synthetic.is_none() && self.player.is_some(),
-            pipeline: self.pipeline.as_mut(),
+            replayed: self.flight.replaying(),
+            pipeline: self.flight.pipeline(),
         };
         let effects = step(&mut self.adapt, ctx);
         self.apply_effects(effects);
@@ -122,7 +123,16 @@ impl App {
         job: JobId,
         result: Result<Box<crate::console::adapt::LearnResult>, String>,
     ) {
-        self.adapt_step(|a, ctx| a.on_learned(job, result, ctx.pipeline));
+        self.adapt_step(|a, _| a.on_learned(job, result));
+    }
+
+    /// A profile write or revert (from the jobs channel) to adaptation.
+    pub(crate) fn model_version_done(
+        &mut self,
+        job: JobId,
+        outcome: Result<(Box<crate::runtime::flight::ModelUpdate>, String), String>,
+    ) {
+        self.adapt_step(|a, _| a.on_version(job, outcome));
     }
 
     /// Forgets what feedback learning knew of the model in use (it was replaced).
@@ -142,9 +152,8 @@ impl App {
 
     /// A note into the recording, when one runs.
     pub(crate) fn record_note(&mut self, text: &str) {
-        self.record_event(crate::session::Record::Note {
-            t: 0.0,
-            text: text.to_string(),
-        });
+        if let Some(why) = self.flight.record_note(text) {
+            self.say(why);
+        }
     }
 }

@@ -14,20 +14,23 @@ use super::{App, Screen};
 pub use crate::console::effect::Change;
 
 impl App {
-    /// The interlock: `change` is about to alter what drives the platform. When armed, the
-    /// platform gets its safe command now and keeps getting it (disarmed, stopped) until the
-    /// operator arms again; the status line says so. Disarmed already: nothing to do.
+    /// The interlock: `change` is about to alter what drives the platform. The flight loop
+    /// disarms when armed (the safe command now, held until the operator arms again), and the
+    /// status line says so. Disarmed already: nothing to do.
     pub fn interlock(&mut self, change: Change) {
-        if !self.armed {
-            return;
+        self.flight.disarm(change);
+        if let Some(said) = self.flight.take_unsaid() {
+            self.say_disarmed(said);
         }
-        self.make_safe_now();
-        self.armed = false;
-        self.stopped = true;
-        self.interlocked = true;
+    }
+
+    /// The status line says the loop disarmed for `change`, and the words stay beside
+    /// whatever else this action or tick says.
+    pub(crate) fn say_disarmed(&mut self, change: Change) {
         let note = format!(
-            "DISARMED ({}): safe command held, arm again (a) to {}",
+            "DISARMED ({}): safe command held, {} to {}",
             change.describe(),
+            arm_hint_short(self),
             if self.platform_name().starts_with("ur5") {
                 "move the arm"
             } else {
@@ -61,43 +64,13 @@ impl App {
     pub fn text_field_open(&self) -> bool {
         self.replay.note_input.is_some() || self.calibrate_typing()
     }
+}
 
-    /// Watches the radio link (called by `advance`): a link that was connected and went down
-    /// or silent disarms, so setpoints do not resume by themselves when it comes back (the
-    /// operator arms again).
-    pub(crate) fn watch_radio_link(&mut self) {
-        use crate::platform::link::LinkState;
-        match self.platform.status().link.map(|s| s.state) {
-            Some(LinkState::Connected) => self.radio_connected = true,
-            Some(LinkState::Down | LinkState::Silent) => {
-                if std::mem::take(&mut self.radio_connected) {
-                    self.interlock(Change::RadioLost);
-                }
-            }
-            Some(LinkState::Connecting) => {}
-            None => self.radio_connected = false,
-        }
-    }
-
-    /// Watches the live armband's link (called by `advance`): a link that was streaming and
-    /// dropped is a source change the operator did not make.
-    pub(crate) fn watch_armband_link(&mut self) {
-        use crate::myo::LinkState;
-        let Some(state) = self.live.as_ref().map(|l| l.state) else {
-            self.armband_streaming = false;
-            return;
-        };
-        match state {
-            LinkState::Streaming | LinkState::Stalled => self.armband_streaming = true,
-            LinkState::Reconnecting
-            | LinkState::Scanning
-            | LinkState::Connecting
-            | LinkState::Stopped
-            | LinkState::Failed => {
-                if std::mem::take(&mut self.armband_streaming) {
-                    self.interlock(Change::ArmbandLost);
-                }
-            }
-        }
+/// "arm again (a)" in the keymap's own key.
+fn arm_hint_short(app: &App) -> String {
+    use crate::console::keymap::Scope;
+    match app.config.keymap.key_for(Scope::Operate, crate::console::Action::ToggleArm) {
+        Some(k) => format!("arm again ({k})"),
+        None => "arm again (no key arms: the keymap binds no toggle_arm)".into(),
     }
 }

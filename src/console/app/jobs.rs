@@ -25,8 +25,8 @@
 
 use super::interlock::Change;
 use super::App;
-pub use crate::console::job_result::{JobId, JobKind, JobResult, ScanReport, Worker};
-use crate::console::source::Player;
+pub use crate::console::job_result::{JobId, JobKind, JobResult, ScanReport, VersionFor, Worker};
+use crate::runtime::source::Player;
 use crate::runtime::LivePipeline;
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -192,7 +192,7 @@ fn one_line(text: &str) -> String {
 
 /// Drops `value` on a thread of its own (freeing a big replay takes milliseconds the loop
 /// does not have); inline when no thread can start.
-fn drop_elsewhere<T: Send + 'static>(value: T) {
+pub(crate) fn drop_elsewhere<T: Send + 'static>(value: T) {
     let _ = std::thread::Builder::new()
         .name("job-drop".into())
         .spawn(move || drop(value));
@@ -317,6 +317,15 @@ impl App {
             | JobResult::TrainingDone { .. }
             | JobResult::RecalibrationDone { .. }) => self.calibration_result(r),
             JobResult::FeedbackLearned { job, result } => self.feedback_learned(job, result),
+            JobResult::ModelVersion {
+                job,
+                from: VersionFor::Adapt,
+                outcome,
+            } => self.model_version_done(job, outcome),
+            r @ JobResult::ModelVersion {
+                from: VersionFor::Calibration,
+                ..
+            } => self.calibration_result(r),
             r => self.finish_job(job, r),
         }
     }
@@ -344,10 +353,10 @@ impl App {
             JobResult::Profile(Ok((name, pl))) => {
                 self.interlock(Change::Profile);
                 restore_note(self);
-                self.use_profile_settings(&pl.profile.file);
                 self.forget_feedback_learning();
-                drop_elsewhere(self.pipeline.replace(*pl));
-                self.profile_name = name;
+                if let Some(old) = self.flight.use_profile(name, *pl) {
+                    drop_elsewhere(old);
+                }
                 self.say(format!("profile {label} in use"));
             }
             JobResult::Profile(Err(e)) => {
@@ -358,13 +367,11 @@ impl App {
                 self.interlock(Change::Source);
                 restore_note(self);
                 // A replaced replay can hold a gigabyte's frames: freed off the loop.
-                drop_elsewhere(self.player.replace(*player));
-                self.synthetic = None;
+                if let Some(old) = self.flight.use_player(*player) {
+                    drop_elsewhere(old);
+                }
                 self.config.session_path = path;
                 self.replay = Default::default();
-                if let Some(pl) = &mut self.pipeline {
-                    pl.reset();
-                }
                 self.say(format!("replaying {label}"));
             }
             JobResult::Session(Err(e)) => {
@@ -372,14 +379,11 @@ impl App {
                 self.say(format!("session not opened: {}", one_line(&e)));
             }
             JobResult::ArmbandStopped { fallback } => {
-                let no_source =
-                    self.live.is_none() && self.player.is_none() && self.synthetic.is_none();
-                if let Some(p) = fallback.filter(|_| no_source) {
-                    self.interlock(Change::Source);
-                    self.player = Some(*p);
-                    if let Some(pl) = &mut self.pipeline {
-                        pl.reset();
+                if let Some(p) = fallback {
+                    if self.source().is_none() {
+                        self.interlock(Change::Source);
                     }
+                    self.flight.fall_back_to(*p);
                 }
                 restore_note(self);
                 match then_connect {
@@ -392,7 +396,8 @@ impl App {
             JobResult::TrainingProgress { .. }
             | JobResult::TrainingDone { .. }
             | JobResult::RecalibrationDone { .. }
-            | JobResult::FeedbackLearned { .. } => {}
+            | JobResult::FeedbackLearned { .. }
+            | JobResult::ModelVersion { .. } => {}
             JobResult::Panicked(_) => {
                 restore_note(self);
                 self.say(format!("{what} failed (a bug: see the log)"));

@@ -1,6 +1,7 @@
 //! Leaving without losing work: quitting with a calibration's unsaved takes or the replay's
-//! unsaved labels asks about each kind in turn (takes first, then labels), each question saying
-//! what every key does; the next key answers. Nothing unsaved is lost without its own answer.
+//! unsaved labels asks about each kind in turn (takes first, then labels), and so does picking
+//! another session while the labels are unsaved; each question says what every key does, the
+//! next key answers. Nothing unsaved is lost without its own answer (the flight loop's I6).
 
 use super::App;
 use crate::console::action::Action;
@@ -14,6 +15,10 @@ pub enum QuitQuestion {
     /// The replay's labels changed and are not saved: y saves and quits, n quits without
     /// saving, Esc stays.
     Labels,
+    /// Another session was picked while the replay's labels are unsaved: y saves them and
+    /// opens it, n opens it without saving, Esc stays on this session (the pick waits in
+    /// [`App::pending_session`]).
+    LabelsBeforeSession,
 }
 
 impl App {
@@ -34,6 +39,13 @@ impl App {
         }
     }
 
+    /// Another session was picked while this one's labels are unsaved: ask before it replaces
+    /// them.
+    pub(crate) fn ask_before_session(&mut self, file: Option<std::path::PathBuf>, label: String) {
+        self.pending_session = Some((file, label));
+        self.ask_quit(QuitQuestion::LabelsBeforeSession);
+    }
+
     fn ask_quit(&mut self, question: QuitQuestion) {
         self.quit_asked = Some(question);
         let text = match question {
@@ -49,9 +61,19 @@ impl App {
                 )
             }
             QuitQuestion::Labels => {
-                let n = self.player.as_ref().map_or(0, |p| p.labels.len());
+                let n = self.player().map_or(0, |p| p.labels.len());
                 format!(
                     "quit? labels changed and not saved ({n} in the list): y save labels and quit │ n quit without saving │ esc stay"
+                )
+            }
+            QuitQuestion::LabelsBeforeSession => {
+                let n = self.player().map_or(0, |p| p.labels.len());
+                let label = self
+                    .pending_session
+                    .as_ref()
+                    .map_or("another session", |(_, l)| l.as_str());
+                format!(
+                    "open {label}? this session's labels changed and are not saved ({n} in the list): y save them and open │ n open without saving │ esc stay"
                 )
             }
         };
@@ -84,6 +106,23 @@ impl App {
             (QuitQuestion::Labels, Some(false)) => self.quit_now(),
             (QuitQuestion::Labels, None) => {
                 self.say("not quitting: the labels are still unsaved (s saves)")
+            }
+            (QuitQuestion::LabelsBeforeSession, Some(save)) => {
+                let Some((file, label)) = self.pending_session.take() else {
+                    return;
+                };
+                if save {
+                    self.replay_update(Action::SaveLabels);
+                    if self.replay.dirty {
+                        // Not saved: stay on this session, the message says why.
+                        return;
+                    }
+                }
+                self.load_session(file, label);
+            }
+            (QuitQuestion::LabelsBeforeSession, None) => {
+                self.pending_session = None;
+                self.say("session not changed: the labels are still unsaved (s saves)")
             }
         }
     }

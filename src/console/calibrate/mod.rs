@@ -21,7 +21,7 @@ pub use view::draw;
 
 use super::action::Action;
 use super::effect::{Change, Effect};
-use super::job_result::{JobId, JobKind, JobResult, Worker};
+use super::job_result::{JobId, JobKind, JobResult, VersionFor, Worker};
 use super::recalibrate::{self, RecalResult};
 use crate::control::{Attitude, HeliMapping, ImuCalibration};
 use crate::gesture::{Gesture, GESTURE_COUNT};
@@ -83,6 +83,14 @@ pub enum Phase {
     },
     /// A recalibration finished: its figures, waiting for accept.
     Recalibrated(Box<RecalResult>),
+    /// An accepted recalibration being written on a worker (its job): the model goes into use
+    /// when it is saved.
+    Saving {
+        /// The write's job.
+        job: JobId,
+        /// The profile's name.
+        name: String,
+    },
     /// Saved and in use.
     Saved(String),
     /// Training or saving failed.
@@ -154,7 +162,7 @@ pub struct Ctx<'a> {
     /// The profile in use's display name.
     pub profile_name: &'a str,
     /// The recognition pipeline in use (None: no profile).
-    pub pipeline: Option<&'a mut LivePipeline>,
+    pub pipeline: Option<&'a LivePipeline>,
     /// The source has an IMU (then the IMU step runs).
     pub has_imu: bool,
     /// The helicopter command settings in use (the IMU dead band; saved with a new profile).
@@ -327,6 +335,7 @@ impl Calibration {
             Phase::PoseReview(_) | Phase::Recalibrated(_) => {
                 vec![(Accept, "accept"), (Redo, "redo")]
             }
+            Phase::Saving { .. } => Vec::new(),
             Phase::Report {
                 confirm_all: true, ..
             } => vec![(Accept, "redo all"), (Redo, "keep")],
@@ -758,6 +767,24 @@ impl Calibration {
     /// taken only while the Training phase waits for that job, ignored otherwise (the
     /// calibration moved on, or the job is not this calibration's).
     pub fn on_job_result(&mut self, result: JobResult) -> Vec<Effect> {
+        if let Phase::Saving { job: waiting, name } = &self.phase {
+            let JobResult::ModelVersion { job, outcome, .. } = result else {
+                return Vec::new();
+            };
+            if job != *waiting {
+                return Vec::new();
+            }
+            return match outcome {
+                Ok((update, message)) => {
+                    self.phase = Phase::Saved(name.clone());
+                    vec![Effect::UseModel(update), notice(&message)]
+                }
+                Err(e) => {
+                    self.phase = Phase::Failed(format!("not saved: {e}"));
+                    Vec::new()
+                }
+            };
+        }
         let Phase::Training {
             done,
             curve,
@@ -907,7 +934,7 @@ impl Calibration {
         };
         let fine_tune = self.mode == CalibrationMode::Quick;
         let work =
-            recalibrate::adaptation_job(general, self.samples("idx"), Vec::new(), fine_tune, true);
+            recalibrate::adaptation_job(general, self.samples("idx"), Vec::new, fine_tune, true);
         self.launch_adaptation(work, "calibration", ctx, fx);
     }
 
@@ -936,20 +963,22 @@ impl Calibration {
         let Some(pl) = ctx.pipeline else { return };
         let name = ctx.profile_name.to_string();
         let bundled = ctx.bundled_takes.is_some();
-        match recalibrate::accept(&res, pl, self.imu, self.takes.len(), &name, bundled) {
-            Ok(m) => {
-                if self.imu.is_some() {
-                    fx.push(Effect::UseProfileSettings(Box::new(
-                        pl.profile.file.clone(),
-                    )));
-                }
-                self.phase = Phase::Saved(name);
-                fx.push(notice(&m));
-            }
-            Err(e) => {
-                self.phase = Phase::Failed(format!("not saved: {e}"));
-            }
-        }
+        let work = recalibrate::accept_job(&res, pl, self.imu, self.takes.len(), &name, bundled);
+        let job = JobId::next();
+        self.phase = Phase::Saving { job, name };
+        fx.push(Effect::Start(Box::new(Worker {
+            kind: JobKind::ModelVersion,
+            work: Box::new(move |_| JobResult::ModelVersion {
+                job,
+                from: VersionFor::Calibration,
+                outcome: work(),
+            }),
+            failed: JobResult::ModelVersion {
+                job,
+                from: VersionFor::Calibration,
+                outcome: Err("the saving worker stopped (a bug: see the log)".into()),
+            },
+        })));
         self.recalibrate = false;
     }
 }

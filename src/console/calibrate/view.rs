@@ -423,6 +423,13 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             Paragraph::new(recalibrate::result_lines(r, &cal.name, ctx.deterministic)).wrap(WRAP),
             inner,
         ),
+        Phase::Saving { name, .. } => frame.render_widget(
+            Paragraph::new(vec![Line::from(format!(
+                "saving {name}'s new model version …"
+            ))])
+            .wrap(WRAP),
+            inner,
+        ),
         Phase::Saved(dir) => frame.render_widget(
             Paragraph::new(vec![
                 Line::from(format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use.")),

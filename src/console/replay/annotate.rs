@@ -137,7 +137,7 @@ impl Replay {
         let Some(p) = ctx.player.as_deref() else {
             return;
         };
-        let now = p.position_s;
+        let now = p.position_s();
         let Some(start) = self.mark_start.take() else {
             self.mark_start = Some(now);
             say(

@@ -8,8 +8,8 @@ pub mod annotate;
 pub mod view;
 
 use super::action::Action;
-use super::effect::{Change, Effect};
-use super::source::Player;
+use super::effect::{Change, Effect, Transport};
+use crate::runtime::source::Player;
 use crate::gesture::Gesture;
 use crate::session::Label;
 use std::path::{Path, PathBuf};
@@ -79,36 +79,15 @@ impl Replay {
                     .take()
                     .map(|_| Effect::Say("note not changed".into())),
             ),
-            Action::PlayPause => {
-                if let Some(p) = ctx.player {
-                    p.paused = !p.paused;
-                }
-            }
-            Action::SpeedUp | Action::SpeedDown => {
-                if let Some(p) = ctx.player {
-                    p.speed = if action == Action::SpeedUp {
-                        (p.speed * 2.0).min(8.0)
-                    } else {
-                        (p.speed / 2.0).max(0.25)
-                    };
-                    out.push(Effect::Say(format!("replay speed {}×", p.speed)));
-                }
-            }
-            Action::SeekBack | Action::SeekForward => {
-                if let Some(p) = ctx.player {
-                    let d = if action == Action::SeekBack {
-                        -5.0
-                    } else {
-                        5.0
-                    };
-                    let t = p.position_s + d;
-                    seek_to(p, t, &mut out);
-                }
-            }
+            Action::PlayPause => out.push(Effect::Transport(Transport::PlayPause)),
+            Action::SpeedUp => out.push(Effect::Transport(Transport::Faster)),
+            Action::SpeedDown => out.push(Effect::Transport(Transport::Slower)),
+            Action::SeekBack => out.push(Effect::Transport(Transport::SeekBy(-SEEK_STEP_S))),
+            Action::SeekForward => out.push(Effect::Transport(Transport::SeekBy(SEEK_STEP_S))),
             Action::NextEvent => {
                 if let Some(p) = ctx.player {
-                    if let Some(t) = p.next_event_after(p.position_s) {
-                        seek_to(p, t, &mut out);
+                    if let Some(t) = p.next_event_after(p.position_s()) {
+                        out.push(Effect::Transport(Transport::SeekTo(t)));
                     }
                 }
             }
@@ -175,11 +154,14 @@ impl Replay {
     }
 }
 
-/// Move the playhead to `t` (session seconds); the pipeline starts its windows afresh.
-fn seek_to(player: &mut Player, t: f64, out: &mut Vec<Effect>) {
-    player.seek(t);
-    out.push(Effect::ResetPipeline);
+/// Move the playhead to `t` (session seconds): the flight loop does (disarming first), and its
+/// pipeline starts its windows afresh.
+fn seek_to(_player: &mut Player, t: f64, out: &mut Vec<Effect>) {
+    out.push(Effect::Transport(Transport::SeekTo(t)));
 }
+
+/// Seconds the seek keys move the playhead.
+pub const SEEK_STEP_S: f64 = 5.0;
 
 #[cfg(test)]
 mod tests {
@@ -206,13 +188,13 @@ mod tests {
     }
 
     #[test]
-    fn seeking_resets_the_pipeline_and_a_note_field_asks_for_the_interlock() {
+    fn seeking_asks_the_flight_loop_and_a_note_field_asks_for_the_interlock() {
         let mut p = demo_player().expect("demo");
         let (mut path, dir) = (None, std::env::temp_dir());
         let mut r = Replay::default();
         let fx = run(&mut r, Action::SeekForward, &mut p, &mut path, &dir);
-        assert!(matches!(fx.as_slice(), [Effect::ResetPipeline]));
-        assert!((p.position_s - 5.0).abs() < 0.1, "at {}", p.position_s);
+        assert!(matches!(fx.as_slice(), [Effect::Transport(Transport::SeekBy(d))] if *d == SEEK_STEP_S));
+        assert_eq!(p.position_s(), 0.0, "the flight loop moves the playhead, not Replay");
         let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
         assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("select a label")));
         run(&mut r, Action::NextLabel, &mut p, &mut path, &dir);
@@ -242,7 +224,7 @@ mod tests {
         let mut path = None;
         let mut r = Replay::default();
         run(&mut r, Action::MarkSpan, &mut p, &mut path, &dir);
-        p.seek(1.0);
+        p = p.clone().starting_at(1.0);
         let fx = run(&mut r, Action::MarkSpan, &mut p, &mut path, &dir);
         // Nothing is written before the save: the copy goes with the labels.
         assert!(path.is_none());
@@ -279,9 +261,9 @@ mod tests {
         let mut path = None;
         let mut r = Replay::default();
         let span = |r: &mut Replay, p: &mut Player, path: &mut Option<PathBuf>, at: f64| {
-            p.seek(at);
+            *p = p.clone().starting_at(at);
             run(r, Action::MarkSpan, p, path, &dir);
-            p.seek(at + 1.0);
+            *p = p.clone().starting_at(at + 1.0);
             run(r, Action::MarkSpan, p, path, &dir);
         };
         span(&mut r, &mut p, &mut path, 0.0);

@@ -1,7 +1,7 @@
 //! The Replay screen's drawing: a pure function of the replay state and the replayed session.
 
 use super::Replay;
-use crate::console::source::Player;
+use crate::runtime::source::Player;
 use crate::console::theme::Theme;
 use crate::gesture::Gesture;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -44,10 +44,10 @@ pub(crate) fn draw(
         Line::from(format!(
             "{}  {} / {}  speed {}×  {}",
             p.name,
-            fmt_time(p.position_s),
+            fmt_time(p.position_s()),
             fmt_time(p.duration_s),
-            p.speed,
-            if p.paused { "PAUSED" } else { "playing" }
+            p.speed(),
+            if p.paused() { "PAUSED" } else { "playing" }
         )),
         Line::from(vec![
             Span::raw("new labels: "),
@@ -92,7 +92,7 @@ pub(crate) fn draw(
         }
     }
     let mut cursor = vec![' '; w];
-    let pc = ((p.position_s / dur) * w as f64) as usize;
+    let pc = ((p.position_s() / dur) * w as f64) as usize;
     if let Some(ms) = r.mark_start {
         let mc = ((ms / dur) * w as f64) as usize;
         if mc < w {
@@ -103,7 +103,7 @@ pub(crate) fn draw(
         cursor[pc] = '▲';
     }
     let truth_now = p
-        .label_at(p.position_s)
+        .label_at(p.position_s())
         .map(|l| l.gesture.label())
         .unwrap_or("—");
     let predicted_now = predicted_now.map(|g| g.label()).unwrap_or("—");

@@ -71,6 +71,10 @@ impl Platform for SimHeli {
         Step { safety, handed: sp }
     }
 
+    fn holding(&self, _limits: &HeliLimits) -> Option<HeliSetpoint> {
+        self.view.in_force
+    }
+
     fn status(&self) -> PlatformStatus<'_> {
         PlatformStatus {
             kind: self.kind(),
@@ -93,6 +97,8 @@ pub struct XbeeHeli {
     travel_rate_from: Option<HeliTelemetry>,
     /// The travel rate from the last two telemetry samples, degrees per second.
     travel_rate_dps: f64,
+    /// Where the travel comes to rest, from the last telemetry (None: none yet), degrees.
+    rest_travel_deg: Option<f64>,
 }
 
 impl XbeeHeli {
@@ -105,6 +111,7 @@ impl XbeeHeli {
             in_force: None,
             travel_rate_from: None,
             travel_rate_dps: 0.0,
+            rest_travel_deg: None,
         }
     }
 
@@ -142,6 +149,7 @@ impl Platform for XbeeHeli {
 
     fn step(&mut self, mut drive: Drive<'_>) -> Step {
         let rest = self.rest_travel_deg();
+        self.rest_travel_deg = rest;
         let (sp, safety) = drive.heli_setpoint(rest);
         let limits = drive.heli.mapping.mapper.limits;
         let now = drive.now_s;
@@ -154,6 +162,20 @@ impl Platform for XbeeHeli {
             .filter(|(t, _)| now - t <= BOARD_HOLD_S)
             .map(|(_, s)| s);
         Step { safety, handed: sp }
+    }
+
+    /// What it flies while that is fresh, else the board's own hold (the safe form of where
+    /// its travel comes to rest, as [`BoardHold`] makes it) from the telemetry.
+    fn holding(&self, limits: &HeliLimits) -> Option<HeliSetpoint> {
+        self.in_force.or_else(|| {
+            self.rest_travel_deg.map(|travel_deg| {
+                HeliSetpoint {
+                    travel_deg,
+                    ..HeliSetpoint::default()
+                }
+                .safe(limits)
+            })
+        })
     }
 
     fn link_now(&self) -> Option<LinkStatus> {

@@ -109,6 +109,12 @@ impl Platform for Ur5Station {
         Some("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed")
     }
 
+    /// The reference is the tool where it stands, held, gun off: arming starts there.
+    fn hold_where_it_is(&mut self) {
+        let tool = position(&forward(&self.sim.controller.q));
+        self.commander.mapping.hold_at([tool[0], tool[1], tool[2]]);
+    }
+
     fn use_imu_calibration(&mut self, imu: Option<ImuCalibration>) {
         self.commander.mapping.neutral = imu.map(|c| c.neutral);
     }

@@ -46,12 +46,13 @@ pub struct Player {
     pub recorded_predictions: Vec<RecordedEvent>,
     /// Session length, seconds.
     pub duration_s: f64,
-    /// Playhead, session seconds.
-    pub position_s: f64,
+    /// Playhead, session seconds (moved only by the flight loop: a seek changes what drives the
+    /// platform).
+    position_s: f64,
     /// Playback speed (0.25 … 8).
-    pub speed: f64,
+    speed: f64,
     /// Paused.
-    pub paused: bool,
+    paused: bool,
     /// Start again at the end.
     pub looping: bool,
     next_frame: usize,
@@ -347,11 +348,58 @@ impl Player {
         self.discontinuities += 1;
     }
 
-    /// Move the playhead to `t` seconds (clamped).
-    pub fn seek(&mut self, t: f64) {
+    /// Move the playhead to `t` seconds (clamped). Only the flight loop moves it
+    /// ([`crate::runtime::FlightLoop::seek`]), which disarms first.
+    pub(in crate::runtime) fn seek(&mut self, t: f64) {
         if t.is_finite() {
             self.rewind_to(t);
         }
+    }
+
+    /// The playhead, session seconds.
+    pub fn position_s(&self) -> f64 {
+        self.position_s
+    }
+
+    /// Playback speed (0.25 … 8×).
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    /// Paused (or ended).
+    pub fn paused(&self) -> bool {
+        self.paused
+    }
+
+    /// This player at `speed` (clamped to 0.25 … 8×), before it plays.
+    pub fn with_speed(mut self, speed: f64) -> Player {
+        self.set_speed(speed);
+        self
+    }
+
+    /// This player started paused at `t_s` (session seconds), before it plays.
+    pub fn paused_at(mut self, t_s: f64) -> Player {
+        self.paused = true;
+        self.seek(t_s);
+        self
+    }
+
+    /// This player with its playhead at `t_s` (session seconds), before it plays.
+    pub fn starting_at(mut self, t_s: f64) -> Player {
+        self.seek(t_s);
+        self
+    }
+
+    /// Only the flight loop changes the speed ([`crate::runtime::FlightLoop::set_speed`]).
+    pub(in crate::runtime) fn set_speed(&mut self, speed: f64) {
+        if speed.is_finite() {
+            self.speed = speed.clamp(0.25, 8.0);
+        }
+    }
+
+    /// Only the flight loop pauses ([`crate::runtime::FlightLoop::toggle_pause`]).
+    pub(in crate::runtime) fn set_paused(&mut self, paused: bool) {
+        self.paused = paused;
     }
 
     /// The label under the playhead, if any.
@@ -564,7 +612,7 @@ mod tests {
     use super::*;
 
     fn demo() -> Player {
-        super::super::bundled::demo_player().expect("bundled demo")
+        crate::console::bundled::demo_player().expect("bundled demo")
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The runtime: a loaded profile running on a stream of frames — Featurizer → Q-network →
+//! The recognition pipeline: a loaded profile running on a stream of frames — Featurizer → Q-network →
 //! Recognizer, one window at a time, with the window's Q-values, confidence, data time and the
 //! time it took. The console, the commands and the tests share it (the same code as offline
 //! training and evaluation). It sits above [`crate::profile`] and below the console.

@@ -1,0 +1,1202 @@
+//! The flight loop: source → pipeline → recognizer → Commander → platform → recorder, one tick
+//! in and a report out, with no terminal anywhere.
+//!
+//! It alone owns what drives a platform: the arm state, the setpoints (through the Commanders)
+//! and the model in use (the pipeline). The console, `myopilot script` and the tests drive it
+//! with requests ([`FlightLoop::arm`], [`FlightLoop::use_profile`], [`FlightLoop::seek`] …) that it
+//! refuses (arming, with the reason) or answers by disarming first. Its promises (the README's
+//! safety section), each held here:
+//!
+//! - **I1** a setpoint changes only while armed, from an event (or, in IMU mode, an attitude) of
+//!   the model and source in force: gestures and attitudes reach the Commander only while armed
+//!   ([`FlightLoop::tick`]), and the mode key is refused while disarmed.
+//! - **I2** arming never moves the platform: while disarmed the Commanders follow the pose the
+//!   platform holds ([`FlightLoop::follow_hold`], every tick), so arming starts there, and the
+//!   panel shows that hold.
+//! - **I3** anything that changes what drives the platform disarms first and says why
+//!   ([`Change`]): every method that swaps the source, the model, the platform, the replay's
+//!   position or speed calls [`FlightLoop::disarm`] before it acts; a model learned in the
+//!   background never goes into use while armed (it waits for the next disarm).
+//! - **I4** the platform is never driven out of the operator's sight: the console says what is
+//!   shown ([`FlightLoop::set_sight`]); hidden while armed disarms, and arming is refused while
+//!   hidden.
+//! - **I5** the stop acts within the call ([`FlightLoop::stop`]: the safe command leaves at
+//!   once), and nothing here blocks: file writes other than the recorder's buffered appends,
+//!   model copies and loads run on the console's workers, whose results come back as requests.
+
+use super::pipeline::{LivePipeline, WindowOutput};
+use super::recorder::{Recorder, TELEMETRY_PERIOD_S};
+use super::source::{ArrivedFrame, ArrivedImu, Player, Source, SyntheticArmband};
+use crate::control::ur5::Ur5Mapping;
+use crate::control::{
+    Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode,
+    HeliSetpoint, ImuCalibration, Mapping, SafetyState, WatchdogConfig,
+};
+use crate::gesture::Gesture;
+use crate::hgr::adapt::{Rotation, RotationEstimate};
+use crate::hgr::QNetwork;
+use crate::myo::LiveArmband;
+use crate::platform::heli::station::{SimHeli, XbeeHeli};
+use crate::platform::link::{LinkConfig, LinkState};
+use crate::platform::ur5::station::Ur5Station;
+use crate::platform::{Drive, Platform, PlatformKind, Steer, Step};
+use crate::profile::{Profile, ProfileFile};
+use crate::session::{ImuKind, Record, SessionHeader};
+use candle_nn::VarMap;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Where the operator cannot see the platform's panel (I4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hidden {
+    /// The terminal is smaller than the console's layout.
+    TooSmall,
+    /// The help or a picker covers the screen.
+    Overlay,
+    /// A question waits for its answer.
+    Question,
+    /// The screen shown has no platform panel (Calibrate, Replay).
+    NoPanel,
+}
+
+impl Hidden {
+    /// Words for the status line.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Hidden::TooSmall => "terminal too small to show the platform",
+            Hidden::Overlay => "platform hidden under an overlay",
+            Hidden::Question => "platform hidden under a question",
+            Hidden::NoPanel => "no platform panel on this screen",
+        }
+    }
+}
+
+/// Whether the operator sees the platform's panel now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sight {
+    /// The panel is on screen.
+    Shown,
+    /// It is not, and why.
+    Hidden(Hidden),
+}
+
+/// What changed what drives the platform (the interlock's reason, I3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Change {
+    /// Another screen was shown.
+    Screen,
+    /// The frames come from somewhere else now (an armband picked or released, a session
+    /// picked, the fall-back to the bundled demo).
+    Source,
+    /// The live armband's link dropped.
+    ArmbandLost,
+    /// The radio link to the helicopter (heli-xbee) went down or silent.
+    RadioLost,
+    /// Another profile is in use (picked, reverted, a recalibration accepted).
+    Profile,
+    /// The model in use changes (feedback learning in use or undone, a version kept).
+    Model,
+    /// The armband's rotation in use changed (a sync take applied).
+    Rotation,
+    /// The platform was switched.
+    Platform,
+    /// A text field opened: every key is text until it closes.
+    TextField,
+    /// A take for calibration began (a sync take): its gesture is for the model, not the
+    /// platform.
+    CalibrationTake,
+    /// The replay's playhead jumped (a seek).
+    Seek,
+    /// The replay's speed changed, or it was paused or resumed.
+    Speed,
+    /// The platform's panel went out of sight.
+    OutOfSight(Hidden),
+}
+
+impl Change {
+    /// Words for the status line.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Change::Screen => "screen changed",
+            Change::Source => "source changed",
+            Change::ArmbandLost => "armband link lost",
+            Change::RadioLost => "radio link lost",
+            Change::Profile => "model changed",
+            Change::Model => "model changed",
+            Change::Rotation => "armband rotation changed",
+            Change::Platform => "platform changed",
+            Change::TextField => "typing",
+            Change::CalibrationTake => "calibration take",
+            Change::Seek => "replay moved",
+            Change::Speed => "replay speed changed",
+            Change::OutOfSight(h) => h.describe(),
+        }
+    }
+}
+
+/// The arm state: one place, one value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ArmState {
+    /// Setpoints follow the operator.
+    Armed,
+    /// Nothing leaves: the platform holds by itself (the board's hold, the UR5's stop).
+    Disarmed,
+    /// The stop key: the safe form of the hold leaves every tick until armed again.
+    Stopped,
+    /// The interlock disarmed (a [`Change`]): as stopped, and the status line says why.
+    Interlocked(Change),
+}
+
+/// A model the console offers for use (I3): new weights, a profile file after a save, a
+/// rotation, or several at once.
+pub struct ModelUpdate {
+    /// New weights to recognise with (the network and its variables).
+    pub model: Option<(QNetwork, VarMap)>,
+    /// The profile's file as saved (a new version: the weights in use are the ones saved).
+    pub file: Option<Box<ProfileFile>>,
+    /// The armband's rotation from now on, with how it was found.
+    pub rotation: Option<(Rotation, Option<RotationEstimate>)>,
+    /// Why (the interlock's word when it disarms).
+    pub why: Change,
+    /// Learned in the background (feedback): while armed it waits for the next disarm instead
+    /// of disarming the operator's flight.
+    pub learned: bool,
+}
+
+impl std::fmt::Debug for ModelUpdate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ModelUpdate")
+            .field("model", &self.model.is_some())
+            .field("file", &self.file.as_ref().map(|f| f.model_version))
+            .field("rotation", &self.rotation.map(|r| r.0))
+            .field("why", &self.why)
+            .field("learned", &self.learned)
+            .finish()
+    }
+}
+
+/// What became of an offered model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelOffer {
+    /// It is in use now.
+    InUse,
+    /// It waits for the next disarm (learned while armed).
+    Waiting,
+    /// There is no profile in use to update.
+    NoProfile,
+}
+
+/// The platform to start on.
+#[derive(Debug, Clone)]
+pub struct FlightSetup {
+    /// Which platform (heli-xbee needs `link`).
+    pub platform: PlatformKind,
+    /// The radio's settings (heli-xbee).
+    pub link: Option<LinkConfig>,
+    /// A short vibration of the armband for every gesture that is applied.
+    pub vibrate_on_gesture: bool,
+}
+
+/// One window's part of a tick's report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowReport {
+    /// The pipeline's output.
+    pub output: WindowOutput,
+    /// The session time of the window's newest frame, seconds.
+    pub session_t: f64,
+    /// The labelled gesture there (None: the source has no labels).
+    pub truth: Option<Gesture>,
+    /// The event reached the platform's mapping (armed, fresh, the watchdog active).
+    pub applied: bool,
+    /// For an event on a labelled source: seconds of data time after the onset of the
+    /// labelled span of its gesture under it (None inside: a wrong event).
+    pub delay_s: Option<Option<f64>>,
+}
+
+/// What one tick did, for the console to show.
+#[derive(Debug, Default)]
+pub struct TickReport {
+    /// The frames the source handed over, in order.
+    pub frames: Vec<ArrivedFrame>,
+    /// The IMU samples, in order.
+    pub imu: Vec<ArrivedImu>,
+    /// The windows that fell due, in order.
+    pub windows: Vec<WindowReport>,
+    /// The source's link notes (status line).
+    pub notes: Vec<String>,
+    /// The live armband failed and was dropped (why): the console picks a fallback source.
+    pub live_failed: Option<String>,
+    /// The platform's step (None: no step, the tick was empty).
+    pub step: Option<Step>,
+    /// The recording stopped (why).
+    pub recording_stopped: Option<String>,
+    /// Gesture events and attitudes the Commander applied this tick (I1's witnesses).
+    pub applied_inputs: usize,
+}
+
+/// The flight loop. See the module's doc.
+pub struct FlightLoop {
+    player: Option<Player>,
+    synthetic: Option<SyntheticArmband>,
+    live: Option<LiveArmband>,
+    pipeline: Option<LivePipeline>,
+    profile_name: String,
+    commander: Commander<HeliCommands>,
+    platform: Box<dyn Platform>,
+    link: Option<LinkConfig>,
+    ur5_mapping: Ur5Mapping,
+    imu_calibration: Option<ImuCalibration>,
+    arm: ArmState,
+    armband_streaming: bool,
+    radio_connected: bool,
+    sight: Sight,
+    safety: SafetyState,
+    last_command: Option<(f64, HeliSetpoint)>,
+    recorder: Option<Recorder>,
+    clock_s: f64,
+    vibrate_on_gesture: bool,
+    /// A disarm not said on the status line yet.
+    unsaid: Option<Change>,
+    /// A learned model waiting for the next disarm.
+    waiting: Option<ModelUpdate>,
+    /// A waiting model went into use at a disarm, not said yet.
+    swapped_unsaid: bool,
+}
+
+fn heli_commander(mapping: Option<HeliMapping>, imu: Option<ImuCalibration>) -> Commander<HeliCommands> {
+    let mut c = Commander::new(
+        HeliCommands {
+            mapper: HeliMapper::new(HeliMapping::default(), HeliLimits::default()),
+            measured_travel_deg: 0.0,
+        },
+        WatchdogConfig::default(),
+    );
+    c.mapping.mapper.mapping = mapping.unwrap_or_default();
+    c.mapping.mapper.calibration = imu;
+    c
+}
+
+impl FlightLoop {
+    /// A loop over `player` and `synthetic` (the first present one is the source, after a live
+    /// armband), recognising with `profile` (None: no recognition; a profile whose pipeline
+    /// cannot be built is named unusable), on the platform `setup` names. A simulated platform
+    /// starts armed (the bare console flies its demo); a real one starts disarmed.
+    pub fn new(
+        setup: FlightSetup,
+        player: Option<Player>,
+        synthetic: Option<SyntheticArmband>,
+        profile: Option<(String, Profile)>,
+    ) -> FlightLoop {
+        let (profile_name, pipeline) = match profile {
+            Some((name, p)) => match LivePipeline::new(p) {
+                Ok(pl) => (name, Some(pl)),
+                Err(e) => (format!("{name} (unusable: {e})"), None),
+            },
+            None => ("none".into(), None),
+        };
+        let (heli, ur5, imu) = pipeline
+            .as_ref()
+            .map(|p| (p.profile.file.heli, p.profile.file.ur5, p.profile.file.imu))
+            .unwrap_or((None, None, None));
+        let ur5_mapping = ur5.unwrap_or_default();
+        let (platform, arm): (Box<dyn Platform>, ArmState) = match (setup.platform, &setup.link) {
+            (PlatformKind::HeliXbee, Some(link)) => {
+                (Box::new(XbeeHeli::start(link.clone())), ArmState::Disarmed)
+            }
+            (PlatformKind::Ur5Sim, _) => {
+                (Box::new(Ur5Station::new(ur5_mapping, imu)), ArmState::Armed)
+            }
+            _ => (Box::new(SimHeli::new()), ArmState::Armed),
+        };
+        FlightLoop {
+            player,
+            synthetic,
+            live: None,
+            pipeline,
+            profile_name,
+            commander: heli_commander(heli, imu),
+            platform,
+            link: setup.link,
+            ur5_mapping,
+            imu_calibration: imu,
+            arm,
+            armband_streaming: false,
+            radio_connected: false,
+            sight: Sight::Shown,
+            safety: SafetyState::NoInput,
+            last_command: None,
+            recorder: None,
+            clock_s: 0.0,
+            vibrate_on_gesture: setup.vibrate_on_gesture,
+            unsaid: None,
+            waiting: None,
+            swapped_unsaid: false,
+        }
+    }
+
+    // ---- what the console reads ----
+
+    /// The arm state.
+    pub fn arm_state(&self) -> ArmState {
+        self.arm
+    }
+
+    /// Setpoints follow the operator.
+    pub fn armed(&self) -> bool {
+        self.arm == ArmState::Armed
+    }
+
+    /// The safe command is held (the stop, or the interlock) until the operator arms.
+    pub fn stopped(&self) -> bool {
+        matches!(self.arm, ArmState::Stopped | ArmState::Interlocked(_))
+    }
+
+    /// The interlock disarmed (not the stop key).
+    pub fn interlocked(&self) -> bool {
+        matches!(self.arm, ArmState::Interlocked(_))
+    }
+
+    /// The recognition pipeline, the model in use (None: no profile).
+    pub fn pipeline(&self) -> Option<&LivePipeline> {
+        self.pipeline.as_ref()
+    }
+
+    /// The profile's display name.
+    pub fn profile_name(&self) -> &str {
+        &self.profile_name
+    }
+
+    /// The replayed session, when there is one (its labels are the console's to edit; its
+    /// playhead and speed move only through the loop: [`FlightLoop::seek`] …).
+    pub fn player(&self) -> Option<&Player> {
+        self.player.as_ref()
+    }
+
+    /// [`FlightLoop::player`], to edit its labels.
+    pub fn player_mut(&mut self) -> Option<&mut Player> {
+        self.player.as_mut()
+    }
+
+    /// The practice armband, when it is in use.
+    pub fn synthetic(&self) -> Option<&SyntheticArmband> {
+        self.synthetic.as_ref()
+    }
+
+    /// The practice armband, to cue its wearer (what the wearer does is the source's data,
+    /// not what drives the platform: the model still reads it).
+    pub fn synthetic_mut(&mut self) -> Option<&mut SyntheticArmband> {
+        self.synthetic.as_mut()
+    }
+
+    /// The live armband, when it is in use.
+    pub fn live(&self) -> Option<&LiveArmband> {
+        self.live.as_ref()
+    }
+
+    /// The live armband, to wait for its data ([`LiveArmband::ready`]: the terminal loop wakes
+    /// on it); what the console uses as its source changes only through the loop's requests.
+    pub fn live_mut(&mut self) -> Option<&mut LiveArmband> {
+        self.live.as_mut()
+    }
+
+    /// The source frames come from: the live armband, else the synthetic one, else the replay.
+    pub fn source(&self) -> Option<&dyn Source> {
+        if let Some(l) = &self.live {
+            return Some(l);
+        }
+        if let Some(s) = &self.synthetic {
+            return Some(s);
+        }
+        self.player.as_ref().map(|p| p as &dyn Source)
+    }
+
+    fn source_mut(&mut self) -> Option<&mut dyn Source> {
+        if let Some(l) = &mut self.live {
+            return Some(l);
+        }
+        if let Some(s) = &mut self.synthetic {
+            return Some(s);
+        }
+        self.player.as_mut().map(|p| p as &mut dyn Source)
+    }
+
+    /// The replay is the source (no armband, live or practice).
+    pub fn replaying(&self) -> bool {
+        self.live.is_none() && self.synthetic.is_none() && self.player.is_some()
+    }
+
+    /// The platform.
+    pub fn platform(&self) -> &dyn Platform {
+        self.platform.as_ref()
+    }
+
+    /// The helicopter Commander (the UR5 has its own: [`FlightLoop::steering`]).
+    pub fn commander(&self) -> &Commander<HeliCommands> {
+        &self.commander
+    }
+
+    /// The Commander recognition reaches: the platform's own (the UR5's), else the helicopter's.
+    pub fn steering(&self) -> &dyn Steer {
+        match self.platform.own_commander_ref() {
+            Some(c) => c,
+            None => &self.commander,
+        }
+    }
+
+    fn steer(&mut self) -> &mut dyn Steer {
+        match self.platform.own_commander() {
+            Some(c) => c,
+            None => &mut self.commander,
+        }
+    }
+
+    /// The watchdog's state at the last tick.
+    pub fn safety(&self) -> SafetyState {
+        self.safety
+    }
+
+    /// The last helicopter setpoint handed to the platform and when (console seconds).
+    pub fn last_command(&self) -> Option<(f64, HeliSetpoint)> {
+        self.last_command
+    }
+
+    /// The radio's settings, when a port was given.
+    pub fn link_config(&self) -> Option<&LinkConfig> {
+        self.link.as_ref()
+    }
+
+    /// The profile's UR5 command settings.
+    pub fn ur5_mapping(&self) -> Ur5Mapping {
+        self.ur5_mapping
+    }
+
+    /// What the operator sees, as last told.
+    pub fn sight(&self) -> Sight {
+        self.sight
+    }
+
+    /// The file being recorded (None: not recording).
+    pub fn recording(&self) -> Option<&Path> {
+        self.recorder.as_ref().map(Recorder::path)
+    }
+
+    /// A learned model waits for the next disarm.
+    pub fn model_waiting(&self) -> bool {
+        self.waiting.is_some()
+    }
+
+    /// A disarm the status line has not said yet (taken once).
+    pub fn take_unsaid(&mut self) -> Option<Change> {
+        self.unsaid.take()
+    }
+
+    /// A learned model went into use at a disarm and the status line has not said so (once).
+    pub fn take_swapped(&mut self) -> bool {
+        std::mem::take(&mut self.swapped_unsaid)
+    }
+
+    /// Source seconds per console second: a playing replay's speed (when it is the source),
+    /// else 1 (the live and practice armbands run in real time; a paused replay sends nothing).
+    pub fn source_rate(&self) -> f64 {
+        match (&self.live, &self.synthetic, &self.player) {
+            (None, None, Some(p)) if !p.paused() => p.speed(),
+            _ => 1.0,
+        }
+    }
+
+    // ---- arming (one state, one place) ----
+
+    /// Arm: refused (with why) when `console_refusal` says so (the console's own pre-arm
+    /// checks: a calibration screen, a text field, work in flight), when the platform is out
+    /// of sight, when the radio link is not connected, or when the platform's pose is not
+    /// known. Arming starts from the platform's present hold (I2): it never moves it.
+    pub fn arm(&mut self, console_refusal: Option<&str>) -> Result<(), String> {
+        if let Some(why) = console_refusal {
+            return Err(why.to_string());
+        }
+        if let Sight::Hidden(h) = self.sight {
+            return Err(format!("the platform is out of sight ({})", h.describe()));
+        }
+        if let Some(link) = self.platform.link_now() {
+            if link.state != LinkState::Connected {
+                return Err(format!(
+                    "the radio link is {}: arm once it connects",
+                    link.state.label()
+                ));
+            }
+        }
+        let limits = self.commander.mapping.mapper.limits;
+        if self.platform.own_commander_ref().is_none() && self.platform.holding(&limits).is_none()
+        {
+            if self.platform.status().radio {
+                return Err("no telemetry from the helicopter yet: its pose is unknown".into());
+            }
+        }
+        self.follow_hold();
+        self.arm = ArmState::Armed;
+        Ok(())
+    }
+
+    /// The operator disarms: nothing leaves from now on; the platform holds by itself.
+    pub fn disarm_by_operator(&mut self) {
+        if self.armed() {
+            self.arm = ArmState::Disarmed;
+            self.on_disarm();
+        }
+    }
+
+    /// The stop: the safe command leaves now and every tick until the operator arms (I5).
+    pub fn stop(&mut self) {
+        self.make_safe_now();
+        self.arm = ArmState::Stopped;
+        self.on_disarm();
+    }
+
+    /// The interlock (I3): `change` is about to alter what drives the platform. When armed,
+    /// the safe command leaves now and is held until the operator arms again; true when it
+    /// disarmed (the status line says so: [`FlightLoop::take_unsaid`]).
+    pub fn disarm(&mut self, change: Change) -> bool {
+        if !self.armed() {
+            return false;
+        }
+        self.make_safe_now();
+        self.arm = ArmState::Interlocked(change);
+        self.unsaid = Some(change);
+        self.on_disarm();
+        true
+    }
+
+    /// Whatever waited for a disarm goes into use now.
+    fn on_disarm(&mut self) {
+        if let Some(update) = self.waiting.take() {
+            self.apply_model(update);
+            self.swapped_unsaid = true;
+        }
+        self.follow_hold();
+    }
+
+    /// What the operator sees now (I4): hidden while armed disarms.
+    pub fn set_sight(&mut self, sight: Sight) {
+        self.sight = sight;
+        if let Sight::Hidden(h) = sight {
+            self.disarm(Change::OutOfSight(h));
+        }
+    }
+
+    /// While disarmed the Commanders follow the pose the platform holds (I2): the helicopter's
+    /// setpoint is its hold, the UR5's reference its tool where it stands.
+    fn follow_hold(&mut self) {
+        if self.armed() {
+            return;
+        }
+        self.platform.hold_where_it_is();
+        let limits = self.commander.mapping.mapper.limits;
+        if let Some(hold) = self.platform.holding(&limits) {
+            self.commander.mapping.mapper.set(hold);
+        }
+    }
+
+    /// The safe command to the platform at once.
+    pub fn make_safe_now(&mut self) {
+        if let Some(own) = self.platform.own_commander() {
+            own.make_safe();
+        }
+        let safe = self.commander.mapping.make_safe();
+        self.send(Some(safe));
+    }
+
+    /// Hand `sp` to the platform now (None: nothing leaves), with the profile's limits.
+    fn send(&mut self, sp: Option<HeliSetpoint>) {
+        if let Some(s) = sp {
+            self.last_command = Some((self.clock_s, s));
+        }
+        let limits = self.commander.mapping.mapper.limits;
+        self.platform.apply(self.clock_s, sp, &limits);
+    }
+
+    /// The helicopter's mode key: refused while disarmed (the mode is part of the setpoint,
+    /// which changes only while armed, I1) and on a platform without modes.
+    pub fn toggle_mode(&mut self) -> Result<HeliMode, String> {
+        if let Some(why) = self.platform.no_modes() {
+            return Err(why.to_string());
+        }
+        if !self.armed() {
+            return Err("disarmed: the mode is part of the setpoint, which changes only while armed".into());
+        }
+        self.commander.mapping.on_gesture(Gesture::Fist);
+        let mode = self.commander.mapping.current().mode;
+        self.record_event(Record::Mode {
+            t: 0.0,
+            mode: mode.label().to_lowercase(),
+        });
+        Ok(mode)
+    }
+
+    // ---- what drives the platform: each change disarms first (I3) ----
+
+    /// Use the live armband from now on (replay and practice sources rest).
+    pub fn use_live(&mut self, live: LiveArmband) {
+        self.disarm(Change::Source);
+        self.live = Some(live);
+        self.reset_pipeline();
+    }
+
+    /// Let the live armband go (the caller stops it off the loop).
+    pub fn take_live(&mut self) -> Option<LiveArmband> {
+        self.disarm(Change::Source);
+        let live = self.live.take();
+        self.reset_pipeline();
+        live
+    }
+
+    /// Replay `player` from now on (the practice armband rests); the old replay is handed
+    /// back (to be freed off the loop).
+    pub fn use_player(&mut self, player: Player) -> Option<Player> {
+        self.disarm(Change::Source);
+        self.synthetic = None;
+        self.reset_pipeline();
+        self.player.replace(player)
+    }
+
+    /// A replay to fall back on when no source is left (kept out of the way of any source in
+    /// use: it becomes the source only when there is none).
+    pub fn fall_back_to(&mut self, player: Player) {
+        if self.live.is_none() && self.player.is_none() && self.synthetic.is_none() {
+            self.disarm(Change::Source);
+            self.player = Some(player);
+            self.reset_pipeline();
+        }
+    }
+
+    /// Use the practice armband from now on (the caller releases a live armband first).
+    pub fn use_synthetic(&mut self, synthetic: SyntheticArmband) {
+        self.disarm(Change::Source);
+        self.synthetic = Some(synthetic);
+        self.reset_pipeline();
+    }
+
+    /// Move the replay's playhead to `t_s` (session seconds): the data that drives the
+    /// platform jumps, so this disarms; the pipeline starts its windows afresh.
+    pub fn seek(&mut self, t_s: f64) {
+        if self.player.is_none() {
+            return;
+        }
+        self.disarm(Change::Seek);
+        if let Some(p) = &mut self.player {
+            p.seek(t_s);
+        }
+        self.reset_pipeline();
+    }
+
+    /// Set the replay's speed (clamped to 0.25 … 8×); returns the speed in force.
+    pub fn set_speed(&mut self, speed: f64) -> Option<f64> {
+        self.player.as_ref()?;
+        self.disarm(Change::Speed);
+        let p = self.player.as_mut()?;
+        p.set_speed(speed);
+        Some(p.speed())
+    }
+
+    /// Pause or resume the replay; returns whether it is paused now.
+    pub fn toggle_pause(&mut self) -> Option<bool> {
+        self.player.as_ref()?;
+        self.disarm(Change::Speed);
+        let p = self.player.as_mut()?;
+        let paused = !p.paused();
+        p.set_paused(paused);
+        Some(paused)
+    }
+
+    /// Another profile in use (its command settings with it): the old pipeline is handed back
+    /// (to be freed off the loop). Whatever learned model waited is dropped: it was learned on
+    /// the old one.
+    pub fn use_profile(&mut self, name: String, pipeline: LivePipeline) -> Option<LivePipeline> {
+        self.disarm(Change::Profile);
+        self.waiting = None;
+        self.use_profile_settings(&pipeline.profile.file);
+        self.profile_name = name;
+        self.pipeline.replace(pipeline)
+    }
+
+    /// Take a profile's command settings into use: the helicopter's steps and gains, the UR5's,
+    /// and the forearm's neutral pose and range (defaults where the profile has none). A UR5 in
+    /// use keeps its settings until it is switched to again.
+    fn use_profile_settings(&mut self, file: &ProfileFile) {
+        let mapper = &mut self.commander.mapping.mapper;
+        mapper.mapping = file.heli.unwrap_or_default();
+        mapper.calibration = file.imu;
+        mapper.neutral = None;
+        self.ur5_mapping = file.ur5.unwrap_or_default();
+        self.imu_calibration = file.imu;
+        self.platform.use_imu_calibration(file.imu);
+    }
+
+    /// New weights, a saved file or a rotation for the profile in use. A learned model
+    /// ([`ModelUpdate::learned`]) offered while armed waits for the next disarm; anything else
+    /// disarms first (I3).
+    pub fn offer_model(&mut self, update: ModelUpdate) -> ModelOffer {
+        if self.pipeline.is_none() {
+            return ModelOffer::NoProfile;
+        }
+        if update.learned && self.armed() {
+            self.waiting = Some(update);
+            return ModelOffer::Waiting;
+        }
+        self.disarm(update.why);
+        // A later offer replaces one that waited (it is newer).
+        self.waiting = None;
+        self.apply_model(update);
+        ModelOffer::InUse
+    }
+
+    fn apply_model(&mut self, update: ModelUpdate) {
+        let Some(pl) = &mut self.pipeline else {
+            return;
+        };
+        if let Some((net, varmap)) = update.model {
+            // A swap, never a copy into the weights in use: nothing writes to a model while it
+            // recognises, and the old one goes when its last handle does.
+            pl.profile.net = net;
+            pl.profile.varmap = varmap;
+        }
+        if let Some((rotation, estimate)) = update.rotation {
+            pl.rotation = rotation;
+            pl.rotation_estimate = estimate;
+        }
+        let settings = update.file.as_deref().map(|f| {
+            let changed = f.heli != pl.profile.file.heli
+                || f.ur5 != pl.profile.file.ur5
+                || f.imu != pl.profile.file.imu;
+            pl.profile.file = f.clone();
+            changed.then(|| f.clone())
+        });
+        pl.reset();
+        if let Some(Some(file)) = settings {
+            self.use_profile_settings(&file);
+        }
+    }
+
+    /// The next platform in turn (ur5-sim → heli-sim → heli-xbee when a port was given →
+    /// ur5-sim), disarmed; the words for the status line (the console adds how to arm).
+    pub fn next_platform(&mut self) -> Result<PlatformKind, String> {
+        self.disarm(Change::Platform);
+        self.make_safe_now();
+        let next = match (self.platform.kind(), &self.link) {
+            (PlatformKind::Ur5Sim, _) => PlatformKind::HeliSim,
+            (PlatformKind::HeliXbee, _) | (_, None) => PlatformKind::Ur5Sim,
+            (PlatformKind::HeliSim, Some(_)) => PlatformKind::HeliXbee,
+        };
+        self.switch_to(next)?;
+        Ok(next)
+    }
+
+    /// Fly heli-xbee over `port` from now on, disarmed.
+    pub fn use_port(&mut self, port: &str) {
+        self.disarm(Change::Platform);
+        self.make_safe_now();
+        let mut link = self
+            .link
+            .clone()
+            .unwrap_or_else(|| LinkConfig::new(port));
+        link.port = port.to_string();
+        self.link = Some(link);
+        let _ = self.switch_to(PlatformKind::HeliXbee);
+    }
+
+    fn switch_to(&mut self, kind: PlatformKind) -> Result<(), String> {
+        self.platform = match (kind, self.link.clone()) {
+            (PlatformKind::HeliSim, _) => Box::new(SimHeli::new()),
+            (PlatformKind::Ur5Sim, _) => {
+                Box::new(Ur5Station::new(self.ur5_mapping, self.imu_calibration))
+            }
+            (PlatformKind::HeliXbee, Some(link)) => Box::new(XbeeHeli::start(link)),
+            (PlatformKind::HeliXbee, None) => {
+                return Err("heli-xbee needs --port PATH on the command line".into())
+            }
+        };
+        // Disarmed on the new platform, which starts from its rest pose: the helicopter
+        // Commander's setpoint (held from the platform before) starts there too.
+        self.arm = ArmState::Disarmed;
+        self.radio_connected = false;
+        let m = &mut self.commander.mapping.mapper;
+        let rest = HeliMapper::new(m.mapping, m.limits).setpoint();
+        m.set(rest);
+        self.commander.mapping.measured_travel_deg = 0.0;
+        Ok(())
+    }
+
+    fn reset_pipeline(&mut self) {
+        if let Some(pl) = &mut self.pipeline {
+            pl.reset();
+        }
+    }
+
+    // ---- the recording ----
+
+    /// Start recording to `path` (refused when it exists); the header says what the source,
+    /// the profile and the platform are.
+    pub fn start_recording(&mut self, path: &Path) -> Result<(), String> {
+        let imu = match (&self.live, &self.synthetic, &self.player) {
+            (Some(_), _, _) => ImuKind::Real,
+            (None, Some(_), _) => ImuKind::Synthetic,
+            (None, None, Some(p)) if p.has_imu => p.imu_kind,
+            _ => ImuKind::None,
+        };
+        let mut header =
+            SessionHeader::new_myo(self.player.as_ref().and_then(|p| p.user.clone()), imu);
+        if let Some(d) = self.live.as_ref().and_then(|l| l.device.as_ref()) {
+            header.device.mac = d.mac.clone();
+            header.device.firmware = d.firmware.map(|f| f.to_string());
+        }
+        // No armband was worn: `session info` and a replay say so, not "Myo Armband".
+        if self.live.is_none() && self.synthetic.is_some() {
+            header.device.name = PRACTICE_DEVICE.into();
+        }
+        header.source = Some(serde_json::json!({
+            "kind": "console",
+            "replay_of": if self.live.is_some() { None } else { self.player.as_ref().map(|p| p.name.clone()) },
+            "profile": self.profile_name,
+            "platform": self.platform.kind().name(),
+        }));
+        let rate = self.source_rate();
+        let r = Recorder::create(path, &header, self.clock_s, rate).map_err(|e| e.to_string())?;
+        self.recorder = Some(r);
+        Ok(())
+    }
+
+    /// Finish the recording: its file and how many records it holds, or why it did not finish
+    /// cleanly (None: nothing was recording).
+    pub fn stop_recording(&mut self) -> Option<Result<(PathBuf, u64), String>> {
+        let r = self.recorder.take()?;
+        Some(r.finish().map_err(|e| e.to_string()))
+    }
+
+    /// A note into the recording, when one runs.
+    pub fn record_note(&mut self, text: &str) -> Option<String> {
+        self.record_event(Record::Note {
+            t: 0.0,
+            text: text.to_string(),
+        })
+    }
+
+    /// Append a record stamped with the recording's clock at the loop's time now; the error
+    /// that stopped the recording, if it did.
+    fn record_event(&mut self, record: Record) -> Option<String> {
+        let now = self.clock_s;
+        self.record_at(now, record)
+    }
+
+    fn record_at(&mut self, console_s: f64, record: Record) -> Option<String> {
+        let r = self.recorder.as_mut()?;
+        match r.write_at(console_s, record) {
+            Ok(()) => None,
+            Err(e) => {
+                self.recorder = None;
+                Some(format!("recording stopped: {e}"))
+            }
+        }
+    }
+
+    // ---- the tick ----
+
+    /// Let time pass to `now_s` (console seconds, `dt_s` since the last tick): the source's
+    /// frames through the pipeline, the Commander (events and attitudes only while armed: I1),
+    /// the platform, the recorder.
+    ///
+    /// Data is judged by its own time, not by this tick's: every frame carries its arrival on
+    /// the console's clock, every window the arrival of its newest frame, and the Commander is
+    /// fed that. A window, its gesture event or an attitude older than the watchdog's timeout
+    /// when this tick processes it (it queued while the loop stalled) is dropped, not applied:
+    /// counted in [`Commander::stale`], its event shown as not applied. The recorder writes the
+    /// arrival times too, so a recording made across a stall keeps the data's real span.
+    pub fn tick(&mut self, now_s: f64, dt_s: f64, practice: bool) -> TickReport {
+        let mut report = TickReport::default();
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return report;
+        }
+        // The recording's clock runs at the source's rate over this tick.
+        let rate = self.source_rate();
+        if let Some(r) = &mut self.recorder {
+            r.set_rate(self.clock_s, rate);
+        }
+        self.clock_s = now_s;
+        if let Some(s) = &mut self.synthetic {
+            s.practice = practice;
+        }
+        let emitted = match self.source_mut() {
+            Some(s) => s.advance(now_s, dt_s),
+            None => Default::default(),
+        };
+        self.watch_armband_link();
+        self.watch_radio_link();
+        let recording = self.recorder.is_some();
+        // This tick's records, each with its console time (data: its arrival), written in time
+        // order once the tick's data is through (IMU samples interleave with the frames).
+        let mut staged: Vec<(f64, Record)> = Vec::new();
+        if recording {
+            for note in &emitted.notes {
+                staged.push((now_s, Record::Note { t: 0.0, text: note.clone() }));
+            }
+            if let Some(percent) = emitted.battery {
+                staged.push((now_s, Record::Battery { t: 0.0, percent }));
+            }
+            if let Some(r) = emitted.rates {
+                staged.push((
+                    now_s,
+                    Record::Rates {
+                        t: 0.0,
+                        emg_hz: r.emg_hz,
+                        imu_hz: r.imu_hz,
+                        gaps: r.gaps,
+                        lost_frames: r.lost_frames,
+                    },
+                ));
+            }
+        }
+        report.notes = emitted.notes;
+        if let Some(err) = self.live.as_ref().and_then(|l| l.failed.clone()) {
+            // Bluetooth is unusable: the console falls back on a replay.
+            self.disarm(Change::Source);
+            self.live = None;
+            report.live_failed = Some(err.to_string());
+        }
+        if emitted.restarted {
+            self.reset_pipeline();
+        }
+        for f in &emitted.frames {
+            if let Some(r) = &mut self.recorder {
+                if let Some(pair) = r.pair_frame(f.frame.raw_emg(), f.arrived_s) {
+                    staged.push(pair);
+                }
+            }
+            if let Some(w) = self.window(f, now_s, recording, &mut staged) {
+                report.applied_inputs += usize::from(w.applied);
+                report.windows.push(w);
+            }
+        }
+        for s in &emitted.imu {
+            if recording {
+                staged.push((
+                    s.arrived_s,
+                    Record::Imu {
+                        t: 0.0,
+                        quat: s.sample.quat,
+                        accel_g: s.sample.accel_g,
+                        gyro_dps: s.sample.gyro_dps,
+                    },
+                ));
+            }
+            // Disarmed, the forearm moves nothing (I1); a stale attitude is dropped (counted),
+            // as a stale window is.
+            if self.armed() {
+                let a = Attitude::from_quaternion(s.sample.quat);
+                report.applied_inputs += usize::from(self.steer().on_attitude_from(s.arrived_s, now_s, a));
+            }
+        }
+        // Stable: records of equal time keep the order they happened in.
+        staged.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (at, record) in staged {
+            if let Some(e) = self.record_at(at, record) {
+                report.recording_stopped = Some(e);
+            }
+        }
+        report.step = Some(self.step_platform(now_s, dt_s));
+        if let Some(e) = self.record_platform(now_s) {
+            report.recording_stopped = Some(e);
+        }
+        report.frames = emitted.frames;
+        report.imu = emitted.imu;
+        report
+    }
+
+    /// One frame through the pipeline; the window's report when one falls due.
+    fn window(
+        &mut self,
+        f: &ArrivedFrame,
+        now_s: f64,
+        recording: bool,
+        staged: &mut Vec<(f64, Record)>,
+    ) -> Option<WindowReport> {
+        let out = self.pipeline.as_mut()?.push(&f.frame, f.arrived_s)?;
+        let labels = self.player.as_ref().filter(|p| !p.labels.is_empty());
+        let truth = labels.map(|p| p.label_at(f.t).map_or(Gesture::NoGesture, |l| l.gesture));
+        // The window's data time: its newest frame's arrival.
+        let window_s = out.arrived_s;
+        let fresh = self.steer().on_window(window_s, now_s, out.confidence);
+        if recording {
+            staged.push((
+                window_s,
+                Record::Prediction {
+                    t: 0.0,
+                    gesture: out.gesture,
+                    q: out.q,
+                },
+            ));
+        }
+        let mut report = WindowReport {
+            output: out,
+            session_t: f.t,
+            truth,
+            applied: false,
+            delay_s: None,
+        };
+        let Some(ev) = out.event else {
+            return Some(report);
+        };
+        let before = self.commander.mapping.current().mode;
+        // A stale window's event never reaches the mapping (nor buzzes the armband).
+        let active = fresh && !self.steering().safety(now_s).is_tripped();
+        // Disarmed, gestures are shown but change nothing (I1).
+        report.applied = self.armed() && self.steer().on_window_gesture(window_s, now_s, ev.gesture);
+        if self.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
+            if let Some(l) = &self.live {
+                l.vibrate(crate::myo::protocol::Vibration::Short);
+            }
+        }
+        // What the operator feels: how long after the labelled onset it fired.
+        report.delay_s = self
+            .player
+            .as_ref()
+            .filter(|p| !p.labels.is_empty())
+            .map(|p| {
+                p.label_at(f.t)
+                    .filter(|l| l.gesture == ev.gesture)
+                    .map(|l| f.t - l.start_s)
+            });
+        if recording {
+            staged.push((
+                window_s,
+                Record::Gesture {
+                    t: 0.0,
+                    gesture: ev.gesture,
+                    confidence: ev.confidence,
+                },
+            ));
+            let after = self.commander.mapping.current().mode;
+            if after != before {
+                staged.push((
+                    window_s,
+                    Record::Mode {
+                        t: 0.0,
+                        mode: after.label().to_lowercase(),
+                    },
+                ));
+            }
+        }
+        Some(report)
+    }
+
+    /// The platform's tick: it hands over what the Commander made (armed), the safe form of
+    /// the hold (stopped) or nothing (disarmed); then, disarmed, the Commanders follow its hold.
+    fn step_platform(&mut self, now_s: f64, dt_s: f64) -> Step {
+        let step = self.platform.step(Drive {
+            now_s,
+            dt_s,
+            armed: self.armed(),
+            stopped: self.stopped(),
+            heli: &mut self.commander,
+        });
+        self.safety = step.safety;
+        if let Some(s) = step.handed {
+            self.last_command = Some((now_s, s));
+        }
+        self.follow_hold();
+        step
+    }
+
+    /// The command and telemetry records, at 10 Hz, and the writer's periodic flush.
+    fn record_platform(&mut self, now_s: f64) -> Option<String> {
+        let due = self
+            .recorder
+            .as_ref()
+            .is_some_and(|r| now_s >= r.next_telemetry_s);
+        let view = self.platform.status().heli;
+        let mut stopped = None;
+        if let (true, Some(view)) = (due, view) {
+            if let Some(r) = &mut self.recorder {
+                r.next_telemetry_s = now_s + TELEMETRY_PERIOD_S;
+            }
+            let platform = self.platform.kind().name().to_string();
+            if let Some((_, c)) = self.last_command {
+                let setpoint = BTreeMap::from([
+                    ("travel_deg".to_string(), c.travel_deg),
+                    ("elevation_deg".to_string(), c.elevation_deg),
+                    ("pitch_deg".to_string(), c.pitch_deg),
+                ]);
+                let armed = self.armed();
+                stopped = self.record_event(Record::Command {
+                    t: 0.0,
+                    platform: platform.clone(),
+                    armed,
+                    setpoint,
+                });
+            }
+            if let Some(t) = view.telemetry {
+                let values = BTreeMap::from([
+                    ("travel_deg".to_string(), t.angles.travel_deg),
+                    ("elevation_deg".to_string(), t.angles.elevation_deg),
+                    ("pitch_deg".to_string(), t.angles.pitch_deg),
+                    ("front_n".to_string(), t.front_n),
+                    ("back_n".to_string(), t.back_n),
+                ]);
+                stopped = stopped.or(self.record_event(Record::Telemetry {
+                    t: 0.0,
+                    platform,
+                    values,
+                }));
+            }
+        }
+        stopped.or(self.flush_recording())
+    }
+
+    fn flush_recording(&mut self) -> Option<String> {
+        let r = self.recorder.as_mut()?;
+        match r.tick() {
+            Ok(()) => None,
+            Err(e) => {
+                self.recorder = None;
+                Some(format!("recording stopped: {e}"))
+            }
+        }
+    }
+
+    /// A radio link (heli-xbee) that was connected and went down or silent disarms, so
+    /// setpoints do not resume by themselves when it comes back (the operator arms again).
+    fn watch_radio_link(&mut self) {
+        match self.platform.status().link.map(|s| s.state) {
+            Some(LinkState::Connected) => self.radio_connected = true,
+            Some(LinkState::Down | LinkState::Silent) => {
+                if std::mem::take(&mut self.radio_connected) {
+                    self.disarm(Change::RadioLost);
+                }
+            }
+            Some(LinkState::Connecting) => {}
+            None => self.radio_connected = false,
+        }
+    }
+
+    /// A live link that was streaming and dropped is a source change the operator did not make.
+    fn watch_armband_link(&mut self) {
+        use crate::myo::LinkState;
+        let Some(state) = self.live.as_ref().map(|l| l.state) else {
+            self.armband_streaming = false;
+            return;
+        };
+        match state {
+            LinkState::Streaming | LinkState::Stalled => self.armband_streaming = true,
+            LinkState::Reconnecting
+            | LinkState::Scanning
+            | LinkState::Connecting
+            | LinkState::Stopped
+            | LinkState::Failed => {
+                if std::mem::take(&mut self.armband_streaming) {
+                    self.disarm(Change::ArmbandLost);
+                }
+            }
+        }
+    }
+}
+
+/// The device name a recording of the practice armband carries in its header (its EMG is
+/// synthetic: no armband was worn).
+pub const PRACTICE_DEVICE: &str = "practice armband (synthetic EMG)";
