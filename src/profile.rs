@@ -392,7 +392,11 @@ pub fn revert_version(
         path: previous.clone(),
         source,
     })?;
-    let earlier = Profile::from_parts(dir, &toml::to_string_pretty(file).unwrap_or_default(), &bytes)?;
+    let earlier = Profile::from_parts(
+        dir,
+        &toml::to_string_pretty(file).unwrap_or_default(),
+        &bytes,
+    )?;
     let current = dir.join("model.safetensors");
     if let Ok(now) = std::fs::read(&current) {
         write_file(

@@ -521,11 +521,17 @@ fn the_console_explains_bad_adaptation_input_and_changes_nothing() {
     assert!(app.message.clone().unwrap().1.contains("nothing learned"));
     // The demo profile without its sync reference, in use (as a profile calibrated before
     // sync references existed would be).
-    let (name, mut profile) = myopilot::console::bundled::load_profile(&None, std::path::Path::new("profiles"))
-        .expect("the bundled demo profile");
+    let (name, mut profile) =
+        myopilot::console::bundled::load_profile(&None, std::path::Path::new("profiles"))
+            .expect("the bundled demo profile");
     profile.file.sync = None;
-    app.flight
-        .use_profile(name, myopilot::runtime::LivePipeline::new(profile).expect("pipeline"));
+    if app.armed() {
+        app.update(Action::ToggleArm);
+    }
+    app.flight.use_profile(
+        name,
+        myopilot::runtime::LivePipeline::new(profile).expect("pipeline"),
+    );
     app.update(Action::SyncTake);
     let msg = app.message.clone().unwrap().1;
     assert!(msg.contains("no reference pattern"), "{msg}");

@@ -31,7 +31,7 @@ fn the_stop_message_fits_the_platform() {
 }
 
 #[test]
-fn arming_with_the_radio_link_down_says_nothing_reaches_the_helicopter() {
+fn arming_with_the_radio_link_down_is_refused_and_says_why() {
     let mut app = console(
         PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9")),
         "linkdown",
@@ -40,9 +40,15 @@ fn arming_with_the_radio_link_down_says_nothing_reaches_the_helicopter() {
         app.advance(0.01);
     }
     key(&mut app, "a");
-    assert!(app.armed());
+    // A link that came up later would otherwise start flying a machine armed blind.
+    assert!(!app.armed());
     assert!(
-        message(&app).contains("nothing reaches the helicopter"),
+        message(&app).contains("not armed: the radio link is"),
+        "{}",
+        message(&app)
+    );
+    assert!(
+        message(&app).contains("arm once it connects"),
         "{}",
         message(&app)
     );
@@ -93,7 +99,10 @@ fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
     assert!(stale.windows > 0, "{stale:?}");
     let after = screen(&app, 100, 30);
     assert!(after.contains("stale (>300 ms), dropped:"), "{after}");
-    assert!(after.contains(&format!("windows {}", stale.windows)), "{after}");
+    assert!(
+        after.contains(&format!("windows {}", stale.windows)),
+        "{after}"
+    );
 }
 
 #[test]

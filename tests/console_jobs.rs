@@ -86,13 +86,20 @@ fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
     // `update` came back before the session was read: the old source still plays, the new one
     // is not there yet, and the platform is disarmed from the pick on.
     assert!(app.picker.is_none());
-    assert!(app.player().is_none(), "the session was read inside `update`");
+    assert!(
+        app.player().is_none(),
+        "the session was read inside `update`"
+    );
     assert!(
         app.flight.synthetic().is_some(),
         "the old source is kept until the new one is read"
     );
-    assert!(!app.armed() && app.stopped(), "the pick must disarm at once");
-    assert!(message(&app).contains("DISARMED"), "{}", message(&app));
+    assert!(
+        !app.armed() && app.stopped(),
+        "the pick must disarm at once"
+    );
+    // The picker disarmed as it opened (it hides the platform), and said so then.
+    assert!(app.flight.interlocked(), "{:?}", app.flight.arm_state());
     assert!(
         message(&app).contains("loading copy.jsonl"),
         "{}",
@@ -114,9 +121,7 @@ fn a_session_picked_loads_in_the_background_and_the_pick_disarms_at_once() {
     let ticks = advance_until_done(&mut app);
     assert!(app.clock_s > clock);
     assert!(ticks >= 1);
-    let player = app
-        .player()
-        .expect("the session replays once it is read");
+    let player = app.player().expect("the session replays once it is read");
     assert_eq!(player.name, "copy.jsonl");
     assert!(app.flight.synthetic().is_none());
     assert_eq!(
@@ -148,7 +153,8 @@ fn armed_while_a_session_loads_is_disarmed_when_it_arrives() {
     // …and the new source takes over disarmed all the same.
     assert!(app.player().is_some());
     assert!(!app.armed(), "{}", message(&app));
-    assert!(message(&app).contains("DISARMED"), "{}", message(&app));
+    // The picker disarmed as it opened (it hides the platform), and said so then.
+    assert!(app.flight.interlocked(), "{:?}", app.flight.arm_state());
 }
 
 #[test]
@@ -166,7 +172,8 @@ fn a_profile_picked_loads_in_the_background() {
         "the old profile keeps recognising meanwhile"
     );
     assert!(!app.armed(), "the pick must disarm at once");
-    assert!(message(&app).contains("DISARMED"), "{}", message(&app));
+    // The picker disarmed as it opened (it hides the platform), and said so then.
+    assert!(app.flight.interlocked(), "{:?}", app.flight.arm_state());
     assert!(app.jobs.get(JobKind::Profile).is_some());
     advance_until_done(&mut app);
     assert_eq!(app.profile_name(), "demo");
@@ -236,15 +243,9 @@ fn scripted_runs_load_inline_as_before() {
     arm(&mut app);
     pick(&mut app, Action::PickSession, "copy.jsonl");
     assert!(!app.jobs.busy(), "no job left running in a scripted run");
-    assert_eq!(
-        app.player().map(|p| p.name.as_str()),
-        Some("copy.jsonl")
-    );
+    assert_eq!(app.player().map(|p| p.name.as_str()), Some("copy.jsonl"));
     let msg = message(&app);
-    assert!(
-        msg.starts_with("replaying copy.jsonl — DISARMED (source changed)"),
-        "{msg}"
-    );
+    assert!(msg.starts_with("replaying copy.jsonl"), "{msg}");
     // The fault row, scripted: the same line at once.
     let huge = scratch.join("sessions/huge.jsonl");
     std::fs::File::create(&huge)
@@ -256,10 +257,7 @@ fn scripted_runs_load_inline_as_before() {
         "{}",
         message(&app)
     );
-    assert_eq!(
-        app.player().map(|p| p.name.as_str()),
-        Some("copy.jsonl")
-    );
+    assert_eq!(app.player().map(|p| p.name.as_str()), Some("copy.jsonl"));
 }
 
 #[test]

@@ -95,15 +95,18 @@ fn every_change_of_what_drives_the_platform_disarms_it() {
     for (what, keys) in changes {
         let mut app = console(SourceSpec::Synthetic { seed: 2 }, what);
         armed_and_flying(&mut app);
-        for k in keys {
-            key(&mut app, k);
-        }
+        // The first key disarms already (a picker covers the platform) and says so.
+        key(&mut app, keys[0]);
         assert!(!app.armed(), "{what}: still armed");
         assert!(
             message(&app).contains("DISARMED"),
             "{what}: the status line does not say so: {}",
             message(&app)
         );
+        for k in &keys[1..] {
+            key(&mut app, k);
+        }
+        assert!(!app.armed(), "{what}: armed again");
         if what == "sync take" {
             assert!(
                 app.adapt.sync_take.is_some(),
@@ -127,15 +130,18 @@ fn every_change_of_what_drives_the_platform_disarms_it() {
 #[test]
 fn a_text_field_owns_the_keyboard_and_disarms() {
     let mut app = console(SourceSpec::Demo, "note");
+    assert!(app.armed(), "the simulation starts armed");
     key(&mut app, "3");
+    // Replay shows no platform: it is disarmed there and arming is refused (out of sight).
+    assert!(!app.armed(), "the Replay screen disarms");
     key(&mut app, "a");
-    assert!(app.armed(), "arming works on Replay: {}", message(&app));
+    assert!(!app.armed(), "arming refused on Replay: {}", message(&app));
+    assert!(message(&app).contains("out of sight"), "{}", message(&app));
     key(&mut app, "down");
     assert!(app.replay.selected.is_some(), "the demo has labels");
     key(&mut app, "e");
     assert!(app.replay.note_input.is_some());
-    assert!(!app.armed(), "an open text field disarms");
-    assert!(message(&app).contains("DISARMED"), "{}", message(&app));
+    assert!(!app.armed(), "an open text field never runs armed");
     // Keys that are commands elsewhere are text here: space (stop), o (profile picker),
     // q (quit), a (arm), m (mark), x (export), ? (help).
     let typed = " left hand, o q a m x ?";
@@ -180,14 +186,15 @@ fn the_script_type_step_types_spaces() {
 }
 
 #[test]
-fn an_armband_that_fails_while_armed_on_heli_xbee_disarms_before_the_fallback_replay() {
-    let mut app = console_on(SourceSpec::Demo, on_xbee(), "fails");
-    assert!(!app.armed(), "a real platform never starts armed");
+fn an_armband_that_fails_while_armed_disarms_before_the_fallback_replay() {
+    let mut app = console(SourceSpec::Demo, "fails");
     let live = LiveArmband::start_thread(DriverConfig::default(), || async {
         Err::<FakeArmband, _>(TransportError::Other("no Bluetooth adapter (test)".into()))
     });
     app.use_live(live);
-    key(&mut app, "a");
+    if !app.armed() {
+        key(&mut app, "a");
+    }
     assert!(app.armed(), "{}", message(&app));
     for _ in 0..300 {
         std::thread::sleep(std::time::Duration::from_millis(2));
@@ -196,7 +203,10 @@ fn an_armband_that_fails_while_armed_on_heli_xbee_disarms_before_the_fallback_re
             break;
         }
     }
-    assert!(app.flight.live().is_none(), "the failed armband was dropped");
+    assert!(
+        app.flight.live().is_none(),
+        "the failed armband was dropped"
+    );
     assert!(
         app.player().is_some(),
         "the console goes on with the demo replay"
@@ -231,7 +241,7 @@ fn releasing_the_armband_disarms() {
 }
 
 #[tokio::test(start_paused = true)]
-async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarmed() {
+async fn an_armband_link_lost_while_armed_disarms_and_stays_disarmed() {
     let emg = common::demo_emg();
     let fake = FakeArmband::new(FakeConfig {
         emg,
@@ -241,7 +251,7 @@ async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarme
         }],
         ..Default::default()
     });
-    let mut app = console_on(SourceSpec::Demo, on_xbee(), "lost");
+    let mut app = console(SourceSpec::Demo, "lost");
     app.use_live(LiveArmband::start_on(fake, DriverConfig::default()));
     let t0 = Instant::now();
     let mut disarmed_at = None;
@@ -251,7 +261,9 @@ async fn an_armband_link_lost_while_armed_on_heli_xbee_disarms_and_stays_disarme
             .await;
         app.advance(0.01);
         if step == 500 {
-            key(&mut app, "a");
+            if !app.armed() {
+                key(&mut app, "a");
+            }
             assert!(app.armed(), "armed while streaming: {}", message(&app));
         }
         if step > 500 && disarmed_at.is_none() && !app.armed() {
@@ -387,6 +399,9 @@ fn an_open_picker_or_the_help_owns_the_keyboard_but_the_stop_still_stops() {
         armed_and_flying(&mut app);
         key(&mut app, opener);
         assert!(app.picker.is_some() || app.help.open, "{opener} opened");
+        // The overlay hides the platform: it is disarmed under it (I4), and says so.
+        assert!(!app.armed(), "{opener}: flying blind under the overlay");
+        assert!(message(&app).contains("DISARMED"), "{}", message(&app));
         let platform = app.platform_name();
         for k in ["2", "3", "a", "p", "m", "r", "q", "O", "z"] {
             key(&mut app, k);
@@ -396,7 +411,10 @@ fn an_open_picker_or_the_help_owns_the_keyboard_but_the_stop_still_stops() {
             Screen::Operate,
             "{opener}: no screen change behind"
         );
-        assert!(app.armed(), "{opener}: the arm key did not reach the console");
+        assert!(
+            !app.armed(),
+            "{opener}: the arm key reached the console under the overlay"
+        );
         assert_eq!(
             app.platform_name(),
             platform,
@@ -410,6 +428,7 @@ fn an_open_picker_or_the_help_owns_the_keyboard_but_the_stop_still_stops() {
         );
         key(&mut app, "space");
         assert!(!app.armed() && app.stopped(), "{opener}: the stop stopped");
+        assert!(message(&app).contains("STOP"), "{}", message(&app));
         key(&mut app, "esc");
         assert!(
             app.picker.is_none() && !app.help.open,
@@ -520,10 +539,16 @@ fn leaving_the_calibrate_screen_mid_take_drops_the_take_and_typing_comes_back_to
 #[test]
 fn each_platform_switch_says_disarmed_once() {
     let mut app = console_on(SourceSpec::Demo, on_xbee(), "disarm-once");
-    // heli-xbee → ur5-sim → heli-sim → heli-xbee, armed before each switch.
+    // heli-xbee → ur5-sim → heli-sim → heli-xbee, armed before each switch where it can be
+    // (heli-xbee's link is down here: arming it is refused).
+    key(&mut app, "a");
+    assert!(!app.armed(), "armed with the radio link down");
+    assert!(message(&app).contains("radio link is"), "{}", message(&app));
     for next in ["ur5-sim", "heli-sim", "heli-xbee"] {
-        key(&mut app, "a");
-        assert!(app.armed(), "{}", message(&app));
+        if app.platform_name() != "heli-xbee" {
+            key(&mut app, "a");
+            assert!(app.armed(), "{}", message(&app));
+        }
         key(&mut app, "p");
         assert_eq!(app.platform_name(), next);
         let m = message(&app);
@@ -621,13 +646,14 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
         roll_range_deg: [-40.0, 40.0],
         yaw_range_deg: [-40.0, 40.0],
     });
-    app.flight.offer_model(myopilot::runtime::flight::ModelUpdate {
-        model: None,
-        file: Some(Box::new(file)),
-        rotation: None,
-        why: myopilot::runtime::Change::Profile,
-        learned: false,
-    });
+    app.flight
+        .offer_model(myopilot::runtime::flight::ModelUpdate {
+            model: None,
+            file: Some(Box::new(file)),
+            rotation: None,
+            why: myopilot::runtime::Change::Profile,
+            learned: false,
+        });
     if !app.armed() {
         key(&mut app, "a");
     }

@@ -123,7 +123,11 @@ fn disk_full_child() {
             stopped_at = Some(f64::from(step) * 0.01);
             message = app.message.clone().map(|m| m.1).unwrap_or_default();
         }
-        if stopped_at.is_some() && app.last_command().is_some_and(|c| c.0 >= app.clock_s - 0.011) {
+        if stopped_at.is_some()
+            && app
+                .last_command()
+                .is_some_and(|c| c.0 >= app.clock_s - 0.011)
+        {
             commands_after += 1;
         }
     }

@@ -319,10 +319,14 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
     let mut link = LinkConfig::new(&path);
     link.mode = mode;
     link.frame = frame;
-    // The practice armband's wearer makes each gesture in turn (open, then wave out).
+    // The bundled demo session at 4×: its wave out, then its open (elevation +5°), fly it.
     let options = ConsoleOptions {
         platform: PlatformSpec::HeliXbee(link),
-        source: SourceSpec::Synthetic { seed: 1 },
+        source: SourceSpec::Replay {
+            path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("sessions/demo-12345.jsonl"),
+            speed: 4.0,
+        },
         ..ConsoleOptions::demo().scripted()
     };
     let mut app = build(&options).expect("console");
@@ -348,7 +352,7 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
         last_tick = Instant::now();
         moving = app
             .telemetry()
-            .is_some_and(|t| t.angles.travel_deg > 0.5 && !t.safe_hold);
+            .is_some_and(|t| t.angles.elevation_deg > 1.0 && !t.safe_hold);
         std::thread::sleep(Duration::from_millis(10));
     }
     assert!(
@@ -592,8 +596,15 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
         link_is(&app, LinkState::Connected)
     });
     assert!(up, "the link came up");
-    app.update(Action::ToggleArm);
-    assert!(app.armed());
+    // Arming waits for the board's first telemetry (its pose): refused until then.
+    let armed = (0..500).any(|_| {
+        app.update(Action::ToggleArm);
+        if !app.armed() {
+            tick(&mut app);
+        }
+        app.armed()
+    });
+    assert!(armed, "{:?}", app.message);
     // Unplugged while armed: disarmed, the safe command held.
     std::fs::remove_file(&name).expect("unlink");
     stop.store(true, Ordering::Relaxed);

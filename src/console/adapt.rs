@@ -337,7 +337,8 @@ impl AdaptState {
                     Some(c) => c,
                     None => calibration_episodes(&dir, bundled, featurizer)?,
                 };
-                let (net, varmap) = clone_model(&from_net, &from_vars).map_err(|e| e.to_string())?;
+                let (net, varmap) =
+                    clone_model(&from_net, &from_vars).map_err(|e| e.to_string())?;
                 let check: Vec<Episode> = calibration.iter().step_by(3).cloned().collect();
                 let mut rng = crate::synth::Rng::new(seed);
                 let update = learner
@@ -428,8 +429,12 @@ impl AdaptState {
         // (handles: a swap in the flight loop, never a copy into weights in use).
         let in_use = if ahead {
             Some((r.net.clone(), r.varmap.clone()))
-        } else {
+        } else if self.learned_in_use {
+            // Fallen behind: back to the model as loaded.
             learner.loaded().map(|(n, v)| (n.clone(), v.clone()))
+        } else {
+            // The model as loaded is in use already.
+            None
         };
         self.learner = Some(learner);
         if let Some(model) = in_use {
@@ -509,8 +514,8 @@ impl AdaptState {
         self.forget();
         let mut fx = vec![Effect::Interlock(Change::Profile)];
         fx.push(self.version_job(move || {
-            let (file, net, varmap) =
-                crate::profile::revert_version(&dir, &file).map_err(|e| format!("not reverted: {e}"))?;
+            let (file, net, varmap) = crate::profile::revert_version(&dir, &file)
+                .map_err(|e| format!("not reverted: {e}"))?;
             let v = file.model_version;
             Ok((
                 Box::new(ModelUpdate {

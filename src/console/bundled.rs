@@ -4,8 +4,8 @@
 //! back to the demo on its workers) and above nothing of the console's, so the App and
 //! [`super::setup`] (which builds an App) never import each other.
 
-use crate::runtime::source::Player;
 use crate::profile::Profile;
+use crate::runtime::source::Player;
 use crate::session::{read_session_bytes, Label};
 use std::path::{Path, PathBuf};
 

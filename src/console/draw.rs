@@ -21,16 +21,17 @@ pub fn draw(app: &App, frame: &mut Frame) {
         color: app.config.color,
     };
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
-        // The arm state and the stop stay in sight whatever the size.
+        // The arm state and the stop stay in sight whatever the size. Out of sight, the
+        // platform is never armed (the flight loop disarmed it when the screen shrank).
         let state = if app.armed() {
-            "ARMED"
+            "ARMED (space stops)"
         } else if app.stopped() {
-            "STOPPED"
+            "DISARMED, safe command held"
         } else {
             "disarmed"
         };
         let mut msg = format!(
-            "{state} → {}: space stops. Terminal too small: {}×{}; myopilot needs at least {}×{}. Enlarge the window (q quits).",
+            "{state} → {}: the platform is out of sight. Terminal too small: {}×{}; myopilot needs at least {}×{}. Enlarge the window to fly again (q quits).",
             app.platform_name(),
             area.width,
             area.height,

@@ -4,9 +4,9 @@
 //! App (it imports only the replay's `Player`), so a component's worker can report on the
 //! channel without the component knowing the App.
 
-use crate::runtime::source::Player;
 use crate::hgr::day::{FeedbackLearner, FeedbackUpdate};
 use crate::hgr::{self, EpochStats, UserOutcome};
+use crate::runtime::source::Player;
 use crate::runtime::LivePipeline;
 use candle_nn::VarMap;
 use std::path::PathBuf;

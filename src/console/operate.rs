@@ -227,7 +227,10 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     }
     let (stale, timeout_s) = match app.flight.platform().status().ur5 {
         Some(u) => (u.commander.stale, u.commander.watchdog.config.timeout_s),
-        None => (app.flight.commander().stale, app.flight.commander().watchdog.config.timeout_s),
+        None => (
+            app.flight.commander().stale,
+            app.flight.commander().watchdog.config.timeout_s,
+        ),
     };
     if stale.total() > 0 {
         lines.push(Line::styled(

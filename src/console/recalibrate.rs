@@ -26,9 +26,8 @@ pub fn job(
     // The old takes are read on the worker (files never on the loop).
     let dir = pl.profile.dir.clone();
     let bundled = bundled.map(<[u8]>::to_vec);
-    let old_samples = move || {
-        super::adapt::calibration_samples(&dir, bundled.as_deref()).unwrap_or_default()
-    };
+    let old_samples =
+        move || super::adapt::calibration_samples(&dir, bundled.as_deref()).unwrap_or_default();
     adaptation_job(&pl.profile, samples, old_samples, true, false)
 }
 
@@ -147,7 +146,9 @@ pub fn accept_job(
         let (file, message) = if bundled {
             (
                 file,
-                format!("{name}: recalibrated for this session (the bundled demo profile is not saved)"),
+                format!(
+                    "{name}: recalibrated for this session (the bundled demo profile is not saved)"
+                ),
             )
         } else {
             let saved = crate::profile::write_new_version(

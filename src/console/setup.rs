@@ -8,9 +8,9 @@ pub use super::bundled::{
     DEMO_PROFILE_TOML, DEMO_SESSION,
 };
 use super::keymap::Keymap;
-use crate::runtime::source::{Player, SyntheticArmband};
 use crate::hgr::Hyper;
 use crate::platform::link::LinkConfig;
+use crate::runtime::source::{Player, SyntheticArmband};
 use crate::session::{labels_path, read_labels, read_session};
 use std::path::PathBuf;
 

@@ -29,8 +29,8 @@ use super::recorder::{Recorder, TELEMETRY_PERIOD_S};
 use super::source::{ArrivedFrame, ArrivedImu, Player, Source, SyntheticArmband};
 use crate::control::ur5::Ur5Mapping;
 use crate::control::{
-    Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode,
-    HeliSetpoint, ImuCalibration, Mapping, SafetyState, WatchdogConfig,
+    Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint,
+    ImuCalibration, Mapping, SafetyState, WatchdogConfig,
 };
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{Rotation, RotationEstimate};
@@ -263,7 +263,10 @@ pub struct FlightLoop {
     swapped_unsaid: bool,
 }
 
-fn heli_commander(mapping: Option<HeliMapping>, imu: Option<ImuCalibration>) -> Commander<HeliCommands> {
+fn heli_commander(
+    mapping: Option<HeliMapping>,
+    imu: Option<ImuCalibration>,
+) -> Commander<HeliCommands> {
     let mut c = Commander::new(
         HeliCommands {
             mapper: HeliMapper::new(HeliMapping::default(), HeliLimits::default()),
@@ -526,8 +529,7 @@ impl FlightLoop {
             }
         }
         let limits = self.commander.mapping.mapper.limits;
-        if self.platform.own_commander_ref().is_none() && self.platform.holding(&limits).is_none()
-        {
+        if self.platform.own_commander_ref().is_none() && self.platform.holding(&limits).is_none() {
             if self.platform.status().radio {
                 return Err("no telemetry from the helicopter yet: its pose is unknown".into());
             }
@@ -621,7 +623,9 @@ impl FlightLoop {
             return Err(why.to_string());
         }
         if !self.armed() {
-            return Err("disarmed: the mode is part of the setpoint, which changes only while armed".into());
+            return Err(
+                "disarmed: the mode is part of the setpoint, which changes only while armed".into(),
+            );
         }
         self.commander.mapping.on_gesture(Gesture::Fist);
         let mode = self.commander.mapping.current().mode;
@@ -753,6 +757,12 @@ impl FlightLoop {
         let Some(pl) = &mut self.pipeline else {
             return;
         };
+        // New pods (a rotation) make new windows; a new model only new votes.
+        if update.rotation.is_some() {
+            pl.reset();
+        } else {
+            pl.reset_recognizer();
+        }
         if let Some((net, varmap)) = update.model {
             // A swap, never a copy into the weights in use: nothing writes to a model while it
             // recognises, and the old one goes when its last handle does.
@@ -770,7 +780,6 @@ impl FlightLoop {
             pl.profile.file = f.clone();
             changed.then(|| f.clone())
         });
-        pl.reset();
         if let Some(Some(file)) = settings {
             self.use_profile_settings(&file);
         }
@@ -794,10 +803,7 @@ impl FlightLoop {
     pub fn use_port(&mut self, port: &str) {
         self.disarm(Change::Platform);
         self.make_safe_now();
-        let mut link = self
-            .link
-            .clone()
-            .unwrap_or_else(|| LinkConfig::new(port));
+        let mut link = self.link.clone().unwrap_or_else(|| LinkConfig::new(port));
         link.port = port.to_string();
         self.link = Some(link);
         let _ = self.switch_to(PlatformKind::HeliXbee);
@@ -935,7 +941,13 @@ impl FlightLoop {
         let mut staged: Vec<(f64, Record)> = Vec::new();
         if recording {
             for note in &emitted.notes {
-                staged.push((now_s, Record::Note { t: 0.0, text: note.clone() }));
+                staged.push((
+                    now_s,
+                    Record::Note {
+                        t: 0.0,
+                        text: note.clone(),
+                    },
+                ));
             }
             if let Some(percent) = emitted.battery {
                 staged.push((now_s, Record::Battery { t: 0.0, percent }));
@@ -990,7 +1002,8 @@ impl FlightLoop {
             // as a stale window is.
             if self.armed() {
                 let a = Attitude::from_quaternion(s.sample.quat);
-                report.applied_inputs += usize::from(self.steer().on_attitude_from(s.arrived_s, now_s, a));
+                report.applied_inputs +=
+                    usize::from(self.steer().on_attitude_from(s.arrived_s, now_s, a));
             }
         }
         // Stable: records of equal time keep the order they happened in.
@@ -1047,7 +1060,8 @@ impl FlightLoop {
         // A stale window's event never reaches the mapping (nor buzzes the armband).
         let active = fresh && !self.steering().safety(now_s).is_tripped();
         // Disarmed, gestures are shown but change nothing (I1).
-        report.applied = self.armed() && self.steer().on_window_gesture(window_s, now_s, ev.gesture);
+        report.applied =
+            self.armed() && self.steer().on_window_gesture(window_s, now_s, ev.gesture);
         if self.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
             if let Some(l) = &self.live {
                 l.vibrate(crate::myo::protocol::Vibration::Short);

@@ -92,6 +92,12 @@ impl LivePipeline {
         self.recent.clear();
     }
 
+    /// Another model took over: the recognizer's runs (the old model's votes) start afresh; the
+    /// featurizer's windows do not depend on the model and go on.
+    pub fn reset_recognizer(&mut self) {
+        self.recognizer.reset();
+    }
+
     /// The last windows' observations (up to [`RECENT_WINDOWS`]), oldest
     /// first: what operator feedback teaches from.
     pub fn recent_windows(&self) -> Vec<crate::signal::Observation> {

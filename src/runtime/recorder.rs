@@ -42,6 +42,8 @@ pub struct Recorder {
     shift_s: f64,
     /// The latest time written, recording seconds.
     last_t: f64,
+    /// The latest EMG record's time, recording seconds (a stall resumes one record after it).
+    last_emg_t: f64,
     /// The first frame of an EMG pair and its arrival (console seconds), until its second.
     pending_frame: Option<([i8; 8], f64)>,
     /// Console time of the next command and telemetry records, seconds.
@@ -63,9 +65,14 @@ impl Recorder {
             writer,
             anchor_clock: clock_s,
             anchor_t: 0.0,
-            rate: if rate.is_finite() && rate > 0.0 { rate } else { 1.0 },
+            rate: if rate.is_finite() && rate > 0.0 {
+                rate
+            } else {
+                1.0
+            },
             shift_s: 0.0,
             last_t: 0.0,
+            last_emg_t: 0.0,
             pending_frame: None,
             next_telemetry_s: 0.0,
         })
@@ -86,8 +93,11 @@ impl Recorder {
         if t < self.last_t {
             let behind = self.last_t - t;
             if behind > RECORDING_SLIP_S {
-                self.shift_s += behind + RECORDING_RESUME_S;
-                t += behind + RECORDING_RESUME_S;
+                // The stream resumes one EMG record after its last one (never before anything
+                // written since, such as a telemetry record at the stalled tick's end).
+                let resume = (self.last_emg_t + RECORDING_RESUME_S).max(self.last_t);
+                self.shift_s += resume - t;
+                t = resume;
             } else {
                 t = self.last_t;
             }
@@ -139,6 +149,9 @@ impl Recorder {
     /// Append `record` stamped at console time `console_s` (its own `t` is replaced).
     pub fn write_at(&mut self, console_s: f64, mut record: Record) -> Result<(), SessionError> {
         let t = self.stamp(console_s);
+        if matches!(record, Record::Emg { .. }) {
+            self.last_emg_t = t;
+        }
         match &mut record {
             Record::Emg { t: rt, .. }
             | Record::Imu { t: rt, .. }

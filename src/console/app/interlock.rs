@@ -69,7 +69,11 @@ impl App {
 /// "arm again (a)" in the keymap's own key.
 fn arm_hint_short(app: &App) -> String {
     use crate::console::keymap::Scope;
-    match app.config.keymap.key_for(Scope::Operate, crate::console::Action::ToggleArm) {
+    match app
+        .config
+        .keymap
+        .key_for(Scope::Operate, crate::console::Action::ToggleArm)
+    {
         Some(k) => format!("arm again ({k})"),
         None => "arm again (no key arms: the keymap binds no toggle_arm)".into(),
     }

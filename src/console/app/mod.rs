@@ -6,9 +6,9 @@
 
 mod components;
 pub mod interlock;
-mod shown;
 pub mod jobs;
 mod quit;
+mod shown;
 
 pub use quit::QuitQuestion;
 
@@ -282,7 +282,11 @@ impl App {
 
     /// The helicopter's latest telemetry (None: none yet, or not a helicopter).
     pub fn telemetry(&self) -> Option<HeliTelemetry> {
-        self.flight.platform().status().heli.and_then(|h| h.telemetry)
+        self.flight
+            .platform()
+            .status()
+            .heli
+            .and_then(|h| h.telemetry)
     }
 
     /// The Commander recognition reaches, to read (the view's confidence floor).
@@ -400,8 +404,7 @@ impl App {
             let Some(live) = self.flight.take_live() else {
                 return;
             };
-            let need_fallback =
-                self.flight.player().is_none() && self.flight.synthetic().is_none();
+            let need_fallback = self.flight.player().is_none() && self.flight.synthetic().is_none();
             let job = Running::new(
                 JobKind::ArmbandStop,
                 "releasing the armband",
@@ -575,7 +578,9 @@ impl App {
             self.say_disarmed(change);
         }
         if self.flight.take_swapped() {
-            self.say("the model learned from your feedback is in use now (u undoes, W keeps it)");
+            self.say(
+                "the model that waited for the disarm is in use now (feedback learning: u undoes)",
+            );
         }
     }
 
@@ -841,7 +846,12 @@ impl App {
                 }
                 self.picker = None;
                 self.interlock(Change::Source);
-                let live = self.flight.live().is_some().then(|| self.flight.take_live()).flatten();
+                let live = self
+                    .flight
+                    .live()
+                    .is_some()
+                    .then(|| self.flight.take_live())
+                    .flatten();
                 match live {
                     // The armband in use lets go on a worker; the new one connects after.
                     Some(live) => {
@@ -1015,6 +1025,11 @@ impl App {
         // calibration or a sync take take over).
         let practice = self.screen == Screen::Operate;
         let report = self.flight.tick(now, dt_s, practice);
+        // A disarm of the tick's own (a link lost, an armband failed) is said first: what else
+        // the tick says keeps its words beside.
+        if let Some(change) = self.flight.take_unsaid() {
+            self.say_disarmed(change);
+        }
         for note in &report.notes {
             self.say(note.clone());
         }
@@ -1026,7 +1041,9 @@ impl App {
             if let Ok(p) = super::bundled::demo_player() {
                 self.flight.fall_back_to(p);
             }
-            self.say(format!("{err} — replaying the bundled demo (O opens a session)"));
+            self.say(format!(
+                "{err} — replaying the bundled demo (O opens a session)"
+            ));
         }
         self.show_tick(&report, now);
         let frames: Vec<crate::session::TimedFrame> =

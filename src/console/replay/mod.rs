@@ -9,8 +9,8 @@ pub mod view;
 
 use super::action::Action;
 use super::effect::{Change, Effect, Transport};
-use crate::runtime::source::Player;
 use crate::gesture::Gesture;
+use crate::runtime::source::Player;
 use crate::session::Label;
 use std::path::{Path, PathBuf};
 
@@ -193,8 +193,14 @@ mod tests {
         let (mut path, dir) = (None, std::env::temp_dir());
         let mut r = Replay::default();
         let fx = run(&mut r, Action::SeekForward, &mut p, &mut path, &dir);
-        assert!(matches!(fx.as_slice(), [Effect::Transport(Transport::SeekBy(d))] if *d == SEEK_STEP_S));
-        assert_eq!(p.position_s(), 0.0, "the flight loop moves the playhead, not Replay");
+        assert!(
+            matches!(fx.as_slice(), [Effect::Transport(Transport::SeekBy(d))] if *d == SEEK_STEP_S)
+        );
+        assert_eq!(
+            p.position_s(),
+            0.0,
+            "the flight loop moves the playhead, not Replay"
+        );
         let fx = run(&mut r, Action::EditNote, &mut p, &mut path, &dir);
         assert!(matches!(&fx[..], [Effect::Say(m)] if m.starts_with("select a label")));
         run(&mut r, Action::NextLabel, &mut p, &mut path, &dir);

@@ -1,9 +1,9 @@
 //! The Replay screen's drawing: a pure function of the replay state and the replayed session.
 
 use super::Replay;
-use crate::runtime::source::Player;
 use crate::console::theme::Theme;
 use crate::gesture::Gesture;
+use crate::runtime::source::Player;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
 use ratatui::text::{Line, Span};
