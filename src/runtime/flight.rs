@@ -529,10 +529,10 @@ impl FlightLoop {
             }
         }
         let limits = self.commander.mapping.mapper.limits;
-        if self.platform.own_commander_ref().is_none() && self.platform.holding(&limits).is_none() {
-            if self.platform.status().radio {
-                return Err("no telemetry from the helicopter yet: its pose is unknown".into());
-            }
+        let pose_unknown =
+            self.platform.own_commander_ref().is_none() && self.platform.holding(&limits).is_none();
+        if pose_unknown && self.platform.status().radio {
+            return Err("no telemetry from the helicopter yet: its pose is unknown".into());
         }
         self.follow_hold();
         self.arm = ArmState::Armed;

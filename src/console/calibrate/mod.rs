@@ -877,7 +877,7 @@ impl Calibration {
     }
 
     fn start_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
-        let Some(pl) = ctx.pipeline.as_deref() else {
+        let Some(pl) = ctx.pipeline else {
             self.phase = Phase::Failed("no profile in use to recalibrate".into());
             return;
         };
