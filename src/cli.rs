@@ -258,6 +258,11 @@ pub struct TrainArgs {
     /// --method, if given, names its method); else the supervised preset (--method dqn: fast).
     #[arg(long)]
     pub profile: PathBuf,
+    /// The --profile folder holds a profile already: keep it (its model, profile.toml and
+    /// report.json go to history/ as version N) and save the new model as version N + 1.
+    /// Without it an existing profile is refused, never overwritten.
+    #[arg(long)]
+    pub new_version: bool,
     #[command(flatten)]
     pub hyper: HyperArgs,
     /// Time point of each window for the report's recognition score.

@@ -344,6 +344,39 @@ impl Profile {
 }
 
 impl Profile {
+    /// Replaces the profile in `dir` (whose `profile.toml` is `old`, at version N) with a
+    /// newly trained one, keeping the old: its `model.safetensors`, `profile.toml` and
+    /// `report.json` are copied to `history/` as `model-vN.safetensors`, `profile-vN.toml` and
+    /// `report-vN.json` first; then the new model is saved as version N + 1 (`file`'s own
+    /// version is replaced). Returns the new version.
+    pub fn save_as_next_version(
+        dir: &Path,
+        old: &ProfileFile,
+        mut file: ProfileFile,
+        varmap: &VarMap,
+        report: &serde_json::Value,
+    ) -> Result<u32, ProfileError> {
+        let history = dir.join("history");
+        std::fs::create_dir_all(&history).map_err(|source| ProfileError::Io {
+            path: history.clone(),
+            source,
+        })?;
+        let v = old.model_version;
+        for (name, kept) in [
+            ("model.safetensors", format!("model-v{v}.safetensors")),
+            ("profile.toml", format!("profile-v{v}.toml")),
+            ("report.json", format!("report-v{v}.json")),
+        ] {
+            let from = dir.join(name);
+            if let Ok(bytes) = std::fs::read(&from) {
+                write_file(&history.join(kept), &bytes)?;
+            }
+        }
+        file.model_version = v + 1;
+        Profile::save(dir, &file, varmap, report)?;
+        Ok(file.model_version)
+    }
+
     /// Saves an adapted model as the profile's next version: the current `model.safetensors`
     /// is kept as `history/model-v<N>.safetensors`, the new weights become the model and
     /// `model_version` becomes N + 1 (each file through a temporary file renamed into place).

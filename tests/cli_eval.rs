@@ -247,8 +247,40 @@ fn train_defaults_to_supervised_and_keeps_an_existing_profiles_training_table() 
     let toml = std::fs::read_to_string(profile.join("profile.toml")).unwrap();
     assert!(toml.contains("method = \"supervised\""), "{toml}");
     assert!(toml.contains("filters = 2"), "{toml}");
-    // Again with no settings: the profile's [training] is the starting point.
-    let (out, _) = ok(&["train", "--data", EXCERPT, "--profile", p, "--seed", "2"]);
+    // Again into the same folder: refused (a calibrated profile is never overwritten) …
+    let refused = myopilot(&["train", "--data", EXCERPT, "--profile", p, "--seed", "2"]);
+    let err = text(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        err.contains(
+            "holds a profile already (user 12345, model v1); not overwritten: --new-version"
+        ),
+        "{err}"
+    );
+    let before = std::fs::read(profile.join("model.safetensors")).unwrap();
+    // … unless asked: the old one is kept in history/ as v1, the new one is v2. With no
+    // settings the profile's [training] is the starting point.
+    let (out, _) = ok(&[
+        "train",
+        "--data",
+        EXCERPT,
+        "--profile",
+        p,
+        "--seed",
+        "2",
+        "--new-version",
+    ]);
+    assert!(out.contains("as model v2"), "{out}");
+    assert_eq!(
+        std::fs::read(profile.join("history/model-v1.safetensors")).unwrap(),
+        before,
+        "the old model is kept"
+    );
+    assert!(profile.join("history/profile-v1.toml").is_file());
+    assert!(profile.join("history/report-v1.json").is_file());
+    assert!(std::fs::read_to_string(profile.join("profile.toml"))
+        .unwrap()
+        .contains("model_version = 2"));
     assert!(
         out.contains("profile.toml's [training] with --seed 2"),
         "{out}"
@@ -268,6 +300,7 @@ fn train_defaults_to_supervised_and_keeps_an_existing_profiles_training_table() 
         p,
         "--method",
         "dqn",
+        "--new-version",
     ]));
     assert!(
         out.contains("the fast preset (--method dqn, not profile.toml's [training]"),

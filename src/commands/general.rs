@@ -346,6 +346,18 @@ fn load_user(f: &Path) -> Result<myopilot::session::EpnUser, TrainError> {
 
 /// `train --general --data FILES_OR_DIRS... --profile DIR [--resume]`.
 pub fn train_general(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
+    // An existing profile is kept: refused unless --new-version (then kept in history/), or
+    // --resume (the run that is writing it goes on).
+    let toml_path = args.profile.join("profile.toml");
+    let previous = std::fs::read_to_string(&toml_path)
+        .ok()
+        .and_then(|t| toml::from_str::<myopilot::profile::ProfileFile>(&t).ok());
+    if toml_path.exists() && !args.new_version && !args.resume {
+        anyhow::bail!(
+            "{}: holds a profile already; not overwritten: --new-version keeps it in history/ and saves the new model as the next version, or choose another --profile",
+            args.profile.display()
+        );
+    }
     let files = expand_inputs(&args.data, |n| n.ends_with(".json"), "EPN files (*.json)")?;
     let ckdir = checkpoint_dir(&args.profile);
     let settings = GeneralSettings {
@@ -429,7 +441,12 @@ pub fn train_general(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
         "seconds_per_user_pass_this_run": secs / (trainer.state.hyper.epochs * n).max(1) as f64,
         "parameters": myopilot::hgr::parameter_count(&trainer.varmap),
     });
-    Profile::save(&args.profile, &file, &trainer.varmap, &report)?;
+    match previous.filter(|_| args.new_version) {
+        Some(old) => {
+            Profile::save_as_next_version(&args.profile, &old, file, &trainer.varmap, &report)?;
+        }
+        None => Profile::save(&args.profile, &file, &trainer.varmap, &report)?,
+    }
     let _ = std::fs::remove_dir_all(&ckdir);
     let last = st.passes.last();
     writeln!(

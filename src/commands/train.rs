@@ -164,10 +164,29 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
             "--data: one user's file (many users' files train a general model: add --general)"
         ),
     };
-    let existing = std::fs::read_to_string(args.profile.join("profile.toml"))
+    let toml_path = args.profile.join("profile.toml");
+    let previous = std::fs::read_to_string(&toml_path)
         .ok()
-        .and_then(|t| toml::from_str::<myopilot::profile::ProfileFile>(&t).ok())
-        .map(|p| p.training);
+        .and_then(|t| toml::from_str::<myopilot::profile::ProfileFile>(&t).ok());
+    // A calibrated profile is somebody's work: never replaced without being asked, and then
+    // kept in its history.
+    if toml_path.exists() && !args.new_version {
+        let who = previous
+            .as_ref()
+            .map(|p| format!(" (user {}, model v{})", p.user, p.model_version))
+            .unwrap_or_default();
+        anyhow::bail!(
+            "{}: holds a profile already{who}; not overwritten: --new-version keeps it in history/ and saves the new model as the next version, or choose another --profile",
+            args.profile.display()
+        );
+    }
+    if args.new_version && toml_path.exists() && previous.is_none() {
+        anyhow::bail!(
+            "{}: not a readable profile, so it cannot be kept as a version: fix or move it first",
+            toml_path.display()
+        );
+    }
+    let existing = previous.as_ref().map(|p| p.training);
     let settings = args.hyper.resolve(existing)?;
     let h = settings.hyper;
     let user = read_epn(&data)?;
@@ -224,15 +243,28 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
             .ok(),
         )
     };
-    myopilot::profile::Profile::save(
-        &args.profile,
-        &file,
-        &outcome.trained.varmap,
-        &outcome_report(&outcome, &h, time_point),
-    )?;
+    let report = outcome_report(&outcome, &h, time_point);
+    let saved_as = match &previous {
+        Some(old) => myopilot::profile::Profile::save_as_next_version(
+            &args.profile,
+            old,
+            file,
+            &outcome.trained.varmap,
+            &report,
+        )?,
+        None => {
+            myopilot::profile::Profile::save(
+                &args.profile,
+                &file,
+                &outcome.trained.varmap,
+                &report,
+            )?;
+            file.model_version
+        }
+    };
     writeln!(
         out,
-        "trained {} ({}, {} parameters) in {:.1} s; testingSamples: classification {:.1} %, recognition {:.1} % (overlap ≥ 0.7: {:.1} %); saved {}",
+        "trained {} ({}, {} parameters) in {:.1} s; testingSamples: classification {:.1} %, recognition {:.1} % (overlap ≥ 0.7: {:.1} %); saved {} as model v{saved_as}",
         user.name,
         method_name(h.method),
         hgr::parameter_count(&outcome.trained.varmap),

@@ -1032,6 +1032,19 @@ pub fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn copying_a_map_onto_itself_returns_at_once() {
+        // Clones of a VarMap share its variables: copying one onto its clone locked the same
+        // mutex twice and waited for ever (the console froze keeping a learned model).
+        let (_, v) = QNetwork::fresh(NetConfig {
+            filters: 2,
+            ..NetConfig::default()
+        })
+        .expect("a network");
+        copy_vars(&v, &v.clone(), 1.0).expect("nothing to copy");
+        copy_vars(&v, &v, 0.5).expect("nothing to mix");
+    }
     use crate::signal::Observation;
 
     /// A 12-channel observation whose every value is its channel's index.

@@ -751,7 +751,7 @@ impl App {
     }
 
     /// Carry out components' requests, in order.
-    pub(crate) fn apply_effects(&mut self, effects: Vec<Effect>) {
+    pub fn apply_effects(&mut self, effects: Vec<Effect>) {
         for e in effects {
             self.apply_effect(e);
         }
