@@ -261,6 +261,8 @@ pub struct FlightLoop {
     waiting: Option<ModelUpdate>,
     /// A waiting model went into use at a disarm, not said yet.
     swapped_unsaid: bool,
+    /// Gesture events and attitudes the Commanders applied since start.
+    applied_inputs: u64,
 }
 
 fn heli_commander(
@@ -334,6 +336,7 @@ impl FlightLoop {
             unsaid: None,
             waiting: None,
             swapped_unsaid: false,
+            applied_inputs: 0,
         }
     }
 
@@ -483,6 +486,12 @@ impl FlightLoop {
         self.recorder.as_ref().map(Recorder::path)
     }
 
+    /// Gesture events and attitudes the Commanders applied since start: the only inputs that
+    /// move a setpoint while armed (I1).
+    pub fn applied_inputs(&self) -> u64 {
+        self.applied_inputs
+    }
+
     /// A learned model waits for the next disarm.
     pub fn model_waiting(&self) -> bool {
         self.waiting.is_some()
@@ -628,6 +637,8 @@ impl FlightLoop {
             );
         }
         self.commander.mapping.on_gesture(Gesture::Fist);
+        // The operator's own command, as a fist would be.
+        self.applied_inputs += 1;
         let mode = self.commander.mapping.current().mode;
         self.record_event(Record::Mode {
             t: 0.0,
@@ -1019,6 +1030,7 @@ impl FlightLoop {
         }
         report.frames = emitted.frames;
         report.imu = emitted.imu;
+        self.applied_inputs += report.applied_inputs as u64;
         report
     }
 
