@@ -105,6 +105,13 @@ pub enum JobResult {
         /// The update for the flight loop and the status line's words, or why it failed.
         outcome: Result<(Box<crate::runtime::flight::ModelUpdate>, String), String>,
     },
+    /// A new profile was written (a calibration accepted): its name and pipeline, or why not.
+    ProfileWritten {
+        /// The job.
+        job: JobId,
+        /// The profile's name and pipeline, or why it was not saved.
+        outcome: Result<(String, Box<LivePipeline>), String>,
+    },
     /// The worker of this kind panicked: no result (the panic is in the log).
     Panicked(JobKind),
 }
@@ -131,7 +138,9 @@ impl JobResult {
             }
             JobResult::RecalibrationDone { .. } => JobKind::Recalibration,
             JobResult::FeedbackLearned { .. } => JobKind::FeedbackLearning,
-            JobResult::ModelVersion { .. } => JobKind::ModelVersion,
+            JobResult::ModelVersion { .. } | JobResult::ProfileWritten { .. } => {
+                JobKind::ModelVersion
+            }
             JobResult::Panicked(k) => *k,
         }
     }

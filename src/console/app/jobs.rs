@@ -322,10 +322,11 @@ impl App {
                 from: VersionFor::Adapt,
                 outcome,
             } => self.model_version_done(job, outcome),
-            r @ JobResult::ModelVersion {
+            r @ (JobResult::ModelVersion {
                 from: VersionFor::Calibration,
                 ..
-            } => self.calibration_result(r),
+            }
+            | JobResult::ProfileWritten { .. }) => self.calibration_result(r),
             r => self.finish_job(job, r),
         }
     }
@@ -397,7 +398,8 @@ impl App {
             | JobResult::TrainingDone { .. }
             | JobResult::RecalibrationDone { .. }
             | JobResult::FeedbackLearned { .. }
-            | JobResult::ModelVersion { .. } => {}
+            | JobResult::ModelVersion { .. }
+            | JobResult::ProfileWritten { .. } => {}
             JobResult::Panicked(_) => {
                 restore_note(self);
                 self.say(format!("{what} failed (a bug: see the log)"));

@@ -768,16 +768,25 @@ impl Calibration {
     /// calibration moved on, or the job is not this calibration's).
     pub fn on_job_result(&mut self, result: JobResult) -> Vec<Effect> {
         if let Phase::Saving { job: waiting, name } = &self.phase {
-            let JobResult::ModelVersion { job, outcome, .. } = result else {
-                return Vec::new();
+            let (job, fx) = match result {
+                JobResult::ModelVersion { job, outcome, .. } => (
+                    job,
+                    outcome
+                        .map(|(update, message)| vec![Effect::UseModel(update), notice(&message)]),
+                ),
+                JobResult::ProfileWritten { job, outcome } => (
+                    job,
+                    outcome.map(|(name, pipeline)| vec![Effect::UseProfile { name, pipeline }]),
+                ),
+                _ => return Vec::new(),
             };
             if job != *waiting {
                 return Vec::new();
             }
-            return match outcome {
-                Ok((update, message)) => {
+            return match fx {
+                Ok(fx) => {
                     self.phase = Phase::Saved(name.clone());
-                    vec![Effect::UseModel(update), notice(&message)]
+                    fx
                 }
                 Err(e) => {
                     self.phase = Phase::Failed(format!("not saved: {e}"));
@@ -820,15 +829,17 @@ impl Calibration {
         Vec::new()
     }
 
-    /// The report accepted: the profile and its takes are written and it is put in use.
+    /// The report accepted: the profile and its takes are written (on a worker) and put in
+    /// use when they are.
     fn save(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
         let Phase::Report { outcome, .. } = std::mem::replace(&mut self.phase, Phase::Setup) else {
             return;
         };
         let (name, dir) = self.profile_dir(&ctx);
-        let saved =
-            training::save_profile(&dir, &self.new_profile(&name, self.hyper, &ctx), &outcome);
-        self.put_in_use(saved, name, fx);
+        let new = self.new_profile(&name, self.hyper, &ctx);
+        self.write_profile(name, fx, move || {
+            training::save_profile(&dir, &new, &outcome)
+        });
     }
 
     /// The new profile's name and folder.
@@ -836,44 +847,48 @@ impl Calibration {
         (self.name.clone(), ctx.profiles_dir.join(&self.name))
     }
 
-    /// What an accepted calibration saves, trained with `hyper`.
-    fn new_profile<'a>(
-        &'a self,
-        name: &'a str,
-        hyper: Hyper,
-        ctx: &Ctx<'a>,
-    ) -> training::NewProfile<'a> {
+    /// What an accepted calibration saves, trained with `hyper` (its takes copied: the
+    /// worker writes them while the screen goes on).
+    fn new_profile(&self, name: &str, hyper: Hyper, ctx: &Ctx<'_>) -> training::NewProfile {
         training::NewProfile {
-            name,
-            takes: &self.takes,
+            name: name.to_string(),
+            takes: self.takes.clone(),
             reps: self.reps,
             imu: self.imu,
             hyper,
             heli: ctx.heli_mapping,
-            source_name: ctx.source_name,
+            source_name: ctx.source_name.map(str::to_string),
         }
     }
 
-    /// A profile just saved (or why not) put in use, the phase saying which.
-    fn put_in_use(
+    /// Writes a new profile on a worker (`write`: the files, returning the profile as saved);
+    /// the calibration waits in [`Phase::Saving`] and puts it in use when it is written.
+    fn write_profile(
         &mut self,
-        saved: Result<crate::profile::Profile, String>,
         name: String,
         fx: &mut Vec<Effect>,
+        write: impl FnOnce() -> Result<crate::profile::Profile, String> + Send + 'static,
     ) {
-        match saved {
-            Ok(profile) => {
-                match LivePipeline::new(profile) {
-                    Ok(p) => fx.push(Effect::UseProfile {
-                        name: name.clone(),
-                        pipeline: Box::new(p),
-                    }),
-                    Err(e) => fx.push(notice(&format!("saved, but not usable here: {e}"))),
-                }
-                self.phase = Phase::Saved(name);
-            }
-            Err(e) => self.phase = Phase::Failed(format!("not saved: {e}")),
-        }
+        let job = JobId::next();
+        self.phase = Phase::Saving {
+            job,
+            name: name.clone(),
+        };
+        fx.push(Effect::Start(Box::new(Worker {
+            kind: JobKind::ModelVersion,
+            work: Box::new(move |_| JobResult::ProfileWritten {
+                job,
+                outcome: write().and_then(|profile| {
+                    LivePipeline::new(profile)
+                        .map(|pl| (name, Box::new(pl)))
+                        .map_err(|e| format!("saved, but not usable here: {e}"))
+                }),
+            }),
+            failed: JobResult::ProfileWritten {
+                job,
+                outcome: Err("the saving worker stopped (a bug: see the log)".into()),
+            },
+        })));
     }
 
     fn start_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {
@@ -950,8 +965,17 @@ impl Calibration {
         };
         let (name, dir) = self.profile_dir(&ctx);
         let new = self.new_profile(&name, general.file.training, &ctx);
-        let saved = training::save_from_general(&dir, &new, general, &res, self.mode);
-        self.put_in_use(saved, name, fx);
+        // Handles on the general model's weights (nothing writes to them) for the worker.
+        let general = crate::profile::Profile {
+            dir: general.dir.clone(),
+            file: general.file.clone(),
+            net: general.net.clone(),
+            varmap: general.varmap.clone(),
+        };
+        let mode = self.mode;
+        self.write_profile(name, fx, move || {
+            training::save_from_general(&dir, &new, &general, &res, mode)
+        });
     }
 
     fn accept_recalibration(&mut self, ctx: Ctx<'_>, fx: &mut Vec<Effect>) {

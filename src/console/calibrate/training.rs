@@ -43,11 +43,11 @@ pub fn sync_reference(takes: &[Take]) -> Option<hgr::adapt::SyncReference> {
 }
 
 /// What an accepted calibration saves: who, the takes, and the settings that go with them.
-pub struct NewProfile<'a> {
+pub struct NewProfile {
     /// The user's name (the profile folder's name).
-    pub name: &'a str,
+    pub name: String,
     /// The accepted takes.
-    pub takes: &'a [Take],
+    pub takes: Vec<Take>,
     /// Repetitions of each gesture.
     pub reps: usize,
     /// The IMU neutral pose and range, when measured.
@@ -57,14 +57,14 @@ pub struct NewProfile<'a> {
     /// The helicopter command settings in use (they go with the profile).
     pub heli: HeliMapping,
     /// The source the takes came from, for the takes' headers.
-    pub source_name: Option<&'a str>,
+    pub source_name: Option<String>,
 }
 
 /// Writes the profile (`dir/profile.toml`, the weights, the report) and its takes
 /// (`dir/calibration/`), returning the profile as saved.
 pub fn save_profile(
     dir: &Path,
-    p: &NewProfile<'_>,
+    p: &NewProfile,
     outcome: &UserOutcome,
 ) -> Result<crate::profile::Profile, String> {
     let file = crate::profile::ProfileFile {
@@ -72,12 +72,12 @@ pub fn save_profile(
         ur5: Some(crate::control::ur5::Ur5Mapping::default()),
         imu: p.imu,
         ..crate::profile::ProfileFile::trained(
-            p.name,
+            &p.name,
             "calibration/ (recorded in the console)".into(),
             crate::signal::ChannelSet::Emg,
             outcome.trained.net.config(),
             p.hyper,
-            sync_reference(p.takes),
+            sync_reference(&p.takes),
         )
     };
     let report = serde_json::json!({
@@ -105,7 +105,7 @@ pub fn save_profile(
 /// command settings, IMU calibration and takes. Returns the profile as saved.
 pub fn save_from_general(
     dir: &Path,
-    p: &NewProfile<'_>,
+    p: &NewProfile,
     general: &crate::profile::Profile,
     res: &crate::console::job_result::RecalResult,
     mode: super::CalibrationMode,
@@ -148,13 +148,13 @@ pub fn save_from_general(
 
 /// Each take as a session file with its span as a label (what feedback learning and a later
 /// recalibration replay).
-fn save_takes(dir: &Path, p: &NewProfile<'_>) -> Result<(), String> {
+fn save_takes(dir: &Path, p: &NewProfile) -> Result<(), String> {
     use crate::session::{
         labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
     };
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let stamp = crate::session::rfc3339_utc_now().replace(':', "-");
-    for t in p.takes {
+    for t in &p.takes {
         let path = dir.join(format!("{stamp}-{}-{}.jsonl", t.gesture.name(), t.rep + 1));
         let mut header = SessionHeader::new_myo(Some(p.name.to_string()), ImuKind::None);
         header.source = Some(serde_json::json!({
