@@ -1,14 +1,15 @@
 //! Headless recording of the live armband into a session file (`myopilot record`).
 //!
 //! The file is created only once the armband streams (so a failed connection leaves no empty
-//! file behind) and never overwrites one that exists; it is written line by line by the
-//! crash-safe [`SessionWriter`], and records the link's events and measured rates next to the
+//! file behind) and never overwrites one that exists; it is written by the one session
+//! [`Recorder`] (the console's too) on the driver's clock, line by line through the crash-safe
+//! session writer, and records the link's events and measured rates next to the
 //! data, so a session says whether it lost anything.
 
 use super::driver::{self, ArmbandEvent, DriverCommand, DriverConfig, LinkState};
 use super::timing::RateReport;
 use super::transport::{Transport, TransportError};
-use crate::session::{DeviceInfo, ImuKind, Record, SessionError, SessionHeader, SessionWriter};
+use crate::session::{DeviceInfo, ImuKind, Record, Recorder, SessionError, SessionHeader};
 use std::future::Future;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -63,11 +64,10 @@ pub struct RecordSummary {
 }
 
 struct Writer {
-    writer: Option<SessionWriter>,
+    /// The recording, from the first data on (its clock: the driver's seconds, rate 1).
+    recorder: Option<Recorder>,
     path: PathBuf,
     user: Option<String>,
-    t0: Option<f64>,
-    last_t: f64,
     emg_frames: u64,
     imu_samples: u64,
     refused: u64,
@@ -77,85 +77,86 @@ struct Writer {
 }
 
 impl Writer {
-    fn ensure(&mut self, t_s: f64) -> Result<f64, RecordError> {
-        if self.writer.is_none() {
+    /// The recording, created at the first data (driver time `t_s`: the recording's zero).
+    fn ensure(&mut self, t_s: f64) -> Result<&mut Recorder, RecordError> {
+        if self.recorder.is_none() {
             let mut header = SessionHeader::new_myo(self.user.clone(), ImuKind::Real);
             header.device = self.device.clone();
             header.source = Some(serde_json::json!({ "kind": "myopilot record" }));
-            self.writer = Some(SessionWriter::create(&self.path, &header)?);
-            self.t0 = Some(t_s);
+            let mut r = Recorder::create(&self.path, &header, t_s, 1.0)?;
             for text in std::mem::take(&mut self.pending_notes) {
-                self.append(Record::Note { t: 0.0, text })?;
+                r.write_at_last(Record::Note { t: 0.0, text })?;
             }
             if let Some(percent) = self.pending_battery.take() {
-                self.append(Record::Battery { t: 0.0, percent })?;
+                r.write_at_last(Record::Battery { t: 0.0, percent })?;
             }
+            self.recorder = Some(r);
         }
-        Ok((t_s - self.t0.unwrap_or(t_s)).max(self.last_t))
+        self.recorder.as_mut().ok_or(RecordError::NothingRecorded)
     }
 
-    fn append(&mut self, record: Record) -> Result<(), RecordError> {
+    /// Seconds recorded so far.
+    fn seconds(&self) -> f64 {
+        self.recorder.as_ref().map_or(0.0, Recorder::last_t)
+    }
+
+    /// `record` at driver time `t_s`, or refused (counted) when its values are out of range.
+    fn append(&mut self, t_s: f64, record: Record) -> Result<bool, RecordError> {
         if record.validate().is_err() {
             self.refused += 1;
-            return Ok(());
+            return Ok(false);
         }
-        if let Some(w) = &mut self.writer {
-            w.append(&record)?;
-            self.last_t = self.last_t.max(record.t().unwrap_or(0.0));
-        }
-        Ok(())
+        self.ensure(t_s)?.write_at(t_s, record)?;
+        Ok(true)
     }
 
     fn note(&mut self, text: String) -> Result<(), RecordError> {
-        if self.writer.is_some() {
-            let t = self.last_t;
-            self.append(Record::Note { t, text })
-        } else {
-            self.pending_notes.push(text);
-            Ok(())
+        match &mut self.recorder {
+            Some(r) => r.write_at_last(Record::Note { t: 0.0, text })?,
+            None => self.pending_notes.push(text),
         }
+        Ok(())
     }
 
     fn handle(&mut self, ev: ArmbandEvent) -> Result<(), RecordError> {
         match ev {
             ArmbandEvent::Emg { t_s, frames } => {
-                let t = self.ensure(t_s[1])?;
-                self.append(Record::Emg {
-                    t,
+                let record = Record::Emg {
+                    t: 0.0,
                     frames: frames.to_vec(),
-                })?;
-                self.emg_frames += 2;
+                };
+                if self.append(t_s[1], record)? {
+                    self.emg_frames += 2;
+                }
             }
             ArmbandEvent::Imu { t_s, data } => {
-                let t = self.ensure(t_s)?;
-                let before = self.refused;
-                self.append(Record::Imu {
-                    t,
+                let record = Record::Imu {
+                    t: 0.0,
                     quat: data.quat,
                     accel_g: data.accel_g,
                     gyro_dps: data.gyro_dps,
-                })?;
-                if self.refused == before {
+                };
+                if self.append(t_s, record)? {
                     self.imu_samples += 1;
                 }
             }
             ArmbandEvent::Battery { t_s, percent } => {
-                if self.writer.is_some() {
-                    let t = self.ensure(t_s)?;
-                    self.append(Record::Battery { t, percent })?;
+                if self.recorder.is_some() {
+                    self.append(t_s, Record::Battery { t: 0.0, percent })?;
                 } else {
                     self.pending_battery = Some(percent);
                 }
             }
-            ArmbandEvent::Rates { report, .. } if self.writer.is_some() => {
-                let t = self.last_t;
-                self.append(Record::Rates {
-                    t,
-                    emg_hz: report.emg_hz,
-                    imu_hz: report.imu_hz,
-                    gaps: report.gaps,
-                    lost_frames: report.lost_frames,
-                })?;
+            ArmbandEvent::Rates { report, .. } => {
+                if let Some(r) = &mut self.recorder {
+                    r.write_at_last(Record::Rates {
+                        t: 0.0,
+                        emg_hz: report.emg_hz,
+                        imu_hz: report.imu_hz,
+                        gaps: report.gaps,
+                        lost_frames: report.lost_frames,
+                    })?;
+                }
             }
             ArmbandEvent::Connected(d) => {
                 self.device.mac = d.mac.clone();
@@ -167,6 +168,9 @@ impl Writer {
                 self.note(format!("link lost: {reason}"))?
             }
             _ => {}
+        }
+        if let Some(r) = &mut self.recorder {
+            r.tick()?;
         }
         Ok(())
     }
@@ -190,11 +194,9 @@ pub async fn record<T: Transport>(
     let (ctx, crx) = unbounded_channel();
     let driver = tokio::spawn(driver::run(transport, config, etx, crx));
     let mut w = Writer {
-        writer: None,
+        recorder: None,
         path: out.to_path_buf(),
         user,
-        t0: None,
-        last_t: 0.0,
         emg_frames: 0,
         imu_samples: 0,
         refused: 0,
@@ -222,14 +224,14 @@ pub async fn record<T: Transport>(
                     ArmbandEvent::Battery { percent, .. } => battery = Some(*percent),
                     ArmbandEvent::Rates { report, .. } => {
                         rates = *report;
-                        progress(&Progress { seconds: w.last_t, state, rates, battery });
+                        progress(&Progress { seconds: w.seconds(), state, rates, battery });
                     }
                     ArmbandEvent::Failed(e) => failure = Some(e.clone()),
                     _ => {}
                 }
-                let first = w.writer.is_none();
+                let first = w.recorder.is_none();
                 w.handle(ev)?;
-                if first && w.writer.is_some() {
+                if first && w.recorder.is_some() {
                     if let Some(s) = seconds {
                         deadline = Instant::now() + Duration::from_secs_f64(s.max(0.0));
                     }
@@ -261,16 +263,17 @@ pub async fn record<T: Transport>(
     })
     .await;
     let _ = driver.await;
-    let Some(writer) = w.writer.take() else {
+    let seconds = w.seconds();
+    let Some(recorder) = w.recorder.take() else {
         return Err(match failure {
             Some(e) => RecordError::Bluetooth(e),
             None => RecordError::NothingRecorded,
         });
     };
-    let path = writer.finish()?;
+    let (path, _) = recorder.finish()?;
     Ok(RecordSummary {
         path,
-        seconds: w.last_t,
+        seconds,
         emg_frames: w.emg_frames,
         imu_samples: w.imu_samples,
         rates,

@@ -25,7 +25,6 @@
 //!   model copies and loads run on the console's workers, whose results come back as requests.
 
 use super::pipeline::{LivePipeline, WindowOutput};
-use super::recorder::{Recorder, TELEMETRY_PERIOD_S};
 use super::source::{ArrivedFrame, ArrivedImu, Player, Source, SyntheticArmband};
 use crate::control::ur5::Ur5Mapping;
 use crate::control::{
@@ -41,7 +40,10 @@ use crate::platform::link::{LinkConfig, LinkState};
 use crate::platform::ur5::station::Ur5Station;
 use crate::platform::{Drive, Platform, PlatformKind, Steer, Step};
 use crate::profile::{Profile, ProfileFile};
-use crate::session::{ImuKind, Record, SessionHeader};
+use crate::session::{ImuKind, Record, Recorder, SessionHeader};
+
+/// Seconds between the recording's command and telemetry records (10 Hz, as the charts sample).
+pub const TELEMETRY_PERIOD_S: f64 = 0.1;
 use candle_nn::VarMap;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -1135,12 +1137,12 @@ impl FlightLoop {
         let due = self
             .recorder
             .as_ref()
-            .is_some_and(|r| now_s >= r.next_telemetry_s);
+            .is_some_and(|r| now_s >= r.next_periodic_s);
         let view = self.platform.status().heli;
         let mut stopped = None;
         if let (true, Some(view)) = (due, view) {
             if let Some(r) = &mut self.recorder {
-                r.next_telemetry_s = now_s + TELEMETRY_PERIOD_S;
+                r.next_periodic_s = now_s + TELEMETRY_PERIOD_S;
             }
             let platform = self.platform.kind().name().to_string();
             if let Some((_, c)) = self.last_command {

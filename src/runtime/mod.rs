@@ -6,15 +6,13 @@
 //! - [`source`]: where frames come from, behind one [`source::Source`] trait: a replayed
 //!   session ([`source::Player`]), the practice armband ([`source::SyntheticArmband`]) and the
 //!   live Myo armband.
-//! - [`recorder`]: the session recorder the flight loop taps.
 //! - [`flight`]: the flight loop, source → pipeline → recognizer → Commander → platform →
-//!   recorder, one tick in and a report out. It alone owns the arm state, the setpoints and the
+//!   recorder ([`crate::session::Recorder`]), one tick in and a report out. It alone owns the arm state, the setpoints and the
 //!   model in use; the console, `myopilot script` and the tests drive it with requests it may
 //!   refuse or answer by disarming.
 
 pub mod flight;
 pub mod pipeline;
-pub mod recorder;
 pub mod source;
 
 pub use flight::{ArmState, Change, FlightLoop, Sight, TickReport};

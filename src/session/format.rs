@@ -224,6 +224,23 @@ pub enum Record {
 }
 
 impl Record {
+    /// Sets the record's time, seconds (a record without one is left as it is).
+    pub fn set_t(&mut self, to: f64) {
+        match self {
+            Record::Emg { t, .. }
+            | Record::Imu { t, .. }
+            | Record::Prediction { t, .. }
+            | Record::Gesture { t, .. }
+            | Record::Command { t, .. }
+            | Record::Telemetry { t, .. }
+            | Record::Mode { t, .. }
+            | Record::Note { t, .. }
+            | Record::Rates { t, .. }
+            | Record::Battery { t, .. } => *t = to,
+            Record::Unknown => {}
+        }
+    }
+
     /// The record's time in seconds, or `None` for [`Record::Unknown`].
     pub fn t(&self) -> Option<f64> {
         match self {

@@ -11,6 +11,7 @@ mod format;
 mod info;
 mod labels;
 mod reader;
+mod recorder;
 mod time;
 mod writer;
 
@@ -22,6 +23,7 @@ pub use format::{DeviceInfo, ImuKind, Record, SessionHeader, FORMAT_NAME, FORMAT
 pub use info::{SessionInfo, TimeGap};
 pub use labels::{labels_path, read_labels, write_labels, Label};
 pub use reader::{read_session, read_session_bytes, Session, TimedFrame, MAX_SESSION_BYTES};
+pub use recorder::Recorder;
 pub use time::rfc3339_utc_now;
 pub use writer::{SessionWriter, FLUSH_INTERVAL_MS};
 

@@ -1,15 +1,17 @@
-//! The session recorder the flight loop taps: raw frames, IMU, predictions, gesture events,
-//! commands, telemetry, modes and notes, appended to a session file as they happen.
+//! The one session recorder: what the flight loop taps (raw frames, IMU, predictions, gesture
+//! events, commands, telemetry, modes and notes) and what `myopilot record` writes from the
+//! armband alone, appended to a session file as it happens.
 //!
 //! Records are stamped with the recording's clock: the source's own seconds since the
-//! recording started ([`Recorder::set_rate`] of them per console second: a replay's speed),
-//! plus a shift that keeps the file's clock from running backwards. Data records take their
-//! data's arrival ([`crate::runtime::source::ArrivedFrame::arrived_s`]), the rest the
-//! console's clock when they happen, so a recording made across a stall of the console's loop
+//! recording started ([`Recorder::set_rate`] of them per second of the caller's clock: a
+//! replay's speed), plus a shift that keeps the file's clock from running backwards. The
+//! caller's clock is the console's (the flight loop: data records take their data's arrival,
+//! [`crate::runtime::source::ArrivedFrame::arrived_s`], the rest the console's clock when they
+//! happen) or the armband driver's (`myopilot record`); in the console's case, so a recording made across a stall of the console's loop
 //! keeps the frames' real spacing instead of piling them onto one tick, and one made while a
 //! replay runs at 4× stores the session's own 1× spacing, not a sped-up stream.
 
-use crate::session::{Record, SessionError, SessionHeader, SessionWriter};
+use super::{Record, SessionError, SessionHeader, SessionWriter};
 use std::path::{Path, PathBuf};
 
 /// A slip of the recording's clock behind what was written that is clock jitter, not a stall
@@ -20,9 +22,6 @@ const RECORDING_SLIP_S: f64 = 0.05;
 /// stream's own spacing, one EMG record (two frames at 200 Hz), so a stream that ran on
 /// through the stall stays evenly spaced in the file.
 const RECORDING_RESUME_S: f64 = 2.0 / crate::signal::EMG_RATE_HZ;
-
-/// Seconds between the command and telemetry records (10 Hz, as the charts sample).
-pub const TELEMETRY_PERIOD_S: f64 = 0.1;
 
 /// A recording in progress.
 pub struct Recorder {
@@ -46,8 +45,9 @@ pub struct Recorder {
     last_emg_t: f64,
     /// The first frame of an EMG pair and its arrival (console seconds), until its second.
     pending_frame: Option<([i8; 8], f64)>,
-    /// Console time of the next command and telemetry records, seconds.
-    pub(crate) next_telemetry_s: f64,
+    /// The caller's clock time of its next periodic records (the flight loop's command and
+    /// telemetry), seconds.
+    pub next_periodic_s: f64,
 }
 
 impl Recorder {
@@ -74,13 +74,25 @@ impl Recorder {
             last_t: 0.0,
             last_emg_t: 0.0,
             pending_frame: None,
-            next_telemetry_s: 0.0,
+            next_periodic_s: 0.0,
         })
     }
 
     /// The file being written.
     pub fn path(&self) -> &Path {
         self.writer.path()
+    }
+
+    /// The latest time written, recording seconds.
+    pub fn last_t(&self) -> f64 {
+        self.last_t
+    }
+
+    /// Append `record` at the latest time written (a note or a figure about what was just
+    /// recorded; its own `t` is replaced).
+    pub fn write_at_last(&mut self, mut record: Record) -> Result<(), SessionError> {
+        record.set_t(self.last_t);
+        self.writer.append(&record)
     }
 
     /// The recording's time, seconds, for console time `console_s`: never before the last
@@ -152,19 +164,10 @@ impl Recorder {
         if matches!(record, Record::Emg { .. }) {
             self.last_emg_t = t;
         }
-        match &mut record {
-            Record::Emg { t: rt, .. }
-            | Record::Imu { t: rt, .. }
-            | Record::Prediction { t: rt, .. }
-            | Record::Gesture { t: rt, .. }
-            | Record::Command { t: rt, .. }
-            | Record::Telemetry { t: rt, .. }
-            | Record::Mode { t: rt, .. }
-            | Record::Note { t: rt, .. }
-            | Record::Rates { t: rt, .. }
-            | Record::Battery { t: rt, .. } => *rt = t,
-            Record::Unknown => return Ok(()),
+        if matches!(record, Record::Unknown) {
+            return Ok(());
         }
+        record.set_t(t);
         self.writer.append(&record)
     }
 
