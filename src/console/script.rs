@@ -218,7 +218,7 @@ pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>
             None => {
                 let t = Terminal::new(TestBackend::new(size.0, size.1))
                     .map_err(|e| err(line_no, e.to_string()))?;
-                app.size = Some(size);
+                app.resize(size.0, size.1);
                 terminal.insert(t)
             }
         };
@@ -262,7 +262,7 @@ pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>
                 term.backend_mut().resize(w, h);
                 term.resize(ratatui::layout::Rect::new(0, 0, w, h))
                     .map_err(|e| err(line_no, e.to_string()))?;
-                app.size = Some((w, h));
+                app.resize(w, h);
             }
             "snapshot" => {
                 if arg.is_empty()

@@ -158,7 +158,7 @@ async fn event_loop(
     frame.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     // The size the keys are judged by (below the minimum only stop and quit act).
     if let Ok(s) = terminal.size() {
-        app.size = Some((s.width, s.height));
+        app.resize(s.width, s.height);
     }
     let mut last = Instant::now();
     while !app.quit {
@@ -210,7 +210,7 @@ async fn event_loop(
                         stats.record("key", t0.elapsed());
                     }
                     Some(Event::Resize(w, h)) => {
-                        app.size = Some((w, h));
+                        app.resize(w, h);
                         terminal.autoresize()?;
                         terminal.draw(|f| draw(app, f))?;
                         stats.record("resize", t0.elapsed());
