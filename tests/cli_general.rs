@@ -240,12 +240,24 @@ fn bad_input_is_named_one_bad_user_is_skipped() {
     assert!(line.contains("broken.json"), "{line}");
     let toml = std::fs::read_to_string(profile.join("profile.toml")).unwrap();
     assert!(toml.contains("broken.json"), "the skip is recorded: {toml}");
+    // Again into the same folder: refused, the profile kept.
+    let err = fails(&train_args(
+        data.to_str().unwrap(),
+        profile.to_str().unwrap(),
+        &[],
+    ));
+    assert!(err.contains("holds a profile already"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(profile.join("profile.toml")).unwrap(),
+        toml
+    );
     // A folder with no data: one line naming it.
+    let fresh = dir.join("g2");
     let empty = dir.join("empty");
     std::fs::create_dir_all(&empty).unwrap();
     let err = fails(&train_args(
         empty.to_str().unwrap(),
-        profile.to_str().unwrap(),
+        fresh.to_str().unwrap(),
         &[],
     ));
     assert!(
@@ -259,7 +271,7 @@ fn bad_input_is_named_one_bad_user_is_skipped() {
     std::fs::write(bad.join("x.json"), "[]").unwrap();
     let err = fails(&train_args(
         bad.to_str().unwrap(),
-        profile.to_str().unwrap(),
+        fresh.to_str().unwrap(),
         &[],
     ));
     assert!(
