@@ -517,16 +517,8 @@ impl AdaptState {
             let (file, net, varmap) = crate::profile::revert_version(&dir, &file)
                 .map_err(|e| format!("not reverted: {e}"))?;
             let v = file.model_version;
-            Ok((
-                Box::new(ModelUpdate {
-                    model: Some((net, varmap)),
-                    file: Some(Box::new(file)),
-                    rotation: None,
-                    why: Change::Profile,
-                    learned: false,
-                }),
-                format!("profile reverted to model v{v}"),
-            ))
+            let update = ModelUpdate::version(net, varmap, file, Change::Profile);
+            Ok((Box::new(update), format!("profile reverted to model v{v}")))
         }));
         fx
     }
@@ -562,14 +554,9 @@ impl AdaptState {
             let file = crate::profile::write_new_version(&dir, &file, &varmap, &note)
                 .map_err(|e| format!("not saved: {e}"))?;
             let v = file.model_version;
+            let update = ModelUpdate::version(net, varmap, file, Change::Model);
             Ok((
-                Box::new(ModelUpdate {
-                    model: Some((net, varmap)),
-                    file: Some(Box::new(file)),
-                    rotation: None,
-                    why: Change::Model,
-                    learned: false,
-                }),
+                Box::new(update),
                 format!("saved as model v{v} (u goes back)"),
             ))
         }));

@@ -165,6 +165,20 @@ pub struct ModelUpdate {
     pub learned: bool,
 }
 
+impl ModelUpdate {
+    /// A profile's model version (written or reverted): its network and variables with the
+    /// file as saved, offered for `why` (not learned: it disarms).
+    pub fn version(net: QNetwork, varmap: VarMap, file: ProfileFile, why: Change) -> ModelUpdate {
+        ModelUpdate {
+            model: Some((net, varmap)),
+            file: Some(Box::new(file)),
+            rotation: None,
+            why,
+            learned: false,
+        }
+    }
+}
+
 impl std::fmt::Debug for ModelUpdate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ModelUpdate")
