@@ -2,8 +2,9 @@
 //! TestBackend (target ≤ 2 ms), one second of console time (200 frames of the demo replay
 //! through the pipeline, Commander and simulated helicopter), and one loop iteration's work
 //! (`App::advance` of a 10 ms tick, then a redraw) while a big session (about 100 MB) and a
-//! profile load on the jobs' threads, again and again (target: the longest ≤ 20 ms, printed at
-//! the end). `cargo bench --bench console`.
+//! profile load on the jobs' threads, again and again, and while a learned model is kept as a
+//! new version of a user's profile (target: the longest ≤ 20 ms, printed at the end).
+//! `cargo bench --bench console`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use myopilot::console::draw::draw;
@@ -169,6 +170,64 @@ fn bench(c: &mut Criterion) {
                 .count()
         );
     }
+    while_saving(&dir);
+}
+
+/// The loop's longest iterations while a user's learned model is kept (`W`) as a new version
+/// of their profile on a worker, again and again, the ticks paced as the terminal paces them.
+fn while_saving(dir: &Path) {
+    let fred = dir.join("profiles/fred");
+    std::fs::create_dir_all(&fred).expect("profile folder");
+    for f in ["profile.toml", "model.safetensors", "report.json"] {
+        std::fs::copy(Path::new("profiles/demo").join(f), fred.join(f)).expect("copy");
+    }
+    let _ = std::fs::remove_dir_all(fred.join("history"));
+    let mut options = ConsoleOptions::demo();
+    options.color = false;
+    options.profiles_dir = dir.join("profiles");
+    options.profile = Some("fred".into());
+    let mut app = build(&options).expect("console");
+    let mut terminal = Terminal::new(TestBackend::new(160, 50)).expect("terminal");
+    for _ in 0..300 {
+        app.advance(0.01);
+    }
+    let (mut took, mut saves) = (Vec::new(), 0u32);
+    for _ in 0..3000 {
+        if app.adapt.saving.is_none() && app.adapt.kept == 0 {
+            // A learned model in use (here: the weights as loaded), kept as the next version.
+            let (net, varmap) = {
+                let p = &app.pipeline().expect("fred").profile;
+                (p.net.clone(), p.varmap.clone())
+            };
+            app.adapt.kept = 1;
+            app.adapt.learned_in_use = true;
+            app.adapt.learning_model = Some((net, varmap));
+            if !app.armed() {
+                app.update(Action::ToggleArm);
+            }
+            let t0 = Instant::now();
+            app.update(Action::SaveModel);
+            took.push(t0.elapsed());
+            saves += 1;
+        }
+        let t0 = Instant::now();
+        app.advance(0.01);
+        terminal.draw(|f| draw(black_box(&app), f)).expect("draw");
+        let t = t0.elapsed();
+        took.push(t);
+        std::thread::sleep(Duration::from_millis(10).saturating_sub(t));
+    }
+    took.sort();
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    eprintln!(
+        "keeping a learned model: {saves} versions written, {} iterations, longest {:.2} ms, 99th percentile {:.2} ms, {} over 20 ms",
+        took.len(),
+        ms(took[took.len() - 1]),
+        ms(took[took.len() * 99 / 100]),
+        took.iter()
+            .filter(|t| **t > Duration::from_millis(20))
+            .count()
+    );
 }
 
 criterion_group! {
