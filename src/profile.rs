@@ -326,14 +326,7 @@ impl Profile {
             source,
         })?;
         let model = dir.join("model.safetensors");
-        let tmp = dir.join(".model.safetensors.tmp");
-        varmap
-            .save(&tmp)
-            .map_err(|e| invalid(&model, format!("cannot save the weights: {e}")))?;
-        std::fs::rename(&tmp, &model).map_err(|source| ProfileError::Io {
-            path: model.clone(),
-            source,
-        })?;
+        save_weights(varmap, &model)?;
         let toml_text = toml::to_string_pretty(file)
             .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
         write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
@@ -484,14 +477,7 @@ pub fn write_new_version(
         source,
     })?;
     write_file(&kept, &old)?;
-    let tmp = dir.join(".model.safetensors.tmp");
-    varmap
-        .save(&tmp)
-        .map_err(|e| invalid(&current, format!("cannot save the weights: {e}")))?;
-    std::fs::rename(&tmp, &current).map_err(|source| ProfileError::Io {
-        path: current.clone(),
-        source,
-    })?;
+    save_weights(varmap, &current)?;
     let mut next = file.clone();
     next.model_version += 1;
     next.trained_on = format!("{} + v{}: {note}", file.trained_on, next.model_version);
@@ -499,4 +485,27 @@ pub fn write_new_version(
         .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
     write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
     Ok(next)
+}
+
+/// Writes `varmap` to `path` through a temporary file renamed over it, readable as any other
+/// profile file (candle's writer makes its temporary file owner-only: 0600).
+fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), ProfileError> {
+    let tmp = path.with_file_name(".model.safetensors.tmp");
+    varmap
+        .save(&tmp)
+        .map_err(|e| invalid(path, format!("cannot save the weights: {e}")))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o644)).map_err(
+            |source| ProfileError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        )?;
+    }
+    std::fs::rename(&tmp, path).map_err(|source| ProfileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }

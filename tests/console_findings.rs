@@ -60,6 +60,15 @@ fn keeping_the_learned_model_while_armed_neither_freezes_nor_flies_on() {
     assert!(fred.join("history/model-v1.safetensors").is_file());
     let toml = std::fs::read_to_string(fred.join("profile.toml")).expect("profile");
     assert!(toml.contains("model_version = 2"), "{toml}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(fred.join("model.safetensors"))
+            .expect("model")
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o777, 0o644, "readable as the other profile files");
+    }
     assert_eq!(
         app.pipeline().expect("fred").profile.file.model_version,
         2,
@@ -147,11 +156,7 @@ fn the_replay_screen_never_flies_and_its_seeks_and_speed_move_no_armed_machine()
     assert!(app.armed(), "{}", message(app));
     key(app, ".");
     assert!(!app.armed(), "pausing the data that drives it disarms");
-    assert!(
-        message(app).contains("replay speed changed"),
-        "{}",
-        message(app)
-    );
+    assert!(message(app).contains("replay paused"), "{}", message(app));
 }
 
 #[test]
@@ -198,4 +203,56 @@ fn picking_another_session_asks_before_the_unsaved_labels_go() {
         message(app)
     );
     app.update(Action::Back);
+}
+
+#[test]
+fn a_recalibration_goes_only_to_the_profile_it_was_made_for() {
+    // Helper trial: takes for fred, another profile picked, the result was saved into that one.
+    let mut app = with_own_profile("recal-other");
+    std::fs::create_dir_all(app.scratch.join("profiles/other")).expect("folder");
+    for f in ["profile.toml", "model.safetensors", "report.json"] {
+        std::fs::copy(
+            std::path::Path::new("profiles/demo").join(f),
+            app.scratch.join("profiles/other").join(f),
+        )
+        .expect("copy");
+    }
+    key(&mut app, "2");
+    key(&mut app, "tab");
+    assert!(app.calibration.recalibrate, "{}", message(&app));
+    // One take, accepted (the replay's stretch is taken as the cued gesture).
+    key(&mut app, "enter");
+    wait(&mut app, 6.0);
+    key(&mut app, "y");
+    assert!(!app.calibration.takes.is_empty(), "{}", message(&app));
+    // Another profile picked: asked first; Esc keeps the takes and the profile.
+    key(&mut app, "o");
+    let i = app
+        .picker
+        .as_ref()
+        .and_then(|p| p.items.iter().position(|(l, _)| l == "other"))
+        .expect("other listed");
+    for _ in 0..i {
+        key(&mut app, "down");
+    }
+    key(&mut app, "enter");
+    assert!(message(&app).contains("not saved"), "{}", message(&app));
+    key(&mut app, "esc");
+    assert_eq!(app.profile_name(), "fred");
+    assert!(!app.calibration.takes.is_empty());
+}
+
+#[test]
+fn quitting_with_a_learned_model_not_kept_asks() {
+    let mut app = with_own_profile("learned-quit");
+    app.adapt.kept = 2;
+    app.adapt.learned_in_use = true;
+    key(&mut app, "q");
+    assert!(!app.quit, "quit without a question");
+    assert!(message(&app).contains("not kept"), "{}", message(&app));
+    key(&mut app, "esc");
+    assert!(!app.quit);
+    key(&mut app, "q");
+    key(&mut app, "y");
+    assert!(app.quit);
 }

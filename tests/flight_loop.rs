@@ -258,3 +258,32 @@ fn the_ur5_arms_where_its_tool_stands() {
     );
     f.arm(None).expect("arms");
 }
+
+#[test]
+fn after_the_stop_or_a_disarm_nothing_more_leaves() {
+    // Only the one safe command at the stop: a hold repeated every tick flew a board that came
+    // back on the link to where the console last was.
+    for how in ["stop", "interlock", "operator"] {
+        let mut f = flight(PlatformKind::HeliSim);
+        let mut clock = 0.0;
+        run(&mut f, &mut clock, 16.0);
+        match how {
+            "stop" => f.stop(),
+            "interlock" => {
+                f.disarm(Change::Platform);
+            }
+            _ => f.disarm_by_operator(),
+        }
+        let sent = f.last_command();
+        for _ in 0..300 {
+            clock += DT_S;
+            let r = f.tick(clock, DT_S, true);
+            assert_eq!(
+                r.step.and_then(|s| s.handed),
+                None,
+                "{how}: a setpoint left"
+            );
+        }
+        assert_eq!(f.last_command(), sent, "{how}");
+    }
+}

@@ -630,8 +630,17 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
     });
     assert!(back, "the link came back");
     assert!(!app.armed(), "re-arming is the operator's act");
+    // Disarmed, nothing is sent to the board that came back: it holds by itself, where it is
+    // (a hold repeated while disarmed flew a fresh board to where the console last was).
+    for _ in 0..100 {
+        tick(&mut app);
+    }
     drop(app);
     stop.store(true, Ordering::Relaxed);
-    board.join().expect("board thread").expect("board ran");
+    let stats = board.join().expect("board thread").expect("board ran");
     drop(slave);
+    assert!(
+        stats.setpoints <= 1,
+        "setpoints reached the board while disarmed: {stats:?}"
+    );
 }

@@ -71,6 +71,8 @@ pub struct AdaptCtx<'a> {
     /// The frames come from a replayed session (nobody performs: the take is the replay's
     /// next stretch).
     pub replayed: bool,
+    /// The platform is armed: a learned model goes into use only at the next disarm.
+    pub armed: bool,
 }
 
 /// Adaptation state of the console: a component (its actions return [`Effect`]s for the App).
@@ -406,6 +408,7 @@ impl AdaptState {
         &mut self,
         job: JobId,
         result: Result<Box<LearnResult>, String>,
+        armed: bool,
     ) -> Vec<Effect> {
         let mut fx = Vec::new();
         if self.learning != Some(job) {
@@ -449,7 +452,9 @@ impl AdaptState {
         self.learned_in_use = ahead;
         let update = r.update;
         self.learning_model = Some((r.net, r.varmap));
-        let in_use_text = if ahead {
+        let in_use_text = if ahead && armed {
+            "in use from the next disarm (the model never changes while armed; then u undoes, W keeps it)"
+        } else if ahead {
             "in use (u undoes, W keeps it in the profile)"
         } else {
             "in use once it beats the model as loaded on your feedback"

@@ -26,7 +26,7 @@ pub fn draw(app: &App, frame: &mut Frame) {
         let state = if app.armed() {
             "ARMED (space stops)"
         } else if app.stopped() {
-            "DISARMED, safe command held"
+            "DISARMED, safe command sent"
         } else {
             "disarmed"
         };
@@ -68,6 +68,11 @@ pub fn draw(app: &App, frame: &mut Frame) {
         Screen::Replay => super::replay::view::draw(
             &app.replay,
             app.player(),
+            match (app.flight.live(), app.flight.synthetic()) {
+                (Some(_), _) => Some("live armband"),
+                (None, Some(_)) => Some("practice armband"),
+                _ => None,
+            },
             app.last_output.map(|o| o.gesture),
             &theme,
             frame,

@@ -268,7 +268,9 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     ])
     .areas(inner);
     let mut lines = Vec::new();
-    let sp = app.last_command().map(|c| c.1);
+    // The setpoint in force: armed, the Commander's; disarmed, the platform's hold, which the
+    // Commander follows (and arming starts from).
+    let sp = Some(app.flight.commander().mapping.current());
     let fmt_sp = |v: Option<f64>| {
         v.map(|v| format!("{v:+6.1}°"))
             .unwrap_or_else(|| "   —  ".into())

@@ -100,7 +100,7 @@ pub struct Drive<'a> {
     pub dt_s: f64,
     /// Setpoints may leave.
     pub armed: bool,
-    /// The stop was pressed or the interlock disarmed: only the safe form leaves.
+    /// The stop was pressed or the interlock disarmed (the safe command left when it happened).
     pub stopped: bool,
     /// The console's helicopter Commander (its limits are the profile's).
     pub heli: &'a mut Commander<HeliCommands>,
@@ -109,8 +109,10 @@ pub struct Drive<'a> {
 impl Drive<'_> {
     /// The helicopter's side of a tick, shared by heli-sim and heli-xbee: IMU mode's travel
     /// follows `rest_travel_deg` (where the body can come to rest), then the setpoint to hand
-    /// over — the Commander's (its safe form when the watchdog tripped) while armed, the safe
-    /// form of whatever the mapping holds while stopped, nothing while merely disarmed.
+    /// over — the Commander's (its safe form when the watchdog tripped) while armed, nothing
+    /// otherwise. A stop or a disarm sent the safe command once when it happened; after it the
+    /// board's own hold takes over (a setpoint repeated while disarmed would fly a board that
+    /// comes back on the link to where the console last was).
     pub fn heli_setpoint(
         &mut self,
         rest_travel_deg: Option<f64>,
@@ -119,16 +121,7 @@ impl Drive<'_> {
             self.heli.mapping.measured_travel_deg = travel_deg;
         }
         let (command, safety) = self.heli.command(self.now_s);
-        let sp = if self.armed {
-            Some(command)
-        } else if self.stopped {
-            // Whatever the mapping was moved to since (a mode key), only its safe form leaves.
-            let limits = self.heli.mapping.mapper.limits;
-            Some(self.heli.mapping.current().safe(&limits))
-        } else {
-            None
-        };
-        (sp, safety)
+        (self.armed.then_some(command), safety)
     }
 }
 

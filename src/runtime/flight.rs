@@ -109,8 +109,10 @@ pub enum Change {
     CalibrationTake,
     /// The replay's playhead jumped (a seek).
     Seek,
-    /// The replay's speed changed, or it was paused or resumed.
+    /// The replay's speed changed.
     Speed,
+    /// The replay was paused or resumed.
+    Pause,
     /// The platform's panel went out of sight.
     OutOfSight(Hidden),
 }
@@ -131,6 +133,7 @@ impl Change {
             Change::CalibrationTake => "calibration take",
             Change::Seek => "replay moved",
             Change::Speed => "replay speed changed",
+            Change::Pause => "replay paused or resumed",
             Change::OutOfSight(h) => h.describe(),
         }
     }
@@ -141,9 +144,10 @@ impl Change {
 pub enum ArmState {
     /// Setpoints follow the operator.
     Armed,
-    /// Nothing leaves: the platform holds by itself (the board's hold, the UR5's stop).
+    /// The operator's arm key: nothing leaves; the platform holds by itself (the board's hold,
+    /// the UR5's stop).
     Disarmed,
-    /// The stop key: the safe form of the hold leaves every tick until armed again.
+    /// The stop key: the safe command left once, at the stop; then, as disarmed, nothing.
     Stopped,
     /// The interlock disarmed (a [`Change`]): as stopped, and the status line says why.
     Interlocked(Change),
@@ -368,7 +372,8 @@ impl FlightLoop {
         self.arm == ArmState::Armed
     }
 
-    /// The safe command is held (the stop, or the interlock) until the operator arms.
+    /// The stop or the interlock disarmed (its safe command left then) and the operator has
+    /// not armed since.
     pub fn stopped(&self) -> bool {
         matches!(self.arm, ArmState::Stopped | ArmState::Interlocked(_))
     }
@@ -580,7 +585,8 @@ impl FlightLoop {
     }
 
     /// The interlock (I3): `change` is about to alter what drives the platform. When armed,
-    /// the safe command leaves now and is held until the operator arms again; true when it
+    /// the safe command leaves now (once: the board's own hold follows) and nothing more until the
+    /// operator arms again; true when it
     /// disarmed (the status line says so: [`FlightLoop::take_unsaid`]).
     pub fn disarm(&mut self, change: Change) -> bool {
         if !self.armed() {
@@ -731,7 +737,7 @@ impl FlightLoop {
     /// Pause or resume the replay; returns whether it is paused now.
     pub fn toggle_pause(&mut self) -> Option<bool> {
         self.player.as_ref()?;
-        self.disarm(Change::Speed);
+        self.disarm(Change::Pause);
         let p = self.player.as_mut()?;
         let paused = !p.paused();
         p.set_paused(paused);
@@ -1128,8 +1134,8 @@ impl FlightLoop {
         Some(report)
     }
 
-    /// The platform's tick: it hands over what the Commander made (armed), the safe form of
-    /// the hold (stopped) or nothing (disarmed); then, disarmed, the Commanders follow its hold.
+    /// The platform's tick: it hands over what the Commander made (armed) or nothing; then,
+    /// disarmed, the Commanders follow its hold.
     fn step_platform(&mut self, now_s: f64, dt_s: f64) -> Step {
         let step = self.platform.step(Drive {
             now_s,

@@ -59,6 +59,7 @@ impl App {
             bundled_takes: self.bundled_takes(),
             last_event: self.events.back().map(|e| e.gesture),
             replayed: self.flight.replaying(),
+            armed: self.armed(),
             pipeline: self.flight.pipeline(),
         };
         let effects = step(&mut self.adapt, ctx);
@@ -123,7 +124,7 @@ impl App {
         job: JobId,
         result: Result<Box<crate::console::adapt::LearnResult>, String>,
     ) {
-        self.adapt_step(|a, _| a.on_learned(job, result));
+        self.adapt_step(|a, ctx| a.on_learned(job, result, ctx.armed));
     }
 
     /// A profile write or revert (from the jobs channel) to adaptation.

@@ -15,7 +15,7 @@ pub use crate::console::effect::Change;
 
 impl App {
     /// The interlock: `change` is about to alter what drives the platform. The flight loop
-    /// disarms when armed (the safe command now, held until the operator arms again), and the
+    /// disarms when armed (the safe command once, now; nothing until the operator arms again), and the
     /// status line says so. Disarmed already: nothing to do.
     pub fn interlock(&mut self, change: Change) {
         self.flight.disarm(change);
@@ -28,7 +28,7 @@ impl App {
     /// whatever else this action or tick says.
     pub(crate) fn say_disarmed(&mut self, change: Change) {
         let note = format!(
-            "DISARMED ({}): safe command held, {} to {}",
+            "DISARMED ({}): safe command sent, {} to {}",
             change.describe(),
             arm_hint_short(self),
             if self.platform_name().starts_with("ur5") {
@@ -37,7 +37,14 @@ impl App {
                 "fly"
             }
         );
-        self.message = Some((self.clock_s, note.clone()));
+        // A question just asked stays readable: the disarm's words go after it.
+        let text = match (&self.quit_asked, &self.message) {
+            (Some(_), Some((_, asked))) if !asked.contains("DISARMED") => {
+                format!("{asked} — {note}")
+            }
+            _ => note.clone(),
+        };
+        self.message = Some((self.clock_s, text));
         self.interlock_note = Some(note);
     }
 

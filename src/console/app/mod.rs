@@ -157,6 +157,8 @@ pub struct App {
     /// A session picked while the labels were unsaved, waiting for the question's answer
     /// (its file, None: the bundled demo; its label).
     pub pending_session: Option<(Option<PathBuf>, String)>,
+    /// A profile picked while a recalibration's takes were unsaved, waiting likewise.
+    pub pending_profile: Option<(Option<PathBuf>, String)>,
     /// Console time since start, seconds (simulated in scripts).
     pub clock_s: f64,
     /// The flight loop: the sources, the model in use, the Commanders, the platform, the arm
@@ -240,6 +242,7 @@ impl App {
             quit: false,
             quit_asked: None,
             pending_session: None,
+            pending_profile: None,
             clock_s: 0.0,
             flight,
             adapt: Default::default(),
@@ -796,18 +799,12 @@ impl App {
                     return;
                 }
                 self.picker = None;
-                let spec = dir.map(|d| d.display().to_string());
-                // The operator means to change the model: disarmed from now on, on the old
-                // profile until the new one is loaded (or the load fails).
-                self.interlock(Change::Profile);
-                let dir = self.config.profiles_dir.clone();
-                let job = Running::new(
-                    JobKind::Profile,
-                    format!("loading profile {label}"),
-                    &label,
-                    self.clock_s,
-                );
-                self.start_job(job, move || jobs::load_profile_job(spec, dir));
+                if self.calibration.recalibrate && self.calibration_unsaved() {
+                    // The recalibration's takes are for the profile in use: asked first (I6).
+                    self.ask_before_profile(dir, label);
+                    return;
+                }
+                self.load_profile(dir, label);
             }
             Effect::LoadSession { file, label } => {
                 if let Some(what) = busy(self, JobKind::Session) {
@@ -881,6 +878,22 @@ impl App {
         }
     }
 
+    /// Load the profile in `dir` (None: the bundled demo) on a worker: disarmed from now on, on
+    /// the old profile until the new one is loaded (or the load fails).
+    pub(crate) fn load_profile(&mut self, dir: Option<PathBuf>, label: String) {
+        use jobs::{JobKind, Running};
+        let spec = dir.map(|d| d.display().to_string());
+        self.interlock(Change::Profile);
+        let profiles = self.config.profiles_dir.clone();
+        let job = Running::new(
+            JobKind::Profile,
+            format!("loading profile {label}"),
+            &label,
+            self.clock_s,
+        );
+        self.start_job(job, move || jobs::load_profile_job(spec, profiles));
+    }
+
     /// Read `file` (None: the bundled demo) on a worker and replay it: disarmed from now on,
     /// on the old source until the new one is read (or reading fails).
     pub(crate) fn load_session(&mut self, file: Option<PathBuf>, label: String) {
@@ -951,7 +964,8 @@ impl App {
         use super::effect::Transport;
         let change = match t {
             Transport::SeekTo(_) | Transport::SeekBy(_) => Change::Seek,
-            Transport::PlayPause | Transport::Faster | Transport::Slower => Change::Speed,
+            Transport::PlayPause => Change::Pause,
+            Transport::Faster | Transport::Slower => Change::Speed,
         };
         self.interlock(change);
         let Some((position_s, speed)) = self.player().map(|p| (p.position_s(), p.speed())) else {

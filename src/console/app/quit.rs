@@ -19,6 +19,13 @@ pub enum QuitQuestion {
     /// opens it, n opens it without saving, Esc stays on this session (the pick waits in
     /// [`App::pending_session`]).
     LabelsBeforeSession,
+    /// Another profile was picked while a recalibration's takes (made for the profile in use)
+    /// are unsaved: y drops them and loads it, n or Esc stays (the pick waits in
+    /// [`App::pending_profile`]).
+    TakesBeforeProfile,
+    /// The model learned from feedback is in use and not kept: y quits without it, n or Esc
+    /// stays (W keeps it).
+    Learned,
 }
 
 impl App {
@@ -30,13 +37,40 @@ impl App {
             self.quit_now();
             return;
         }
-        if self.calibration_unsaved() {
-            self.ask_quit(QuitQuestion::Takes);
-        } else if self.replay.dirty {
-            self.ask_quit(QuitQuestion::Labels);
-        } else {
-            self.quit_now();
+        match self.next_question(None) {
+            Some(q) => self.ask_quit(q),
+            None => self.quit_now(),
         }
+    }
+
+    /// The question a quit asks after `answered` (None: the first), in turn: the takes, the
+    /// labels, the learned model; None when nothing is left unsaved.
+    fn next_question(&self, answered: Option<QuitQuestion>) -> Option<QuitQuestion> {
+        let order = [
+            (QuitQuestion::Takes, self.calibration_unsaved()),
+            (QuitQuestion::Labels, self.replay.dirty),
+            (QuitQuestion::Learned, self.learned_unkept()),
+        ];
+        let from = answered
+            .and_then(|a| order.iter().position(|(q, _)| *q == a))
+            .map_or(0, |i| i + 1);
+        order[from.min(order.len())..]
+            .iter()
+            .find(|(_, unsaved)| *unsaved)
+            .map(|(q, _)| *q)
+    }
+
+    /// The model learned from feedback is in use (or waiting for the disarm) and not kept in
+    /// a profile that could keep it.
+    pub fn learned_unkept(&self) -> bool {
+        self.adapt.kept > 0 && self.adapt.learned_in_use && !self.profile_is_bundled()
+    }
+
+    /// Another profile was picked while a recalibration's takes are unsaved: ask before they
+    /// are dropped.
+    pub(crate) fn ask_before_profile(&mut self, dir: Option<std::path::PathBuf>, label: String) {
+        self.pending_profile = Some((dir, label));
+        self.ask_quit(QuitQuestion::TakesBeforeProfile);
     }
 
     /// Another session was picked while this one's labels are unsaved: ask before it replaces
@@ -46,15 +80,23 @@ impl App {
         self.ask_quit(QuitQuestion::LabelsBeforeSession);
     }
 
+    /// `answered` was answered to quit: the next question, or quit.
+    fn quit_after(&mut self, answered: QuitQuestion) {
+        match self.next_question(Some(answered)) {
+            Some(q) => self.ask_quit(q),
+            None => self.quit_now(),
+        }
+    }
+
     fn ask_quit(&mut self, question: QuitQuestion) {
         self.quit_asked = Some(question);
         let text = match question {
             QuitQuestion::Takes => {
                 let n = self.calibration.takes.len();
-                let then = if self.replay.dirty {
-                    "lose them (the unsaved labels are asked next)"
-                } else {
-                    "quit and lose them"
+                let then = match self.next_question(Some(QuitQuestion::Takes)) {
+                    Some(QuitQuestion::Labels) => "lose them (the unsaved labels are asked next)",
+                    Some(_) => "lose them (the learned model is asked next)",
+                    None => "quit and lose them",
                 };
                 format!(
                     "quit? the calibration's {n} take(s) are not saved: y {then} │ n or esc stay"
@@ -66,6 +108,21 @@ impl App {
                     "quit? labels changed and not saved ({n} in the list): y save labels and quit │ n quit without saving │ esc stay"
                 )
             }
+            QuitQuestion::TakesBeforeProfile => {
+                let n = self.calibration.takes.len();
+                let label = self
+                    .pending_profile
+                    .as_ref()
+                    .map_or("another profile", |(_, l)| l.as_str());
+                format!(
+                    "load {label}? the recalibration's {n} take(s) are for {} and not saved: y drop them and load it │ n or esc stay",
+                    self.calibration.name
+                )
+            }
+            QuitQuestion::Learned => format!(
+                "quit? the model learned from your feedback ({} update(s)) is not kept: y quit without it │ n or esc stay (W keeps it)",
+                self.adapt.kept
+            ),
             QuitQuestion::LabelsBeforeSession => {
                 let n = self.player().map_or(0, |p| p.labels.len());
                 let label = self
@@ -87,13 +144,7 @@ impl App {
             return;
         };
         match (question, yes) {
-            (QuitQuestion::Takes, Some(true)) => {
-                if self.replay.dirty {
-                    self.ask_quit(QuitQuestion::Labels);
-                } else {
-                    self.quit_now();
-                }
-            }
+            (QuitQuestion::Takes, Some(true)) => self.quit_after(question),
             (QuitQuestion::Takes, _) => self.say("not quitting: the calibration goes on"),
             (QuitQuestion::Labels, Some(true)) => {
                 self.replay_update(Action::SaveLabels);
@@ -101,9 +152,24 @@ impl App {
                     // Not saved: stay, the message says why.
                     return;
                 }
-                self.quit_now();
+                self.quit_after(question);
             }
-            (QuitQuestion::Labels, Some(false)) => self.quit_now(),
+            (QuitQuestion::Labels, Some(false)) => self.quit_after(question),
+            (QuitQuestion::Learned, Some(true)) => self.quit_now(),
+            (QuitQuestion::Learned, _) => {
+                self.say("not quitting: W keeps the learned model as the profile's next version")
+            }
+            (QuitQuestion::TakesBeforeProfile, Some(true)) => {
+                let Some((dir, label)) = self.pending_profile.take() else {
+                    return;
+                };
+                self.calibration.discard();
+                self.load_profile(dir, label);
+            }
+            (QuitQuestion::TakesBeforeProfile, _) => {
+                self.pending_profile = None;
+                self.say("profile not changed: the recalibration's takes are kept")
+            }
             (QuitQuestion::Labels, None) => {
                 self.say("not quitting: the labels are still unsaved (s saves)")
             }

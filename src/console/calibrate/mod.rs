@@ -191,6 +191,9 @@ pub struct Calibration {
     /// Recalibrating the profile in use (a few takes, a short fine-tune) instead of
     /// calibrating a new user.
     pub recalibrate: bool,
+    /// The folder of the profile the recalibration is for (the one in use when it began): its
+    /// result goes nowhere else.
+    pub recal_dir: Option<std::path::PathBuf>,
     /// The IMU neutral pose and range accepted (None: not measured, or the source has none).
     pub imu: Option<ImuCalibration>,
     /// The IMU step is behind (accepted or skipped), so redone takes go straight to training.
@@ -209,6 +212,7 @@ impl Calibration {
             phase: Phase::Setup,
             hyper,
             recalibrate: false,
+            recal_dir: None,
             imu: None,
             pose_done: false,
             mode: CalibrationMode::Full,
@@ -422,6 +426,10 @@ impl Calibration {
                     return fx;
                 }
                 self.recalibrate = !self.recalibrate;
+                self.recal_dir = ctx
+                    .pipeline
+                    .filter(|_| self.recalibrate)
+                    .map(|p| p.profile.dir.clone());
                 if self.recalibrate {
                     self.name = ctx.profile_name.to_string();
                     self.reps = 1;
@@ -896,8 +904,34 @@ impl Calibration {
             self.phase = Phase::Failed("no profile in use to recalibrate".into());
             return;
         };
+        if let Some(why) = self.other_profile(pl) {
+            self.phase = Phase::Failed(why);
+            return;
+        }
         let work = recalibrate::job(pl, self.samples("new"), ctx.bundled_takes);
         self.launch_adaptation(work, "recalibration", ctx, fx);
+    }
+
+    /// Why the recalibration cannot go to the profile in use `pl`: another profile came into
+    /// use since it began (its takes are for that one). None: the same profile.
+    fn other_profile(&self, pl: &LivePipeline) -> Option<String> {
+        let dir = self.recal_dir.as_ref()?;
+        (&pl.profile.dir != dir).then(|| {
+            format!(
+                "these takes are for {}, and another profile is in use now: pick {} again (o) to recalibrate it",
+                self.name, self.name
+            )
+        })
+    }
+
+    /// Drops the takes and starts again from the setup (the operator chose to lose them).
+    pub fn discard(&mut self) {
+        let (mode, hyper) = (self.mode, self.hyper);
+        *self = Calibration::new(hyper);
+        self.mode = mode;
+        if mode != CalibrationMode::Full {
+            self.reps = 1;
+        }
     }
 
     /// The accepted takes as training samples, ids `PREFIX_N`.
@@ -982,9 +1016,13 @@ impl Calibration {
         let Phase::Recalibrated(res) = std::mem::replace(&mut self.phase, Phase::Setup) else {
             return;
         };
+        let Some(pl) = ctx.pipeline else { return };
+        if let Some(why) = self.other_profile(pl) {
+            self.phase = Phase::Failed(format!("not saved: {why}"));
+            return;
+        }
         fx.push(Effect::Interlock(Change::Profile));
         fx.push(Effect::ForgetFeedbackLearning);
-        let Some(pl) = ctx.pipeline else { return };
         let name = ctx.profile_name.to_string();
         let bundled = ctx.bundled_takes.is_some();
         let work = recalibrate::accept_job(&res, pl, self.imu, self.takes.len(), &name, bundled);

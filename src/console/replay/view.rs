@@ -18,10 +18,12 @@ fn fmt_time(s: f64) -> String {
 
 /// Draw the Replay screen into `body`: the session's head line, its whole timeline (labels,
 /// recorded predictions, playhead) and the labels list with the note being typed.
-/// `predicted_now` is the pipeline's latest window's gesture.
+/// `predicted_now` is the pipeline's latest window's gesture; `other_source` names the armband
+/// the frames come from instead of the replay, when one does (the replay rests meanwhile).
 pub(crate) fn draw(
     r: &Replay,
     player: Option<&Player>,
+    other_source: Option<&str>,
     predicted_now: Option<Gesture>,
     t: &Theme,
     frame: &mut Frame,
@@ -47,7 +49,11 @@ pub(crate) fn draw(
             fmt_time(p.position_s()),
             fmt_time(p.duration_s),
             p.speed(),
-            if p.paused() { "PAUSED" } else { "playing" }
+            match other_source {
+                Some(s) => format!("resting: the {s} is the source"),
+                None if p.paused() => "PAUSED".into(),
+                None => "playing".into(),
+            }
         )),
         Line::from(vec![
             Span::raw("new labels: "),
