@@ -10,6 +10,7 @@ mod episode;
 mod eval;
 mod experiment;
 pub mod general;
+pub mod onset;
 mod net;
 mod ops;
 mod recognizer;
