@@ -287,3 +287,36 @@ fn after_the_stop_or_a_disarm_nothing_more_leaves() {
         assert_eq!(f.last_command(), sent, "{how}");
     }
 }
+
+#[test]
+fn the_stop_holds_the_travel_where_the_body_comes_to_rest_not_the_target() {
+    // Second fresh-eye trial: the stop held the travel target (30° away), so the body went on
+    // flying there, and arming just after flew the rest of the way.
+    let mut f = flight(PlatformKind::HeliSim);
+    let mut clock = 0.0;
+    // Until a wave out sets a travel target the body has not reached yet.
+    let mut moving = false;
+    for _ in 0..3000 {
+        clock += DT_S;
+        f.tick(clock, DT_S, true);
+        let travel = f
+            .platform()
+            .status()
+            .heli
+            .and_then(|h| h.telemetry)
+            .map_or(0.0, |t| t.angles.travel_deg);
+        if (setpoint(&f).travel_deg - travel).abs() > 20.0 {
+            moving = true;
+            break;
+        }
+    }
+    assert!(moving, "the demo's wave out sets a travel target");
+    let target = setpoint(&f).travel_deg;
+    let rest = f.commander().mapping.measured_travel_deg;
+    f.stop();
+    let (_, sent) = f.last_command().expect("the safe command");
+    assert!(
+        (sent.travel_deg - rest).abs() < 1e-9 && (sent.travel_deg - target).abs() > 10.0,
+        "held at the rest point {rest:+.1}°, not the target {target:+.1}°: {sent:?}"
+    );
+}

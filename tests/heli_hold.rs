@@ -38,7 +38,8 @@ struct Hold {
     observed_s: f64,
 }
 
-/// The first hold after IMU mode in a recording, measured until the setpoint next changes.
+/// The first hold after IMU mode in a recording, measured until the setpoint next moves (the
+/// mode, or the travel by more than a degree).
 fn first_hold(samples: &[HeliSample]) -> Hold {
     let i = samples
         .windows(2)
@@ -54,7 +55,11 @@ fn first_hold(samples: &[HeliSample]) -> Hold {
     let rate_dps = rate(&samples[i - 1..=i]);
     let end = samples[i..]
         .iter()
-        .position(|s| s.setpoint.mode != HeliMode::Gesture || s.setpoint.travel_deg != held)
+        .position(|s| {
+            // The watchdog's safe command re-holds travel where the body rests (within a degree
+            // of the hold once it has stopped): that is still this hold.
+            s.setpoint.mode != HeliMode::Gesture || (s.setpoint.travel_deg - held).abs() > 1.0
+        })
         .map_or(samples.len(), |p| i + p);
     let mut overshoot: f64 = 0.0;
     let mut last_moving = samples[i].t_s;

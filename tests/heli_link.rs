@@ -644,3 +644,86 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
         "setpoints reached the board while disarmed: {stats:?}"
     );
 }
+
+#[test]
+fn the_stop_reaches_the_board_and_a_disarmed_platform_switch_sends_nothing() {
+    // Second fresh-eye trial: the stop's safe command was handed to the link and cleared by
+    // the next tick before the link's next send slot, so it never went out; `p` while disarmed
+    // sent the old board a setpoint.
+    let (mode, frame) = (ApiMode::Escaped, TxFrame::Transmit);
+    let TappedBoard {
+        board,
+        stop,
+        log,
+        path,
+        slave,
+    } = spawn_tapped_board(mode, frame);
+    let mut link = LinkConfig::new(&path);
+    link.mode = mode;
+    link.frame = frame;
+    let options = ConsoleOptions {
+        platform: PlatformSpec::HeliXbee(link),
+        source: SourceSpec::Replay {
+            path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("sessions/demo-12345.jsonl"),
+            speed: 4.0,
+        },
+        ..ConsoleOptions::demo().scripted()
+    };
+    let mut app = build(&options).expect("console");
+    let tick = |app: &mut myopilot::console::App| {
+        app.advance(0.01);
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let armed = (0..500).any(|_| {
+        tick(&mut app);
+        app.update(Action::ToggleArm);
+        app.armed()
+    });
+    assert!(armed, "armed: {:?}", app.message);
+    // Flying: the demo's open lifts the elevation setpoint.
+    let flying = (0..3000).any(|_| {
+        tick(&mut app);
+        app.telemetry()
+            .is_some_and(|t| t.angles.elevation_deg > 1.0)
+    });
+    assert!(flying, "{:?}", app.flight.platform().status().link);
+    let stopped_at = Instant::now();
+    app.update(Action::Stop);
+    for _ in 0..50 {
+        tick(&mut app);
+    }
+    let safe_after_stop = {
+        let log = log.lock().expect("log");
+        log.setpoints
+            .iter()
+            .filter(|(t, _)| *t > stopped_at)
+            .any(|(_, sp)| sp.elevation_deg == 0.0 && sp.pitch_deg == 0.0)
+    };
+    assert!(
+        safe_after_stop,
+        "the stop's safe command never reached the board"
+    );
+    // Disarmed: a platform switch sends the board nothing.
+    for _ in 0..100 {
+        tick(&mut app);
+    }
+    let switched_at = Instant::now();
+    app.update(Action::NextPlatform);
+    assert_eq!(app.platform_name(), "ur5-sim");
+    drop(app);
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, Ordering::Relaxed);
+    board.join().expect("board thread").expect("board ran");
+    drop(slave);
+    let log = log.lock().expect("log");
+    let after: Vec<_> = log
+        .setpoints
+        .iter()
+        .filter(|(t, _)| *t > switched_at)
+        .collect();
+    assert!(
+        after.is_empty(),
+        "setpoints after a disarmed switch: {after:?}"
+    );
+}

@@ -165,7 +165,15 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     if app.adapt.learning.is_some() {
         spans.push(Span::styled(" learning…", t.dim()));
     } else if app.adapt.kept > 0 {
-        spans.push(Span::raw(format!(" +{} learned", app.adapt.kept)));
+        // Learned and in use (or waiting for the disarm), or learned but not better yet.
+        let state = if app.flight.model_waiting() {
+            ", at the disarm"
+        } else if app.adapt.learned_in_use {
+            ""
+        } else {
+            ", not in use"
+        };
+        spans.push(Span::raw(format!(" +{} learned{state}", app.adapt.kept)));
     }
     if app.adapt.sync_take.is_some() {
         spans.push(Span::styled(" SYNC TAKE ", t.alert()));

@@ -115,20 +115,21 @@ pub fn adaptation_job(
     })
 }
 
-/// Accepting `res` for the profile in use (`pl`, named `name`, recalibrated from `takes`
-/// takes), as work for a worker: the frames get the clear rotation the network learned the
+/// Accepting `res` for the profile in use (`pl`, recalibrated from the takes in `new`, named
+/// as it), as work for a worker: the frames get the clear rotation the network learned the
 /// takes under, today's IMU pose and range (`imu`, when measured) go with the new model
-/// version, written to the profile's folder (the bundled demo profile only changes for this
-/// session). The work returns the update for the flight loop with the status line's words, or
-/// why it was not saved (then nothing changes).
+/// version, written to the profile's folder with the takes added to its `calibration/` (the
+/// bundled demo profile only changes for this session). The work returns the update for the
+/// flight loop with the status line's words, or why it was not saved.
 pub fn accept_job(
     res: &RecalResult,
     pl: &LivePipeline,
     imu: Option<ImuCalibration>,
-    takes: usize,
-    name: &str,
+    new: super::calibrate::training::NewProfile,
     bundled: bool,
 ) -> impl FnOnce() -> Result<(Box<ModelUpdate>, String), String> + Send + 'static {
+    let takes = new.takes.len();
+    let name = new.name.clone();
     // The network learned the takes turned by their clear rotation (raw when none was
     // clear): the frames get the same from now on.
     let clear = res.rotation.filter(|_| res.rotation_applied);
@@ -141,7 +142,6 @@ pub fn accept_job(
     file.imu = imu.or(file.imu);
     let dir = pl.profile.dir.clone();
     let (net, varmap) = (res.net.clone(), res.varmap.clone());
-    let name = name.to_string();
     move || {
         let (file, message) = if bundled {
             (
@@ -158,6 +158,9 @@ pub fn accept_job(
                 &format!("recalibrated from {takes} takes"),
             )
             .map_err(|e| e.to_string())?;
+            // The new takes join the profile's calibration takes (feedback learning and later
+            // recalibrations replay them).
+            super::calibrate::training::save_takes(&dir.join("calibration"), &new)?;
             let v = saved.model_version;
             (
                 saved,

@@ -146,8 +146,10 @@ pub trait Mapping {
 pub struct HeliCommands {
     /// Gestures and attitude → setpoint.
     pub mapper: HeliMapper,
-    /// Latest measured travel (from telemetry), degrees.
+    /// Latest measured travel (from telemetry), degrees: where the travel comes to rest.
     pub measured_travel_deg: f64,
+    /// Whether `measured_travel_deg` is measured (telemetry has come), not the start's 0.
+    pub travel_known: bool,
 }
 
 impl Mapping for HeliCommands {
@@ -161,8 +163,14 @@ impl Mapping for HeliCommands {
     fn current(&self) -> HeliSetpoint {
         self.mapper.setpoint()
     }
+    /// The safe form, its travel held where the body comes to rest (when that is measured):
+    /// not the travel target a gesture set, which a moving helicopter would go on flying to.
     fn make_safe(&mut self) -> HeliSetpoint {
-        let safe = self.mapper.setpoint().safe(&self.mapper.limits);
+        let mut at = self.mapper.setpoint();
+        if self.travel_known && self.measured_travel_deg.is_finite() {
+            at.travel_deg = self.measured_travel_deg;
+        }
+        let safe = at.safe(&self.mapper.limits);
         self.mapper.set(safe);
         self.mapper.setpoint()
     }
@@ -306,6 +314,7 @@ mod tests {
             HeliCommands {
                 mapper: HeliMapper::new(HeliMapping::default(), HeliLimits::default()),
                 measured_travel_deg: 0.0,
+                travel_known: false,
             },
             WatchdogConfig::default(),
         )

@@ -529,8 +529,7 @@ fn sleep_unless_stopped(stop: &AtomicBool, d: Duration) {
 fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool>) {
     let mut backoff = Duration::from_millis(250);
     let period = Duration::from_secs_f64(1.0 / config.rate_hz.clamp(0.5, 200.0));
-    // The stamp of the stale setpoint whose safe form went out (kept across reopens: a setpoint
-    // that went stale while the port was down still gets its safe form sent once).
+    // The stamp of the stale setpoint whose safe form went out.
     let mut safe_sent_for: Option<Instant> = None;
     while !stop.load(Ordering::Relaxed) {
         let opened = serialport::new(&config.port, config.baud)
@@ -556,13 +555,17 @@ fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool
             g.status.state = LinkState::Silent;
         }
         let mut next_send = Instant::now();
+        // A setpoint handed over before this port opened was meant for a board that may have
+        // restarted since: nothing of it goes out (not even its safe form, whose travel is the
+        // old board's); the board's own hold stands until a new setpoint is made.
+        let opened_at = Instant::now();
         let mut buf = [0u8; 512];
         let failure = loop {
             if stop.load(Ordering::Relaxed) {
                 // Leaving (a platform switch, a quit): the machine's last word from here is the
                 // safe form of what it was last given (once, as for a stale setpoint), never a
                 // flying command cut off by the link closing.
-                let command = lock(&shared).command;
+                let command = lock(&shared).command.filter(|c| c.made_at >= opened_at);
                 let last = transmit(command.as_ref(), Instant::now(), 0.0, safe_sent_for, None);
                 if let Transmit::Safe(sp) = last {
                     let _ = port
@@ -584,7 +587,7 @@ fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool
                     .telemetry
                     .filter(|_| fresh)
                     .map(|t| t.angles.travel_deg);
-                (g.command, travel)
+                (g.command.filter(|c| c.made_at >= opened_at), travel)
             };
             let decision = transmit(
                 command.as_ref(),

@@ -119,6 +119,7 @@ impl Drive<'_> {
     ) -> (Option<HeliSetpoint>, SafetyState) {
         if let Some(travel_deg) = rest_travel_deg {
             self.heli.mapping.measured_travel_deg = travel_deg;
+            self.heli.mapping.travel_known = true;
         }
         let (command, safety) = self.heli.command(self.now_s);
         (self.armed.then_some(command), safety)

@@ -293,6 +293,7 @@ fn heli_commander(
         HeliCommands {
             mapper: HeliMapper::new(HeliMapping::default(), HeliLimits::default()),
             measured_travel_deg: 0.0,
+            travel_known: false,
         },
         WatchdogConfig::default(),
     );
@@ -569,9 +570,11 @@ impl FlightLoop {
         Ok(())
     }
 
-    /// The operator disarms: nothing leaves from now on; the platform holds by itself.
+    /// The operator disarms: the safe command leaves now (once), then nothing; the platform
+    /// holds by itself.
     pub fn disarm_by_operator(&mut self) {
         if self.armed() {
+            self.make_safe_now();
             self.arm = ArmState::Disarmed;
             self.on_disarm();
         }
@@ -821,8 +824,8 @@ impl FlightLoop {
     /// The next platform in turn (ur5-sim → heli-sim → heli-xbee when a port was given →
     /// ur5-sim), disarmed; the words for the status line (the console adds how to arm).
     pub fn next_platform(&mut self) -> Result<PlatformKind, String> {
+        // Armed, the disarm sends the old platform its safe command; disarmed, nothing leaves.
         self.disarm(Change::Platform);
-        self.make_safe_now();
         let next = match (self.platform.kind(), &self.link) {
             (PlatformKind::Ur5Sim, _) => PlatformKind::HeliSim,
             (PlatformKind::HeliXbee, _) | (_, None) => PlatformKind::Ur5Sim,
@@ -835,7 +838,6 @@ impl FlightLoop {
     /// Fly heli-xbee over `port` from now on, disarmed.
     pub fn use_port(&mut self, port: &str) {
         self.disarm(Change::Platform);
-        self.make_safe_now();
         let mut link = self.link.clone().unwrap_or_else(|| LinkConfig::new(port));
         link.port = port.to_string();
         self.link = Some(link);
@@ -861,6 +863,7 @@ impl FlightLoop {
         let rest = HeliMapper::new(m.mapping, m.limits).setpoint();
         m.set(rest);
         self.commander.mapping.measured_travel_deg = 0.0;
+        self.commander.mapping.travel_known = false;
         Ok(())
     }
 

@@ -1025,7 +1025,8 @@ impl Calibration {
         fx.push(Effect::ForgetFeedbackLearning);
         let name = ctx.profile_name.to_string();
         let bundled = ctx.bundled_takes.is_some();
-        let work = recalibrate::accept_job(&res, pl, self.imu, self.takes.len(), &name, bundled);
+        let new = self.new_profile(&name, self.hyper, &ctx);
+        let work = recalibrate::accept_job(&res, pl, self.imu, new, bundled);
         let job = JobId::next();
         self.phase = Phase::Saving { job, name };
         fx.push(Effect::Start(Box::new(Worker {

@@ -148,7 +148,7 @@ pub fn save_from_general(
 
 /// Each take as a session file with its span as a label (what feedback learning and a later
 /// recalibration replay).
-fn save_takes(dir: &Path, p: &NewProfile) -> Result<(), String> {
+pub(crate) fn save_takes(dir: &Path, p: &NewProfile) -> Result<(), String> {
     use crate::session::{
         labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
     };

@@ -76,6 +76,7 @@ pub fn run_script(
         HeliCommands {
             mapper: HeliMapper::new(mapping, limits),
             measured_travel_deg: 0.0,
+            travel_known: false,
         },
         watchdog,
     );
@@ -109,6 +110,7 @@ pub fn run_script(
         }
         // IMU mode follows the travel's rest point, so leaving it holds where the body stops.
         commander.mapping.measured_travel_deg = sim.hold_travel_deg();
+        commander.mapping.travel_known = true;
         if let Some(a) = attitude {
             commander.on_attitude(t, a);
         }

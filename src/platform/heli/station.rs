@@ -138,13 +138,14 @@ impl Platform for XbeeHeli {
     }
 
     fn apply(&mut self, now_s: f64, setpoint: Option<HeliSetpoint>, limits: &HeliLimits) {
+        // Stamped now, with the profile's limits for its safe form: the link repeats it while
+        // it is younger than its age limit, then sends its safe form once and nothing more. No
+        // setpoint (disarmed) leaves the last one to expire so: the safe command a disarm
+        // handed over still goes out at the link's next repeat, not cut off by the next tick.
         if let Some(s) = setpoint {
             self.last = Some((now_s, s));
+            self.link.send(Some(StampedSetpoint::now(s, *limits)));
         }
-        // Stamped now, with the profile's limits for its safe form: the link stops sending it
-        // once it is older than its age limit (the console's loop stalled).
-        self.link
-            .send(setpoint.map(|s| StampedSetpoint::now(s, *limits)));
     }
 
     fn step(&mut self, mut drive: Drive<'_>) -> Step {
