@@ -253,6 +253,7 @@ fn check(source: u8, platform: u8, ops: &[Op]) -> Result<usize, String> {
                 app.calibration_unsaved(),
                 app.quit_asked,
                 app.flight.player().map(|p| p.name.clone()),
+                app.last_command(),
             );
             let (was_armed, drive_before, command_before, hold_before, inputs_before, ..) =
                 before.clone();
@@ -292,6 +293,16 @@ fn check(source: u8, platform: u8, ops: &[Op]) -> Result<usize, String> {
                         ));
                     }
                 }
+            }
+            // Disarmed, nothing leaves: only a disarm or a stop sends (its safe command, once).
+            if !was_armed && !armed && matches!(op, Op::Wait(_)) && app.last_command() != before.10
+            {
+                return Err(format!(
+                    "I1 a setpoint left while disarmed: {:?} → {:?}, {}",
+                    before.10,
+                    app.last_command(),
+                    at()
+                ));
             }
             if was_armed && armed && command(&app) != command_before {
                 let input = app.flight.applied_inputs() > inputs_before;
