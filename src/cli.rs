@@ -365,9 +365,9 @@ pub enum ImportCommand {
         /// With --join: the split to take samples from (training or testing).
         #[arg(long, default_value = "testing")]
         split: String,
-        /// With --join: samples of each gesture.
-        #[arg(long, default_value_t = 3)]
-        per_gesture: usize,
+        /// With --join: samples of each gesture (at least 1).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+        per_gesture: u64,
         /// With --join: a note for the header (e.g. the data's licence line).
         #[arg(long)]
         note: Option<String>,

@@ -547,9 +547,33 @@ fn the_script_command_and_cargo_test_share_the_stored_snapshots() {
     let out = myopilot(&["script", copy.to_str().unwrap()]);
     assert!(!out.status.success());
     let s = text(&out.stdout);
-    assert!(s.contains("snapshot help: DIFFERS from"), "{s}");
+    assert!(s.contains("snapshot help (line "), "{s}");
+    assert!(s.contains("): DIFFERS from"), "{s}");
+    // Only the changed row, old and new (not the whole screen).
+    assert!(
+        s.contains("  - │[elsewhere]") && s.contains("  + │[operate]"),
+        "{s}"
+    );
+    assert!(
+        !s.contains("EMG envelope"),
+        "the unchanged rows are left out: {s}"
+    );
     assert!(s.contains("snapshot operate: same as"), "{s}");
     assert!(text(&out.stderr).contains("1 snapshot(s) differ"));
+    // Two snapshots of one name: refused, naming both lines.
+    let twice = dir.join("twice.script");
+    std::fs::write(
+        &twice,
+        "wait 0.1\nsnapshot start\nwait 0.1\nsnapshot start\n",
+    )
+    .unwrap();
+    let out = myopilot(&["script", twice.to_str().unwrap(), "--update"]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("twice.script:4:") && err.contains("line 2 took that name already"),
+        "{err}"
+    );
     // A script elsewhere keeps its snapshots beside it, in the same format.
     let other = tmpdir("cli-script-elsewhere");
     let tiny = other.join("tiny.script");
@@ -633,4 +657,58 @@ fn session_info_on_an_epn_file_says_what_it_is_and_what_reads_it() {
     let err = refused(&["session", "info", junk.to_str().unwrap()]);
     assert!(err.contains("junk.json: "), "{err}");
     assert!(!err.contains("EPN user file"), "{err}");
+}
+
+#[test]
+fn options_that_cannot_be_honoured_are_refused_before_anything_starts() {
+    let dir = tmpdir("cli-refused");
+    // --record on a file that exists: refused (it used to fly, armed, with no recording).
+    let taken = dir.join("taken.jsonl");
+    std::fs::write(&taken, "kept").unwrap();
+    let out = myopilot(&["--record", taken.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("exists already") && err.contains("taken.jsonl"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read_to_string(&taken).unwrap(), "kept");
+    // A flight with no steps.
+    let empty = dir.join("empty.flight");
+    std::fs::write(&empty, "# nothing\n").unwrap();
+    let err = text(&myopilot(&["sim", "heli", "--script", empty.to_str().unwrap()]).stderr);
+    assert!(
+        err.contains("empty.flight") && err.contains("no steps"),
+        "{err}"
+    );
+    // --per-gesture 0 is the option's fault, not the file's.
+    let err = text(
+        &myopilot(&[
+            "import",
+            "epn",
+            "tests/data/myo-readings/user-12345-excerpt.json",
+            "--join",
+            dir.join("j.jsonl").to_str().unwrap(),
+            "--per-gesture",
+            "0",
+        ])
+        .stderr,
+    );
+    assert!(
+        err.contains("--per-gesture") && !err.contains("no labelled"),
+        "{err}"
+    );
+    // export epn --out a folder: says so.
+    let err = text(
+        &myopilot(&[
+            "export",
+            "epn",
+            "sessions/demo-12345.jsonl",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stderr,
+    );
+    assert!(err.contains("is a folder"), "{err}");
 }

@@ -45,6 +45,12 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
     }
     o.profile = args.profile.clone();
     o.keymap = args.keymap.clone();
+    if let Some(r) = args.record.as_ref().filter(|r| r.exists()) {
+        bail!(
+            "--record {}: exists already; a recording never overwrites a file (choose another)",
+            r.display()
+        );
+    }
     o.record = args.record.clone();
     o.device = args.device.clone();
     o.vibrate_on_gesture = args.vibrate;
@@ -296,14 +302,19 @@ pub fn script(out: &mut impl Write, args: &ScriptArgs) -> Result<()> {
             Ok(old) if snapshot_body(&old).trim_end().replace("\r\n", "\n") == screen => {
                 writeln!(out, "snapshot {}: same as {}", s.name, path.display())?
             }
-            Ok(_) => {
+            Ok(old) => {
                 differs += 1;
                 writeln!(
                     out,
-                    "snapshot {}: DIFFERS from {}; now:\n{}",
+                    "snapshot {} (line {}): DIFFERS from {} (- stored, + now):\n{}",
                     s.name,
+                    s.line,
                     path.display(),
-                    s.text
+                    myopilot::console::script::screen_diff(
+                        snapshot_body(&old).replace("\r\n", "\n").trim_end(),
+                        screen
+                    )
+                    .trim_end()
                 )?;
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {

@@ -28,8 +28,13 @@ pub fn import(out: &mut impl Write, command: &ImportCommand) -> Result<()> {
         } => {
             let split = myopilot::session::Split::parse(split)
                 .with_context(|| format!("--split {split}: training or testing"))?;
-            let n =
-                myopilot::session::join_epn(file, split, *per_gesture, joined, note.as_deref())?;
+            let n = myopilot::session::join_epn(
+                file,
+                split,
+                *per_gesture as usize,
+                joined,
+                note.as_deref(),
+            )?;
             writeln!(
                 out,
                 "joined {n} sample(s) of {} into {}",
@@ -69,6 +74,13 @@ pub fn export(out: &mut impl Write, command: &ExportCommand) -> Result<()> {
             let files = expand_sessions(inputs)?;
             for f in &files {
                 std::fs::File::open(f).with_context(|| format!("{}", f.display()))?;
+            }
+            if file.is_dir() {
+                bail!(
+                    "{}: is a folder; --out names the EPN file to write (e.g. {}/user.json)",
+                    file.display(),
+                    file.display()
+                );
             }
             if !force && std::fs::symlink_metadata(file).is_ok() {
                 bail!(

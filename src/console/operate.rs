@@ -153,10 +153,15 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             } else {
                 "below"
             };
-            lines.push(Line::from(if area.width >= 32 {
-                format!("{word} {:.2} {side} floor {floor:.2}", out.confidence)
-            } else {
-                format!("{word} {:.2} {side} floor", out.confidence)
+            // Scripted runs show no figure of the live network: its last digits (and which side
+            // of the floor a near value falls) depend on the float path (AVX2, FMA, AVX-512,
+            // portable), and a snapshot must hold on any CPU.
+            let masked = app.config.deterministic;
+            lines.push(Line::from(match (masked, area.width >= 32) {
+                (true, true) => format!("{word} ·  floor {floor:.2}"),
+                (true, false) => format!("{word} ·"),
+                (false, true) => format!("{word} {:.2} {side} floor {floor:.2}", out.confidence),
+                (false, false) => format!("{word} {:.2} {side} floor", out.confidence),
             }));
             // Right or wrong only against the replay's label for this window.
             let label = app.timeline.back().and_then(|p| p.truth);
@@ -175,11 +180,19 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 } else {
                     0.0
                 };
-                lines.push(Line::from(vec![
-                    Span::raw(format!("{:<9}", gi.label())),
-                    Span::styled(bar(v, width), t.gesture(gi)),
-                    Span::raw(format!(" {:+7.2}", q)),
-                ]));
+                lines.push(if masked {
+                    Line::from(vec![
+                        Span::raw(format!("{:<9}", gi.label())),
+                        Span::styled(format!("{:width$}", "·"), t.dim()),
+                        Span::raw(format!(" {:>7}", "·")),
+                    ])
+                } else {
+                    Line::from(vec![
+                        Span::raw(format!("{:<9}", gi.label())),
+                        Span::styled(bar(v, width), t.gesture(gi)),
+                        Span::raw(format!(" {:+7.2}", q)),
+                    ])
+                });
             }
         }
         None => lines.push(Line::styled("waiting for a window…", t.dim())),

@@ -5,17 +5,20 @@
 //! # a comment
 //! source synthetic     # before the first step: demo (default), synthetic, replay FILE, or
 //!                      # replay-copy FILE (a copy in the sessions folder, to annotate safely)
+//! platform ur5-sim     # before the first step: heli-sim (default) or ur5-sim
 //! size 120 40          # terminal size (before the first step; default 120×40)
 //! key space            # one key, keymap syntax (q, ctrl-c, enter, left, f2, …)
 //! type anna            # each character as a key press; any text: to the end of the line
 //! type "two words"     # or quoted
 //! wait 2.5             # let 2.5 s of simulated time pass (10 ms steps)
-//! snapshot start       # record the screen under this name
+//! snapshot start       # record the screen under this name (each name once)
 //! expect ARMED         # the screen must contain this text
 //! resize 100 30        # change the terminal size
 //! ```
-//! `myopilot script FILE [--update]` runs one; `cargo test` runs every `tests/scripts/*.script`
-//! and compares each snapshot with its stored copy (insta).
+//! `myopilot script FILE [--update]` runs one and prints the rows of a snapshot that changed;
+//! `cargo test` runs every `tests/scripts/*.script` and compares each snapshot with its stored
+//! copy (insta). The live network's figures (Q-values, their bars, the confidence) are masked in
+//! scripted runs: their last digits depend on the CPU's float path.
 
 use super::app::App;
 use super::draw::draw;
@@ -46,8 +49,41 @@ pub struct ScriptError {
 pub struct Snapshot {
     /// Its name.
     pub name: String,
+    /// The script's line (1-based) that took it.
+    pub line: usize,
     /// The screen, one line per row, trailing spaces removed.
     pub text: String,
+}
+
+/// The rows of `new` that differ from `old` (two screens, one line per row), each as
+/// `row N` with the old and the new line, insta-style (`-` old, `+` new); empty when they are
+/// the same. Rows only one of them has count as changed.
+pub fn screen_diff(old: &str, new: &str) -> String {
+    let (a, b): (Vec<&str>, Vec<&str>) = (old.lines().collect(), new.lines().collect());
+    let mut out = String::new();
+    for row in 0..a.len().max(b.len()) {
+        let (x, y) = (a.get(row).copied(), b.get(row).copied());
+        if x.map(str::trim_end) != y.map(str::trim_end) {
+            out.push_str(&format!(
+                "  row {}
+",
+                row + 1
+            ));
+            if let Some(x) = x {
+                out.push_str(&format!(
+                    "  - {x}
+"
+                ));
+            }
+            if let Some(y) = y {
+                out.push_str(&format!(
+                    "  + {y}
+"
+                ));
+            }
+        }
+    }
+    out
 }
 
 /// The screen of a terminal as text.
@@ -275,10 +311,20 @@ pub fn run_script(app: &mut App, text: &str, name: &str) -> Result<Vec<Snapshot>
                         format!("`{arg}`: a snapshot name is letters, digits, - or _"),
                     ));
                 }
+                if let Some(taken) = snapshots.iter().find(|s: &&Snapshot| s.name == arg) {
+                    return Err(err(
+                        line_no,
+                        format!(
+                            "`snapshot {arg}`: line {} took that name already (each snapshot needs its own)",
+                            taken.line
+                        ),
+                    ));
+                }
                 term.draw(|f| draw(app, f))
                     .map_err(|e| err(line_no, e.to_string()))?;
                 snapshots.push(Snapshot {
                     name: arg.to_string(),
+                    line: line_no,
                     text: screen_text(term),
                 });
             }

@@ -114,6 +114,13 @@ impl ConsoleOptions {
 
 /// Build the console.
 pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
+    // Refused before anything starts: a console that flew without the recording asked for.
+    if let Some(path) = options.record.as_ref().filter(|p| p.exists()) {
+        return Err(SetupError(format!(
+            "--record {}: exists already; a recording never overwrites a file (choose another)",
+            path.display()
+        )));
+    }
     let keymap = match &options.keymap {
         Some(path) => Keymap::load_with_user(path).map_err(|e| SetupError(e.to_string()))?,
         None => {

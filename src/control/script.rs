@@ -144,6 +144,14 @@ impl ControlScript {
             }
             steps.push((t, event));
         }
+        if steps.is_empty() {
+            return Err(ScriptError {
+                path: name.to_string(),
+                line: 0,
+                message: "no steps: a flight names at least one (e.g. `1 waveOut`, `10 end`)"
+                    .into(),
+            });
+        }
         Ok(ControlScript {
             duration_s: end.unwrap_or(last_t + 10.0),
             steps,

@@ -125,7 +125,8 @@ pub struct ConsoleConfig {
     pub profiles_dir: PathBuf,
     /// Training settings for calibration.
     pub calibration_hyper: crate::hgr::Hyper,
-    /// Scripts and tests: hide wall-clock measures so screens are reproducible.
+    /// Scripts and tests: hide wall-clock measures and the live network's figures (Q-values,
+    /// their bars, the confidence), so screens are reproducible on any CPU.
     pub deterministic: bool,
     /// Colours on (NO_COLOR unset).
     pub color: bool,
