@@ -153,22 +153,12 @@ fn bench(c: &mut Criterion) {
             took.push(t);
             std::thread::sleep(Duration::from_millis(10).saturating_sub(t));
         }
-        took.sort();
-        let ms = |d: Duration| d.as_secs_f64() * 1e3;
-        eprintln!(
-            "{}: {} iterations, longest {:.2} ms, 99th percentile {:.2} ms, {} over 20 ms",
-            if loading {
-                "loading"
-            } else {
-                "nothing loading"
-            },
-            took.len(),
-            ms(took[took.len() - 1]),
-            ms(took[took.len() * 99 / 100]),
-            took.iter()
-                .filter(|t| **t > Duration::from_millis(20))
-                .count()
-        );
+        let what = if loading {
+            "loading"
+        } else {
+            "nothing loading"
+        };
+        eprintln!("{what}: {}", paced_figures(&mut took));
     }
     while_saving(&dir);
 }
@@ -217,17 +207,26 @@ fn while_saving(dir: &Path) {
         took.push(t);
         std::thread::sleep(Duration::from_millis(10).saturating_sub(t));
     }
+    eprintln!(
+        "keeping a learned model: {saves} versions written, {}",
+        paced_figures(&mut took)
+    );
+}
+
+/// The paced iterations' figures: how many, the longest, the 99th percentile, how many over
+/// the 20 ms goal.
+fn paced_figures(took: &mut [Duration]) -> String {
     took.sort();
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    eprintln!(
-        "keeping a learned model: {saves} versions written, {} iterations, longest {:.2} ms, 99th percentile {:.2} ms, {} over 20 ms",
+    format!(
+        "{} iterations, longest {:.2} ms, 99th percentile {:.2} ms, {} over 20 ms",
         took.len(),
         ms(took[took.len() - 1]),
         ms(took[took.len() * 99 / 100]),
         took.iter()
             .filter(|t| **t > Duration::from_millis(20))
             .count()
-    );
+    )
 }
 
 criterion_group! {

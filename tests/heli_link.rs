@@ -298,6 +298,24 @@ fn spawn_tapped_board(mode: ApiMode, frame: TxFrame) -> TappedBoard {
     }
 }
 
+/// A scripted console on heli-xbee over `path` replaying the bundled demo session at 4× (its
+/// wave out, then its open: elevation +5°), to fly a board for real.
+fn demo_console_on(path: &str, mode: ApiMode, frame: TxFrame) -> myopilot::console::App {
+    let mut link = LinkConfig::new(path);
+    link.mode = mode;
+    link.frame = frame;
+    let options = ConsoleOptions {
+        platform: PlatformSpec::HeliXbee(link),
+        source: SourceSpec::Replay {
+            path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("sessions/demo-12345.jsonl"),
+            speed: 4.0,
+        },
+        ..ConsoleOptions::demo().scripted()
+    };
+    build(&options).expect("console")
+}
+
 /// The board's safe hold after 0.5 s of silence, the link's 0.3 s setpoint age: a frozen
 /// console is held within their sum plus one repeat period; the bound adds room for a loaded
 /// test machine (a safety bound, not a performance figure).
@@ -316,20 +334,7 @@ fn a_frozen_console_goes_quiet_and_the_board_holds() {
         path,
         slave,
     } = spawn_tapped_board(mode, frame);
-    let mut link = LinkConfig::new(&path);
-    link.mode = mode;
-    link.frame = frame;
-    // The bundled demo session at 4×: its wave out, then its open (elevation +5°), fly it.
-    let options = ConsoleOptions {
-        platform: PlatformSpec::HeliXbee(link),
-        source: SourceSpec::Replay {
-            path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("sessions/demo-12345.jsonl"),
-            speed: 4.0,
-        },
-        ..ConsoleOptions::demo().scripted()
-    };
-    let mut app = build(&options).expect("console");
+    let mut app = demo_console_on(&path, mode, frame);
     // Armed once the link is up and the board's pose is known (arming never moves it: the
     // setpoint starts at the board's hold); then the practice wearer's gestures fly it.
     let mut up = false;
@@ -658,19 +663,7 @@ fn the_stop_reaches_the_board_and_a_disarmed_platform_switch_sends_nothing() {
         path,
         slave,
     } = spawn_tapped_board(mode, frame);
-    let mut link = LinkConfig::new(&path);
-    link.mode = mode;
-    link.frame = frame;
-    let options = ConsoleOptions {
-        platform: PlatformSpec::HeliXbee(link),
-        source: SourceSpec::Replay {
-            path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("sessions/demo-12345.jsonl"),
-            speed: 4.0,
-        },
-        ..ConsoleOptions::demo().scripted()
-    };
-    let mut app = build(&options).expect("console");
+    let mut app = demo_console_on(&path, mode, frame);
     let tick = |app: &mut myopilot::console::App| {
         app.advance(0.01);
         std::thread::sleep(Duration::from_millis(10));
