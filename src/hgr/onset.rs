@@ -337,7 +337,16 @@ pub struct OnsetSettings {
     /// [`RUN_POINTS`] (lower than the measuring rule's [`REST_SD`]: a weak gesture still opens
     /// a decision, and the classifier's rest class answers a false opening).
     pub open_sd: f64,
+    /// From `delta_points` on the classifier is asked every [`RECHECK_POINTS`]; it decides
+    /// when its share for the class it names reaches `min_share`, and at the latest
+    /// `deadline_points` after the onset (equal to `delta_points`: one fixed decision).
+    pub deadline_points: usize,
+    /// The share (0..1) a class needs before the deadline.
+    pub min_share: f64,
 }
+
+/// Points between two looks of the classifier while a decision waits for its share.
+pub const RECHECK_POINTS: u64 = 5;
 
 impl Default for OnsetSettings {
     fn default() -> Self {
@@ -347,6 +356,8 @@ impl Default for OnsetSettings {
             release_points: 40,
             shrinkage: 0.2,
             open_sd: 3.0,
+            deadline_points: 60,
+            min_share: 0.0,
         }
     }
 }
@@ -387,9 +398,18 @@ impl OnsetModel {
             match labelled_onset(s) {
                 Some(labelled) if g != Gesture::NoGesture => {
                     let onset = movement_onset(&s.emg, labelled, &rest);
-                    let decide = onset + settings.delta_points;
-                    for j in JITTER {
-                        push(&s.emg, decide.saturating_add_signed(j), g);
+                    // Windows at every point a decision can fall on, with the spread of the
+                    // live onset detection around them.
+                    let (first, last) = (
+                        settings.delta_points,
+                        settings.deadline_points.max(settings.delta_points),
+                    );
+                    let mut at = first;
+                    while at <= last {
+                        for j in JITTER {
+                            push(&s.emg, (onset + at).saturating_add_signed(j), g);
+                        }
+                        at += 10;
                     }
                     // The relax before it.
                     let mut end = w;
@@ -525,10 +545,11 @@ impl OnsetDecider {
             return None;
         };
         let s = self.model.settings;
-        if point < onset + s.delta_points as u64 {
+        let due = onset + s.delta_points as u64;
+        let deadline = onset + s.deadline_points.max(s.delta_points) as u64;
+        if point < due || (point < deadline && (point - due) % RECHECK_POINTS != 0) {
             return None;
         }
-        self.decisions += 1;
         let w = s.window_points.min(self.recent.len());
         let window: Vec<[f32; EMG_CHANNELS]> = self
             .recent
@@ -537,6 +558,10 @@ impl OnsetDecider {
             .copied()
             .collect();
         let (gesture, confidence) = self.model.lda.predict(&td_features(&window));
+        if point < deadline && f64::from(confidence) < s.min_share {
+            return None;
+        }
+        self.decisions += 1;
         // Rest named: no gesture after all, the next run may open again; a gesture holds the
         // decider until the envelope rests.
         self.state = if gesture == Gesture::NoGesture {
