@@ -547,7 +547,7 @@ impl OnsetDecider {
         let s = self.model.settings;
         let due = onset + s.delta_points as u64;
         let deadline = onset + s.deadline_points.max(s.delta_points) as u64;
-        if point < due || (point < deadline && (point - due) % RECHECK_POINTS != 0) {
+        if point < due || (point < deadline && !(point - due).is_multiple_of(RECHECK_POINTS)) {
             return None;
         }
         let w = s.window_points.min(self.recent.len());
