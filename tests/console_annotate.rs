@@ -211,3 +211,27 @@ fn the_shipped_demo_file_is_annotated_as_a_copy_and_listed_once() {
     );
     assert!(myopilot::console::files::is_the_bundled_demo(&shipped));
 }
+
+#[test]
+fn retagging_after_an_undo_goes_to_the_next_gesture_and_the_copy_is_named_as_it() {
+    let scratch = common::tmpdir("annotate-retag");
+    let mut app = console(SourceSpec::Demo, &scratch);
+    key(&mut app, "down");
+    let i = app.replay.selected.expect("a label selected");
+    let first = labels(&app)[i].gesture;
+    let next = |g: myopilot::gesture::Gesture| {
+        myopilot::gesture::Gesture::from_index((g.index() + 1) % 6).expect("a gesture")
+    };
+    key(&mut app, "g");
+    assert_eq!(labels(&app)[i].gesture, next(first), "{}", message(&app));
+    key(&mut app, "u");
+    assert_eq!(labels(&app)[i].gesture, first, "undone");
+    // The label goes on from its own gesture, not from the one the undone retag left.
+    key(&mut app, "g");
+    assert_eq!(labels(&app)[i].gesture, next(first), "{}", message(&app));
+    // Saved: the replay is the copy, and its name says so.
+    key(&mut app, "s");
+    let name = app.player().expect("player").name.clone();
+    assert!(!name.contains("(bundled)"), "{name}");
+    assert!(name.starts_with("demo-12345"), "{name}");
+}

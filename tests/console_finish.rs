@@ -170,3 +170,38 @@ fn heli_xbee_at_80x24_keeps_the_link_state_and_every_hint() {
         assert!(s.contains(hint), "{hint}:\n{s}");
     }
 }
+
+#[test]
+fn the_help_says_what_each_gesture_does_on_the_platform_in_use() {
+    let mut app = console(PlatformSpec::HeliSim, "gesture-help");
+    key(&mut app, "?");
+    let s = screen(&app, 120, 40);
+    assert!(s.contains("[gestures → heli-sim, gesture mode]"), "{s}");
+    assert!(s.contains("travel +30° (wave in: −30°)"), "{s}");
+    assert!(s.contains("elevation +5° (pinch: −5°)"), "{s}");
+    key(&mut app, "esc");
+    key(&mut app, "p");
+    key(&mut app, "?");
+    let s = screen(&app, 120, 40);
+    assert!(s.contains("[gestures → ur5-sim]"), "{s}");
+    assert!(s.contains("paint gun on / off"), "{s}");
+}
+
+#[test]
+fn a_question_or_a_note_field_shows_its_own_keys_in_the_hints() {
+    let mut app = console(PlatformSpec::HeliSim, "own-hints");
+    key(&mut app, "3");
+    key(&mut app, "down");
+    key(&mut app, "e");
+    let s = screen(&app, 120, 40);
+    assert!(
+        s.contains("typing a note (every key is text, space too)"),
+        "{s}"
+    );
+    assert!(!s.contains("space STOP"), "space is text in the field: {s}");
+    key(&mut app, "esc");
+    key(&mut app, "delete");
+    key(&mut app, "q");
+    let s = screen(&app, 120, 40);
+    assert!(s.contains("y / n / esc answer the question above"), "{s}");
+}

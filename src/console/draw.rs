@@ -104,6 +104,7 @@ pub fn draw(app: &App, frame: &mut Frame) {
             &app.help,
             &app.config.keymap,
             app.screen.scope(),
+            &gesture_commands(app),
             frame,
             body,
         );
@@ -278,6 +279,38 @@ fn hint_actions(scope: Scope) -> &'static [Action] {
 /// The hint line's keys laid out in rows of `width`: a key and its word never split, and a
 /// row that would overflow starts the next (so no hint is cut at 80 columns).
 fn hint_lines(app: &App, width: u16, t: &Theme) -> Vec<Line<'static>> {
+    // A question or a text field owns the keys: the hints are its, not the screen's.
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let stop = app
+        .config
+        .keymap
+        .key_for(Scope::Global, Action::Stop)
+        .map(|k| k.to_string())
+        .unwrap_or_default();
+    if app.quit_asked.is_some() {
+        return vec![Line::from(vec![
+            Span::styled("y", bold),
+            Span::raw(" / "),
+            Span::styled("n", bold),
+            Span::raw(" / "),
+            Span::styled("esc", bold),
+            Span::raw(" answer the question above"),
+            Span::styled(" │ ", t.dim()),
+            Span::styled(stop, bold),
+            Span::raw(" STOP"),
+        ])];
+    }
+    if app.replay.note_input.is_some() {
+        return vec![Line::from(vec![
+            Span::raw("typing a note (every key is text, space too)"),
+            Span::styled(" │ ", t.dim()),
+            Span::styled("enter", bold),
+            Span::raw(" keep it"),
+            Span::styled(" │ ", t.dim()),
+            Span::styled("esc", bold),
+            Span::raw(" cancel"),
+        ])];
+    }
     let scope = app.scope();
     let hints: Vec<(Action, &str)> = if scope == Scope::Calibrate {
         app.calibration.hints()
@@ -361,4 +394,65 @@ fn short_name(a: Action) -> &'static str {
         Action::Back => "back",
         other => other.describe(),
     }
+}
+
+/// What each gesture commands on the platform in use, from the profile's mapping, as the help
+/// shows it: a heading line, then one line a gesture (while armed; disarmed they change nothing).
+pub fn gesture_commands(app: &App) -> Vec<String> {
+    let name = app.platform_name();
+    let mut lines = Vec::new();
+    match app.flight.platform().status().ur5 {
+        Some(u) => {
+            let m = u.commander.mapping.mapping;
+            lines.push(format!("[gestures → {name}] (armed)"));
+            lines.push("  fist       paint gun on / off".into());
+            lines.push("  wave out   next orientation preset (wave in: previous)".into());
+            lines.push("  pinch      turn the tool to the preset chosen".into());
+            lines.push(format!(
+                "  open       speed {:.2} ↔ {:.2} m/s",
+                m.speeds_mps[0], m.speeds_mps[1]
+            ));
+            lines.push(format!(
+                "  forearm    yaw / roll / pitch past ±{:.0}°",
+                m.angle_limit_deg
+            ));
+            lines.push("             move the tool along x / y / z".into());
+        }
+        None => {
+            let c = app.flight.commander().mapping.mapper.setpoint();
+            let m = app.flight.commander().mapping.mapper.mapping;
+            lines.push(format!(
+                "[gestures → {name}, {} mode] (armed)",
+                c.mode.label()
+            ));
+            match c.mode {
+                crate::control::HeliMode::Gesture => {
+                    lines.push(format!(
+                        "  wave out   travel +{0:.0}° (wave in: −{0:.0}°)",
+                        m.travel_step_deg
+                    ));
+                    lines.push(format!(
+                        "  open       elevation +{0:.0}° (pinch: −{0:.0}°)",
+                        m.elevation_step_deg
+                    ));
+                    lines.push("  fist       IMU mode: forearm pitch → elevation,".into());
+                    lines.push(format!(
+                        "             roll → pitch (±{:.0}° dead band)",
+                        m.imu_dead_band_deg
+                    ));
+                }
+                crate::control::HeliMode::Imu => {
+                    lines.push(format!(
+                        "  forearm    pitch → elevation, roll → pitch, past ±{:.0}°",
+                        m.imu_dead_band_deg
+                    ));
+                    lines.push("  fist       back to gesture mode (travel held".into());
+                    lines.push("             where it comes to rest)".into());
+                }
+            }
+        }
+    }
+    lines.push("  relax      nothing: the setpoint holds".into());
+    lines.push(String::new());
+    lines
 }

@@ -52,12 +52,28 @@ impl Help {
     }
 }
 
-/// Draw the help overlay centred on `body`: the bindings of `screen` (the screen's keymap
-/// table) and the global ones, in two columns when one would not hold them and the terminal
+/// Draw the help overlay centred on `body`: `gestures` (a heading, then what each gesture
+/// commands on the platform in use), the bindings of `screen` (the screen's keymap table) and
+/// the global ones, in two columns when one would not hold them and the terminal
 /// is wide enough, else one column scrolled by `help.scroll` with "more ↑" / "more ↓" on its
 /// border where lines are out of sight.
-pub(crate) fn view(help: &Help, keymap: &Keymap, screen: Scope, frame: &mut Frame, body: Rect) {
+pub(crate) fn view(
+    help: &Help,
+    keymap: &Keymap,
+    screen: Scope,
+    gestures: &[String],
+    frame: &mut Frame,
+    body: Rect,
+) {
     let mut lines = Vec::new();
+    // What each gesture does on the platform in use, first: the operator's own commands.
+    for (i, g) in gestures.iter().enumerate() {
+        lines.push(if i == 0 {
+            Line::styled(g.clone(), Style::new().add_modifier(Modifier::BOLD))
+        } else {
+            Line::from(g.clone())
+        });
+    }
     for scope in [screen, Scope::Global] {
         lines.push(Line::styled(
             format!("[{}]", scope.table()),

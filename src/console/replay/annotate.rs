@@ -198,13 +198,15 @@ impl Replay {
     /// `g`: the next gesture for new labels, and for the selected label (when no span is
     /// being marked).
     pub(super) fn cycle_gesture(&mut self, mut ctx: Ctx<'_>, out: &mut Vec<Effect>) {
-        let next =
-            Gesture::from_index((self.gesture.index() + 1) % 6).unwrap_or(Gesture::NoGesture);
-        self.gesture = next;
         let selected = self
             .selected
             .filter(|_| self.mark_start.is_none())
             .and_then(|i| Some((i, ctx.player.as_deref()?.labels.get(i)?.clone())));
+        // A selected label turns to the gesture after its own (an undo may have put it back
+        // behind the one for new labels); otherwise the one for new labels moves on.
+        let from = selected.as_ref().map_or(self.gesture, |(_, l)| l.gesture);
+        let next = Gesture::from_index((from.index() + 1) % 6).unwrap_or(Gesture::NoGesture);
+        self.gesture = next;
         let Some((i, old)) = selected else {
             say(
                 out,
@@ -331,6 +333,10 @@ impl Replay {
             });
         match copied {
             Ok(()) => {
+                // The replay is the copy from now on: its name says so.
+                if let Some(p) = ctx.player.as_deref_mut() {
+                    p.name = crate::console::files::file_label(&to);
+                }
                 *ctx.session_path = Some(to);
                 self.pending_copy = None;
                 true
