@@ -93,6 +93,11 @@ pub struct ProfileFile {
     /// the canonical one, not this user's); absent = none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rotation: Option<crate::hgr::adapt::Rotation>,
+    /// How the model named the calibration takes it was made from (`[check]`), per gesture:
+    /// the report's "how sure" and Operate's "unsure" mark. Absent in profiles older than it
+    /// and in general models: then nothing is marked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check: Option<crate::hgr::check::TakeCheck>,
 }
 
 /// `[general]`: what a general model was trained on.
@@ -184,6 +189,7 @@ impl ProfileFile {
             model_version: 1,
             general: None,
             rotation: None,
+            check: None,
         }
     }
 

@@ -139,3 +139,8 @@ fn feedback() {
 fn finish_replay_source() {
     run("finish-replay-source");
 }
+
+#[test]
+fn fit() {
+    run("fit");
+}

@@ -209,6 +209,7 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         model_version: 1,
         general: None,
         rotation: None,
+        check: None,
     }
 }
 

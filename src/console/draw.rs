@@ -118,12 +118,23 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     // What matters for safety comes first, so a narrow terminal never cuts it: the arm state,
     // the watchdog, recording; then the screen, what drives what (profile → platform, its
     // link), the source; parts that do not fit are left out whole.
-    let mut spans = vec![Span::styled(" myopilot ", t.good())];
+    // Under 120 columns the name and the screen's word (its panels say which it is) give
+    // their room to the source.
+    let narrow = area.width < 120;
+    let mut spans = if narrow {
+        vec![]
+    } else {
+        vec![Span::styled(" myopilot ", t.good())]
+    };
     let sep = || Span::styled(" │ ", t.dim());
     if app.armed() {
         spans.push(Span::styled(" ARMED ", t.alert()));
-    } else if app.stopped() && app.flight.interlocked() {
-        spans.push(Span::styled(" DISARMED ", t.alert()));
+    } else if let crate::runtime::flight::ArmState::Interlocked(why) = app.flight.arm_state() {
+        // Why, in a word: the message line's sentence may be gone by the time one looks.
+        spans.push(Span::styled(
+            format!(" DISARMED: {} ", why.short()),
+            t.alert(),
+        ));
     } else if app.stopped() {
         spans.push(Span::styled(" STOPPED ", t.alert()));
     } else {
@@ -145,8 +156,10 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         Screen::Calibrate => "Calibrate",
         Screen::Replay => "Replay",
     };
-    spans.push(sep());
-    spans.push(Span::raw(screen.to_string()));
+    if !narrow {
+        spans.push(sep());
+        spans.push(Span::raw(screen.to_string()));
+    }
     spans.push(sep());
     spans.push(Span::raw(format!(
         "{} → {}",

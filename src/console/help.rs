@@ -91,9 +91,11 @@ pub(crate) fn view(
     lines.push(Line::from(
         "Keys from keymaps/default.toml + your --keymap file.",
     ));
-    // Two columns when one would not hold every binding and the terminal is wide enough.
+    // Two columns when one would not hold every binding and each column holds the widest
+    // line whole; otherwise one column that scrolls (a cut description reads as another key).
     let rows = lines.len() as u16;
-    let two = rows + 2 > body.height.min(30) && body.width >= 100;
+    let widest = lines.iter().map(Line::width).max().unwrap_or(0) as u16;
+    let two = rows + 2 > body.height.min(30) && (body.width.min(140) - 2) / 2 > widest;
     let (w, h) = if two {
         (body.width.min(140), body.height.min(rows.div_ceil(2) + 2))
     } else {

@@ -273,13 +273,6 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     frame.render_widget(block, area);
     // Under 36 cells the long form would cut the setpoints off: a compact one keeps them.
     let narrow = inner.width < 36;
-    let legend_rows = if narrow { 2 } else { 1 };
-    let [text, legend, chart] = Layout::vertical([
-        Constraint::Length(6),
-        Constraint::Length(legend_rows),
-        Constraint::Min(4),
-    ])
-    .areas(inner);
     let mut lines = Vec::new();
     // The setpoint in force: armed, the Commander's; disarmed, the platform's hold, which the
     // Commander follows (and arming starts from).
@@ -329,18 +322,23 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         }
         None => lines.push(Line::styled("no telemetry", t.dim())),
     }
+    let link_down =
+        matches!(status.link, Some(s) if s.state == crate::platform::link::LinkState::Down);
     match &app.last_command() {
+        // Stopped or interlocked, what left is the safe command (the platform's rest), not
+        // the operator's setpoint: no mode, no pitch setpoint of its own to show.
+        Some((at, _)) if app.stopped() && !link_down => lines.push(Line::from(format!(
+            "safe command sent {:.1} s ago",
+            (app.clock_s - at).max(0.0)
+        ))),
         // Travel and elevation setpoints are in the column above: here the age and mode, and
         // the pitch setpoint where the panel has room (80 columns would cut it).
         Some((at, c)) => lines.push(Line::from(format!(
             "{} {:.1} s ago ({}){}",
-            match status.link {
-                Some(s) if s.state == crate::platform::link::LinkState::Down => {
-                    "link down, handed over"
-                }
-                // Stopped or interlocked, what leaves is the safe command, not the operator's.
-                _ if app.stopped() => "safe hold sent",
-                _ => "sent",
+            if link_down {
+                "link down, handed over"
+            } else {
+                "sent"
             },
             (app.clock_s - at).max(0.0),
             c.mode.label(),
@@ -366,6 +364,18 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             }
         }
     }
+    // The text takes the rows its lines wrap to, no more: the chart gets the rest (at 80×24 a
+    // fixed block left it two rows).
+    let text_rows: u16 = lines
+        .iter()
+        .map(|l| (l.width() as u16).div_ceil(inner.width.max(1)).max(1))
+        .sum();
+    let [text, legend, chart] = Layout::vertical([
+        Constraint::Length(text_rows),
+        Constraint::Length(1),
+        Constraint::Min(4),
+    ])
+    .areas(inner);
     frame.render_widget(
         Paragraph::new(lines).wrap(ratatui::widgets::Wrap { trim: true }),
         text,
@@ -434,13 +444,13 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         Marker::Block => "█",
         _ => "▄",
     };
-    let mut key: Vec<Span> = Vec::new();
-    for i in 0..5 {
-        key.push(Span::styled(glyph(markers[i]), Style::new().fg(colors[i])));
-        key.push(Span::raw(format!(" {}  ", names[i])));
-    }
     frame.render_widget(
-        Paragraph::new(Line::from(key)).wrap(ratatui::widgets::Wrap { trim: true }),
+        Paragraph::new(chart_key(
+            &names,
+            &markers.map(glyph),
+            &colors,
+            legend.width,
+        )),
         legend,
     );
     let data = [&travel, &elev, &pitch, &travel_sp, &elev_sp];
@@ -479,6 +489,42 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 .labels([format!("{lo:.0}°"), format!("{hi:.0}°")]),
         );
     frame.render_widget(chart_widget, chart);
+}
+
+/// The chart's key on one row of `width` cells: each series' glyph and name, spaced as
+/// widely as fits; where no spacing fits, the measured angles by a short name and the two
+/// setpoints' glyphs together ("█▄ sp"), so no name is ever cut.
+fn chart_key(
+    names: &[&str; 5],
+    glyphs: &[&'static str; 5],
+    colors: &[Color; 5],
+    width: u16,
+) -> Line<'static> {
+    let styled = |i: usize| Span::styled(glyphs[i], Style::new().fg(colors[i]));
+    for gap in ["  ", " "] {
+        let mut key: Vec<Span> = Vec::new();
+        for i in 0..5 {
+            if i > 0 {
+                key.push(Span::raw(gap));
+            }
+            key.push(styled(i));
+            key.push(Span::raw(format!(" {}", names[i])));
+        }
+        let line = Line::from(key);
+        if line.width() <= width as usize {
+            return line;
+        }
+    }
+    let short = ["trav", "elev", "pitch"];
+    let mut key: Vec<Span> = Vec::new();
+    for (i, name) in short.iter().enumerate() {
+        key.push(styled(i));
+        key.push(Span::raw(format!("{name} ")));
+    }
+    key.push(styled(3));
+    key.push(styled(4));
+    key.push(Span::raw(" sp"));
+    Line::from(key)
 }
 
 fn draw_ur5(
@@ -590,7 +636,7 @@ fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let legend = if area.width >= 84 {
         " · relax  i wave in  o wave out  f fist  h open  p pinch  ▲ applied  △ not applied "
     } else {
-        " ·relax i wave in o wave out f fist h open p pinch ▲applied △not "
+        " ·relax i wave in o wave out f fist h open p pinch ▲ applied △ not applied "
     };
     let block = Block::bordered()
         .title(" last windows: predicted / true / events ")

@@ -15,7 +15,7 @@ use super::eval::{
 use super::experiment::{channels_for, episodes};
 use super::net::QNetwork;
 use super::train::{continue_training, copy_vars, Hyper, TrainError};
-use crate::gesture::Gesture;
+use crate::gesture::{Gesture, GESTURE_COUNT};
 use crate::rng::Rng;
 use crate::session::{EpnSample, EpnUser, Split};
 use crate::signal::{ChannelSet, Featurizer, FeaturizerConfig, Observation};
@@ -429,18 +429,32 @@ impl Default for FeedbackLimits {
 
 /// Window accuracy of the greedy labels on `episodes`.
 pub fn window_accuracy(net: &QNetwork, episodes: &[Episode]) -> Result<f64, TrainError> {
-    let (mut right, mut total) = (0usize, 0usize);
+    let c = window_confusion(net, episodes)?;
+    let right: usize = (0..GESTURE_COUNT).map(|g| c[g][g]).sum();
+    let total: usize = c.iter().flatten().sum();
+    Ok(right as f64 / total.max(1) as f64)
+}
+
+/// Windows of `episodes` by their label (row) and the network's greedy label (column): what
+/// the calibration report says of each gesture, and what Operate reads to call a gesture
+/// unsure.
+pub fn window_confusion(
+    net: &QNetwork,
+    episodes: &[Episode],
+) -> Result<[[usize; GESTURE_COUNT]; GESTURE_COUNT], TrainError> {
+    let mut c = [[0usize; GESTURE_COUNT]; GESTURE_COUNT];
     for e in episodes {
         let obs: Vec<&Observation> = e.observations.iter().collect();
         let g = net.greedy(&super::train::batch_tensor(&obs)?)?;
-        right += g
-            .iter()
-            .zip(&e.labels)
-            .filter(|(a, l)| **a as usize == l.index())
-            .count();
-        total += g.len();
+        for (a, l) in g.iter().zip(&e.labels) {
+            if let Some(row) = c.get_mut(l.index()) {
+                if let Some(cell) = row.get_mut(*a as usize) {
+                    *cell += 1;
+                }
+            }
+        }
     }
-    Ok(right as f64 / total.max(1) as f64)
+    Ok(c)
 }
 
 /// Learning from the operator's feedback while operating, bounded: each feedback becomes an

@@ -5,6 +5,7 @@
 
 pub mod adapt;
 mod agent;
+pub mod check;
 pub mod day;
 mod episode;
 mod eval;

@@ -83,10 +83,10 @@ pub enum TransportError {
     )]
     PoweredOff,
     /// The system Bluetooth service is not reachable.
-    #[error("Bluetooth: the system service is not reachable ({0}) — on Linux install and start BlueZ 5 (`systemctl start bluetooth`) with the system D-Bus running")]
+    #[error("Bluetooth unreachable ({0}): on Linux start BlueZ 5 and the system D-Bus (`systemctl start bluetooth`)")]
     ServiceUnavailable(String),
     /// The operating system refused access.
-    #[error("Bluetooth: permission denied — on Linux add your user to the `bluetooth` group (or allow BlueZ access in its D-Bus policy); on macOS allow Bluetooth for the terminal in System Settings > Privacy")]
+    #[error("Bluetooth: permission denied — on Linux join the `bluetooth` group (or allow BlueZ in its D-Bus policy); on macOS allow Bluetooth for the terminal (Settings > Privacy)")]
     PermissionDenied,
     /// No such device (not in range, or not scanned yet).
     #[error(
@@ -170,4 +170,43 @@ pub trait Transport: Send + Sync + 'static {
     ) -> impl Future<Output = Result<UnboundedReceiver<LinkEvent>, TransportError>> + Send;
     /// Disconnect.
     fn disconnect(&self, id: &str) -> impl Future<Output = Result<(), TransportError>> + Send;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows `text` takes, word-wrapped at `width` columns (as the console's message line wraps).
+    fn rows(text: &str, width: usize) -> usize {
+        let (mut rows, mut used) = (1, 0);
+        for word in text.split(' ') {
+            let w = word.chars().count();
+            if used > 0 && used + 1 + w > width {
+                rows += 1;
+                used = w;
+            } else {
+                used += w + usize::from(used > 0);
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn a_fatal_error_and_the_fall_back_fit_the_message_rows_at_80_columns() {
+        // The console shows "{err} — replaying the bundled demo (O opens a session)" on up to
+        // three rows: at 80×24 the D-Bus error cut off what happens next.
+        for e in [
+            TransportError::NoAdapter,
+            TransportError::PoweredOff,
+            TransportError::ServiceUnavailable(
+                "Failed to connect to socket /run/dbus/system_bus_socket: No such file or directory"
+                    .into(),
+            ),
+            TransportError::PermissionDenied,
+        ] {
+            assert!(e.is_fatal());
+            let msg = format!("{e} — replaying the bundled demo (O opens a session)");
+            assert!(rows(&msg, 80) <= 3, "{} rows: {msg}", rows(&msg, 80));
+        }
+    }
 }

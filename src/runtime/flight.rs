@@ -137,6 +137,27 @@ impl Change {
             Change::OutOfSight(h) => h.describe(),
         }
     }
+
+    /// A word or two for the status line's arm state ("DISARMED: radio lost"): the status
+    /// line is one row at 80 columns, so the message line carries the whole sentence.
+    pub fn short(self) -> &'static str {
+        match self {
+            Change::Screen => "screen",
+            Change::Source => "source",
+            Change::ArmbandLost => "armband lost",
+            Change::RadioLost => "radio lost",
+            Change::Profile => "profile",
+            Change::Model => "model",
+            Change::Rotation => "rotation",
+            Change::Platform => "platform",
+            Change::TextField => "typing",
+            Change::CalibrationTake => "sync take",
+            Change::Seek => "seek",
+            Change::Speed => "speed",
+            Change::Pause => "pause",
+            Change::OutOfSight(_) => "hidden",
+        }
+    }
 }
 
 /// The arm state: one place, one value.

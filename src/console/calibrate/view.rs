@@ -11,12 +11,24 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::Line;
-use ratatui::widgets::{Axis, Block, Chart, Dataset, Gauge, GraphType, Paragraph, Sparkline, Wrap};
+use ratatui::widgets::{
+    Axis, Block, Chart, Dataset, GraphType, LineGauge, Paragraph, Sparkline, Wrap,
+};
 
 /// Text panels wrap at the screen's width (80 columns would cut their ends), keeping the
 /// leading spaces that align the report's table.
 const WRAP: Wrap = Wrap { trim: false };
 use ratatui::Frame;
+
+/// A progress bar with its words before it, never over it: a label drawn across the filled
+/// part reads as "████702 / 1000 points ███" without colour.
+fn progress(ratio: f64, label: String) -> LineGauge<'static> {
+    LineGauge::default()
+        .ratio(ratio.clamp(0.0, 1.0))
+        .label(label)
+        .filled_symbol("█")
+        .unfilled_symbol("░")
+}
 
 /// What the Calibrate screen shows of the console beside the calibration.
 pub struct ViewCtx<'a> {
@@ -214,10 +226,10 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 cue,
             );
             frame.render_widget(
-                Gauge::default().ratio((elapsed_s / TAKE_S).clamp(0.0, 1.0)).label(format!(
-                    "{} / {TAKE_POINTS} points",
-                    emg.len()
-                )),
+                progress(
+                    elapsed_s / TAKE_S,
+                    format!("{} / {TAKE_POINTS} points", emg.len()),
+                ),
                 gauge,
             );
             let lines: Vec<Line> = ctx
@@ -355,9 +367,10 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             .areas(inner);
             frame.render_widget(Paragraph::new(lines), text);
             frame.render_widget(
-                Gauge::default()
-                    .ratio((*done as f64 / total as f64).clamp(0.0, 1.0))
-                    .label(format!("epoch {done} / {total}")),
+                progress(
+                    *done as f64 / total as f64,
+                    format!("epoch {done} / {total}"),
+                ),
                 gauge,
             );
             training_charts(curve, total, frame, spark);
@@ -565,9 +578,7 @@ fn draw_pose(
         cue,
     );
     frame.render_widget(
-        Gauge::default()
-            .ratio((elapsed_s / total).clamp(0.0, 1.0))
-            .label(format!("{samples} IMU samples")),
+        progress(elapsed_s / total, format!("{samples} IMU samples")),
         gauge,
     );
     let attitude = match ctx.attitude {
