@@ -228,6 +228,12 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     let file = myopilot::profile::ProfileFile {
         heli: Some(myopilot::control::HeliMapping::default()),
         ur5: Some(myopilot::control::ur5::Ur5Mapping::default()),
+        // The held-out takes as EPN classified them: Operate marks an unsure gesture.
+        check: Some(hgr::check::TakeCheck::new(
+            hgr::check::CheckUnit::Takes,
+            true,
+            &outcome.score.confusion,
+        )),
         ..myopilot::profile::ProfileFile::trained(
             &user.name,
             data.display().to_string(),

@@ -193,6 +193,9 @@ pub struct RecalResult {
     pub secs: f64,
     /// Old calibration takes replayed.
     pub replayed: usize,
+    /// How the adapted model names each gesture's windows of the new takes (the profile's
+    /// `[check]` once accepted).
+    pub check: hgr::check::TakeCheck,
 }
 
 /// Result of a background feedback update.

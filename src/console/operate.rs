@@ -5,6 +5,7 @@ use super::app::App;
 use super::theme::{bar, Theme};
 use crate::control::{HeliMode, Mapping};
 use crate::gesture::Gesture;
+use crate::hgr::check::Sureness;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
@@ -139,7 +140,19 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 ),
                 None => Line::from(""),
             });
-            lines.push(Line::from(Span::styled(big, style)));
+            // How far the profile's check (its calibration takes) trusts this answer: an
+            // unsure gesture is marked as such beside it, so the operator doubts it.
+            let mut big_line = vec![Span::styled(big, style)];
+            match app
+                .pipeline()
+                .and_then(|p| p.profile.file.check.as_ref())
+                .map(|c| c.sureness(g))
+            {
+                Some(Sureness::Unsure { .. }) => big_line.push(Span::styled(" unsure", t.alert())),
+                Some(Sureness::Unchecked) => big_line.push(Span::styled(" no take", t.dim())),
+                _ => {}
+            }
+            lines.push(Line::from(big_line));
             // The confidence against the watchdog's floor, in words: a mark beside it would
             // read as "right" even when the prediction is wrong.
             let floor = app.steering().confidence_floor();
@@ -503,12 +516,12 @@ fn chart_key(
     let styled = |i: usize| Span::styled(glyphs[i], Style::new().fg(colors[i]));
     for gap in ["  ", " "] {
         let mut key: Vec<Span> = Vec::new();
-        for i in 0..5 {
+        for (i, name) in names.iter().enumerate() {
             if i > 0 {
                 key.push(Span::raw(gap));
             }
             key.push(styled(i));
-            key.push(Span::raw(format!(" {}", names[i])));
+            key.push(Span::raw(format!(" {name}")));
         }
         let line = Line::from(key);
         if line.width() <= width as usize {

@@ -101,7 +101,13 @@ pub fn adaptation_job(
             .map_err(|e| e.to_string())?;
         }
         let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+        let check = hgr::check::TakeCheck::new(
+            hgr::check::CheckUnit::Windows,
+            false,
+            &hgr::day::window_confusion(&net, &new).map_err(|e| e.to_string())?,
+        );
         Ok(Box::new(RecalResult {
+            check,
             varmap,
             net,
             rotation,
@@ -140,6 +146,8 @@ pub fn accept_job(
         file.rotation = Some(rotation);
     }
     file.imu = imu.or(file.imu);
+    // How sure the new version is of each gesture, from the takes it was recalibrated on.
+    file.check = Some(res.check.clone());
     let dir = pl.profile.dir.clone();
     let (net, varmap) = (res.net.clone(), res.varmap.clone());
     move || {
@@ -184,20 +192,62 @@ pub fn accept_job(
 /// `deterministic` (scripts) leaves the seconds out.
 pub fn result_lines(r: &RecalResult, name: &str, deterministic: bool) -> Vec<Line<'static>> {
     let bold = Style::new().add_modifier(Modifier::BOLD);
-    vec![
+    let mut lines = vec![
         Line::styled(format!("recalibration of {name}"), bold),
         Line::from(rotation_line(r)),
         Line::from(format!(
-            "window accuracy on the new takes: {:.1} % before, {:.1} % after ({} old takes replayed{})",
-            100.0 * r.before,
-            100.0 * r.after,
+            "window accuracy on the new takes: {} before, {} after ({} old takes replayed{})",
+            share(r.before, deterministic),
+            share(r.after, deterministic),
             r.replayed,
-            if deterministic { String::new() } else { format!(", {:.1} s", r.secs) }
+            if deterministic {
+                String::new()
+            } else {
+                format!(", {:.1} s", r.secs)
+            }
         )),
         Line::from("(the takes it trained on: this shows it took them in, not how it generalises)"),
         Line::from(""),
-        Line::styled("y accept (a new model version; u in Operate goes back) · n redo the takes", bold),
-    ]
+    ];
+    lines.extend(check_lines(&r.check, deterministic));
+    lines.extend([
+        Line::from(""),
+        Line::styled(
+            "y accept (a new model version; u in Operate goes back) · n redo the takes",
+            bold,
+        ),
+    ]);
+    lines
+}
+
+/// A share as "81.3 %"; `masked` (scripts) as "··.· %": which side of a window's answer a
+/// near value falls depends on the float path, and a snapshot must hold on any CPU.
+fn share(v: f64, masked: bool) -> String {
+    if masked {
+        "··.· %".into()
+    } else {
+        format!("{:.1} %", 100.0 * v)
+    }
+}
+
+/// The check's lines: how sure the model is of each gesture, from the takes.
+pub fn check_lines(check: &hgr::check::TakeCheck, masked: bool) -> Vec<Line<'static>> {
+    let what = match (check.unit, check.held_out) {
+        (hgr::check::CheckUnit::Takes, true) => "of the held-out takes",
+        (hgr::check::CheckUnit::Takes, false) => "of your takes",
+        (hgr::check::CheckUnit::Windows, true) => "of the held-out takes' windows",
+        (hgr::check::CheckUnit::Windows, false) => "of your takes' windows",
+    };
+    let mut lines = vec![Line::from(format!(
+        "how sure, per gesture ({what} named right; Operate marks an unsure one):"
+    ))];
+    lines.extend(
+        check
+            .describe(masked)
+            .into_iter()
+            .map(|w| Line::from(format!("  {w}"))),
+    );
+    lines
 }
 
 /// The panel of a new user's quick (or none) calibration from the general model: the mode,
@@ -224,24 +274,32 @@ pub fn general_result_lines(
     };
     let accuracy = if mode == super::calibrate::CalibrationMode::Quick {
         format!(
-            "window accuracy on your takes: {:.1} % turned, before the fine-tune; {:.1} % after",
-            100.0 * r.before,
-            100.0 * r.after
+            "window accuracy on your takes: {} turned, before the fine-tune; {} after",
+            share(r.before, deterministic),
+            share(r.after, deterministic)
         )
     } else {
         format!(
-            "window accuracy on the waveOut take: {:.1} %",
-            100.0 * r.after
+            "window accuracy on the waveOut take: {}",
+            share(r.after, deterministic)
         )
     };
-    vec![
+    let mut lines = vec![
         Line::styled(what, bold),
         Line::from(rotation_line(r)),
         Line::from(accuracy),
         Line::from("(no take is held out: this shows the takes were understood, not how it generalises; try it in Operate)"),
         Line::from(""),
-        Line::styled(format!("y save as profile {name} and use it · n redo the takes"), bold),
-    ]
+    ];
+    lines.extend(check_lines(&r.check, deterministic));
+    lines.extend([
+        Line::from(""),
+        Line::styled(
+            format!("y save as profile {name} and use it · n redo the takes"),
+            bold,
+        ),
+    ]);
+    lines
 }
 
 /// What the waveOut take showed of the armband's rotation, in a line.

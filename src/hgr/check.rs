@@ -112,7 +112,7 @@ impl TakeCheck {
                         s.push_str(&format!(": read as {}", o.label()));
                     }
                     if let Some(p) = precision.filter(|p| *p < SURE_SHARE) {
-                        s.push_str(&format!("; named {} {} right", g.label(), pct(p)));
+                        s.push_str(&format!("; when it says {}, {} right", g.label(), pct(p)));
                     }
                     s
                 }

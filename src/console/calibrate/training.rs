@@ -71,6 +71,12 @@ pub fn save_profile(
         heli: Some(p.heli),
         ur5: Some(crate::control::ur5::Ur5Mapping::default()),
         imu: p.imu,
+        // The held-out takes as EPN classified them: how sure it is of each gesture.
+        check: Some(hgr::check::TakeCheck::new(
+            hgr::check::CheckUnit::Takes,
+            true,
+            &outcome.score.confusion,
+        )),
         ..crate::profile::ProfileFile::trained(
             &p.name,
             "calibration/ (recorded in the console)".into(),
@@ -129,6 +135,7 @@ pub fn save_from_general(
         model_version: 1,
         general: None,
         rotation,
+        check: Some(res.check.clone()),
         ..general.file.clone()
     };
     let report = serde_json::json!({

@@ -408,6 +408,28 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 "{}all gestures",
                 if *selected == GESTURE_COUNT { "▶" } else { " " }
             )));
+            // The profile's check: what Operate will mark as unsure.
+            let check = crate::hgr::check::TakeCheck::new(
+                crate::hgr::check::CheckUnit::Takes,
+                true,
+                &s.confusion,
+            );
+            let unsure: Vec<&str> = Gesture::ALL
+                .into_iter()
+                .filter(|g| {
+                    !matches!(check.sureness(*g), crate::hgr::check::Sureness::Sure { .. })
+                })
+                .map(|g| g.label())
+                .collect();
+            lines.push(Line::from(if unsure.is_empty() {
+                "Operate marks no gesture unsure.".to_string()
+            } else {
+                format!(
+                    "Operate marks as unsure: {} (under {:.0} % right either way on the held-out takes).",
+                    unsure.join(", "),
+                    100.0 * crate::hgr::check::SURE_SHARE
+                )
+            }));
             lines.push(Line::from(""));
             lines.push(if *confirm_all {
                 Line::styled(
