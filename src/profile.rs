@@ -510,8 +510,16 @@ fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), ProfileError> {
             },
         )?;
     }
-    std::fs::rename(&tmp, path).map_err(|source| ProfileError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    // On disk before the rename, as write_atomically does: a crash leaves the old weights or
+    // the new, never a renamed file still in the page cache.
+    std::fs::File::open(&tmp)
+        .and_then(|f| f.sync_all())
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|source| {
+            let _ = std::fs::remove_file(&tmp);
+            ProfileError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
+        })
 }

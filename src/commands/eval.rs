@@ -200,6 +200,20 @@ fn print_delays(out: &mut impl Write, json: bool, sets: &[[hgr::EventDelays; 2]]
             let line = format!("streaming recognizer, stride {stride}: onset → event median {med:.2} s, 90th percentile {p90:.2} s ({} events, {missed} gesture samples without the right event)", all.len());
             say(out, json, &line)?;
         }
+        let moved: Vec<f64> = sets
+            .iter()
+            .flat_map(|d| d[k].from_movement_s.iter().copied())
+            .collect();
+        let first_right: usize = sets.iter().map(|d| d[k].first_right).sum();
+        let gestures = all.len() + missed;
+        let (rest, rest_events): (usize, usize) = sets
+            .iter()
+            .map(|d| (d[k].rest_samples, d[k].rest_events))
+            .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        if let Some((med, p90)) = hgr::median_p90(&moved) {
+            let line = format!("streaming recognizer, stride {stride}: movement onset → right event median {med:.2} s, 90th percentile {p90:.2} s; first event right in {:.1} % of {gestures} gesture samples; {rest_events} events in {rest} rest samples", 100.0 * first_right as f64 / gestures.max(1) as f64);
+            say(out, json, &line)?;
+        }
     }
     Ok(())
 }

@@ -38,11 +38,19 @@ pub struct EventDelays {
     pub stride: usize,
     /// One delay per sample whose gesture was recognised, seconds.
     pub delays_s: Vec<f64>,
+    /// The same delays from the movement's onset ([`super::onset::movement_onset`] against
+    /// the user's rest level in their training split), seconds: the system's own delay,
+    /// without the person's reaction to the cue.
+    #[serde(default)]
+    pub from_movement_s: Vec<f64>,
     /// Gesture samples with no event of the right gesture.
     pub missed: usize,
     /// Gesture samples whose first event named another gesture (the right one may follow).
     #[serde(default)]
     pub wrong_first: usize,
+    /// Gesture samples whose first event was the right gesture.
+    #[serde(default)]
+    pub first_right: usize,
     /// noGesture samples replayed.
     #[serde(default)]
     pub rest_samples: usize,
@@ -69,6 +77,9 @@ pub struct ReplayedSample {
     pub gesture: Gesture,
     /// First groundTruth point (frame index) of a gesture sample; `None` for noGesture.
     pub onset: Option<usize>,
+    /// The movement's onset in it (frame index, the rule against the user's rest
+    /// level); `None` for noGesture, or when the user's training split holds no rest.
+    pub movement_onset: Option<usize>,
     /// The agent's greedy label per window, in order.
     pub labels: Vec<Gesture>,
     /// Frame index just past each window's last frame.
@@ -92,6 +103,9 @@ pub fn replay_labels(
     })
     .map_err(|e| TrainError::Setting(e.to_string()))?;
     let window = featurizer.config().window;
+    // The user's rest level, from the takes they trained on (as the console would have it).
+    let rest =
+        super::onset::RestLevel::from_takes(&user.split(Split::Training).collect::<Vec<_>>());
     let mut out = Vec::new();
     for sample in user.split(split) {
         let Some(g) = sample.gesture else {
@@ -127,6 +141,9 @@ pub fn replay_labels(
         out.push(ReplayedSample {
             gesture: g,
             onset,
+            movement_onset: onset
+                .zip(rest.as_ref())
+                .map(|(o, r)| super::onset::movement_onset(&sample.emg, o, r)),
             labels,
             ends: obs.iter().map(|o| o.end_frame(window)).collect(),
         });
@@ -166,11 +183,18 @@ pub fn delays_of(
             out.rest_events += events;
             continue;
         };
-        if first.is_some_and(|f| f != s.gesture) {
-            out.wrong_first += 1;
+        match first {
+            Some(f) if f != s.gesture => out.wrong_first += 1,
+            Some(_) => out.first_right += 1,
+            None => {}
         }
         match found {
-            Some(end) => out.delays_s.push((end as f64 - onset as f64) / 200.0),
+            Some(end) => {
+                out.delays_s.push((end as f64 - onset as f64) / 200.0);
+                if let Some(m) = s.movement_onset {
+                    out.from_movement_s.push((end as f64 - m as f64) / 200.0);
+                }
+            }
             None => out.missed += 1,
         }
     }
@@ -296,6 +320,8 @@ mod tests {
         ReplayedSample {
             gesture,
             onset,
+            // The movement starts 40 points (0.2 s) after the label.
+            movement_onset: onset.map(|o| o + 40),
             labels: labels.to_vec(),
             ends: (0..labels.len() as u64).map(|k| 300 + 40 * k).collect(),
         }
@@ -326,8 +352,12 @@ mod tests {
         assert!((d.delays_s[0] - 0.6).abs() < 1e-12, "{:?}", d.delays_s);
         // Pinch fires at window 7: end 580, onset 340 → 1.2 s.
         assert!((d.delays_s[1] - 1.2).abs() < 1e-12, "{:?}", d.delays_s);
-        assert_eq!((d.missed, d.wrong_first), (1, 1));
+        assert_eq!((d.missed, d.wrong_first, d.first_right), (1, 1, 1));
         assert_eq!((d.rest_samples, d.rest_events), (1, 1));
+        // From the movement's onset, 0.2 s less each.
+        assert_eq!(d.from_movement_s.len(), 2);
+        assert!((d.from_movement_s[0] - 0.4).abs() < 1e-12);
+        assert!((d.from_movement_s[1] - 1.0).abs() < 1e-12);
         // One window fires at once: Fist at window 1 (end 340) → 0.2 s.
         let one = delays_of(
             &replayed[..1],
