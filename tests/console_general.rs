@@ -67,7 +67,7 @@ fn the_none_calibration_turns_the_general_model_to_the_user_without_training() {
     );
     key(app, "y");
     assert!(
-        matches!(&app.calibration.phase, Phase::Saved(n) if n == "dan"),
+        matches!(&app.calibration.phase, Phase::Saved(n, None) if n == "dan"),
         "{}",
         message(app)
     );

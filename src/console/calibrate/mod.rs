@@ -91,8 +91,9 @@ pub enum Phase {
         /// The profile's name.
         name: String,
     },
-    /// Saved and in use.
-    Saved(String),
+    /// Saved and in use: the profile's name, and what the save said when it was not a new
+    /// profile (a recalibration's new version, or the bundled demo's, kept for this session only).
+    Saved(String, Option<String>),
     /// Training or saving failed.
     Failed(String),
 }
@@ -276,7 +277,7 @@ impl Calibration {
 
     /// Takes were made and are not in a saved profile yet (quitting asks first).
     pub fn unsaved(&self) -> bool {
-        !self.takes.is_empty() && !matches!(self.phase, Phase::Saved(_) | Phase::Failed(_))
+        !self.takes.is_empty() && !matches!(self.phase, Phase::Saved(..) | Phase::Failed(_))
     }
 
     /// The text field (the user's name) is open: the Setup phase.
@@ -349,7 +350,7 @@ impl Calibration {
                 (NudgeEarlier, ""),
                 (NudgeLater, "choose"),
             ],
-            Phase::Saved(_) | Phase::Failed(_) => vec![(StartTake, "new calibration")],
+            Phase::Saved(..) | Phase::Failed(_) => vec![(StartTake, "new calibration")],
             Phase::Recording { .. } | Phase::Pose { .. } | Phase::Training { .. } => Vec::new(),
         };
         h.splice(0..0, always);
@@ -592,7 +593,7 @@ impl Calibration {
                 self.takes.clear();
                 self.begin_take(ctx, &mut fx);
             }
-            (Phase::Saved(_) | Phase::Failed(_), Action::StartTake) => {
+            (Phase::Saved(..) | Phase::Failed(_), Action::StartTake) => {
                 let mode = self.mode;
                 *self = Calibration::new(self.hyper);
                 self.mode = mode;
@@ -779,12 +780,18 @@ impl Calibration {
             let (job, fx) = match result {
                 JobResult::ModelVersion { job, outcome, .. } => (
                     job,
-                    outcome
-                        .map(|(update, message)| vec![Effect::UseModel(update), notice(&message)]),
+                    outcome.map(|(update, message)| {
+                        (
+                            Some(message.clone()),
+                            vec![Effect::UseModel(update), notice(&message)],
+                        )
+                    }),
                 ),
                 JobResult::ProfileWritten { job, outcome } => (
                     job,
-                    outcome.map(|(name, pipeline)| vec![Effect::UseProfile { name, pipeline }]),
+                    outcome.map(|(name, pipeline)| {
+                        (None, vec![Effect::UseProfile { name, pipeline }])
+                    }),
                 ),
                 _ => return Vec::new(),
             };
@@ -792,8 +799,8 @@ impl Calibration {
                 return Vec::new();
             }
             return match fx {
-                Ok(fx) => {
-                    self.phase = Phase::Saved(name.clone());
+                Ok((said, fx)) => {
+                    self.phase = Phase::Saved(name.clone(), said);
                     fx
                 }
                 Err(e) => {

@@ -465,9 +465,13 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             .wrap(WRAP),
             inner,
         ),
-        Phase::Saved(dir) => frame.render_widget(
+        Phase::Saved(dir, said) => frame.render_widget(
             Paragraph::new(vec![
-                Line::from(format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use.")),
+                // A new version (or the bundled demo's, kept for this session) says what it did.
+                Line::from(match said {
+                    Some(said) => format!("{said}; it is the model in use now."),
+                    None => format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use."),
+                }),
                 Line::from("Enter starts another calibration; F1 goes to Operate."),
             ])
             .wrap(WRAP),
