@@ -14,6 +14,9 @@ use ratatui::Frame;
 
 pub use super::app::MIN_SIZE;
 
+/// How long the message line shows a message, seconds of console time.
+pub const MESSAGE_S: f64 = 10.0;
+
 /// Draw the whole console.
 pub fn draw(app: &App, frame: &mut Frame) {
     let area = frame.area();
@@ -47,7 +50,14 @@ pub fn draw(app: &App, frame: &mut Frame) {
     }
     // The status message is shown whole: it wraps onto up to three rows when it is wider than
     // the screen (a fix at the end of a long message must not be cut off).
-    let msg = app.message.as_ref().map(|(_, m)| m.as_str()).unwrap_or("");
+    // A message is news: after MESSAGE_S it goes (a mode it named may have changed since;
+    // the status line keeps the arm state and its reason). A question stays until answered.
+    let msg = app
+        .message
+        .as_ref()
+        .filter(|(at, _)| app.quit_asked.is_some() || app.clock_s - at < MESSAGE_S)
+        .map(|(_, m)| m.as_str())
+        .unwrap_or("");
     let msg_width = Line::from(msg).width() as u16;
     let msg_rows = if msg_width > area.width {
         (msg_width.div_ceil(area.width.max(1)) + 1).min(3)
@@ -138,7 +148,10 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     } else if app.stopped() {
         spans.push(Span::styled(" STOPPED ", t.alert()));
     } else {
-        spans.push(Span::styled(" disarmed ", t.dim()));
+        spans.push(Span::styled(
+            format!(" disarmed {} ", app.flight.quiet_why()),
+            t.dim(),
+        ));
     }
     let wd = app.safety();
     let wd_style = if wd == SafetyState::Active {
@@ -329,7 +342,13 @@ fn hint_lines(app: &App, width: u16, t: &Theme) -> Vec<Line<'static>> {
         app.calibration.hints()
     } else {
         let acts = hint_actions(scope);
-        acts.iter().map(|a| (*a, short_name(*a))).collect()
+        acts.iter()
+            .map(|a| match a {
+                // The arm key's word says what it does now.
+                Action::ToggleArm if app.armed() => (*a, "disarm"),
+                _ => (*a, short_name(*a)),
+            })
+            .collect()
     };
     // One group per hint: its key(s) and word ("left/right span" is one group).
     let mut groups: Vec<Vec<Span<'static>>> = Vec::new();

@@ -89,7 +89,7 @@ pub(crate) fn view(
     }
     lines.push(Line::from(""));
     lines.push(Line::from(
-        "Keys from keymaps/default.toml + your --keymap file.",
+        "Keys from keymaps/default.toml (a --keymap FILE is laid over it).",
     ));
     // Two columns when one would not hold every binding and each column holds the widest
     // line whole; otherwise one column that scrolls (a cut description reads as another key).

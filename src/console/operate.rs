@@ -63,8 +63,9 @@ fn columns(width: u16) -> [u16; 3] {
     [left, middle, width.saturating_sub(left + middle)]
 }
 
-/// The strip's letter for a gesture: one each, none shared (`·` for relax).
-fn letter(g: Gesture) -> char {
+/// The strip's letter for a gesture: one each, none shared (`·` for relax); the Replay
+/// timeline uses the same.
+pub(super) fn letter(g: Gesture) -> char {
     match g {
         Gesture::NoGesture => '·',
         Gesture::WaveIn => 'i',
@@ -274,8 +275,31 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         .collect();
         lines.push(Line::from(parts.join(", ")));
     }
+    // Where the panel has the room, what each gesture commands (as the help opens with), so
+    // the screen alone says it; a smaller terminal keeps it in the help.
+    let commands = super::draw::gesture_commands(app);
+    let (rows, cols) = (
+        area.height.saturating_sub(2) as usize,
+        area.width.saturating_sub(2) as usize,
+    );
+    let needs: usize = commands
+        .iter()
+        .map(|c| Line::from(c.as_str()).width().div_ceil(cols.max(1)).max(1))
+        .sum();
+    if cols >= 30 && lines.len() + 1 + needs <= rows {
+        lines.push(Line::from(""));
+        for (i, c) in commands.into_iter().enumerate() {
+            lines.push(if i == 0 {
+                Line::styled(c, t.dim())
+            } else {
+                Line::from(c)
+            });
+        }
+    }
     frame.render_widget(
-        Paragraph::new(lines).block(Block::bordered().title(" gesture ")),
+        Paragraph::new(lines)
+            .wrap(ratatui::widgets::Wrap { trim: false })
+            .block(Block::bordered().title(" gesture ")),
         area,
     );
 }
@@ -549,7 +573,12 @@ fn draw_ur5(
 ) {
     use crate::platform::ur5::kinematics::{forward, position};
     use crate::platform::ur5::scene::WALL_X;
-    let block = Block::bordered().title(" ur5-sim · paint on the wall (Y–Z) ");
+    // The title fits the panel whole (80 columns give it 28 cells).
+    let block = Block::bordered().title(if area.width >= 40 {
+        " ur5-sim · paint on the wall (Y–Z) "
+    } else {
+        " ur5-sim · wall (Y–Z) "
+    });
     let inner = block.inner(area);
     frame.render_widget(block, area);
     // A narrow panel wraps the figures rather than cutting them.
@@ -634,7 +663,7 @@ fn draw_ur5(
             .x_axis(
                 Axis::default()
                     .bounds([-0.5, 0.5])
-                    .labels(["y −0.5 m".to_string(), "+0.5".to_string()]),
+                    .labels(["y −0.5 m".to_string(), "+0.5 m".to_string()]),
             )
             .y_axis(
                 Axis::default()

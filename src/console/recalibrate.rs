@@ -280,7 +280,7 @@ pub fn general_result_lines(
         )
     } else {
         format!(
-            "window accuracy on the waveOut take: {}",
+            "window accuracy on the waveOut take (its relax lead-in and the wave out): {}",
             share(r.after, deterministic)
         )
     };
@@ -292,6 +292,14 @@ pub fn general_result_lines(
         Line::from(""),
     ];
     lines.extend(check_lines(&r.check, deterministic));
+    // Unsure gestures are said before the keys: a profile that misreads them still saves.
+    let doubtful = r.check.count_not_sure();
+    if doubtful > 0 {
+        lines.push(Line::styled(
+            format!("{doubtful} of 6 gestures unsure or untried: n redoes the takes; a full calibration (←/→ on the setup) learns them from more takes"),
+            bold,
+        ));
+    }
     lines.extend([
         Line::from(""),
         Line::styled(

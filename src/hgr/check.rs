@@ -90,6 +90,14 @@ impl TakeCheck {
         }
     }
 
+    /// How many gestures are not [`Sureness::Sure`] (unsure, or without a take).
+    pub fn count_not_sure(&self) -> usize {
+        Gesture::ALL
+            .into_iter()
+            .filter(|g| !matches!(self.sureness(*g), Sureness::Sure { .. }))
+            .count()
+    }
+
     /// The report's words for each gesture, one per gesture: its share right, what it was
     /// read as, and "unsure" or "no take". `masked` (scripts) leaves the figures out, whose
     /// last digits depend on the float path.
@@ -195,6 +203,7 @@ mod tests {
             Sureness::Unsure { .. }
         ));
         assert_eq!(c.sureness(Gesture::Fist), Sureness::Unchecked);
+        assert_eq!(c.count_not_sure(), 4);
     }
 
     #[test]

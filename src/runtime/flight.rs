@@ -155,7 +155,10 @@ impl Change {
             Change::Seek => "seek",
             Change::Speed => "speed",
             Change::Pause => "pause",
-            Change::OutOfSight(_) => "hidden",
+            Change::OutOfSight(Hidden::TooSmall) => "too small",
+            Change::OutOfSight(Hidden::Overlay) => "overlay",
+            Change::OutOfSight(Hidden::Question) => "question",
+            Change::OutOfSight(Hidden::NoPanel) => "no panel",
         }
     }
 }
@@ -288,6 +291,9 @@ pub struct FlightLoop {
     ur5_mapping: Ur5Mapping,
     imu_calibration: Option<ImuCalibration>,
     arm: ArmState,
+    /// Why the loop is in [`ArmState::Disarmed`], for the status line: the operator's key,
+    /// the start on a real machine, or a new platform.
+    quiet_why: &'static str,
     armband_streaming: bool,
     radio_connected: bool,
     sight: Sight,
@@ -367,6 +373,7 @@ impl FlightLoop {
             ur5_mapping,
             imu_calibration: imu,
             arm,
+            quiet_why: "at start",
             armband_streaming: false,
             radio_connected: false,
             sight: Sight::Shown,
@@ -387,6 +394,12 @@ impl FlightLoop {
     /// The arm state.
     pub fn arm_state(&self) -> ArmState {
         self.arm
+    }
+
+    /// Why the loop is disarmed in [`ArmState::Disarmed`] ("by you", "at start", "new
+    /// platform"), for the status line.
+    pub fn quiet_why(&self) -> &'static str {
+        self.quiet_why
     }
 
     /// Setpoints follow the operator.
@@ -597,6 +610,7 @@ impl FlightLoop {
         if self.armed() {
             self.make_safe_now();
             self.arm = ArmState::Disarmed;
+            self.quiet_why = "by you";
             self.on_disarm();
         }
     }
@@ -879,6 +893,7 @@ impl FlightLoop {
         // Disarmed on the new platform, which starts from its rest pose: the helicopter
         // Commander's setpoint (held from the platform before) starts there too.
         self.arm = ArmState::Disarmed;
+        self.quiet_why = "new platform";
         self.radio_connected = false;
         let m = &mut self.commander.mapping.mapper;
         let rest = HeliMapper::new(m.mapping, m.limits).setpoint();

@@ -373,8 +373,15 @@ impl Calibration {
                     Some("a profile name has at most 40 characters".into())
                 }
             }
+            Some(' ') => Some(
+                "a space can't be in a profile name (it names a folder): use - or _ (fred-lee)"
+                    .into(),
+            ),
+            Some('?') => Some(
+                "'?' can't be in a profile name: to get help, esc leaves the field, then ?".into(),
+            ),
             Some(c) => Some(format!(
-                "'{c}' can't be in a profile name (letters, digits, - and _); to get help, esc leaves the field, then ?"
+                "'{c}' can't be in a profile name (letters, digits, - and _)"
             )),
             None => {
                 self.name.pop();
@@ -1055,4 +1062,25 @@ impl Calibration {
 
 fn notice(m: &str) -> Effect {
     Effect::Notice(m.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_name_refuses_what_a_folder_name_cannot_hold_and_says_what_to_type() {
+        let mut c = Calibration::new(Hyper::default());
+        for ch in "fred".chars() {
+            assert_eq!(c.text(Some(ch)), None);
+        }
+        // A space is refused visibly, with the spelling to use instead.
+        let said = c.text(Some(' ')).expect("refused");
+        assert!(said.contains("use - or _"), "{said}");
+        assert_eq!(c.name, "fred");
+        assert!(c.text(Some('?')).expect("refused").contains("help"));
+        assert_eq!(c.text(Some('-')), None);
+        assert_eq!(c.text(Some('l')), None);
+        assert_eq!(c.name, "fred-l");
+    }
 }

@@ -383,7 +383,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             let s = &outcome.score;
             let mut lines = vec![
                 Line::from(format!(
-                    "held-out takes: {}   classification {:.1} %   recognition {:.1} %   (trained in {:.1} s)",
+                    "held-out takes: {}   classification {:.1} % (the take's gesture named)   recognition {:.1} % (and when it was made)   (trained in {:.1} s)",
                     s.samples,
                     100.0 * s.classification,
                     100.0 * s.recognition,

@@ -35,6 +35,23 @@ fn free_session_path(dir: &Path, stem: &str) -> PathBuf {
         .unwrap_or(first)
 }
 
+/// A free name for an export at `first` (`STEM.epn.json`): itself, else `STEM-2.epn.json`,
+/// `STEM-3.epn.json`, …, so an earlier export (perhaps edited, perhaps tracked) is kept.
+fn free_export_path(first: &Path) -> PathBuf {
+    if !first.exists() {
+        return first.to_path_buf();
+    }
+    let name = first
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stem = name.strip_suffix(".epn.json").unwrap_or(&name).to_string();
+    (2u32..)
+        .map(|n| first.with_file_name(format!("{stem}-{n}.epn.json")))
+        .find(|p| !p.exists())
+        .unwrap_or_else(|| first.to_path_buf())
+}
+
 /// A copy of the session to annotate, written with the first save.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PendingCopy {
@@ -379,9 +396,12 @@ impl Replay {
         }
     }
 
-    /// `e` on Replay: save, then export the labelled spans as EPN JSON beside the session.
+    /// `x` on Replay: save the labels when changed, then export the labelled spans as EPN
+    /// JSON beside the session, under a free name (an earlier export is never overwritten),
+    /// and say both in one line.
     pub(super) fn export_labels(&mut self, ctx: Ctx<'_>, out: &mut Vec<Effect>) {
         let mut path = ctx.session_path.clone();
+        let mut saved = None;
         if self.dirty || self.pending_copy.is_some() {
             let Ctx {
                 player,
@@ -404,6 +424,14 @@ impl Replay {
             if self.dirty {
                 return;
             }
+            // The save's own words go into the export's line.
+            saved = out.pop().and_then(|e| match e {
+                Effect::Say(t) => Some(t),
+                other => {
+                    out.push(other);
+                    None
+                }
+            });
         }
         let Some(path) = path else {
             say(
@@ -412,13 +440,40 @@ impl Replay {
             );
             return;
         };
-        let target = path.with_extension("epn.json");
+        let first = path.with_extension("epn.json");
+        let target = free_export_path(&first);
+        let kept = if target != first {
+            format!(" ({} kept)", file_label(&first))
+        } else {
+            String::new()
+        };
+        let saved = saved.map(|t| format!("{t}; ")).unwrap_or_default();
         match crate::session::export_epn(std::slice::from_ref(&path), &target, None) {
             Ok(n) => {
                 let name = file_label(&target);
-                say(out, format!("exported {n} sample(s) as EPN JSON to {name}"))
+                say(
+                    out,
+                    format!("{saved}exported {n} sample(s) as EPN JSON to {name}{kept}"),
+                )
             }
-            Err(e) => say(out, format!("not exported: {e}")),
+            Err(e) => say(out, format!("{saved}not exported: {e}")),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_export_never_overwrites_an_earlier_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = dir.path().join("s.epn.json");
+        assert_eq!(free_export_path(&first), first);
+        std::fs::write(&first, "kept").unwrap();
+        let second = free_export_path(&first);
+        assert_eq!(second, dir.path().join("s-2.epn.json"));
+        std::fs::write(&second, "kept too").unwrap();
+        assert_eq!(free_export_path(&first), dir.path().join("s-3.epn.json"));
     }
 }

@@ -31,13 +31,15 @@ pub(crate) fn draw(
 ) {
     let Some(p) = player else {
         frame.render_widget(
-            Paragraph::new("no session is being replayed (start with --source replay FILE)"),
+            Paragraph::new("no session is being replayed: O picks one (sessions/, the bundled demo), or start with --source replay FILE"),
             body,
         );
         return;
     };
+    // Two lines of head (the playhead, then what `m` marks and whether anything is unsaved),
+    // each wrapping rather than cut at 80 columns.
     let [head, bar_area, list] = Layout::vertical([
-        Constraint::Length(3),
+        Constraint::Length(if body.width < 100 { 5 } else { 4 }),
         Constraint::Length(6),
         Constraint::Min(4),
     ])
@@ -66,11 +68,20 @@ pub(crate) fn draw(
         ]),
     ];
     frame.render_widget(
-        Paragraph::new(head_lines).block(Block::bordered().title(" replay ")),
+        Paragraph::new(head_lines)
+            .wrap(ratatui::widgets::Wrap { trim: true })
+            .block(Block::bordered().title(" replay ")),
         Rect::new(head.x, head.y, head.width, head.height),
     );
     // Whole-session timeline.
-    let block = Block::bordered().title(" session: labels / recorded predictions / playhead ");
+    // Without colour the gestures are told apart by their letters (Operate's), named below.
+    let block = Block::bordered()
+        .title(" session: labels / recorded predictions / playhead ")
+        .title_bottom(if bar_area.width >= 84 {
+            " · relax  i wave in  o wave out  f fist  h open  p pinch "
+        } else {
+            " ·relax i wave in o wave out f fist h open p pinch "
+        });
     let inner = block.inner(bar_area);
     frame.render_widget(block, bar_area);
     let w = inner.width as usize;
@@ -81,9 +92,11 @@ pub(crate) fn draw(
         match p.label_at(col_t(c)) {
             Some(l) => label_row.push(Span::styled(
                 if l.gesture == Gesture::NoGesture {
-                    "·"
+                    "·".to_string()
+                } else if t.color {
+                    "█".to_string()
                 } else {
-                    "█"
+                    crate::console::operate::letter(l.gesture).to_string()
                 },
                 t.gesture(l.gesture),
             )),
@@ -94,7 +107,16 @@ pub(crate) fn draw(
     for e in &p.recorded_events {
         let c = ((e.t / dur) * w as f64) as usize;
         if c < w {
-            pred_row[c] = e.gesture.label().chars().next().unwrap_or('?');
+            pred_row[c] = crate::console::operate::letter(e.gesture);
+        }
+    }
+    if p.recorded_events.is_empty() {
+        // Say why the row is empty (a recording made without the console has none).
+        let why: Vec<char> = "  (no predictions recorded in this session)"
+            .chars()
+            .collect();
+        for (c, ch) in pred_row.iter_mut().zip(why) {
+            *c = ch;
         }
     }
     let mut cursor = vec![' '; w];
@@ -135,15 +157,25 @@ pub(crate) fn draw(
     let rows = list.height.saturating_sub(3) as usize;
     let sel = r.selected.unwrap_or(0);
     let first = sel.saturating_sub(rows.saturating_sub(1));
+    // The note column: what is left of the row after number, times and gesture (33 cells).
+    let note_cells = (list.width as usize).saturating_sub(2 + 33 + 1).max(8);
     for (i, l) in p.labels.iter().enumerate().skip(first).take(rows.max(1)) {
         let selected = r.selected == Some(i);
-        let note = if selected {
-            match &r.note_input {
-                Some(n) => format!("{n}▏ (Enter keeps, Esc cancels)"),
-                None => l.note.clone(),
+        // Being typed, the note shows its end and the cursor (the hint line holds the keys);
+        // otherwise a note too long for its column ends in "…", never cut silently.
+        let note = match (&r.note_input, selected) {
+            (Some(n), true) => {
+                let typed: Vec<char> = n.chars().collect();
+                let keep = note_cells.saturating_sub(2);
+                let tail: String = typed[typed.len().saturating_sub(keep)..].iter().collect();
+                let lead = if typed.len() > keep { "…" } else { "" };
+                format!("{lead}{tail}▏")
             }
-        } else {
-            l.note.clone()
+            _ if l.note.chars().count() > note_cells => {
+                let head: String = l.note.chars().take(note_cells.saturating_sub(1)).collect();
+                format!("{head}…")
+            }
+            _ => l.note.clone(),
         };
         let style = if selected {
             Style::new().add_modifier(Modifier::REVERSED)
