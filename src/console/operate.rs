@@ -127,20 +127,22 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             } else {
                 Style::new().add_modifier(Modifier::BOLD | Modifier::REVERSED)
             };
-            lines.push(match practice {
-                Some(c) if c.active => {
-                    Line::styled(format!("practice: {} NOW", c.gesture.label()), t.alert())
-                }
-                Some(c) => Line::styled(
+            // Rows are few at 80×24: a line is only drawn when it says something.
+            match practice {
+                Some(c) if c.active => lines.push(Line::styled(
+                    format!("practice: {} NOW", c.gesture.label()),
+                    t.alert(),
+                )),
+                Some(c) => lines.push(Line::styled(
                     format!(
-                        "practice: {} in {:.0} s",
+                        "practice: {} next, in {:.0} s",
                         c.gesture.label(),
                         c.starts_in_s.ceil()
                     ),
                     t.dim(),
-                ),
-                None => Line::from(""),
-            });
+                )),
+                None => {}
+            }
             // How far the profile's check (its calibration takes) trusts this answer: an
             // unsure gesture is marked as such beside it, so the operator doubts it.
             let mut big_line = vec![Span::styled(big, style)];
@@ -179,11 +181,17 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             }));
             // Right or wrong only against the replay's label for this window.
             let label = app.timeline.back().and_then(|p| p.truth);
-            lines.push(match label {
-                Some(l) if l == g => Line::from(format!("✓ matches label {}", l.label())),
-                Some(l) => Line::styled(format!("✗ label: {}", l.label()), t.alert()),
-                None => Line::from(""),
-            });
+            match label {
+                Some(l) if l == g => {
+                    lines.push(Line::from(format!("✓ matches label {}", l.label())))
+                }
+                Some(l) => lines.push(Line::styled(format!("✗ label: {}", l.label()), t.alert())),
+                // A labelled source keeps the row between its labels, so nothing below jumps.
+                None if app.timeline.iter().any(|p| p.truth.is_some()) => {
+                    lines.push(Line::from(""))
+                }
+                None => {}
+            }
             let qmin = out.q.iter().copied().fold(f32::INFINITY, f32::min);
             let qmax = out.q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             let width = (area.width as usize).saturating_sub(22).max(4);
@@ -242,14 +250,16 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         }
         None => {
             let sp = app.flight.commander().mapping.current();
-            lines.push(Line::from(format!(
-                "mode: {1}  (fist{0})",
-                if area.width >= 32 { " toggles" } else { "" },
-                match sp.mode {
-                    HeliMode::Gesture => "GESTURE",
-                    HeliMode::Imu => "IMU",
-                }
-            )));
+            let mode = match sp.mode {
+                HeliMode::Gesture => "GESTURE",
+                HeliMode::Imu => "IMU",
+            };
+            // "(fist)" alone read as nothing: the narrow form keeps the verb.
+            lines.push(Line::from(if area.width >= 32 {
+                format!("mode: {mode}  (fist toggles)")
+            } else {
+                format!("mode {mode}, fist toggles")
+            }));
         }
     }
     let (stale, timeout_s) = match app.flight.platform().status().ur5 {
@@ -277,16 +287,15 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     }
     // Where the panel has the room, what each gesture commands (as the help opens with), so
     // the screen alone says it; a smaller terminal keeps it in the help.
-    let commands = super::draw::gesture_commands(app);
     let (rows, cols) = (
         area.height.saturating_sub(2) as usize,
         area.width.saturating_sub(2) as usize,
     );
-    let needs: usize = commands
+    let commands: Vec<String> = super::draw::gesture_commands(app)
         .iter()
-        .map(|c| Line::from(c.as_str()).width().div_ceil(cols.max(1)).max(1))
-        .sum();
-    if cols >= 30 && lines.len() + 1 + needs <= rows {
+        .flat_map(|c| hang_wrap(c, cols))
+        .collect();
+    if cols >= 30 && lines.len() + 1 + commands.len() <= rows {
         lines.push(Line::from(""));
         for (i, c) in commands.into_iter().enumerate() {
             lines.push(if i == 0 {
@@ -302,6 +311,40 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             .block(Block::bordered().title(" gesture ")),
         area,
     );
+}
+
+/// `text` word-wrapped at `width` cells, each further row indented under the first row's
+/// description (after its key and the run of spaces: "  wave out   travel …").
+fn hang_wrap(text: &str, width: usize) -> Vec<String> {
+    let chars: Vec<char> = text.chars().collect();
+    let lead = chars.iter().take_while(|c| **c == ' ').count();
+    let run = (lead..chars.len().saturating_sub(1))
+        .find(|&i| chars[i] == ' ' && chars[i + 1] == ' ')
+        .map(|i| i + chars[i..].iter().take_while(|c| **c == ' ').count());
+    let (prefix_len, indent) = match run {
+        Some(end) => (end, end),
+        None if lead > 0 => (lead, lead),
+        None => (0, 2),
+    };
+    let indent = if indent * 2 > width { 2 } else { indent };
+    let mut rows = Vec::new();
+    let mut row: String = chars[..prefix_len].iter().collect();
+    let mut bare = true;
+    let rest: String = chars[prefix_len..].iter().collect();
+    for word in rest.split(' ').filter(|w| !w.is_empty()) {
+        let (used, w) = (row.chars().count(), word.chars().count());
+        if !bare && used + 1 + w > width {
+            rows.push(std::mem::replace(&mut row, " ".repeat(indent)));
+            bare = true;
+        }
+        if !bare {
+            row.push(' ');
+        }
+        row.push_str(word);
+        bare = false;
+    }
+    rows.push(row);
+    rows
 }
 
 fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
@@ -726,6 +769,24 @@ mod tests {
         assert!(r >= 30, "{l} {m} {r}");
         let [l, m, r] = columns(160);
         assert!(l <= 34 && m <= 44 && r > m, "{l} {m} {r}");
+    }
+
+    #[test]
+    fn a_command_wraps_under_its_description() {
+        let rows = hang_wrap("  fist       IMU mode: forearm pitch → elevation,", 40);
+        assert_eq!(
+            rows,
+            [
+                "  fist       IMU mode: forearm pitch →",
+                "             elevation,"
+            ]
+        );
+        assert_eq!(
+            hang_wrap("  relax      nothing", 40),
+            ["  relax      nothing"]
+        );
+        let head = hang_wrap("[gestures → heli-sim, gesture mode] (armed)", 40);
+        assert_eq!(head, ["[gestures → heli-sim, gesture mode]", "  (armed)"]);
     }
 
     #[test]

@@ -70,7 +70,10 @@ pub fn adaptation_job(
                 None,
                 Some("the profile has no sync reference: rotation not corrected".into()),
             ),
-            (Some(_), None) => (None, Some("no waveOut take: rotation not corrected".into())),
+            (Some(_), None) => (
+                None,
+                Some("no wave-out take: rotation not corrected".into()),
+            ),
         };
         // A clear turn is taken out of the takes first (as the sync take would), so the
         // fine-tune only learns what the turn does not explain (measured on the shared
@@ -270,7 +273,7 @@ pub fn general_result_lines(
     let what = if mode == super::calibrate::CalibrationMode::Quick {
         format!("{} calibration of {name}: the general model turned to you, then fine-tuned on your takes{}", mode.name(), secs(" in "))
     } else {
-        format!("{} calibration of {name}: the general model turned to you by the waveOut take (no training{})", mode.name(), secs(", "))
+        format!("{} calibration of {name}: the general model turned to you by the wave-out take (no training{})", mode.name(), secs(", "))
     };
     let accuracy = if mode == super::calibrate::CalibrationMode::Quick {
         format!(
@@ -280,7 +283,7 @@ pub fn general_result_lines(
         )
     } else {
         format!(
-            "window accuracy on the waveOut take (its relax lead-in and the wave out): {}",
+            "window accuracy on the wave-out take (its relax lead-in and the wave out): {}",
             share(r.after, deterministic)
         )
     };
@@ -314,19 +317,19 @@ pub fn general_result_lines(
 fn rotation_line(r: &RecalResult) -> String {
     match (&r.rotation, &r.rotation_note) {
         (Some(e), _) if r.rotation_applied && !e.is_clear() => format!(
-            "the waveOut take shows a rotation of {} (unclear: confidence {:.2}, correlation {:.2}): applied all the same, a general model knows only its own pod order",
+            "the wave-out take shows a rotation of {} (unclear: confidence {:.2}, correlation {:.2}): applied all the same, a general model knows only its own pod order",
             e.describe(),
             e.confidence(),
             e.similarity
         ),
         (Some(e), _) if r.rotation_applied => format!(
-            "the waveOut take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
+            "the wave-out take shows a rotation of {} (confidence {:.2}, correlation {:.2}): applied to the takes, and to the frames once accepted",
             e.describe(),
             e.confidence(),
             e.similarity
         ),
         (Some(e), _) => format!(
-            "the waveOut take shows a rotation of {} but unclearly (confidence {:.2}, correlation {:.2}): not applied, the fine-tune learns the placement",
+            "the wave-out take shows a rotation of {} but unclearly (confidence {:.2}, correlation {:.2}): not applied, the fine-tune learns the placement",
             e.describe(),
             e.confidence(),
             e.similarity

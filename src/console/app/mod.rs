@@ -673,7 +673,7 @@ impl App {
                         && !self.source().is_some_and(|s| s.has_imu());
                     if no_imu {
                         self.say(format!(
-                            "helicopter mode: {} — this source has no IMU, so the setpoint holds (m or a fist goes back)",
+                            "helicopter mode: {} — no IMU here: the setpoint holds (m goes back)",
                             mode.label()
                         ));
                     } else {

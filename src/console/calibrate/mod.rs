@@ -144,10 +144,10 @@ impl CalibrationMode {
                 "full: N takes of each gesture, a model of your own trained (about 1–3 min)"
             }
             CalibrationMode::Quick => {
-                "quick: one take of each gesture; the general model, turned to you by the waveOut take, fine-tuned for a few seconds"
+                "quick: one take of each gesture; the general model, turned to you by the wave-out take, fine-tuned for a few seconds"
             }
             CalibrationMode::SyncOnly => {
-                "none: one waveOut take; the general model turned to you, no training"
+                "none: one wave-out take; the general model turned to you, no training"
             }
         }
     }

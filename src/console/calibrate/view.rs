@@ -183,7 +183,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             }
             lines.extend([
                 Line::from(""),
-                Line::styled("Type the name, then press Enter to start · Tab recalibrates the profile in use instead", bold),
+                Line::styled("Type the name, choose the mode (←/→), then Enter starts · Tab recalibrates the profile in use instead", bold),
                 Line::from(ctx.source_line),
             ]);
             frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);

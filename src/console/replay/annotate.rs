@@ -450,7 +450,11 @@ impl Replay {
         let saved = saved.map(|t| format!("{t}; ")).unwrap_or_default();
         match crate::session::export_epn(std::slice::from_ref(&path), &target, None) {
             Ok(n) => {
-                let name = file_label(&target);
+                // The folder too: the export is a file to find and train on.
+                let name = match target.parent().and_then(|d| d.file_name()) {
+                    Some(d) => format!("{}/{}", d.to_string_lossy(), file_label(&target)),
+                    None => file_label(&target),
+                };
                 say(
                     out,
                     format!("{saved}exported {n} sample(s) as EPN JSON to {name}{kept}"),

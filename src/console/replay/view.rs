@@ -74,7 +74,7 @@ pub(crate) fn draw(
         Rect::new(head.x, head.y, head.width, head.height),
     );
     // Whole-session timeline.
-    // Without colour the gestures are told apart by their letters (Operate's), named below.
+    // The gestures by their letters (Operate's), named below.
     let block = Block::bordered()
         .title(" session: labels / recorded predictions / playhead ")
         .title_bottom(if bar_area.width >= 84 {
@@ -91,13 +91,8 @@ pub(crate) fn draw(
     for c in 0..w {
         match p.label_at(col_t(c)) {
             Some(l) => label_row.push(Span::styled(
-                if l.gesture == Gesture::NoGesture {
-                    "·".to_string()
-                } else if t.color {
-                    "█".to_string()
-                } else {
-                    crate::console::operate::letter(l.gesture).to_string()
-                },
+                // Operate's letters, coloured where colour is on: the legend below names them.
+                crate::console::operate::letter(l.gesture).to_string(),
                 t.gesture(l.gesture),
             )),
             None => label_row.push(Span::raw(" ")),
