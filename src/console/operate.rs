@@ -220,10 +220,19 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         None => lines.push(Line::styled("waiting for a window…", t.dim())),
     }
     // The last event's delay after its label's onset: only a labelled source knows the onset.
+    let median = crate::hgr::median_p90(&app.session_delays.1).map(|(m, _)| m);
     lines.push(match app.last_event_delay {
         Some(super::app::EventDelay {
             delay_s: Some(d), ..
-        }) => Line::from(format!("event delay {d:.2} s")),
+        }) => Line::from(match median {
+            // With the session's running median: one late event is not the whole story.
+            Some(m) if area.width >= 42 => format!(
+                "event delay {d:.2} s (median {m:.2} s of {})",
+                app.session_delays.1.len()
+            ),
+            Some(m) => format!("delay {d:.2} s, median {m:.2}"),
+            None => format!("event delay {d:.2} s"),
+        }),
         Some(_) => Line::from("event delay —"),
         None => Line::from(""),
     });

@@ -187,6 +187,9 @@ pub struct App {
     pub events: VecDeque<EventPoint>,
     /// The last event's delay after its labelled onset (only when the source has labels).
     pub last_event_delay: Option<EventDelay>,
+    /// The right events' delays (seconds) since the session named here began replaying:
+    /// Operate shows their running median beside the last one.
+    pub session_delays: (Option<String>, Vec<f64>),
     /// Platform chart history.
     pub history: VecDeque<HistoryPoint>,
     /// Status message and when it was set.
@@ -256,6 +259,7 @@ impl App {
             timeline: VecDeque::new(),
             events: VecDeque::new(),
             last_event_delay: None,
+            session_delays: (None, Vec::new()),
             history: VecDeque::new(),
             message,
             latency_s: None,

@@ -38,6 +38,14 @@ impl App {
                     gesture: ev.gesture,
                     delay_s,
                 });
+                if let Some(Some(d)) = w.delay_s {
+                    // Another session starts its own median.
+                    let name = self.player().map(|p| p.name.clone());
+                    if self.session_delays.0 != name {
+                        self.session_delays = (name, Vec::new());
+                    }
+                    self.session_delays.1.push(d);
+                }
                 self.events.push_back(EventPoint {
                     t: now,
                     gesture: ev.gesture,
