@@ -309,6 +309,12 @@ pub struct EvalArgs {
     /// .online-feedback-P + its extension.
     #[arg(long)]
     pub responses: Option<PathBuf>,
+    /// Write the events the console's recognizer fires on each scored sample, replayed alone:
+    /// {"<user>": {"<split>": {"idx_N": [{"gesture": "waveIn", "point": P}, ...]}}}, P the
+    /// 1-based point at which it fired (decided from points up to P), in --responses' nesting
+    /// and with the same files per adaptation.
+    #[arg(long)]
+    pub events: Option<PathBuf>,
     /// Time point of each window in the responses and the recognition score.
     #[arg(long, value_enum, default_value = "first")]
     pub time_point: TimePointArg,

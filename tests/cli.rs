@@ -550,10 +550,11 @@ fn the_script_command_and_cargo_test_share_the_stored_snapshots() {
     assert!(s.contains("snapshot help (line "), "{s}");
     assert!(s.contains("): DIFFERS from"), "{s}");
     // Only the changed row, old and new (not the whole screen).
-    assert!(
-        s.contains("  - │[elsewhere]") && s.contains("  + │[operate]"),
-        "{s}"
-    );
+    let row = |mark: &str, text: &str| {
+        s.lines()
+            .any(|l| l.starts_with(&format!("  {mark} ")) && l.contains(text))
+    };
+    assert!(row("-", "[elsewhere]") && row("+", "[operate]"), "{s}");
     assert!(
         !s.contains("EMG envelope"),
         "the unchanged rows are left out: {s}"

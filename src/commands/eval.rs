@@ -18,16 +18,56 @@ fn epn_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     expand_inputs(inputs, |n| n.ends_with(".json"), "EPN files (*.json)")
 }
 
+/// What a per-sample file holds: the EPN evaluator's responses, or the events the console
+/// would fire (`--events`), in the same nesting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PerSample {
+    /// `--responses`.
+    Responses,
+    /// `--events`: `[{"gesture": NAME, "point": P}, …]` per sample.
+    Events,
+}
+
+impl PerSample {
+    /// The answer's value for this file.
+    pub fn of(self, a: &hgr::Answer) -> serde_json::Value {
+        match self {
+            PerSample::Responses => serde_json::to_value(&a.response).unwrap_or_default(),
+            PerSample::Events => serde_json::to_value(&a.events).unwrap_or_default(),
+        }
+    }
+
+    /// Its word in the run's lines.
+    pub fn word(self) -> &'static str {
+        match self {
+            PerSample::Responses => "responses",
+            PerSample::Events => "events",
+        }
+    }
+}
+
 /// One user's answers in the EPN evaluator's layout: (user, {"testing": {"idx_N": …}}).
-fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::Value) {
+fn answers_json(
+    user: &str,
+    answers: &[hgr::Answer],
+    what: PerSample,
+) -> (String, serde_json::Value) {
     let mut testing = serde_json::Map::new();
     for a in answers {
-        testing.insert(
-            a.id.clone(),
-            serde_json::to_value(&a.response).unwrap_or_default(),
-        );
+        testing.insert(a.id.clone(), what.of(a));
     }
     (user.to_string(), serde_json::json!({ "testing": testing }))
+}
+
+/// The files a run writes per sample: `--responses` and `--events`, each where given.
+pub fn per_sample_files(args: &EvalArgs) -> Vec<(PerSample, &Path)> {
+    [
+        (PerSample::Responses, args.responses.as_deref()),
+        (PerSample::Events, args.events.as_deref()),
+    ]
+    .into_iter()
+    .filter_map(|(w, p)| p.map(|p| (w, p)))
+    .collect()
 }
 
 /// Writes the responses of an adaptation run (`eval --train-each … --sync K | --recalibrate
@@ -39,6 +79,7 @@ fn responses_json(user: &str, answers: &[hgr::Answer]) -> (String, serde_json::V
 pub fn write_day_responses(
     out: &mut impl Write,
     path: &Path,
+    what: PerSample,
     adaptations: &[hgr::day::Adaptation],
     per_user: &[Vec<hgr::day::DayOutcome>],
 ) -> Result<()> {
@@ -46,7 +87,7 @@ pub fn write_day_responses(
         let mut responses = serde_json::Map::new();
         let mut samples = 0;
         for o in per_user.iter().filter_map(|v| v.get(k)) {
-            let (user, v) = responses_json(&o.user, &o.answers);
+            let (user, v) = answers_json(&o.user, &o.answers, what);
             samples += o.answers.len();
             responses.insert(user, v);
         }
@@ -58,7 +99,8 @@ pub fn write_day_responses(
         write_json_atomically(&file, &serde_json::Value::Object(responses))?;
         writeln!(
             out,
-            "responses of {} ({samples} scored sample(s)) written to {}",
+            "{} of {} ({samples} scored sample(s)) written to {}",
+            what.word(),
             super::adapt::short_name(a),
             file.display()
         )?;
@@ -276,13 +318,15 @@ fn within_session_eval(
         .flat_map(|o| o.sessions.iter().map(|s| s.delays.clone()))
         .collect();
     print_delays(out, args.json, &delay_sets)?;
-    if let Some(path) = &args.responses {
-        write_json_atomically(path, &hgr::within::responses(&outcomes))?;
+    for (what, path) in per_sample_files(args) {
+        let pick = |a: &hgr::Answer| what.of(a);
+        write_json_atomically(path, &hgr::within::responses(&outcomes, pick))?;
         say(
             out,
             args.json,
             &format!(
-                "responses of the scored takes written to {}",
+                "{} of the scored takes written to {}",
+                what.word(),
                 path.display()
             ),
         )?;
@@ -297,6 +341,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     let time_point = args.time_point.get();
     let mut rows = Vec::new();
     let mut responses = serde_json::Map::new();
+    let mut events = serde_json::Map::new();
     let mut reports = Vec::new();
     let mut delay_sets: Vec<[hgr::EventDelays; 2]> = Vec::new();
     let mut curves: Vec<(String, Vec<hgr::EpochStats>)> = Vec::new();
@@ -372,8 +417,8 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
                 jobs,
                 given.as_ref(),
             )?;
-            if let Some(path) = &args.responses {
-                write_day_responses(out, path, &adaptations, &per_user)?;
+            for (what, path) in per_sample_files(args) {
+                write_day_responses(out, path, what, &adaptations, &per_user)?;
             }
             return Ok(());
         }
@@ -418,8 +463,10 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             Ok(o)
         })?;
         for o in outcomes {
-            let (k, v) = responses_json(&o.user, &o.answers);
+            let (k, v) = answers_json(&o.user, &o.answers, PerSample::Responses);
             responses.insert(k, v);
+            let (k, v) = answers_json(&o.user, &o.answers, PerSample::Events);
+            events.insert(k, v);
             reports.push(outcome_report(&o, &h, time_point));
             rows.push((o.user.clone(), o.train_s, o.score.clone()));
             delay_sets.push(o.delays.clone());
@@ -458,8 +505,10 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             }
         }
         let (score, answers) = hgr::score(&p.net, &testing, time_point)?;
-        let (k, v) = responses_json(&user.name, &answers);
+        let (k, v) = answers_json(&user.name, &answers, PerSample::Responses);
         responses.insert(k, v);
+        let (k, v) = answers_json(&user.name, &answers, PerSample::Events);
+        events.insert(k, v);
         rows.push((user.name.clone(), 0.0, score));
     }
     if args.json {
@@ -494,6 +543,14 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             out,
             args.json,
             &format!("responses written to {}", path.display()),
+        )?;
+    }
+    if let Some(path) = &args.events {
+        write_json_atomically(path, &serde_json::Value::Object(events))?;
+        say(
+            out,
+            args.json,
+            &format!("events written to {}", path.display()),
         )?;
     }
     Ok(())

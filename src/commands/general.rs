@@ -596,8 +596,8 @@ pub fn fold_eval(
         )?;
         super::adapt::print_tables(out, &within_adaptations, true, &all_within)?;
     }
-    if let Some(path) = &args.responses {
-        super::eval::write_day_responses(out, path, &adaptations, &all)?;
+    for (what, path) in super::eval::per_sample_files(args) {
+        super::eval::write_day_responses(out, path, what, &adaptations, &all)?;
     }
     Ok(())
 }

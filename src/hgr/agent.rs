@@ -19,6 +19,44 @@ pub struct Answer {
     pub response: Response,
     /// Its score.
     pub result: SampleResult,
+    /// The streaming recognizer's events on the sample's windows, exactly as the console
+    /// fires them replaying this sample alone (`eval --events`).
+    pub events: Vec<SampleEvent>,
+}
+
+/// A gesture event the console would fire on a sample: which, and the 1-based sample point
+/// at which it fired (the last point of the window it fired at; decided from points up to it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SampleEvent {
+    /// The gesture, in EPN's words.
+    pub gesture: Gesture,
+    /// 1-based sample point.
+    pub point: usize,
+}
+
+/// The events the live recognizer ([`super::Recognizer`] with the console's settings) fires on
+/// greedy `labels` of windows starting at `starts` (0-based points), `window` points long,
+/// in a sample of `points` points: windows running past its end (EPN's zero padding) are
+/// not seen live and fire nothing.
+pub fn sample_events(
+    labels: &[Gesture],
+    starts: impl IntoIterator<Item = usize>,
+    window: usize,
+    points: usize,
+) -> Vec<SampleEvent> {
+    let mut rec = super::Recognizer::new(super::RecognizerConfig::default());
+    labels
+        .iter()
+        .zip(starts)
+        .map(|(l, start)| (*l, start + window))
+        .take_while(|(_, end)| *end <= points)
+        .filter_map(|(l, end)| {
+            rec.push(l).map(|ev| SampleEvent {
+                gesture: ev.gesture,
+                point: end,
+            })
+        })
+        .collect()
 }
 
 /// Greedy labels and Q-values of a batch of observations.
@@ -80,11 +118,18 @@ pub fn answer(net: &QNetwork, e: &Episode, time_point: TimePoint) -> candle_core
         processing_s: vec![per_window; obs.len()],
     };
     let result = evaluate(e.gesture, e.ground_truth.as_deref(), e.points, &response);
+    let events = sample_events(
+        &raw,
+        e.observations.iter().map(|o| o.start_frame as usize),
+        e.window,
+        e.points,
+    );
     Ok(Answer {
         id: e.id.clone(),
         raw_labels: raw,
         response,
         result,
+        events,
     })
 }
 

@@ -18,7 +18,9 @@ mod recognizer;
 mod train;
 pub mod within;
 
-pub use agent::{answer, best_index, log_softmax, q_values, score, Answer};
+pub use agent::{
+    answer, best_index, log_softmax, q_values, sample_events, score, Answer, SampleEvent,
+};
 pub use episode::{window_label, Episode, LABEL_OVERLAP};
 pub use eval::{
     equivalent_vector, evaluate, is_valid, mean_std, overlap_factor, post_process, runs,

@@ -438,16 +438,19 @@ pub fn adapt_within(
 /// response}, "testing": {…}}}`, each scored take under the split and key it has in the user's
 /// file (so its truth can be looked up there), calibration takes left out; a split with no
 /// scored take is left out.
-pub fn responses(outcomes: &[WithinOutcome]) -> serde_json::Value {
+pub fn responses(
+    outcomes: &[WithinOutcome],
+    pick: impl Fn(&super::Answer) -> serde_json::Value,
+) -> serde_json::Value {
     let mut all = serde_json::Map::new();
     for o in outcomes {
         let mut splits: BTreeMap<&str, serde_json::Map<String, serde_json::Value>> =
             BTreeMap::new();
         for t in o.sessions.iter().flat_map(|s| &s.scored) {
-            splits.entry(t.split.short()).or_default().insert(
-                t.answer.id.clone(),
-                serde_json::to_value(&t.answer.response).unwrap_or_default(),
-            );
+            splits
+                .entry(t.split.short())
+                .or_default()
+                .insert(t.answer.id.clone(), pick(&t.answer));
         }
         let user: serde_json::Map<String, serde_json::Value> = splits
             .into_iter()
@@ -602,7 +605,9 @@ mod tests {
         assert_eq!(o.sessions.len(), 2);
         assert_eq!(o.score.samples, 12);
         assert!(o.sessions.iter().all(|s| s.calibration == 12));
-        let r = responses(std::slice::from_ref(&o));
+        let r = responses(std::slice::from_ref(&o), |a| {
+            serde_json::to_value(&a.response).unwrap_or_default()
+        });
         let u = &r[&user.name];
         let scored_ids = |split: Split| -> Vec<String> {
             let mut v: Vec<String> = o
