@@ -164,7 +164,7 @@ impl Action {
             Action::RevertModel => "undo learning / previous model",
             Action::SaveModel => "keep what was learned (new model version)",
             Action::Recalibrate => "recalibrate the profile in use",
-            Action::ToggleMode => "gesture ↔ IMU mode",
+            Action::ToggleMode => "helicopter: gesture ↔ IMU mode",
             Action::PlayPause => "play / pause",
             Action::SpeedUp => "faster",
             Action::SpeedDown => "slower",

@@ -726,7 +726,7 @@ impl App {
             profiles_dir: &self.config.profiles_dir,
             sessions_dir: &self.config.sessions_dir,
             bundled_profile_toml: super::bundled::DEMO_PROFILE_TOML,
-            have_events: !self.events.is_empty(),
+            last_event: self.events.back().map(|e| e.gesture),
         };
         match super::pickers::open(action, &ctx) {
             Ok(picker) => {

@@ -67,8 +67,8 @@ pub struct ListCtx<'a> {
     pub sessions_dir: &'a Path,
     /// The bundled demo profile's `profile.toml` (its copy in `profiles/demo` is listed once).
     pub bundled_profile_toml: &'a str,
-    /// A gesture was recognised (feedback has something to name).
-    pub have_events: bool,
+    /// The last gesture recognised (feedback names what it really was; None: nothing yet).
+    pub last_event: Option<Gesture>,
 }
 
 /// Open the picker `action` asks for (PickProfile, PickSession, PickPort, FeedbackName), its
@@ -81,14 +81,22 @@ pub fn open(action: Action, ctx: &ListCtx<'_>) -> Result<Picker, Vec<Effect>> {
         ),
         Action::PickSession => (PickerKind::Session, listing::sessions(ctx.sessions_dir)),
         Action::FeedbackName => {
-            if !ctx.have_events {
+            let Some(last) = ctx.last_event else {
                 return Err(vec![Effect::Say(
                     "no gesture recognised yet: nothing to give feedback on".into(),
                 )]);
-            }
+            };
+            // The entry of what was recognised says so: the operator picks what it really was.
             let items = Gesture::ALL
                 .into_iter()
-                .map(|g| (g.label().to_string(), PickItem::Gesture(g)))
+                .map(|g| {
+                    let label = if g == last {
+                        format!("{}  (recognised as this)", g.label())
+                    } else {
+                        g.label().to_string()
+                    };
+                    (label, PickItem::Gesture(g))
+                })
                 .collect();
             (PickerKind::Gesture, items)
         }
@@ -243,7 +251,7 @@ mod tests {
             profiles_dir: dir,
             sessions_dir: dir,
             bundled_profile_toml: "",
-            have_events: false,
+            last_event: None,
         };
         match open(Action::FeedbackName, &ctx) {
             Err(said) => assert!(
@@ -251,10 +259,15 @@ mod tests {
             ),
             Ok(p) => panic!("opened {p:?}"),
         }
-        ctx.have_events = true;
+        ctx.last_event = Some(Gesture::Open);
         let p = open(Action::FeedbackName, &ctx).expect("picker");
         assert_eq!(p.kind, PickerKind::Gesture);
         assert_eq!(p.items.len(), Gesture::ALL.len());
+        // The recognised gesture is named as such.
+        assert_eq!(
+            p.items[Gesture::Open.index()].0,
+            "open  (recognised as this)"
+        );
         // An unreadable folder lists the bundled entry and the practice armband only.
         let mut p = open(Action::PickSession, &ctx).expect("picker");
         assert_eq!(

@@ -23,7 +23,7 @@ pub(crate) fn draw(p: &Picker, frame: &mut Frame, body: Rect) {
         PickerKind::Profile => " pick a profile ",
         PickerKind::Session => " pick a session to replay, or the practice armband ",
         PickerKind::Port => " pick the radio's serial port ",
-        PickerKind::Gesture => " what was the last gesture really? ",
+        PickerKind::Gesture => " what was the last gesture, really? ",
         PickerKind::Armband => " pick the armband ",
     };
     let rows = h.saturating_sub(4) as usize;
