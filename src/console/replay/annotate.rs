@@ -35,6 +35,15 @@ fn free_session_path(dir: &Path, stem: &str) -> PathBuf {
         .unwrap_or(first)
 }
 
+/// A file as its folder's name and its own ("sessions/demo-12345.jsonl"): where to find it,
+/// without the whole path (a scratch folder's in scripts).
+fn in_its_folder(path: &Path) -> String {
+    match path.parent().and_then(|d| d.file_name()) {
+        Some(d) => format!("{}/{}", d.to_string_lossy(), file_label(path)),
+        None => file_label(path),
+    }
+}
+
 /// A free name for an export at `first` (`STEM.epn.json`): itself, else `STEM-2.epn.json`,
 /// `STEM-3.epn.json`, …, so an earlier export (perhaps edited, perhaps tracked) is kept.
 fn free_export_path(first: &Path) -> PathBuf {
@@ -116,7 +125,7 @@ impl Replay {
             };
             let note = format!(
                 "annotating a copy, {} ({was}); s writes it with its labels",
-                to.display()
+                in_its_folder(&to)
             );
             say(out, note.clone());
             self.pending_copy = Some(PendingCopy {
@@ -451,10 +460,7 @@ impl Replay {
         match crate::session::export_epn(std::slice::from_ref(&path), &target, None) {
             Ok(n) => {
                 // The folder too: the export is a file to find and train on.
-                let name = match target.parent().and_then(|d| d.file_name()) {
-                    Some(d) => format!("{}/{}", d.to_string_lossy(), file_label(&target)),
-                    None => file_label(&target),
-                };
+                let name = in_its_folder(&target);
                 say(
                     out,
                     format!("{saved}exported {n} sample(s) as EPN JSON to {name}{kept}"),
