@@ -340,8 +340,8 @@ fn within_session_eval(
 pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
     let time_point = args.time_point.get();
     let mut rows = Vec::new();
-    let mut responses = serde_json::Map::new();
-    let mut events = serde_json::Map::new();
+    // Each user's answers, for the --responses and --events files.
+    let mut answered: Vec<(String, Vec<hgr::Answer>)> = Vec::new();
     let mut reports = Vec::new();
     let mut delay_sets: Vec<[hgr::EventDelays; 2]> = Vec::new();
     let mut curves: Vec<(String, Vec<hgr::EpochStats>)> = Vec::new();
@@ -463,10 +463,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             Ok(o)
         })?;
         for o in outcomes {
-            let (k, v) = answers_json(&o.user, &o.answers, PerSample::Responses);
-            responses.insert(k, v);
-            let (k, v) = answers_json(&o.user, &o.answers, PerSample::Events);
-            events.insert(k, v);
+            answered.push((o.user.clone(), o.answers.clone()));
             reports.push(outcome_report(&o, &h, time_point));
             rows.push((o.user.clone(), o.train_s, o.score.clone()));
             delay_sets.push(o.delays.clone());
@@ -505,10 +502,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             }
         }
         let (score, answers) = hgr::score(&p.net, &testing, time_point)?;
-        let (k, v) = answers_json(&user.name, &answers, PerSample::Responses);
-        responses.insert(k, v);
-        let (k, v) = answers_json(&user.name, &answers, PerSample::Events);
-        events.insert(k, v);
+        answered.push((user.name.clone(), answers));
         rows.push((user.name.clone(), 0.0, score));
     }
     if args.json {
@@ -537,20 +531,16 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             &format!("training curves drawn to {}", path.display()),
         )?;
     }
-    if let Some(path) = &args.responses {
-        write_json_atomically(path, &serde_json::Value::Object(responses))?;
+    for (what, path) in per_sample_files(args) {
+        let all: serde_json::Map<String, serde_json::Value> = answered
+            .iter()
+            .map(|(user, answers)| answers_json(user, answers, what))
+            .collect();
+        write_json_atomically(path, &serde_json::Value::Object(all))?;
         say(
             out,
             args.json,
-            &format!("responses written to {}", path.display()),
-        )?;
-    }
-    if let Some(path) = &args.events {
-        write_json_atomically(path, &serde_json::Value::Object(events))?;
-        say(
-            out,
-            args.json,
-            &format!("events written to {}", path.display()),
+            &format!("{} written to {}", what.word(), path.display()),
         )?;
     }
     Ok(())

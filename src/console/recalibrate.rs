@@ -296,7 +296,7 @@ pub fn general_result_lines(
     ];
     lines.extend(check_lines(&r.check, deterministic));
     // Unsure gestures are said before the keys: a profile that misreads them still saves.
-    let doubtful = r.check.count_not_sure();
+    let doubtful = r.check.not_sure().len();
     if doubtful > 0 {
         lines.push(Line::styled(
             format!("{doubtful} of 6 gestures unsure or untried: n redoes the takes; a full calibration (←/→ on the setup) learns them from more takes"),

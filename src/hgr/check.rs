@@ -90,12 +90,13 @@ impl TakeCheck {
         }
     }
 
-    /// How many gestures are not [`Sureness::Sure`] (unsure, or without a take).
-    pub fn count_not_sure(&self) -> usize {
+    /// The gestures that are not [`Sureness::Sure`] (unsure, or without a take): what
+    /// Operate will mark.
+    pub fn not_sure(&self) -> Vec<Gesture> {
         Gesture::ALL
             .into_iter()
             .filter(|g| !matches!(self.sureness(*g), Sureness::Sure { .. }))
-            .count()
+            .collect()
     }
 
     /// The report's words for each gesture, one per gesture: its share right, what it was
@@ -203,7 +204,7 @@ mod tests {
             Sureness::Unsure { .. }
         ));
         assert_eq!(c.sureness(Gesture::Fist), Sureness::Unchecked);
-        assert_eq!(c.count_not_sure(), 4);
+        assert_eq!(c.not_sure().len(), 4);
     }
 
     #[test]

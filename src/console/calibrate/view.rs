@@ -414,13 +414,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 true,
                 &s.confusion,
             );
-            let unsure: Vec<&str> = Gesture::ALL
-                .into_iter()
-                .filter(|g| {
-                    !matches!(check.sureness(*g), crate::hgr::check::Sureness::Sure { .. })
-                })
-                .map(|g| g.label())
-                .collect();
+            let unsure: Vec<&str> = check.not_sure().into_iter().map(|g| g.label()).collect();
             lines.push(Line::from(if unsure.is_empty() {
                 "Operate marks no gesture unsure.".to_string()
             } else {

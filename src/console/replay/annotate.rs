@@ -23,16 +23,21 @@ pub struct UndoStep {
     pub labels: Vec<Label>,
 }
 
-/// A free name for `stem` in `dir`: `stem.jsonl`, else `stem-2.jsonl`, `stem-3.jsonl`, ….
+/// The first free name among `dir/STEM.EXT`, `dir/STEM-2.EXT`, `dir/STEM-3.EXT`, …, by
+/// `taken` (whether a name is in use), so nothing already there is written over.
+fn first_free(dir: &Path, stem: &str, ext: &str, taken: impl Fn(&Path) -> bool) -> PathBuf {
+    std::iter::once(dir.join(format!("{stem}.{ext}")))
+        .chain((2u32..).map(|n| dir.join(format!("{stem}-{n}.{ext}"))))
+        .find(|p| !taken(p))
+        .unwrap_or_else(|| dir.join(format!("{stem}.{ext}")))
+}
+
+/// A free name for `stem` in `dir`: `stem.jsonl`, else `stem-2.jsonl`, `stem-3.jsonl`, …
+/// (neither the session nor its labels file there).
 fn free_session_path(dir: &Path, stem: &str) -> PathBuf {
-    let first = dir.join(format!("{stem}.jsonl"));
-    if !first.exists() && !labels_path(&first).exists() {
-        return first;
-    }
-    (2u32..)
-        .map(|n| dir.join(format!("{stem}-{n}.jsonl")))
-        .find(|p| !p.exists() && !labels_path(p).exists())
-        .unwrap_or(first)
+    first_free(dir, stem, "jsonl", |p| {
+        p.exists() || labels_path(p).exists()
+    })
 }
 
 /// A file as its folder's name and its own ("sessions/demo-12345.jsonl"): where to find it,
@@ -47,18 +52,13 @@ fn in_its_folder(path: &Path) -> String {
 /// A free name for an export at `first` (`STEM.epn.json`): itself, else `STEM-2.epn.json`,
 /// `STEM-3.epn.json`, …, so an earlier export (perhaps edited, perhaps tracked) is kept.
 fn free_export_path(first: &Path) -> PathBuf {
-    if !first.exists() {
-        return first.to_path_buf();
-    }
     let name = first
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let stem = name.strip_suffix(".epn.json").unwrap_or(&name).to_string();
-    (2u32..)
-        .map(|n| first.with_file_name(format!("{stem}-{n}.epn.json")))
-        .find(|p| !p.exists())
-        .unwrap_or_else(|| first.to_path_buf())
+    let stem = name.strip_suffix(".epn.json").unwrap_or(&name);
+    let dir = first.parent().unwrap_or(Path::new(""));
+    first_free(dir, stem, "epn.json", Path::exists)
 }
 
 /// A copy of the session to annotate, written with the first save.
@@ -419,6 +419,8 @@ impl Replay {
                 demo_session,
             } = ctx;
             let mut saved_to = session_path.clone();
+            // The save's own words go into the export's line (its other effects pass on).
+            let mut save_fx = Vec::new();
             self.save_labels(
                 Ctx {
                     player,
@@ -426,21 +428,20 @@ impl Replay {
                     sessions_dir,
                     demo_session,
                 },
-                out,
+                &mut save_fx,
             );
             *session_path = saved_to.clone();
             path = saved_to;
             if self.dirty {
+                out.extend(save_fx);
                 return;
             }
-            // The save's own words go into the export's line.
-            saved = out.pop().and_then(|e| match e {
-                Effect::Say(t) => Some(t),
-                other => {
-                    out.push(other);
-                    None
+            for e in save_fx {
+                match e {
+                    Effect::Say(t) => saved = Some(t),
+                    other => out.push(other),
                 }
-            });
+            }
         }
         let Some(path) = path else {
             say(
