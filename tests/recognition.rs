@@ -521,7 +521,7 @@ fn forced_portable_network_digits_do_not_depend_on_the_cpu() {
     }
     assert_eq!(
         got,
-        [17_837_982_176_610_225_655, 3_922_434_237_247_700_872],
+        [17_817_487_766_216_641_880, 17_226_455_882_849_709_382],
         "the portable path's bits changed"
     );
 }

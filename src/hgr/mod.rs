@@ -5,6 +5,7 @@
 
 pub mod adapt;
 mod agent;
+mod block;
 pub mod check;
 pub mod day;
 mod episode;
@@ -15,6 +16,7 @@ mod net;
 pub mod onset;
 mod ops;
 mod recognizer;
+mod roofline;
 mod train;
 pub mod within;
 
@@ -37,8 +39,9 @@ pub use ops::{
     PORTABLE_KERNELS_ENV,
 };
 pub use recognizer::{GestureEvent, Recognizer, RecognizerConfig};
+pub use roofline::{fma_kernels, fma_peak, training_flops, NetFlops, FMA_PEAK_OPS};
 pub use train::{
-    batch_tensor, batch_tensor_augmented, continue_training, copy_vars, seed_weights, train,
-    transform_observation, Augmentation, EpochStats, Hyper, Method, Replay, RewardTiming,
+    batch_tensor, batch_tensor_augmented, continue_training, copy_vars, dqn_updates, seed_weights,
+    train, transform_observation, Augmentation, EpochStats, Hyper, Method, Replay, RewardTiming,
     TrainError, Trained, WeightAverage,
 };

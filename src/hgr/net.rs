@@ -4,15 +4,17 @@
 //! Each block runs, side by side, a 1×1 convolution, 1×1 → 3×3, 1×1 → 5×5 and 3×3 max-pool →
 //! 1×1, each with F filters and ReLU, concatenated to 4F channels. Residuals: block 1's output is
 //! added to block 3's, and that sum to block 5's. Activations are channel-last (NHWC) inside the
-//! network: a 1×1 convolution is one matrix multiplication over all pixels of the batch (the
-//! portable 1×1 [`ConvNhwc`] when the portable kernels are forced, as every product here), the
-//! 3×3 and 5×5 ones run directly ([`ConvNhwc`], whose backward goes through [`Im2Col`] and
-//! matrix products); every convolution ends in one fused bias + ReLU ([`BiasRelu`]); the three
-//! 1×1 convolutions that read the block input are fused into one. The head is ReLU → flatten → linear(13·24·4F → 6)
+//! network, and each block is one operation ([`InceptionOp`]: the three 1×1 convolutions that
+//! read the block input fused into one, every convolution computed directly by [`ConvNhwc`],
+//! bias and ReLU in place, its own backward), with the block's variables as they always were.
+//! The head is ReLU → flatten → linear(13·24·4F → 6)
 //! as Fig. 3 draws it ([`Head::Dense`]), or ReLU → mean over the 24 time frames → linear(13·4F → 6)
 //! ([`Head::TimePooled`], what the supervised preset trains: see [`Head`]).
 
-use super::ops::{portable_kernels_forced, BiasRelu, ConvNhwc, MaxPool3};
+use super::block::InceptionOp;
+use super::ops::{portable_kernels_forced, ConvNhwc};
+#[cfg(test)]
+use super::ops::{BiasRelu, MaxPool3};
 use crate::gesture::GESTURE_COUNT;
 use candle_core::{DType, Device, Module, Result, Tensor, D};
 use candle_nn::{Init, VarBuilder, VarMap};
@@ -89,14 +91,15 @@ impl Default for NetConfig {
     }
 }
 
-/// A convolution with "same" padding and stride 1 on NHWC input, as one matrix product.
+/// The variables of one convolution with "same" padding and stride 1 on NHWC input (the
+/// block's [`InceptionOp`] computes it).
 #[derive(Debug, Clone)]
 struct Conv {
     /// `[out, k·k·in]`, rows laid out (dy, dx, c) like [`Im2Col`]'s columns.
     weight: Tensor,
     bias: Tensor,
+    #[cfg(test)]
     k: usize,
-    out: usize,
 }
 
 impl Conv {
@@ -115,12 +118,13 @@ impl Conv {
         Ok(Conv {
             weight,
             bias,
+            #[cfg(test)]
             k,
-            out,
         })
     }
 
     /// `relu(conv(x) + bias)`: every convolution of the blocks ends in a ReLU.
+    #[cfg(test)]
     fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
         let (n, h, w, c) = x.dims4()?;
         let x = x.contiguous()?;
@@ -130,7 +134,7 @@ impl Conv {
             x.apply_op2(&self.weight, ConvNhwc { k: self.k })?
         };
         pre.apply_op2(&self.bias, BiasRelu)?
-            .reshape((n, h, w, self.out))
+            .reshape((n, h, w, self.weight.dim(0)?))
     }
 }
 
@@ -142,20 +146,44 @@ struct Inception {
     conv5: Conv,
     pool_proj: Conv,
     filters: usize,
+    /// Whether this block reads the observation (the first): its input gradient is not needed.
+    reads_observation: bool,
 }
 
 impl Inception {
-    fn new(inp: usize, f: usize, vb: VarBuilder) -> Result<Inception> {
+    fn new(inp: usize, f: usize, reads_observation: bool, vb: VarBuilder) -> Result<Inception> {
         Ok(Inception {
             reduce: Conv::new(1, inp, 3 * f, vb.pp("reduce"))?,
             conv3: Conv::new(3, f, f, vb.pp("conv3"))?,
             conv5: Conv::new(5, f, f, vb.pp("conv5"))?,
             pool_proj: Conv::new(1, inp, f, vb.pp("pool_proj"))?,
             filters: f,
+            reads_observation,
         })
     }
 
+    /// The block as one operation ([`InceptionOp`]).
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let params = InceptionOp::parameters([
+            &self.reduce.weight,
+            &self.reduce.bias,
+            &self.conv3.weight,
+            &self.conv3.bias,
+            &self.conv5.weight,
+            &self.conv5.bias,
+            &self.pool_proj.weight,
+            &self.pool_proj.bias,
+        ])?;
+        let inp = x.dim(3)?;
+        x.contiguous()?.apply_op2(
+            &params,
+            InceptionOp::new(inp, self.filters, !self.reads_observation),
+        )
+    }
+
+    /// The same block as a graph of candle operations: what [`InceptionOp`] is tested against.
+    #[cfg(test)]
+    fn forward_graph(&self, x: &Tensor) -> Result<Tensor> {
         let f = self.filters;
         let r = self.reduce.forward_relu(x)?;
         let b1 = r.narrow(3, 0, f)?;
@@ -207,6 +235,7 @@ impl QNetwork {
             blocks.push(Inception::new(
                 inp,
                 config.filters,
+                i == 0,
                 vb.pp(format!("block{}", i + 1)),
             )?);
         }
@@ -251,13 +280,27 @@ impl QNetwork {
 
     /// Q-values for a batch of observations `[N, C, bins, frames]`.
     pub fn forward(&self, obs: &Tensor) -> Result<Tensor> {
+        self.forward_with(obs, Inception::forward)
+    }
+
+    /// [`QNetwork::forward`] with the blocks as graphs of candle operations (the reference).
+    #[cfg(test)]
+    fn forward_graph(&self, obs: &Tensor) -> Result<Tensor> {
+        self.forward_with(obs, Inception::forward_graph)
+    }
+
+    fn forward_with(
+        &self,
+        obs: &Tensor,
+        block: impl Fn(&Inception, &Tensor) -> Result<Tensor>,
+    ) -> Result<Tensor> {
         let x = obs.permute((0, 2, 3, 1))?.contiguous()?;
-        let o1 = self.blocks[0].forward(&x)?;
-        let o2 = self.blocks[1].forward(&o1)?;
-        let o3 = (self.blocks[2].forward(&o2)? + &o1)?;
-        let o4 = self.blocks[3].forward(&o3)?;
-        let o5 = (self.blocks[4].forward(&o4)? + &o3)?;
-        let o6 = self.blocks[5].forward(&o5)?.relu()?;
+        let o1 = block(&self.blocks[0], &x)?;
+        let o2 = block(&self.blocks[1], &o1)?;
+        let o3 = (block(&self.blocks[2], &o2)? + &o1)?;
+        let o4 = block(&self.blocks[3], &o3)?;
+        let o5 = (block(&self.blocks[4], &o4)? + &o3)?;
+        let o6 = block(&self.blocks[5], &o5)?.relu()?;
         let n = o6.dim(0)?;
         // NHWC: dim 2 is the time frames.
         let portable = portable_kernels_forced();
@@ -310,6 +353,122 @@ mod tests {
         let n = parameter_count(&varmap);
         assert!(n > 13 * 24 * 16 * 6, "{n}");
         assert_eq!(varmap.all_vars().len(), 6 * 4 * 2 + 2);
+    }
+
+    /// Every variable's gradient of Σ q² through `forward`, in name order.
+    fn gradients_of(varmap: &VarMap, q: &Tensor) -> Vec<(String, Tensor)> {
+        let grads = q.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+        super::super::train::vars_by_name(varmap)
+            .unwrap()
+            .into_iter()
+            .map(|(name, v)| (name, grads.get(v.as_tensor()).unwrap().clone()))
+            .collect()
+    }
+
+    fn assert_close(a: &Tensor, b: &Tensor, what: &str) {
+        let scale = b
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        let d = super::super::ops::max_abs_diff(a, b);
+        assert!(d <= 1e-4 * scale.max(1.0), "{what}: {d} (scale {scale})");
+    }
+
+    #[test]
+    fn the_fused_blocks_equal_the_graph_forward_and_backward() {
+        // The network as it runs (the kernels this process uses), both heads, 12 and 8
+        // channels, F = 8 and an odd F: Q-values and every variable's gradient.
+        for (in_channels, filters, head) in [(12, 8, Head::TimePooled), (8, 3, Head::Dense)] {
+            let cfg = NetConfig {
+                in_channels,
+                filters,
+                head,
+                ..NetConfig::default()
+            };
+            let (net, varmap) = QNetwork::fresh(cfg).unwrap();
+            super::super::train::seed_weights(&varmap, 7).unwrap();
+            let x = Tensor::rand(0f32, 2.0, (3, in_channels, 13, 24), &Device::Cpu).unwrap();
+            let (q_fused, q_graph) = (net.forward(&x).unwrap(), net.forward_graph(&x).unwrap());
+            assert_close(&q_fused, &q_graph, "Q-values");
+            let (g_fused, g_graph) = (
+                gradients_of(&varmap, &q_fused),
+                gradients_of(&varmap, &q_graph),
+            );
+            assert_eq!(g_fused.len(), 6 * 8 + 2);
+            for ((name, a), (_, b)) in g_fused.iter().zip(&g_graph) {
+                assert_close(a, b, name);
+            }
+        }
+    }
+
+    #[test]
+    fn the_fused_block_equals_the_graph_on_both_kernel_paths() {
+        // One block's output and gradients, the AVX2 + FMA kernels and the portable ones,
+        // against the graph of candle operations.
+        let (net, varmap) = QNetwork::fresh(NetConfig {
+            in_channels: 12,
+            filters: 8,
+            ..NetConfig::default()
+        })
+        .unwrap();
+        super::super::train::seed_weights(&varmap, 3).unwrap();
+        let block = &net.blocks[1];
+        let x = candle_core::Var::from_tensor(
+            &Tensor::rand(0f32, 1.0, (2, 13, 24, 32), &Device::Cpu).unwrap(),
+        )
+        .unwrap();
+        let y = block.forward_graph(x.as_tensor()).unwrap();
+        let g = Tensor::rand(-1f32, 1.0, y.shape(), &Device::Cpu).unwrap();
+        let grads = (&y * &g).unwrap().sum_all().unwrap().backward().unwrap();
+        let params = InceptionOp::parameters([
+            &block.reduce.weight,
+            &block.reduce.bias,
+            &block.conv3.weight,
+            &block.conv3.bias,
+            &block.conv5.weight,
+            &block.conv5.bias,
+            &block.pool_proj.weight,
+            &block.pool_proj.bias,
+        ])
+        .unwrap();
+        let want_gp = InceptionOp::parameters([
+            grads.get(&block.reduce.weight).unwrap(),
+            grads.get(&block.reduce.bias).unwrap(),
+            grads.get(&block.conv3.weight).unwrap(),
+            grads.get(&block.conv3.bias).unwrap(),
+            grads.get(&block.conv5.weight).unwrap(),
+            grads.get(&block.conv5.bias).unwrap(),
+            grads.get(&block.pool_proj.weight).unwrap(),
+            grads.get(&block.pool_proj.bias).unwrap(),
+        ])
+        .unwrap();
+        let xv = x
+            .as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let pv = params.to_vec1::<f32>().unwrap();
+        let gv = g.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let op = InceptionOp::new(32, 8, true);
+        for portable in [false, true] {
+            let dims = (2, 13, 24, 32);
+            let (out, saved) = op.compute(&xv, &pv, dims, portable);
+            let (gx, gp) = op.gradients(&xv, &pv, &gv, &saved, dims, portable);
+            let t = |v: Vec<f32>, like: &Tensor| {
+                Tensor::from_vec(v, like.shape(), &Device::Cpu).unwrap()
+            };
+            assert_close(&t(out, &y), &y, "output");
+            assert_close(
+                &t(gx.unwrap(), x.as_tensor()),
+                grads.get(x.as_tensor()).unwrap(),
+                "input gradient",
+            );
+            assert_close(&t(gp, &want_gp), &want_gp, "parameter gradient");
+        }
     }
 
     #[test]

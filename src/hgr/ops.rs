@@ -3,7 +3,7 @@
 //! - [`ConvNhwc`]: a k × k "same" convolution computed directly (AVX2 + FMA when the CPU has
 //!   them), with no column matrix forward or backward;
 //! - [`BiasRelu`]: bias + ReLU in one pass (candle's broadcast add takes a slow strided path for
-//!   a bias row, and every convolution here ends in both);
+//!   a bias row): what the block as a graph of operations, the fused block's reference, uses;
 //! - [`MaxPool3`]: a 3 × 3, stride-1 max-pool (candle cannot differentiate one unless
 //!   kernel = stride);
 //! - [`Im2Col`]: the column matrix of a k × k neighbourhood, so a convolution is one GEMM: the
@@ -13,7 +13,11 @@ use candle_core::{bail, CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape,
 
 pub use crate::signal::{force_portable_kernels, portable_kernels_forced, PORTABLE_KERNELS_ENV};
 
-fn contiguous<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<&'a [f32]> {
+pub(super) fn contiguous<'a>(
+    storage: &'a CpuStorage,
+    layout: &Layout,
+    op: &str,
+) -> Result<&'a [f32]> {
     let CpuStorage::F32(data) = storage else {
         bail!("{op}: only f32 tensors are supported");
     };
@@ -25,7 +29,7 @@ fn contiguous<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<
 
 /// Runs `f` on a tensor's values as one contiguous `f32` slice, copying only when it is strided
 /// (the backward passes read large gradients: no copy for the usual contiguous ones).
-fn with_values<R>(t: &Tensor, op: &str, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
+pub(super) fn with_values<R>(t: &Tensor, op: &str, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
     let t = t.contiguous()?;
     let (storage, layout) = t.storage_and_layout();
     match &*storage {
@@ -34,7 +38,7 @@ fn with_values<R>(t: &Tensor, op: &str, f: impl FnOnce(&[f32]) -> R) -> Result<R
     }
 }
 
-fn nhwc(layout: &Layout, op: &str) -> Result<(usize, usize, usize, usize)> {
+pub(super) fn nhwc(layout: &Layout, op: &str) -> Result<(usize, usize, usize, usize)> {
     match layout.dims() {
         &[n, h, w, c] => Ok((n, h, w, c)),
         d => bail!("{op}: expected an NHWC tensor, got shape {d:?}"),
@@ -148,7 +152,7 @@ impl MaxPool3 {
     /// The pooled values only, separably (the maximum over the row's three neighbours, then
     /// over the column's three of those: the same values as the 3 × 3 window, in 6 instead of 9
     /// comparisons), branch-free over whole pixel rows so the loops vectorise.
-    fn max(x: &[f32], (n, h, w, c): (usize, usize, usize, usize)) -> Vec<f32> {
+    pub(super) fn max(x: &[f32], (n, h, w, c): (usize, usize, usize, usize)) -> Vec<f32> {
         let wc = w * c;
         let vmax = |d: &mut [f32], s: &[f32]| {
             for (d, &v) in d.iter_mut().zip(s) {
@@ -224,7 +228,7 @@ impl MaxPool3 {
     /// The backward pass: each output's gradient goes to the first input of its 3 × 3 window,
     /// in scan order, that equals the pooled value (the window's first maximum, as
     /// [`MaxPool3::argmax`] picks it), with branch-free masks over each pixel's channels.
-    fn route(
+    pub(super) fn route(
         x: &[f32],
         pooled: &[f32],
         g: &[f32],
@@ -312,6 +316,10 @@ pub struct ConvNhwc {
     pub k: usize,
 }
 
+/// Pixels of a row whose outputs [`ConvNhwc`]'s kernel builds at once: eight independent
+/// accumulator chains cover the multiply-add's latency on two pipes.
+const PIXEL_BLOCK: usize = 8;
+
 /// `acc[i] += v · w[i]` for the first eight `w` (nothing if `w` is shorter: never here).
 #[inline(always)]
 fn fma8<const FMA: bool>(acc: &mut [f32; 8], v: f32, w: &[f32]) {
@@ -326,76 +334,200 @@ fn fma8<const FMA: bool>(acc: &mut [f32; 8], v: f32, w: &[f32]) {
     }
 }
 
+/// The pixels of one output row that [`ConvNhwc`]'s weight-gradient kernel sums a tap over:
+/// the tap `(dy, dx)` and the output rows and columns whose tap lies inside the image.
+struct TapSpan {
+    tap: (usize, usize),
+    rows: (usize, usize),
+    cols: (usize, usize),
+}
+
+/// Writes a group's sums (`G` channel rows of eight outputs) into the transposed gradient from
+/// `row0` on, rows `o8` apart.
+#[inline(always)]
+fn store<const G: usize>(gt: &mut [f32], row0: usize, o8: usize, sums: [[f32; 8]; G]) {
+    for (u, a) in sums.iter().enumerate() {
+        let row = row0 + u * o8;
+        gt[row..row + 8].copy_from_slice(a);
+    }
+}
+
+/// One window row of [`ConvNhwc`]'s [`PIXEL_BLOCK`] pixels: `xs` from the first pixel's window
+/// start (pixel m's window is m·C values further on), `ws` the row's weights `[len, O8]`, the
+/// input channels taken `G` at a time (C a multiple of G, so no group straddles two taps).
+#[inline(always)]
+fn block_rows<const FMA: bool, const G: usize>(
+    acc: &mut [[f32; 8]; PIXEL_BLOCK],
+    xs: &[f32],
+    ws: &[f32],
+    c: usize,
+    o8: usize,
+    ob: usize,
+) {
+    let zero = [0.0f32; G];
+    for (jg, wgroup) in ws.chunks_exact(G * o8).enumerate() {
+        let groups: [&[f32; G]; PIXEL_BLOCK] =
+            std::array::from_fn(|m| xs[m * c + jg * G..].first_chunk::<G>().unwrap_or(&zero));
+        for (ci, wrow) in wgroup.chunks_exact(o8).enumerate() {
+            let wv = &wrow[ob..];
+            for (a, g) in acc.iter_mut().zip(&groups) {
+                fma8::<FMA>(a, g[ci % G], wv);
+            }
+        }
+    }
+}
+
 /// Which of [`ConvNhwc`]'s two kernels a dispatch runs.
 #[derive(Debug, Clone, Copy)]
 enum Pass {
     /// The convolution's output (also the input gradient, with the kernel flipped).
     Output,
-    /// The weight's gradient, summed per tap.
-    WeightGradient,
+    /// The weight's gradient, summed per tap, for the taps `[start, end)` (`out` holds those
+    /// taps' rows only).
+    WeightGradient(usize, usize),
 }
 
 impl ConvNhwc {
     /// `out[p, o] = Σ x[tap, c] · wt[(tap, c), o]` over every in-image tap of every pixel, `wt`
-    /// being the weight transposed to `[k·k·C, O8]` with O padded to a multiple of 8: each
-    /// pixel's outputs are built eight at a time in a register-sized accumulator.
+    /// being the weight transposed to `[k·k·C, O8]` with O padded to a multiple of 8: outputs
+    /// are built eight at a time in register-sized accumulators, for [`PIXEL_BLOCK`] pixels of a
+    /// row at once where their whole window lies in the image (one load of each weight row
+    /// serves them all, and their sums are independent chains), one pixel at a time at the
+    /// borders and in rows too short for a block.
     #[inline(always)]
     fn kernel<const FMA: bool>(
         &self,
         x: &[f32],
         wt: &[f32],
         out: &mut [f32],
-        (n, h, w, c): (usize, usize, usize, usize),
+        dims: (usize, usize, usize, usize),
         o: usize,
+    ) {
+        let (n, h, w, _) = dims;
+        let r = self.k / 2;
+        for b in 0..n {
+            for y in 0..h {
+                if w < 2 * r + PIXEL_BLOCK {
+                    for xx in 0..w {
+                        self.pixel::<FMA>(x, wt, out, dims, o, (b, y, xx));
+                    }
+                    continue;
+                }
+                for xx in (0..r).chain(w - r..w) {
+                    self.pixel::<FMA>(x, wt, out, dims, o, (b, y, xx));
+                }
+                // The interior in blocks; the last one overlaps the one before rather than
+                // leaving a few pixels to the slow path (an overlapped pixel is computed twice
+                // the same way, to the same bits).
+                let mut xx = r;
+                while xx < w - r {
+                    let start = xx.min(w - r - PIXEL_BLOCK);
+                    self.pixel_block::<FMA>(x, wt, out, dims, o, (b, y, start));
+                    xx = start + PIXEL_BLOCK;
+                }
+            }
+        }
+    }
+
+    /// [`ConvNhwc::kernel`] for the [`PIXEL_BLOCK`] pixels from `(b, y, x0)` on, whose windows
+    /// lie wholly in the image.
+    #[inline(always)]
+    fn pixel_block<const FMA: bool>(
+        &self,
+        x: &[f32],
+        wt: &[f32],
+        out: &mut [f32],
+        (_, h, w, c): (usize, usize, usize, usize),
+        o: usize,
+        (b, y, x0): (usize, usize, usize),
     ) {
         let k = self.k;
         let r = k / 2;
         let o8 = o.div_ceil(8) * 8;
-        for b in 0..n {
-            for y in 0..h {
-                for xx in 0..w {
-                    let p = (b * h + y) * w + xx;
-                    let dx0 = r.saturating_sub(xx);
-                    let dx1 = k.min(w + r - xx);
-                    let len = dx1.saturating_sub(dx0) * c;
-                    let sx0 = (xx + dx0).saturating_sub(r);
-                    for ob in (0..o8).step_by(8) {
-                        // Four accumulators, so consecutive multiply-adds do not wait on each
-                        // other's result.
-                        let mut acc = [[0.0f32; 8]; 4];
-                        for dy in 0..k {
-                            let Some(sy) = (y + dy).checked_sub(r).filter(|&sy| sy < h) else {
-                                continue;
-                            };
-                            let src = ((b * h + sy) * w + sx0) * c;
-                            let w0 = (dy * k + dx0) * c;
-                            let xs = &x[src..src + len];
-                            let ws = &wt[w0 * o8..(w0 + len) * o8];
-                            let x4 = xs.chunks_exact(4);
-                            let (xr, wr) = (x4.remainder(), &ws[(len - len % 4) * o8..]);
-                            for (xq, wq) in x4.zip(ws.chunks_exact(4 * o8)) {
-                                for u in 0..4 {
-                                    fma8::<FMA>(&mut acc[u], xq[u], &wq[u * o8 + ob..]);
-                                }
-                            }
-                            for (&v, wrow) in xr.iter().zip(wr.chunks_exact(o8)) {
-                                fma8::<FMA>(&mut acc[0], v, &wrow[ob..]);
-                            }
-                        }
-                        let end = (ob + 8).min(o);
-                        for (i, dst) in out[p * o + ob..p * o + end].iter_mut().enumerate() {
-                            *dst = (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
-                        }
+        let len = k * c;
+        let span = len + (PIXEL_BLOCK - 1) * c;
+        let p0 = (b * h + y) * w + x0;
+        for ob in (0..o8).step_by(8) {
+            let mut acc = [[0.0f32; 8]; PIXEL_BLOCK];
+            for dy in 0..k {
+                let Some(sy) = (y + dy).checked_sub(r).filter(|&sy| sy < h) else {
+                    continue;
+                };
+                let src = ((b * h + sy) * w + x0 - r) * c;
+                let xs = &x[src..src + span];
+                let ws = &wt[dy * len * o8..(dy + 1) * len * o8];
+                // Channels in fixed-size groups (of eight at F = 8 and 4F, of four for the
+                // 12-channel observation), so the loops unroll and the indices need no checks.
+                if c.is_multiple_of(8) {
+                    block_rows::<FMA, 8>(&mut acc, xs, ws, c, o8, ob);
+                } else if c.is_multiple_of(4) {
+                    block_rows::<FMA, 4>(&mut acc, xs, ws, c, o8, ob);
+                } else {
+                    block_rows::<FMA, 1>(&mut acc, xs, ws, c, o8, ob);
+                }
+            }
+            let end = (ob + 8).min(o);
+            for (m, a) in acc.iter().enumerate() {
+                let p = (p0 + m) * o;
+                out[p + ob..p + end].copy_from_slice(&a[..end - ob]);
+            }
+        }
+    }
+
+    /// [`ConvNhwc::kernel`] for the one pixel `(b, y, xx)`, its window cut by the image's border
+    /// where it must be: four accumulators, so consecutive multiply-adds do not wait on each
+    /// other's result.
+    #[inline(always)]
+    fn pixel<const FMA: bool>(
+        &self,
+        x: &[f32],
+        wt: &[f32],
+        out: &mut [f32],
+        (_, h, w, c): (usize, usize, usize, usize),
+        o: usize,
+        (b, y, xx): (usize, usize, usize),
+    ) {
+        let k = self.k;
+        let r = k / 2;
+        let o8 = o.div_ceil(8) * 8;
+        let p = (b * h + y) * w + xx;
+        let dx0 = r.saturating_sub(xx);
+        let dx1 = k.min(w + r - xx);
+        let len = dx1.saturating_sub(dx0) * c;
+        let sx0 = (xx + dx0).saturating_sub(r);
+        for ob in (0..o8).step_by(8) {
+            let mut acc = [[0.0f32; 8]; 4];
+            for dy in 0..k {
+                let Some(sy) = (y + dy).checked_sub(r).filter(|&sy| sy < h) else {
+                    continue;
+                };
+                let src = ((b * h + sy) * w + sx0) * c;
+                let w0 = (dy * k + dx0) * c;
+                let xs = &x[src..src + len];
+                let ws = &wt[w0 * o8..(w0 + len) * o8];
+                let x4 = xs.chunks_exact(4);
+                let (xr, wr) = (x4.remainder(), &ws[(len - len % 4) * o8..]);
+                for (xq, wq) in x4.zip(ws.chunks_exact(4 * o8)) {
+                    for u in 0..4 {
+                        fma8::<FMA>(&mut acc[u], xq[u], &wq[u * o8 + ob..]);
                     }
                 }
+                for (&v, wrow) in xr.iter().zip(wr.chunks_exact(o8)) {
+                    fma8::<FMA>(&mut acc[0], v, &wrow[ob..]);
+                }
+            }
+            let end = (ob + 8).min(o);
+            for (i, dst) in out[p * o + ob..p * o + end].iter_mut().enumerate() {
+                *dst = (acc[0][i] + acc[1][i]) + (acc[2][i] + acc[3][i]);
             }
         }
     }
 
     /// `gt[(tap, c), o] = Σ_p x[tap of p, c] · g[p, o]` into the transposed gradient
     /// `[k·k·C, O8]`, `g8` being the output gradient padded to `[N·H·W, O8]`: for each tap and
-    /// each group of four input channels, the sum runs over every pixel the tap reads inside
-    /// the image, in four register-sized accumulators of eight outputs.
+    /// each group of eight input channels, the sum runs over every pixel the tap reads inside
+    /// the image, in eight register-sized accumulators of eight outputs (one per channel of a
+    /// group of eight: independent chains).
     #[inline(always)]
     fn weight_kernel<const FMA: bool>(
         &self,
@@ -404,41 +536,90 @@ impl ConvNhwc {
         gt: &mut [f32],
         (n, h, w, c): (usize, usize, usize, usize),
         o8: usize,
+        (tap0, tap1): (usize, usize),
     ) {
         let k = self.k;
         let r = k / 2;
-        for dy in 0..k {
+        for tap in tap0..tap1 {
+            let (dy, dx) = (tap / k, tap % k);
             // Output rows y whose tap row y + dy − r lies inside the image.
             let (y0, y1) = (r.saturating_sub(dy), h.min((h + r).saturating_sub(dy)));
-            for dx in 0..k {
-                let (x0, x1) = (r.saturating_sub(dx), w.min((w + r).saturating_sub(dx)));
-                let tap = dy * k + dx;
-                for cb in (0..c).step_by(4) {
-                    let lanes = (c - cb).min(4);
-                    for ob in (0..o8).step_by(8) {
-                        let mut acc = [[0.0f32; 8]; 4];
-                        for b in 0..n {
-                            for y in y0..y1 {
-                                let sy = y + dy - r;
-                                for xx in x0..x1 {
-                                    let p = (b * h + y) * w + xx;
-                                    let s = ((b * h + sy) * w + (xx + dx - r)) * c + cb;
-                                    let gp = &g8[p * o8 + ob..];
-                                    let xs = &x[s..s + lanes];
-                                    for (a, &v) in acc.iter_mut().zip(xs) {
-                                        fma8::<FMA>(a, v, gp);
-                                    }
-                                }
-                            }
-                        }
-                        for (u, a) in acc.iter().take(lanes).enumerate() {
-                            let row = (tap * c + cb + u) * o8 + ob;
-                            gt[row..row + 8].copy_from_slice(a);
+            let (x0, x1) = (r.saturating_sub(dx), w.min((w + r).saturating_sub(dx)));
+            let span = TapSpan {
+                tap: (dy, dx),
+                rows: (y0, y1),
+                cols: (x0, x1),
+            };
+            // Channels in groups of eight, then four, then one: each group's sums are
+            // independent chains of a fixed count, which the compiler keeps in registers.
+            let mut cb = 0;
+            while cb < c {
+                let group = match c - cb {
+                    8.. => 8,
+                    4..=7 => 4,
+                    _ => 1,
+                };
+                for ob in (0..o8).step_by(8) {
+                    let row0 = ((tap - tap0) * c + cb) * o8 + ob;
+                    match group {
+                        8 => store(
+                            gt,
+                            row0,
+                            o8,
+                            self.tap_sums::<FMA, 8>(x, g8, (n, h, w, c), o8, &span, cb, ob),
+                        ),
+                        4 => store(
+                            gt,
+                            row0,
+                            o8,
+                            self.tap_sums::<FMA, 4>(x, g8, (n, h, w, c), o8, &span, cb, ob),
+                        ),
+                        _ => store(
+                            gt,
+                            row0,
+                            o8,
+                            self.tap_sums::<FMA, 1>(x, g8, (n, h, w, c), o8, &span, cb, ob),
+                        ),
+                    }
+                }
+                cb += group;
+            }
+        }
+    }
+
+    /// One tap's weight-gradient sums for input channels `cb..cb + G` and outputs
+    /// `ob..ob + 8`, over every pixel the tap reads inside the image.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn tap_sums<const FMA: bool, const G: usize>(
+        &self,
+        x: &[f32],
+        g8: &[f32],
+        (n, h, w, c): (usize, usize, usize, usize),
+        o8: usize,
+        span: &TapSpan,
+        cb: usize,
+        ob: usize,
+    ) -> [[f32; 8]; G] {
+        let r = self.k / 2;
+        let (dy, dx) = span.tap;
+        let mut acc = [[0.0f32; 8]; G];
+        for b in 0..n {
+            for y in span.rows.0..span.rows.1 {
+                let sy = y + dy - r;
+                for xx in span.cols.0..span.cols.1 {
+                    let p = (b * h + y) * w + xx;
+                    let s = ((b * h + sy) * w + (xx + dx - r)) * c + cb;
+                    let gp = &g8[p * o8 + ob..];
+                    if let Some(xg) = x[s..].first_chunk::<G>() {
+                        for (a, &v) in acc.iter_mut().zip(xg) {
+                            fma8::<FMA>(a, v, gp);
                         }
                     }
                 }
             }
         }
+        acc
     }
 
     /// Runs one of the two kernels: with AVX2 + FMA when the CPU has them (and `portable` is
@@ -491,13 +672,15 @@ impl ConvNhwc {
     ) {
         match pass {
             Pass::Output => self.kernel::<FMA>(x, a, out, dims, width),
-            Pass::WeightGradient => self.weight_kernel::<FMA>(x, a, out, dims, width),
+            Pass::WeightGradient(t0, t1) => {
+                self.weight_kernel::<FMA>(x, a, out, dims, width, (t0, t1))
+            }
         }
     }
 
     /// The weight's gradient `[O, k·k·C]` from the input `x` and the output gradient `g`
     /// (`[N·H·W, O]`).
-    fn weight_gradient(
+    pub(super) fn weight_gradient(
         &self,
         x: &[f32],
         g: &[f32],
@@ -519,7 +702,30 @@ impl ConvNhwc {
             std::borrow::Cow::Owned(g8)
         };
         let mut gt = vec![0.0f32; taps * o8];
-        self.dispatch(Pass::WeightGradient, portable, x, &g8, &mut gt, dims, o8);
+        // Each kernel tap's rows are summed apart from the others: one share of the taps per
+        // thread of the pool the training runs in, the same sums in the same order however many.
+        let rows = dims.3 * o8;
+        let taps_k = self.k * self.k;
+        let share = taps_k.div_ceil(rayon::current_num_threads().min(taps_k).max(1));
+        let part = |(i, gt_part): (usize, &mut [f32])| {
+            let t0 = i * share;
+            let t1 = (t0 + share).min(taps_k);
+            self.dispatch(
+                Pass::WeightGradient(t0, t1),
+                portable,
+                x,
+                &g8,
+                gt_part,
+                dims,
+                o8,
+            );
+        };
+        if share >= taps_k || rows == 0 {
+            part((0, &mut gt));
+        } else {
+            use rayon::prelude::*;
+            gt.par_chunks_mut(share * rows).enumerate().for_each(part);
+        }
         let mut gw = vec![0.0f32; o * taps];
         for t in 0..taps {
             for oo in 0..o {
@@ -530,7 +736,7 @@ impl ConvNhwc {
     }
 
     /// The convolution; `portable` forces the plain kernel (the tests compare both).
-    fn forward(
+    pub(super) fn forward(
         &self,
         x: &[f32],
         weight: &[f32],
@@ -548,13 +754,29 @@ impl ConvNhwc {
             }
         }
         let mut out = vec![0.0f32; n * h * w * o];
-        self.dispatch(Pass::Output, portable, x, &wt, &mut out, dims, o);
+        // Images apart: one share of the batch per thread of the pool the training runs in.
+        let c = dims.3;
+        let share = n.div_ceil(rayon::current_num_threads().min(n).max(1));
+        let part = |(i, out_part): (usize, &mut [f32])| {
+            let (b0, b1) = (i * share, ((i + 1) * share).min(n));
+            let xs = &x[b0 * h * w * c..b1 * h * w * c];
+            let d = (b1 - b0, h, w, c);
+            self.dispatch(Pass::Output, portable, xs, &wt, out_part, d, o);
+        };
+        if share >= n || h * w * o == 0 {
+            part((0, &mut out));
+        } else {
+            use rayon::prelude::*;
+            out.par_chunks_mut(share * h * w * o)
+                .enumerate()
+                .for_each(part);
+        }
         out
     }
 
     /// The input and weight gradients (`[N·H·W·C]`, `[O, k·k·C]`) from the input `x`, the weight
     /// and the output gradient `g`; `portable` forces the plain kernels (the tests compare both).
-    fn backward(
+    pub(super) fn backward(
         &self,
         x: &[f32],
         wv: &[f32],
@@ -958,9 +1180,51 @@ mod tests {
     }
 
     #[test]
+    fn the_convolution_gives_the_same_bits_on_any_number_of_threads() {
+        // The images (forward) and the kernel taps (weight gradient) are split over the pool's
+        // threads; each sum is the same sequence whatever the split.
+        for (n, h, w, c, o, k) in [(5, 13, 24, 8, 8, 5), (3, 4, 11, 3, 12, 3)] {
+            let x: Vec<f32> = (0..n * h * w * c)
+                .map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0)
+                .collect();
+            let wv: Vec<f32> = (0..o * k * k * c)
+                .map(|i| ((i * 13 % 17) as f32 - 8.0) / 9.0)
+                .collect();
+            let g: Vec<f32> = (0..n * h * w * o)
+                .map(|i| ((i * 29 % 19) as f32 - 9.0) / 5.0)
+                .collect();
+            let op = ConvNhwc { k };
+            let dims = (n, h, w, c);
+            let run = |threads: usize, portable: bool| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let y = op.forward(&x, &wv, dims, o, portable);
+                    let (gx, gw) = op.backward(&x, &wv, &g, dims, o, portable);
+                    (y, gx, gw)
+                })
+            };
+            for portable in [false, true] {
+                let one = run(1, portable);
+                for threads in [2, 3, 7] {
+                    assert!(run(threads, portable) == one, "{threads} threads, {k}×{k}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn direct_convolution_equals_im2col_matmul_both_kernels_and_gradients() {
         let dev = Device::Cpu;
-        for (n, h, w, c, o, k) in [(2, 4, 5, 3, 2, 3), (1, 13, 24, 8, 8, 5), (3, 2, 1, 2, 5, 5)] {
+        for (n, h, w, c, o, k) in [
+            (2, 4, 5, 3, 2, 3),
+            (1, 13, 24, 8, 8, 5),
+            (3, 2, 1, 2, 5, 5),
+            (2, 3, 20, 5, 12, 3),
+            (1, 2, 17, 4, 6, 1),
+        ] {
             let x: Vec<f32> = (0..n * h * w * c)
                 .map(|i| ((i * 37 % 23) as f32 - 11.0) / 7.0)
                 .collect();

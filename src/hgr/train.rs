@@ -997,6 +997,52 @@ fn dqn_update(
     Ok(value)
 }
 
+/// Runs `updates` DQN updates of `h` on a replay buffer holding every window of `episodes`
+/// (each with its label as the action and reward +1), as [`train`] runs one after a step: the
+/// minibatch draw, the target's forward when γ > 0, the online forward, backward and Adam step.
+/// Returns the last update's loss. What the training benchmark (`benches/training.rs`) times, so
+/// the figure is the trainer's own update, not a copy of it.
+pub fn dqn_updates(
+    net: &QNetwork,
+    varmap: &VarMap,
+    episodes: &[Episode],
+    h: &Hyper,
+    updates: usize,
+) -> Result<f64, TrainError> {
+    let (target, target_vars) = QNetwork::fresh(net.config())?;
+    copy_vars(varmap, &target_vars, 1.0)?;
+    let buffer: Vec<Transition> = episodes
+        .iter()
+        .enumerate()
+        .flat_map(|(ei, e)| {
+            let n = e.observations.len();
+            e.labels
+                .iter()
+                .enumerate()
+                .map(move |(t, &label)| Transition {
+                    episode: ei,
+                    window: t,
+                    action: label.index(),
+                    reward: 1.0,
+                    done: t + 1 == n,
+                    label,
+                })
+        })
+        .collect();
+    if buffer.is_empty() {
+        return Err(TrainError::Data("no windows to replay".into()));
+    }
+    let mut opt = optimizer(varmap, h)?;
+    let mut rng = Rng::new(h.seed);
+    let mut loss = 0.0;
+    for _ in 0..updates {
+        loss = dqn_update(
+            net, &target, varmap, &mut opt, episodes, &buffer, h, &mut rng,
+        )?;
+    }
+    Ok(loss)
+}
+
 /// θ⁻ ← τθ + (1 − τ)θ⁻ for every variable (τ = 1 copies). Also how a model is snapshot
 /// before an adaptation and restored on revert.
 pub fn copy_vars(from: &VarMap, to: &VarMap, tau: f64) -> candle_core::Result<()> {
