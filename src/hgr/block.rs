@@ -11,7 +11,10 @@
 //! variables (they are concatenated into the operation's one parameter vector, whose gradient
 //! candle splits back onto them), so profiles load as before.
 
-use super::ops::{contiguous, nhwc, portable_kernels_forced, with_values, ConvNhwc, MaxPool3};
+use super::ops::{
+    bias_relu, contiguous, nhwc, portable_kernels_forced, relu_grad, with_values, ConvNhwc,
+    MaxPool3,
+};
 use candle_core::{bail, CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use std::sync::Mutex;
 
@@ -61,35 +64,6 @@ fn split(p: &[f32], inp: usize, f: usize) -> [&[f32]; 8] {
         rest = b;
         a
     })
-}
-
-/// `v ← max(v + bias, 0)` over rows of `bias.len()` values.
-fn bias_relu(v: &mut [f32], bias: &[f32]) {
-    if bias.is_empty() {
-        return;
-    }
-    for row in v.chunks_exact_mut(bias.len()) {
-        for (x, &b) in row.iter_mut().zip(bias) {
-            let s = *x + b;
-            *x = if s > 0.0 { s } else { 0.0 };
-        }
-    }
-}
-
-/// The gradient through a ReLU (zero where its output was not positive), in place, and the
-/// bias's gradient (the column sums of what passes).
-fn relu_grad(g: &mut [f32], out: &[f32], width: usize) -> Vec<f32> {
-    let mut gb = vec![0.0f32; width];
-    if width == 0 {
-        return gb;
-    }
-    for (gr, or) in g.chunks_exact_mut(width).zip(out.chunks_exact(width)) {
-        for ((gv, &ov), acc) in gr.iter_mut().zip(or).zip(gb.iter_mut()) {
-            *gv = if ov > 0.0 { *gv } else { 0.0 };
-            *acc += *gv;
-        }
-    }
-    gb
 }
 
 /// Channels `[from, from + n)` of rows `width` wide, as rows of `n`.

@@ -162,9 +162,9 @@ impl Inception {
         })
     }
 
-    /// The block as one operation ([`InceptionOp`]).
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let params = InceptionOp::parameters([
+    /// The block's eight variables in [`InceptionOp::parameters`]'s order.
+    fn variables(&self) -> [&Tensor; 8] {
+        [
             &self.reduce.weight,
             &self.reduce.bias,
             &self.conv3.weight,
@@ -173,7 +173,12 @@ impl Inception {
             &self.conv5.bias,
             &self.pool_proj.weight,
             &self.pool_proj.bias,
-        ])?;
+        ]
+    }
+
+    /// The block as one operation ([`InceptionOp`]).
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let params = InceptionOp::parameters(self.variables())?;
         let inp = x.dim(3)?;
         x.contiguous()?.apply_op2(
             &params,
@@ -423,28 +428,9 @@ mod tests {
         let y = block.forward_graph(x.as_tensor()).unwrap();
         let g = Tensor::rand(-1f32, 1.0, y.shape(), &Device::Cpu).unwrap();
         let grads = (&y * &g).unwrap().sum_all().unwrap().backward().unwrap();
-        let params = InceptionOp::parameters([
-            &block.reduce.weight,
-            &block.reduce.bias,
-            &block.conv3.weight,
-            &block.conv3.bias,
-            &block.conv5.weight,
-            &block.conv5.bias,
-            &block.pool_proj.weight,
-            &block.pool_proj.bias,
-        ])
-        .unwrap();
-        let want_gp = InceptionOp::parameters([
-            grads.get(&block.reduce.weight).unwrap(),
-            grads.get(&block.reduce.bias).unwrap(),
-            grads.get(&block.conv3.weight).unwrap(),
-            grads.get(&block.conv3.bias).unwrap(),
-            grads.get(&block.conv5.weight).unwrap(),
-            grads.get(&block.conv5.bias).unwrap(),
-            grads.get(&block.pool_proj.weight).unwrap(),
-            grads.get(&block.pool_proj.bias).unwrap(),
-        ])
-        .unwrap();
+        let params = InceptionOp::parameters(block.variables()).unwrap();
+        let want_gp =
+            InceptionOp::parameters(block.variables().map(|v| grads.get(v).unwrap())).unwrap();
         let xv = x
             .as_tensor()
             .flatten_all()

@@ -334,8 +334,8 @@ fn fma8<const FMA: bool>(acc: &mut [f32; 8], v: f32, w: &[f32]) {
     }
 }
 
-/// The pixels of one output row that [`ConvNhwc`]'s weight-gradient kernel sums a tap over:
-/// the tap `(dy, dx)` and the output rows and columns whose tap lies inside the image.
+/// The output pixels [`ConvNhwc`]'s weight-gradient kernel sums a tap over: the tap `(dy, dx)`
+/// and the ranges of output rows and columns whose tap lies inside the image.
 struct TapSpan {
     tap: (usize, usize),
     rows: (usize, usize),
@@ -860,6 +860,35 @@ impl CustomOp2 for ConvNhwc {
     }
 }
 
+/// `v ← max(v + bias, 0)` over rows of `bias.len()` values.
+pub(super) fn bias_relu(v: &mut [f32], bias: &[f32]) {
+    if bias.is_empty() {
+        return;
+    }
+    for row in v.chunks_exact_mut(bias.len()) {
+        for (x, &b) in row.iter_mut().zip(bias) {
+            let s = *x + b;
+            *x = if s > 0.0 { s } else { 0.0 };
+        }
+    }
+}
+
+/// The gradient through a ReLU (zero where its output was not positive), in place, and the
+/// bias's gradient (the column sums of what passes).
+pub(super) fn relu_grad(g: &mut [f32], out: &[f32], width: usize) -> Vec<f32> {
+    let mut gb = vec![0.0f32; width];
+    if width == 0 {
+        return gb;
+    }
+    for (gr, or) in g.chunks_exact_mut(width).zip(out.chunks_exact(width)) {
+        for ((gv, &ov), acc) in gr.iter_mut().zip(or).zip(gb.iter_mut()) {
+            *gv = if ov > 0.0 { *gv } else { 0.0 };
+            *acc += *gv;
+        }
+    }
+    gb
+}
+
 /// `relu(x + bias)` for `x: [M, C]` and `bias: [C]`, in one pass: what every convolution of the
 /// inception blocks ends in. Backward: the gradient passes where the output is positive; the
 /// bias gets its column sums.
@@ -885,14 +914,7 @@ impl CustomOp2 for BiasRelu {
             (a, b) => bail!("bias-relu: expected [M, C] and [C], got {a:?} and {b:?}"),
         };
         let mut out = x.to_vec();
-        if c > 0 {
-            for row in out.chunks_exact_mut(c) {
-                for (v, &bb) in row.iter_mut().zip(b) {
-                    let s = *v + bb;
-                    *v = if s > 0.0 { s } else { 0.0 };
-                }
-            }
-        }
+        bias_relu(&mut out, &b[..c]);
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -905,17 +927,7 @@ impl CustomOp2 for BiasRelu {
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let c = bias.elem_count();
         let mut g = with_values(grad_res, self.name(), |g| g.to_vec())?;
-        let mut gb = vec![0.0f32; c];
-        if c > 0 {
-            with_values(res, self.name(), |out| {
-                for (gr, or) in g.chunks_exact_mut(c).zip(out.chunks_exact(c)) {
-                    for ((gv, &ov), acc) in gr.iter_mut().zip(or).zip(gb.iter_mut()) {
-                        *gv = if ov > 0.0 { *gv } else { 0.0 };
-                        *acc += *gv;
-                    }
-                }
-            })?;
-        }
+        let gb = with_values(res, self.name(), |out| relu_grad(&mut g, out, c))?;
         let gx = Tensor::from_vec(g, res.shape().clone(), res.device())?;
         let gb = Tensor::from_vec(gb, bias.shape().clone(), bias.device())?;
         Ok((Some(gx), Some(gb)))
