@@ -2,6 +2,7 @@
 //! Nothing here runs anything; `commands::*` holds the bodies.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use myopilot::platform::registry::{PlatformKind, SHIPPED};
 use std::path::PathBuf;
 
 /// The whole command line: a command, or none for the console with its options.
@@ -438,15 +439,22 @@ pub struct FeaturesArgs {
     pub json: bool,
 }
 
-/// Platform choices.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum PlatformArg {
-    /// The built-in simulated helicopter.
-    HeliSim,
-    /// A helicopter over an XBee radio (needs --port).
-    HeliXbee,
-    /// The simulated UR5 painting arm.
-    Ur5Sim,
+/// `--platform NAME`: the names of the platform registry, each with what it is as its help.
+fn platform_parser() -> impl clap::builder::TypedValueParser<Value = PlatformKind> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    let values = SHIPPED.entries().iter().map(|e| {
+        let about = if e.radio {
+            format!("{} (needs --port)", e.about)
+        } else {
+            e.about.to_string()
+        };
+        PossibleValue::new(e.name).help(about)
+    });
+    PossibleValuesParser::new(values).try_map(|name| {
+        SHIPPED
+            .find(&name)
+            .ok_or_else(|| format!("`{name}`: not a platform ({})", SHIPPED.names(|_| true)))
+    })
 }
 
 /// Options of the console (the bare `myopilot`).
@@ -466,8 +474,8 @@ pub struct ConsoleArgs {
     #[arg(long)]
     pub profile: Option<String>,
     /// What the gestures drive.
-    #[arg(long, value_enum, default_value = "heli-sim")]
-    pub platform: PlatformArg,
+    #[arg(long, default_value = "heli-sim", value_parser = platform_parser())]
+    pub platform: PlatformKind,
     /// Serial port of the XBee radio (heli-xbee).
     #[arg(long)]
     pub port: Option<String>,

@@ -7,6 +7,7 @@ mod common;
 use common::{key, message};
 use myopilot::console::setup::{ConsoleOptions, PlatformSpec, SourceSpec};
 use myopilot::console::{Action, App};
+use myopilot::platform::heli::station::HELI_SIM;
 
 fn wait(app: &mut App, s: f64) {
     for _ in 0..(s / 0.01).round() as u64 {
@@ -115,7 +116,7 @@ fn feedback_learned_while_armed_waits_for_the_disarm() {
 #[test]
 fn a_terminal_too_small_disarms_and_arming_waits_for_the_panel() {
     // Finding 4: at 70×20 the armed helicopter followed gestures with no panel on screen.
-    let mut c = common::console(SourceSpec::Demo, PlatformSpec::HeliSim, "small");
+    let mut c = common::console(SourceSpec::Demo, PlatformSpec::of(&HELI_SIM), "small");
     let app = &mut c.app;
     app.resize(100, 30);
     wait(app, 1.0);
@@ -139,7 +140,7 @@ fn a_terminal_too_small_disarms_and_arming_waits_for_the_panel() {
 #[test]
 fn the_replay_screen_never_flies_and_its_seeks_and_speed_move_no_armed_machine() {
     // Finding 4: arming was allowed on Replay, where the platform is never shown.
-    let mut c = common::console(SourceSpec::Demo, PlatformSpec::HeliSim, "replay-arm");
+    let mut c = common::console(SourceSpec::Demo, PlatformSpec::of(&HELI_SIM), "replay-arm");
     let app = &mut c.app;
     assert!(app.armed());
     key(app, "3");
@@ -162,7 +163,7 @@ fn the_replay_screen_never_flies_and_its_seeks_and_speed_move_no_armed_machine()
 #[test]
 fn picking_another_session_asks_before_the_unsaved_labels_go() {
     // Finding 5: Delete a label, O, pick another session, Enter: the edit was gone.
-    let mut c = common::console(SourceSpec::Demo, PlatformSpec::HeliSim, "labels-pick");
+    let mut c = common::console(SourceSpec::Demo, PlatformSpec::of(&HELI_SIM), "labels-pick");
     let app = &mut c.app;
     key(app, "3");
     key(app, "down");

@@ -5,7 +5,9 @@ mod common;
 
 use myopilot::console::setup::{PlatformSpec, SourceSpec};
 use myopilot::console::App;
+use myopilot::platform::heli::station::{HELI_SIM, HELI_XBEE};
 use myopilot::platform::link::LinkConfig;
+use myopilot::platform::ur5::station::UR5_SIM;
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 
@@ -24,7 +26,7 @@ fn screen(app: &App, w: u16, h: u16) -> String {
 
 #[test]
 fn the_stop_message_fits_the_platform() {
-    let mut app = console(PlatformSpec::Ur5Sim, "ur5stop");
+    let mut app = console(PlatformSpec::of(&UR5_SIM), "ur5stop");
     key(&mut app, "space");
     assert!(message(&app).contains("the arm holds"), "{}", message(&app));
     assert!(!message(&app).contains("fly"), "{}", message(&app));
@@ -33,7 +35,7 @@ fn the_stop_message_fits_the_platform() {
 #[test]
 fn arming_with_the_radio_link_down_is_refused_and_says_why() {
     let mut app = console(
-        PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9")),
+        PlatformSpec::over(&HELI_XBEE, LinkConfig::new("/nonexistent/ttyUSB9")),
         "linkdown",
     );
     for _ in 0..30 {
@@ -56,14 +58,14 @@ fn arming_with_the_radio_link_down_is_refused_and_says_why() {
 
 #[test]
 fn imu_mode_on_a_source_without_an_imu_says_so() {
-    let mut app = console(PlatformSpec::HeliSim, "noimu");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "noimu");
     key(&mut app, "m");
     assert!(message(&app).contains("no IMU"), "{}", message(&app));
 }
 
 #[test]
 fn recording_says_where_the_file_goes() {
-    let mut app = console(PlatformSpec::HeliSim, "recdir");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "recdir");
     key(&mut app, "r");
     assert!(message(&app).contains("sessions/"), "{}", message(&app));
     key(&mut app, "r");
@@ -71,7 +73,7 @@ fn recording_says_where_the_file_goes() {
 
 #[test]
 fn a_long_message_is_shown_whole_and_the_arm_state_is_never_cut() {
-    let mut app = console(PlatformSpec::HeliSim, "wrap");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "wrap");
     let fix = "on Linux install and start bluez (the fix at the end)";
     app.message = Some((
         0.0,
@@ -86,7 +88,7 @@ fn a_long_message_is_shown_whole_and_the_arm_state_is_never_cut() {
 
 #[test]
 fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
-    let mut app = console(PlatformSpec::HeliSim, "stale");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "stale");
     for _ in 0..100 {
         app.advance(0.01);
     }
@@ -95,7 +97,7 @@ fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
     // One long tick (a loop that stalled for a second): its first frames are older than the
     // watchdog's 300 ms when their windows are processed, and are dropped.
     app.advance(1.0);
-    let stale = app.flight.commander().stale;
+    let stale = app.flight.heli_commander().expect("a helicopter").stale;
     assert!(stale.windows > 0, "{stale:?}");
     let after = screen(&app, 100, 30);
     assert!(after.contains("stale (>300 ms), dropped:"), "{after}");
@@ -107,7 +109,7 @@ fn dropped_stale_data_is_shown_on_operate_only_when_there_is_some() {
 
 #[test]
 fn a_sync_take_on_a_replay_says_it_takes_the_replay_not_a_performer() {
-    let mut app = console(PlatformSpec::HeliSim, "syncreplay");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "syncreplay");
     key(&mut app, "s");
     let m = message(&app);
     assert!(m.contains("from the replay"), "{m}");
@@ -116,7 +118,7 @@ fn a_sync_take_on_a_replay_says_it_takes_the_replay_not_a_performer() {
 
 #[test]
 fn the_interlock_on_the_ur5_does_not_say_fly() {
-    let mut app = console(PlatformSpec::Ur5Sim, "ur5interlock");
+    let mut app = console(PlatformSpec::of(&UR5_SIM), "ur5interlock");
     if !app.armed() {
         key(&mut app, "a");
     }
@@ -131,7 +133,7 @@ fn the_interlock_on_the_ur5_does_not_say_fly() {
 fn a_recording_of_the_practice_armband_names_it_in_its_header() {
     let mut app = common::console(
         SourceSpec::Synthetic { seed: 1 },
-        PlatformSpec::HeliSim,
+        PlatformSpec::of(&HELI_SIM),
         "finish-practicerec",
     );
     key(&mut app, "r");
@@ -150,7 +152,7 @@ fn a_recording_of_the_practice_armband_names_it_in_its_header() {
 #[test]
 fn heli_xbee_at_80x24_keeps_the_link_state_and_every_hint() {
     let mut app = console(
-        PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9")),
+        PlatformSpec::over(&HELI_XBEE, LinkConfig::new("/nonexistent/ttyUSB9")),
         "xbee80",
     );
     // The port is opened in the background: wait (bounded) until its failure has come back.
@@ -173,7 +175,7 @@ fn heli_xbee_at_80x24_keeps_the_link_state_and_every_hint() {
 
 #[test]
 fn the_help_says_what_each_gesture_does_on_the_platform_in_use() {
-    let mut app = console(PlatformSpec::HeliSim, "gesture-help");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "gesture-help");
     key(&mut app, "?");
     let s = screen(&app, 120, 40);
     assert!(s.contains("[gestures → heli-sim, gesture mode]"), "{s}");
@@ -189,7 +191,7 @@ fn the_help_says_what_each_gesture_does_on_the_platform_in_use() {
 
 #[test]
 fn a_question_or_a_note_field_shows_its_own_keys_in_the_hints() {
-    let mut app = console(PlatformSpec::HeliSim, "own-hints");
+    let mut app = console(PlatformSpec::of(&HELI_SIM), "own-hints");
     key(&mut app, "3");
     key(&mut app, "down");
     key(&mut app, "e");

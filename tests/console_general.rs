@@ -7,11 +7,12 @@ mod common;
 use common::{key, message};
 use myopilot::console::calibrate::{CalibrationMode, Phase};
 use myopilot::console::setup::{PlatformSpec, SourceSpec};
+use myopilot::platform::heli::station::HELI_SIM;
 
 fn practice(name: &str) -> common::ScratchConsole {
     common::console(
         SourceSpec::Synthetic { seed: 1 },
-        PlatformSpec::HeliSim,
+        PlatformSpec::of(&HELI_SIM),
         name,
     )
 }

@@ -12,17 +12,19 @@ use myopilot::control::HeliSetpoint;
 use myopilot::myo::fake::FakeArmband;
 use myopilot::myo::fake::{FakeConfig, Fault};
 use myopilot::myo::{DriverConfig, LiveArmband, TransportError};
+use myopilot::platform::heli::station::{HELI_SIM, HELI_XBEE};
 use myopilot::platform::link::LinkConfig;
+use myopilot::platform::ur5::station::UR5_SIM;
 use std::time::Duration;
 use tokio::time::Instant;
 
 fn console(source: SourceSpec, name: &str) -> common::ScratchConsole {
-    console_on(source, PlatformSpec::HeliSim, name)
+    console_on(source, PlatformSpec::of(&HELI_SIM), name)
 }
 
 /// heli-xbee on a port that does not exist: the link is down, the console's side is real.
 fn on_xbee() -> PlatformSpec {
-    PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyUSB9"))
+    PlatformSpec::over(&HELI_XBEE, LinkConfig::new("/nonexistent/ttyUSB9"))
 }
 
 fn console_on(source: SourceSpec, platform: PlatformSpec, name: &str) -> common::ScratchConsole {
@@ -57,7 +59,13 @@ fn calibrating_disarms_refuses_arming_and_its_takes_never_move_the_platform() {
     assert!(!app.armed());
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     let held = last_setpoint(&app).expect("the safe command was sent");
-    let limits = app.flight.commander().mapping.mapper.limits;
+    let limits = app
+        .flight
+        .heli_commander()
+        .expect("a helicopter")
+        .mapping
+        .mapper
+        .limits;
     assert_eq!(
         held,
         held.safe(&limits),
@@ -489,13 +497,27 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
 #[test]
 fn a_new_platform_starts_from_its_rest_pose_not_the_old_ones_setpoint() {
     let mut app = console(SourceSpec::Demo, "switch-rest");
-    let rest = app.flight.commander().mapping.mapper.setpoint();
+    let rest = app
+        .flight
+        .heli_commander()
+        .expect("a helicopter")
+        .mapping
+        .mapper
+        .setpoint();
     // heli-sim → ur5-sim → a fresh heli-sim, then armed: nothing jumps to where the old one
     // was.
     key(&mut app, "p");
     key(&mut app, "p");
     assert_eq!(app.platform_name(), "heli-sim");
-    assert_eq!(app.flight.commander().mapping.mapper.setpoint(), rest);
+    assert_eq!(
+        app.flight
+            .heli_commander()
+            .expect("a helicopter")
+            .mapping
+            .mapper
+            .setpoint(),
+        rest
+    );
     key(&mut app, "a");
     assert!(app.armed(), "{}", message(&app));
     app.advance(0.01);
@@ -631,7 +653,7 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
     // mapping's 15°, so the reference moves along x at the slow speed (0.01 m/s).
     let mut app = console_on(
         SourceSpec::Synthetic { seed: 1 },
-        PlatformSpec::Ur5Sim,
+        PlatformSpec::of(&UR5_SIM),
         "ur5-move",
     );
     // The profile's IMU calibration, as a calibration's pose step would save it, in use.
@@ -688,7 +710,7 @@ fn the_ur5_tool_follows_the_forearm_when_armed_and_holds_when_disarmed() {
 
 #[test]
 fn armed_on_the_ur5_with_a_source_without_an_imu_the_screen_says_why_the_tool_is_still() {
-    let mut app = console_on(SourceSpec::Demo, PlatformSpec::Ur5Sim, "ur5-still");
+    let mut app = console_on(SourceSpec::Demo, PlatformSpec::of(&UR5_SIM), "ur5-still");
     if !app.armed() {
         key(&mut app, "a");
     }

@@ -41,7 +41,13 @@ async fn run_ticks(app: &mut App, t0: Instant, from_s: f64, to_s: f64) {
 
 /// The helicopter's setpoint as the mapping holds it: (travel, elevation), degrees.
 fn setpoint(app: &App) -> (f64, f64) {
-    let sp = app.flight.commander().mapping.mapper.setpoint();
+    let sp = app
+        .flight
+        .heli_commander()
+        .expect("a helicopter")
+        .mapping
+        .mapper
+        .setpoint();
     (sp.travel_deg, sp.elevation_deg)
 }
 
@@ -64,7 +70,11 @@ async fn without_a_stall_the_demo_streams_wave_out_moves_the_setpoint() {
     assert!(wave.applied && wave.t < WAVE_OUT_BY_S, "{wave:?}");
     assert_eq!(setpoint(&app), (30.0, 0.0));
     assert_eq!(
-        app.flight.commander().stale.total(),
+        app.flight
+            .heli_commander()
+            .expect("a helicopter")
+            .stale
+            .total(),
         0,
         "nothing is stale at 10 ms ticks"
     );
@@ -82,7 +92,7 @@ async fn stall_then_advance(tick_s: f64) {
     let events_before = app.events.len();
     tokio::time::sleep_until(t0 + Duration::from_secs(10)).await;
     app.advance(tick_s);
-    let stale = app.flight.commander().stale;
+    let stale = app.flight.heli_commander().expect("a helicopter").stale;
     // 2 s of frames at once: ten windows, of which all but the newest one or two (arrived
     // within 0.3 s of the tick) are stale; the waveOut's among them.
     assert!(stale.windows >= 8, "{stale:?}");

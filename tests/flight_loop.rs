@@ -7,6 +7,8 @@ mod common;
 use myopilot::console::bundled::load_profile;
 use myopilot::console::setup::demo_player;
 use myopilot::control::HeliSetpoint;
+use myopilot::platform::heli::station::HELI_SIM;
+use myopilot::platform::ur5::station::UR5_SIM;
 use myopilot::platform::PlatformKind;
 use myopilot::runtime::flight::{
     ArmState, Change, FlightLoop, FlightSetup, Hidden, ModelOffer, ModelUpdate, Sight,
@@ -21,8 +23,7 @@ fn flight(platform: PlatformKind) -> FlightLoop {
     FlightLoop::new(
         FlightSetup {
             platform,
-            link: None,
-            vibrate_on_gesture: false,
+            ..FlightSetup::simulated()
         },
         Some(demo_player().expect("bundled demo")),
         None,
@@ -42,7 +43,11 @@ fn run(f: &mut FlightLoop, clock: &mut f64, s: f64) -> usize {
 }
 
 fn setpoint(f: &FlightLoop) -> HeliSetpoint {
-    f.commander().mapping.mapper.setpoint()
+    f.heli_commander()
+        .expect("a helicopter")
+        .mapping
+        .mapper
+        .setpoint()
 }
 
 fn elevation_deg(f: &FlightLoop) -> f64 {
@@ -57,7 +62,7 @@ fn elevation_deg(f: &FlightLoop) -> f64 {
 fn arming_starts_from_the_hold_so_the_helicopter_does_not_jump() {
     // Finding 2: fly 16 s (the demo's open lifts the setpoint to +5°), disarm, let the board's
     // own hold bring it down for 6 s, arm: it used to fly straight back to +5°.
-    let mut f = flight(PlatformKind::HeliSim);
+    let mut f = flight(&HELI_SIM);
     let mut clock = 0.0;
     assert!(f.armed(), "the simulation starts armed");
     assert!(
@@ -67,8 +72,7 @@ fn arming_starts_from_the_hold_so_the_helicopter_does_not_jump() {
     assert!(setpoint(&f).elevation_deg > 1.0, "{:?}", setpoint(&f));
     f.disarm_by_operator();
     run(&mut f, &mut clock, 6.0);
-    let limits = f.commander().mapping.mapper.limits;
-    let hold = f.platform().holding(&limits).expect("the board holds");
+    let hold = f.platform().holding().expect("the board holds");
     assert_eq!(
         setpoint(&f),
         hold,
@@ -98,10 +102,9 @@ fn arming_starts_from_the_hold_so_the_helicopter_does_not_jump() {
 
 #[test]
 fn disarmed_the_gestures_of_the_model_change_no_setpoint() {
-    let mut f = flight(PlatformKind::HeliSim);
+    let mut f = flight(&HELI_SIM);
     let mut clock = 0.0;
     f.disarm_by_operator();
-    let limits = f.commander().mapping.mapper.limits;
     let mut events = 0;
     for _ in 0..2000 {
         clock += DT_S;
@@ -115,7 +118,7 @@ fn disarmed_the_gestures_of_the_model_change_no_setpoint() {
             r.applied_inputs, 0,
             "an input reached the Commander disarmed (I1)"
         );
-        if let Some(hold) = f.platform().holding(&limits) {
+        if let Some(hold) = f.platform().holding() {
             assert_eq!(setpoint(&f), hold, "I2: the setpoint follows the hold");
         }
     }
@@ -127,7 +130,7 @@ fn disarmed_the_gestures_of_the_model_change_no_setpoint() {
 
 #[test]
 fn a_learned_model_waits_for_the_disarm_and_any_other_model_change_disarms_first() {
-    let mut f = flight(PlatformKind::HeliSim);
+    let mut f = flight(&HELI_SIM);
     let mut clock = 0.0;
     run(&mut f, &mut clock, 2.0);
     assert!(f.armed());
@@ -186,21 +189,21 @@ fn seeking_and_changing_the_replay_speed_disarm() {
             f.toggle_pause();
         }),
     ] {
-        let mut f = flight(PlatformKind::HeliSim);
+        let mut f = flight(&HELI_SIM);
         let mut clock = 0.0;
         run(&mut f, &mut clock, 1.0);
         act(&mut f);
         assert!(!f.armed(), "{what}: still armed");
         assert!(matches!(f.arm_state(), ArmState::Interlocked(_)), "{what}");
     }
-    let mut f = flight(PlatformKind::HeliSim);
+    let mut f = flight(&HELI_SIM);
     f.seek(20.0);
     assert!((f.player().expect("replay").position_s() - 20.0).abs() < 1e-9);
 }
 
 #[test]
 fn out_of_sight_disarms_and_arming_waits_until_it_is_shown() {
-    let mut f = flight(PlatformKind::HeliSim);
+    let mut f = flight(&HELI_SIM);
     f.set_sight(Sight::Hidden(Hidden::TooSmall));
     assert_eq!(
         f.arm_state(),
@@ -219,7 +222,7 @@ fn out_of_sight_disarms_and_arming_waits_until_it_is_shown() {
 #[test]
 fn the_stop_sends_the_safe_command_at_once_from_every_state() {
     for state in ["armed", "disarmed", "stopped"] {
-        let mut f = flight(PlatformKind::HeliSim);
+        let mut f = flight(&HELI_SIM);
         let mut clock = 0.0;
         run(&mut f, &mut clock, 16.0);
         match state {
@@ -228,7 +231,12 @@ fn the_stop_sends_the_safe_command_at_once_from_every_state() {
             _ => {}
         }
         f.stop();
-        let limits = f.commander().mapping.mapper.limits;
+        let limits = f
+            .heli_commander()
+            .expect("a helicopter")
+            .mapping
+            .mapper
+            .limits;
         let (at, sent) = f.last_command().expect("sent");
         assert_eq!(at, clock, "{state}: within the call, not at the next tick");
         assert_eq!(sent, sent.safe(&limits), "{state}: the safe command");
@@ -239,7 +247,7 @@ fn the_stop_sends_the_safe_command_at_once_from_every_state() {
 #[test]
 fn the_ur5_arms_where_its_tool_stands() {
     use myopilot::control::Mapping;
-    let mut f = flight(PlatformKind::Ur5Sim);
+    let mut f = flight(&UR5_SIM);
     let mut clock = 0.0;
     f.disarm_by_operator();
     run(&mut f, &mut clock, 3.0);
@@ -264,7 +272,7 @@ fn after_the_stop_or_a_disarm_nothing_more_leaves() {
     // Only the one safe command at the stop: a hold repeated every tick flew a board that came
     // back on the link to where the console last was.
     for how in ["stop", "interlock", "operator"] {
-        let mut f = flight(PlatformKind::HeliSim);
+        let mut f = flight(&HELI_SIM);
         let mut clock = 0.0;
         run(&mut f, &mut clock, 16.0);
         match how {
@@ -292,7 +300,7 @@ fn after_the_stop_or_a_disarm_nothing_more_leaves() {
 fn the_stop_holds_the_travel_where_the_body_comes_to_rest_not_the_target() {
     // Second fresh-eye trial: the stop held the travel target (30° away), so the body went on
     // flying there, and arming just after flew the rest of the way.
-    let mut f = flight(PlatformKind::HeliSim);
+    let mut f = flight(&HELI_SIM);
     let mut clock = 0.0;
     // Until a wave out sets a travel target the body has not reached yet.
     let mut moving = false;
@@ -312,7 +320,11 @@ fn the_stop_holds_the_travel_where_the_body_comes_to_rest_not_the_target() {
     }
     assert!(moving, "the demo's wave out sets a travel target");
     let target = setpoint(&f).travel_deg;
-    let rest = f.commander().mapping.measured_travel_deg;
+    let rest = f
+        .heli_commander()
+        .expect("a helicopter")
+        .mapping
+        .measured_travel_deg;
     f.stop();
     let (_, sent) = f.last_command().expect("the safe command");
     assert!(

@@ -8,6 +8,7 @@
 use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
 use myopilot::console::Action;
 use myopilot::control::{HeliLimits, HeliMode, HeliSetpoint};
+use myopilot::platform::heli::station::HELI_XBEE;
 use myopilot::platform::heli::{ControllerConfig, HeliParams, HeliSim};
 use myopilot::platform::link::{
     serve_helicopter, BoardConfig, HeliLink, Incoming, LinkCodec, LinkConfig, LinkState, Quiet,
@@ -305,7 +306,7 @@ fn demo_console_on(path: &str, mode: ApiMode, frame: TxFrame) -> myopilot::conso
     link.mode = mode;
     link.frame = frame;
     let options = ConsoleOptions {
-        platform: PlatformSpec::HeliXbee(link),
+        platform: PlatformSpec::over(&HELI_XBEE, link),
         source: SourceSpec::Replay {
             path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("sessions/demo-12345.jsonl"),
@@ -586,7 +587,7 @@ fn a_radio_link_lost_while_armed_disarms_and_stays_disarmed_when_it_returns() {
     let (board, stop, path, slave) = spawn_board();
     std::os::unix::fs::symlink(&path, &name).expect("symlink");
     let options = ConsoleOptions {
-        platform: PlatformSpec::HeliXbee(LinkConfig::new(&name.to_string_lossy())),
+        platform: PlatformSpec::over(&HELI_XBEE, LinkConfig::new(&name.to_string_lossy())),
         ..ConsoleOptions::demo().scripted()
     };
     let mut app = build(&options).expect("console");

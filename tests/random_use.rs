@@ -22,7 +22,9 @@ use myopilot::console::app::MIN_SIZE;
 use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
 use myopilot::console::{App, Screen};
 use myopilot::control::Mapping;
+use myopilot::platform::heli::station::{HELI_SIM, HELI_XBEE};
 use myopilot::platform::link::LinkConfig;
+use myopilot::platform::ur5::station::UR5_SIM;
 use myopilot::platform::PlatformKind;
 use proptest::prelude::*;
 
@@ -121,9 +123,9 @@ fn console(source: u8, platform: u8, scratch: &std::path::Path) -> App {
         },
     };
     options.platform = match platform {
-        0 => PlatformSpec::HeliSim,
-        1 => PlatformSpec::Ur5Sim,
-        _ => PlatformSpec::HeliXbee(LinkConfig::new("/nonexistent/ttyRANDOM")),
+        0 => PlatformSpec::of(&HELI_SIM),
+        1 => PlatformSpec::of(&UR5_SIM),
+        _ => PlatformSpec::over(&HELI_XBEE, LinkConfig::new("/nonexistent/ttyRANDOM")),
     };
     options.sessions_dir = scratch.join("sessions");
     options.profiles_dir = scratch.join("profiles");
@@ -174,7 +176,14 @@ fn drive(app: &App, with_position: bool) -> Drive {
 fn command(app: &App) -> String {
     match app.flight.platform().status().ur5 {
         Some(u) => format!("{:?}", u.commander.mapping.current()),
-        None => format!("{:?}", app.flight.commander().mapping.current()),
+        None => format!(
+            "{:?}",
+            app.flight
+                .heli_commander()
+                .expect("a helicopter")
+                .mapping
+                .current()
+        ),
     }
 }
 
@@ -191,10 +200,7 @@ fn hold(app: &App) -> Option<String> {
             let at = (0..3).all(|i| (c.p_ref[i] - tool[i]).abs() < 1e-6 || !in_box(u, tool));
             Some(format!("held={} gun={} at_tool={at}", c.hold, c.gun_on))
         }
-        None => {
-            let limits = f.commander().mapping.mapper.limits;
-            f.platform().holding(&limits).map(|h| format!("{h:?}"))
-        }
+        None => f.platform().holding().map(|h| format!("{h:?}")),
     }
 }
 
@@ -283,7 +289,16 @@ fn check(source: u8, platform: u8, ops: &[Op]) -> Result<usize, String> {
                     let _ = h;
                     let follows = match app.flight.platform().status().ur5 {
                         Some(_) => now.starts_with("held=true gun=false at_tool=true"),
-                        None => now == format!("{:?}", app.flight.commander().mapping.current()),
+                        None => {
+                            now == format!(
+                                "{:?}",
+                                app.flight
+                                    .heli_commander()
+                                    .expect("a helicopter")
+                                    .mapping
+                                    .current()
+                            )
+                        }
                     };
                     if !follows && matches!(op, Op::Wait(_)) {
                         return Err(format!(
@@ -307,7 +322,10 @@ fn check(source: u8, platform: u8, ops: &[Op]) -> Result<usize, String> {
             if was_armed && armed && command(&app) != command_before {
                 let input = app.flight.applied_inputs() > inputs_before;
                 let tripped = app.safety().is_tripped() || before.5;
-                let imu = format!("{:?}", app.flight.commander().mapping.current().mode) == "Imu"
+                let imu = app
+                    .flight
+                    .heli_commander()
+                    .is_some_and(|c| format!("{:?}", c.mapping.current().mode) == "Imu")
                     || command_before.contains("Imu");
                 if !(input || tripped || imu) {
                     return Err(format!(
@@ -354,7 +372,13 @@ fn check(source: u8, platform: u8, ops: &[Op]) -> Result<usize, String> {
                     return Err(format!("I5 the stop did not stop, {}", at()));
                 }
                 if let Some((t, sp)) = app.last_command() {
-                    let limits = app.flight.commander().mapping.mapper.limits;
+                    let limits = app
+                        .flight
+                        .heli_commander()
+                        .expect("a helicopter")
+                        .mapping
+                        .mapper
+                        .limits;
                     if app.flight.platform().status().heli.is_some()
                         && (t != app.clock_s || sp != sp.safe(&limits))
                     {

@@ -1,6 +1,6 @@
 //! The console on the command line: the bare `myopilot` (and its options) and `myopilot script`.
 
-use crate::cli::{ConsoleArgs, PlatformArg, ScriptArgs};
+use crate::cli::{ConsoleArgs, ScriptArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use myopilot::console::script::run_script;
@@ -54,8 +54,9 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
     o.record = args.record.clone();
     o.device = args.device.clone();
     o.vibrate_on_gesture = args.vibrate;
-    o.platform = match args.platform {
-        PlatformArg::HeliSim | PlatformArg::Ur5Sim => {
+    let kind = args.platform;
+    o.platform = match kind.radio {
+        false => {
             let radio = [
                 ("port", args.port.is_some()),
                 ("baud", args.baud.is_some()),
@@ -64,16 +65,17 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
                 ("dest", args.dest.is_some()),
             ];
             if let Some((name, _)) = radio.iter().find(|(_, given)| *given) {
-                bail!("--{name} is a setting of the radio: it needs --platform heli-xbee");
+                let radios = o.platforms.names(|e| e.radio);
+                bail!("--{name} is a setting of the radio: it needs --platform {radios}");
             }
-            match args.platform {
-                PlatformArg::Ur5Sim => PlatformSpec::Ur5Sim,
-                _ => PlatformSpec::HeliSim,
-            }
+            PlatformSpec::of(kind)
         }
-        PlatformArg::HeliXbee => {
+        true => {
             let Some(port) = &args.port else {
-                bail!("--platform heli-xbee needs --port PATH (the XBee radio's serial port)");
+                bail!(
+                    "--platform {} needs --port PATH (the XBee radio's serial port)",
+                    kind.name
+                );
             };
             let mut l = LinkConfig::new(port);
             if let Some(baud) = args.baud {
@@ -89,7 +91,7 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
             let dest = args.dest.as_deref().unwrap_or("0");
             l.dest64 = u64::from_str_radix(dest.trim_start_matches("0x"), 16)
                 .with_context(|| format!("--dest {dest}: a hex 64-bit address"))?;
-            PlatformSpec::HeliXbee(l)
+            PlatformSpec::over(kind, l)
         }
     };
     // A heli-xbee console can still switch to the simulation and back.
@@ -164,8 +166,8 @@ fn check(opts: &ConsoleOptions) -> Result<()> {
     if matches!(dry.source, SourceSpec::Myo { .. }) {
         dry.source = SourceSpec::Demo;
     }
-    if matches!(dry.platform, PlatformSpec::HeliXbee(_)) {
-        dry.platform = PlatformSpec::HeliSim;
+    if dry.platform.kind.radio {
+        dry.platform = PlatformSpec::of(dry.platforms.default_kind());
     }
     dry.record = None;
     drop(build(&dry)?);

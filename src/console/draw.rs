@@ -431,59 +431,7 @@ fn short_name(a: Action) -> &'static str {
 /// What each gesture commands on the platform in use, from the profile's mapping, as the help
 /// shows it: a heading line, then one line a gesture (while armed; disarmed they change nothing).
 pub fn gesture_commands(app: &App) -> Vec<String> {
-    let name = app.platform_name();
-    let mut lines = Vec::new();
-    match app.flight.platform().status().ur5 {
-        Some(u) => {
-            let m = u.commander.mapping.mapping;
-            lines.push(format!("[gestures → {name}] (armed)"));
-            lines.push("  fist       paint gun on / off".into());
-            lines.push("  wave out   next orientation preset (wave in: previous)".into());
-            lines.push("  pinch      turn the tool to the preset chosen".into());
-            lines.push(format!(
-                "  open       speed {:.2} ↔ {:.2} m/s",
-                m.speeds_mps[0], m.speeds_mps[1]
-            ));
-            lines.push(format!(
-                "  forearm    yaw / roll / pitch past ±{:.0}°",
-                m.angle_limit_deg
-            ));
-            lines.push("             move the tool along x / y / z".into());
-        }
-        None => {
-            let c = app.flight.commander().mapping.mapper.setpoint();
-            let m = app.flight.commander().mapping.mapper.mapping;
-            lines.push(format!(
-                "[gestures → {name}, {} mode] (armed)",
-                c.mode.label()
-            ));
-            match c.mode {
-                crate::control::HeliMode::Gesture => {
-                    lines.push(format!(
-                        "  wave out   travel +{0:.0}° (wave in: −{0:.0}°)",
-                        m.travel_step_deg
-                    ));
-                    lines.push(format!(
-                        "  open       elevation +{0:.0}° (pinch: −{0:.0}°)",
-                        m.elevation_step_deg
-                    ));
-                    lines.push("  fist       IMU mode: forearm pitch → elevation,".into());
-                    lines.push(format!(
-                        "             roll → pitch (±{:.0}° dead band)",
-                        m.imu_dead_band_deg
-                    ));
-                }
-                crate::control::HeliMode::Imu => {
-                    lines.push(format!(
-                        "  forearm    pitch → elevation, roll → pitch, past ±{:.0}°",
-                        m.imu_dead_band_deg
-                    ));
-                    lines.push("  fist       back to gesture mode (travel held".into());
-                    lines.push("             where it comes to rest)".into());
-                }
-            }
-        }
-    }
+    let mut lines = app.flight.platform().gesture_help();
     lines.push("  relax      nothing: the setpoint holds".into());
     lines.push(String::new());
     lines

@@ -28,8 +28,9 @@ pub(super) fn view(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
     .areas(top);
     draw_signals(app, frame, left, t);
     draw_gesture(app, frame, middle, t);
-    match app.flight.platform().status().ur5 {
-        Some(u) => {
+    let status = app.flight.platform().status();
+    match (status.ur5, status.heli) {
+        (Some(u), _) => {
             // Armed and the reference still: say why (gestures set the gun, the preset and
             // the speed; only the forearm's angles move the tool).
             let still = app.armed()
@@ -47,7 +48,8 @@ pub(super) fn view(app: &App, frame: &mut Frame, body: Rect, t: &Theme) {
             });
             draw_ur5(u, hint, frame, right, t)
         }
-        None => draw_heli(app, frame, right, t),
+        (None, Some(heli)) => draw_heli(app, heli, frame, right, t),
+        (None, None) => draw_readings(app, status.readings, frame, right),
     }
     draw_timeline(app, frame, timeline, t);
 }
@@ -236,8 +238,9 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         Some(_) => Line::from("event delay —"),
         None => Line::from(""),
     });
-    match app.flight.platform().status().ur5 {
-        Some(u) => {
+    let status = app.flight.platform().status();
+    match (status.ur5, status.heli) {
+        (Some(u), _) => {
             use crate::control::ur5::PRESET_NAMES;
             let c = u.commander.mapping.current();
             lines.push(Line::from(format!(
@@ -257,8 +260,8 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 )));
             }
         }
-        None => {
-            let sp = app.flight.commander().mapping.current();
+        (None, Some(heli)) => {
+            let sp = heli.commander.mapping.current();
             let mode = match sp.mode {
                 HeliMode::Gesture => "GESTURE",
                 HeliMode::Imu => "IMU",
@@ -270,14 +273,9 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
                 format!("mode {mode}, fist toggles")
             }));
         }
+        (None, None) => {}
     }
-    let (stale, timeout_s) = match app.flight.platform().status().ur5 {
-        Some(u) => (u.commander.stale, u.commander.watchdog.config.timeout_s),
-        None => (
-            app.flight.commander().stale,
-            app.flight.commander().watchdog.config.timeout_s,
-        ),
-    };
+    let (stale, timeout_s) = (app.steering().stale(), app.steering().timeout_s());
     if stale.total() > 0 {
         lines.push(Line::styled(
             format!("stale (>{:.0} ms), dropped:", timeout_s * 1000.0),
@@ -356,7 +354,23 @@ fn hang_wrap(text: &str, width: usize) -> Vec<String> {
     rows
 }
 
-fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
+/// The panel of a platform the console has no view of its own for: its readings.
+fn draw_readings(app: &App, readings: &[crate::platform::Reading], frame: &mut Frame, area: Rect) {
+    let block = Block::bordered().title(format!(" {} ", app.platform_name()));
+    let lines: Vec<Line> = readings
+        .iter()
+        .map(|r| Line::from(format!("{}: {}", r.label, r.value)))
+        .collect();
+    frame.render_widget(Paragraph::new(lines).block(block), area);
+}
+
+fn draw_heli(
+    app: &App,
+    heli: crate::platform::HeliView<'_>,
+    frame: &mut Frame,
+    area: Rect,
+    t: &Theme,
+) {
     let block = Block::bordered().title(format!(" {} ", app.platform_name()));
     let inner = block.inner(area);
     frame.render_widget(block, area);
@@ -365,7 +379,7 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     let mut lines = Vec::new();
     // The setpoint in force: armed, the Commander's; disarmed, the platform's hold, which the
     // Commander follows (and arming starts from).
-    let sp = Some(app.flight.commander().mapping.current());
+    let sp = Some(heli.commander.mapping.current());
     let fmt_sp = |v: Option<f64>| {
         v.map(|v| format!("{v:+6.1}°"))
             .unwrap_or_else(|| "   —  ".into())
@@ -439,7 +453,7 @@ fn draw_heli(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         ))),
         None => lines.push(Line::styled("nothing sent yet (disarmed)", t.dim())),
     }
-    if status.radio {
+    if status.radio() {
         if let Some(s) = status.link {
             lines.push(Line::from(format!(
                 "link {}: sent {} recv {}",

@@ -5,7 +5,8 @@
 //! # a comment
 //! source synthetic     # before the first step: demo (default), synthetic, replay FILE, or
 //!                      # replay-copy FILE (a copy in the sessions folder, to annotate safely)
-//! platform ur5-sim     # before the first step: heli-sim (default) or ur5-sim
+//! platform ur5-sim     # before the first step: heli-sim (default), ur5-sim, or any platform
+//!                      # of the registry that needs no radio
 //! size 120 40          # terminal size (before the first step; default 120×40)
 //! key space            # one key, keymap syntax (q, ctrl-c, enter, left, f2, …)
 //! type anna            # each character as a key press; any text: to the end of the line
@@ -113,14 +114,19 @@ pub fn prepare(text: &str, name: &str, base: ConsoleOptions) -> Result<App, Scri
             continue;
         }
         if let Some(arg) = line.strip_prefix("platform ") {
-            options.platform = match arg.trim() {
-                "heli-sim" => PlatformSpec::HeliSim,
-                "ur5-sim" => PlatformSpec::Ur5Sim,
-                other => {
+            // A scripted run has no radio: only the platforms that need none.
+            let platforms = options.platforms;
+            options.platform = match platforms.find(arg.trim()).filter(|k| !k.radio) {
+                Some(kind) => PlatformSpec::of(kind),
+                None => {
                     return Err(ScriptError {
                         name: name.to_string(),
                         line: i + 1,
-                        message: format!("`{other}`: platform heli-sim | ur5-sim"),
+                        message: format!(
+                            "`{}`: platform {}",
+                            arg.trim(),
+                            platforms.names(|e| !e.radio)
+                        ),
                     })
                 }
             };

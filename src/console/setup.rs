@@ -10,6 +10,7 @@ pub use super::bundled::{
 use super::keymap::Keymap;
 use crate::hgr::Hyper;
 use crate::platform::link::LinkConfig;
+use crate::platform::{registry, PlatformKind, Registry};
 use crate::runtime::source::{Player, SyntheticArmband};
 use crate::session::{labels_path, read_labels, read_session};
 use std::path::PathBuf;
@@ -38,15 +39,29 @@ pub enum SourceSpec {
     },
 }
 
-/// What gestures drive.
+/// What gestures drive: a platform kind of the registry, and the radio's settings (a radio
+/// platform needs them; any other keeps them for when the operator switches to one).
 #[derive(Debug, Clone, PartialEq)]
-pub enum PlatformSpec {
-    /// The built-in simulated helicopter.
-    HeliSim,
-    /// A helicopter over an XBee radio.
-    HeliXbee(LinkConfig),
-    /// The simulated UR5.
-    Ur5Sim,
+pub struct PlatformSpec {
+    /// The kind to start on.
+    pub kind: PlatformKind,
+    /// The radio's settings (None: no port given).
+    pub link: Option<LinkConfig>,
+}
+
+impl PlatformSpec {
+    /// `kind`, with no radio.
+    pub fn of(kind: PlatformKind) -> PlatformSpec {
+        PlatformSpec { kind, link: None }
+    }
+
+    /// `kind` over the radio `link`.
+    pub fn over(kind: PlatformKind, link: LinkConfig) -> PlatformSpec {
+        PlatformSpec {
+            kind,
+            link: Some(link),
+        }
+    }
 }
 
 /// Everything the console is started with.
@@ -58,6 +73,8 @@ pub struct ConsoleOptions {
     pub profile: Option<String>,
     /// Platform.
     pub platform: PlatformSpec,
+    /// The platform kinds there are: [`registry::SHIPPED`] (tests add their own).
+    pub platforms: Registry,
     /// User keymap file.
     pub keymap: Option<PathBuf>,
     /// Record from the start to this file.
@@ -84,7 +101,8 @@ impl ConsoleOptions {
         ConsoleOptions {
             source: SourceSpec::Demo,
             profile: None,
-            platform: PlatformSpec::HeliSim,
+            platform: PlatformSpec::of(registry::SHIPPED.default_kind()),
+            platforms: registry::SHIPPED,
             keymap: None,
             record: None,
             profiles_dir: "profiles".into(),
@@ -185,19 +203,14 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
         _ => (player, synthetic),
     };
     let profile = load_profile(&options.profile, &options.profiles_dir)?;
-    let (link, start_on_xbee, start_on_ur5) = match &options.platform {
-        PlatformSpec::HeliSim => (None, false, false),
-        PlatformSpec::HeliXbee(l) => (Some(l.clone()), true, false),
-        PlatformSpec::Ur5Sim => (None, false, true),
-    };
     let config = ConsoleConfig {
         keymap,
         sessions_dir: options.sessions_dir.clone(),
         record: options.record.clone(),
         session_path,
-        link,
-        start_on_xbee,
-        start_on_ur5,
+        link: options.platform.link.clone(),
+        platform: options.platform.kind,
+        platforms: options.platforms,
         profiles_dir: options.profiles_dir.clone(),
         calibration_hyper: options.calibration_hyper,
         deterministic: options.deterministic,

@@ -1,18 +1,20 @@
 //! What the gestures drive: the helicopter (simulated, or real over an XBee radio) and the
-//! simulated UR5 (the `platform` room of the design), behind one [`Platform`] trait the console
-//! holds as a `Box<dyn Platform>`.
+//! simulated UR5 (the `platform` room of the design), behind one [`Platform`] trait the flight
+//! loop holds as a `Box<dyn Platform>`, and one [`registry`] of the kinds there are.
 //!
-//! **The command type.** The helicopter and the UR5 are commanded differently: the helicopter
-//! takes a [`HeliSetpoint`] that the console's `Commander<HeliCommands>` makes (shared by
-//! heli-sim and heli-xbee, so a switch between the simulation and the radio keeps the
-//! operator's setpoint, the profile's limits and the calibration's settings), while the UR5's
+//! **Each platform owns its driving.** The helicopter takes a [`HeliSetpoint`], the UR5's
 //! painting mapper integrates motion on its own clock and holds state (gun, presets) a
-//! helicopter setpoint cannot express. So the trait does not pretend one setpoint type fits
-//! both: a platform that turns gestures into commands itself gives its Commander to the console
-//! ([`Platform::own_commander`], the UR5), and every platform is stepped with the console's
-//! helicopter Commander lent in [`Drive`] and handed the helicopter's setpoint with its time
-//! ([`Platform::apply`]), which a platform with its own Commander ignores. Recognition reaches
-//! whichever Commander that is through one face, [`Steer`], judged on data time.
+//! helicopter setpoint cannot express; so no command type is shared. Each platform holds its
+//! own [`Commander`] (mapping + watchdog) built from the profile's [`PlatformSettings`], and
+//! recognition reaches it through one face, [`Steer`], judged on data time. The flight loop
+//! only says when it is armed ([`Drive`]) and asks for the safe command
+//! ([`Platform::make_safe_now`]); what a gesture means is the platform's.
+//!
+//! **Adding a platform**: its folder under `platform/` (a type implementing [`Platform`] and a
+//! `static` [`PlatformEntry`] naming it and building it) and one line in
+//! [`registry::SHIPPED`]. The command line's `--platform` values, the scripts' `platform`
+//! directive, the console's platform key and its words come from the registry; a platform the
+//! console has no view of its own for shows its [`PlatformStatus::readings`].
 
 pub mod heli;
 pub mod link;
@@ -20,9 +22,12 @@ pub mod protocol;
 pub mod ur5;
 pub mod xbee;
 
+pub mod registry;
+
+use crate::control::ur5::Ur5Mapping;
 use crate::control::{
-    Attitude, Commander, HeliCommands, HeliLimits, HeliSetpoint, ImuCalibration, Mapping,
-    SafetyState,
+    Attitude, Commander, HeliCommands, HeliMapping, HeliMode, HeliSetpoint, ImuCalibration,
+    Mapping, SafetyState, StaleCounts,
 };
 use crate::gesture::Gesture;
 use heli::HeliTelemetry;
@@ -46,6 +51,10 @@ pub trait Steer {
     fn confidence_floor(&self) -> f32;
     /// Move the mapping to its safe state (later gestures start from there).
     fn make_safe(&mut self);
+    /// What it dropped for being stale, since it was built.
+    fn stale(&self) -> StaleCounts;
+    /// The watchdog's age limit for data, seconds.
+    fn timeout_s(&self) -> f64;
 }
 
 impl<M: Mapping> Steer for Commander<M> {
@@ -67,63 +76,38 @@ impl<M: Mapping> Steer for Commander<M> {
     fn make_safe(&mut self) {
         self.mapping.make_safe();
     }
-}
-
-/// Which platform it is (the console's platform key cycles them).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlatformKind {
-    /// The built-in simulated helicopter (dynamics + embedded controller, on the console's
-    /// clock).
-    HeliSim,
-    /// A real helicopter over the XBee link.
-    HeliXbee,
-    /// The simulated UR5 painting arm.
-    Ur5Sim,
-}
-
-impl PlatformKind {
-    /// The display name (also written into recordings).
-    pub fn name(self) -> &'static str {
-        match self {
-            PlatformKind::HeliSim => "heli-sim",
-            PlatformKind::HeliXbee => "heli-xbee",
-            PlatformKind::Ur5Sim => "ur5-sim",
-        }
+    fn stale(&self) -> StaleCounts {
+        self.stale
+    }
+    fn timeout_s(&self) -> f64 {
+        self.watchdog.config.timeout_s
     }
 }
 
-/// How the console drives the platform for one tick.
-pub struct Drive<'a> {
+pub use registry::{PlatformEntry, PlatformKind, Registry};
+
+/// The profile's command settings, which a platform builds its Commander from: the
+/// helicopter's steps and gains, the UR5's, and the forearm's neutral pose and range
+/// (defaults where the profile has none).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PlatformSettings {
+    /// The helicopter's mapping.
+    pub heli: HeliMapping,
+    /// The UR5's mapping.
+    pub ur5: Ur5Mapping,
+    /// The forearm's calibrated neutral pose and range (None: the first attitude seen).
+    pub imu: Option<ImuCalibration>,
+}
+
+/// How the flight loop drives the platform for one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drive {
     /// The console's clock now (the data time of this tick), seconds.
     pub now_s: f64,
     /// Seconds since the last tick.
     pub dt_s: f64,
     /// Setpoints may leave.
     pub armed: bool,
-    /// The stop was pressed or the interlock disarmed (the safe command left when it happened).
-    pub stopped: bool,
-    /// The console's helicopter Commander (its limits are the profile's).
-    pub heli: &'a mut Commander<HeliCommands>,
-}
-
-impl Drive<'_> {
-    /// The helicopter's side of a tick, shared by heli-sim and heli-xbee: IMU mode's travel
-    /// follows `rest_travel_deg` (where the body can come to rest), then the setpoint to hand
-    /// over — the Commander's (its safe form when the watchdog tripped) while armed, nothing
-    /// otherwise. A stop or a disarm sent the safe command once when it happened; after it the
-    /// board's own hold takes over (a setpoint repeated while disarmed would fly a board that
-    /// comes back on the link to where the console last was).
-    pub fn heli_setpoint(
-        &mut self,
-        rest_travel_deg: Option<f64>,
-    ) -> (Option<HeliSetpoint>, SafetyState) {
-        if let Some(travel_deg) = rest_travel_deg {
-            self.heli.mapping.measured_travel_deg = travel_deg;
-            self.heli.mapping.travel_known = true;
-        }
-        let (command, safety) = self.heli.command(self.now_s);
-        (self.armed.then_some(command), safety)
-    }
 }
 
 /// What one tick did.
@@ -135,52 +119,90 @@ pub struct Step {
     pub handed: Option<HeliSetpoint>,
 }
 
-/// A helicopter's side of the view: its telemetry and the setpoint in force.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct HeliView {
+/// A helicopter's side of the view: its telemetry, the setpoint in force and its Commander.
+#[derive(Debug, Clone, Copy)]
+pub struct HeliView<'a> {
     /// Latest telemetry (None: none yet).
     pub telemetry: Option<HeliTelemetry>,
     /// The setpoint in force at the last tick: the last one handed over while it is fresh
     /// (within the board's hold), else the simulated board's hold (None: nothing in force).
     pub in_force: Option<HeliSetpoint>,
+    /// The last setpoint handed over and when (console seconds; None: none yet).
+    pub last_handed: Option<(f64, HeliSetpoint)>,
+    /// The helicopter's Commander: its mapping (mode, steps, limits), watchdog and stale counts.
+    pub commander: &'a Commander<HeliCommands>,
+}
+
+/// One line of a platform's generic panel: what it is and its value with its unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reading {
+    /// What it is ("position").
+    pub label: String,
+    /// Its value, formatted with its unit ("+0.30 m").
+    pub value: String,
 }
 
 /// What the platform panel and the status line show.
 pub struct PlatformStatus<'a> {
     /// Which platform.
     pub kind: PlatformKind,
-    /// A helicopter's telemetry and setpoint (None: not a helicopter).
-    pub heli: Option<HeliView>,
-    /// Over a radio link (heli-xbee), whatever its state.
-    pub radio: bool,
+    /// A helicopter's telemetry, setpoint and Commander (None: not a helicopter).
+    pub heli: Option<HeliView<'a>>,
     /// The link's state at the last tick (None: no link, or not polled yet).
     pub link: Option<&'a LinkStatus>,
     /// The simulated UR5, for its panel (None: not the UR5).
     pub ur5: Option<&'a ur5::station::Ur5Station>,
+    /// What a platform without a view of its own in the console shows in its panel.
+    pub readings: &'a [Reading],
 }
 
-/// A machine the console drives. See the module's doc for why the command is a helicopter
-/// setpoint lent alongside an optional Commander of the platform's own.
+impl PlatformStatus<'_> {
+    /// A status with nothing but the kind, for a platform to fill in.
+    pub fn of(kind: PlatformKind) -> PlatformStatus<'static> {
+        PlatformStatus {
+            kind,
+            heli: None,
+            link: None,
+            ur5: None,
+            readings: &[],
+        }
+    }
+
+    /// Over a radio link, whatever its state.
+    pub fn radio(&self) -> bool {
+        self.kind.radio
+    }
+}
+
+/// A machine the console drives, with its own Commander (see the module's doc).
 pub trait Platform {
-    /// Which platform it is.
+    /// Which platform it is (its registry entry).
     fn kind(&self) -> PlatformKind;
-    /// Its Commander, when it turns gestures into commands itself (the UR5); None: the
-    /// console's helicopter Commander drives it.
-    fn own_commander(&mut self) -> Option<&mut dyn Steer> {
-        None
-    }
-    /// [`Platform::own_commander`], to read.
-    fn own_commander_ref(&self) -> Option<&dyn Steer> {
-        None
-    }
-    /// Hand over the helicopter setpoint made at `now_s` (console seconds; None: nothing
-    /// leaves), within `limits` (the profile's: its safe form when it expires). A platform with
-    /// its own Commander ignores it.
-    fn apply(&mut self, now_s: f64, setpoint: Option<HeliSetpoint>, limits: &HeliLimits);
-    /// One tick of the console's clock.
-    fn step(&mut self, drive: Drive<'_>) -> Step;
+    /// Its Commander, as recognition reaches it.
+    fn steering(&self) -> &dyn Steer;
+    /// [`Platform::steering`], to feed.
+    fn steering_mut(&mut self) -> &mut dyn Steer;
+    /// The safe command, now, at `now_s` (console seconds): the mapping goes to its safe state
+    /// and the platform is told at once (a stop, a disarm).
+    fn make_safe_now(&mut self, now_s: f64);
+    /// One tick of the console's clock: armed, what the Commander makes leaves; disarmed,
+    /// nothing does.
+    fn step(&mut self, drive: Drive) -> Step;
     /// What the panel and the status line show.
     fn status(&self) -> PlatformStatus<'_>;
+    /// While disarmed, called every tick and at arming: the Commander starts from the pose the
+    /// platform holds now, so arming never moves it (the flight loop's I2).
+    fn follow_hold(&mut self);
+    /// Whether the platform's pose is known (a real machine before its first telemetry is
+    /// not): arming is refused until it is.
+    fn pose_known(&self) -> bool {
+        true
+    }
+    /// What each gesture commands now, as the help shows it: one line a gesture after a
+    /// heading (from the settings in use).
+    fn gesture_help(&self) -> Vec<String>;
+    /// Take the profile's command settings into use.
+    fn use_settings(&mut self, _settings: &PlatformSettings) {}
     /// The radio link's state now, not the one polled at the last tick (None: no link).
     fn link_now(&self) -> Option<LinkStatus> {
         None
@@ -189,20 +211,18 @@ pub trait Platform {
     fn stop_words(&self) -> &'static str {
         "STOP — safe command sent, disarmed."
     }
-    /// Why the helicopter's mode key means nothing here (None: it toggles the mode).
-    fn no_modes(&self) -> Option<&'static str> {
+    /// The helicopter's mode key (the flight loop refuses it disarmed): the new mode, or why
+    /// the platform has none.
+    fn toggle_mode(&mut self) -> Result<HeliMode, &'static str> {
+        Err("this platform has no modes")
+    }
+    /// The helicopter's mode now (None: no modes), for the recording.
+    fn mode(&self) -> Option<HeliMode> {
         None
     }
-    /// Take the profile's IMU neutral pose into use (a platform with its own mapping).
-    fn use_imu_calibration(&mut self, _imu: Option<ImuCalibration>) {}
     /// The helicopter setpoint the platform holds now, as of the last tick (its pose at rest:
-    /// what it flies, or the board's own hold), within `limits`; None when unknown (no
-    /// telemetry yet) or not a helicopter. While disarmed the console's Commander follows it,
-    /// so arming starts where the platform is (the flight loop's I2).
-    fn holding(&self, _limits: &HeliLimits) -> Option<HeliSetpoint> {
+    /// what it flies, or the board's own hold); None when unknown or not a helicopter.
+    fn holding(&self) -> Option<HeliSetpoint> {
         None
     }
-    /// A platform with its own Commander: its mapping starts from the pose the platform holds
-    /// now (called every tick while disarmed, so arming never moves it).
-    fn hold_where_it_is(&mut self) {}
 }

@@ -26,19 +26,16 @@
 
 use super::pipeline::{LivePipeline, WindowOutput};
 use super::source::{ArrivedFrame, ArrivedImu, Player, Source, SyntheticArmband};
-use crate::control::ur5::Ur5Mapping;
-use crate::control::{
-    Attitude, Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint,
-    ImuCalibration, Mapping, SafetyState, WatchdogConfig,
-};
+use crate::control::{Attitude, Commander, HeliCommands, HeliMode, HeliSetpoint, SafetyState};
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{Rotation, RotationEstimate};
 use crate::hgr::QNetwork;
 use crate::myo::LiveArmband;
-use crate::platform::heli::station::{SimHeli, XbeeHeli};
+use crate::platform::heli::station::SimHeli;
 use crate::platform::link::{LinkConfig, LinkState};
-use crate::platform::ur5::station::Ur5Station;
-use crate::platform::{Drive, Platform, PlatformKind, Steer, Step};
+use crate::platform::{
+    registry, Drive, Platform, PlatformKind, PlatformSettings, Registry, Steer, Step,
+};
 use crate::profile::{Profile, ProfileFile};
 use crate::session::{ImuKind, Record, Recorder, SessionHeader};
 
@@ -233,12 +230,35 @@ pub enum ModelOffer {
 /// The platform to start on.
 #[derive(Debug, Clone)]
 pub struct FlightSetup {
-    /// Which platform (heli-xbee needs `link`).
+    /// The platform kinds there are (the platform key's turn): [`registry::SHIPPED`].
+    pub platforms: Registry,
+    /// Which platform (a radio one needs `link`; started on the default kind if it cannot be).
     pub platform: PlatformKind,
     /// The radio's settings (heli-xbee).
     pub link: Option<LinkConfig>,
     /// A short vibration of the armband for every gesture that is applied.
     pub vibrate_on_gesture: bool,
+}
+
+impl FlightSetup {
+    /// The shipped platforms' default (heli-sim), no radio, no vibration.
+    pub fn simulated() -> FlightSetup {
+        FlightSetup {
+            platforms: registry::SHIPPED,
+            platform: registry::SHIPPED.default_kind(),
+            link: None,
+            vibrate_on_gesture: false,
+        }
+    }
+}
+
+/// A profile's command settings, as the platforms take them.
+fn settings_of(file: &ProfileFile) -> PlatformSettings {
+    PlatformSettings {
+        heli: file.heli.unwrap_or_default(),
+        ur5: file.ur5.unwrap_or_default(),
+        imu: file.imu,
+    }
 }
 
 /// One window's part of a tick's report.
@@ -285,11 +305,10 @@ pub struct FlightLoop {
     live: Option<LiveArmband>,
     pipeline: Option<LivePipeline>,
     profile_name: String,
-    commander: Commander<HeliCommands>,
     platform: Box<dyn Platform>,
+    platforms: Registry,
     link: Option<LinkConfig>,
-    ur5_mapping: Ur5Mapping,
-    imu_calibration: Option<ImuCalibration>,
+    settings: PlatformSettings,
     arm: ArmState,
     /// Why the loop is in [`ArmState::Disarmed`], for the status line: the operator's key,
     /// the start on a real machine, or a new platform.
@@ -298,7 +317,6 @@ pub struct FlightLoop {
     radio_connected: bool,
     sight: Sight,
     safety: SafetyState,
-    last_command: Option<(f64, HeliSetpoint)>,
     recorder: Option<Recorder>,
     clock_s: f64,
     vibrate_on_gesture: bool,
@@ -310,23 +328,6 @@ pub struct FlightLoop {
     swapped_unsaid: bool,
     /// Gesture events and attitudes the Commanders applied since start.
     applied_inputs: u64,
-}
-
-fn heli_commander(
-    mapping: Option<HeliMapping>,
-    imu: Option<ImuCalibration>,
-) -> Commander<HeliCommands> {
-    let mut c = Commander::new(
-        HeliCommands {
-            mapper: HeliMapper::new(HeliMapping::default(), HeliLimits::default()),
-            measured_travel_deg: 0.0,
-            travel_known: false,
-        },
-        WatchdogConfig::default(),
-    );
-    c.mapping.mapper.mapping = mapping.unwrap_or_default();
-    c.mapping.mapper.calibration = imu;
-    c
 }
 
 impl FlightLoop {
@@ -347,19 +348,21 @@ impl FlightLoop {
             },
             None => ("none".into(), None),
         };
-        let (heli, ur5, imu) = pipeline
+        let settings = pipeline
             .as_ref()
-            .map(|p| (p.profile.file.heli, p.profile.file.ur5, p.profile.file.imu))
-            .unwrap_or((None, None, None));
-        let ur5_mapping = ur5.unwrap_or_default();
-        let (platform, arm): (Box<dyn Platform>, ArmState) = match (setup.platform, &setup.link) {
-            (PlatformKind::HeliXbee, Some(link)) => {
-                (Box::new(XbeeHeli::start(link.clone())), ArmState::Disarmed)
-            }
-            (PlatformKind::Ur5Sim, _) => {
-                (Box::new(Ur5Station::new(ur5_mapping, imu)), ArmState::Armed)
-            }
-            _ => (Box::new(SimHeli::new()), ArmState::Armed),
+            .map(|p| settings_of(&p.profile.file))
+            .unwrap_or_default();
+        // A kind that cannot start (a radio one without a port) starts the registry's default;
+        // a registry whose default needs something starts the simulated helicopter.
+        let platform = setup
+            .platform
+            .start(&settings, setup.link.as_ref())
+            .or_else(|_| (setup.platforms.default_kind()).start(&settings, setup.link.as_ref()))
+            .unwrap_or_else(|_| Box::new(SimHeli::new(&settings)));
+        let arm = if platform.kind().real {
+            ArmState::Disarmed
+        } else {
+            ArmState::Armed
         };
         FlightLoop {
             player,
@@ -367,18 +370,16 @@ impl FlightLoop {
             live: None,
             pipeline,
             profile_name,
-            commander: heli_commander(heli, imu),
             platform,
+            platforms: setup.platforms,
             link: setup.link,
-            ur5_mapping,
-            imu_calibration: imu,
+            settings,
             arm,
             quiet_why: "at start",
             armband_streaming: false,
             radio_connected: false,
             sight: Sight::Shown,
             safety: SafetyState::NoInput,
-            last_command: None,
             recorder: None,
             clock_s: 0.0,
             vibrate_on_gesture: setup.vibrate_on_gesture,
@@ -492,24 +493,23 @@ impl FlightLoop {
         self.platform.as_ref()
     }
 
-    /// The helicopter Commander (the UR5 has its own: [`FlightLoop::steering`]).
-    pub fn commander(&self) -> &Commander<HeliCommands> {
-        &self.commander
+    /// The platform kinds there are, in the platform key's turn.
+    pub fn platforms(&self) -> Registry {
+        self.platforms
     }
 
-    /// The Commander recognition reaches: the platform's own (the UR5's), else the helicopter's.
+    /// The helicopter's Commander (None: the platform is not a helicopter).
+    pub fn heli_commander(&self) -> Option<&Commander<HeliCommands>> {
+        self.platform.status().heli.map(|h| h.commander)
+    }
+
+    /// The platform's Commander, which recognition reaches.
     pub fn steering(&self) -> &dyn Steer {
-        match self.platform.own_commander_ref() {
-            Some(c) => c,
-            None => &self.commander,
-        }
+        self.platform.steering()
     }
 
     fn steer(&mut self) -> &mut dyn Steer {
-        match self.platform.own_commander() {
-            Some(c) => c,
-            None => &mut self.commander,
-        }
+        self.platform.steering_mut()
     }
 
     /// The watchdog's state at the last tick.
@@ -517,9 +517,10 @@ impl FlightLoop {
         self.safety
     }
 
-    /// The last helicopter setpoint handed to the platform and when (console seconds).
+    /// The last helicopter setpoint handed to the platform and when (console seconds; None:
+    /// none yet, or not a helicopter).
     pub fn last_command(&self) -> Option<(f64, HeliSetpoint)> {
-        self.last_command
+        self.platform.status().heli.and_then(|h| h.last_handed)
     }
 
     /// The radio's settings, when a port was given.
@@ -527,9 +528,9 @@ impl FlightLoop {
         self.link.as_ref()
     }
 
-    /// The profile's UR5 command settings.
-    pub fn ur5_mapping(&self) -> Ur5Mapping {
-        self.ur5_mapping
+    /// The profile's command settings, as the platforms take them.
+    pub fn settings(&self) -> PlatformSettings {
+        self.settings
     }
 
     /// What the operator sees, as last told.
@@ -593,11 +594,11 @@ impl FlightLoop {
                 ));
             }
         }
-        let limits = self.commander.mapping.mapper.limits;
-        let pose_unknown =
-            self.platform.own_commander_ref().is_none() && self.platform.holding(&limits).is_none();
-        if pose_unknown && self.platform.status().radio {
-            return Err("no telemetry from the helicopter yet: its pose is unknown".into());
+        if !self.platform.pose_known() {
+            return Err(format!(
+                "no telemetry from {} yet: its pose is unknown",
+                self.platform.kind().name
+            ));
         }
         self.follow_hold();
         self.arm = ArmState::Armed;
@@ -660,46 +661,28 @@ impl FlightLoop {
         if self.armed() {
             return;
         }
-        self.platform.hold_where_it_is();
-        let limits = self.commander.mapping.mapper.limits;
-        if let Some(hold) = self.platform.holding(&limits) {
-            self.commander.mapping.mapper.set(hold);
-        }
+        self.platform.follow_hold();
     }
 
     /// The safe command to the platform at once.
     pub fn make_safe_now(&mut self) {
-        if let Some(own) = self.platform.own_commander() {
-            own.make_safe();
-        }
-        let safe = self.commander.mapping.make_safe();
-        self.send(Some(safe));
-    }
-
-    /// Hand `sp` to the platform now (None: nothing leaves), with the profile's limits.
-    fn send(&mut self, sp: Option<HeliSetpoint>) {
-        if let Some(s) = sp {
-            self.last_command = Some((self.clock_s, s));
-        }
-        let limits = self.commander.mapping.mapper.limits;
-        self.platform.apply(self.clock_s, sp, &limits);
+        self.platform.make_safe_now(self.clock_s);
     }
 
     /// The helicopter's mode key: refused while disarmed (the mode is part of the setpoint,
     /// which changes only while armed, I1) and on a platform without modes.
     pub fn toggle_mode(&mut self) -> Result<HeliMode, String> {
-        if let Some(why) = self.platform.no_modes() {
-            return Err(why.to_string());
+        if self.platform.mode().is_none() {
+            return self.platform.toggle_mode().map_err(str::to_string);
         }
         if !self.armed() {
             return Err(
                 "disarmed: the mode is part of the setpoint, which changes only while armed".into(),
             );
         }
-        self.commander.mapping.on_gesture(Gesture::Fist);
+        let mode = self.platform.toggle_mode().map_err(str::to_string)?;
         // The operator's own command, as a fist would be.
         self.applied_inputs += 1;
-        let mode = self.commander.mapping.current().mode;
         self.record_event(Record::Mode {
             t: 0.0,
             mode: mode.label().to_lowercase(),
@@ -797,13 +780,8 @@ impl FlightLoop {
     /// and the forearm's neutral pose and range (defaults where the profile has none). A UR5 in
     /// use keeps its settings until it is switched to again.
     fn use_profile_settings(&mut self, file: &ProfileFile) {
-        let mapper = &mut self.commander.mapping.mapper;
-        mapper.mapping = file.heli.unwrap_or_default();
-        mapper.calibration = file.imu;
-        mapper.neutral = None;
-        self.ur5_mapping = file.ur5.unwrap_or_default();
-        self.imu_calibration = file.imu;
-        self.platform.use_imu_calibration(file.imu);
+        self.settings = settings_of(file);
+        self.platform.use_settings(&self.settings);
     }
 
     /// New weights, a saved file or a rotation for the profile in use. A learned model
@@ -856,50 +834,41 @@ impl FlightLoop {
         }
     }
 
-    /// The next platform in turn (ur5-sim → heli-sim → heli-xbee when a port was given →
-    /// ur5-sim), disarmed; the words for the status line (the console adds how to arm).
+    /// The next platform in the registry's turn whose needs are met (one over a radio only
+    /// once a port is known), disarmed; the kind for the status line's words (the console
+    /// adds how to arm).
     pub fn next_platform(&mut self) -> Result<PlatformKind, String> {
         // Armed, the disarm sends the old platform its safe command; disarmed, nothing leaves.
         self.disarm(Change::Platform);
-        let next = match (self.platform.kind(), &self.link) {
-            (PlatformKind::Ur5Sim, _) => PlatformKind::HeliSim,
-            (PlatformKind::HeliXbee, _) | (_, None) => PlatformKind::Ur5Sim,
-            (PlatformKind::HeliSim, Some(_)) => PlatformKind::HeliXbee,
-        };
+        let next = self
+            .platforms
+            .next_after(self.platform.kind(), self.link.is_some());
         self.switch_to(next)?;
         Ok(next)
     }
 
-    /// Fly heli-xbee over `port` from now on, disarmed.
-    pub fn use_port(&mut self, port: &str) {
+    /// Fly the radio platform (the one in use if it has a radio, else the registry's first
+    /// that does) over `port` from now on, disarmed.
+    pub fn use_port(&mut self, port: &str) -> Result<PlatformKind, String> {
         self.disarm(Change::Platform);
         let mut link = self.link.clone().unwrap_or_else(|| LinkConfig::new(port));
         link.port = port.to_string();
         self.link = Some(link);
-        let _ = self.switch_to(PlatformKind::HeliXbee);
+        let kind = self
+            .platforms
+            .radio_kind(self.platform.kind())
+            .ok_or_else(|| "no platform here uses a radio".to_string())?;
+        self.switch_to(kind)?;
+        Ok(kind)
     }
 
+    /// A new platform of `kind`, at its rest pose with its own Commander at rest there,
+    /// disarmed.
     fn switch_to(&mut self, kind: PlatformKind) -> Result<(), String> {
-        self.platform = match (kind, self.link.clone()) {
-            (PlatformKind::HeliSim, _) => Box::new(SimHeli::new()),
-            (PlatformKind::Ur5Sim, _) => {
-                Box::new(Ur5Station::new(self.ur5_mapping, self.imu_calibration))
-            }
-            (PlatformKind::HeliXbee, Some(link)) => Box::new(XbeeHeli::start(link)),
-            (PlatformKind::HeliXbee, None) => {
-                return Err("heli-xbee needs --port PATH on the command line".into())
-            }
-        };
-        // Disarmed on the new platform, which starts from its rest pose: the helicopter
-        // Commander's setpoint (held from the platform before) starts there too.
+        self.platform = kind.start(&self.settings, self.link.as_ref())?;
         self.arm = ArmState::Disarmed;
         self.quiet_why = "new platform";
         self.radio_connected = false;
-        let m = &mut self.commander.mapping.mapper;
-        let rest = HeliMapper::new(m.mapping, m.limits).setpoint();
-        m.set(rest);
-        self.commander.mapping.measured_travel_deg = 0.0;
-        self.commander.mapping.travel_known = false;
         Ok(())
     }
 
@@ -1129,7 +1098,7 @@ impl FlightLoop {
         let Some(ev) = out.event else {
             return Some(report);
         };
-        let before = self.commander.mapping.current().mode;
+        let before = self.platform.mode();
         // A stale window's event never reaches the mapping (nor buzzes the armband).
         let active = fresh && !self.steering().safety(now_s).is_tripped();
         // Disarmed, gestures are shown but change nothing (I1).
@@ -1159,15 +1128,15 @@ impl FlightLoop {
                     confidence: ev.confidence,
                 },
             ));
-            let after = self.commander.mapping.current().mode;
-            if after != before {
-                staged.push((
+            match self.platform.mode() {
+                Some(after) if Some(after) != before => staged.push((
                     window_s,
                     Record::Mode {
                         t: 0.0,
                         mode: after.label().to_lowercase(),
                     },
-                ));
+                )),
+                _ => {}
             }
         }
         Some(report)
@@ -1180,13 +1149,8 @@ impl FlightLoop {
             now_s,
             dt_s,
             armed: self.armed(),
-            stopped: self.stopped(),
-            heli: &mut self.commander,
         });
         self.safety = step.safety;
-        if let Some(s) = step.handed {
-            self.last_command = Some((now_s, s));
-        }
         self.follow_hold();
         step
     }
@@ -1197,14 +1161,18 @@ impl FlightLoop {
             .recorder
             .as_ref()
             .is_some_and(|r| now_s >= r.next_periodic_s);
-        let view = self.platform.status().heli;
+        let view = self
+            .platform
+            .status()
+            .heli
+            .map(|h| (h.last_handed, h.telemetry));
         let mut stopped = None;
-        if let (true, Some(view)) = (due, view) {
+        if let (true, Some((last_handed, telemetry))) = (due, view) {
             if let Some(r) = &mut self.recorder {
                 r.next_periodic_s = now_s + TELEMETRY_PERIOD_S;
             }
             let platform = self.platform.kind().name().to_string();
-            if let Some((_, c)) = self.last_command {
+            if let Some((_, c)) = last_handed {
                 let setpoint = BTreeMap::from([
                     ("travel_deg".to_string(), c.travel_deg),
                     ("elevation_deg".to_string(), c.elevation_deg),
@@ -1218,7 +1186,7 @@ impl FlightLoop {
                     setpoint,
                 });
             }
-            if let Some(t) = view.telemetry {
+            if let Some(t) = telemetry {
                 let values = BTreeMap::from([
                     ("travel_deg".to_string(), t.angles.travel_deg),
                     ("elevation_deg".to_string(), t.angles.elevation_deg),

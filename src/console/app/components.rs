@@ -38,7 +38,7 @@ impl App {
             profile_name: f.profile_name(),
             pipeline: f.pipeline(),
             has_imu,
-            heli_mapping: f.commander().mapping.mapper.mapping,
+            heli_mapping: f.settings().heli,
             source_name: f
                 .player()
                 .map(|p| p.name.as_str())

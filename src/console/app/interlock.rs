@@ -31,11 +31,7 @@ impl App {
             "DISARMED ({}): safe command sent, {} to {}",
             change.describe(),
             arm_hint_short(self),
-            if self.platform_name().starts_with("ur5") {
-                "move the arm"
-            } else {
-                "fly"
-            }
+            self.flight.platform().kind().verb
         );
         // A question just asked stays readable: the disarm's words go after it.
         let text = match (&self.quit_asked, &self.message) {

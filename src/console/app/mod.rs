@@ -22,7 +22,7 @@ use crate::control::{Attitude, HeliSetpoint, SafetyState};
 use crate::gesture::Gesture;
 use crate::platform::heli::HeliTelemetry;
 use crate::platform::link::LinkConfig;
-use crate::platform::{PlatformKind, Steer};
+use crate::platform::{PlatformKind, Registry, Steer};
 use crate::profile::Profile;
 use crate::runtime::flight::{FlightLoop, FlightSetup, Hidden, Sight};
 use crate::runtime::source::{Player, Source};
@@ -117,10 +117,10 @@ pub struct ConsoleConfig {
     pub session_path: Option<PathBuf>,
     /// The XBee link settings, when a port was given.
     pub link: Option<LinkConfig>,
-    /// Start with the helicopter over XBee (otherwise the simulation).
-    pub start_on_xbee: bool,
-    /// Start with the simulated UR5.
-    pub start_on_ur5: bool,
+    /// The platform to start on.
+    pub platform: PlatformKind,
+    /// The platform kinds there are, in the platform key's turn.
+    pub platforms: Registry,
     /// Where calibrated profiles are saved (`profiles/`).
     pub profiles_dir: PathBuf,
     /// Training settings for calibration.
@@ -220,24 +220,18 @@ impl App {
         synthetic: Option<crate::runtime::source::SyntheticArmband>,
         profile: Option<(String, Profile)>,
     ) -> App {
-        let platform = match (&config.link, config.start_on_xbee, config.start_on_ur5) {
-            (_, _, true) => PlatformKind::Ur5Sim,
-            (Some(_), true, _) => PlatformKind::HeliXbee,
-            _ => PlatformKind::HeliSim,
-        };
         let setup = FlightSetup {
-            platform,
+            platforms: config.platforms,
+            platform: config.platform,
             link: config.link.clone(),
             vibrate_on_gesture: config.vibrate_on_gesture,
         };
         let flight = FlightLoop::new(setup, player, synthetic, profile);
         let mut message = config.startup_note.clone().map(|m| (0.0, m));
-        if flight.platform().kind() == PlatformKind::HeliXbee {
+        let kind = flight.platform().kind();
+        if kind.real {
             // A real machine: start disarmed.
-            message = Some((
-                0.0,
-                format!("heli-xbee: DISARMED — {}", arm_hint(&config.keymap)),
-            ));
+            message = Some((0.0, switch_words(kind, &config.keymap, None)));
         }
         let mut app = App {
             screen: Screen::Operate,
@@ -873,12 +867,16 @@ impl App {
             Effect::UsePort(port) => {
                 self.picker = None;
                 self.interlock(Change::Platform);
-                self.flight.use_port(&port);
+                let used = self.flight.use_port(&port);
                 self.config.link = self.flight.link_config().cloned();
-                self.say(format!(
-                    "heli-xbee on {port}: DISARMED — {}",
-                    arm_hint(&self.config.keymap)
-                ));
+                match used {
+                    Ok(kind) => self.say(format!(
+                        "{} on {port}: DISARMED — {}",
+                        kind.name,
+                        arm_hint(&self.config.keymap)
+                    )),
+                    Err(why) => self.say(why),
+                }
             }
         }
     }
@@ -925,31 +923,21 @@ impl App {
         self.help.close();
     }
 
-    /// The next platform in turn (ur5-sim → heli-sim → heli-xbee when a port was given →
-    /// ur5-sim). Every switch disarms (the interlock); the operator arms the new one.
+    /// The next platform in the registry's turn (one over a radio once a port is known).
+    /// Every switch disarms (the interlock); the operator arms the new one.
     fn next_platform(&mut self) {
         self.interlock(Change::Platform);
         match self.flight.next_platform() {
-            Ok(PlatformKind::HeliSim) => self.say(format!(
-                "heli-sim: the built-in simulated helicopter — DISARMED, {}",
-                arm_hint(&self.config.keymap)
-            )),
-            Ok(PlatformKind::Ur5Sim) => {
-                // Without a port heli-xbee is not in the turn: say how it gets there.
-                let xbee = if self.flight.link_config().is_none() {
-                    " (heli-xbee joins the turn once its port is picked: P)"
-                } else {
-                    ""
-                };
-                self.say(format!(
-                    "ur5-sim: the simulated UR5 painting arm — DISARMED, {}{xbee}",
-                    arm_hint(&self.config.keymap)
-                ));
+            Ok(kind) => {
+                // The last of the turn says how a radio platform left out joins it.
+                let platforms = self.flight.platforms();
+                let last = platforms.entries().last().is_some_and(|e| *e == kind);
+                let left_out = (last && self.flight.link_config().is_none())
+                    .then(|| platforms.names(|e| e.radio))
+                    .filter(|names| !names.is_empty());
+                let words = switch_words(kind, &self.config.keymap, left_out.as_deref());
+                self.say(words);
             }
-            Ok(PlatformKind::HeliXbee) => self.say(format!(
-                "heli-xbee: DISARMED — {}",
-                arm_hint(&self.config.keymap)
-            )),
             Err(why) => self.say(why),
         }
     }
@@ -1093,6 +1081,25 @@ impl Drop for App {
 
 /// How the operator arms, in the keymap's own words ("a arms"), for the messages that say a
 /// platform is disarmed.
+/// What the status line says on a switch to `kind`, disarmed: a real machine leads with so,
+/// a simulation says what it is; `left_out` names radio platforms not in the turn yet (how they
+/// join it: the port picker's key).
+fn switch_words(kind: PlatformKind, keymap: &Keymap, left_out: Option<&str>) -> String {
+    let hint = arm_hint(keymap);
+    if kind.real {
+        return format!("{}: DISARMED — {hint}", kind.name);
+    }
+    let joins = left_out
+        .map(
+            |names| match keymap.key_for(Scope::Operate, Action::PickPort) {
+                Some(k) => format!(" ({names} joins the turn once its port is picked: {k})"),
+                None => format!(" ({names} joins the turn once its port is given: --port)"),
+            },
+        )
+        .unwrap_or_default();
+    format!("{}: {} — DISARMED, {hint}{joins}", kind.name, kind.about)
+}
+
 fn arm_hint(keymap: &Keymap) -> String {
     match keymap.key_for(Scope::Operate, Action::ToggleArm) {
         Some(k) => format!("{k} arms"),

@@ -3,9 +3,190 @@
 
 use super::hold::{BoardHold, BOARD_HOLD_S};
 use super::{ControllerConfig, HeliParams, HeliSim, HeliTelemetry};
-use crate::control::{HeliLimits, HeliSetpoint};
+use crate::control::{
+    Commander, HeliCommands, HeliLimits, HeliMapper, HeliMapping, HeliMode, HeliSetpoint, Mapping,
+    SafetyState, WatchdogConfig,
+};
+use crate::gesture::Gesture;
 use crate::platform::link::{HeliLink, LinkConfig, LinkStatus, StampedSetpoint};
-use crate::platform::{Drive, HeliView, Platform, PlatformKind, PlatformStatus, Step};
+use crate::platform::{
+    Drive, HeliView, Platform, PlatformEntry, PlatformKind, PlatformSettings, PlatformStatus,
+    Steer, Step,
+};
+
+/// heli-sim in the registry.
+pub static HELI_SIM: PlatformEntry = PlatformEntry {
+    name: "heli-sim",
+    about: "the built-in simulated helicopter",
+    real: false,
+    radio: false,
+    verb: "fly",
+    build: |settings, _| Ok(Box::new(SimHeli::new(settings))),
+};
+
+/// heli-xbee in the registry.
+pub static HELI_XBEE: PlatformEntry = PlatformEntry {
+    name: "heli-xbee",
+    about: "a helicopter over an XBee radio",
+    real: true,
+    radio: true,
+    verb: "fly",
+    build: |settings, link| match link {
+        Some(link) => Ok(Box::new(XbeeHeli::start(link.clone(), settings))),
+        None => Err(HELI_XBEE.needs_port()),
+    },
+};
+
+/// What both helicopters share: the Commander (the profile's mapping and limits behind the
+/// watchdog) and the last setpoint handed over.
+struct HeliDriving {
+    commander: Commander<HeliCommands>,
+    last_handed: Option<(f64, HeliSetpoint)>,
+}
+
+impl HeliDriving {
+    /// At rest, with `settings`' mapping and forearm calibration.
+    fn new(settings: &PlatformSettings) -> HeliDriving {
+        let mut commander = Commander::new(
+            HeliCommands {
+                mapper: HeliMapper::new(HeliMapping::default(), HeliLimits::default()),
+                measured_travel_deg: 0.0,
+                travel_known: false,
+            },
+            WatchdogConfig::default(),
+        );
+        commander.mapping.mapper.mapping = settings.heli;
+        commander.mapping.mapper.calibration = settings.imu;
+        HeliDriving {
+            commander,
+            last_handed: None,
+        }
+    }
+
+    fn limits(&self) -> HeliLimits {
+        self.commander.mapping.mapper.limits
+    }
+
+    /// The tick's setpoint: IMU mode's travel follows `rest_travel_deg` (where the body can
+    /// come to rest), then the Commander's setpoint (its safe form when the watchdog tripped)
+    /// while armed, nothing otherwise. A stop or a disarm sent the safe command once when it
+    /// happened; after it the board's own hold takes over (a setpoint repeated while disarmed
+    /// would fly a board that comes back on the link to where the console last was).
+    fn setpoint(
+        &mut self,
+        drive: Drive,
+        rest_travel_deg: Option<f64>,
+    ) -> (Option<HeliSetpoint>, SafetyState) {
+        if let Some(travel_deg) = rest_travel_deg {
+            self.commander.mapping.measured_travel_deg = travel_deg;
+            self.commander.mapping.travel_known = true;
+        }
+        let (command, safety) = self.commander.command(drive.now_s);
+        let handed = drive.armed.then_some(command);
+        if let Some(s) = handed {
+            self.last_handed = Some((drive.now_s, s));
+        }
+        (handed, safety)
+    }
+
+    /// The safe form of the setpoint, handed over at `now_s`.
+    fn make_safe(&mut self, now_s: f64) -> HeliSetpoint {
+        let safe = self.commander.mapping.make_safe();
+        self.last_handed = Some((now_s, safe));
+        safe
+    }
+
+    fn use_settings(&mut self, settings: &PlatformSettings) {
+        let mapper = &mut self.commander.mapping.mapper;
+        mapper.mapping = settings.heli;
+        mapper.calibration = settings.imu;
+        mapper.neutral = None;
+    }
+
+    /// The mode key: a fist, as the operator's own command.
+    fn toggle_mode(&mut self) -> HeliMode {
+        self.commander.mapping.on_gesture(Gesture::Fist);
+        self.commander.mapping.current().mode
+    }
+
+    fn view(
+        &self,
+        telemetry: Option<HeliTelemetry>,
+        in_force: Option<HeliSetpoint>,
+    ) -> HeliView<'_> {
+        HeliView {
+            telemetry,
+            in_force,
+            last_handed: self.last_handed,
+            commander: &self.commander,
+        }
+    }
+
+    /// What each gesture commands in the mode in use, on the helicopter called `name`.
+    fn gesture_help(&self, name: &str) -> Vec<String> {
+        let c = self.commander.mapping.mapper.setpoint();
+        let m = self.commander.mapping.mapper.mapping;
+        let mut lines = vec![format!(
+            "[gestures → {name}, {} mode] (armed)",
+            c.mode.label()
+        )];
+        match c.mode {
+            HeliMode::Gesture => {
+                lines.push(format!(
+                    "  wave out   travel +{0:.0}° (wave in: −{0:.0}°)",
+                    m.travel_step_deg
+                ));
+                lines.push(format!(
+                    "  open       elevation +{0:.0}° (pinch: −{0:.0}°)",
+                    m.elevation_step_deg
+                ));
+                lines.push("  fist       IMU mode: forearm pitch → elevation,".into());
+                lines.push(format!(
+                    "             roll → pitch (±{:.0}° dead band)",
+                    m.imu_dead_band_deg
+                ));
+            }
+            HeliMode::Imu => {
+                lines.push(format!(
+                    "  forearm    pitch → elevation, roll → pitch, past ±{:.0}°",
+                    m.imu_dead_band_deg
+                ));
+                lines.push("  fist       back to gesture mode (travel held".into());
+                lines.push("             where it comes to rest)".into());
+            }
+        }
+        lines
+    }
+}
+
+/// The [`Platform`] methods both helicopters answer from their [`HeliDriving`] alike.
+macro_rules! heli_driving {
+    () => {
+        fn steering(&self) -> &dyn Steer {
+            &self.driving.commander
+        }
+        fn steering_mut(&mut self) -> &mut dyn Steer {
+            &mut self.driving.commander
+        }
+        fn follow_hold(&mut self) {
+            if let Some(hold) = self.holding() {
+                self.driving.commander.mapping.mapper.set(hold);
+            }
+        }
+        fn gesture_help(&self) -> Vec<String> {
+            self.driving.gesture_help(self.kind().name)
+        }
+        fn use_settings(&mut self, settings: &PlatformSettings) {
+            self.driving.use_settings(settings);
+        }
+        fn toggle_mode(&mut self) -> Result<HeliMode, &'static str> {
+            Ok(self.driving.toggle_mode())
+        }
+        fn mode(&self) -> Option<HeliMode> {
+            Some(self.driving.commander.mapping.current().mode)
+        }
+    };
+}
 
 /// heli-sim: the dynamics and embedded controller stepped by the console's clock, behind the
 /// board's own hold ([`BoardHold`], with the profile's limits).
@@ -14,46 +195,53 @@ pub struct SimHeli {
     pub sim: HeliSim,
     hold: BoardHold,
     last: Option<HeliSetpoint>,
-    view: HeliView,
+    telemetry: Option<HeliTelemetry>,
+    in_force: Option<HeliSetpoint>,
+    driving: HeliDriving,
 }
 
 impl SimHeli {
-    /// A rig at rest with the default parameters, holding.
-    pub fn new() -> SimHeli {
+    /// A rig at rest with the default parameters, holding, commanded with `settings`.
+    pub fn new(settings: &PlatformSettings) -> SimHeli {
         SimHeli {
             sim: HeliSim::new(HeliParams::default(), ControllerConfig::default()),
             hold: BoardHold::new(BOARD_HOLD_S),
             last: None,
-            view: HeliView::default(),
+            telemetry: None,
+            in_force: None,
+            driving: HeliDriving::new(settings),
         }
     }
-}
 
-impl Default for SimHeli {
-    fn default() -> Self {
-        SimHeli::new()
-    }
-}
-
-impl Platform for SimHeli {
-    fn kind(&self) -> PlatformKind {
-        PlatformKind::HeliSim
-    }
-
-    fn apply(&mut self, now_s: f64, setpoint: Option<HeliSetpoint>, _limits: &HeliLimits) {
+    fn apply(&mut self, now_s: f64, setpoint: Option<HeliSetpoint>) {
         if let Some(s) = setpoint {
             self.last = Some(s);
             self.hold.received(now_s);
         }
     }
+}
 
-    fn step(&mut self, mut drive: Drive<'_>) -> Step {
+impl Platform for SimHeli {
+    heli_driving!();
+
+    fn kind(&self) -> PlatformKind {
+        &HELI_SIM
+    }
+
+    fn make_safe_now(&mut self, now_s: f64) {
+        let safe = self.driving.make_safe(now_s);
+        self.apply(now_s, Some(safe));
+    }
+
+    fn step(&mut self, drive: Drive) -> Step {
         // IMU mode's travel, the safe command and the hold follow where the body can come to
         // rest (its travel plus its stopping distance), not where it is while it turns.
-        let (sp, safety) = drive.heli_setpoint(Some(self.sim.hold_travel_deg()));
-        let limits = drive.heli.mapping.mapper.limits;
+        let (sp, safety) = self
+            .driving
+            .setpoint(drive, Some(self.sim.hold_travel_deg()));
+        let limits = self.driving.limits();
         let now = drive.now_s;
-        self.apply(now, sp, &limits);
+        self.apply(now, sp);
         let fresh = self.hold.is_fresh(now);
         let fly = if fresh {
             self.last
@@ -64,24 +252,19 @@ impl Platform for SimHeli {
         if let Some(fly) = fly {
             self.sim.advance(&fly, drive.dt_s);
         }
-        self.view = HeliView {
-            telemetry: Some(self.sim.telemetry(!fresh)),
-            in_force: if fresh { self.last } else { self.hold.held() },
-        };
+        self.telemetry = Some(self.sim.telemetry(!fresh));
+        self.in_force = if fresh { self.last } else { self.hold.held() };
         Step { safety, handed: sp }
     }
 
-    fn holding(&self, _limits: &HeliLimits) -> Option<HeliSetpoint> {
-        self.view.in_force
+    fn holding(&self) -> Option<HeliSetpoint> {
+        self.in_force
     }
 
     fn status(&self) -> PlatformStatus<'_> {
         PlatformStatus {
-            kind: self.kind(),
-            heli: Some(self.view),
-            radio: false,
-            link: None,
-            ur5: None,
+            heli: Some(self.driving.view(self.telemetry, self.in_force)),
+            ..PlatformStatus::of(self.kind())
         }
     }
 }
@@ -99,12 +282,15 @@ pub struct XbeeHeli {
     travel_rate_dps: f64,
     /// Where the travel comes to rest, from the last telemetry (None: none yet), degrees.
     rest_travel_deg: Option<f64>,
+    driving: HeliDriving,
 }
 
 impl XbeeHeli {
-    /// Open the link (it sends nothing until a setpoint is handed over).
-    pub fn start(config: LinkConfig) -> XbeeHeli {
+    /// Open the link (it sends nothing until a setpoint is handed over), commanded with
+    /// `settings`.
+    pub fn start(config: LinkConfig, settings: &PlatformSettings) -> XbeeHeli {
         XbeeHeli {
+            driving: HeliDriving::new(settings),
             link: HeliLink::start(config, None),
             status: None,
             last: None,
@@ -132,11 +318,7 @@ impl XbeeHeli {
     }
 }
 
-impl Platform for XbeeHeli {
-    fn kind(&self) -> PlatformKind {
-        PlatformKind::HeliXbee
-    }
-
+impl XbeeHeli {
     fn apply(&mut self, now_s: f64, setpoint: Option<HeliSetpoint>, limits: &HeliLimits) {
         // Stamped now, with the profile's limits for its safe form: the link repeats it while
         // it is younger than its age limit, then sends its safe form once and nothing more. No
@@ -147,12 +329,26 @@ impl Platform for XbeeHeli {
             self.link.send(Some(StampedSetpoint::now(s, *limits)));
         }
     }
+}
 
-    fn step(&mut self, mut drive: Drive<'_>) -> Step {
+impl Platform for XbeeHeli {
+    heli_driving!();
+
+    fn kind(&self) -> PlatformKind {
+        &HELI_XBEE
+    }
+
+    fn make_safe_now(&mut self, now_s: f64) {
+        let safe = self.driving.make_safe(now_s);
+        let limits = self.driving.limits();
+        self.apply(now_s, Some(safe), &limits);
+    }
+
+    fn step(&mut self, drive: Drive) -> Step {
         let rest = self.rest_travel_deg();
         self.rest_travel_deg = rest;
-        let (sp, safety) = drive.heli_setpoint(rest);
-        let limits = drive.heli.mapping.mapper.limits;
+        let (sp, safety) = self.driving.setpoint(drive, rest);
+        let limits = self.driving.limits();
         let now = drive.now_s;
         self.apply(now, sp, &limits);
         self.status = Some(self.link.status());
@@ -167,7 +363,8 @@ impl Platform for XbeeHeli {
 
     /// What it flies while that is fresh, else the board's own hold (the safe form of where
     /// its travel comes to rest, as [`BoardHold`] makes it) from the telemetry.
-    fn holding(&self, limits: &HeliLimits) -> Option<HeliSetpoint> {
+    fn holding(&self) -> Option<HeliSetpoint> {
+        let limits = &self.driving.commander.mapping.mapper.limits;
         self.in_force.or_else(|| {
             self.rest_travel_deg.map(|travel_deg| {
                 HeliSetpoint {
@@ -183,16 +380,17 @@ impl Platform for XbeeHeli {
         Some(self.link.status())
     }
 
+    /// Before the first telemetry the board's pose is unknown: arming waits for it.
+    fn pose_known(&self) -> bool {
+        self.holding().is_some()
+    }
+
     fn status(&self) -> PlatformStatus<'_> {
+        let telemetry = self.status.as_ref().and_then(|s| s.telemetry);
         PlatformStatus {
-            kind: self.kind(),
-            heli: Some(HeliView {
-                telemetry: self.status.as_ref().and_then(|s| s.telemetry),
-                in_force: self.in_force,
-            }),
-            radio: true,
+            heli: Some(self.driving.view(telemetry, self.in_force)),
             link: self.status.as_ref(),
-            ur5: None,
+            ..PlatformStatus::of(self.kind())
         }
     }
 }

@@ -4,8 +4,20 @@
 use super::kinematics::{forward, position, rotation};
 use super::sim::{Ur5Sim, CONTROL_DT_S, HOME, HOME_PRESET};
 use crate::control::ur5::{Ur5Command, Ur5Mapper, Ur5Mapping};
-use crate::control::{Commander, HeliLimits, HeliSetpoint, ImuCalibration, WatchdogConfig};
-use crate::platform::{Drive, Platform, PlatformKind, PlatformStatus, Steer, Step};
+use crate::control::{Commander, ImuCalibration, WatchdogConfig};
+use crate::platform::{
+    Drive, Platform, PlatformEntry, PlatformKind, PlatformSettings, PlatformStatus, Steer, Step,
+};
+
+/// ur5-sim in the registry.
+pub static UR5_SIM: PlatformEntry = PlatformEntry {
+    name: "ur5-sim",
+    about: "the simulated UR5 painting arm",
+    real: false,
+    radio: false,
+    verb: "move the arm",
+    build: |settings, _| Ok(Box::new(Ur5Station::new(settings.ur5, settings.imu))),
+};
 
 /// The simulated UR5 with its own Commander.
 pub struct Ur5Station {
@@ -41,25 +53,32 @@ impl Ur5Station {
         station.use_imu_calibration(imu);
         station
     }
+
+    fn use_imu_calibration(&mut self, imu: Option<ImuCalibration>) {
+        self.commander.mapping.neutral = imu.map(|c| c.neutral);
+    }
 }
 
 impl Platform for Ur5Station {
     fn kind(&self) -> PlatformKind {
-        PlatformKind::Ur5Sim
+        &UR5_SIM
     }
 
-    fn own_commander(&mut self) -> Option<&mut dyn Steer> {
-        Some(&mut self.commander)
+    fn steering(&self) -> &dyn Steer {
+        &self.commander
     }
 
-    fn own_commander_ref(&self) -> Option<&dyn Steer> {
-        Some(&self.commander)
+    fn steering_mut(&mut self) -> &mut dyn Steer {
+        &mut self.commander
     }
 
-    /// The helicopter's setpoint does not drive the arm (its own Commander does).
-    fn apply(&mut self, _now_s: f64, _setpoint: Option<HeliSetpoint>, _limits: &HeliLimits) {}
+    /// The mapping's safe state: the arm holds, gun off, from the next step on.
+    fn make_safe_now(&mut self, _now_s: f64) {
+        use crate::control::Mapping;
+        self.commander.mapping.make_safe();
+    }
 
-    fn step(&mut self, drive: Drive<'_>) -> Step {
+    fn step(&mut self, drive: Drive) -> Step {
         let (command, safety) = self.commander.command(drive.now_s);
         // Disarmed or stopped: the arm holds (zero joint speed, gun off).
         let applied = if drive.armed {
@@ -93,11 +112,8 @@ impl Platform for Ur5Station {
 
     fn status(&self) -> PlatformStatus<'_> {
         PlatformStatus {
-            kind: self.kind(),
-            heli: None,
-            radio: false,
-            link: None,
             ur5: Some(self),
+            ..PlatformStatus::of(self.kind())
         }
     }
 
@@ -105,17 +121,38 @@ impl Platform for Ur5Station {
         "STOP — the arm holds, gun off; disarmed."
     }
 
-    fn no_modes(&self) -> Option<&'static str> {
-        Some("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed")
+    fn toggle_mode(&mut self) -> Result<crate::control::HeliMode, &'static str> {
+        Err("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed")
     }
 
     /// The reference is the tool where it stands, held, gun off: arming starts there.
-    fn hold_where_it_is(&mut self) {
+    fn follow_hold(&mut self) {
         let tool = position(&forward(&self.sim.controller.q));
         self.commander.mapping.hold_at([tool[0], tool[1], tool[2]]);
     }
 
-    fn use_imu_calibration(&mut self, imu: Option<ImuCalibration>) {
-        self.commander.mapping.neutral = imu.map(|c| c.neutral);
+    /// The forearm's neutral pose only: the arm keeps its mapping until it is switched to
+    /// again (a new mapping mid-stroke would jump the tool).
+    fn use_settings(&mut self, settings: &PlatformSettings) {
+        self.use_imu_calibration(settings.imu);
+    }
+
+    fn gesture_help(&self) -> Vec<String> {
+        let m = self.commander.mapping.mapping;
+        vec![
+            format!("[gestures → {}] (armed)", self.kind().name),
+            "  fist       paint gun on / off".into(),
+            "  wave out   next orientation preset (wave in: previous)".into(),
+            "  pinch      turn the tool to the preset chosen".into(),
+            format!(
+                "  open       speed {:.2} ↔ {:.2} m/s",
+                m.speeds_mps[0], m.speeds_mps[1]
+            ),
+            format!(
+                "  forearm    yaw / roll / pitch past ±{:.0}°",
+                m.angle_limit_deg
+            ),
+            "             move the tool along x / y / z".into(),
+        ]
     }
 }
