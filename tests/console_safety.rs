@@ -59,13 +59,7 @@ fn calibrating_disarms_refuses_arming_and_its_takes_never_move_the_platform() {
     assert!(!app.armed());
     assert!(message(&app).contains("DISARMED"), "{}", message(&app));
     let held = last_setpoint(&app).expect("the safe command was sent");
-    let limits = app
-        .flight
-        .heli_commander()
-        .expect("a helicopter")
-        .mapping
-        .mapper
-        .limits;
+    let limits = common::heli_mapper(&app).limits;
     assert_eq!(
         held,
         held.safe(&limits),
@@ -497,27 +491,13 @@ fn a_terminal_too_small_to_show_the_console_takes_only_stop_and_quit() {
 #[test]
 fn a_new_platform_starts_from_its_rest_pose_not_the_old_ones_setpoint() {
     let mut app = console(SourceSpec::Demo, "switch-rest");
-    let rest = app
-        .flight
-        .heli_commander()
-        .expect("a helicopter")
-        .mapping
-        .mapper
-        .setpoint();
+    let rest = common::heli_mapper(&app).setpoint();
     // heli-sim → ur5-sim → a fresh heli-sim, then armed: nothing jumps to where the old one
     // was.
     key(&mut app, "p");
     key(&mut app, "p");
     assert_eq!(app.platform_name(), "heli-sim");
-    assert_eq!(
-        app.flight
-            .heli_commander()
-            .expect("a helicopter")
-            .mapping
-            .mapper
-            .setpoint(),
-        rest
-    );
+    assert_eq!(common::heli_mapper(&app).setpoint(), rest);
     key(&mut app, "a");
     assert!(app.armed(), "{}", message(&app));
     app.advance(0.01);

@@ -41,13 +41,7 @@ async fn run_ticks(app: &mut App, t0: Instant, from_s: f64, to_s: f64) {
 
 /// The helicopter's setpoint as the mapping holds it: (travel, elevation), degrees.
 fn setpoint(app: &App) -> (f64, f64) {
-    let sp = app
-        .flight
-        .heli_commander()
-        .expect("a helicopter")
-        .mapping
-        .mapper
-        .setpoint();
+    let sp = common::heli_mapper(app).setpoint();
     (sp.travel_deg, sp.elevation_deg)
 }
 

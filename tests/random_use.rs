@@ -372,13 +372,7 @@ fn check(source: u8, platform: u8, ops: &[Op]) -> Result<usize, String> {
                     return Err(format!("I5 the stop did not stop, {}", at()));
                 }
                 if let Some((t, sp)) = app.last_command() {
-                    let limits = app
-                        .flight
-                        .heli_commander()
-                        .expect("a helicopter")
-                        .mapping
-                        .mapper
-                        .limits;
+                    let limits = common::heli_mapper(&app).limits;
                     if app.flight.platform().status().heli.is_some()
                         && (t != app.clock_s || sp != sp.safe(&limits))
                     {

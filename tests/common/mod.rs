@@ -142,3 +142,13 @@ pub fn demo_emg() -> Vec<[i8; 8]> {
         .map(|f| f.frame.raw_emg())
         .collect()
 }
+
+/// The helicopter's mapper in the console's flight loop (panics when the platform is not a
+/// helicopter: the test expects one).
+pub fn heli_mapper(app: &myopilot::console::App) -> &myopilot::control::HeliMapper {
+    &app.flight
+        .heli_commander()
+        .expect("a helicopter")
+        .mapping
+        .mapper
+}
