@@ -2,6 +2,10 @@
 //! Nothing here runs anything; `commands::*` holds the bodies.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use myopilot::hgr::{Head, Method, Replay, RewardTiming, TimePoint};
+use myopilot::platform::link::TxFrame;
+use myopilot::platform::xbee::ApiMode;
+use myopilot::signal::ChannelSet;
 use std::path::PathBuf;
 
 /// The whole command line: a command, or none for the console with its options.
@@ -93,51 +97,6 @@ pub enum ProfileCommand {
     },
 }
 
-/// `--method`: how the network learns.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum MethodArg {
-    /// The paper's Deep Q-Network agent.
-    Dqn,
-    /// Cross-entropy on the window labels.
-    Supervised,
-}
-
-/// `--head`: the network's last layer.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum HeadArg {
-    /// Fig. 3's head: every activation flattened into the linear layer.
-    Dense,
-    /// The activations averaged over the window's time frames first.
-    TimePooled,
-}
-
-/// `--replay`: how DQN minibatches are drawn from the experience buffer.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ReplayArg {
-    /// Uniformly, with replacement (the paper).
-    Uniform,
-    /// Each draw picks a window label the buffer holds, then one of its transitions.
-    Balanced,
-}
-
-/// `--recognition-timing`: when the DQN's recognition reward is paid.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum TimingArg {
-    /// On the episode's last step (the paper).
-    End,
-    /// Shared by the steps that were right on the gesture's windows.
-    Spread,
-}
-
-/// `--time-point`: which point of a window its answer is placed at when scoring.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum TimePointArg {
-    /// The window's first point (EPN's DQN code).
-    First,
-    /// The window's last point (causal).
-    Last,
-}
-
 /// Training settings: a preset, then any value overridden.
 #[derive(Args, Clone)]
 pub struct HyperArgs {
@@ -149,7 +108,7 @@ pub struct HyperArgs {
     /// dqn or supervised. Without --preset it picks the method's preset: dqn → fast,
     /// supervised → supervised; with --preset it overrides that preset's method.
     #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
+    pub method: Option<Method>,
     /// Passes over the training samples.
     #[arg(long)]
     pub epochs: Option<usize>,
@@ -158,7 +117,7 @@ pub struct HyperArgs {
     pub filters: Option<usize>,
     /// The network's head: dense (Fig. 3) or time-pooled (overrides the preset's).
     #[arg(long, value_enum)]
-    pub head: Option<HeadArg>,
+    pub head: Option<Head>,
     /// Adam learning rate.
     #[arg(long)]
     pub learning_rate: Option<f64>,
@@ -195,13 +154,13 @@ pub struct HyperArgs {
     pub double_dqn: Option<bool>,
     /// DQN: how minibatches are drawn from the buffer.
     #[arg(long, value_enum)]
-    pub replay: Option<ReplayArg>,
+    pub replay: Option<Replay>,
     /// DQN: take each pass's episodes gesture by gesture in turn (true or false).
     #[arg(long)]
     pub interleave_gestures: Option<bool>,
     /// DQN: when the recognition reward is paid.
     #[arg(long, value_enum)]
-    pub recognition_timing: Option<TimingArg>,
+    pub recognition_timing: Option<RewardTiming>,
     /// L2 regularisation factor.
     #[arg(long)]
     pub l2: Option<f64>,
@@ -267,7 +226,7 @@ pub struct TrainArgs {
     pub hyper: HyperArgs,
     /// Time point of each window for the report's recognition score.
     #[arg(long, value_enum, default_value = "first")]
-    pub time_point: TimePointArg,
+    pub time_point: TimePoint,
 }
 
 /// Arguments of `eval`.
@@ -317,7 +276,7 @@ pub struct EvalArgs {
     pub events: Option<PathBuf>,
     /// Time point of each window in the responses and the recognition score.
     #[arg(long, value_enum, default_value = "first")]
-    pub time_point: TimePointArg,
+    pub time_point: TimePoint,
     /// Print the results as JSON.
     #[arg(long)]
     pub json: bool,
@@ -400,15 +359,6 @@ pub enum ExportCommand {
     },
 }
 
-/// `features --channels`: which channels an observation holds.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum Channels {
-    /// 8 EMG + 4 quaternion channels (the paper).
-    EmgImu,
-    /// 8 EMG channels only.
-    Emg,
-}
-
 /// Arguments of `features`.
 #[derive(Args)]
 pub struct FeaturesArgs {
@@ -426,7 +376,7 @@ pub struct FeaturesArgs {
     pub pad: bool,
     /// Channels in the observation.
     #[arg(long, value_enum, default_value = "emg-imu")]
-    pub channels: Channels,
+    pub channels: ChannelSet,
     /// Window length in frames.
     #[arg(long, default_value_t = 300)]
     pub window_len: usize,
@@ -468,21 +418,9 @@ pub struct ConsoleArgs {
     /// What the gestures drive.
     #[arg(long, value_enum, default_value = "heli-sim")]
     pub platform: PlatformArg,
-    /// Serial port of the XBee radio (heli-xbee).
-    #[arg(long)]
-    pub port: Option<String>,
-    /// Baud rate of the radio (heli-xbee; default 9600).
-    #[arg(long)]
-    pub baud: Option<u32>,
-    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (heli-xbee; default 0).
-    #[arg(long)]
-    pub api: Option<u8>,
-    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10 (heli-xbee).
-    #[arg(long)]
-    pub tx64: bool,
-    /// Destination radio's 64-bit address, hex (heli-xbee in API modes; default 0).
-    #[arg(long)]
-    pub dest: Option<String>,
+    /// The XBee radio (heli-xbee).
+    #[command(flatten)]
+    pub radio: RadioArgs,
     /// A keymap file laid over keymaps/default.toml.
     #[arg(long)]
     pub keymap: Option<PathBuf>,
@@ -600,57 +538,55 @@ pub struct SimHeliArgs {
     pub json: bool,
 }
 
-/// Radio mode on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ApiArg {
-    /// AP=0, transparent.
-    #[value(name = "0")]
-    Transparent,
-    /// AP=1, API frames.
-    #[value(name = "1")]
-    Api,
-    /// AP=2, escaped API frames.
-    #[value(name = "2")]
-    Escaped,
-}
-
-/// Transmit request type on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FrameArg {
-    /// 0x10 Transmit Request.
-    Tx,
-    /// 0x00 TX64 (legacy 802.15.4).
-    Tx64,
-}
-
 /// Arguments of `heli-sim`.
 #[derive(Args)]
 pub struct HeliSimArgs {
+    /// The radio (or pseudo-terminal) it serves; --tx64: the request type the console sends
+    /// (decides the receive frames sent back).
     #[command(flatten)]
-    pub serial: SerialArgs,
-    /// Request type the console sends (decides the receive frames sent back).
-    #[arg(long, value_enum, default_value = "tx")]
-    pub frame: FrameArg,
+    pub radio: RadioArgs,
     /// Rig file.
     #[arg(long)]
     pub rig: Option<PathBuf>,
-}
-
-/// The serial end of a radio link that `heli-sim` serves and `link monitor` reads.
-#[derive(Args)]
-pub struct SerialArgs {
-    /// Serial device: a radio's port, or one end of a pseudo-terminal pair / null-modem cable.
-    #[arg(long)]
-    pub port: String,
-    /// Baud rate.
-    #[arg(long, default_value_t = 9600)]
-    pub baud: u32,
-    /// Radio AP mode.
-    #[arg(long, value_enum, default_value = "0")]
-    pub api: ApiArg,
     /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
+}
+
+/// The XBee radio's settings, spelled the same by every command that opens a radio (the
+/// console with heli-xbee, `heli-sim`, `link monitor`); `commands::platform` turns them into
+/// a [`myopilot::platform::link::LinkConfig`] in one place.
+#[derive(Args, Clone, Default)]
+pub struct RadioArgs {
+    /// Serial device: the XBee radio's port, or one end of a pseudo-terminal pair / null-modem
+    /// cable.
+    #[arg(long)]
+    pub port: Option<String>,
+    /// Baud rate of the radio (default 9600).
+    #[arg(long)]
+    pub baud: Option<u32>,
+    /// AP mode, frame type and destination.
+    #[command(flatten)]
+    pub framing: FramingArgs,
+}
+
+/// How the radio frames what it sends: the part of [`RadioArgs`] that `link frame` takes
+/// without a port.
+#[derive(Args, Clone, Default)]
+pub struct FramingArgs {
+    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (default 0).
+    // `--mode api1|api2`: `link frame`'s old spelling, still taken (ApiMode's value aliases).
+    #[arg(long, value_enum, alias = "mode")]
+    pub api: Option<ApiMode>,
+    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10.
+    #[arg(long)]
+    pub tx64: bool,
+    /// The old spellings `--frame tx|tx64` (heli-sim) and `--type tx|tx64` (link frame).
+    #[arg(long, value_enum, alias = "type", hide = true, conflicts_with = "tx64")]
+    pub frame: Option<TxFrame>,
+    /// Destination radio's 64-bit address, hex (API modes; default 0; FFFF = broadcast).
+    #[arg(long)]
+    pub dest: Option<String>,
 }
 
 /// `myopilot ur5 …`
@@ -681,27 +617,12 @@ pub enum LinkCommand {
     Monitor(MonitorArgs),
 }
 
-/// API mode for `link frame`.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FrameMode {
-    /// API mode 1.
-    Api1,
-    /// API mode 2 (escaped).
-    Api2,
-}
-
 /// Arguments of `link frame`.
 #[derive(Args)]
 pub struct FrameArgs {
-    /// API mode.
-    #[arg(long, value_enum)]
-    pub mode: FrameMode,
-    /// Frame type.
-    #[arg(long = "type", value_enum)]
-    pub frame_type: FrameArg,
-    /// Destination 64-bit address in hex (e.g. 0013A20040A1B2C3; FFFF = broadcast).
-    #[arg(long)]
-    pub dest: String,
+    /// The frame's API mode (1 or 2), type and destination.
+    #[command(flatten)]
+    pub framing: FramingArgs,
     /// Frame id (0: no status frame).
     #[arg(long, default_value_t = 1)]
     pub frame_id: u8,
@@ -713,8 +634,12 @@ pub struct FrameArgs {
 /// Arguments of `link monitor`.
 #[derive(Args)]
 pub struct MonitorArgs {
+    /// The port and how to read it (--tx64 and --dest are refused: it reads every frame type).
     #[command(flatten)]
-    pub serial: SerialArgs,
+    pub radio: RadioArgs,
+    /// Stop after this many seconds (default: until Ctrl-C).
+    #[arg(long)]
+    pub seconds: Option<f64>,
 }
 
 /// Adaptation options of `eval --train-each`.
@@ -747,4 +672,190 @@ pub struct DayArgs {
     /// Draw the running accuracy of --online-feedback (frozen vs adapted, all users) here.
     #[arg(long)]
     pub plot_online: Option<PathBuf>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::{CommandFactory, FromArgMatches};
+
+    fn parse(line: &[&str]) -> Cli {
+        let argv = std::iter::once("myopilot").chain(line.iter().copied());
+        match Cli::try_parse_from(argv) {
+            Ok(cli) => cli,
+            Err(e) => panic!("{line:?}: {e}"),
+        }
+    }
+
+    #[test]
+    fn the_command_line_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn the_enum_values_keep_their_spellings() {
+        let Some(Command::Train(t)) = parse(&[
+            "train",
+            "--data",
+            "u.json",
+            "--profile",
+            "p",
+            "--method",
+            "dqn",
+            "--head",
+            "time-pooled",
+            "--replay",
+            "balanced",
+            "--recognition-timing",
+            "spread",
+            "--time-point",
+            "last",
+        ])
+        .command
+        else {
+            panic!("not train");
+        };
+        assert_eq!(t.hyper.method, Some(Method::Dqn));
+        assert_eq!(t.hyper.head, Some(Head::TimePooled));
+        assert_eq!(t.hyper.replay, Some(Replay::Balanced));
+        assert_eq!(t.hyper.recognition_timing, Some(RewardTiming::Spread));
+        assert_eq!(t.time_point, TimePoint::Last);
+        let Some(Command::Eval(e)) = parse(&[
+            "eval",
+            "--profile",
+            "p",
+            "--data",
+            "u.json",
+            "--method",
+            "supervised",
+            "--head",
+            "dense",
+            "--replay",
+            "uniform",
+            "--recognition-timing",
+            "end",
+        ])
+        .command
+        else {
+            panic!("not eval");
+        };
+        assert_eq!(e.hyper.method, Some(Method::Supervised));
+        assert_eq!(e.hyper.head, Some(Head::Dense));
+        assert_eq!(e.hyper.replay, Some(Replay::Uniform));
+        assert_eq!(e.hyper.recognition_timing, Some(RewardTiming::End));
+        assert_eq!(e.time_point, TimePoint::First);
+        for (given, channels) in [("emg", ChannelSet::Emg), ("emg-imu", ChannelSet::EmgImu)] {
+            let line = ["features", "f.json", "--window", "0", "--channels", given];
+            let Some(Command::Features(f)) = parse(&line).command else {
+                panic!("not features");
+            };
+            assert_eq!(f.channels, channels);
+        }
+    }
+
+    #[test]
+    fn every_radio_command_takes_one_spelling_and_the_old_ones_still() {
+        let console = parse(&[
+            "--platform",
+            "heli-xbee",
+            "--port",
+            "/dev/x",
+            "--baud",
+            "57600",
+            "--api",
+            "2",
+            "--tx64",
+            "--dest",
+            "0013A200",
+        ]);
+        let r = &console.console.radio;
+        assert_eq!((r.port.as_deref(), r.baud), (Some("/dev/x"), Some(57600)));
+        assert_eq!(r.framing.api, Some(ApiMode::Escaped));
+        assert!(r.framing.tx64);
+        assert_eq!(r.framing.dest.as_deref(), Some("0013A200"));
+        // heli-sim: --tx64, and the old --frame.
+        for (line, frame, tx64) in [
+            (vec!["--tx64"], None, true),
+            (vec!["--frame", "tx64"], Some(TxFrame::Tx64), false),
+            (vec!["--frame", "tx"], Some(TxFrame::Transmit), false),
+        ] {
+            let mut argv = vec![
+                "heli-sim",
+                "--port",
+                "/dev/x",
+                "--api",
+                "1",
+                "--seconds",
+                "2",
+            ];
+            argv.extend(line);
+            let Some(Command::HeliSim(h)) = parse(&argv).command else {
+                panic!("not heli-sim");
+            };
+            assert_eq!(h.radio.framing.api, Some(ApiMode::Api));
+            assert_eq!((h.radio.framing.frame, h.radio.framing.tx64), (frame, tx64));
+            assert_eq!(h.seconds, Some(2.0));
+        }
+        // link frame: --api 1|2 [--tx64], and the old --mode api1|api2 --type tx|tx64.
+        for (line, api, frame) in [
+            (vec!["--api", "2"], ApiMode::Escaped, None),
+            (
+                vec!["--mode", "api2", "--type", "tx"],
+                ApiMode::Escaped,
+                Some(TxFrame::Transmit),
+            ),
+            (
+                vec!["--mode", "api1", "--type", "tx64"],
+                ApiMode::Api,
+                Some(TxFrame::Tx64),
+            ),
+        ] {
+            let mut argv = vec!["link", "frame", "--dest", "FFFF", "--payload", "a"];
+            argv.extend(line);
+            let Some(Command::Link(LinkCommand::Frame(f))) = parse(&argv).command else {
+                panic!("not link frame");
+            };
+            assert_eq!((f.framing.api, f.framing.frame), (Some(api), frame));
+        }
+        let Some(Command::Link(LinkCommand::Monitor(m))) = parse(&[
+            "link", "monitor", "--port", "/dev/x", "--baud", "9600", "--api", "0",
+        ])
+        .command
+        else {
+            panic!("not link monitor");
+        };
+        assert_eq!(m.radio.framing.api, Some(ApiMode::Transparent));
+        // --tx64 and the old --frame say the same thing: once.
+        let twice = ["heli-sim", "--port", "/dev/x", "--tx64", "--frame", "tx"];
+        assert!(Cli::try_parse_from(std::iter::once("myopilot").chain(twice)).is_err());
+    }
+
+    #[test]
+    fn console_options_before_script_join_those_after_it() {
+        let line = [
+            "myopilot",
+            "--speed",
+            "2",
+            "--source",
+            "replay",
+            "s.jsonl",
+            "--tx64",
+            "script",
+            "f.script",
+            "--keymap",
+            "k.toml",
+            "--platform",
+            "ur5-sim",
+        ];
+        let m = Cli::command().get_matches_from(line);
+        let own = m.subcommand_matches("script").expect("script");
+        let c = crate::commands::console::script_options(&m, own).expect("merged");
+        assert_eq!(c.speed, Some(2.0));
+        assert_eq!(c.source, ["replay", "s.jsonl"]);
+        assert!(c.radio.framing.tx64);
+        assert_eq!(c.keymap, Some(PathBuf::from("k.toml")));
+        assert!(matches!(c.platform, PlatformArg::Ur5Sim));
+        let cli = Cli::from_arg_matches(&m).expect("cli");
+        assert!(matches!(cli.command, Some(Command::Script(_))));
+    }
 }

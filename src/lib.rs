@@ -10,6 +10,7 @@
 pub mod alloc;
 pub mod console;
 pub mod control;
+pub mod dirs;
 pub mod gesture;
 pub mod hgr;
 pub mod myo;

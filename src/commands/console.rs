@@ -2,11 +2,10 @@
 
 use crate::cli::{ConsoleArgs, PlatformArg, ScriptArgs};
 use anyhow::{bail, Context, Result};
-use clap::Args;
+use clap::{Args, FromArgMatches};
 use myopilot::console::script::run_script;
 use myopilot::console::setup::{build, ConsoleOptions, PlatformSpec, SourceSpec};
-use myopilot::platform::link::{LinkConfig, TxFrame};
-use myopilot::platform::xbee::ApiMode;
+use std::ffi::OsString;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
@@ -56,14 +55,7 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
     o.vibrate_on_gesture = args.vibrate;
     o.platform = match args.platform {
         PlatformArg::HeliSim | PlatformArg::Ur5Sim => {
-            let radio = [
-                ("port", args.port.is_some()),
-                ("baud", args.baud.is_some()),
-                ("api", args.api.is_some()),
-                ("tx64", args.tx64),
-                ("dest", args.dest.is_some()),
-            ];
-            if let Some((name, _)) = radio.iter().find(|(_, given)| *given) {
+            if let Some(name) = args.radio.given().first() {
                 bail!("--{name} is a setting of the radio: it needs --platform heli-xbee");
             }
             match args.platform {
@@ -72,24 +64,10 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
             }
         }
         PlatformArg::HeliXbee => {
-            let Some(port) = &args.port else {
+            if args.radio.port.is_none() {
                 bail!("--platform heli-xbee needs --port PATH (the XBee radio's serial port)");
             };
-            let mut l = LinkConfig::new(port);
-            if let Some(baud) = args.baud {
-                l.baud = baud;
-            }
-            let api = args.api.unwrap_or(0);
-            l.mode = ApiMode::from_ap(api).with_context(|| format!("--api {api}: 0, 1 or 2"))?;
-            l.frame = if args.tx64 {
-                TxFrame::Tx64
-            } else {
-                TxFrame::Transmit
-            };
-            let dest = args.dest.as_deref().unwrap_or("0");
-            l.dest64 = u64::from_str_radix(dest.trim_start_matches("0x"), 16)
-                .with_context(|| format!("--dest {dest}: a hex 64-bit address"))?;
-            PlatformSpec::HeliXbee(l)
+            PlatformSpec::HeliXbee(args.radio.link_config("--platform heli-xbee")?)
         }
     };
     // A heli-xbee console can still switch to the simulation and back.
@@ -97,12 +75,7 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
 }
 
 fn log_file() -> Option<PathBuf> {
-    let base = std::env::var_os("XDG_STATE_HOME")
-        .filter(|v| !v.is_empty())
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/state")))
-        .unwrap_or_else(std::env::temp_dir);
-    let dir = base.join("myopilot");
+    let dir = myopilot::dirs::state_dir().unwrap_or_else(|| std::env::temp_dir().join("myopilot"));
     std::fs::create_dir_all(&dir).ok()?;
     Some(dir.join("myopilot.log"))
 }
@@ -110,7 +83,7 @@ fn log_file() -> Option<PathBuf> {
 /// The ids of the console options given on the command line in `m` (a command's matches
 /// whose arguments flatten [`ConsoleArgs`]), in the order [`ConsoleArgs`] declares them.
 pub fn given(m: &clap::ArgMatches) -> Vec<String> {
-    ConsoleArgs::augment_args(clap::Command::new("console"))
+    console_command()
         .get_arguments()
         .map(|a| a.get_id().as_str().to_string())
         .filter(|id| {
@@ -120,41 +93,54 @@ pub fn given(m: &clap::ArgMatches) -> Vec<String> {
         .collect()
 }
 
-impl ConsoleArgs {
-    /// Takes the options of `top` named in `top_given` (given before the command, as in
-    /// `myopilot --keymap F script FILE`), unless this command's own line gave them too
-    /// (`own_given`): then both are refused rather than one silently dropped.
-    pub fn take_given(
-        &mut self,
-        top: &ConsoleArgs,
-        top_given: &[String],
-        own_given: &[String],
-    ) -> Result<()> {
-        for id in top_given {
-            if own_given.contains(id) {
-                bail!("--{id} is given both before and after `script`: give it once");
-            }
-            match id.as_str() {
-                "source" => self.source = top.source.clone(),
-                "speed" => self.speed = top.speed,
-                "device" => self.device = top.device.clone(),
-                "profile" => self.profile = top.profile.clone(),
-                "platform" => self.platform = top.platform,
-                "port" => self.port = top.port.clone(),
-                "baud" => self.baud = top.baud,
-                "api" => self.api = top.api,
-                "tx64" => self.tx64 = top.tx64,
-                "dest" => self.dest = top.dest.clone(),
-                "keymap" => self.keymap = top.keymap.clone(),
-                "record" => self.record = top.record.clone(),
-                "vibrate" => self.vibrate = top.vibrate,
-                other => bail!(
-                    "--{other} before `script` is not passed on: give it after the script FILE"
-                ),
-            }
+/// The console's options alone, as clap sees them.
+fn console_command() -> clap::Command {
+    ConsoleArgs::augment_args(clap::Command::new("console"))
+}
+
+/// `script`'s console options: those given after `script FILE` (in `own`) and those given
+/// before the command (in `top`, as in `myopilot --keymap F script FILE`), read by clap as one
+/// line, so every option is taken the same way wherever it stands. (Not `global = true`: a
+/// global option reaches every command, and `--profile`, `--device`, `--port` … mean other
+/// things there.) One option given in both places is refused rather than one dropped.
+pub fn script_options(top: &clap::ArgMatches, own: &clap::ArgMatches) -> Result<ConsoleArgs> {
+    let (top_given, own_given) = (given(top), given(own));
+    let mut line: Vec<OsString> = Vec::new();
+    for arg in console_command().get_arguments() {
+        let id = arg.get_id().as_str();
+        let m = match (
+            top_given.iter().any(|g| g == id),
+            own_given.iter().any(|g| g == id),
+        ) {
+            (true, true) => bail!("--{id} is given both before and after `script`: give it once"),
+            (true, false) => top,
+            (false, true) => own,
+            (false, false) => continue,
+        };
+        let long = format!("--{}", arg.get_long().unwrap_or(id));
+        let values: Vec<OsString> = match arg.get_action().takes_values() {
+            true => m
+                .get_raw(id)
+                .into_iter()
+                .flatten()
+                .map(Into::into)
+                .collect(),
+            false => Vec::new(),
+        };
+        if let [one] = values.as_slice() {
+            // `--speed=-1`: a value that starts with a dash stays a value.
+            let mut joined = OsString::from(format!("{long}="));
+            joined.push(one);
+            line.push(joined);
+        } else {
+            line.push(long.into());
+            line.extend(values);
         }
-        Ok(())
     }
+    let m = console_command()
+        .no_binary_name(true)
+        .try_get_matches_from(line)?;
+    Ok(ConsoleArgs::from_arg_matches(&m)?)
 }
 
 /// Everything [`build`] checks (the keymap, the session and its labels, the profile), without

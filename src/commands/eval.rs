@@ -273,7 +273,7 @@ fn within_session_eval(
     settings: &super::train::Settings,
 ) -> Result<()> {
     let h = settings.hyper;
-    let time_point = args.time_point.get();
+    let time_point = args.time_point;
     say(
         out,
         args.json,
@@ -338,7 +338,7 @@ fn within_session_eval(
 /// many users (`--train-each`, with its adaptation runs in [`super::adapt`]); the score table
 /// and confusion matrix, or JSON.
 pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
-    let time_point = args.time_point.get();
+    let time_point = args.time_point;
     let mut rows = Vec::new();
     // Each user's answers, for the --responses and --events files.
     let mut answered: Vec<(String, Vec<hgr::Answer>)> = Vec::new();

@@ -2,10 +2,10 @@
 //! the pipeline against other tools.
 
 use super::session::looks_like_session;
-use crate::cli::{Channels, FeaturesArgs};
+use crate::cli::FeaturesArgs;
 use anyhow::{bail, Context, Result};
 use myopilot::session::{read_epn, read_session};
-use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig, Frame, Observation, Padding};
+use myopilot::signal::{Featurizer, FeaturizerConfig, Frame, Observation, Padding};
 use std::io::Write;
 
 /// A recording to featurize: its frames and a line saying what it is.
@@ -68,10 +68,7 @@ pub fn features(out: &mut impl Write, args: &FeaturesArgs) -> Result<()> {
     let config = FeaturizerConfig {
         window: args.window_len,
         stride: args.stride,
-        channels: match args.channels {
-            Channels::EmgImu => ChannelSet::EmgImu,
-            Channels::Emg => ChannelSet::Emg,
-        },
+        channels: args.channels,
         ..FeaturizerConfig::default()
     };
     let mut featurizer = Featurizer::new(config)

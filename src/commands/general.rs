@@ -565,7 +565,7 @@ pub fn fold_eval(
             &settings.hyper,
             &settings.describe(),
             &day,
-            args.time_point.get(),
+            args.time_point,
             jobs,
             Some(&given),
         )?;
@@ -578,7 +578,7 @@ pub fn fold_eval(
             &held,
             &given,
             &within_adaptations,
-            args.time_point.get(),
+            args.time_point,
             jobs,
         )?);
     }

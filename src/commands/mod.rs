@@ -17,37 +17,20 @@ pub mod train;
 use crate::cli::{Cli, Command, LinkCommand, MyoCommand, SimCommand, Ur5Command};
 use anyhow::{bail, Result};
 
-/// Which console options the command line gave, and where.
-struct Given {
-    /// Before any command (`myopilot --keymap F script FILE`).
-    top: Vec<String>,
-    /// After `script FILE`.
-    script: Vec<String>,
-    /// The command's name, if any.
-    command: Option<String>,
-}
-
 /// Runs the command `cli` names (the console when it names none), writing to stdout.
 /// `matches`: what clap parsed `cli` from, to tell the console options given on the command
 /// line from their defaults.
 pub fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
-    // The console options given on the command line: before any command, and after `script`.
-    let given = Given {
-        top: console::given(matches),
-        script: matches
-            .subcommand_matches("script")
-            .map(console::given)
-            .unwrap_or_default(),
-        command: matches.subcommand_name().map(str::to_string),
-    };
+    // The console options given before any command.
+    let top = console::given(matches);
     let mut out = std::io::stdout().lock();
     let Some(command) = cli.command else {
-        return console::console(&mut out, &cli.console, &given.top, |o| demo::demo(o));
+        return console::console(&mut out, &cli.console, &top, |o| demo::demo(o));
     };
-    if let (Some(first), false) = (given.top.first(), matches!(command, Command::Script(_))) {
+    if let (Some(first), false) = (top.first(), matches!(command, Command::Script(_))) {
         bail!(
             "--{first} is an option of the console (the bare `myopilot`) and of `myopilot script`, not of `{}`",
-            given.command.as_deref().unwrap_or("this command")
+            matches.subcommand_name().unwrap_or("this command")
         );
     }
     match command {
@@ -55,8 +38,9 @@ pub fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         Command::Script(mut args) => {
             // `myopilot --keymap F script FILE` runs the script with that keymap, as
             // `myopilot script FILE --keymap F` does.
-            args.console
-                .take_given(&cli.console, &given.top, &given.script)?;
+            if let Some(own) = matches.subcommand_matches("script") {
+                args.console = console::script_options(matches, own)?;
+            }
             console::script(&mut out, &args)
         }
         Command::Session(c) => session::session(&mut out, &c),

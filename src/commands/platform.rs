@@ -1,8 +1,7 @@
 //! `sim heli`, `heli-sim`, `link frame`, `link monitor`: the platform side of the command line.
 
 use crate::cli::{
-    ApiArg, FkArgs, FrameArg, FrameArgs, FrameMode, HeliSimArgs, MonitorArgs, SimHeliArgs,
-    SimUr5Args,
+    FkArgs, FrameArgs, FramingArgs, HeliSimArgs, MonitorArgs, RadioArgs, SimHeliArgs, SimUr5Args,
 };
 use anyhow::{bail, Context, Result};
 use myopilot::control::script::ControlScript;
@@ -10,7 +9,7 @@ use myopilot::control::{HeliLimits, HeliMapping, WatchdogConfig};
 use myopilot::platform::heli::params::RigFile;
 use myopilot::platform::heli::run::{run_script, HeliRun};
 use myopilot::platform::heli::HeliSim;
-use myopilot::platform::link::{serve_helicopter, BoardConfig, TxFrame};
+use myopilot::platform::link::{serve_helicopter, BoardConfig, LinkConfig, TxFrame};
 use myopilot::platform::protocol::LineDecoder;
 use myopilot::platform::xbee::{envelope, ApiFrame, ApiMode, FrameDecoder};
 use myopilot::plot::{panels_svg, Panel, Series};
@@ -140,22 +139,70 @@ pub fn sim_ur5(out: &mut impl Write, args: &SimUr5Args) -> Result<()> {
     Ok(())
 }
 
-impl From<ApiArg> for ApiMode {
-    fn from(a: ApiArg) -> ApiMode {
-        match a {
-            ApiArg::Transparent => ApiMode::Transparent,
-            ApiArg::Api => ApiMode::Api,
-            ApiArg::Escaped => ApiMode::Escaped,
+impl FramingArgs {
+    /// The AP mode (default transparent, the factory setting).
+    pub fn mode(&self) -> ApiMode {
+        self.api.unwrap_or_default()
+    }
+
+    /// The transmit request type: `--tx64`, else the old `--frame`/`--type`, else 0x10.
+    pub fn frame(&self) -> TxFrame {
+        if self.tx64 {
+            TxFrame::Tx64
+        } else {
+            self.frame.unwrap_or_default()
         }
+    }
+
+    /// The destination's 64-bit address (default 0, the coordinator).
+    pub fn dest64(&self) -> Result<u64> {
+        self.dest.as_deref().map_or(Ok(0), parse_hex64)
+    }
+
+    /// The names of the options given, in the order the help lists them.
+    fn given(&self) -> Vec<&'static str> {
+        [
+            ("api", self.api.is_some()),
+            ("tx64", self.tx64 || self.frame.is_some()),
+            ("dest", self.dest.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(name, given)| given.then_some(name))
+        .collect()
     }
 }
 
-impl From<FrameArg> for TxFrame {
-    fn from(f: FrameArg) -> TxFrame {
-        match f {
-            FrameArg::Tx => TxFrame::Transmit,
-            FrameArg::Tx64 => TxFrame::Tx64,
+impl RadioArgs {
+    /// The names of the radio options given, in the order the help lists them (for refusing
+    /// them where no radio is opened).
+    pub fn given(&self) -> Vec<&'static str> {
+        let serial = [("port", self.port.is_some()), ("baud", self.baud.is_some())];
+        let serial = serial.into_iter().filter_map(|(n, g)| g.then_some(n));
+        serial.chain(self.framing.given()).collect()
+    }
+
+    /// The port, which `what` (the command, for the message) needs.
+    fn port(&self, what: &str) -> Result<&str> {
+        match &self.port {
+            Some(p) => Ok(p),
+            None => bail!("{what} needs --port PATH (the radio's serial port)"),
         }
+    }
+
+    /// The baud rate (default: [`LinkConfig::new`]'s, the XBee factory 9600).
+    fn baud(&self) -> u32 {
+        self.baud.unwrap_or(LinkConfig::new("").baud)
+    }
+
+    /// The console's link to the helicopter radio these options describe; `what` names the
+    /// option that needs the radio, for the messages.
+    pub fn link_config(&self, what: &str) -> Result<LinkConfig> {
+        let mut l = LinkConfig::new(self.port(what)?);
+        l.baud = self.baud();
+        l.mode = self.framing.mode();
+        l.frame = self.framing.frame();
+        l.dest64 = self.framing.dest64()?;
+        Ok(l)
     }
 }
 
@@ -394,9 +441,13 @@ fn open_port(port: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>> {
 /// `heli-sim`.
 pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
     let rig = rig(&args.rig)?;
-    let mut port = open_port(&args.serial.port, args.serial.baud)?;
+    if args.radio.framing.dest.is_some() {
+        bail!("--dest: heli-sim answers whoever sends (it takes --port --baud --api --tx64)");
+    }
+    let (name, baud) = (args.radio.port("heli-sim")?, args.radio.baud());
+    let mut port = open_port(name, baud)?;
     let stop = stop_flag();
-    if let Some(s) = args.serial.seconds {
+    if let Some(s) = args.seconds {
         let st = stop.clone();
         std::thread::spawn(move || {
             std::thread::sleep(Duration::from_secs_f64(s.clamp(0.0, 1e7)));
@@ -404,14 +455,14 @@ pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
         });
     }
     let config = BoardConfig {
-        mode: args.serial.api.into(),
-        frame: args.frame.into(),
+        mode: args.radio.framing.mode(),
+        frame: args.radio.framing.frame(),
         ..BoardConfig::default()
     };
     writeln!(
         out,
-        "heli-sim: serving {} ({} baud, {:?}); Ctrl-C to stop",
-        args.serial.port, args.serial.baud, config.mode
+        "heli-sim: serving {name} ({baud} baud, {:?}); Ctrl-C to stop",
+        config.mode
     )?;
     out.flush()?;
     let sim = HeliSim::new(rig.model, rig.controller);
@@ -429,7 +480,7 @@ pub fn heli_sim(out: &mut impl Write, args: &HeliSimArgs) -> Result<()> {
             s.lines.checksum + s.lines.field + s.lines.shape + s.lines.too_long + s.lines.version,
         );
     })
-    .with_context(|| format!("{}: serial port failed", args.serial.port))?;
+    .with_context(|| format!("{name}: serial port failed"))?;
     writeln!(
         out,
         "heli-sim: stopped; {} setpoints, {} telemetry, {} safe holds",
@@ -448,7 +499,12 @@ fn parse_hex64(s: &str) -> Result<u64> {
 
 /// `link frame`.
 pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
-    let dest64 = parse_hex64(&args.dest)?;
+    let framing = &args.framing;
+    let mode = match framing.mode() {
+        ApiMode::Transparent => bail!("--api 0: a frame is built in API mode 1 or 2 (--api 1|2)"),
+        m => m,
+    };
+    let dest64 = framing.dest64()?;
     let data = args
         .payload
         .replace("\\n", "\n")
@@ -460,8 +516,8 @@ pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
             data.len()
         );
     }
-    let frame = match args.frame_type {
-        FrameArg::Tx => ApiFrame::TransmitRequest {
+    let frame = match framing.frame() {
+        TxFrame::Transmit => ApiFrame::TransmitRequest {
             frame_id: args.frame_id,
             dest64,
             dest16: 0xFFFE,
@@ -469,16 +525,12 @@ pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
             options: 0,
             data,
         },
-        FrameArg::Tx64 => ApiFrame::Tx64Request {
+        TxFrame::Tx64 => ApiFrame::Tx64Request {
             frame_id: args.frame_id,
             dest64,
             options: 0,
             data,
         },
-    };
-    let mode = match args.mode {
-        FrameMode::Api1 => ApiMode::Api,
-        FrameMode::Api2 => ApiMode::Escaped,
     };
     let bytes = envelope(&frame.to_frame_data(), mode);
     let hex: Vec<String> = bytes.iter().map(|b| format!("{b:02X}")).collect();
@@ -488,28 +540,30 @@ pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
 
 /// `link monitor`.
 pub fn link_monitor(out: &mut impl Write, args: &MonitorArgs) -> Result<()> {
-    let mut port = open_port(&args.serial.port, args.serial.baud)?;
+    if let Some(name) = args.radio.framing.given().iter().find(|n| **n != "api") {
+        bail!("--{name}: link monitor reads every frame type (it takes --port --baud --api)");
+    }
+    let (name, baud) = (args.radio.port("link monitor")?, args.radio.baud());
+    let mut port = open_port(name, baud)?;
     let stop = stop_flag();
-    let mode: ApiMode = args.serial.api.into();
+    let mode = args.radio.framing.mode();
     let mut frames = FrameDecoder::new(mode);
     let mut lines = LineDecoder::new();
     let started = Instant::now();
     let mut buf = [0u8; 512];
     writeln!(
         out,
-        "monitoring {} ({} baud, {:?}); Ctrl-C to stop",
-        args.serial.port, args.serial.baud, mode
+        "monitoring {name} ({baud} baud, {mode:?}); Ctrl-C to stop"
     )?;
     while !stop.load(Ordering::Relaxed)
         && args
-            .serial
             .seconds
             .is_none_or(|s| started.elapsed().as_secs_f64() < s)
     {
         let n = match port.read(&mut buf) {
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
-            Err(e) => return Err(e).with_context(|| format!("{}: read failed", args.serial.port)),
+            Err(e) => return Err(e).with_context(|| format!("{name}: read failed")),
         };
         let t = started.elapsed().as_secs_f64();
         let payloads: Vec<Vec<u8>> = if mode == ApiMode::Transparent {

@@ -3,9 +3,9 @@
 
 use super::shared::settings_in_words;
 use super::shared::{epoch_bar, epoch_message, method_name, outcome_report, progress_bars};
-use crate::cli::{HeadArg, HyperArgs, MethodArg, ReplayArg, TimePointArg, TimingArg, TrainArgs};
+use crate::cli::{HyperArgs, TrainArgs};
 use anyhow::{Context, Result};
-use myopilot::hgr::{self, Hyper, Method, TimePoint};
+use myopilot::hgr::{self, Hyper, Method};
 use myopilot::session::read_epn;
 use std::io::Write;
 
@@ -42,10 +42,7 @@ impl HyperArgs {
     /// its method; else the preset of `--method` ([`DQN_PRESET`] for dqn), [`DEFAULT_PRESET`]
     /// when no method is given.
     pub fn resolve(&self, base: Option<Hyper>) -> Result<Settings> {
-        let method = self.method.map(|m| match m {
-            MethodArg::Dqn => Method::Dqn,
-            MethodArg::Supervised => Method::Supervised,
-        });
+        let method = self.method;
         let preset = |name: &str| {
             Hyper::preset(name).with_context(|| {
                 format!("--preset {name:?}: the presets are supervised, fast, paper, dqn")
@@ -79,30 +76,14 @@ impl HyperArgs {
             }
             h.method = m;
         }
-        if let Some(head) = self.head {
-            let (head, name) = match head {
-                HeadArg::Dense => (hgr::Head::Dense, "dense"),
-                HeadArg::TimePooled => (hgr::Head::TimePooled, "time-pooled"),
-            };
-            h.head = head;
-            changed.push(format!("--head {name}"));
+        // The enum-valued flags, said as they were spelled.
+        macro_rules! set_enum {
+            ($($f:ident),*) => { $( if let Some(v) = self.$f {
+                h.$f = v;
+                changed.push(format!("--{} {}", stringify!($f).replace('_', "-"), spelled(v)));
+            } )* };
         }
-        if let Some(r) = self.replay {
-            let (replay, name) = match r {
-                ReplayArg::Uniform => (hgr::Replay::Uniform, "uniform"),
-                ReplayArg::Balanced => (hgr::Replay::Balanced, "balanced"),
-            };
-            h.replay = replay;
-            changed.push(format!("--replay {name}"));
-        }
-        if let Some(t) = self.recognition_timing {
-            let (timing, name) = match t {
-                TimingArg::End => (hgr::RewardTiming::End, "end"),
-                TimingArg::Spread => (hgr::RewardTiming::Spread, "spread"),
-            };
-            h.recognition_timing = timing;
-            changed.push(format!("--recognition-timing {name}"));
-        }
+        set_enum!(head, replay, recognition_timing);
         macro_rules! set {
             ($($f:ident),*) => { $( if let Some(v) = self.$f {
                 h.$f = v;
@@ -142,14 +123,11 @@ impl HyperArgs {
     }
 }
 
-impl TimePointArg {
-    /// The scoring time point this names.
-    pub fn get(self) -> TimePoint {
-        match self {
-            TimePointArg::First => TimePoint::First,
-            TimePointArg::Last => TimePoint::Last,
-        }
-    }
+/// How the command line spells `v` (its clap value name).
+fn spelled(v: impl clap::ValueEnum) -> String {
+    v.to_possible_value()
+        .map(|p| p.get_name().to_string())
+        .unwrap_or_default()
 }
 
 /// `train`: a user's model from their trainingSamples, scored on their testingSamples, saved
@@ -190,7 +168,7 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
     let settings = args.hyper.resolve(existing)?;
     let h = settings.hyper;
     let user = read_epn(&data)?;
-    let time_point = args.time_point.get();
+    let time_point = args.time_point;
     writeln!(
         out,
         "training {} on the trainingSamples of {}; {}",

@@ -124,7 +124,7 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
     let keymap = match &options.keymap {
         Some(path) => Keymap::load_with_user(path).map_err(|e| SetupError(e.to_string()))?,
         None => {
-            let user = dirs_config().map(|d| d.join("myopilot").join("keymap.toml"));
+            let user = crate::dirs::config_dir().map(|d| d.join("keymap.toml"));
             match user.filter(|p| p.is_file()) {
                 Some(p) => Keymap::load_with_user(&p).map_err(|e| SetupError(e.to_string()))?,
                 None => Keymap::default_keymap(),
@@ -214,14 +214,6 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
         app.use_live(live);
     }
     Ok(app)
-}
-
-/// The user's config folder ($XDG_CONFIG_HOME, else ~/.config).
-pub fn dirs_config() -> Option<PathBuf> {
-    std::env::var_os("XDG_CONFIG_HOME")
-        .filter(|v| !v.is_empty())
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))
 }
 
 #[cfg(test)]

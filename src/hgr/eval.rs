@@ -10,14 +10,16 @@ pub const RECOGNITION_THRESHOLD: f64 = 0.25;
 /// The paper's overlap for the +10 episode reward, also reported as a stricter recognition.
 pub const STRICT_THRESHOLD: f64 = 0.7;
 
-/// Which point of a window its prediction refers to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+/// Which point of a window its prediction refers to (also `--time-point`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum TimePoint {
     /// The window's first point, as EPN's DQN code does (1, 41, 81, …).
     #[default]
+    #[value(help = "The window's first point (EPN's DQN code)")]
     First,
     /// The window's last point: what a causal system can actually know (300, 340, …).
+    #[value(help = "The window's last point (causal)")]
     Last,
 }
 

@@ -31,14 +31,16 @@ use serde::{Deserialize, Serialize};
 /// timing. Measured on the shared real data (README → Recognition): recognition 3–5 points
 /// higher in every pairing measured; the curated participants from 100 / 94.4 / 91.7 % (dense,
 /// 4 epochs) to 100 / 100 / 91.7–97.2 % (time-pooled, 8 epochs, over four runs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Head {
     /// Fig. 3 as drawn: flatten → linear(bins · frames · 4F → 6). What profiles without a
     /// `head` field were trained with.
     #[default]
+    #[value(help = "Fig. 3's head: every activation flattened into the linear layer")]
     Dense,
     /// Mean over the time frames → linear(bins · 4F → 6).
+    #[value(help = "The activations averaged over the window's time frames first")]
     TimePooled,
 }
 

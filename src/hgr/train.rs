@@ -27,13 +27,14 @@ use rand::seq::SliceRandom;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
-/// How to train.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// How to train (also `--method`, spelled as in profile.toml).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// The paper's Deep Q-Network agent.
     Dqn,
     /// Cross-entropy on the window labels (baseline).
+    #[value(help = "Cross-entropy on the window labels")]
     Supervised,
 }
 
@@ -132,15 +133,17 @@ fn is_false(v: &bool) -> bool {
     !*v
 }
 
-/// How a DQN minibatch is drawn from the experience buffer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// How a DQN minibatch is drawn from the experience buffer (also `--replay`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Replay {
     /// Each transition drawn uniformly, with replacement (the paper's experience replay).
     #[default]
+    #[value(help = "Uniformly, with replacement (the paper)")]
     Uniform,
     /// Each draw first picks one of the window labels held in the buffer uniformly, then one
     /// of its transitions: rest windows, most of any buffer, no longer fill most minibatches.
+    #[value(help = "Each draw picks a window label the buffer holds, then one of its transitions")]
     Balanced,
 }
 
@@ -150,17 +153,20 @@ impl Replay {
     }
 }
 
-/// When the DQN's recognition reward (+`recognition_reward` for a recognised sample) is paid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// When the DQN's recognition reward (+`recognition_reward` for a recognised sample) is paid
+/// (also `--recognition-timing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum RewardTiming {
     /// On the episode's last step (the paper: "once an episode is over"), a window that is
     /// usually rest after the gesture.
     #[default]
+    #[value(help = "On the episode's last step (the paper)")]
     End,
     /// Shared equally by the episode's steps whose action was right on the sample's gesture
     /// windows (every right step of a rest sample), still in the buffer when the episode ends:
     /// the same total, paid to the actions that earned it.
+    #[value(help = "Shared by the steps that were right on the gesture's windows")]
     Spread,
 }
 

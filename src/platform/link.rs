@@ -15,14 +15,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Which transmit request the console's radio takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// Which transmit request the console's radio takes (on the command line `tx` or `tx64`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum TxFrame {
     /// 0x10 Transmit Request (Zigbee / DigiMesh / 802.15.4 in 0x10-capable firmware).
     #[default]
+    #[value(name = "tx", help = "0x10 Transmit Request")]
     Transmit,
     /// 0x00 TX Request 64-bit (legacy 802.15.4 modules).
+    #[value(help = "0x00 TX64 (legacy 802.15.4)")]
     Tx64,
 }
 

@@ -19,16 +19,20 @@ pub const MAX_FRAME_DATA: usize = 300;
 /// The 64-bit broadcast address.
 pub const BROADCAST64: u64 = 0xFFFF;
 
-/// The module's AP setting.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// The module's AP setting. On the command line (`--api`) it is the AP number; `api1` and
+/// `api2` are the hidden old spellings of `link frame --mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum ApiMode {
     /// AP = 0: transparent, no framing (factory setting).
     #[default]
+    #[value(name = "0", help = "AP=0, transparent")]
     Transparent,
     /// AP = 1: API frames, no escaping.
+    #[value(name = "1", alias = "api1", help = "AP=1, API frames")]
     Api,
     /// AP = 2: API frames with escaping.
+    #[value(name = "2", alias = "api2", help = "AP=2, escaped API frames")]
     Escaped,
 }
 

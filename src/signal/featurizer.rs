@@ -10,14 +10,17 @@ use super::spectrogram::{SpectrogramConfig, SpectrogramPlan};
 use super::{Frame, SignalError, EMG_CHANNELS, FRAME_CHANNELS};
 use serde::{Deserialize, Serialize};
 
-/// Which channels of a frame feed the observation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+/// Which channels of a frame feed the observation (also `features --channels`, spelled as in
+/// profile.toml).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum ChannelSet {
     /// 8 EMG + 4 quaternion channels, as the paper (12 channels).
     #[default]
+    #[value(help = "8 EMG + 4 quaternion channels (the paper)")]
     EmgImu,
     /// The 8 EMG channels only, for profiles trained on data without IMU.
+    #[value(help = "8 EMG channels only")]
     Emg,
 }
 
