@@ -3,222 +3,24 @@
 //! fixed rate while it is fresh (setpoints carry the time they were made and expire: see
 //! [`HeliLink`]), reads telemetry and reconnects with backoff; plus the helicopter side that
 //! `myopilot heli-sim` serves over a real serial device.
+//!
+//! The codec is in `codec.rs`, the helicopter side in `board.rs`; both are re-exported here.
 
-use super::heli::{HeliSim, HeliTelemetry};
-use super::protocol::{LineDecoder, LineStats, Message};
-use super::xbee::{envelope, ApiFrame, ApiMode, DecoderStats, FrameDecoder};
+mod board;
+mod codec;
+
+pub use board::{serve_helicopter, BoardConfig, BoardStats};
+pub use codec::{Incoming, LinkCodec, Side, TxFrame};
+
+use super::heli::HeliTelemetry;
+use super::protocol::{LineStats, Message};
+use super::xbee::{ApiMode, DecoderStats};
 use crate::control::{HeliLimits, HeliSetpoint};
-use crate::platform::heli::hold::{BoardHold, BOARD_HOLD_S};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-
-/// Which transmit request the console's radio takes (on the command line `tx` or `tx64`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum TxFrame {
-    /// 0x10 Transmit Request (Zigbee / DigiMesh / 802.15.4 in 0x10-capable firmware).
-    #[default]
-    #[value(name = "tx", help = "0x10 Transmit Request")]
-    Transmit,
-    /// 0x00 TX Request 64-bit (legacy 802.15.4 modules).
-    #[value(help = "0x00 TX64 (legacy 802.15.4)")]
-    Tx64,
-}
-
-/// Which end of the link a codec is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    /// The console: sends transmit requests, reads receive and status frames.
-    Console,
-    /// The helicopter side as `heli-sim` plays it (its radio and board together): reads the
-    /// console's transmit requests, answers with status frames and sends telemetry as the
-    /// receive frames the console's radio would deliver.
-    Helicopter,
-}
-
-/// Something that arrived.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Incoming {
-    /// A protocol message.
-    Message(Message),
-    /// A radio's delivery report for one of our frames.
-    Delivery {
-        /// The frame id reported.
-        frame_id: u8,
-        /// Delivered (status 0).
-        ok: bool,
-    },
-}
-
-/// Protocol lines in and out of XBee frames, for one end of the link. Pure: bytes in, bytes out.
-#[derive(Debug, Clone)]
-pub struct LinkCodec {
-    side: Side,
-    mode: ApiMode,
-    frame: TxFrame,
-    dest64: u64,
-    frame_id: u8,
-    seq: u32,
-    frames: FrameDecoder,
-    lines: LineDecoder,
-    replies: Vec<u8>,
-}
-
-impl LinkCodec {
-    /// A codec for `side` in `mode`, sending `frame` requests to `dest64` (the other radio's
-    /// 64-bit address; 0 is the coordinator, 0xFFFF broadcast).
-    pub fn new(side: Side, mode: ApiMode, frame: TxFrame, dest64: u64) -> LinkCodec {
-        LinkCodec {
-            side,
-            mode,
-            frame,
-            dest64,
-            frame_id: 0,
-            seq: 0,
-            frames: FrameDecoder::new(mode),
-            lines: LineDecoder::new(),
-            replies: Vec::new(),
-        }
-    }
-
-    /// Decoder counts: frames, then lines.
-    pub fn stats(&self) -> (DecoderStats, LineStats) {
-        (self.frames.stats, self.lines.stats)
-    }
-
-    fn next_frame_id(&mut self) -> u8 {
-        self.frame_id = if self.frame_id == 255 {
-            1
-        } else {
-            self.frame_id + 1
-        };
-        self.frame_id
-    }
-
-    /// The bytes that carry `payload` to the other end.
-    pub fn wrap(&mut self, payload: &[u8]) -> Vec<u8> {
-        if self.mode == ApiMode::Transparent {
-            return payload.to_vec();
-        }
-        let data = payload.to_vec();
-        let frame = match (self.side, self.frame) {
-            (Side::Console, TxFrame::Transmit) => ApiFrame::TransmitRequest {
-                frame_id: self.next_frame_id(),
-                dest64: self.dest64,
-                dest16: 0xFFFE,
-                radius: 0,
-                options: 0,
-                data,
-            },
-            (Side::Console, TxFrame::Tx64) => ApiFrame::Tx64Request {
-                frame_id: self.next_frame_id(),
-                dest64: self.dest64,
-                options: 0,
-                data,
-            },
-            (Side::Helicopter, TxFrame::Transmit) => ApiFrame::Receive {
-                src64: self.dest64,
-                src16: 0xFFFE,
-                options: 0x01,
-                data,
-            },
-            (Side::Helicopter, TxFrame::Tx64) => ApiFrame::Rx64 {
-                src64: self.dest64,
-                rssi: 40,
-                options: 0,
-                data,
-            },
-        };
-        envelope(&frame.to_frame_data(), self.mode)
-    }
-
-    /// The bytes of one setpoint message (next sequence number).
-    pub fn setpoint(&mut self, setpoint: &HeliSetpoint) -> Vec<u8> {
-        self.seq = self.seq.wrapping_add(1);
-        let line = Message::Setpoint {
-            seq: self.seq,
-            setpoint: *setpoint,
-        }
-        .encode();
-        self.wrap(&line)
-    }
-
-    /// The bytes of one telemetry message (next sequence number).
-    pub fn telemetry(&mut self, telemetry: &HeliTelemetry) -> Vec<u8> {
-        self.seq = self.seq.wrapping_add(1);
-        let line = Message::Telemetry {
-            seq: self.seq,
-            telemetry: *telemetry,
-        }
-        .encode();
-        self.wrap(&line)
-    }
-
-    /// Feed received bytes; returns what they completed. On the helicopter side, transmit
-    /// requests with a frame id queue a status frame ([`LinkCodec::take_replies`]).
-    pub fn feed(&mut self, bytes: &[u8]) -> Vec<Incoming> {
-        if self.mode == ApiMode::Transparent {
-            return self
-                .lines
-                .push(bytes)
-                .into_iter()
-                .map(Incoming::Message)
-                .collect();
-        }
-        let mut out = Vec::new();
-        for frame in self.frames.push(bytes) {
-            match &frame {
-                ApiFrame::TransmitStatus {
-                    frame_id, delivery, ..
-                } => out.push(Incoming::Delivery {
-                    frame_id: *frame_id,
-                    ok: *delivery == 0,
-                }),
-                ApiFrame::TxStatus { frame_id, status } => out.push(Incoming::Delivery {
-                    frame_id: *frame_id,
-                    ok: *status == 0,
-                }),
-                _ => {}
-            }
-            if self.side == Side::Helicopter {
-                let reply = match frame {
-                    ApiFrame::TransmitRequest { frame_id, .. } if frame_id != 0 => {
-                        Some(ApiFrame::TransmitStatus {
-                            frame_id,
-                            dest16: 0,
-                            retries: 0,
-                            delivery: 0,
-                            discovery: 0,
-                        })
-                    }
-                    ApiFrame::Tx64Request { frame_id, .. } if frame_id != 0 => {
-                        Some(ApiFrame::TxStatus {
-                            frame_id,
-                            status: 0,
-                        })
-                    }
-                    _ => None,
-                };
-                if let Some(r) = reply {
-                    let bytes = envelope(&r.to_frame_data(), self.mode);
-                    self.replies.extend(bytes);
-                }
-            }
-            if let Some(p) = frame.payload() {
-                out.extend(self.lines.push(p).into_iter().map(Incoming::Message));
-            }
-        }
-        out
-    }
-
-    /// Status frames waiting to go back (helicopter side).
-    pub fn take_replies(&mut self) -> Vec<u8> {
-        std::mem::take(&mut self.replies)
-    }
-}
 
 /// Settings of the console's serial link.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -670,130 +472,10 @@ fn run_link(config: LinkConfig, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool
     }
 }
 
-/// Settings of the helicopter side (`heli-sim`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BoardConfig {
-    /// The radio's AP mode.
-    pub mode: ApiMode,
-    /// The request type the console uses (decides the receive frame type sent back).
-    pub frame: TxFrame,
-    /// No valid setpoint for this long → safe hold, seconds.
-    pub hold_after_s: f64,
-    /// Telemetry rate, Hz.
-    pub telemetry_hz: f64,
-    /// Board-side clamps (the board does not trust the radio either).
-    pub limits: HeliLimits,
-}
-
-impl Default for BoardConfig {
-    fn default() -> Self {
-        BoardConfig {
-            mode: ApiMode::Transparent,
-            frame: TxFrame::Transmit,
-            hold_after_s: BOARD_HOLD_S,
-            telemetry_hz: 20.0,
-            limits: HeliLimits::default(),
-        }
-    }
-}
-
-/// What the helicopter side did, for its report line.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct BoardStats {
-    /// Setpoints accepted.
-    pub setpoints: u64,
-    /// Telemetry messages sent.
-    pub telemetry: u64,
-    /// Times the safe hold was entered.
-    pub holds: u64,
-    /// Frame decoder counts.
-    pub frames: DecoderStats,
-    /// Line decoder counts.
-    pub lines: LineStats,
-    /// In safe hold now.
-    pub in_hold: bool,
-    /// Latest telemetry.
-    pub last: HeliTelemetry,
-}
-
-/// Serve the helicopter's side of the link on `port` in real time until `stop`: the simulated
-/// rig flies the setpoints it receives (clamped), answers with telemetry, and enters its safe
-/// hold (travel held where it is, safe elevation, level pitch) when setpoints stop arriving.
-/// `report` is called with the stats about once a second. Returns on stop or a port error.
-pub fn serve_helicopter(
-    port: &mut dyn serialport::SerialPort,
-    config: BoardConfig,
-    mut sim: HeliSim,
-    stop: &AtomicBool,
-    mut report: impl FnMut(&BoardStats),
-) -> std::io::Result<BoardStats> {
-    let mut codec = LinkCodec::new(Side::Helicopter, config.mode, config.frame, 0);
-    let mut stats = BoardStats::default();
-    let started = Instant::now();
-    let mut setpoint = HeliSetpoint::default().safe(&config.limits);
-    // The board powers up in its hold.
-    let mut hold = BoardHold::holding(config.hold_after_s, setpoint);
-    let mut next_tm = 0.0;
-    let mut next_report = 1.0;
-    let mut buf = [0u8; 512];
-    let _ = port.set_timeout(Duration::from_millis(2));
-    stats.in_hold = true;
-    while !stop.load(Ordering::Relaxed) {
-        match port.read(&mut buf) {
-            Ok(n) => {
-                for i in codec.feed(&buf[..n]) {
-                    if let Incoming::Message(Message::Setpoint { setpoint: sp, .. }) = i {
-                        setpoint = sp.clamped(&config.limits);
-                        stats.setpoints += 1;
-                        hold.received(started.elapsed().as_secs_f64());
-                        stats.in_hold = false;
-                    }
-                }
-            }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted
-                ) => {}
-            Err(e) => return Err(e),
-        }
-        let now = started.elapsed().as_secs_f64();
-        if !hold.is_fresh(now) {
-            if hold.held().is_none() {
-                stats.holds += 1;
-            }
-            stats.in_hold = true;
-            setpoint = hold.hold(|| sim.hold_travel_deg(), &config.limits);
-        }
-        let dt = now - sim.time_s();
-        if dt >= 1e-3 {
-            sim.advance(&setpoint, dt);
-        }
-        let replies = codec.take_replies();
-        if !replies.is_empty() {
-            port.write_all(&replies)?;
-        }
-        if now >= next_tm {
-            let t = sim.telemetry(stats.in_hold);
-            stats.last = t;
-            port.write_all(&codec.telemetry(&t))?;
-            stats.telemetry += 1;
-            next_tm += 1.0 / config.telemetry_hz.clamp(1.0, 200.0);
-        }
-        (stats.frames, stats.lines) = codec.stats();
-        if now >= next_report {
-            report(&stats);
-            next_report += 1.0;
-        }
-    }
-    Ok(stats)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::control::HeliMode;
-    use crate::platform::heli::Angles;
 
     fn flying(t0: Instant) -> StampedSetpoint {
         StampedSetpoint {
@@ -920,43 +602,5 @@ mod tests {
         let old = r#"{"port":"/dev/x","baud":9600,"mode":"transparent","frame":"transmit","dest64":0,"rate_hz":20.0,"silent_after_s":1.0}"#;
         let c: LinkConfig = serde_json::from_str(old).expect("a config without the field");
         assert_eq!(c.setpoint_max_age_s, SETPOINT_MAX_AGE_S);
-    }
-
-    #[test]
-    fn console_and_helicopter_codecs_talk_in_every_mode() {
-        for mode in [ApiMode::Transparent, ApiMode::Api, ApiMode::Escaped] {
-            for frame in [TxFrame::Transmit, TxFrame::Tx64] {
-                let mut console = LinkCodec::new(Side::Console, mode, frame, 0x0013_A200_4000_0001);
-                let mut heli = LinkCodec::new(Side::Helicopter, mode, frame, 0);
-                let sp = HeliSetpoint {
-                    mode: HeliMode::Imu,
-                    travel_deg: 17.0,
-                    elevation_deg: -3.5,
-                    pitch_deg: 4.25,
-                };
-                let got = heli.feed(&console.setpoint(&sp));
-                assert_eq!(got.len(), 1, "{mode:?} {frame:?}");
-                assert!(
-                    matches!(got[0], Incoming::Message(Message::Setpoint { setpoint, .. }) if setpoint == sp)
-                );
-                let t = HeliTelemetry {
-                    t_s: 2.5,
-                    angles: Angles {
-                        travel_deg: 1.0,
-                        elevation_deg: 2.0,
-                        pitch_deg: 3.0,
-                    },
-                    front_n: 0.9,
-                    back_n: 0.8,
-                    safe_hold: false,
-                };
-                let mut back = heli.take_replies();
-                back.extend(heli.telemetry(&t));
-                let got = console.feed(&back);
-                let want_delivery = usize::from(mode != ApiMode::Transparent);
-                assert_eq!(got.len(), 1 + want_delivery, "{mode:?} {frame:?}");
-                assert!(got.iter().any(|i| matches!(i, Incoming::Message(Message::Telemetry { telemetry, .. }) if *telemetry == t)));
-            }
-        }
     }
 }
