@@ -3,8 +3,10 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use myopilot::hgr::{Head, Method, Replay, RewardTiming, TimePoint};
+use myopilot::myo::protocol::CharKind;
 use myopilot::platform::link::TxFrame;
 use myopilot::platform::xbee::ApiMode;
+use myopilot::session::Split;
 use myopilot::signal::ChannelSet;
 use std::path::PathBuf;
 
@@ -92,8 +94,8 @@ pub enum ProfileCommand {
         #[arg(long)]
         data: PathBuf,
         /// training, testing or sync.
-        #[arg(long, default_value = "training")]
-        split: String,
+        #[arg(long, value_enum, ignore_case = true, default_value = "training")]
+        split: Split,
     },
 }
 
@@ -328,8 +330,8 @@ pub enum ImportCommand {
         #[arg(long, conflicts_with = "out")]
         join: Option<PathBuf>,
         /// With --join: the split to take samples from (training or testing).
-        #[arg(long, default_value = "testing")]
-        split: String,
+        #[arg(long, value_enum, ignore_case = true, default_value = "testing")]
+        split: Split,
         /// With --join: samples of each gesture (at least 1).
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
         per_gesture: u64,
@@ -482,10 +484,8 @@ pub enum MyoCommand {
 pub struct DecodeArgs {
     /// Characteristic: emg (16 bytes, two frames), imu (20), battery (1), firmware (8), info
     /// (20), classifier (3 or 6), motion (3).
-    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(
-        myopilot::myo::protocol::CharKind::EACH.map(|k| k.name())
-    ))]
-    pub kind: String,
+    #[arg(long, value_enum)]
+    pub kind: CharKind,
     /// The bytes, hex (spaces and colons allowed).
     pub hex: Vec<String>,
 }
@@ -750,6 +750,36 @@ mod tests {
                 panic!("not features");
             };
             assert_eq!(f.channels, channels);
+        }
+        // --split: the short name or the JSON key, in any case.
+        for (given, split) in [
+            ("sync", Split::Sync),
+            ("trainingSamples", Split::Training),
+            ("TESTING", Split::Testing),
+        ] {
+            let line = [
+                "profile",
+                "sync",
+                "--profile",
+                "p",
+                "--data",
+                "u.json",
+                "--split",
+                given,
+            ];
+            let Some(Command::Profile(ProfileCommand::Sync { split: s, .. })) =
+                parse(&line).command
+            else {
+                panic!("not profile sync");
+            };
+            assert_eq!(s, split);
+        }
+        for kind in CharKind::EACH {
+            let line = ["myo", "decode", "--kind", kind.name(), "00"];
+            let Some(Command::Myo(MyoCommand::Decode(d))) = parse(&line).command else {
+                panic!("not myo decode");
+            };
+            assert_eq!(d.kind, kind);
         }
     }
 

@@ -3,7 +3,7 @@
 use crate::cli::{DecodeArgs, DevicesArgs, RecordArgs};
 use anyhow::{Context, Result};
 use myopilot::myo::ble::BleTransport;
-use myopilot::myo::protocol::{self, CharKind};
+use myopilot::myo::protocol;
 use myopilot::myo::record::{record, Progress};
 use myopilot::myo::{survey, DriverConfig};
 use std::io::Write;
@@ -121,10 +121,7 @@ pub fn record_command(out: &mut impl Write, args: &RecordArgs) -> Result<()> {
 pub fn decode(out: &mut impl Write, args: &DecodeArgs) -> Result<()> {
     let text = args.hex.join(" ");
     let bytes = protocol::parse_hex(&text).map_err(|e| anyhow::anyhow!("hex {text:?}: {e}"))?;
-    // clap has checked the name against CharKind::EACH.
-    let kind = CharKind::from_name(&args.kind)
-        .with_context(|| format!("--kind {}: not a characteristic", args.kind))?;
-    let decoded = protocol::decode(kind, &bytes)?;
+    let decoded = protocol::decode(args.kind, &bytes)?;
     let mut json = serde_json::to_value(&decoded)?;
     if let protocol::Decoded::Info(i) = &decoded {
         json["mac"] = serde_json::Value::String(i.mac());

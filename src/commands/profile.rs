@@ -1,9 +1,9 @@
 //! `profile …`: tools for a trained profile folder.
 
 use crate::cli::ProfileCommand;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use myopilot::hgr;
-use myopilot::session::read_epn;
+use myopilot::session::{read_epn, Split};
 use std::io::Write;
 use std::path::Path;
 
@@ -14,17 +14,14 @@ pub fn profile(out: &mut impl Write, command: &ProfileCommand) -> Result<()> {
             profile,
             data,
             split,
-        } => sync(out, profile, data, split),
+        } => sync(out, profile, data, *split),
     }
 }
 
 /// `profile sync`: the sync gesture's reference pattern from an EPN file's waveOut takes of a
 /// split, stored in the profile's profile.toml (atomically).
-fn sync(out: &mut impl Write, dir: &Path, data: &Path, split: &str) -> Result<()> {
+fn sync(out: &mut impl Write, dir: &Path, data: &Path, split: Split) -> Result<()> {
     use myopilot::gesture::Gesture;
-    use myopilot::session::Split;
-    let split = Split::parse(split)
-        .with_context(|| format!("--split {split}: training, testing or sync"))?;
     let p = myopilot::profile::Profile::load(dir)?;
     let user = read_epn(data)?;
     // synchronizationGesture takes are waveOut even where the file leaves the name out.

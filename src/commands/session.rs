@@ -26,11 +26,9 @@ pub fn import(out: &mut impl Write, command: &ImportCommand) -> Result<()> {
             note,
             ..
         } => {
-            let split = myopilot::session::Split::parse(split)
-                .with_context(|| format!("--split {split}: training or testing"))?;
             let n = myopilot::session::join_epn(
                 file,
-                split,
+                *split,
                 *per_gesture as usize,
                 joined,
                 note.as_deref(),

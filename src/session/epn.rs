@@ -24,14 +24,18 @@ use std::path::{Path, PathBuf};
 /// Largest EPN JSON file accepted: 512 MiB (real per-user files are tens of MB).
 pub const MAX_EPN_BYTES: u64 = 512 << 20;
 
-/// Which part of a user file a sample belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+/// Which part of a user file a sample belongs to (also `--split`, by its short name or JSON
+/// key, as [`Split::parse`] reads them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum)]
 pub enum Split {
     /// `trainingSamples`.
+    #[value(alias = "trainingSamples")]
     Training,
     /// `testingSamples`.
+    #[value(alias = "testingSamples")]
     Testing,
     /// `synchronizationGesture`.
+    #[value(alias = "synchronizationGesture")]
     Sync,
 }
 

@@ -78,6 +78,18 @@ pub enum CharKind {
     Motion,
 }
 
+/// `myo decode --kind NAME`. By hand, not derived: `Emg` carries its characteristic's index,
+/// and the command line names one of each kind ([`CharKind::EACH`]) by [`CharKind::name`].
+impl clap::ValueEnum for CharKind {
+    fn value_variants<'a>() -> &'a [Self] {
+        &CharKind::EACH
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
+    }
+}
+
 impl CharKind {
     /// The kind of a characteristic UUID, None for one this program does not use.
     pub fn of(uuid: Uuid) -> Option<CharKind> {
@@ -105,11 +117,6 @@ impl CharKind {
         CharKind::Classifier,
         CharKind::Motion,
     ];
-
-    /// The kind of a [`CharKind::name`], None for another word.
-    pub fn from_name(name: &str) -> Option<CharKind> {
-        CharKind::EACH.into_iter().find(|k| k.name() == name)
-    }
 
     /// The name used in messages and on the command line (`myo decode --kind NAME`).
     pub fn name(self) -> &'static str {
