@@ -64,9 +64,6 @@ fn options(args: &ConsoleArgs) -> Result<ConsoleOptions> {
             }
         }
         PlatformArg::HeliXbee => {
-            if args.radio.port.is_none() {
-                bail!("--platform heli-xbee needs --port PATH (the XBee radio's serial port)");
-            };
             PlatformSpec::HeliXbee(args.radio.link_config("--platform heli-xbee")?)
         }
     };

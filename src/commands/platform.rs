@@ -185,7 +185,7 @@ impl RadioArgs {
     fn port(&self, what: &str) -> Result<&str> {
         match &self.port {
             Some(p) => Ok(p),
-            None => bail!("{what} needs --port PATH (the radio's serial port)"),
+            None => bail!("{what} needs --port PATH (the XBee radio's serial port)"),
         }
     }
 
