@@ -1,8 +1,14 @@
 //! The `myopilot` command line as clap sees it: every command, its arguments and their help.
 //! Nothing here runs anything; `commands::*` holds the bodies.
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
+use myopilot::hgr::{Head, Method, Replay, RewardTiming, TimePoint};
+use myopilot::myo::protocol::CharKind;
+use myopilot::platform::link::TxFrame;
 use myopilot::platform::registry::{PlatformKind, SHIPPED};
+use myopilot::platform::xbee::ApiMode;
+use myopilot::session::Split;
+use myopilot::signal::ChannelSet;
 use std::path::PathBuf;
 
 /// The whole command line: a command, or none for the console with its options.
@@ -89,54 +95,9 @@ pub enum ProfileCommand {
         #[arg(long)]
         data: PathBuf,
         /// training, testing or sync.
-        #[arg(long, default_value = "training")]
-        split: String,
+        #[arg(long, value_enum, ignore_case = true, default_value = "training")]
+        split: Split,
     },
-}
-
-/// `--method`: how the network learns.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum MethodArg {
-    /// The paper's Deep Q-Network agent.
-    Dqn,
-    /// Cross-entropy on the window labels.
-    Supervised,
-}
-
-/// `--head`: the network's last layer.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum HeadArg {
-    /// Fig. 3's head: every activation flattened into the linear layer.
-    Dense,
-    /// The activations averaged over the window's time frames first.
-    TimePooled,
-}
-
-/// `--replay`: how DQN minibatches are drawn from the experience buffer.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ReplayArg {
-    /// Uniformly, with replacement (the paper).
-    Uniform,
-    /// Each draw picks a window label the buffer holds, then one of its transitions.
-    Balanced,
-}
-
-/// `--recognition-timing`: when the DQN's recognition reward is paid.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum TimingArg {
-    /// On the episode's last step (the paper).
-    End,
-    /// Shared by the steps that were right on the gesture's windows.
-    Spread,
-}
-
-/// `--time-point`: which point of a window its answer is placed at when scoring.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum TimePointArg {
-    /// The window's first point (EPN's DQN code).
-    First,
-    /// The window's last point (causal).
-    Last,
 }
 
 /// Training settings: a preset, then any value overridden.
@@ -150,7 +111,7 @@ pub struct HyperArgs {
     /// dqn or supervised. Without --preset it picks the method's preset: dqn → fast,
     /// supervised → supervised; with --preset it overrides that preset's method.
     #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
+    pub method: Option<Method>,
     /// Passes over the training samples.
     #[arg(long)]
     pub epochs: Option<usize>,
@@ -159,7 +120,7 @@ pub struct HyperArgs {
     pub filters: Option<usize>,
     /// The network's head: dense (Fig. 3) or time-pooled (overrides the preset's).
     #[arg(long, value_enum)]
-    pub head: Option<HeadArg>,
+    pub head: Option<Head>,
     /// Adam learning rate.
     #[arg(long)]
     pub learning_rate: Option<f64>,
@@ -196,13 +157,13 @@ pub struct HyperArgs {
     pub double_dqn: Option<bool>,
     /// DQN: how minibatches are drawn from the buffer.
     #[arg(long, value_enum)]
-    pub replay: Option<ReplayArg>,
+    pub replay: Option<Replay>,
     /// DQN: take each pass's episodes gesture by gesture in turn (true or false).
     #[arg(long)]
     pub interleave_gestures: Option<bool>,
     /// DQN: when the recognition reward is paid.
     #[arg(long, value_enum)]
-    pub recognition_timing: Option<TimingArg>,
+    pub recognition_timing: Option<RewardTiming>,
     /// L2 regularisation factor.
     #[arg(long)]
     pub l2: Option<f64>,
@@ -268,7 +229,7 @@ pub struct TrainArgs {
     pub hyper: HyperArgs,
     /// Time point of each window for the report's recognition score.
     #[arg(long, value_enum, default_value = "first")]
-    pub time_point: TimePointArg,
+    pub time_point: TimePoint,
 }
 
 /// Arguments of `eval`.
@@ -318,7 +279,7 @@ pub struct EvalArgs {
     pub events: Option<PathBuf>,
     /// Time point of each window in the responses and the recognition score.
     #[arg(long, value_enum, default_value = "first")]
-    pub time_point: TimePointArg,
+    pub time_point: TimePoint,
     /// Print the results as JSON.
     #[arg(long)]
     pub json: bool,
@@ -370,8 +331,8 @@ pub enum ImportCommand {
         #[arg(long, conflicts_with = "out")]
         join: Option<PathBuf>,
         /// With --join: the split to take samples from (training or testing).
-        #[arg(long, default_value = "testing")]
-        split: String,
+        #[arg(long, value_enum, ignore_case = true, default_value = "testing")]
+        split: Split,
         /// With --join: samples of each gesture (at least 1).
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
         per_gesture: u64,
@@ -401,15 +362,6 @@ pub enum ExportCommand {
     },
 }
 
-/// `features --channels`: which channels an observation holds.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum Channels {
-    /// 8 EMG + 4 quaternion channels (the paper).
-    EmgImu,
-    /// 8 EMG channels only.
-    Emg,
-}
-
 /// Arguments of `features`.
 #[derive(Args)]
 pub struct FeaturesArgs {
@@ -427,7 +379,7 @@ pub struct FeaturesArgs {
     pub pad: bool,
     /// Channels in the observation.
     #[arg(long, value_enum, default_value = "emg-imu")]
-    pub channels: Channels,
+    pub channels: ChannelSet,
     /// Window length in frames.
     #[arg(long, default_value_t = 300)]
     pub window_len: usize,
@@ -476,21 +428,9 @@ pub struct ConsoleArgs {
     /// What the gestures drive.
     #[arg(long, default_value = "heli-sim", value_parser = platform_parser())]
     pub platform: PlatformKind,
-    /// Serial port of the XBee radio (heli-xbee).
-    #[arg(long)]
-    pub port: Option<String>,
-    /// Baud rate of the radio (heli-xbee; default 9600).
-    #[arg(long)]
-    pub baud: Option<u32>,
-    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (heli-xbee; default 0).
-    #[arg(long)]
-    pub api: Option<u8>,
-    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10 (heli-xbee).
-    #[arg(long)]
-    pub tx64: bool,
-    /// Destination radio's 64-bit address, hex (heli-xbee in API modes; default 0).
-    #[arg(long)]
-    pub dest: Option<String>,
+    /// The XBee radio (heli-xbee).
+    #[command(flatten)]
+    pub radio: RadioArgs,
     /// A keymap file laid over keymaps/default.toml.
     #[arg(long)]
     pub keymap: Option<PathBuf>,
@@ -552,10 +492,8 @@ pub enum MyoCommand {
 pub struct DecodeArgs {
     /// Characteristic: emg (16 bytes, two frames), imu (20), battery (1), firmware (8), info
     /// (20), classifier (3 or 6), motion (3).
-    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(
-        myopilot::myo::protocol::CharKind::EACH.map(|k| k.name())
-    ))]
-    pub kind: String,
+    #[arg(long, value_enum)]
+    pub kind: CharKind,
     /// The bytes, hex (spaces and colons allowed).
     pub hex: Vec<String>,
 }
@@ -608,57 +546,55 @@ pub struct SimHeliArgs {
     pub json: bool,
 }
 
-/// Radio mode on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ApiArg {
-    /// AP=0, transparent.
-    #[value(name = "0")]
-    Transparent,
-    /// AP=1, API frames.
-    #[value(name = "1")]
-    Api,
-    /// AP=2, escaped API frames.
-    #[value(name = "2")]
-    Escaped,
-}
-
-/// Transmit request type on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FrameArg {
-    /// 0x10 Transmit Request.
-    Tx,
-    /// 0x00 TX64 (legacy 802.15.4).
-    Tx64,
-}
-
 /// Arguments of `heli-sim`.
 #[derive(Args)]
 pub struct HeliSimArgs {
+    /// The radio (or pseudo-terminal) it serves; --tx64: the request type the console sends
+    /// (decides the receive frames sent back).
     #[command(flatten)]
-    pub serial: SerialArgs,
-    /// Request type the console sends (decides the receive frames sent back).
-    #[arg(long, value_enum, default_value = "tx")]
-    pub frame: FrameArg,
+    pub radio: RadioArgs,
     /// Rig file.
     #[arg(long)]
     pub rig: Option<PathBuf>,
-}
-
-/// The serial end of a radio link that `heli-sim` serves and `link monitor` reads.
-#[derive(Args)]
-pub struct SerialArgs {
-    /// Serial device: a radio's port, or one end of a pseudo-terminal pair / null-modem cable.
-    #[arg(long)]
-    pub port: String,
-    /// Baud rate.
-    #[arg(long, default_value_t = 9600)]
-    pub baud: u32,
-    /// Radio AP mode.
-    #[arg(long, value_enum, default_value = "0")]
-    pub api: ApiArg,
     /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
+}
+
+/// The XBee radio's settings, spelled the same by every command that opens a radio (the
+/// console with heli-xbee, `heli-sim`, `link monitor`); `commands::platform` turns them into
+/// a [`myopilot::platform::link::LinkConfig`] in one place.
+#[derive(Args, Clone, Default)]
+pub struct RadioArgs {
+    /// Serial device: the XBee radio's port, or one end of a pseudo-terminal pair / null-modem
+    /// cable.
+    #[arg(long)]
+    pub port: Option<String>,
+    /// Baud rate of the radio (default 9600).
+    #[arg(long)]
+    pub baud: Option<u32>,
+    /// AP mode, frame type and destination.
+    #[command(flatten)]
+    pub framing: FramingArgs,
+}
+
+/// How the radio frames what it sends: the part of [`RadioArgs`] that `link frame` takes
+/// without a port.
+#[derive(Args, Clone, Default)]
+pub struct FramingArgs {
+    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (default 0).
+    // `--mode api1|api2`: `link frame`'s old spelling, still taken (ApiMode's value aliases).
+    #[arg(long, value_enum, alias = "mode")]
+    pub api: Option<ApiMode>,
+    /// Use legacy 0x00 TX64 frames (802.15.4 modules) instead of 0x10.
+    #[arg(long)]
+    pub tx64: bool,
+    /// The old spellings `--frame tx|tx64` (heli-sim) and `--type tx|tx64` (link frame).
+    #[arg(long, value_enum, alias = "type", hide = true, conflicts_with = "tx64")]
+    pub frame: Option<TxFrame>,
+    /// Destination radio's 64-bit address, hex (API modes; default 0; FFFF = broadcast).
+    #[arg(long)]
+    pub dest: Option<String>,
 }
 
 /// `myopilot ur5 …`
@@ -689,27 +625,12 @@ pub enum LinkCommand {
     Monitor(MonitorArgs),
 }
 
-/// API mode for `link frame`.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FrameMode {
-    /// API mode 1.
-    Api1,
-    /// API mode 2 (escaped).
-    Api2,
-}
-
 /// Arguments of `link frame`.
 #[derive(Args)]
 pub struct FrameArgs {
-    /// API mode.
-    #[arg(long, value_enum)]
-    pub mode: FrameMode,
-    /// Frame type.
-    #[arg(long = "type", value_enum)]
-    pub frame_type: FrameArg,
-    /// Destination 64-bit address in hex (e.g. 0013A20040A1B2C3; FFFF = broadcast).
-    #[arg(long)]
-    pub dest: String,
+    /// The frame's API mode (1 or 2), type and destination.
+    #[command(flatten)]
+    pub framing: FramingArgs,
     /// Frame id (0: no status frame).
     #[arg(long, default_value_t = 1)]
     pub frame_id: u8,
@@ -721,8 +642,12 @@ pub struct FrameArgs {
 /// Arguments of `link monitor`.
 #[derive(Args)]
 pub struct MonitorArgs {
+    /// The port and how to read it (--tx64 and --dest are refused: it reads every frame type).
     #[command(flatten)]
-    pub serial: SerialArgs,
+    pub radio: RadioArgs,
+    /// Stop after this many seconds (default: until Ctrl-C).
+    #[arg(long)]
+    pub seconds: Option<f64>,
 }
 
 /// Adaptation options of `eval --train-each`.
@@ -756,3 +681,6 @@ pub struct DayArgs {
     #[arg(long)]
     pub plot_online: Option<PathBuf>,
 }
+
+#[cfg(test)]
+mod tests;
