@@ -20,4 +20,5 @@ pub mod rng;
 pub mod runtime;
 pub mod session;
 pub mod signal;
+pub mod study;
 pub mod synth;

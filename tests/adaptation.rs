@@ -13,14 +13,14 @@ use myopilot::hgr::adapt::{
     check_with_model, estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration,
     Rotation, SyncError, SyncReference,
 };
-use myopilot::hgr::day::{
-    adapt_and_score, clone_model, feedback_right, implied_labels, Adaptation, Base,
-    FeedbackLearner, FeedbackLimits, FeedbackUpdate,
+use myopilot::hgr::feedback::{
+    clone_model, feedback_right, implied_labels, FeedbackLearner, FeedbackLimits, FeedbackUpdate,
 };
 use myopilot::hgr::{self, Hyper, Method, NetConfig, TimePoint};
 use myopilot::profile::Profile;
 use myopilot::session::{read_epn, EpnSample, Split};
 use myopilot::signal::{ChannelSet, Featurizer, FeaturizerConfig};
+use myopilot::study::day::{adapt_and_score, Adaptation, Base};
 
 fn excerpt() -> myopilot::session::EpnUser {
     read_epn(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(common::EXCERPT)).unwrap()
@@ -260,7 +260,7 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
     let err = p.revert().expect_err("no earlier version").to_string();
     assert!(err.contains("no earlier version"), "{err}");
     // Recalibrate a copy, save it as v2.
-    let (n2, v2) = hgr::day::clone_model(&p.net, &p.varmap).unwrap();
+    let (n2, v2) = hgr::feedback::clone_model(&p.net, &p.varmap).unwrap();
     let mut f = featurizer();
     let new = hgr::episodes(&user, Split::Testing, &mut f);
     let old = hgr::episodes(&user, Split::Training, &mut f);
@@ -493,7 +493,7 @@ fn feedback_labels_follow_the_operator() {
     let ng = Gesture::NoGesture;
     let fist = Gesture::Fist;
     // Power 0..5 by window: a named gesture takes the windows at half the peak or more.
-    assert_eq!(myopilot::hgr::day::IMPLIED_POWER_FRACTION, 0.5);
+    assert_eq!(myopilot::hgr::feedback::IMPLIED_POWER_FRACTION, 0.5);
     let open = Gesture::Open;
     assert_eq!(
         implied_labels(&obs, open),
@@ -575,7 +575,7 @@ fn a_session_without_a_gesture_is_left_out_of_a_within_session_recalibration() {
     user.samples
         .retain(|s| !(s.split == Split::Training && s.gesture == Some(Gesture::Open)));
     let within = |a: Adaptation| {
-        myopilot::hgr::within::adapt_within(
+        myopilot::study::within::adapt_within(
             &user,
             None,
             a,

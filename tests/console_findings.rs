@@ -89,7 +89,7 @@ fn feedback_learned_while_armed_waits_for_the_disarm() {
     let before = app.pipeline().expect("fred").profile.varmap.data() as *const _;
     let (net, varmap) = {
         let p = &app.pipeline().expect("fred").profile;
-        myopilot::hgr::day::clone_model(&p.net, &p.varmap).expect("copy")
+        myopilot::hgr::feedback::clone_model(&p.net, &p.varmap).expect("copy")
     };
     let learned = varmap.data() as *const _;
     app.apply_effects(vec![myopilot::console::effect::Effect::UseModel(Box::new(

@@ -134,7 +134,7 @@ fn a_learned_model_waits_for_the_disarm_and_any_other_model_change_disarms_first
     let in_use = |f: &FlightLoop| f.pipeline().expect("profile").profile.varmap.data() as *const _;
     let (net, varmap) = {
         let p = &f.pipeline().expect("profile").profile;
-        myopilot::hgr::day::clone_model(&p.net, &p.varmap).expect("a copy")
+        myopilot::hgr::feedback::clone_model(&p.net, &p.varmap).expect("a copy")
     };
     let new_vars = varmap.data() as *const _;
     let before = in_use(&f);

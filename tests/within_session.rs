@@ -7,8 +7,8 @@ mod common;
 
 use common::{shared_data, tmpdir, EXCERPT};
 use myopilot::gesture::Gesture;
-use myopilot::hgr::within::{plan, SessionIndex};
 use myopilot::session::{read_epn, Split};
+use myopilot::study::within::{plan, SessionIndex};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;

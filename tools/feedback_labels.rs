@@ -1,6 +1,6 @@
 //! How well the labels an operator's feedback implies agree with groundTruth: for every gesture
 //! take of each participant, the windows at or above a fraction of the take's peak EMG power
-//! (what `hgr::day::implied_labels` marks) against the windows groundTruth labels (the labels
+//! (what `hgr::feedback::implied_labels` marks) against the windows groundTruth labels (the labels
 //! the model is trained and scored on), as a Dice factor; the mean per participant and over
 //! them, for a range of fractions, on the training and the testing sessions.
 //!
@@ -15,7 +15,7 @@ mod shared_users;
 use anyhow::Result;
 use myopilot::gesture::Gesture;
 use myopilot::hgr;
-use myopilot::hgr::day::working_windows;
+use myopilot::hgr::feedback::working_windows;
 use myopilot::session::Split;
 use myopilot::signal::{Featurizer, FeaturizerConfig};
 use std::path::PathBuf;

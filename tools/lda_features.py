@@ -190,7 +190,7 @@ def key_number(key):
 
 
 def session_plans(doc, index, k):
-    """[(session, calibration takes, scored takes)], as myopilot's hgr::within::plan."""
+    """[(session, calibration takes, scored takes)], as myopilot's study::within::plan."""
     name = doc["userInfo"]["name"]
     ordered = [(split, key, doc[split + "Samples"][key]) for split in ("training", "testing")
                for key in sorted(doc.get(split + "Samples", {}), key=key_number)]

@@ -10,9 +10,10 @@
 //! ```
 
 use anyhow::{Context, Result};
-use myopilot::hgr::onset::{replay, EventFigures, OnsetModel, OnsetSettings, RestLevel};
-use myopilot::hgr::within::{plan, SessionIndex};
+use myopilot::hgr::onset::RestLevel;
 use myopilot::session::{read_epn, EpnSample, Split};
+use myopilot::study::onset::{replay, EventFigures, OnsetModel, OnsetSettings};
+use myopilot::study::within::{plan, SessionIndex};
 use std::path::PathBuf;
 
 /// Points after the onset from which the gesture can be named.

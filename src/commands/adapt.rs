@@ -4,11 +4,12 @@
 use super::shared::{for_each_file, progress_bars};
 use crate::cli::DayArgs;
 use anyhow::{Context, Result};
-use myopilot::hgr::day::{adapt_and_score, Adaptation, Base, DayOutcome};
 use myopilot::hgr::{self, Hyper, TimePoint};
 use myopilot::profile::Profile;
 use myopilot::session::{read_epn, EpnUser, Split};
 use myopilot::signal::{Featurizer, FeaturizerConfig};
+use myopilot::study;
+use myopilot::study::day::{adapt_and_score, Adaptation, Base, DayOutcome};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -119,8 +120,8 @@ fn title(a: Adaptation, given: bool) -> String {
         ),
         Adaptation::OwnSessions => format!(
             "fine-tuned on the user's own trainingSamples ({} passes, learning rate {}), turned to the model by their waveOut takes; scored frozen on the new session (none of its takes used)",
-            hgr::day::OWN_SESSIONS_EPOCHS,
-            hgr::day::OWN_SESSIONS_LEARNING_RATE
+            study::day::OWN_SESSIONS_EPOCHS,
+            study::day::OWN_SESSIONS_LEARNING_RATE
         ),
     }
 }

@@ -10,6 +10,7 @@ use anyhow::{bail, Context, Result};
 use myopilot::hgr;
 use myopilot::session::read_epn;
 use myopilot::signal::Featurizer;
+use myopilot::study;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -80,8 +81,8 @@ pub fn write_day_responses(
     out: &mut impl Write,
     path: &Path,
     what: PerSample,
-    adaptations: &[hgr::day::Adaptation],
-    per_user: &[Vec<hgr::day::DayOutcome>],
+    adaptations: &[study::day::Adaptation],
+    per_user: &[Vec<study::day::DayOutcome>],
 ) -> Result<()> {
     for (k, &a) in adaptations.iter().enumerate() {
         let mut responses = serde_json::Map::new();
@@ -110,8 +111,8 @@ pub fn write_day_responses(
 
 /// FILE with the adaptation before its extension, for one responses file per adaptation:
 /// `r.json` → `r.sync-1.json`, `r.recalibrate-2.json`, `r.online-feedback-0.5.json`.
-fn adaptation_responses_path(path: &Path, a: hgr::day::Adaptation) -> PathBuf {
-    use hgr::day::Adaptation;
+fn adaptation_responses_path(path: &Path, a: study::day::Adaptation) -> PathBuf {
+    use study::day::Adaptation;
     let tag = match a {
         Adaptation::Sync(k) => format!("sync-{k}"),
         Adaptation::Recalibrate(k) => format!("recalibrate-{k}"),
@@ -285,9 +286,9 @@ fn within_session_eval(
     let done = std::sync::atomic::AtomicUsize::new(0);
     let outcomes = for_each_file(files, jobs, |path| {
         let user = read_epn(path)?;
-        let index = hgr::within::SessionIndex::find_for(path)?;
+        let index = study::within::SessionIndex::find_for(path)?;
         let index = index.as_ref().map(|(_, i)| i);
-        let o = hgr::within::train_and_score_within(&user, index, k, &h, time_point)
+        let o = study::within::train_and_score_within(&user, index, k, &h, time_point)
             .with_context(|| format!("{}", path.display()))?;
         let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         let _ = writeln!(
@@ -320,7 +321,7 @@ fn within_session_eval(
     print_delays(out, args.json, &delay_sets)?;
     for (what, path) in per_sample_files(args) {
         let pick = |a: &hgr::Answer| what.of(a);
-        write_json_atomically(path, &hgr::within::responses(&outcomes, pick))?;
+        write_json_atomically(path, &study::within::responses(&outcomes, pick))?;
         say(
             out,
             args.json,

@@ -5,13 +5,13 @@
 use super::shared::{expand_inputs, progress_bars, settings_in_words};
 use crate::cli::TrainArgs;
 use anyhow::{bail, Context, Result};
-use myopilot::hgr::general::{
-    canonical_frame, user_pattern, Checkpoint, GeneralSettings, GeneralState, GeneralTrainer,
-    RunEnd, UserProgress, GENERAL_CHANNELS,
-};
 use myopilot::hgr::{Hyper, TrainError};
 use myopilot::profile::{GeneralModel, Profile, ProfileFile};
 use myopilot::session::read_epn;
+use myopilot::study::general::{
+    canonical_frame, user_pattern, Checkpoint, GeneralSettings, GeneralState, GeneralTrainer,
+    RunEnd, UserProgress, GENERAL_CHANNELS,
+};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -491,10 +491,10 @@ pub fn fold_eval(
     }
     let adaptations = day.adaptations()?;
     // Within one session there are no earlier sessions to fine-tune on.
-    let within_adaptations: Vec<myopilot::hgr::day::Adaptation> = adaptations
+    let within_adaptations: Vec<myopilot::study::day::Adaptation> = adaptations
         .iter()
         .copied()
-        .filter(|a| *a != myopilot::hgr::day::Adaptation::OwnSessions)
+        .filter(|a| *a != myopilot::study::day::Adaptation::OwnSessions)
         .collect();
     let mut chosen: Vec<usize> = if args.only_folds.is_empty() {
         (1..=folds).collect()
@@ -513,8 +513,8 @@ pub fn fold_eval(
         files.len(),
         settings.describe()
     )?;
-    let mut all: Vec<Vec<myopilot::hgr::day::DayOutcome>> = Vec::new();
-    let mut all_within: Vec<Vec<myopilot::hgr::day::DayOutcome>> = Vec::new();
+    let mut all: Vec<Vec<myopilot::study::day::DayOutcome>> = Vec::new();
+    let mut all_within: Vec<Vec<myopilot::study::day::DayOutcome>> = Vec::new();
     for k in chosen.iter().map(|f| f - 1) {
         let (lo, hi) = (k * files.len() / folds, (k + 1) * files.len() / folds);
         let held: Vec<PathBuf> = files[lo..hi].to_vec();
@@ -605,17 +605,17 @@ pub fn fold_eval(
 const WITHIN_TITLE: &str = "within-session split (per recording session: the adaptation's takes from its start, the rest of the session scored, as eval --within-session K scores it)";
 
 /// The within-session tables of one fold: each held-out user adapted from `given` per
-/// recording session ([`myopilot::hgr::within::adapt_within`]), one table per adaptation.
+/// recording session ([`myopilot::study::within::adapt_within`]), one table per adaptation.
 fn within_eval(
     out: &mut impl Write,
     held: &[PathBuf],
     given: &super::adapt::GivenBase<'_>,
-    adaptations: &[myopilot::hgr::day::Adaptation],
+    adaptations: &[myopilot::study::day::Adaptation],
     time_point: myopilot::hgr::TimePoint,
     jobs: usize,
-) -> Result<Vec<Vec<myopilot::hgr::day::DayOutcome>>> {
-    use myopilot::hgr::within::{adapt_within, SessionIndex};
-    let base = myopilot::hgr::day::Base::Given {
+) -> Result<Vec<Vec<myopilot::study::day::DayOutcome>>> {
+    use myopilot::study::within::{adapt_within, SessionIndex};
+    let base = myopilot::study::day::Base::Given {
         reference: given.reference,
         channels: given.channels,
     };

@@ -7,8 +7,8 @@
 //! Feedback becomes rewards in the paper's scheme through labels (for a DQN profile the trainer
 //! turns them into the per-window ±1 and the +10 recognition reward): the operator confirms the
 //! last event, rejects it (nothing was meant), or names the right gesture; the last 25 windows
-//! (5 s) get the labels that implies ([`crate::hgr::day::implied_labels`]), and one bounded
-//! update ([`crate::hgr::day::FeedbackLearner`]: the newest feedback episodes with calibration
+//! (5 s) get the labels that implies ([`crate::hgr::feedback::implied_labels`]), and one bounded
+//! update ([`crate::hgr::feedback::FeedbackLearner`]: the newest feedback episodes with calibration
 //! takes replayed, a capped learning rate, reverted when classification of the calibration
 //! takes falls) runs in the background on the learning model. The learning model recognises
 //! only while it classifies the recent feedback better than the model as loaded did (each
@@ -19,7 +19,7 @@ use super::effect::{Change, Effect};
 use super::job_result::{JobId, JobKind, JobResult, VersionFor, Worker};
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{check_with_model, estimate_rotation, take_pattern, SyncError};
-use crate::hgr::day::{
+use crate::hgr::feedback::{
     clone_model, implied_labels, FeedbackLearner, FeedbackLimits, FeedbackUpdate,
 };
 use crate::hgr::Episode;

@@ -4,7 +4,7 @@
 //! App (it imports only the replay's `Player`), so a component's worker can report on the
 //! channel without the component knowing the App.
 
-use crate::hgr::day::{FeedbackLearner, FeedbackUpdate};
+use crate::hgr::feedback::{FeedbackLearner, FeedbackUpdate};
 use crate::hgr::{self, EpochStats, UserOutcome};
 use crate::runtime::source::Player;
 use crate::runtime::LivePipeline;

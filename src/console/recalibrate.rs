@@ -51,7 +51,7 @@ pub fn adaptation_job(
     Ok(move || {
         let started = std::time::Instant::now();
         let (net, varmap) =
-            hgr::day::clone_model(&from_net, &from_vars).map_err(|e| e.to_string())?;
+            hgr::feedback::clone_model(&from_net, &from_vars).map_err(|e| e.to_string())?;
         let old_samples = old_samples();
         use hgr::adapt::{estimate_rotation, take_pattern};
         let (rotation, rotation_note) = match (
@@ -90,7 +90,7 @@ pub fn adaptation_job(
             .iter()
             .filter_map(|s| hgr::Episode::from_sample(s, &mut f))
             .collect();
-        let before = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+        let before = hgr::feedback::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
         if fine_tune {
             hgr::adapt::recalibrate(
                 &net,
@@ -103,11 +103,11 @@ pub fn adaptation_job(
             )
             .map_err(|e| e.to_string())?;
         }
-        let after = hgr::day::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
+        let after = hgr::feedback::window_accuracy(&net, &new).map_err(|e| e.to_string())?;
         let check = hgr::check::TakeCheck::new(
             hgr::check::CheckUnit::Windows,
             false,
-            &hgr::day::window_confusion(&net, &new).map_err(|e| e.to_string())?,
+            &hgr::feedback::window_confusion(&net, &new).map_err(|e| e.to_string())?,
         );
         Ok(Box::new(RecalResult {
             check,

@@ -1,5 +1,8 @@
 //! Hand gesture recognition: the CNN Q-network, its training (DQN as the paper states it, and a
-//! supervised baseline), EPN's post-processing and evaluation, and the streaming recognizer.
+//! supervised baseline), EPN's post-processing and evaluation, the streaming recognizer, and
+//! what the console adapts with (rotation, recalibration, feedback learning). The offline
+//! experiments on EPN (cross-session adaptation, the on-site split, the general model, the onset
+//! decider) are a floor above, in [`crate::study`].
 //! Profiles (a trained model joined with the user's command settings) live a floor above, in
 //! [`crate::profile`]; figures in [`crate::plot`].
 
@@ -7,18 +10,16 @@ pub mod adapt;
 mod agent;
 mod block;
 pub mod check;
-pub mod day;
 mod episode;
 mod eval;
 mod experiment;
-pub mod general;
+pub mod feedback;
 mod net;
 pub mod onset;
 mod ops;
 mod recognizer;
 mod roofline;
 mod train;
-pub mod within;
 
 pub use agent::{
     answer, best_index, log_softmax, q_values, sample_events, score, Answer, SampleEvent,
@@ -31,7 +32,7 @@ pub use eval::{
 };
 pub use experiment::{
     channels_for, delays_of, episodes, event_delays, median_p90, replay_labels, train_and_score,
-    EventDelays, ReplayedSample, UserOutcome,
+    train_and_score_checked, EventDelays, ReplayedSample, UserOutcome,
 };
 pub use net::{parameter_count, Head, NetConfig, QNetwork};
 pub use ops::{
@@ -45,3 +46,4 @@ pub use train::{
     train, transform_observation, Augmentation, EpochStats, Hyper, Method, Replay, RewardTiming,
     TrainError, Trained, WeightAverage,
 };
+pub(crate) use train::{l2_penalty, vars_by_name};

@@ -219,7 +219,7 @@ impl Hyper {
     /// never changes the next window; 4 passes, one update every 8 windows; what the paper
     /// leaves open at the paper's reading, as measured no better: docs/results.md) or
     /// `supervised` (cross-entropy, the time-pooled head, 8 epochs, no augmentation: the
-    /// armband's rotation is corrected from a sync take instead, see `hgr::day`; the weights of
+    /// armband's rotation is corrected from a sync take instead, see `study::day`; the weights of
     /// the last 2 epochs averaged).
     pub fn preset(name: &str) -> Option<Hyper> {
         let paper = Hyper::paper();

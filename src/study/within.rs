@@ -7,13 +7,12 @@
 //! does not cover is EPN-612 style, within-session by construction: the first K takes of each
 //! gesture of its trainingSamples calibrate, its testingSamples are scored.
 
-use super::agent::Answer;
 use super::day::{adapt_and_score, Adaptation, Base, DayOutcome};
-use super::eval::{SampleResult, TimePoint, UserScore};
-use super::experiment::{train_and_score_checked, EventDelays};
-use super::net::QNetwork;
-use super::train::{Hyper, TrainError};
 use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::hgr::{
+    train_and_score_checked, Answer, EventDelays, Hyper, QNetwork, SampleResult, TimePoint,
+    TrainError, UserScore,
+};
 use crate::session::{EpnSample, EpnUser, Split};
 use candle_nn::VarMap;
 use std::collections::BTreeMap;
@@ -440,7 +439,7 @@ pub fn adapt_within(
 /// scored take is left out.
 pub fn responses(
     outcomes: &[WithinOutcome],
-    pick: impl Fn(&super::Answer) -> serde_json::Value,
+    pick: impl Fn(&Answer) -> serde_json::Value,
 ) -> serde_json::Value {
     let mut all = serde_json::Map::new();
     for o in outcomes {
@@ -577,7 +576,7 @@ mod tests {
         user.samples
             .retain(|s| !(s.split == Split::Testing && s.gesture == Some(Gesture::Open)));
         let hyper = Hyper {
-            method: super::super::train::Method::Supervised,
+            method: crate::hgr::Method::Supervised,
             filters: 2,
             epochs: 1,
             batch: 16,
@@ -593,7 +592,7 @@ mod tests {
     fn trains_a_model_per_session_and_answers_only_the_scored_takes() {
         let (user, index) = user_and_index();
         let hyper = Hyper {
-            method: super::super::train::Method::Supervised,
+            method: crate::hgr::Method::Supervised,
             filters: 2,
             epochs: 2,
             learning_rate: 1e-3,

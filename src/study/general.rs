@@ -20,13 +20,12 @@
 //! The optimiser is plain Adam written out here (candle's keeps its moments private, and a
 //! resumed run needs them).
 
-use super::adapt::{estimate_rotation, reference_from, Rotation, SyncError, SyncReference};
-use super::episode::Episode;
-use super::net::{NetConfig, QNetwork};
-use super::train::{
-    batch_tensor_augmented, l2_penalty, seed_weights, Augmentation, Hyper, Method, TrainError,
-};
 use crate::gesture::Gesture;
+use crate::hgr::adapt::{estimate_rotation, reference_from, Rotation, SyncError, SyncReference};
+use crate::hgr::{
+    batch_tensor_augmented, l2_penalty, seed_weights, vars_by_name, Augmentation, Episode, Hyper,
+    Method, NetConfig, QNetwork, TrainError,
+};
 use crate::rng::Rng;
 use crate::session::{EpnUser, Split};
 use crate::signal::{ChannelSet, Featurizer, FeaturizerConfig, Observation, EMG_CHANNELS};
@@ -245,7 +244,7 @@ impl Adam {
         let t = self.step as i32;
         let scale_m = 1.0 / (1.0 - self.beta1.powi(t));
         let scale_v = 1.0 / (1.0 - self.beta2.powi(t));
-        for (name, var) in super::train::vars_by_name(varmap)? {
+        for (name, var) in vars_by_name(varmap)? {
             let Some(g) = grads.get(var.as_tensor()) else {
                 continue;
             };
@@ -376,7 +375,7 @@ impl GeneralTrainer {
     pub fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
         let mut tensors = HashMap::new();
         {
-            for (name, var) in super::train::vars_by_name(&self.varmap)? {
+            for (name, var) in vars_by_name(&self.varmap)? {
                 tensors.insert(format!("w.{name}"), var.as_tensor().copy()?);
             }
         }
@@ -541,7 +540,7 @@ impl GeneralTrainer {
             }
         }
         if !self.average.is_empty() {
-            for (name, var) in super::train::vars_by_name(&self.varmap)? {
+            for (name, var) in vars_by_name(&self.varmap)? {
                 if let Some(a) = self.average.get(&name) {
                     var.set(a)?;
                 }
@@ -563,7 +562,7 @@ impl GeneralTrainer {
             // Running mean: the n-th pass's weights enter with weight 1/n.
             self.state.averaged += 1;
             let w = 1.0 / self.state.averaged as f64;
-            for (name, var) in super::train::vars_by_name(&self.varmap)? {
+            for (name, var) in vars_by_name(&self.varmap)? {
                 let now = var.as_tensor();
                 let next = match self.average.get(&name) {
                     Some(a) => ((a * (1.0 - w))? + (now * w)?)?,
