@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod alloc;
+pub mod atomic;
 pub mod console;
 pub mod control;
 pub mod gesture;

@@ -493,33 +493,22 @@ pub fn write_new_version(
     Ok(next)
 }
 
-/// Writes `varmap` to `path` through a temporary file renamed over it, readable as any other
-/// profile file (candle's writer makes its temporary file owner-only: 0600).
+/// Writes `varmap` to `path` atomically ([`crate::atomic::write_atomically_with`]), readable as
+/// any other profile file (candle's writer makes its temporary file owner-only: 0600).
 fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), ProfileError> {
-    let tmp = path.with_file_name(".model.safetensors.tmp");
-    varmap
-        .save(&tmp)
-        .map_err(|e| invalid(path, format!("cannot save the weights: {e}")))?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o644)).map_err(
-            |source| ProfileError::Io {
-                path: path.to_path_buf(),
-                source,
-            },
-        )?;
-    }
-    // On disk before the rename, as write_atomically does: a crash leaves the old weights or
-    // the new, never a renamed file still in the page cache.
-    std::fs::File::open(&tmp)
-        .and_then(|f| f.sync_all())
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|source| {
-            let _ = std::fs::remove_file(&tmp);
-            ProfileError::Io {
-                path: path.to_path_buf(),
-                source,
-            }
-        })
+    crate::atomic::write_atomically_with(path, |tmp| {
+        varmap
+            .save(tmp)
+            .map_err(|e| std::io::Error::other(format!("cannot save the weights: {e}")))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(tmp, std::fs::Permissions::from_mode(0o644))?;
+        }
+        Ok(())
+    })
+    .map_err(|e| ProfileError::Io {
+        path: e.path,
+        source: e.source,
+    })
 }

@@ -103,32 +103,9 @@ pub(crate) fn check_size(path: &Path, max: u64) -> Result<u64, SessionError> {
     Ok(len)
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over.
-/// A crash leaves either the old file or the new one, never half of one. Labels, EPN exports,
-/// profiles and evaluator responses all go through it.
+/// Writes `bytes` to `path` atomically ([`crate::atomic::write_atomically`]): a crash leaves
+/// either the old file or the new one, never half of one. Labels, EPN exports, profiles and
+/// evaluator responses all go through it.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SessionError> {
-    use std::io::Write;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| SessionError::file(path, "has no file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(SessionError::io(path, e));
-    }
-    Ok(())
+    crate::atomic::write_atomically(path, bytes).map_err(|e| SessionError::io(&e.path, e.source))
 }
