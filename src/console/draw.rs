@@ -100,6 +100,7 @@ pub fn draw(app: &App, frame: &mut Frame) {
                 attitude: app.attitude,
                 clock_s: app.clock_s,
                 deterministic: app.config.deterministic,
+                keymap: &app.config.keymap,
             };
             view::draw(&app.calibration, &ctx, frame, body)
         }

@@ -205,6 +205,33 @@ impl Key {
     }
 }
 
+impl Key {
+    /// The key as the screens' sentences name it ("Enter starts", "←/→ move", "F1 goes to
+    /// Operate"): arrows as arrows, named and function keys capitalised, characters as they
+    /// are; with modifiers, the keymap's own spelling (`ctrl-x`).
+    pub fn prose(self) -> String {
+        if self.ctrl || self.alt || self.shift {
+            return self.to_string();
+        }
+        match self.code {
+            KeyCodeOrd::Char(c) => c.to_string(),
+            KeyCodeOrd::F(n) => format!("F{n}"),
+            KeyCodeOrd::Named(_) => match self.to_string().as_str() {
+                "left" => "←".into(),
+                "right" => "→".into(),
+                "up" => "↑".into(),
+                "down" => "↓".into(),
+                name => {
+                    let mut c = name.chars();
+                    c.next()
+                        .map(|f| f.to_uppercase().chain(c).collect())
+                        .unwrap_or_default()
+                }
+            },
+        }
+    }
+}
+
 impl std::fmt::Display for Key {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.ctrl {
@@ -443,12 +470,30 @@ impl Keymap {
     /// A key (in the scope's table, then global) bound to `action`, for hints: plain keys
     /// before ones with modifiers.
     pub fn key_for(&self, scope: Scope, action: Action) -> Option<Key> {
+        self.key_ranked(scope, action, |k| k.ctrl || k.alt || k.shift)
+    }
+
+    /// Like [`Keymap::key_for`], but a key that is not a plain character first (`f1` before
+    /// `1`): one that acts even where a text field takes characters, for sentences that name
+    /// a key to leave a screen by.
+    pub fn command_key_for(&self, scope: Scope, action: Action) -> Option<Key> {
+        self.key_ranked(scope, action, |k| matches!(k.code, KeyCodeOrd::Char(_)))
+    }
+
+    /// The key bound to `action` in the scope's table, then global, with the lowest `rank`
+    /// (then the lowest key).
+    fn key_ranked<R: Ord>(
+        &self,
+        scope: Scope,
+        action: Action,
+        rank: impl Fn(&Key) -> R,
+    ) -> Option<Key> {
         let find = |s: Scope| {
             self.tables.get(&s).and_then(|t| {
                 t.iter()
                     .filter(|(_, a)| **a == Some(action))
                     .map(|(k, _)| *k)
-                    .min_by_key(|k| (k.ctrl || k.alt || k.shift, *k))
+                    .min_by_key(|k| (rank(k), *k))
             })
         };
         find(scope).or_else(|| find(Scope::Global))

@@ -4,7 +4,9 @@
 
 use super::{Calibration, Phase, Take};
 use super::{CUE_S, HOLD_S, HOLD_SETTLE_S, LEAD_IN_S, MAX_REPS, SWEEP_S, TAKE_POINTS, TAKE_S};
+use crate::console::keymap::{Key, Keymap, Scope};
 use crate::console::recalibrate;
+use crate::console::Action;
 use crate::control::Attitude;
 use crate::gesture::{Gesture, GESTURE_COUNT};
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -42,6 +44,33 @@ pub struct ViewCtx<'a> {
     pub clock_s: f64,
     /// Scripts: no wall-clock figures on screen.
     pub deterministic: bool,
+    /// The keymap in use: the keys the screen's sentences name.
+    pub keymap: &'a Keymap,
+}
+
+/// The keys the screen's sentences name, from the keymap in use.
+struct Keys<'a>(&'a Keymap);
+
+impl Keys<'_> {
+    /// `action`'s key on Calibrate as a sentence names it ("Enter", "←").
+    fn of(&self, action: Action) -> String {
+        named(self.0.key_for(Scope::Calibrate, action), Key::prose)
+    }
+
+    /// Its key as the keymap spells it ("left").
+    fn spelled(&self, action: Action) -> String {
+        named(self.0.key_for(Scope::Calibrate, action), |k| k.to_string())
+    }
+
+    /// Two keys as a sentence names them ("←/→").
+    fn pair(&self, a: Action, b: Action) -> String {
+        format!("{}/{}", self.of(a), self.of(b))
+    }
+}
+
+/// A key's name, or a word saying none is bound.
+fn named(key: Option<Key>, name: impl Fn(Key) -> String) -> String {
+    key.map(name).unwrap_or_else(|| "(unbound)".into())
 }
 
 /// The line naming the source the takes come from (the live armband first, as the console
@@ -114,18 +143,29 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
     let inner = block.inner(area);
     frame.render_widget(block, area);
     let bold = Style::new().add_modifier(Modifier::BOLD);
+    let keys = Keys(ctx.keymap);
+    let (accept, redo) = (keys.of(Action::Accept), keys.of(Action::Redo));
+    let nudge = keys.pair(Action::NudgeEarlier, Action::NudgeLater);
+    let start = keys.of(Action::StartTake);
+    let recal = keys.of(Action::Recalibrate);
     match &cal.phase {
         Phase::Setup if cal.recalibrate => {
             let lines = vec![
                 Line::from(""),
                 Line::styled(format!("Recalibrate {} (the profile in use)", cal.name), bold),
-                reps_line("Takes per gesture", 1, cal),
+                reps_line("Takes per gesture", 1, cal, &keys),
                 Line::from(""),
                 Line::from("For the day the armband sits differently: the network is trained a little further"),
                 Line::from("on the new takes, old takes replayed (seconds)."),
-                Line::from("The model before is kept: u in Operate goes back to it."),
+                Line::from(format!(
+                    "The model before is kept: {} in Operate goes back to it.",
+                    named(
+                        ctx.keymap.key_for(Scope::Operate, Action::RevertModel),
+                        Key::prose
+                    )
+                )),
                 Line::from(""),
-                Line::styled("Enter to start · Tab back to a new user", bold),
+                Line::styled(format!("{start} to start · {recal} back to a new user"), bold),
                 Line::from(ctx.source_line),
             ];
             frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
@@ -148,12 +188,12 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             let mut lines = vec![
                 Line::from(""),
                 Line::from(format!("User name: {}▏", cal.name)),
-                Line::from(format!("Calibration: {}   (←/→)", modes.join(" "))),
+                Line::from(format!("Calibration: {}   ({nudge})", modes.join(" "))),
                 Line::from(cal.mode.describe()),
             ];
             match cal.mode {
                 super::CalibrationMode::Full => lines.extend([
-                    reps_line("Repetitions per gesture", 2, cal),
+                    reps_line("Repetitions per gesture", 2, cal, &keys),
                     Line::from(""),
                     Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
                     Line::from("After each take, check the gesture span drawn on it, nudge it if needed, accept or redo."),
@@ -163,7 +203,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     Line::from(format!("{} takes of 5 s, one of each gesture.", cal.total())),
                     Line::from(""),
                     Line::from("Each take: relax 1 s, then do the gesture shown for about 3 s, then relax."),
-                    Line::from("No take is held out (one of each): try the profile in Operate, recalibrate (Tab) or run full."),
+                    Line::from(format!("No take is held out (one of each): try the profile in Operate, recalibrate ({recal}) or run full.")),
                 ]),
                 super::CalibrationMode::SyncOnly => lines.extend([
                     Line::from("1 take of 5 s: wave out (the hand bent outwards) for about 3 s."),
@@ -174,7 +214,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             if !cal.takes.is_empty() {
                 lines.push(Line::styled(
                     format!(
-                        "{} of {} takes kept: Enter goes on from the next one",
+                        "{} of {} takes kept: {start} goes on from the next one",
                         cal.takes.len(),
                         cal.total()
                     ),
@@ -183,7 +223,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             }
             lines.extend([
                 Line::from(""),
-                Line::styled("Type the name, choose the mode (←/→), then Enter starts · Tab recalibrates the profile in use instead", bold),
+                Line::styled(format!("Type the name, choose the mode ({nudge}), then {start} starts · {recal} recalibrates the profile in use instead"), bold),
                 Line::from(ctx.source_line),
             ]);
             frame.render_widget(Paragraph::new(lines).wrap(WRAP), inner);
@@ -283,11 +323,18 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                 lines.push(Line::from("quality: fine"));
             }
             lines.push(Line::from(""));
+            let [s0, s1, e0, e1] = [
+                Action::SpanStartEarlier,
+                Action::SpanStartLater,
+                Action::SpanEndEarlier,
+                Action::SpanEndLater,
+            ]
+            .map(|a| keys.of(a));
             lines.push(Line::styled(
                 match take.span {
-                    Some(_) => "y accept · n redo · ←/→ move the span 0.1 s · [ ] its start · { } its end",
-                    None if take.gesture == Gesture::NoGesture => "y accept · n redo",
-                    None => "n redo · [ ] { } or ←/→ draw a span over the cue window, then move it",
+                    Some(_) => format!("{accept} accept · {redo} redo · {nudge} move the span 0.1 s · {s0} {s1} its start · {e0} {e1} its end"),
+                    None if take.gesture == Gesture::NoGesture => format!("{accept} accept · {redo} redo"),
+                    None => format!("{redo} redo · {s0} {s1} {e0} {e1} or {nudge} draw a span over the cue window, then move it"),
                 },
                 bold,
             ));
@@ -323,13 +370,13 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     }
                     lines.extend(advice.iter().map(|a| Line::from(format!("! {a}"))));
                     lines.push(Line::from(""));
-                    lines.push(Line::styled("y accept · n redo the hold and the sweep", bold));
+                    lines.push(Line::styled(format!("{accept} accept · {redo} redo the hold and the sweep"), bold));
                 }
                 Err(e) => {
                     lines.push(Line::from(format!("! {e}")));
                     lines.push(Line::from(""));
                     lines.push(Line::styled(
-                        "y go on without IMU calibration (the IMU modes take the first attitude as neutral) · n redo",
+                        format!("{accept} go on without IMU calibration (the IMU modes take the first attitude as neutral) · {redo} redo"),
                         bold,
                     ));
                 }
@@ -427,12 +474,16 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             lines.push(Line::from(""));
             lines.push(if *confirm_all {
                 Line::styled(
-                    format!("Redo all {} takes? y redo them all · n keep them", cal.takes.len()),
+                    format!("Redo all {} takes? {accept} redo them all · {redo} keep them", cal.takes.len()),
                     bold.add_modifier(Modifier::REVERSED),
                 )
             } else {
                 Line::styled(
-                    "y accept and save the profile · n redo the gesture marked ▶ (left/right choose)",
+                    format!(
+                        "{accept} accept and save the profile · {redo} redo the gesture marked ▶ ({}/{} choose)",
+                        keys.spelled(Action::NudgeEarlier),
+                        keys.spelled(Action::NudgeLater)
+                    ),
                     bold,
                 )
             });
@@ -466,7 +517,13 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
                     Some(said) => format!("{said}; it is the model in use now."),
                     None => format!("saved profile {dir} (profiles/{dir}/ with its calibration recordings); it is now the profile in use."),
                 }),
-                Line::from("Enter starts another calibration; F1 goes to Operate."),
+                Line::from(format!(
+                    "{start} starts another calibration; {} goes to Operate.",
+                    named(
+                        ctx.keymap.command_key_for(Scope::Calibrate, Action::ShowOperate),
+                        Key::prose
+                    )
+                )),
             ])
             .wrap(WRAP),
             inner,
@@ -474,7 +531,7 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
         Phase::Failed(m) => frame.render_widget(
             Paragraph::new(vec![
                 Line::from(m.clone()),
-                Line::from("Enter starts again."),
+                Line::from(format!("{start} starts again.")),
             ]),
             inner,
         ),
@@ -613,10 +670,12 @@ fn draw_pose(
 
 /// The setup's line of repetitions: how many per gesture (and the keys' range from `min`),
 /// and the takes that makes.
-fn reps_line(label: &str, min: usize, cal: &Calibration) -> Line<'static> {
+fn reps_line(label: &str, min: usize, cal: &Calibration, keys: &Keys<'_>) -> Line<'static> {
     Line::from(format!(
-        "{label}: {} (up/down, {min}..{MAX_REPS})   → {} takes of 5 s",
+        "{label}: {} ({}/{}, {min}..{MAX_REPS})   → {} takes of 5 s",
         cal.reps,
+        keys.spelled(Action::MoreReps),
+        keys.spelled(Action::FewerReps),
         cal.total()
     ))
 }
@@ -638,6 +697,10 @@ mod tests {
             started_s: 0.0,
             job: crate::console::job_result::JobId::next(),
         };
+        screen(&cal, &Keymap::default_keymap(), w, h)
+    }
+
+    fn screen(cal: &Calibration, keymap: &Keymap, w: u16, h: u16) -> String {
         let envelope = [0.0f32; 8];
         let ctx = ViewCtx {
             source_line: "",
@@ -645,11 +708,39 @@ mod tests {
             attitude: None,
             clock_s: 0.0,
             deterministic: true,
+            keymap,
         };
         let mut t =
             ratatui::Terminal::new(ratatui::backend::TestBackend::new(w, h)).expect("terminal");
-        t.draw(|f| draw(&cal, &ctx, f, f.area())).expect("draw");
+        t.draw(|f| draw(cal, &ctx, f, f.area())).expect("draw");
         crate::console::script::screen_text(&t)
+    }
+
+    #[test]
+    fn the_sentences_name_the_keys_of_the_keymap_in_use() {
+        let mut cal = Calibration::new(crate::hgr::Hyper::default());
+        cal.phase = Phase::Failed("no armband".into());
+        let default = Keymap::default_keymap();
+        assert!(screen(&cal, &default, 80, 8).contains("Enter starts again."));
+        let mut remapped = Keymap::default_keymap();
+        remapped
+            .overlay(
+                "[calibrate]\nenter = \"none\"\ns = \"start_take\"\nleft = \"none\"\nright = \"none\"\nh = \"nudge_earlier\"\nl = \"nudge_later\"\ntab = \"none\"\nctrl-r = \"recalibrate\"\n",
+                "test",
+            )
+            .expect("keymap");
+        let failed = screen(&cal, &remapped, 80, 8);
+        assert!(failed.contains("s starts again."), "{failed}");
+        cal.phase = Phase::Setup;
+        let setup = screen(&cal, &remapped, 160, 24);
+        for want in ["(h/l)", "then s starts", "ctrl-r recalibrates"] {
+            assert!(setup.contains(want), "{want}:\n{setup}");
+        }
+        let setup = screen(&cal, &default, 160, 24);
+        assert!(
+            setup.contains("(←/→), then Enter starts · Tab recalibrates"),
+            "{setup}"
+        );
     }
 
     #[test]
