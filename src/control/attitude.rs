@@ -25,6 +25,10 @@ impl Attitude {
             return Attitude::default();
         }
         let [w, x, y, z] = q.map(|v| v / n);
+        // The closed form of the same Z-Y-X angles nalgebra's `UnitQuaternion::euler_angles`
+        // gives (tested against it): straight from the quaternion, where nalgebra goes
+        // through the rotation matrix (other rounding) and, at pitch ±90°, puts the whole turn
+        // into roll. Kept so recorded attitudes keep their bits.
         let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
         let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
         let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
@@ -38,16 +42,9 @@ impl Attitude {
     /// The unit quaternion (w, x, y, z) of this attitude (Z-Y-X, the inverse of
     /// [`Attitude::from_quaternion`]); for synthetic IMU streams.
     pub fn to_quaternion(&self) -> [f64; 4] {
-        let h = |d: f64| (d.to_radians() / 2.0).sin_cos();
-        let (sr, cr) = h(self.roll_deg);
-        let (sp, cp) = h(self.pitch_deg);
-        let (sy, cy) = h(self.yaw_deg);
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
+        // nalgebra's `from_euler_angles` is this Z-Y-X product, term for term.
+        let q = self.rotation();
+        [q.w, q.i, q.j, q.k]
     }
 
     /// This attitude's rotation (Z-Y-X: roll, then pitch, then yaw).
@@ -307,6 +304,40 @@ mod tests {
             Attitude::from_quaternion([f64::NAN, 0.0, 0.0, 0.0]),
             Attitude::default()
         );
+    }
+
+    #[test]
+    fn the_closed_form_angles_are_nalgebras_and_the_quaternion_its_own() {
+        let mut rng = crate::rng::Rng::new(7);
+        for _ in 0..2000 {
+            let q: [f64; 4] = std::array::from_fn(|_| 2.0 * rng.uniform() - 1.0);
+            let a = Attitude::from_quaternion(q);
+            if a.pitch_deg.abs() > 89.0 {
+                continue; // nalgebra's gimbal-lock branch: another split of the same turn
+            }
+            let unit =
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+            let b = Attitude::from_rotation(&unit);
+            for (x, y) in [
+                (a.roll_deg, b.roll_deg),
+                (a.pitch_deg, b.pitch_deg),
+                (a.yaw_deg, b.yaw_deg),
+            ] {
+                assert!(wrap_deg(x - y).abs() < 1e-9, "{a:?} {b:?}");
+            }
+            // The hand-written product the quaternion was built with, bit for bit.
+            let h = |d: f64| (d.to_radians() / 2.0).sin_cos();
+            let (sr, cr) = h(a.roll_deg);
+            let (sp, cp) = h(a.pitch_deg);
+            let (sy, cy) = h(a.yaw_deg);
+            let hand = [
+                cr * cp * cy + sr * sp * sy,
+                sr * cp * cy - cr * sp * sy,
+                cr * sp * cy + sr * cp * sy,
+                cr * cp * sy - sr * sp * cy,
+            ];
+            assert_eq!(a.to_quaternion(), hand);
+        }
     }
 
     #[test]
