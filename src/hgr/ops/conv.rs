@@ -5,7 +5,7 @@ use super::{contiguous, nhwc, with_values};
 use candle_core::{bail, CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 
 /// A k × k convolution ("same" padding, stride 1) of an NHWC image `[N, H, W, C]` with a weight
-/// `[O, k·k·C]` whose rows are laid out (dy, dx, c) like [`Im2Col`]'s columns: `[N·H·W, O]` out,
+/// `[O, k·k·C]` whose rows are laid out (dy, dx, c) like [`super::Im2Col`]'s columns: `[N·H·W, O]` out,
 /// the same values as `im2col(x) · weightᵀ`, computed directly: no k·k-times-larger column
 /// matrix to allocate, zero and fill (16 MB for a 64-window batch at F = 8). Backward is the
 /// same kernel on the output gradient with the kernel flipped, and a weight gradient summed per

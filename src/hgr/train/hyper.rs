@@ -73,7 +73,7 @@ pub struct Hyper {
     pub seed: u64,
     /// Training labels at a gesture's onset: a window that ends inside `groundTruth` with at
     /// least this many points (200 Hz frames) of it inside is labelled the gesture
-    /// ([`super::episode::onset_window_label`]), so the network learns to see a gesture before
+    /// ([`super::super::episode::onset_window_label`]), so the network learns to see a gesture before
     /// half a window holds it (0 = the half-window rule alone, as the paper's code).
     #[serde(skip_serializing_if = "is_zero")]
     pub onset_label_points: usize,
