@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod alloc;
+pub mod atomic;
 pub mod console;
 pub mod control;
 pub mod dirs;
@@ -21,4 +22,5 @@ pub mod rng;
 pub mod runtime;
 pub mod session;
 pub mod signal;
+pub mod study;
 pub mod synth;
