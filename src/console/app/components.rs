@@ -45,6 +45,7 @@ impl App {
                 .or(f.synthetic().map(|_| "synthetic practice armband")),
             bundled_takes,
             general: self.general.as_ref(),
+            keymap: &self.config.keymap,
         };
         let effects = step(&mut self.calibration, ctx);
         self.apply_effects(effects);

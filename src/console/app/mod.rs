@@ -533,7 +533,7 @@ impl App {
             self.interlock(Change::Screen);
         }
         if self.screen == Screen::Calibrate && screen != Screen::Calibrate {
-            let fx = self.calibration.leave();
+            let fx = self.calibration.leave(&self.config.keymap);
             self.apply_effects(fx);
         }
         self.screen = screen;

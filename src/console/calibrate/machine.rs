@@ -31,9 +31,10 @@ impl Calibration {
             }
             (Phase::Setup, Action::Recalibrate) => {
                 if ctx.pipeline.is_none() {
-                    fx.push(notice(
-                        "no profile in use to recalibrate: pick one (o) or calibrate a new user",
-                    ));
+                    let pick = Keys(ctx.keymap).of(Action::PickProfile);
+                    fx.push(notice(&format!(
+                        "no profile in use to recalibrate: pick one ({pick}) or calibrate a new user"
+                    )));
                     return fx;
                 }
                 let general_in_use = ctx
@@ -73,9 +74,12 @@ impl Calibration {
                     && (name == "demo"
                         || ctx.profiles_dir.join(&name).join("profile.toml").exists());
                 if taken {
+                    let keys = Keys(ctx.keymap);
                     fx.push(notice(&format!(
-                        "a profile named {name} exists in {}: choose another name, or pick it (o) and recalibrate it (Tab)",
-                        ctx.profiles_dir.display()
+                        "a profile named {name} exists in {}: choose another name, or pick it ({}) and recalibrate it ({})",
+                        ctx.profiles_dir.display(),
+                        keys.of(Action::PickProfile),
+                        keys.of(Action::Recalibrate)
                     )));
                     return fx;
                 }
@@ -104,9 +108,13 @@ impl Calibration {
                 | Action::SpanEndLater,
             ) if take.span.is_none() && take.gesture != Gesture::NoGesture => {
                 take.span = Some(cue_span(take.emg.len()));
-                fx.push(notice(
-                    "span drawn over the cue window: move it with ←/→ [ ] { }, then y accepts",
-                ));
+                let keys = Keys(ctx.keymap);
+                fx.push(notice(&format!(
+                    "span drawn over the cue window: move it with {} {}, then {} accepts",
+                    keys.pair(Action::NudgeEarlier, Action::NudgeLater),
+                    span_keys(&keys),
+                    keys.of(Action::Accept)
+                )));
             }
             (Phase::Review(take), Action::NudgeEarlier | Action::NudgeLater) => {
                 if let Some((a, b)) = take.span {
@@ -138,9 +146,13 @@ impl Calibration {
                 if let Phase::Review(take) = std::mem::replace(&mut self.phase, Phase::Setup) {
                     if take.gesture != Gesture::NoGesture && take.span.is_none() {
                         self.phase = Phase::Review(take);
-                        fx.push(notice(
-                            "this take has no gesture span: draw one ([ ] { } or ←/→) or redo it (n)",
-                        ));
+                        let keys = Keys(ctx.keymap);
+                        fx.push(notice(&format!(
+                            "this take has no gesture span: draw one ({} or {}) or redo it ({})",
+                            span_keys(&keys),
+                            keys.pair(Action::NudgeEarlier, Action::NudgeLater),
+                            keys.of(Action::Redo)
+                        )));
                         return fx;
                     }
                     self.takes.push(take);
@@ -229,7 +241,7 @@ impl Calibration {
     /// The Calibrate screen left (Esc, another screen): a take or an IMU step in progress is
     /// dropped, so nothing records out of sight; the accepted takes and the name are kept, and
     /// the setup screen goes on from the next take.
-    pub fn leave(&mut self) -> Vec<Effect> {
+    pub fn leave(&mut self, keymap: &Keymap) -> Vec<Effect> {
         if !matches!(self.phase, Phase::Recording { .. } | Phase::Pose { .. }) {
             return Vec::new();
         }
@@ -243,8 +255,10 @@ impl Calibration {
             Effect::Cue(None),
             Effect::CueSweep(false),
             notice(&format!(
-                "calibration paused: {what} in progress was dropped, {} take(s) kept; 2 then Enter goes on",
-                self.takes.len()
+                "calibration paused: {what} in progress was dropped, {} take(s) kept; {} then {} goes on",
+                self.takes.len(),
+                Keys(keymap).on(Scope::Operate, Action::ShowCalibrate),
+                Keys(keymap).of(Action::StartTake)
             )),
         ]
     }
@@ -366,4 +380,16 @@ impl Calibration {
             fx.push(Effect::CueSweep(false));
         }
     }
+}
+
+/// The four span keys as a sentence names them ("[ ] { }").
+fn span_keys(keys: &Keys<'_>) -> String {
+    [
+        Action::SpanStartEarlier,
+        Action::SpanStartLater,
+        Action::SpanEndEarlier,
+        Action::SpanEndLater,
+    ]
+    .map(|a| keys.of(a))
+    .join(" ")
 }

@@ -25,6 +25,7 @@ pub use view::draw;
 use super::action::Action;
 use super::effect::{Change, Effect};
 use super::job_result::{JobId, JobKind, JobResult, VersionFor, Worker};
+use super::keymap::{Key, Keymap, Scope};
 use super::recalibrate::{self, RecalResult};
 use crate::control::{Attitude, HeliMapping, ImuCalibration};
 use crate::gesture::{Gesture, GESTURE_COUNT};
@@ -178,6 +179,38 @@ pub struct Ctx<'a> {
     /// The general model new users start from in the quick and none modes (None: not
     /// available, then only the full mode works).
     pub general: Option<&'a crate::profile::Profile>,
+    /// The keymap in use: the keys the notices name.
+    pub keymap: &'a Keymap,
+}
+
+/// The keys the screen's sentences name, from the keymap in use.
+pub(crate) struct Keys<'a>(pub(crate) &'a Keymap);
+
+impl Keys<'_> {
+    /// `action`'s key on Calibrate as a sentence names it ("Enter", "←").
+    pub(crate) fn of(&self, action: Action) -> String {
+        named(self.0.key_for(Scope::Calibrate, action), Key::prose)
+    }
+
+    /// Its key as the keymap spells it ("left").
+    pub(crate) fn spelled(&self, action: Action) -> String {
+        named(self.0.key_for(Scope::Calibrate, action), |k| k.to_string())
+    }
+
+    /// `action`'s key on `scope`'s screen as a sentence names it.
+    pub(crate) fn on(&self, scope: Scope, action: Action) -> String {
+        named(self.0.key_for(scope, action), Key::prose)
+    }
+
+    /// Two keys as a sentence names them ("←/→").
+    pub(crate) fn pair(&self, a: Action, b: Action) -> String {
+        format!("{}/{}", self.of(a), self.of(b))
+    }
+}
+
+/// A key's name, or a word saying none is bound.
+pub(crate) fn named(key: Option<Key>, name: impl Fn(Key) -> String) -> String {
+    key.map(name).unwrap_or_else(|| "(unbound)".into())
 }
 
 /// The calibration in progress.

@@ -2,7 +2,7 @@
 //! take's cue, its review with the energy and span, the IMU hold and sweep, training's
 //! progress, the held-out report, a recalibration's result, saved or failed).
 
-use super::{Calibration, Phase, Take};
+use super::{named, Calibration, Keys, Phase, Take};
 use super::{CUE_S, HOLD_S, HOLD_SETTLE_S, LEAD_IN_S, MAX_REPS, SWEEP_S, TAKE_POINTS, TAKE_S};
 use crate::console::keymap::{Key, Keymap, Scope};
 use crate::console::recalibrate;
@@ -46,31 +46,6 @@ pub struct ViewCtx<'a> {
     pub deterministic: bool,
     /// The keymap in use: the keys the screen's sentences name.
     pub keymap: &'a Keymap,
-}
-
-/// The keys the screen's sentences name, from the keymap in use.
-struct Keys<'a>(&'a Keymap);
-
-impl Keys<'_> {
-    /// `action`'s key on Calibrate as a sentence names it ("Enter", "←").
-    fn of(&self, action: Action) -> String {
-        named(self.0.key_for(Scope::Calibrate, action), Key::prose)
-    }
-
-    /// Its key as the keymap spells it ("left").
-    fn spelled(&self, action: Action) -> String {
-        named(self.0.key_for(Scope::Calibrate, action), |k| k.to_string())
-    }
-
-    /// Two keys as a sentence names them ("←/→").
-    fn pair(&self, a: Action, b: Action) -> String {
-        format!("{}/{}", self.of(a), self.of(b))
-    }
-}
-
-/// A key's name, or a word saying none is bound.
-fn named(key: Option<Key>, name: impl Fn(Key) -> String) -> String {
-    key.map(name).unwrap_or_else(|| "(unbound)".into())
 }
 
 /// The line naming the source the takes come from (the live armband first, as the console
