@@ -343,7 +343,10 @@ fn hint_lines(app: &App, width: u16, t: &Theme) -> Vec<Line<'static>> {
         app.calibration.hints()
     } else {
         let acts = hint_actions(scope);
+        let modes = app.flight.platform().mode().is_some();
         acts.iter()
+            // The mode key means nothing on a platform without modes (the UR5).
+            .filter(|a| modes || **a != Action::ToggleMode)
             .map(|a| match a {
                 // The arm key's word says what it does now.
                 Action::ToggleArm if app.armed() => (*a, "disarm"),
@@ -354,8 +357,14 @@ fn hint_lines(app: &App, width: u16, t: &Theme) -> Vec<Line<'static>> {
     // One group per hint: its key(s) and word ("left/right span" is one group).
     let mut groups: Vec<Vec<Span<'static>>> = Vec::new();
     let mut joined = false;
+    let keymap = &app.config.keymap;
     for (a, word) in hints {
-        if let Some(k) = app.config.keymap.key_for(scope, a) {
+        // On an overlay only its own keys act (and the stop, and ctrl-c to quit).
+        let key = match scope {
+            Scope::Help | Scope::Picker => keymap.overlay_key_for(scope, a),
+            _ => keymap.key_for(scope, a),
+        };
+        if let Some(k) = key {
             let key = Span::styled(k.to_string(), Style::new().add_modifier(Modifier::BOLD));
             match groups.last_mut() {
                 Some(g) if joined => {

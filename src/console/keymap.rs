@@ -459,6 +459,18 @@ impl Keymap {
         }
     }
 
+    /// A key that does `action` while an overlay's `scope` owns the keyboard (see
+    /// [`Keymap::overlay_action`]), for its hints: the one [`Keymap::key_for`] names when it acts
+    /// there, else ctrl-c for the quit.
+    pub fn overlay_key_for(&self, scope: Scope, action: Action) -> Option<Key> {
+        let acts = |k: &Key| self.overlay_action(scope, *k) == Some(action);
+        self.key_for(scope, action).filter(acts).or_else(|| {
+            Key::parse("ctrl-c")
+                .ok()
+                .filter(|k| action == Action::Quit && acts(k))
+        })
+    }
+
     /// Bindings of one table, sorted by key.
     pub fn bindings(&self, scope: Scope) -> Vec<(Key, Action)> {
         self.tables

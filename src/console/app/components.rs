@@ -79,7 +79,7 @@ impl App {
 
     /// A typed character / backspace on the Setup phase.
     pub(crate) fn calibrate_text(&mut self, c: Option<char>) {
-        if let Some(why) = self.calibration.text(c) {
+        if let Some(why) = self.calibration.text(c, &self.config.keymap) {
             self.say(why);
         }
     }

@@ -704,7 +704,12 @@ impl Drop for App {
 fn switch_words(kind: PlatformKind, keymap: &Keymap, left_out: Option<&str>) -> String {
     let hint = arm_hint(keymap);
     if kind.real {
-        return format!("{}: DISARMED — {hint}", kind.name);
+        let when = if kind.radio {
+            " once its radio link connects"
+        } else {
+            ""
+        };
+        return format!("{}: {} — DISARMED, {hint}{when}", kind.name, kind.about);
     }
     let joins = left_out
         .map(

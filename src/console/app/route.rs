@@ -290,7 +290,7 @@ impl App {
                 self.config.link = self.flight.link_config().cloned();
                 match used {
                     Ok(kind) => self.say(format!(
-                        "{} on {port}: DISARMED — {}",
+                        "{} on {port}: DISARMED — {} once its radio link connects",
                         kind.name,
                         arm_hint(&self.config.keymap)
                     )),

@@ -344,15 +344,8 @@ impl Calibration {
                         "recalibrate"
                     },
                 ));
-                // `?` is text here: the way to help is out of the field.
-                h.push((
-                    Back,
-                    if self.recalibrate {
-                        "back, then ? help"
-                    } else {
-                        "leaves the field, then ? help"
-                    },
-                ));
+                // The help key is text here: help is on the screen this key goes back to.
+                h.push((Back, "back (help is there)"));
                 return h;
             }
             Phase::Review(take) if take.span.is_some() => vec![
@@ -396,7 +389,7 @@ impl Calibration {
 
     /// A typed character / backspace (None) on the Setup phase. A character a profile name
     /// cannot hold is not typed; the line to show the user says why (None: nothing to say).
-    pub fn text(&mut self, c: Option<char>) -> Option<String> {
+    pub fn text(&mut self, c: Option<char>, keymap: &Keymap) -> Option<String> {
         if self.recalibrate {
             return None;
         }
@@ -413,9 +406,11 @@ impl Calibration {
                 "a space can't be in a profile name (it names a folder): use - or _ (fred-lee)"
                     .into(),
             ),
-            Some('?') => Some(
-                "'?' can't be in a profile name: to get help, esc leaves the field, then ?".into(),
-            ),
+            Some('?') => Some(format!(
+                "'?' can't be in a profile name: for help, {} goes back to Operate, then {}",
+                Keys(keymap).of(Action::Back),
+                Keys(keymap).on(Scope::Operate, Action::Help)
+            )),
             Some(c) => Some(format!(
                 "'{c}' can't be in a profile name (letters, digits, - and _)"
             )),
@@ -439,15 +434,20 @@ mod tests {
     fn a_name_refuses_what_a_folder_name_cannot_hold_and_says_what_to_type() {
         let mut c = Calibration::new(Hyper::default());
         for ch in "fred".chars() {
-            assert_eq!(c.text(Some(ch)), None);
+            assert_eq!(c.text(Some(ch), &Keymap::default_keymap()), None);
         }
         // A space is refused visibly, with the spelling to use instead.
-        let said = c.text(Some(' ')).expect("refused");
+        let said = c
+            .text(Some(' '), &Keymap::default_keymap())
+            .expect("refused");
         assert!(said.contains("use - or _"), "{said}");
         assert_eq!(c.name, "fred");
-        assert!(c.text(Some('?')).expect("refused").contains("help"));
-        assert_eq!(c.text(Some('-')), None);
-        assert_eq!(c.text(Some('l')), None);
+        assert!(c
+            .text(Some('?'), &Keymap::default_keymap())
+            .expect("refused")
+            .contains("help"));
+        assert_eq!(c.text(Some('-'), &Keymap::default_keymap()), None);
+        assert_eq!(c.text(Some('l'), &Keymap::default_keymap()), None);
         assert_eq!(c.name, "fred-l");
     }
 }
