@@ -582,7 +582,8 @@ pub struct RadioArgs {
 /// without a port.
 #[derive(Args, Clone, Default)]
 pub struct FramingArgs {
-    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (default 0).
+    /// The radio's AP mode: 0 transparent, 1 API, 2 escaped API (default 0; `link frame`: 1,
+    /// since a frame is built in an API mode).
     // `--mode api1|api2`: `link frame`'s old spelling, still taken (ApiMode's value aliases).
     #[arg(long, value_enum, alias = "mode")]
     pub api: Option<ApiMode>,

@@ -225,6 +225,28 @@ fn platform_commands_work_and_refuse_bad_input_in_one_line() {
         text(&out.stdout).trim(),
         "7E 00 16 10 01 00 7D 33 A2 00 40 0A 01 27 FF FE 00 00 54 78 44 61 74 61 30 41 7D 33"
     );
+    // The same frame in today's spelling; without --api a frame is built in mode 1.
+    let out = myopilot(&[
+        "link",
+        "frame",
+        "--api",
+        "2",
+        "--dest",
+        "0013A200400A0127",
+        "--payload",
+        "TxData0A",
+    ]);
+    assert_eq!(
+        text(&out.stdout).trim(),
+        "7E 00 16 10 01 00 7D 33 A2 00 40 0A 01 27 FF FE 00 00 54 78 44 61 74 61 30 41 7D 33"
+    );
+    let out = myopilot(&["link", "frame", "--payload", "hi"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).starts_with("7E 00 10 10 01"),
+        "{}",
+        text(&out.stdout)
+    );
     // UR5 forward kinematics as JSON.
     let out = myopilot(&["ur5", "fk", "--q", "0,0,0,0,0,0", "--json"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
@@ -294,6 +316,14 @@ fn platform_commands_work_and_refuse_bad_input_in_one_line() {
             "/dev/myopilot-none",
         ),
         (vec!["--platform", "heli-xbee"], "needs --port"),
+        (
+            vec!["link", "frame", "--api", "0", "--payload", "a"],
+            "--api 0: a frame is built in API mode 1 or 2",
+        ),
+        (
+            vec!["--platform", "ur5-sim", "--port", "/dev/x"],
+            "needs --platform heli-xbee",
+        ),
     ] {
         let out = myopilot(&args);
         let err = text(&out.stderr);

@@ -500,7 +500,8 @@ fn parse_hex64(s: &str) -> Result<u64> {
 /// `link frame`.
 pub fn link_frame(out: &mut impl Write, args: &FrameArgs) -> Result<()> {
     let framing = &args.framing;
-    let mode = match framing.mode() {
+    // A frame exists only in an API mode: without --api, mode 1.
+    let mode = match framing.api.unwrap_or(ApiMode::Api) {
         ApiMode::Transparent => bail!("--api 0: a frame is built in API mode 1 or 2 (--api 1|2)"),
         m => m,
     };
