@@ -207,3 +207,23 @@ fn a_question_or_a_note_field_shows_its_own_keys_in_the_hints() {
     let s = screen(&app, 120, 40);
     assert!(s.contains("y / n / esc answer the question above"), "{s}");
 }
+
+#[test]
+fn a_keymap_that_leaves_an_action_without_a_key_says_so_at_start() {
+    // The new user's tryout: rebinding `o` to the platform key left the profile picker with
+    // no key, and nothing said so.
+    common::portable_kernels();
+    let scratch = common::tmpdir("registry-keymap-lost");
+    let overlay = scratch.join("k.toml");
+    std::fs::write(&overlay, "[global]\no = \"next_platform\"\np = \"none\"\n").expect("write");
+    let mut options = myopilot::console::setup::ConsoleOptions::demo().scripted();
+    options.keymap = Some(overlay);
+    options.sessions_dir = scratch.join("sessions");
+    options.profiles_dir = scratch.join("profiles");
+    let app = myopilot::console::setup::build(&options).expect("console");
+    let said = common::message(&app);
+    assert!(
+        said.contains("keymap: no key does pick_profile now"),
+        "{said}"
+    );
+}

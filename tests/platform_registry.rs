@@ -130,7 +130,7 @@ impl Platform for Slider {
     }
     fn gesture_help(&self) -> Vec<String> {
         vec![
-            "[gestures → slider] (armed)".into(),
+            "[gestures → slider] (when armed)".into(),
             format!("  wave out   +{STEP_M} m (wave in: −{STEP_M} m)"),
         ]
     }

@@ -329,6 +329,26 @@ impl Keymap {
         Ok(k)
     }
 
+    /// The actions that had a key in `before` and have none here, by name: what an overlay
+    /// left unreachable by binding their keys to something else (said at start, not refused:
+    /// an operator may mean it).
+    pub fn unbound_by(&self, before: &Keymap) -> Vec<Action> {
+        let mut lost: Vec<Action> = Scope::ALL
+            .into_iter()
+            .flat_map(|scope| {
+                before
+                    .bindings(scope)
+                    .into_iter()
+                    .map(move |(_, action)| (scope, action))
+            })
+            .filter(|(scope, action)| self.key_for(*scope, *action).is_none())
+            .map(|(_, action)| action)
+            .collect();
+        lost.sort_by_key(|a| a.name());
+        lost.dedup();
+        lost
+    }
+
     /// Lay the bindings in `text` over these; `name` is used in errors. Nothing changes on
     /// error.
     pub fn overlay(&mut self, text: &str, name: &str) -> Result<(), KeymapError> {
@@ -339,7 +359,17 @@ impl Keymap {
         };
         let raw: RawTables = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| line_at(text, s.start)).unwrap_or(1);
-            err(line, e.message().to_string())
+            // toml says "duplicate key" without the key: the line names it.
+            let key = text
+                .lines()
+                .nth(line.saturating_sub(1))
+                .and_then(|l| l.split_once('='))
+                .map(|(k, _)| k.trim().trim_matches('"'))
+                .filter(|k| !k.is_empty() && e.message().starts_with("duplicate key"));
+            match key {
+                Some(k) => err(line, format!("{} `{k}`", e.message())),
+                None => err(line, e.message().to_string()),
+            }
         })?;
         let mut next = self.tables.clone();
         for (table, entries) in &raw {
@@ -573,6 +603,16 @@ mod tests {
     }
 
     #[test]
+    fn an_overlay_that_rebinds_an_actions_only_key_says_it_lost_it() {
+        let default = Keymap::default_keymap();
+        assert!(default.unbound_by(&default).is_empty());
+        let mut k = Keymap::default_keymap();
+        k.overlay("[global]\no = \"next_platform\"\np = \"none\"\n", "k.toml")
+            .expect("overlay");
+        assert_eq!(k.unbound_by(&default), [Action::PickProfile]);
+    }
+
+    #[test]
     fn bad_user_files_name_the_line() {
         let cases = [
             (
@@ -584,7 +624,7 @@ mod tests {
             (
                 "[operate]\nx = \"quit\"\nx = \"help\"\n",
                 3,
-                "duplicate key",
+                "duplicate key `x`",
             ),
             (
                 "[replay]\n\"ctrl-c\" = \"help\"\n\"Ctrl-C\" = \"quit\"\n",

@@ -149,6 +149,15 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
             }
         }
     };
+    // A user keymap that left an action without a key says so at start.
+    let lost = keymap.unbound_by(&Keymap::default_keymap());
+    let keymap_note = (!lost.is_empty()).then(|| {
+        let names: Vec<String> = lost.iter().map(|a| a.name()).collect();
+        format!(
+            "keymap: no key does {} now (the overlay bound their keys to something else)",
+            names.join(", ")
+        )
+    });
     let mut note = None;
     let mut session_path = None;
     let (player, synthetic) = match &options.source {
@@ -215,7 +224,10 @@ pub fn build(options: &ConsoleOptions) -> Result<App, SetupError> {
         calibration_hyper: options.calibration_hyper,
         deterministic: options.deterministic,
         color: options.color,
-        startup_note: note,
+        startup_note: match (note, keymap_note) {
+            (Some(n), Some(k)) => Some(format!("{n} — {k}")),
+            (n, k) => n.or(k),
+        },
         device: match &options.source {
             SourceSpec::Myo { device: Some(d) } => Some(d.clone()),
             _ => options.device.clone(),

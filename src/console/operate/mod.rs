@@ -425,8 +425,11 @@ mod tests {
             hang_wrap("  relax      nothing", 40),
             ["  relax      nothing"]
         );
-        let head = hang_wrap("[gestures → heli-sim, gesture mode] (armed)", 40);
-        assert_eq!(head, ["[gestures → heli-sim, gesture mode]", "  (armed)"]);
+        let head = hang_wrap("[gestures → heli-sim, gesture mode] (when armed)", 40);
+        assert_eq!(
+            head,
+            ["[gestures → heli-sim, gesture mode]", "  (when armed)"]
+        );
     }
 
     #[test]

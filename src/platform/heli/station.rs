@@ -127,7 +127,7 @@ impl HeliDriving {
         let c = self.commander.mapping.mapper.setpoint();
         let m = self.commander.mapping.mapper.mapping;
         let mut lines = vec![format!(
-            "[gestures → {name}, {} mode] (armed)",
+            "[gestures → {name}, {} mode] (when armed)",
             c.mode.label()
         )];
         match c.mode {

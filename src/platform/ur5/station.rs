@@ -140,7 +140,7 @@ impl Platform for Ur5Station {
     fn gesture_help(&self) -> Vec<String> {
         let m = self.commander.mapping.mapping;
         vec![
-            format!("[gestures → {}] (armed)", self.kind().name),
+            format!("[gestures → {}] (when armed)", self.kind().name),
             "  fist       paint gun on / off".into(),
             "  wave out   next orientation preset (wave in: previous)".into(),
             "  pinch      turn the tool to the preset chosen".into(),
