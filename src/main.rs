@@ -7,10 +7,12 @@ mod commands;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let matches = <cli::Cli as clap::CommandFactory>::command().get_matches();
-    let cli = match <cli::Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
-        Ok(cli) => cli,
-        Err(e) => e.exit(),
+    let parsed = <cli::Cli as clap::CommandFactory>::command()
+        .try_get_matches()
+        .and_then(|m| <cli::Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|cli| (cli, m)));
+    let (cli, matches) = match parsed {
+        Ok(parsed) => parsed,
+        Err(e) => return usage_error(e),
     };
     myopilot::alloc::keep_freed_memory();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
@@ -28,6 +30,33 @@ fn main() -> ExitCode {
             // One line: what went wrong and where, with its causes.
             eprintln!("myopilot: error: {}", one_line(&e));
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// A command line clap refused: help and version as clap prints them; any other error as one
+/// line (what was wrong, the values it takes) and clap's usage exit code, 2.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+        _ => {
+            let text = e.render().to_string();
+            let said: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .filter(|l| {
+                    !l.is_empty()
+                        && !l.starts_with("For more information")
+                        && !l.starts_with("Usage:")
+                })
+                .collect();
+            let line = said.join(" ");
+            let line = line.strip_prefix("error: ").unwrap_or(&line);
+            eprintln!("myopilot: error: {line} (--help lists what it takes)");
+            ExitCode::from(2)
         }
     }
 }

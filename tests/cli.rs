@@ -743,3 +743,30 @@ fn options_that_cannot_be_honoured_are_refused_before_anything_starts() {
     );
     assert!(err.contains("is a folder"), "{err}");
 }
+
+#[test]
+fn a_refused_command_line_is_one_line_and_help_is_not_an_error() {
+    for (args, needle) in [
+        (
+            vec!["--platform", "foo"],
+            "possible values: heli-sim, heli-xbee, ur5-sim",
+        ),
+        (
+            vec!["link", "frame", "--api", "3", "--payload", "a"],
+            "'3' for '--api",
+        ),
+        (vec!["train", "--bogus"], "unexpected argument '--bogus'"),
+    ] {
+        let out = myopilot(&args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("myopilot: error: ") && err.contains(needle),
+            "{err}"
+        );
+    }
+    let out = myopilot(&["--help"]);
+    assert!(out.status.success());
+    assert!(text(&out.stdout).contains("--platform"));
+}
