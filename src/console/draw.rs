@@ -343,7 +343,7 @@ fn hint_lines(app: &App, width: u16, t: &Theme) -> Vec<Line<'static>> {
         app.calibration.hints()
     } else {
         let acts = hint_actions(scope);
-        let modes = app.flight.platform().mode().is_some();
+        let modes = app.flight.platform().mode().is_ok();
         acts.iter()
             // The mode key means nothing on a platform without modes (the UR5).
             .filter(|a| modes || **a != Action::ToggleMode)

@@ -211,13 +211,13 @@ pub trait Platform {
     fn stop_words(&self) -> &'static str {
         "STOP — safe command sent, disarmed."
     }
-    /// The helicopter's mode key (the flight loop refuses it disarmed): the new mode, or why
-    /// the platform has none.
-    fn toggle_mode(&mut self) -> Result<HeliMode, &'static str> {
+    /// The helicopter's mode now, or why the platform has none (for the mode key's refusal).
+    fn mode(&self) -> Result<HeliMode, &'static str> {
         Err("this platform has no modes")
     }
-    /// The helicopter's mode now (None: no modes), for the recording.
-    fn mode(&self) -> Option<HeliMode> {
+    /// The mode key, which the flight loop calls only while armed on a platform whose
+    /// [`Platform::mode`] is one: the new mode (None: no modes).
+    fn toggle_mode(&mut self) -> Option<HeliMode> {
         None
     }
     /// The helicopter setpoint the platform holds now, as of the last tick (its pose at rest:

@@ -179,11 +179,11 @@ macro_rules! heli_driving {
         fn use_settings(&mut self, settings: &PlatformSettings) {
             self.driving.use_settings(settings);
         }
-        fn toggle_mode(&mut self) -> Result<HeliMode, &'static str> {
-            Ok(self.driving.toggle_mode())
+        fn toggle_mode(&mut self) -> Option<HeliMode> {
+            Some(self.driving.toggle_mode())
         }
-        fn mode(&self) -> Option<HeliMode> {
-            Some(self.driving.commander.mapping.current().mode)
+        fn mode(&self) -> Result<HeliMode, &'static str> {
+            Ok(self.driving.commander.mapping.current().mode)
         }
     };
 }

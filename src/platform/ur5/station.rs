@@ -121,7 +121,7 @@ impl Platform for Ur5Station {
         "STOP — the arm holds, gun off; disarmed."
     }
 
-    fn toggle_mode(&mut self) -> Result<crate::control::HeliMode, &'static str> {
+    fn mode(&self) -> Result<crate::control::HeliMode, &'static str> {
         Err("the UR5 has no modes: fist toggles the gun, waveIn/waveOut select a preset, pinch commits, open changes speed")
     }
 

@@ -36,6 +36,8 @@ use crate::platform::{
 };
 use crate::profile::{Profile, ProfileFile};
 use crate::session::{ImuKind, Record, Recorder, SessionHeader};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 mod change;
 mod record;
@@ -45,8 +47,6 @@ pub use change::{ArmState, Change, Hidden, ModelOffer, ModelUpdate, Sight};
 
 /// Seconds between the recording's command and telemetry records (10 Hz, as the charts sample).
 pub const TELEMETRY_PERIOD_S: f64 = 0.1;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 
 /// The platform to start on.
 #[derive(Debug, Clone)]
@@ -493,15 +493,16 @@ impl FlightLoop {
     /// The helicopter's mode key: refused while disarmed (the mode is part of the setpoint,
     /// which changes only while armed, I1) and on a platform without modes.
     pub fn toggle_mode(&mut self) -> Result<HeliMode, String> {
-        if self.platform.mode().is_none() {
-            return self.platform.toggle_mode().map_err(str::to_string);
-        }
+        self.platform.mode().map_err(str::to_string)?;
         if !self.armed() {
             return Err(
                 "disarmed: the mode is part of the setpoint, which changes only while armed".into(),
             );
         }
-        let mode = self.platform.toggle_mode().map_err(str::to_string)?;
+        let mode = self
+            .platform
+            .toggle_mode()
+            .ok_or_else(|| "this platform has no modes".to_string())?;
         // The operator's own command, as a fist would be.
         self.applied_inputs += 1;
         self.record_event(Record::Mode {

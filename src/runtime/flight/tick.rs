@@ -156,7 +156,7 @@ impl FlightLoop {
         let Some(ev) = out.event else {
             return Some(report);
         };
-        let before = self.platform.mode();
+        let before = self.platform.mode().ok();
         // A stale window's event never reaches the mapping (nor buzzes the armband).
         let active = fresh && !self.steering().safety(now_s).is_tripped();
         // Disarmed, gestures are shown but change nothing (I1).
@@ -186,7 +186,7 @@ impl FlightLoop {
                     confidence: ev.confidence,
                 },
             ));
-            match self.platform.mode() {
+            match self.platform.mode().ok() {
                 Some(after) if Some(after) != before => staged.push((
                     window_s,
                     Record::Mode {
