@@ -47,11 +47,6 @@ impl std::fmt::Debug for PlatformEntry {
 }
 
 impl PlatformEntry {
-    /// The display name (also written into recordings).
-    pub fn name(&self) -> &'static str {
-        self.name
-    }
-
     /// A new platform of this kind (see [`PlatformEntry::build`]).
     pub fn start(
         &'static self,
@@ -74,8 +69,10 @@ pub struct Registry {
 }
 
 impl Registry {
-    /// A registry of `entries`, in the platform key's order; the first is the default.
+    /// A registry of `entries`, in the platform key's order; the first is the default (an
+    /// empty list does not compile as a `static`: the const assertion fails).
     pub const fn new(entries: &'static [PlatformKind]) -> Registry {
+        assert!(!entries.is_empty(), "a registry needs a platform kind");
         Registry { entries }
     }
 

@@ -276,7 +276,7 @@ impl App {
 
     /// The platform's display name.
     pub fn platform_name(&self) -> &'static str {
-        self.flight.platform().kind().name()
+        self.flight.platform().kind().name
     }
 
     /// The radio link's state at the last tick (None: no radio link on this platform).

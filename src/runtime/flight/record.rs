@@ -27,7 +27,7 @@ impl FlightLoop {
             "kind": "console",
             "replay_of": if self.live.is_some() { None } else { self.player.as_ref().map(|p| p.name.clone()) },
             "profile": self.profile_name,
-            "platform": self.platform.kind().name(),
+            "platform": self.platform.kind().name,
         }));
         let rate = self.source_rate();
         let r = Recorder::create(path, &header, self.clock_s, rate).map_err(|e| e.to_string())?;
@@ -84,7 +84,7 @@ impl FlightLoop {
             if let Some(r) = &mut self.recorder {
                 r.next_periodic_s = now_s + TELEMETRY_PERIOD_S;
             }
-            let platform = self.platform.kind().name().to_string();
+            let platform = self.platform.kind().name.to_string();
             if let Some((_, c)) = last_handed {
                 let setpoint = BTreeMap::from([
                     ("travel_deg".to_string(), c.travel_deg),
