@@ -98,6 +98,12 @@ pub struct ProfileFile {
     /// and in general models: then nothing is marked.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub check: Option<crate::hgr::check::TakeCheck>,
+    /// The onset decider's model (`[onset]`): the user's rest level and the short-window
+    /// classifier, fitted on the calibration takes. Events then come at the movement's onset,
+    /// the network correcting them; absent in profiles older than it (and general models):
+    /// the network's recognizer alone, a second later.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub onset: Option<crate::hgr::decider::OnsetModel>,
 }
 
 /// `[general]`: what a general model was trained on.
@@ -190,6 +196,7 @@ impl ProfileFile {
             general: None,
             rotation: None,
             check: None,
+            onset: None,
         }
     }
 

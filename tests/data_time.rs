@@ -233,7 +233,7 @@ fn a_window_carries_its_newest_frames_arrival() {
     let mut outputs = Vec::new();
     for (k, f) in player.frames_between(0.0, 3.0).iter().enumerate() {
         let arrived_s = 100.0 + k as f64 * 0.005;
-        if let Some(out) = pl.push(&f.frame, arrived_s) {
+        if let Some(out) = pl.push(&f.frame, arrived_s).window {
             outputs.push((arrived_s, out));
         }
     }

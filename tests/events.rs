@@ -9,21 +9,16 @@ use myopilot::gesture::Gesture;
 use myopilot::session::Split;
 use std::process::Command;
 
-#[test]
-fn eval_events_are_the_consoles_events_sample_by_sample() {
-    common::portable_kernels();
-    let scratch = tmpdir("eval-events");
+/// Runs `eval --profile PROFILE --data EXCERPT --events` and replays each testing sample alone
+/// through the console's pipeline on the same profile: the same events, sample by sample.
+/// Returns (samples compared, events fired, events the onset decider fired).
+fn compare(profile_dir: &std::path::Path, scratch: &std::path::Path) -> (usize, usize, usize) {
     let file = scratch.join("events.json");
     let out = Command::new(env!("CARGO_BIN_EXE_myopilot"))
         .env(myopilot::hgr::PORTABLE_KERNELS_ENV, "1")
-        .args([
-            "eval",
-            "--profile",
-            "profiles/demo",
-            "--data",
-            EXCERPT,
-            "--events",
-        ])
+        .args(["eval", "--profile"])
+        .arg(profile_dir)
+        .args(["--data", EXCERPT, "--events"])
         .arg(&file)
         .output()
         .expect("binary runs");
@@ -36,17 +31,16 @@ fn eval_events_are_the_consoles_events_sample_by_sample() {
         serde_json::from_slice(&std::fs::read(&file).expect("events file")).expect("JSON");
     let user = myopilot::session::read_epn(std::path::Path::new(EXCERPT)).expect("excerpt");
     let by_key = &written[&user.name]["testing"];
-    let mut compared = 0;
-    let mut fired = 0;
+    let (mut compared, mut fired, mut at_onset) = (0, 0, 0);
     for sample in user.split(Split::Testing) {
-        // The console: a fresh pipeline on the demo profile, one frame at a time.
-        let profile =
-            myopilot::profile::Profile::load(std::path::Path::new("profiles/demo")).expect("demo");
+        // The console: a fresh pipeline on the profile, one frame at a time.
+        let profile = myopilot::profile::Profile::load(profile_dir).expect("profile");
         let mut pipeline = myopilot::runtime::LivePipeline::new(profile).expect("pipeline");
         let mut console = Vec::new();
         for (i, frame) in sample.frames().iter().enumerate() {
-            if let Some(ev) = pipeline.push(frame, i as f64 / 200.0).and_then(|w| w.event) {
+            if let Some(ev) = pipeline.push(frame, i as f64 / 200.0).event {
                 console.push((ev.gesture, i + 1));
+                at_onset += usize::from(ev.at_onset);
             }
         }
         let eval: Vec<(Gesture, usize)> = by_key[&sample.id]
@@ -62,7 +56,51 @@ fn eval_events_are_the_consoles_events_sample_by_sample() {
         compared += 1;
         fired += console.len();
     }
-    // The check compared something: every testing sample, and some of them fired.
+    (compared, fired, at_onset)
+}
+
+#[test]
+fn eval_events_are_the_consoles_events_sample_by_sample() {
+    common::portable_kernels();
+    let scratch = tmpdir("eval-events");
+    let (compared, fired, at_onset) = compare(std::path::Path::new("profiles/demo"), &scratch);
+    // The check compared something: every testing sample, and some of them fired; the demo
+    // profile has no onset model, so the window recognizer fired them all.
     assert_eq!(compared, 6);
     assert!(fired >= 4, "{fired} events");
+    assert_eq!(at_onset, 0);
+}
+
+#[test]
+fn with_an_onset_model_eval_and_the_console_fire_the_decider_first_alike() {
+    common::portable_kernels();
+    let scratch = tmpdir("eval-events-onset");
+    // The demo profile with an onset model fitted on the excerpt's trainingSamples.
+    let dir = scratch.join("onset-profile");
+    std::fs::create_dir_all(&dir).expect("profile folder");
+    for f in ["profile.toml", "model.safetensors"] {
+        std::fs::copy(std::path::Path::new("profiles/demo").join(f), dir.join(f)).expect("copy");
+    }
+    let user = myopilot::session::read_epn(std::path::Path::new(EXCERPT)).expect("excerpt");
+    let training: Vec<_> = user.split(Split::Training).collect();
+    let model = myopilot::hgr::decider::OnsetModel::fit(
+        &training,
+        myopilot::hgr::decider::OnsetSettings::default(),
+    )
+    .expect("an onset model from the excerpt");
+    let mut profile = myopilot::profile::Profile::load(&dir).expect("copied profile");
+    profile.file.onset = Some(model);
+    std::fs::write(
+        dir.join("profile.toml"),
+        toml::to_string(&profile.file).expect("TOML"),
+    )
+    .expect("profile.toml");
+    let reloaded = myopilot::profile::Profile::load(&dir).expect("reloads");
+    assert!(reloaded.file.onset.is_some(), "[onset] round-trips");
+    let (compared, fired, at_onset) = compare(&dir, &scratch);
+    assert_eq!(compared, 6);
+    assert!(
+        at_onset >= 3,
+        "the decider fired {at_onset} of {fired} events"
+    );
 }

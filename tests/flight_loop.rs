@@ -37,7 +37,7 @@ fn run(f: &mut FlightLoop, clock: &mut f64, s: f64) -> usize {
     for _ in 0..(s / DT_S).round() as usize {
         *clock += DT_S;
         let r = f.tick(*clock, DT_S, true);
-        applied += r.windows.iter().filter(|w| w.applied).count();
+        applied += r.events.iter().filter(|e| e.applied).count();
     }
     applied
 }
@@ -89,7 +89,7 @@ fn arming_starts_from_the_hold_so_the_helicopter_does_not_jump() {
     for _ in 0..50 {
         clock += DT_S;
         let r = f.tick(clock, DT_S, true);
-        if r.windows.iter().any(|w| w.applied) {
+        if r.events.iter().any(|e| e.applied) {
             break;
         }
         assert!(
@@ -109,11 +109,7 @@ fn disarmed_the_gestures_of_the_model_change_no_setpoint() {
     for _ in 0..2000 {
         clock += DT_S;
         let r = f.tick(clock, DT_S, true);
-        events += r
-            .windows
-            .iter()
-            .filter(|w| w.output.event.is_some())
-            .count();
+        events += r.events.len();
         assert_eq!(
             r.applied_inputs, 0,
             "an input reached the Commander disarmed (I1)"

@@ -155,9 +155,9 @@ fn run(f: &mut FlightLoop, clock: &mut f64, s: f64) -> usize {
         *clock += dt_s;
         applied += f
             .tick(*clock, dt_s, true)
-            .windows
+            .events
             .iter()
-            .filter(|w| w.applied)
+            .filter(|e| e.applied)
             .count();
     }
     applied

@@ -210,6 +210,7 @@ fn profile_file(net: NetConfig, h: Hyper) -> ProfileFile {
         general: None,
         rotation: None,
         check: None,
+        onset: None,
     }
 }
 

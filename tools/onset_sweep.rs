@@ -12,19 +12,21 @@
 use anyhow::{Context, Result};
 use myopilot::hgr::onset::RestLevel;
 use myopilot::session::{read_epn, EpnSample, Split};
-use myopilot::study::onset::{replay, EventFigures, OnsetModel, OnsetSettings};
+use myopilot::study::onset::{replay, EventFigures, FeatureSet, OnsetModel, OnsetSettings};
 use myopilot::study::within::{plan, SessionIndex};
 use std::path::PathBuf;
 
 /// Points after the onset from which the gesture can be named.
-const DELTAS: [usize; 7] = [10, 20, 30, 40, 60, 100, 200];
+const DELTAS: [usize; 3] = [40, 60, 100];
 /// Points of EMG the features are taken from.
 const WINDOWS: [usize; 2] = [40, 60];
+/// Training windows' spread around the decision points.
+const SPREADS: [usize; 2] = [0, 20];
 /// SD above the rest mean at which the decider opens.
 const OPEN_SD: [f64; 1] = [3.0];
 /// The latest decision, points after the onset, and the share that decides before it (0: one
 /// fixed decision at the delta).
-const DEADLINES: [(usize, f64); 2] = [(0, 0.0), (100, 0.999)];
+const DEADLINES: [(usize, f64); 1] = [(0, 0.0)];
 
 /// One session's calibration takes and the takes scored there.
 type Session = (Vec<EpnSample>, Vec<EpnSample>);
@@ -32,18 +34,25 @@ type Session = (Vec<EpnSample>, Vec<EpnSample>);
 fn main() -> Result<()> {
     let mut k = 4usize;
     let mut cross = false;
+    let mut dump: Option<PathBuf> = None;
+    let mut network: Option<PathBuf> = None;
     let mut files = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--k" => k = args.next().context("--k N")?.parse().context("--k N")?,
             "--cross" => cross = true,
+            "--network-events" => {
+                network = Some(PathBuf::from(args.next().context("--network-events FILE")?))
+            }
+            "--dump" => dump = Some(PathBuf::from(args.next().context("--dump FILE")?)),
             _ => files.push(PathBuf::from(a)),
         }
     }
     anyhow::ensure!(!files.is_empty(), "name the participants' EPN files");
     // Per participant: (calibration takes, scored takes) per session.
     let mut splits: Vec<(String, Vec<Session>)> = Vec::new();
+    // (The sessions' scored takes keep their split and key: `--network-events` finds them so.)
     for f in &files {
         let user = read_epn(f).with_context(|| f.display().to_string())?;
         let sessions = if cross {
@@ -68,20 +77,32 @@ fn main() -> Result<()> {
             format!("within-session K = {k}")
         }
     );
+    if let Some(path) = dump {
+        return dump_rows(&splits, &path);
+    }
+    if let Some(path) = network {
+        return with_network(&splits, &path);
+    }
     // Every setting of the grid.
     let mut grid = Vec::new();
     for &(deadline_points, min_share) in &DEADLINES {
         for &open_sd in &OPEN_SD {
             for &delta_points in &DELTAS {
                 for &window_points in &WINDOWS {
-                    grid.push(OnsetSettings {
-                        delta_points,
-                        window_points,
-                        open_sd,
-                        deadline_points: deadline_points.max(delta_points),
-                        min_share,
-                        ..OnsetSettings::default()
-                    });
+                    for features in FeatureSet::ALL {
+                        for &train_spread_points in &SPREADS {
+                            grid.push(OnsetSettings {
+                                delta_points,
+                                window_points,
+                                open_sd,
+                                deadline_points: deadline_points.max(delta_points),
+                                min_share,
+                                features,
+                                train_spread_points,
+                                ..OnsetSettings::default()
+                            });
+                        }
+                    }
                 }
             }
         }
@@ -122,13 +143,15 @@ fn main() -> Result<()> {
             }
         }
         println!(
-            "open {} SD, from {} pts ({:.2} s), deadline {} pts at share {}, window {} pts: {} [first after onset: none {silent}, wrong {wrong}; never opened {unopened}; onset = label (no run) {no_run}]{}",
+            "open {} SD, from {} pts ({:.2} s), deadline {} pts at share {}, window {} pts, {:?}, spread {}: {} [first after onset: none {silent}, wrong {wrong}; never opened {unopened}; onset = label (no run) {no_run}]{}",
             settings.open_sd,
             settings.delta_points,
             settings.delta_points as f64 / 200.0,
             settings.deadline_points,
             settings.min_share,
             settings.window_points,
+            settings.features,
+            settings.train_spread_points,
             all.line(),
             if failed > 0 {
                 format!(" ({failed} sessions could not be fitted)")
@@ -137,5 +160,172 @@ fn main() -> Result<()> {
             }
         );
     }
+    Ok(())
+}
+
+/// Writes, per session, the classifier's training rows and rows at each scored gesture take's
+/// movement onset + 60 points (rest takes: every 20 points), all features, as CSV
+/// (`user,session,part,label,features...`), for trying other classifiers outside.
+fn dump_rows(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Result<()> {
+    use myopilot::hgr::onset::{labelled_onset, movement_onset};
+    use myopilot::study::onset::training_rows;
+    use std::io::Write;
+    let settings = OnsetSettings {
+        features: FeatureSet::TdCovHalves,
+        train_spread_points: 20,
+        ..OnsetSettings::default()
+    };
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let row = |out: &mut std::io::BufWriter<std::fs::File>,
+               u: &str,
+               si: usize,
+               part: &str,
+               g: myopilot::gesture::Gesture,
+               r: &[f64]|
+     -> Result<()> {
+        write!(out, "{u},{si},{part},{}", g.index())?;
+        for v in r {
+            write!(out, ",{v}")?;
+        }
+        writeln!(out)?;
+        Ok(())
+    };
+    for (u, sessions) in splits {
+        for (si, (calibration, scored)) in sessions.iter().enumerate() {
+            let refs: Vec<&EpnSample> = calibration.iter().collect();
+            let Some(rest) = RestLevel::from_takes(&refs) else {
+                continue;
+            };
+            let (rows, labels) = training_rows(&refs, settings, &rest);
+            for (r, g) in rows.iter().zip(&labels) {
+                row(&mut out, u, si, "train", *g, r)?;
+            }
+            let w = settings.window_points;
+            for s in scored {
+                let g = s.gesture.unwrap_or(myopilot::gesture::Gesture::NoGesture);
+                match labelled_onset(s).filter(|_| g != myopilot::gesture::Gesture::NoGesture) {
+                    Some(l) => {
+                        let onset = movement_onset(&s.emg, l, &rest);
+                        for delta in [40, 50, 60, 80, 100] {
+                            let end = onset + delta;
+                            if end >= w && end <= s.emg.len() {
+                                let part = format!("test{delta}");
+                                row(
+                                    &mut out,
+                                    u,
+                                    si,
+                                    &part,
+                                    g,
+                                    &settings.features.of(&s.emg[end - w..end]),
+                                )?;
+                            }
+                        }
+                    }
+                    None => {
+                        let mut end = w;
+                        while end <= s.emg.len() {
+                            row(
+                                &mut out,
+                                u,
+                                si,
+                                "rest",
+                                g,
+                                &settings.features.of(&s.emg[end - w..end]),
+                            )?;
+                            end += 20;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The decider (default settings) and the network's events from `eval --events FILE` on the
+/// same takes: each alone and merged ([`merge_events`]), the figures of each.
+fn with_network(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Result<()> {
+    for open_sd in [3.0, 4.0, 5.0, 6.0] {
+        for delta_points in [40, 60] {
+            let settings = OnsetSettings {
+                open_sd,
+                delta_points,
+                deadline_points: delta_points,
+                ..OnsetSettings::default()
+            };
+            println!("open {open_sd} SD, {delta_points} pts after the opening:");
+            with_network_at(splits, path, settings)?;
+        }
+    }
+    Ok(())
+}
+
+fn with_network_at(
+    splits: &[(String, Vec<Session>)],
+    path: &std::path::Path,
+    settings: OnsetSettings,
+) -> Result<()> {
+    use myopilot::gesture::Gesture;
+    use myopilot::study::onset::merge_events;
+    type Events = std::collections::HashMap<
+        String,
+        std::collections::HashMap<
+            String,
+            std::collections::HashMap<String, Vec<serde_json::Value>>,
+        >,
+    >;
+    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+    let all: Events = serde_json::from_str(&text).with_context(|| path.display().to_string())?;
+    let (mut alone, mut net, mut merged) = (
+        EventFigures::default(),
+        EventFigures::default(),
+        EventFigures::default(),
+    );
+    let mut missing = 0usize;
+    for (user, sessions) in splits {
+        for (calibration, scored) in sessions {
+            let refs: Vec<&EpnSample> = calibration.iter().collect();
+            let (Ok(model), Some(rest)) = (
+                OnsetModel::fit(&refs, settings),
+                RestLevel::from_takes(&refs),
+            ) else {
+                continue;
+            };
+            for s in scored {
+                let Some(list) = all
+                    .get(user)
+                    .and_then(|u| u.get(s.split.short()))
+                    .and_then(|sp| sp.get(&s.id))
+                else {
+                    missing += 1;
+                    continue;
+                };
+                let network: Vec<(Gesture, u64)> = list
+                    .iter()
+                    .filter_map(|e| {
+                        let name = e.get("gesture")?.as_str()?;
+                        let g = Gesture::ALL.into_iter().find(|g| g.name() == name)?;
+                        let p = e.get("point")?.as_u64()?;
+                        Some((g, p.saturating_sub(1)))
+                    })
+                    .collect();
+                let t = replay(&model, s, &rest);
+                alone.add(&t);
+                let as_events = |evs: Vec<myopilot::study::onset::OnsetEvent>| {
+                    let mut u = t.clone();
+                    u.events = evs;
+                    u
+                };
+                net.add(&as_events(merge_events(&[], &network)));
+                merged.add(&as_events(merge_events(&t.events, &network)));
+            }
+        }
+    }
+    if missing > 0 {
+        println!("  takes missing from {}: {missing}", path.display());
+    }
+    println!("  the decider alone: {}", alone.line());
+    println!("  the network alone (its events): {}", net.line());
+    println!("  the decider, the network correcting: {}", merged.line());
     Ok(())
 }

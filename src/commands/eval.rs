@@ -502,7 +502,15 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
                 );
             }
         }
-        let (score, answers) = hgr::score(&p.net, &testing, time_point)?;
+        let (score, mut answers) = hgr::score(&p.net, &testing, time_point)?;
+        // A profile with an onset model fires as the console does: the decider first.
+        if let Some(model) = &p.file.onset {
+            hgr::decider::onset_first_answers(
+                model,
+                user.split(myopilot::session::Split::Testing),
+                &mut answers,
+            );
+        }
         answered.push((user.name.clone(), answers));
         rows.push((user.name.clone(), 0.0, score));
     }

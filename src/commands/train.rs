@@ -212,6 +212,7 @@ pub fn train(out: &mut impl Write, args: &TrainArgs) -> Result<()> {
             true,
             &outcome.score.confusion,
         )),
+        onset: outcome.onset.clone(),
         ..myopilot::profile::ProfileFile::trained(
             &user.name,
             data.display().to_string(),

@@ -183,6 +183,15 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     if let Some(s) = app.flight.platform().status().link {
         spans.push(Span::raw(format!(" link {}", s.state.label())));
     }
+    // Which recognizer fires the events: the onset decider first (a profile with `[onset]`),
+    // or the window recognizer alone (an older profile), a second later.
+    if let Some(p) = app.pipeline() {
+        spans.push(Span::raw(if p.decides_at_onset() {
+            " events at onset"
+        } else {
+            " events by window"
+        }));
+    }
     if let Some(e) = app.pipeline().and_then(|p| p.rotation_estimate) {
         spans.push(Span::raw(format!(
             " rot {} ({:.2})",

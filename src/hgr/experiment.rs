@@ -29,6 +29,9 @@ pub struct UserOutcome {
     /// recognizer's first event of the right gesture, at stride 40 and at stride 20, seconds;
     /// samples with no right event are counted in `missed`.
     pub delays: [EventDelays; 2],
+    /// The onset decider fitted on the same training takes (None: they hold no rest to take
+    /// the rest level from, or too few windows); `answers`' events are the two recognizers'.
+    pub onset: Option<super::decider::OnsetModel>,
 }
 
 /// Onset-to-event delays measured on replayed samples.
@@ -274,8 +277,16 @@ pub fn train_and_score_checked(
             TrainError::Data(m) => TrainError::Data(format!("user {}: {m}", user.name)),
             other => other,
         })?;
+    let onset = super::decider::OnsetModel::fit(
+        &user.split(Split::Training).collect::<Vec<_>>(),
+        super::decider::OnsetSettings::default(),
+    )
+    .ok();
     let train_s = started.elapsed().as_secs_f64();
-    let (score, answers) = score(&trained.net, &testing, time_point)?;
+    let (score, mut answers) = score(&trained.net, &testing, time_point)?;
+    if let Some(model) = &onset {
+        super::decider::onset_first_answers(model, user.split(Split::Testing), &mut answers);
+    }
     let windows: usize = answers.iter().map(|a| a.response.processing_s.len()).sum();
     let per_window_s = answers
         .iter()
@@ -308,6 +319,7 @@ pub fn train_and_score_checked(
         answers,
         trained,
         per_window_s,
+        onset,
     })
 }
 

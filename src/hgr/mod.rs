@@ -1,8 +1,9 @@
 //! Hand gesture recognition: the CNN Q-network, its training (DQN as the paper states it, and a
-//! supervised baseline), EPN's post-processing and evaluation, the streaming recognizer, and
-//! what the console adapts with (rotation, recalibration, feedback learning). The offline
-//! experiments on EPN (cross-session adaptation, the on-site split, the general model, the onset
-//! decider) are a floor above, in [`crate::study`].
+//! supervised baseline), EPN's post-processing and evaluation, the streaming recognizer, the
+//! onset decider that answers before it, and what the console adapts with (rotation,
+//! recalibration, feedback learning). The offline experiments on EPN (cross-session
+//! adaptation, the on-site split, the general model, the onset decider's figures) are a floor
+//! above, in [`crate::study`].
 //! Profiles (a trained model joined with the user's command settings) live a floor above, in
 //! [`crate::profile`]; figures in [`crate::plot`].
 
@@ -10,6 +11,7 @@ pub mod adapt;
 mod agent;
 mod block;
 pub mod check;
+pub mod decider;
 mod episode;
 mod eval;
 mod experiment;

@@ -56,6 +56,9 @@ pub struct GestureEvent {
     pub window: u64,
     /// Index of the run's first window (where the gesture started, as seen by the agent).
     pub run_start: u64,
+    /// Fired by the onset decider at the movement's onset ([`crate::hgr::decider`]), not by
+    /// this recognizer from the network's windows.
+    pub at_onset: bool,
 }
 
 /// The recognizer's state between windows.
@@ -142,6 +145,7 @@ impl Recognizer {
                 confidence: share,
                 window: w,
                 run_start: self.run_start.unwrap_or(w),
+                at_onset: false,
             });
         }
         None

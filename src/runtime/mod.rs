@@ -15,5 +15,5 @@ pub mod flight;
 pub mod pipeline;
 pub mod source;
 
-pub use flight::{ArmState, Change, FlightLoop, Sight, TickReport};
-pub use pipeline::{softmax_confidence, LivePipeline, WindowOutput, RECENT_WINDOWS};
+pub use flight::{ArmState, Change, EventReport, FlightLoop, Sight, TickReport, WindowReport};
+pub use pipeline::{softmax_confidence, FrameOutput, LivePipeline, WindowOutput, RECENT_WINDOWS};

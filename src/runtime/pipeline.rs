@@ -1,9 +1,13 @@
 //! The recognition pipeline: a loaded profile running on a stream of frames — Featurizer → Q-network →
 //! Recognizer, one window at a time, with the window's Q-values, confidence, data time and the
-//! time it took. The console, the commands and the tests share it (the same code as offline
-//! training and evaluation). It sits above [`crate::profile`] and below the console.
+//! time it took; and, where the profile has an onset model (`[onset]`), the onset decider on
+//! every frame before it ([`crate::hgr::decider::OnsetFirst`]: its event at the movement's
+//! onset, the network's afterwards only where it corrects). The console, the commands and the
+//! tests share it (the same code as offline training and evaluation). It sits above
+//! [`crate::profile`] and below the console.
 
 use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::hgr::decider::{OnsetDecider, OnsetFirst};
 use crate::hgr::{q_values, GestureEvent, Recognizer, RecognizerConfig};
 use crate::profile::Profile;
 use crate::signal::{Featurizer, Frame, SignalError};
@@ -18,8 +22,6 @@ pub struct WindowOutput {
     /// Softmax of the Q-values at the greedy gesture, 0..1: how clearly the network prefers it
     /// (a monotone measure for the watchdog, not a calibrated probability).
     pub confidence: f32,
-    /// A gesture event the recognizer fired at this window.
-    pub event: Option<GestureEvent>,
     /// Wall time of featurizing and inferring this window, seconds.
     pub latency_s: f64,
     /// The window's data time: when its newest frame arrived, seconds on the console's clock
@@ -27,6 +29,16 @@ pub struct WindowOutput {
     /// it, so a window queued behind a stall is as old as its data, not as new as the tick
     /// that processed it.
     pub arrived_s: f64,
+}
+
+/// What one frame gave: the window that fell due on it, and the event fired on it (by the
+/// onset decider, or by the window's recognizer where the decider had not already named it).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrameOutput {
+    /// The window that ended at this frame.
+    pub window: Option<WindowOutput>,
+    /// The gesture event fired at this frame.
+    pub event: Option<GestureEvent>,
 }
 
 /// A loaded profile running on a stream of frames.
@@ -44,6 +56,11 @@ pub struct LivePipeline {
     /// How the rotation was estimated, for the status line.
     pub rotation_estimate: Option<crate::hgr::adapt::RotationEstimate>,
     recent: std::collections::VecDeque<crate::signal::Observation>,
+    /// The onset decider, where the profile has an onset model.
+    decider: Option<OnsetDecider>,
+    first: OnsetFirst,
+    /// Frames pushed since the last reset (the decider's and the network's common clock).
+    points: u64,
 }
 
 /// How many of the last windows' observations a pipeline keeps (the feedback learner's batch:
@@ -73,6 +90,7 @@ impl LivePipeline {
             .file
             .rotation
             .unwrap_or(crate::hgr::adapt::Rotation::IDENTITY);
+        let profile_onset = profile.file.onset.clone();
         Ok(LivePipeline {
             profile,
             featurizer,
@@ -82,20 +100,34 @@ impl LivePipeline {
             rotation,
             rotation_estimate: None,
             recent: std::collections::VecDeque::new(),
+            decider: profile_decider(&profile_onset),
+            first: OnsetFirst::default(),
+            points: 0,
         })
+    }
+
+    /// Whether events come from the onset decider first (the profile has `[onset]`), or from
+    /// the window recognizer alone (profiles older than it).
+    pub fn decides_at_onset(&self) -> bool {
+        self.decider.is_some()
     }
 
     /// Start again from rest (after a seek or a gap in the stream).
     pub fn reset(&mut self) {
         self.featurizer.reset();
-        self.recognizer.reset();
+        self.reset_recognizer();
         self.recent.clear();
+        self.points = 0;
     }
 
     /// Another model took over: the recognizer's runs (the old model's votes) start afresh; the
     /// featurizer's windows do not depend on the model and go on.
     pub fn reset_recognizer(&mut self) {
         self.recognizer.reset();
+        self.first.reset();
+        if let Some(d) = &mut self.decider {
+            d.reset();
+        }
     }
 
     /// The last windows' observations (up to [`RECENT_WINDOWS`]), oldest
@@ -109,15 +141,36 @@ impl LivePipeline {
     /// ([`WindowOutput::arrived_s`]: the window's newest frame is this one). A network error
     /// (never expected on a validated profile) gives a noGesture window with zero confidence,
     /// which the watchdog treats as unsafe.
-    pub fn push(&mut self, frame: &Frame, arrived_s: f64) -> Option<WindowOutput> {
+    pub fn push(&mut self, frame: &Frame, arrived_s: f64) -> FrameOutput {
         let started = std::time::Instant::now();
-        let obs = if self.rotation == crate::hgr::adapt::Rotation::IDENTITY {
-            self.featurizer.push(frame)
+        let turned;
+        let frame = if self.rotation == crate::hgr::adapt::Rotation::IDENTITY {
+            frame
         } else {
-            self.featurizer.push(&self.rotation.apply_frame(frame))
+            turned = self.rotation.apply_frame(frame);
+            &turned
         };
+        let point = self.points;
+        self.points += 1;
+        let onset_event = self.decider.as_mut().and_then(|d| d.push(&frame.emg));
+        if let Some(e) = onset_event {
+            self.first.decider(e.gesture, point);
+        }
+        let event = onset_event.map(|e| GestureEvent {
+            gesture: e.gesture,
+            confidence: e.confidence,
+            window: self.windows,
+            run_start: self.windows,
+            at_onset: true,
+        });
+        let obs = self.featurizer.push(frame);
         self.pending_s += started.elapsed().as_secs_f64();
-        let obs = obs?;
+        let Some(obs) = obs else {
+            return FrameOutput {
+                window: None,
+                event,
+            };
+        };
         let q = q_values(&self.profile.net, &[&obs])
             .ok()
             .and_then(|rows| rows.into_iter().next())
@@ -140,22 +193,36 @@ impl LivePipeline {
             }
             None => (Gesture::NoGesture, [0.0; GESTURE_COUNT], 0.0),
         };
-        let event = self.recognizer.push(gesture);
+        let network = self.recognizer.push(gesture);
+        // With the decider, the network's event passes only as a correction, and not on a
+        // frame where the decider fired ([`OnsetFirst::frame`]).
+        let event = match (event, network) {
+            (Some(e), _) => Some(e),
+            (None, n) if self.decider.is_none() => n,
+            (None, n) => n.filter(|e| self.first.frame(None, Some(e.gesture), point).is_some()),
+        };
         if self.recent.len() >= RECENT_WINDOWS {
             self.recent.pop_front();
         }
         self.recent.push_back(obs);
         let latency_s = std::mem::take(&mut self.pending_s) + started.elapsed().as_secs_f64();
         self.windows += 1;
-        Some(WindowOutput {
-            gesture,
-            q,
-            confidence,
+        FrameOutput {
+            window: Some(WindowOutput {
+                gesture,
+                q,
+                confidence,
+                latency_s,
+                arrived_s,
+            }),
             event,
-            latency_s,
-            arrived_s,
-        })
+        }
     }
+}
+
+/// The decider of a profile's onset model.
+fn profile_decider(model: &Option<crate::hgr::decider::OnsetModel>) -> Option<OnsetDecider> {
+    model.clone().map(OnsetDecider::new)
 }
 
 #[cfg(test)]

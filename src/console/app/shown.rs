@@ -33,27 +33,27 @@ impl App {
                 predicted: out.gesture,
                 truth: w.truth,
             });
-            if let Some(ev) = out.event {
-                self.last_event_delay = w.delay_s.map(|delay_s| EventDelay {
-                    gesture: ev.gesture,
-                    delay_s,
-                });
-                if let Some(Some(d)) = w.delay_s {
-                    // Another session starts its own median.
-                    let name = self.player().map(|p| p.name.clone());
-                    if self.session_delays.0 != name {
-                        self.session_delays = (name, Vec::new());
-                    }
-                    self.session_delays.1.push(d);
-                }
-                self.events.push_back(EventPoint {
-                    t: now,
-                    gesture: ev.gesture,
-                    confidence: ev.confidence,
-                    applied: w.applied,
-                });
-            }
             self.last_output = Some(out);
+        }
+        for e in &report.events {
+            self.last_event_delay = e.delay_s.map(|delay_s| EventDelay {
+                gesture: e.event.gesture,
+                delay_s,
+            });
+            if let Some(Some(d)) = e.delay_s {
+                // Another session starts its own median.
+                let name = self.player().map(|p| p.name.clone());
+                if self.session_delays.0 != name {
+                    self.session_delays = (name, Vec::new());
+                }
+                self.session_delays.1.push(d);
+            }
+            self.events.push_back(EventPoint {
+                t: now,
+                gesture: e.event.gesture,
+                confidence: e.event.confidence,
+                applied: e.applied,
+            });
         }
         for s in &report.imu {
             self.rate_window.push_back((now, false));

@@ -77,6 +77,7 @@ pub fn save_profile(
             true,
             &outcome.score.confusion,
         )),
+        onset: outcome.onset.clone(),
         ..crate::profile::ProfileFile::trained(
             &p.name,
             "calibration/ (recorded in the console)".into(),
@@ -136,6 +137,7 @@ pub fn save_from_general(
         general: None,
         rotation,
         check: Some(res.check.clone()),
+        onset: onset_model(&p.takes, rotation),
         ..general.file.clone()
     };
     let report = serde_json::json!({
@@ -151,6 +153,29 @@ pub fn save_from_general(
     crate::profile::Profile::save(dir, &file, &res.varmap, &report).map_err(|e| e.to_string())?;
     save_takes(&dir.join("calibration"), p)?;
     crate::profile::Profile::load(dir).map_err(|e| e.to_string())
+}
+
+/// The onset decider fitted on the takes, turned as the pipeline turns the frames it sees
+/// (`rotation`, a general model's profile); None when they hold no rest or too few windows.
+fn onset_model(
+    takes: &[Take],
+    rotation: Option<hgr::adapt::Rotation>,
+) -> Option<hgr::decider::OnsetModel> {
+    let samples: Vec<crate::session::EpnSample> = takes
+        .iter()
+        .map(|t| {
+            let s = take_as_sample(t, "onset", Split::Training);
+            match rotation {
+                Some(r) => r.apply_sample(&s),
+                None => s,
+            }
+        })
+        .collect();
+    hgr::decider::OnsetModel::fit(
+        &samples.iter().collect::<Vec<_>>(),
+        hgr::decider::OnsetSettings::default(),
+    )
+    .ok()
 }
 
 /// Each take as a session file with its span as a label (what feedback learning and a later

@@ -28,6 +28,7 @@ use super::pipeline::{LivePipeline, WindowOutput};
 use super::source::{ArrivedFrame, ArrivedImu, Player, Source, SyntheticArmband};
 use crate::control::{Attitude, Commander, HeliCommands, HeliMode, HeliSetpoint, SafetyState};
 use crate::gesture::Gesture;
+use crate::hgr::GestureEvent;
 use crate::myo::LiveArmband;
 use crate::platform::heli::station::SimHeli;
 use crate::platform::link::{LinkConfig, LinkState};
@@ -91,10 +92,22 @@ pub struct WindowReport {
     pub session_t: f64,
     /// The labelled gesture there (None: the source has no labels).
     pub truth: Option<Gesture>,
+}
+
+/// One gesture event's part of a tick's report: the onset decider's (at any frame) or the
+/// window recognizer's (at a window).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventReport {
+    /// The event.
+    pub event: GestureEvent,
+    /// Its data time: when the frame it fired at arrived, seconds on the console's clock.
+    pub data_s: f64,
+    /// The session time of that frame, seconds.
+    pub session_t: f64,
     /// The event reached the platform's mapping (armed, fresh, the watchdog active).
     pub applied: bool,
-    /// For an event on a labelled source: seconds of data time after the onset of the
-    /// labelled span of its gesture under it (None inside: a wrong event).
+    /// On a labelled source: seconds of data time after the onset of the labelled span of
+    /// its gesture under it (None inside: a wrong event).
     pub delay_s: Option<Option<f64>>,
 }
 
@@ -107,6 +120,8 @@ pub struct TickReport {
     pub imu: Vec<ArrivedImu>,
     /// The windows that fell due, in order.
     pub windows: Vec<WindowReport>,
+    /// The gesture events fired, in order.
+    pub events: Vec<EventReport>,
     /// The source's link notes (status line).
     pub notes: Vec<String>,
     /// The live armband failed and was dropped (why): the console picks a fallback source.

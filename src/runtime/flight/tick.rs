@@ -80,9 +80,11 @@ impl FlightLoop {
                     staged.push(pair);
                 }
             }
-            if let Some(w) = self.window(f, now_s, recording, &mut staged) {
-                report.applied_inputs += usize::from(w.applied);
-                report.windows.push(w);
+            let (window, event) = self.frame(f, now_s, recording, &mut staged);
+            report.windows.extend(window);
+            if let Some(e) = event {
+                report.applied_inputs += usize::from(e.applied);
+                report.events.push(e);
             }
         }
         for s in &emitted.imu {
@@ -122,53 +124,71 @@ impl FlightLoop {
         report
     }
 
-    /// One frame through the pipeline; the window's report when one falls due.
-    fn window(
+    /// One frame through the pipeline: the window's report when one falls due, and the
+    /// event's when one fires (at the onset, or at a window).
+    fn frame(
         &mut self,
         f: &ArrivedFrame,
         now_s: f64,
         recording: bool,
         staged: &mut Vec<(f64, Record)>,
-    ) -> Option<WindowReport> {
-        let out = self.pipeline.as_mut()?.push(&f.frame, f.arrived_s)?;
+    ) -> (Option<WindowReport>, Option<EventReport>) {
+        let Some(pipeline) = self.pipeline.as_mut() else {
+            return (None, None);
+        };
+        let out = pipeline.push(&f.frame, f.arrived_s);
         let labels = self.player.as_ref().filter(|p| !p.labels.is_empty());
         let truth = labels.map(|p| p.label_at(f.t).map_or(Gesture::NoGesture, |l| l.gesture));
-        // The window's data time: its newest frame's arrival.
-        let window_s = out.arrived_s;
-        let fresh = self.steer().on_window(window_s, now_s, out.confidence);
-        if recording {
-            staged.push((
-                window_s,
-                Record::Prediction {
-                    t: 0.0,
-                    gesture: out.gesture,
-                    q: out.q,
-                },
-            ));
-        }
-        let mut report = WindowReport {
-            output: out,
-            session_t: f.t,
-            truth,
-            applied: false,
-            delay_s: None,
-        };
-        let Some(ev) = out.event else {
-            return Some(report);
-        };
+        let window = out.window.map(|w| {
+            // The window's data time: its newest frame's arrival. The watchdog judges by it.
+            self.steer().on_window(w.arrived_s, now_s, w.confidence);
+            if recording {
+                staged.push((
+                    w.arrived_s,
+                    Record::Prediction {
+                        t: 0.0,
+                        gesture: w.gesture,
+                        q: w.q,
+                    },
+                ));
+            }
+            WindowReport {
+                output: w,
+                session_t: f.t,
+                truth,
+            }
+        });
+        let event = out
+            .event
+            .map(|ev| self.event(ev, f, now_s, recording, staged));
+        (window, event)
+    }
+
+    /// A gesture event fired at frame `f`: to the platform's mapping when armed and fresh
+    /// (the Commander drops a stale one), the armband's buzz, its delay on a labelled source,
+    /// and the recording.
+    fn event(
+        &mut self,
+        ev: GestureEvent,
+        f: &ArrivedFrame,
+        now_s: f64,
+        recording: bool,
+        staged: &mut Vec<(f64, Record)>,
+    ) -> EventReport {
+        let data_s = f.arrived_s;
         let before = self.platform.mode().ok();
-        // A stale window's event never reaches the mapping (nor buzzes the armband).
+        // A stale event never reaches the mapping (nor buzzes the armband).
+        let fresh = now_s - data_s <= self.steering().timeout_s();
         let active = fresh && !self.steering().safety(now_s).is_tripped();
         // Disarmed, gestures are shown but change nothing (I1).
-        report.applied =
-            self.armed() && self.steer().on_window_gesture(window_s, now_s, ev.gesture);
+        let applied = self.armed() && self.steer().on_window_gesture(data_s, now_s, ev.gesture);
         if self.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
             if let Some(l) = &self.live {
                 l.vibrate(crate::myo::protocol::Vibration::Short);
             }
         }
         // What the operator feels: how long after the labelled onset it fired.
-        report.delay_s = self
+        let delay_s = self
             .player
             .as_ref()
             .filter(|p| !p.labels.is_empty())
@@ -179,7 +199,7 @@ impl FlightLoop {
             });
         if recording {
             staged.push((
-                window_s,
+                data_s,
                 Record::Gesture {
                     t: 0.0,
                     gesture: ev.gesture,
@@ -188,7 +208,7 @@ impl FlightLoop {
             ));
             match self.platform.mode().ok() {
                 Some(after) if Some(after) != before => staged.push((
-                    window_s,
+                    data_s,
                     Record::Mode {
                         t: 0.0,
                         mode: after.label().to_lowercase(),
@@ -197,7 +217,13 @@ impl FlightLoop {
                 _ => {}
             }
         }
-        Some(report)
+        EventReport {
+            event: ev,
+            data_s,
+            session_t: f.t,
+            applied,
+            delay_s,
+        }
     }
 
     /// The platform's tick: it hands over what the Commander made (armed) or nothing; then,
