@@ -76,25 +76,7 @@ fn with_an_onset_model_eval_and_the_console_fire_the_decider_first_alike() {
     common::portable_kernels();
     let scratch = tmpdir("eval-events-onset");
     // The demo profile with an onset model fitted on the excerpt's trainingSamples.
-    let dir = scratch.join("onset-profile");
-    std::fs::create_dir_all(&dir).expect("profile folder");
-    for f in ["profile.toml", "model.safetensors"] {
-        std::fs::copy(std::path::Path::new("profiles/demo").join(f), dir.join(f)).expect("copy");
-    }
-    let user = myopilot::session::read_epn(std::path::Path::new(EXCERPT)).expect("excerpt");
-    let training: Vec<_> = user.split(Split::Training).collect();
-    let model = myopilot::hgr::decider::OnsetModel::fit(
-        &training,
-        myopilot::hgr::decider::OnsetSettings::default(),
-    )
-    .expect("an onset model from the excerpt");
-    let mut profile = myopilot::profile::Profile::load(&dir).expect("copied profile");
-    profile.file.onset = Some(model);
-    std::fs::write(
-        dir.join("profile.toml"),
-        toml::to_string(&profile.file).expect("TOML"),
-    )
-    .expect("profile.toml");
+    let dir = common::onset_profile(&scratch.join("onset-profile"));
     let reloaded = myopilot::profile::Profile::load(&dir).expect("reloads");
     assert!(reloaded.file.onset.is_some(), "[onset] round-trips");
     let (compared, fired, at_onset) = compare(&dir, &scratch);

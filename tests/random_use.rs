@@ -105,15 +105,21 @@ fn op() -> impl Strategy<Value = Op> {
     ]
 }
 
+/// The source (0..3; 3..6: the same with a profile whose onset decider fires first) and the
+/// platform.
 fn start() -> impl Strategy<Value = (u8, u8)> {
-    (0u8..3, 0u8..3)
+    (0u8..6, 0u8..3)
 }
 
 /// The console a sequence starts on: a source and a platform (heli-xbee on a port that does
 /// not exist: its link stays down, so the platform cycle meets a real radio's rules).
 fn console(source: u8, platform: u8, scratch: &std::path::Path) -> App {
     let mut options = ConsoleOptions::demo().scripted();
-    options.source = match source {
+    if source >= 3 {
+        let dir = common::onset_profile(&scratch.join("profiles").join("onset"));
+        options.profile = Some(dir.display().to_string());
+    }
+    options.source = match source % 3 {
         0 => SourceSpec::Demo,
         1 => SourceSpec::Synthetic { seed: 7 },
         _ => SourceSpec::Replay {

@@ -229,6 +229,31 @@ fn say(out: &mut impl Write, json: bool, line: &str) -> Result<()> {
     Ok(())
 }
 
+/// The console's events (the onset decider first, the window recognizer correcting), pooled
+/// over `sets`: movement onset → first right event, first events right, takes with none,
+/// events per minute of rest (the rest takes and the lead-in before each gesture's onset).
+fn print_console_events(
+    out: &mut impl Write,
+    json: bool,
+    sets: &[&hgr::event_figures::EventFigures],
+) -> Result<()> {
+    let mut all = hgr::event_figures::EventFigures::default();
+    for s in sets {
+        all.merge(s);
+    }
+    if all.takes > 0 {
+        say(
+            out,
+            json,
+            &format!(
+                "the console's events (onset decider first, where the model has one): {}",
+                all.line()
+            ),
+        )?;
+    }
+    Ok(())
+}
+
 /// The streaming recognizer's onset → event delays pooled over every replayed sample of
 /// `sets` (one per model), a line per stride (40, then 20 frames): median, 90th percentile,
 /// events, and gesture samples that never got the right event.
@@ -319,6 +344,11 @@ fn within_session_eval(
         .flat_map(|o| o.sessions.iter().map(|s| s.delays.clone()))
         .collect();
     print_delays(out, args.json, &delay_sets)?;
+    let figures: Vec<_> = outcomes
+        .iter()
+        .flat_map(|o| o.sessions.iter().map(|s| &s.console_events))
+        .collect();
+    print_console_events(out, args.json, &figures)?;
     for (what, path) in per_sample_files(args) {
         let pick = |a: &hgr::Answer| what.of(a);
         write_json_atomically(path, &study::within::responses(&outcomes, pick))?;
@@ -463,7 +493,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             }
             Ok(o)
         })?;
-        for o in outcomes {
+        for o in &outcomes {
             answered.push((o.user.clone(), o.answers.clone()));
             reports.push(outcome_report(&o, &h, time_point));
             rows.push((o.user.clone(), o.train_s, o.score.clone()));
@@ -471,6 +501,8 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             curves.push((o.user.clone(), o.trained.curve.clone()));
         }
         print_delays(out, args.json, &delay_sets)?;
+        let figures: Vec<_> = outcomes.iter().map(|o| &o.console_events).collect();
+        print_console_events(out, args.json, &figures)?;
     } else {
         let (Some(profile), Some(data)) = (&args.profile, &args.data) else {
             bail!("say what to evaluate: --profile DIR --data USER.json, or --train-each FILES...");

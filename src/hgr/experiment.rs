@@ -32,6 +32,10 @@ pub struct UserOutcome {
     /// The onset decider fitted on the same training takes (None: they hold no rest to take
     /// the rest level from, or too few windows); `answers`' events are the two recognizers'.
     pub onset: Option<super::decider::OnsetModel>,
+    /// The figures of `answers`' events (the console's: the decider first where there is an
+    /// onset model), from each testing sample's movement onset against the training takes'
+    /// rest level.
+    pub console_events: super::event_figures::EventFigures,
 }
 
 /// Onset-to-event delays measured on replayed samples.
@@ -287,6 +291,7 @@ pub fn train_and_score_checked(
     if let Some(model) = &onset {
         super::decider::onset_first_answers(model, user.split(Split::Testing), &mut answers);
     }
+    let console_events = console_event_figures(user, &answers);
     let windows: usize = answers.iter().map(|a| a.response.processing_s.len()).sum();
     let per_window_s = answers
         .iter()
@@ -320,7 +325,32 @@ pub fn train_and_score_checked(
         trained,
         per_window_s,
         onset,
+        console_events,
     })
+}
+
+/// The figures of the answers' events on `user`'s testing samples, from each one's movement
+/// onset against the rest level of the training takes (none: no figures).
+fn console_event_figures(user: &EpnUser, answers: &[Answer]) -> super::event_figures::EventFigures {
+    use super::event_figures::{EventFigures, TakeEvents};
+    let mut figures = EventFigures::default();
+    let Some(rest) =
+        super::onset::RestLevel::from_takes(&user.split(Split::Training).collect::<Vec<_>>())
+    else {
+        return figures;
+    };
+    let by_id: std::collections::HashMap<&str, &crate::session::EpnSample> = user
+        .split(Split::Testing)
+        .map(|s| (s.id.as_str(), s))
+        .collect();
+    for a in answers {
+        if let Some(s) = by_id.get(a.id.as_str()) {
+            let events: Vec<(Gesture, usize)> =
+                a.events.iter().map(|e| (e.gesture, e.point)).collect();
+            figures.add(&TakeEvents::of(s, &events, &rest));
+        }
+    }
+    figures
 }
 
 #[cfg(test)]

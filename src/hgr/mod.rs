@@ -14,6 +14,7 @@ pub mod check;
 pub mod decider;
 mod episode;
 mod eval;
+pub mod event_figures;
 mod experiment;
 pub mod feedback;
 mod net;

@@ -4,6 +4,7 @@
 
 use crate::gesture::Gesture;
 pub use crate::hgr::decider::*;
+pub use crate::hgr::event_figures::{EventFigures, TakeEvents};
 use crate::hgr::onset::{labelled_onset, movement_onset, RestLevel};
 use crate::session::EpnSample;
 
@@ -40,23 +41,6 @@ pub fn merge_events(decider: &[OnsetEvent], network: &[(Gesture, u64)]) -> Vec<O
     out
 }
 
-/// What a take's replay through a decider gave, against its movement onset.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TakeEvents {
-    /// The take's gesture.
-    pub gesture: Gesture,
-    /// Its movement onset (None: a rest take).
-    pub onset: Option<usize>,
-    /// Its labelled onset (None: a rest take).
-    pub labelled: Option<usize>,
-    /// Points in it at rest (a rest take whole, else before the movement onset).
-    pub rest_points: usize,
-    /// Every event, in order.
-    pub events: Vec<OnsetEvent>,
-    /// Decisions made (rest named included).
-    pub decisions: u64,
-}
-
 /// Replays `sample` from rest through a decider on `model`; `rest` is the level its movement
 /// onset is measured against (the user's, from their calibration takes).
 pub fn replay(model: &OnsetModel, sample: &EpnSample, rest: &RestLevel) -> TakeEvents {
@@ -73,99 +57,6 @@ pub fn replay(model: &OnsetModel, sample: &EpnSample, rest: &RestLevel) -> TakeE
         rest_points: onset.unwrap_or(sample.emg.len()),
         events,
         decisions,
-    }
-}
-
-/// The figures of many replayed takes.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct EventFigures {
-    /// Gesture takes.
-    pub takes: usize,
-    /// Of them, those whose first event at or after the movement onset is the right gesture.
-    pub first_right: usize,
-    /// Those with no right event at or after the onset.
-    pub no_right: usize,
-    /// Movement onset → first right event, seconds, one per take that has one.
-    pub delays_s: Vec<f64>,
-    /// The same from the labelled onset.
-    pub delays_from_label_s: Vec<f64>,
-    /// Events fired at rest (rest takes, and before each gesture's movement onset).
-    pub rest_events: usize,
-    /// Seconds at rest those came from.
-    pub rest_s: f64,
-}
-
-impl EventFigures {
-    /// Adds one take's replay.
-    pub fn add(&mut self, t: &TakeEvents) {
-        let rest_events = t
-            .events
-            .iter()
-            .filter(|e| (e.point as usize) < t.rest_points)
-            .count();
-        self.rest_events += rest_events;
-        self.rest_s += t.rest_points as f64 / 200.0;
-        let (Some(onset), Some(labelled)) = (t.onset, t.labelled) else {
-            return;
-        };
-        self.takes += 1;
-        let after: Vec<&OnsetEvent> = t
-            .events
-            .iter()
-            .filter(|e| e.point as usize >= onset)
-            .collect();
-        if after.first().is_some_and(|e| e.gesture == t.gesture) {
-            self.first_right += 1;
-        }
-        match after.iter().find(|e| e.gesture == t.gesture) {
-            Some(e) => {
-                self.delays_s.push((e.point as f64 - onset as f64) / 200.0);
-                self.delays_from_label_s
-                    .push((e.point as f64 - labelled as f64) / 200.0);
-            }
-            None => self.no_right += 1,
-        }
-    }
-
-    /// Pools another set.
-    pub fn merge(&mut self, o: &EventFigures) {
-        self.takes += o.takes;
-        self.first_right += o.first_right;
-        self.no_right += o.no_right;
-        self.delays_s.extend(&o.delays_s);
-        self.delays_from_label_s.extend(&o.delays_from_label_s);
-        self.rest_events += o.rest_events;
-        self.rest_s += o.rest_s;
-    }
-
-    /// Events per minute of rest.
-    pub fn rest_per_minute(&self) -> f64 {
-        if self.rest_s > 0.0 {
-            self.rest_events as f64 / (self.rest_s / 60.0)
-        } else {
-            0.0
-        }
-    }
-
-    /// One line: median and p90 delay, the first-right share, no-right takes, rest events.
-    pub fn line(&self) -> String {
-        let q = crate::hgr::median_p90(&self.delays_s);
-        let ql = crate::hgr::median_p90(&self.delays_from_label_s);
-        let pct = |a: usize| 100.0 * a as f64 / self.takes.max(1) as f64;
-        format!(
-            "{} takes: onset → first right event median {} / p90 {} (from the label {} / {}); first event right {:.1} %; no right event {} ({:.1} %); {:.2} events per minute of rest ({} in {:.1} min)",
-            self.takes,
-            q.map_or("—".into(), |q| format!("{:.3} s", q.0)),
-            q.map_or("—".into(), |q| format!("{:.3} s", q.1)),
-            ql.map_or("—".into(), |q| format!("{:.3} s", q.0)),
-            ql.map_or("—".into(), |q| format!("{:.3} s", q.1)),
-            pct(self.first_right),
-            self.no_right,
-            pct(self.no_right),
-            self.rest_per_minute(),
-            self.rest_events,
-            self.rest_s / 60.0
-        )
     }
 }
 
@@ -228,7 +119,8 @@ mod tests {
             (figures.takes, figures.first_right, figures.no_right),
             (1, 1, 0)
         );
-        assert!((figures.delays_s[0] - 0.15).abs() < 1e-12);
+        let delta_s = OnsetSettings::default().delta_points as f64 / 200.0;
+        assert!((figures.delays_s[0] - delta_s).abs() < 1e-12);
         let r = replay(
             &model,
             &sample(Gesture::NoGesture, rest(1000), None),

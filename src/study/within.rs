@@ -237,6 +237,8 @@ pub struct SessionOutcome {
     /// Onset → event delays of the streaming recognizer replaying the scored takes, at strides
     /// 40 and 20 (as the cross-session eval reports them).
     pub delays: [EventDelays; 2],
+    /// The figures of the console's events on the scored takes (the onset decider first).
+    pub console_events: crate::hgr::event_figures::EventFigures,
 }
 
 /// One user's within-session result: a model per session, scores pooled over the sessions.
@@ -310,6 +312,7 @@ pub fn train_and_score_within(
             score: o.score,
             scored,
             delays: o.delays,
+            console_events: o.console_events,
         });
     }
     let results: Vec<SampleResult> = sessions

@@ -152,3 +152,25 @@ pub fn heli_mapper(app: &myopilot::console::App) -> &myopilot::control::HeliMapp
         .mapping
         .mapper
 }
+
+/// A profile folder `dir` made of the bundled demo profile with an onset model (`[onset]`)
+/// fitted on the excerpt's trainingSamples: the console then fires the decider's events first.
+#[allow(dead_code)]
+pub fn onset_profile(dir: &std::path::Path) -> std::path::PathBuf {
+    use myopilot::hgr::decider::{OnsetModel, OnsetSettings};
+    std::fs::create_dir_all(dir).expect("profile folder");
+    for f in ["profile.toml", "model.safetensors"] {
+        std::fs::copy(std::path::Path::new("profiles/demo").join(f), dir.join(f)).expect("copy");
+    }
+    let user = myopilot::session::read_epn(std::path::Path::new(EXCERPT)).expect("excerpt");
+    let training: Vec<_> = user.split(myopilot::session::Split::Training).collect();
+    let model = OnsetModel::fit(&training, OnsetSettings::default()).expect("an onset model");
+    let mut profile = myopilot::profile::Profile::load(dir).expect("copied profile");
+    profile.file.onset = Some(model);
+    std::fs::write(
+        dir.join("profile.toml"),
+        toml::to_string(&profile.file).expect("TOML"),
+    )
+    .expect("profile.toml");
+    dir.to_path_buf()
+}
