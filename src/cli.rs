@@ -238,10 +238,12 @@ pub struct EvalArgs {
     /// A trained profile folder to score (with --data).
     #[arg(long, conflicts_with = "train_each")]
     pub profile: Option<PathBuf>,
-    /// With --train-each and --sync / --recalibrate: adapt this profile (e.g. a general
-    /// model) to each user instead of training a model per user; the rotation is found
-    /// against its [sync] reference, recalibration replays none of the user's old takes.
-    #[arg(long, requires = "train_each", conflicts_with = "general")]
+    /// With --train-each and --sync / --recalibrate / --own-sessions, or --within-session K:
+    /// adapt this profile (e.g. a general model) to each user instead of training a model per
+    /// user; the rotation is found against its [sync] reference, recalibration replays none
+    /// of the user's old takes. Refused with what it cannot serve (--online-feedback, --json,
+    /// --plot, --curves, --models).
+    #[arg(long, requires = "train_each", conflicts_with_all = ["general", "profile"])]
     pub base: Option<PathBuf>,
     /// With --train-each: user-disjoint folds (--folds): per fold a general model pretrained
     /// on the other users, the fold's users scored as new people (sync only; recalibrate
@@ -300,6 +302,8 @@ pub struct EvalArgs {
     /// come from FOLDER.recording-sessions.json beside the files' folder, else the file's own
     /// splits are the session (the first K of trainingSamples, all testingSamples scored).
     /// --responses then holds only the scored takes, each under its split and key in the file.
+    /// With --base DIR: per session the base is recalibrated on those K takes instead (and,
+    /// with --sync N, only turned by the first N waveOut takes), the same takes scored.
     #[arg(long, value_name = "K", requires = "train_each")]
     pub within_session: Option<usize>,
 }

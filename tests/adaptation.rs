@@ -583,6 +583,7 @@ fn a_session_without_a_gesture_is_left_out_of_a_within_session_recalibration() {
             &t.varmap,
             &h,
             TimePoint::First,
+            false,
             &Base::Own,
         )
     };

@@ -171,7 +171,69 @@ fn a_general_model_is_trained_streamed_and_records_its_canonical_frame() {
         "b's rotation back to the frame: {row}"
     );
     let err = fails(&["eval", "--base", p, "--train-each", d]);
-    assert!(err.contains("--sync 1 or --recalibrate K"), "{err}");
+    assert!(
+        err.contains("--sync 1, --recalibrate K or --within-session K"),
+        "{err}"
+    );
+}
+
+#[test]
+fn eval_base_refuses_in_one_line_what_it_cannot_serve() {
+    let dir = tmpdir("base-refuse");
+    let (base, svg) = (common::demo_profile(), dir.join("p.svg"));
+    let (b, svg) = (base.as_str(), svg.to_str().unwrap());
+    let models = dir.join("models");
+    let m = models.to_str().unwrap();
+    let with = |extra: &[&'static str]| -> Vec<String> {
+        [
+            "eval",
+            "--base",
+            b,
+            "--train-each",
+            EXCERPT,
+            "--recalibrate",
+            "1",
+        ]
+        .iter()
+        .chain(extra)
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let and = |mut v: Vec<String>, last: &str| {
+        v.push(last.to_string());
+        v
+    };
+    let cases: Vec<(Vec<String>, &[&str])> = vec![
+        (
+            with(&["--online-feedback", "0.5"]),
+            &["--base", "--online-feedback"],
+        ),
+        (with(&["--json"]), &["--base", "--json"]),
+        (and(with(&["--plot"]), svg), &["--base", "--plot"]),
+        (and(with(&["--curves"]), svg), &["--base", "--curves"]),
+        (and(with(&["--models"]), m), &["--base", "--models"]),
+        (with(&["--general"]), &["--base", "--general"]),
+        // A profile is scored as it is, or adapted to the users of --train-each: not both.
+        (
+            ["eval", "--base", b, "--profile", b, "--data", EXCERPT]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            &["--base", "--profile"],
+        ),
+        (
+            ["eval", "--base", b, "--data", EXCERPT]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            &["--train-each"],
+        ),
+    ];
+    for (args, named) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        common::refused_in_one_line(&args, named);
+    }
+    assert!(!Path::new(svg).exists() && !models.exists(), "nothing ran");
 }
 
 #[test]

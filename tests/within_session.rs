@@ -134,6 +134,148 @@ fn eval_within_session_refuses_k_zero_and_needs_train_each() {
     assert!(!run(&["eval", "--within-session", "1"]).status.success());
 }
 
+/// Runs the program; returns (exit code, stdout, stderr).
+fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_myopilot"))
+        .env(myopilot::hgr::PORTABLE_KERNELS_ENV, "1")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn eval_within_session_with_a_base_adapts_it_per_session_and_scores_the_same_takes() {
+    let dir = tmpdir("within-base");
+    let file = excerpt_with_index(&dir);
+    let (f, base) = (file.display().to_string(), common::demo_profile());
+    let (r, e) = (dir.join("r.json"), dir.join("e.json"));
+    let (code, stdout, stderr) = run(&[
+        "eval",
+        "--train-each",
+        &f,
+        "--within-session",
+        "1",
+        "--base",
+        &base,
+        "--sync",
+        "1",
+        "--responses",
+        r.to_str().unwrap(),
+        "--events",
+        e.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("within-session adaptation of a given base model")
+            && stdout.contains("profiles/demo"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("within-session split"), "{stdout}");
+    assert!(
+        stdout.contains("recalibrate K = 1: fine-tuning the given model"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("rotation correction from the first 1"),
+        "{stdout}"
+    );
+    // A row per adaptation for the one participant: the six takes training from scratch at
+    // K = 1 scores (the testing split: the index's one session begins with the training takes).
+    let rows: Vec<&str> = stdout.lines().filter(|l| l.starts_with("12345 ")).collect();
+    assert_eq!(rows.len(), 2, "{stdout}");
+    for row in &rows {
+        assert_eq!(row.split_whitespace().nth(1), Some("6"), "{row}");
+    }
+    assert!(
+        stderr.contains("user 1/1 12345: within-session, adapted"),
+        "{stderr}"
+    );
+    // One file per adaptation, each holding exactly the scored takes under their split.
+    let want = ["idx_1", "idx_13", "idx_19", "idx_25", "idx_31", "idx_7"];
+    for (file, per_sample) in [("r.recalibrate-1.json", "class"), ("e.sync-1.json", "")] {
+        let v: Value = serde_json::from_slice(&std::fs::read(dir.join(file)).unwrap()).unwrap();
+        let user = v["12345"].as_object().unwrap();
+        assert_eq!(user.keys().collect::<Vec<_>>(), ["testing"], "{file}");
+        let mut keys: Vec<&String> = user["testing"].as_object().unwrap().keys().collect();
+        keys.sort();
+        assert_eq!(keys, want, "{file}");
+        if !per_sample.is_empty() {
+            assert!(user["testing"]["idx_1"][per_sample].is_string(), "{file}");
+        } else {
+            assert!(user["testing"]["idx_1"].is_array(), "{file}: events");
+        }
+    }
+    assert!(
+        stdout.contains("(6 scored sample(s)) written to"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn eval_within_session_refuses_in_one_line_what_a_base_cannot_serve() {
+    let dir = tmpdir("within-base-refuse");
+    let file = excerpt_with_index(&dir);
+    let (f, base) = (file.display().to_string(), common::demo_profile());
+    let within = ["--train-each", f.as_str(), "--within-session", "1"];
+    let with_base = |extra: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> = ["eval"]
+            .iter()
+            .chain(&within)
+            .map(|s| s.to_string())
+            .collect();
+        v.extend(["--base".to_string(), base.clone()]);
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let cases: Vec<(Vec<String>, &[&str])> = vec![
+        (
+            with_base(&["--online-feedback", "0.5"]),
+            &["--base", "--online-feedback"],
+        ),
+        (
+            with_base(&["--recalibrate", "1"]),
+            &["--within-session 1", "--base", "--recalibrate"],
+        ),
+        (
+            with_base(&["--own-sessions"]),
+            &["--within-session 1", "--base", "--own-sessions"],
+        ),
+        // What --within-session alone serves, and --base does not (the rest: tests/cli_general.rs).
+        (with_base(&["--json"]), &["--base", "--json"]),
+        (with_base(&["--general"]), &["--base", "--general"]),
+        // Without a base, an adaptation is still refused: each session is trained anew.
+        (
+            ["eval"]
+                .iter()
+                .chain(&within)
+                .chain(&["--sync", "1"])
+                .map(|s| s.to_string())
+                .collect(),
+            &[
+                "--within-session trains each session anew: it takes no adaptation",
+                "--base",
+            ],
+        ),
+        // A base needs users to adapt it to.
+        (
+            ["eval", "--within-session", "1", "--base", &base]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            &["--train-each"],
+        ),
+    ];
+    for (args, named) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        common::refused_in_one_line(&args, named);
+    }
+}
+
 #[test]
 fn the_shared_index_places_every_take_of_the_16_participants() {
     let Some(data) = shared_data("the_shared_index_places_every_take_of_the_16_participants")

@@ -219,6 +219,55 @@ pub fn short_name(a: Adaptation) -> String {
     }
 }
 
+/// A base profile read for `eval --base DIR`: the profile and its sync reference (the frame
+/// users are turned to), and what it is in words.
+pub struct LoadedBase {
+    profile: Profile,
+    reference: hgr::adapt::SyncReference,
+    what: String,
+}
+
+impl LoadedBase {
+    /// Reads the profile in `dir`; one without a `[sync]` reference is refused.
+    pub fn load(dir: &Path) -> Result<LoadedBase> {
+        let p = Profile::load(dir)?;
+        let Some(reference) = p.file.sync.clone() else {
+            anyhow::bail!(
+                "{}: the profile has no [sync] reference to turn users to (train it with waveOut takes, or train --general)",
+                dir.join("profile.toml").display()
+            );
+        };
+        let what = format!(
+            "{} ({}{})",
+            dir.display(),
+            if p.file.general.is_some() {
+                "a general model, "
+            } else {
+                ""
+            },
+            p.file.trained_on
+        );
+        Ok(LoadedBase {
+            profile: p,
+            reference,
+            what,
+        })
+    }
+
+    /// The base as the adaptations take it.
+    pub fn given(&self) -> GivenBase<'_> {
+        let p = &self.profile;
+        GivenBase {
+            net: &p.net,
+            varmap: &p.varmap,
+            reference: &self.reference,
+            channels: p.file.featurizer.channels,
+            hyper: p.file.training,
+            what: self.what.clone(),
+        }
+    }
+}
+
 /// A given base model that every user is adapted from (`eval --base`, a fold's general
 /// model) instead of a model trained per user.
 pub struct GivenBase<'a> {
@@ -304,17 +353,6 @@ pub fn day_eval(
         bar.finish_and_clear();
         if !live {
             let k = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-            let scores: Vec<String> = v
-                .iter()
-                .map(|o| {
-                    format!(
-                        "{} {:.1} / {:.1} %",
-                        short_name(o.adaptation),
-                        100.0 * o.adapted.classification,
-                        100.0 * o.adapted.recognition
-                    )
-                })
-                .collect();
             let base_s = if let Some(g) = given {
                 g.what.clone()
             } else if cached {
@@ -327,7 +365,7 @@ pub fn day_eval(
                 "user {k}/{} {}: {base_s}; adapted (classification / recognition): {}",
                 files.len(),
                 user.name,
-                scores.join(", ")
+                adapted_in_words(&v)
             );
         }
         Ok((train_s, cached, v))
@@ -364,6 +402,81 @@ pub fn day_eval(
             writeln!(out, "running accuracy drawn to {}", path.display())?;
         }
     }
+    Ok(per_user)
+}
+
+/// A user's adapted scores, one per adaptation, for a progress line: `sync 1 80.0 / 75.0 %,
+/// recalibrate 2 …`.
+fn adapted_in_words(v: &[DayOutcome]) -> String {
+    v.iter()
+        .map(|o| {
+            format!(
+                "{} {:.1} / {:.1} %",
+                short_name(o.adaptation),
+                100.0 * o.adapted.classification,
+                100.0 * o.adapted.recognition
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The heading of the within-session tables.
+pub const WITHIN_TITLE: &str = "within-session split (per recording session: the adaptation's takes from its start, the rest of the session scored, as eval --within-session K scores it)";
+
+/// Each user of `files` adapted from `given` per recording session
+/// ([`myopilot::study::within::adapt_within`]; `allow_reversed` as there) for each of
+/// `adaptations`: a line per user on stderr as each finishes, then the [`WITHIN_TITLE`] and
+/// one table per adaptation. Returns one list per user (in `files` order), one outcome per
+/// adaptation, each with its answers on exactly its scored takes.
+pub fn within_eval(
+    out: &mut impl Write,
+    files: &[PathBuf],
+    given: &GivenBase<'_>,
+    adaptations: &[Adaptation],
+    time_point: TimePoint,
+    allow_reversed: bool,
+    jobs: usize,
+) -> Result<Vec<Vec<DayOutcome>>> {
+    use myopilot::study::within::{adapt_within, SessionIndex};
+    let base = Base::Given {
+        reference: given.reference,
+        channels: given.channels,
+    };
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let per_user = for_each_file(files, jobs, |path| {
+        let user = read_epn(path)?;
+        let index = SessionIndex::find_for(path)?;
+        let index = index.as_ref().map(|(_, i)| i);
+        let v = adaptations
+            .iter()
+            .map(|&a| {
+                adapt_within(
+                    &user,
+                    index,
+                    a,
+                    given.net,
+                    given.varmap,
+                    &given.hyper,
+                    time_point,
+                    allow_reversed,
+                    &base,
+                )
+                .with_context(|| format!("{}", path.display()))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        let _ = writeln!(
+            std::io::stderr(),
+            "user {n}/{} {}: within-session, adapted (classification / recognition): {}",
+            files.len(),
+            user.name,
+            adapted_in_words(&v)
+        );
+        Ok(v)
+    })?;
+    writeln!(out, "\n{WITHIN_TITLE}:")?;
+    print_tables(out, adaptations, true, &per_user)?;
     Ok(per_user)
 }
 

@@ -72,9 +72,10 @@ pub fn per_sample_files(args: &EvalArgs) -> Vec<(PerSample, &Path)> {
 }
 
 /// Writes the responses of an adaptation run (`eval --train-each … --sync K | --recalibrate
-/// K,… | --online-feedback P --responses FILE`): for each adaptation, the adapted model's
-/// answers on exactly the samples that adaptation scored (the takes used to adapt left out;
-/// online feedback scores every sample, before its feedback), in [`responses_json`]'s layout.
+/// K,… | --online-feedback P --responses FILE`, `--within-session K --base DIR`): for each
+/// adaptation, the adapted model's answers on exactly the samples that adaptation scored (the
+/// takes used to adapt left out; online feedback scores every sample, before its feedback),
+/// each under the split it has in the user's file (`testing`, but for within-session takes).
 /// One adaptation: FILE; several: one file each, named by [`adaptation_responses_path`].
 /// `per_user`: one list per user, one outcome per adaptation in `adaptations` order.
 pub fn write_day_responses(
@@ -88,9 +89,9 @@ pub fn write_day_responses(
         let mut responses = serde_json::Map::new();
         let mut samples = 0;
         for o in per_user.iter().filter_map(|v| v.get(k)) {
-            let (user, v) = answers_json(&o.user, &o.answers, what);
             samples += o.answers.len();
-            responses.insert(user, v);
+            let v = study::within::takes_json(&o.answers, |a| what.of(a));
+            responses.insert(o.user.clone(), v);
         }
         let file = if adaptations.len() == 1 {
             path.to_path_buf()
@@ -335,6 +336,90 @@ fn within_session_eval(
     Ok(())
 }
 
+/// `eval --train-each FILES --within-session K --base DIR [--sync N]`: per recording session,
+/// the base recalibrated on its first K takes of each gesture (and, with `--sync N`, only
+/// turned by its first N waveOut takes), the rest of the session scored: the takes
+/// [`within_session_eval`] scores at K (at N for the sync), so the figures sit beside training
+/// from scratch. The within-session tables as `eval --general` prints them, and the scored
+/// takes' responses and events with `--responses` / `--events` (one file per adaptation).
+fn within_session_base_eval(
+    out: &mut impl Write,
+    args: &EvalArgs,
+    k: usize,
+    files: &[PathBuf],
+    jobs: usize,
+    base: &super::adapt::LoadedBase,
+) -> Result<()> {
+    use study::day::Adaptation;
+    // `--sync N` when given (checked as any run checks it), then the recalibration at K.
+    let mut adaptations = args.day.adaptations()?;
+    adaptations.push(Adaptation::Recalibrate(k));
+    let given = base.given();
+    writeln!(
+        out,
+        "within-session adaptation of a given base model: {}; per recording session, recalibrated on its first {k} take(s) of each gesture, the rest of the session scored (the takes eval --within-session {k} scores){}",
+        given.what,
+        match args.day.sync {
+            Some(n) => format!("; --sync {n}: only turned by its first {n} waveOut take(s), the rest after {n} take(s) of each gesture scored"),
+            None => String::new(),
+        }
+    )?;
+    let per_user = super::adapt::within_eval(
+        out,
+        files,
+        &given,
+        &adaptations,
+        args.time_point,
+        args.day.allow_reversed,
+        jobs,
+    )?;
+    for (what, path) in per_sample_files(args) {
+        write_day_responses(out, path, what, &adaptations, &per_user)?;
+    }
+    Ok(())
+}
+
+/// Refuses, before anything runs, what `--base DIR` cannot serve: one line naming the options.
+/// The base is adapted (`--sync`, `--recalibrate`, `--own-sessions`, `--within-session K`),
+/// never trained here and never the user's own.
+fn refuse_with_base(args: &EvalArgs, dir: &Path) -> Result<()> {
+    let d = dir.display();
+    let day = &args.day;
+    if day.online_feedback.is_some() {
+        bail!("--base {d} --online-feedback: online feedback adapts each user's own model (its calibration takes are its check), not a given one");
+    }
+    if let Some(k) = args.within_session {
+        if !day.recalibrate.is_empty() {
+            bail!("--within-session {k} --base {d} --recalibrate: with --within-session the base is recalibrated on K = {k} takes of each gesture; leave --recalibrate out (--sync N adds the rotation alone)");
+        }
+        if day.own_sessions {
+            bail!("--within-session {k} --base {d} --own-sessions: within one session there are no earlier sessions to fine-tune on");
+        }
+    }
+    let unserved = [
+        (args.json, "--json", "the adaptation tables are text only"),
+        (
+            args.plot.is_some(),
+            "--plot",
+            "an adaptation run draws no confusion matrix",
+        ),
+        (
+            args.curves.is_some(),
+            "--curves",
+            "the base is adapted, not trained: no training curves",
+        ),
+        (
+            day.models.is_some(),
+            "--models",
+            "every user starts from the given base: no per-user base model to keep",
+        ),
+    ];
+    if let Some((_, flag, why)) = unserved.iter().find(|(given, _, _)| *given) {
+        bail!("--base {d} {flag}: {why}");
+    }
+    Ok(())
+}
+
 /// `eval`: a profile scored on a user's testingSamples, or the user-specific protocol over
 /// many users (`--train-each`, with its adaptation runs in [`super::adapt`]); the score table
 /// and confusion matrix, or JSON.
@@ -359,11 +444,28 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             })
             .clamp(1, files.len().max(1));
         let adaptations = args.day.adaptations()?;
-        if let Some(k) = args.within_session {
-            if !adaptations.is_empty() {
-                bail!("--within-session trains each session anew: it takes no adaptation");
+        if let Some(dir) = &args.base {
+            refuse_with_base(args, dir)?;
+            if adaptations.is_empty() && args.within_session.is_none() {
+                bail!(
+                    "--base {}: say how each user adapts it: --sync 1, --recalibrate K or --within-session K",
+                    dir.display()
+                );
             }
-            return within_session_eval(out, args, k, &files, jobs, &settings);
+        }
+        let base = args
+            .base
+            .as_deref()
+            .map(super::adapt::LoadedBase::load)
+            .transpose()?;
+        if let Some(k) = args.within_session {
+            return match &base {
+                Some(base) => within_session_base_eval(out, args, k, &files, jobs, base),
+                None if !adaptations.is_empty() => bail!(
+                    "--within-session trains each session anew: it takes no adaptation (--base DIR adapts a given model instead)"
+                ),
+                None => within_session_eval(out, args, k, &files, jobs, &settings),
+            };
         }
         if args.general {
             return super::general::fold_eval(out, args, &files, &settings, jobs);
@@ -371,42 +473,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         if args.day.own_sessions && args.base.is_none() {
             bail!("--own-sessions fine-tunes a given base model: with --base PROFILE or --general");
         }
-        let base = match &args.base {
-            Some(dir) => {
-                if adaptations.is_empty() {
-                    bail!(
-                        "--base {}: say how each user adapts it: --sync 1 or --recalibrate K",
-                        dir.display()
-                    );
-                }
-                let p = myopilot::profile::Profile::load(dir)?;
-                let Some(reference) = p.file.sync.clone() else {
-                    bail!(
-                        "{}: the profile has no [sync] reference to turn users to (train it with waveOut takes, or train --general)",
-                        dir.join("profile.toml").display()
-                    );
-                };
-                Some((p, reference))
-            }
-            None => None,
-        };
-        let given = base.as_ref().map(|(p, reference)| super::adapt::GivenBase {
-            net: &p.net,
-            varmap: &p.varmap,
-            reference,
-            channels: p.file.featurizer.channels,
-            hyper: p.file.training,
-            what: format!(
-                "{} ({}{})",
-                args.base.as_deref().unwrap_or(Path::new("")).display(),
-                if p.file.general.is_some() {
-                    "a general model, "
-                } else {
-                    ""
-                },
-                p.file.trained_on
-            ),
-        });
+        let given = base.as_ref().map(super::adapt::LoadedBase::given);
         if !adaptations.is_empty() {
             let per_user = super::adapt::day_eval(
                 out,

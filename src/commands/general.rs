@@ -573,12 +573,13 @@ pub fn fold_eval(
         if within_adaptations.is_empty() {
             continue;
         }
-        all_within.extend(within_eval(
+        all_within.extend(super::adapt::within_eval(
             out,
             &held,
             &given,
             &within_adaptations,
             args.time_point,
+            day.allow_reversed,
             jobs,
         )?);
     }
@@ -591,7 +592,8 @@ pub fn fold_eval(
     if !within_adaptations.is_empty() {
         writeln!(
             out,
-            "\n{WITHIN_TITLE}, all {} held-out users:",
+            "\n{}, all {} held-out users:",
+            super::adapt::WITHIN_TITLE,
             all_within.len()
         )?;
         super::adapt::print_tables(out, &within_adaptations, true, &all_within)?;
@@ -600,47 +602,4 @@ pub fn fold_eval(
         super::eval::write_day_responses(out, path, what, &adaptations, &all)?;
     }
     Ok(())
-}
-
-const WITHIN_TITLE: &str = "within-session split (per recording session: the adaptation's takes from its start, the rest of the session scored, as eval --within-session K scores it)";
-
-/// The within-session tables of one fold: each held-out user adapted from `given` per
-/// recording session ([`myopilot::study::within::adapt_within`]), one table per adaptation.
-fn within_eval(
-    out: &mut impl Write,
-    held: &[PathBuf],
-    given: &super::adapt::GivenBase<'_>,
-    adaptations: &[myopilot::study::day::Adaptation],
-    time_point: myopilot::hgr::TimePoint,
-    jobs: usize,
-) -> Result<Vec<Vec<myopilot::study::day::DayOutcome>>> {
-    use myopilot::study::within::{adapt_within, SessionIndex};
-    let base = myopilot::study::day::Base::Given {
-        reference: given.reference,
-        channels: given.channels,
-    };
-    let per_user = super::shared::for_each_file(held, jobs, |path| {
-        let user = read_epn(path)?;
-        let index = SessionIndex::find_for(path)?;
-        let index = index.as_ref().map(|(_, i)| i);
-        adaptations
-            .iter()
-            .map(|&a| {
-                adapt_within(
-                    &user,
-                    index,
-                    a,
-                    given.net,
-                    given.varmap,
-                    &given.hyper,
-                    time_point,
-                    &base,
-                )
-                .with_context(|| format!("{}", path.display()))
-            })
-            .collect::<Result<Vec<_>>>()
-    })?;
-    writeln!(out, "\n{WITHIN_TITLE}:")?;
-    super::adapt::print_tables(out, adaptations, true, &per_user)?;
-    Ok(per_user)
 }

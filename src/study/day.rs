@@ -64,13 +64,37 @@ pub struct DayOutcome {
     /// Online feedback: updates kept, updates reverted by the calibration guard, and resets to
     /// the model as loaded by the prequential check.
     pub updates: Option<(usize, usize, usize)>,
-    /// The adapted model's answer on each scored sample, in file order: exactly the samples of
-    /// `adapted` (the takes used to adapt are not among them), for EPN's evaluator
-    /// (`eval --responses`), so anyone can check the figures. Online feedback: the answer of
-    /// the model in use when the sample came, before its feedback. Left out of the JSON report
-    /// (the responses file holds them).
+    /// The adapted model's answer on each scored sample, in file order, with the split the
+    /// sample has in the user's file (testing, but for a within-session run's takes): exactly
+    /// the samples of `adapted` (the takes used to adapt are not among them), for EPN's
+    /// evaluator (`eval --responses`), so anyone can check the figures. Online feedback: the
+    /// answer of the model in use when the sample came, before its feedback. Left out of the
+    /// JSON report (the responses file holds them).
     #[serde(skip)]
-    pub answers: Vec<Answer>,
+    pub answers: Vec<ScoredTake>,
+}
+
+/// One scored take: the answer, and the split the take has in the user's file (its key is
+/// only unique within that split).
+#[derive(Debug, Clone)]
+pub struct ScoredTake {
+    /// The take's split in the file.
+    pub split: Split,
+    /// The model's answer and its verdict.
+    pub answer: Answer,
+}
+
+impl ScoredTake {
+    /// Answers on samples of the testing split (a cross-session run scores only those).
+    fn testing(answers: Vec<Answer>) -> Vec<ScoredTake> {
+        answers
+            .into_iter()
+            .map(|answer| ScoredTake {
+                split: Split::Testing,
+                answer,
+            })
+            .collect()
+    }
 }
 
 impl DayOutcome {
@@ -91,7 +115,7 @@ impl DayOutcome {
             adapt_s,
             running: None,
             updates: None,
-            answers,
+            answers: ScoredTake::testing(answers),
         }
     }
 }
@@ -396,6 +420,6 @@ fn online_feedback(
         adapt_s,
         running: Some((frozen_curve, adapted_curve)),
         updates: Some((learner.kept, learner.reverted, learner.resets)),
-        answers,
+        answers: ScoredTake::testing(answers),
     })
 }

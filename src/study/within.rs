@@ -7,6 +7,7 @@
 //! does not cover is EPN-612 style, within-session by construction: the first K takes of each
 //! gesture of its trainingSamples calibrate, its testingSamples are scored.
 
+pub use super::day::ScoredTake;
 use super::day::{adapt_and_score, Adaptation, Base, DayOutcome};
 use crate::gesture::{Gesture, GESTURE_COUNT};
 use crate::hgr::{
@@ -211,16 +212,6 @@ pub fn plan(
     Ok(plans)
 }
 
-/// One scored take: the answer, and the split the take has in the user's file (its key is
-/// only unique within that split).
-#[derive(Debug, Clone)]
-pub struct ScoredTake {
-    /// The take's split in the file.
-    pub split: Split,
-    /// The model's answer and its verdict.
-    pub answer: Answer,
-}
-
 /// One session's model and its scores.
 #[derive(Debug, Clone)]
 pub struct SessionOutcome {
@@ -330,8 +321,10 @@ pub fn train_and_score_within(
 /// [`train_and_score_within`] trains on; sync K: the first K waveOut takes among them — and
 /// the rest of the session ([`plan`]'s scored takes at K) is scored, so the figures sit beside
 /// per-user training from scratch on the same takes. The sessions' scores are pooled; the
-/// rotation is the first session's. A session missing a gesture is left out of recalibration
-/// (it takes every gesture). Online feedback is refused (it adapts a user's own model).
+/// rotation is the first session's; each answer keeps the split its take has in the user's
+/// file. A session missing a gesture is left out of recalibration (it takes every gesture).
+/// Online feedback and own sessions are refused (only the session's own takes are there).
+/// `allow_reversed`: the rotation may also reverse the pod order, as in [`adapt_and_score`].
 #[allow(clippy::too_many_arguments)]
 pub fn adapt_within(
     user: &EpnUser,
@@ -341,6 +334,7 @@ pub fn adapt_within(
     varmap: &VarMap,
     hyper: &Hyper,
     time_point: TimePoint,
+    allow_reversed: bool,
     base: &Base<'_>,
 ) -> Result<DayOutcome, WithinError> {
     let k = match adaptation {
@@ -388,17 +382,22 @@ pub fn adapt_within(
                 })
                 .collect(),
         };
-        let o = adapt_and_score(
+        let mut o = adapt_and_score(
             &session_user,
             net,
             varmap,
             hyper,
             adaptation,
             time_point,
-            false,
+            allow_reversed,
             base,
         )?;
-        if o.adapted.samples != p.scored.len() {
+        let answered_in_order = o.answers.len() == p.scored.len()
+            && o.answers
+                .iter()
+                .zip(&p.scored)
+                .all(|(t, s)| t.answer.id == s.id);
+        if o.adapted.samples != p.scored.len() || !answered_in_order {
             return Err(WithinError::Split {
                 user: user.name.clone(),
                 why: format!(
@@ -408,6 +407,10 @@ pub fn adapt_within(
                     p.scored.len()
                 ),
             });
+        }
+        // Each take back under the split it has in the file (the session was all testing).
+        for (t, s) in o.answers.iter_mut().zip(&p.scored) {
+            t.split = s.split;
         }
         parts.push(o);
     }
@@ -436,28 +439,41 @@ pub fn adapt_within(
 /// EPN evaluator responses for within-session runs: `{"<user>": {"training": {"idx_N":
 /// response}, "testing": {…}}}`, each scored take under the split and key it has in the user's
 /// file (so its truth can be looked up there), calibration takes left out; a split with no
-/// scored take is left out.
+/// scored take is left out ([`takes_json`] per user).
 pub fn responses(
     outcomes: &[WithinOutcome],
     pick: impl Fn(&Answer) -> serde_json::Value,
 ) -> serde_json::Value {
-    let mut all = serde_json::Map::new();
-    for o in outcomes {
-        let mut splits: BTreeMap<&str, serde_json::Map<String, serde_json::Value>> =
-            BTreeMap::new();
-        for t in o.sessions.iter().flat_map(|s| &s.scored) {
-            splits
-                .entry(t.split.short())
-                .or_default()
-                .insert(t.answer.id.clone(), pick(&t.answer));
-        }
-        let user: serde_json::Map<String, serde_json::Value> = splits
+    let all: serde_json::Map<String, serde_json::Value> = outcomes
+        .iter()
+        .map(|o| {
+            let takes = o.sessions.iter().flat_map(|s| &s.scored);
+            (o.user.clone(), takes_json(takes, &pick))
+        })
+        .collect();
+    serde_json::Value::Object(all)
+}
+
+/// One user's scored takes in the EPN evaluator's layout, `{"training": {"idx_N": …},
+/// "testing": {…}}`: each take's `pick` under the split and key it has in the user's file; a
+/// split with no scored take left out.
+pub fn takes_json<'a>(
+    takes: impl IntoIterator<Item = &'a ScoredTake>,
+    pick: impl Fn(&Answer) -> serde_json::Value,
+) -> serde_json::Value {
+    let mut splits: BTreeMap<&str, serde_json::Map<String, serde_json::Value>> = BTreeMap::new();
+    for t in takes {
+        splits
+            .entry(t.split.short())
+            .or_default()
+            .insert(t.answer.id.clone(), pick(&t.answer));
+    }
+    serde_json::Value::Object(
+        splits
             .into_iter()
             .map(|(k, v)| (k.to_string(), serde_json::Value::Object(v)))
-            .collect();
-        all.insert(o.user.clone(), serde_json::Value::Object(user));
-    }
-    serde_json::Value::Object(all)
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -487,6 +503,17 @@ mod tests {
             SessionIndex::parse(&serde_json::json!({ user.name.clone(): text }).to_string())
                 .unwrap();
         (user, index)
+    }
+
+    /// A tiny supervised network, one pass: seconds to train.
+    fn tiny() -> Hyper {
+        Hyper {
+            method: crate::hgr::Method::Supervised,
+            filters: 2,
+            epochs: 1,
+            batch: 16,
+            ..Hyper::paper()
+        }
     }
 
     fn count(takes: &[EpnSample], g: Gesture) -> usize {
@@ -575,17 +602,74 @@ mod tests {
         // Session 2 (the testing split) loses every `open` take.
         user.samples
             .retain(|s| !(s.split == Split::Testing && s.gesture == Some(Gesture::Open)));
-        let hyper = Hyper {
-            method: crate::hgr::Method::Supervised,
-            filters: 2,
-            epochs: 1,
-            batch: 16,
-            ..Hyper::paper()
-        };
+        let hyper = tiny();
         let o = train_and_score_within(&user, Some(&index), 2, &hyper, TimePoint::First).unwrap();
         assert_eq!(o.sessions.len(), 2);
         assert_eq!(o.sessions[1].calibration, 10);
         assert_eq!(o.sessions[1].scored.len(), 5);
+    }
+
+    #[test]
+    fn a_within_session_adaptation_answers_each_scored_take_under_its_own_split() {
+        let (user, index) = user_and_index();
+        let hyper = tiny();
+        let channels = crate::hgr::channels_for(&user);
+        let mut f = crate::signal::Featurizer::new(crate::signal::FeaturizerConfig {
+            channels,
+            ..crate::signal::FeaturizerConfig::default()
+        })
+        .unwrap();
+        let training = crate::hgr::episodes(&user, Split::Training, &mut f);
+        let t = crate::hgr::train(
+            &training,
+            hyper.net_config(channels.count()),
+            &hyper,
+            |_| {},
+        )
+        .unwrap();
+        let reference = crate::hgr::adapt::reference_from(
+            &user.split(Split::Training).collect::<Vec<_>>(),
+            Gesture::WaveOut,
+        )
+        .unwrap();
+        let base = Base::Given {
+            reference: &reference,
+            channels,
+        };
+        // Session 1 is the file's training split, session 2 its testing split: each scores
+        // the two takes of each gesture after its first, under the split they have in the file.
+        let mut want: Vec<(Split, String)> = plan(&user, Some(&index), 1)
+            .unwrap()
+            .iter()
+            .flat_map(|p| p.scored.iter().map(|s| (s.split, s.id.clone())))
+            .collect();
+        want.sort();
+        for a in [Adaptation::Sync(1), Adaptation::Recalibrate(1)] {
+            let o = adapt_within(
+                &user,
+                Some(&index),
+                a,
+                &t.net,
+                &t.varmap,
+                &hyper,
+                TimePoint::First,
+                false,
+                &base,
+            )
+            .unwrap();
+            assert_eq!(o.adapted.samples, 24, "{a:?}");
+            let mut got: Vec<(Split, String)> = o
+                .answers
+                .iter()
+                .map(|t| (t.split, t.answer.id.clone()))
+                .collect();
+            got.sort();
+            assert_eq!(got, want, "{a:?}");
+            let r = takes_json(&o.answers, |a| serde_json::json!(a.result.classified));
+            for split in [Split::Training, Split::Testing] {
+                assert_eq!(r[split.short()].as_object().unwrap().len(), 12, "{r}");
+            }
+        }
     }
 
     #[test]

@@ -152,3 +152,35 @@ pub fn heli_mapper(app: &myopilot::console::App) -> &myopilot::control::HeliMapp
         .mapping
         .mapper
 }
+
+/// Runs the program on `args` (from the checkout, portable kernels) and asserts that it refused
+/// them before running anything: a failure exit, nothing on stdout, and one line on stderr that
+/// names each of `named`.
+pub fn refused_in_one_line(args: &[&str], named: &[&str]) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_myopilot"))
+        .env(myopilot::hgr::PORTABLE_KERNELS_ENV, "1")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(!out.status.success(), "{args:?} should fail\n{stdout}");
+    assert!(stdout.is_empty(), "{args:?}: nothing runs\n{stdout}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{args:?}: one line\n{stderr}");
+    for n in named {
+        assert!(lines[0].contains(n), "{args:?}: names {n}: {stderr}");
+    }
+}
+
+/// The bundled demo profile (the excerpt's participant; its model has a `[sync]` reference),
+/// by its full path: the base the `eval --base` tests adapt or are refused with.
+pub fn demo_profile() -> String {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("profiles/demo")
+        .display()
+        .to_string()
+}
