@@ -183,15 +183,6 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     if let Some(s) = app.flight.platform().status().link {
         spans.push(Span::raw(format!(" link {}", s.state.label())));
     }
-    // Which recognizer fires the events: the onset decider first (a profile with `[onset]`),
-    // or the window recognizer alone (an older profile), a second later.
-    if let Some(p) = app.pipeline() {
-        spans.push(Span::raw(if p.decides_at_onset() {
-            " events at onset"
-        } else {
-            " events by window"
-        }));
-    }
     if let Some(e) = app.pipeline().and_then(|p| p.rotation_estimate) {
         spans.push(Span::raw(format!(
             " rot {} ({:.2})",
@@ -236,6 +227,17 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
         if app.imu_rate_hz > 0.0 {
             spans.push(Span::raw(format!(" IMU {:.0} Hz", app.imu_rate_hz)));
         }
+    }
+    // Which recognizer fires the events: the onset decider first (a profile with `[onset]`),
+    // or the window recognizer alone (an older profile), a second later. Last: left out
+    // whole where the line has no room for it.
+    if let Some(p) = app.pipeline() {
+        spans.push(sep());
+        spans.push(Span::raw(if p.decides_at_onset() {
+            "events at onset"
+        } else {
+            "events by window"
+        }));
     }
     if !app.config.deterministic {
         if let Some(l) = app.latency_s {
