@@ -16,11 +16,15 @@ fn main() -> ExitCode {
     };
     myopilot::alloc::keep_freed_memory();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-        // candle's CPU kernels gain nothing from a second thread on this network's small
-        // matrices (measured: the same epoch time, one core spinning); one thread per job
-        // lets `eval --train-each` train users side by side instead. Set before candle starts
-        // its pool; nothing else runs yet.
-        std::env::set_var("RAYON_NUM_THREADS", "1");
+        // One model trained alone (`train` for one user) splits its convolutions over every
+        // core (the kernels give the same bits on any thread count; docs/results.md, training
+        // speed). Everything else keeps one thread: `eval --train-each` and the general model
+        // train users side by side, and the console keeps a core for its loop. Set before
+        // candle starts its pool; nothing else runs yet.
+        let alone = matches!(&cli.command, Some(cli::Command::Train(t)) if !t.general);
+        if !alone {
+            std::env::set_var("RAYON_NUM_THREADS", "1");
+        }
     }
     // The console logs to a file of its own (commands::console): stderr is its screen.
     match commands::run(cli, &matches) {
