@@ -562,7 +562,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         })?;
         for o in &outcomes {
             answered.push((o.user.clone(), o.answers.clone()));
-            reports.push(outcome_report(&o, &h, time_point));
+            reports.push(outcome_report(o, &h, time_point));
             rows.push((o.user.clone(), o.train_s, o.score.clone()));
             delay_sets.push(o.delays.clone());
             curves.push((o.user.clone(), o.trained.curve.clone()));

@@ -134,7 +134,7 @@ pub fn covariance_features(window: &[[f32; EMG_CHANNELS]]) -> [f64; PAIRS] {
     c += SMatrix::<f64, EMG_CHANNELS, EMG_CHANNELS>::identity() * 1e-4;
     let eig = c.symmetric_eigen();
     let logs = eig.eigenvalues.map(|v| v.max(1e-12).ln());
-    let l = &eig.eigenvectors
+    let l = eig.eigenvectors
         * SMatrix::<f64, EMG_CHANNELS, EMG_CHANNELS>::from_diagonal(&logs)
         * eig.eigenvectors.transpose();
     let mut out = [0.0; PAIRS];
