@@ -16,15 +16,12 @@ fn main() -> ExitCode {
     };
     myopilot::alloc::keep_freed_memory();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-        // One model trained alone (`train` for one user) splits its convolutions over every
-        // core (the kernels give the same bits on any thread count; docs/results.md, training
-        // speed). Everything else keeps one thread: `eval --train-each` and the general model
-        // train users side by side, and the console keeps a core for its loop. Set before
-        // candle starts its pool; nothing else runs yet.
-        let alone = matches!(&cli.command, Some(cli::Command::Train(t)) if !t.general);
-        if !alone {
-            std::env::set_var("RAYON_NUM_THREADS", "1");
-        }
+        // One thread a job: `eval --train-each` and the general model train users side by
+        // side, and the console keeps a core for its loop. One model trained alone on two
+        // threads was slower still (2026-12-25: 24.6 / 26.7 s against 19.7 / 23.2 s for one
+        // user's `train`, the same bits: docs/experiments.md), though the convolutions split.
+        // Set before candle starts its pool; nothing else runs yet.
+        std::env::set_var("RAYON_NUM_THREADS", "1");
     }
     // The console logs to a file of its own (commands::console): stderr is its screen.
     match commands::run(cli, &matches) {
