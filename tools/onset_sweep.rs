@@ -10,9 +10,11 @@
 //! ```
 
 use anyhow::{Context, Result};
+use myopilot::hgr::decider::{FeatureSet, OnsetModel, OnsetSettings};
+use myopilot::hgr::event_figures::EventFigures;
 use myopilot::hgr::onset::RestLevel;
 use myopilot::session::{read_epn, EpnSample, Split};
-use myopilot::study::onset::{replay, EventFigures, FeatureSet, OnsetModel, OnsetSettings};
+use myopilot::study::onset::replay;
 use myopilot::study::within::{plan, SessionIndex};
 use std::path::PathBuf;
 
@@ -167,8 +169,8 @@ fn main() -> Result<()> {
 /// movement onset + 60 points (rest takes: every 20 points), all features, as CSV
 /// (`user,session,part,label,features...`), for trying other classifiers outside.
 fn dump_rows(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Result<()> {
+    use myopilot::hgr::decider::training_rows;
     use myopilot::hgr::onset::{labelled_onset, movement_onset};
-    use myopilot::study::onset::training_rows;
     use std::io::Write;
     let settings = OnsetSettings {
         features: FeatureSet::TdCovHalves,
@@ -311,7 +313,7 @@ fn with_network_at(
                     .collect();
                 let t = replay(&model, s, &rest);
                 alone.add(&t);
-                let as_events = |evs: Vec<myopilot::study::onset::OnsetEvent>| {
+                let as_events = |evs: Vec<myopilot::hgr::decider::OnsetEvent>| {
                     let mut u = t.clone();
                     u.events = evs;
                     u

@@ -6,7 +6,7 @@
 //! corrects. The console, `eval` and the study's figures (`crate::study::onset`) run this code.
 
 use super::onset::{labelled_onset, movement_onset, Envelope, RestLevel, RUN_POINTS};
-use crate::gesture::{Gesture, GESTURE_COUNT};
+use crate::gesture::Gesture;
 use crate::session::EpnSample;
 use crate::signal::EMG_CHANNELS;
 use serde::{Deserialize, Serialize};
@@ -286,8 +286,10 @@ pub struct OnsetSettings {
     /// The LDA's covariance shrinkage (0..1).
     pub shrinkage: f64,
     /// The decider opens when the envelope stays above the rest mean plus this many SD for
-    /// [`RUN_POINTS`] (lower than the measuring rule's [`crate::hgr::onset::REST_SD`]: a weak gesture still opens
-    /// a decision, and the classifier's rest class answers a false opening).
+    /// [`RUN_POINTS`]. By default the measuring rule's own [`crate::hgr::onset::REST_SD`]:
+    /// lower levels open on weak gestures too, but fire more at rest and name more of them
+    /// wrong, where the network behind the decider answers a take that never opens
+    /// (`docs/experiments.md`, 2026-12-25).
     pub open_sd: f64,
     /// From `delta_points` on the classifier is asked every [`RECHECK_POINTS`]; it decides
     /// when its share for the class it names reaches `min_share`, and at the latest
@@ -655,9 +657,6 @@ pub fn onset_first_events(
     }
     out
 }
-
-/// Gesture classes the decider can name (the six, rest included).
-pub const CLASSES: usize = GESTURE_COUNT;
 
 #[cfg(test)]
 mod tests {

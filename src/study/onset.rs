@@ -3,8 +3,8 @@
 //! onset; `tools/onset_sweep.rs` reports them. The decider itself is in [`crate::hgr::decider`].
 
 use crate::gesture::Gesture;
-pub use crate::hgr::decider::*;
-pub use crate::hgr::event_figures::{EventFigures, TakeEvents};
+use crate::hgr::decider::{OnsetDecider, OnsetEvent, OnsetFirst, OnsetModel};
+use crate::hgr::event_figures::TakeEvents;
 use crate::hgr::onset::{labelled_onset, movement_onset, RestLevel};
 use crate::session::EpnSample;
 
@@ -63,6 +63,8 @@ pub fn replay(model: &OnsetModel, sample: &EpnSample, rest: &RestLevel) -> TakeE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hgr::decider::OnsetSettings;
+    use crate::hgr::event_figures::EventFigures;
     use crate::hgr::onset::tests::rest;
     use crate::signal::EMG_CHANNELS;
 
