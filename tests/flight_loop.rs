@@ -328,3 +328,66 @@ fn the_stop_holds_the_travel_where_the_body_comes_to_rest_not_the_target() {
         "held at the rest point {rest:+.1}°, not the target {target:+.1}°: {sent:?}"
     );
 }
+
+/// With an onset model in the profile, the decider's events reach the helicopter between the
+/// network's windows, armed only: disarmed they are shown and change nothing (I1), and the
+/// network's event on the same movement only confirms them (no second event).
+#[test]
+fn with_an_onset_model_events_fire_between_windows_and_move_it_only_armed() {
+    common::portable_kernels();
+    let scratch = common::tmpdir("flight-onset");
+    let dir = common::onset_profile(&scratch.join("onset"));
+    let profile = myopilot::profile::Profile::load(&dir).expect("onset profile");
+    let mut f = FlightLoop::new(
+        FlightSetup {
+            platform: &HELI_SIM,
+            ..FlightSetup::simulated()
+        },
+        Some(demo_player().expect("bundled demo")),
+        None,
+        Some(("onset".to_string(), profile)),
+    );
+    assert!(f.pipeline().is_some_and(|p| p.decides_at_onset()));
+    let mut clock = 0.0;
+    f.disarm_by_operator();
+    // Disarmed: events fire (some at the onset, between windows) and none is applied.
+    let (mut at_onset, mut between) = (0, 0);
+    for _ in 0..2000 {
+        clock += DT_S;
+        let r = f.tick(clock, DT_S, true);
+        assert_eq!(
+            r.applied_inputs, 0,
+            "an input reached the Commander disarmed (I1)"
+        );
+        for e in &r.events {
+            assert!(!e.applied);
+            at_onset += usize::from(e.event.at_onset);
+            // A window ends at the event's frame only when its data time is a window's.
+            between += usize::from(!r.windows.iter().any(|w| w.output.arrived_s == e.data_s));
+        }
+    }
+    assert!(
+        at_onset >= 2,
+        "{at_onset} events at the onset in 20 s of the demo"
+    );
+    assert!(
+        between >= 1,
+        "the decider fires between the network's windows"
+    );
+    // Armed: the decider's events reach the mapping.
+    f.arm(None).expect("arms");
+    let mut applied_at_onset = 0;
+    for _ in 0..3000 {
+        clock += DT_S;
+        let r = f.tick(clock, DT_S, true);
+        applied_at_onset += r
+            .events
+            .iter()
+            .filter(|e| e.applied && e.event.at_onset)
+            .count();
+    }
+    assert!(
+        applied_at_onset >= 1,
+        "no event at the onset reached the helicopter armed"
+    );
+}
