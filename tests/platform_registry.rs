@@ -27,7 +27,7 @@ const RAIL_M: f64 = 0.5;
 const SPEED_MPS: f64 = 0.5;
 
 /// Gestures → the carriage's target position.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct SliderMapping {
     target_m: f64,
     /// Where the carriage is (the safe command holds it there).

@@ -249,14 +249,19 @@ fn dump_rows(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Resul
 fn with_network(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Result<()> {
     for open_sd in [3.0, 4.0, 5.0, 6.0] {
         for delta_points in [40, 60] {
-            let settings = OnsetSettings {
-                open_sd,
-                delta_points,
-                deadline_points: delta_points,
-                ..OnsetSettings::default()
-            };
-            println!("open {open_sd} SD, {delta_points} pts after the opening:");
-            with_network_at(splits, path, settings)?;
+            for abstain_below in [0.0, 0.9, 0.99, 0.999] {
+                let settings = OnsetSettings {
+                    open_sd,
+                    delta_points,
+                    deadline_points: delta_points,
+                    abstain_below,
+                    ..OnsetSettings::default()
+                };
+                println!(
+                    "open {open_sd} SD, {delta_points} pts after the opening, abstaining below a share of {abstain_below}:"
+                );
+                with_network_at(splits, path, settings)?;
+            }
         }
     }
     Ok(())

@@ -126,8 +126,9 @@ impl Watchdog {
     }
 }
 
-/// A platform's command mapping, as the [`Commander`] drives it.
-pub trait Mapping {
+/// A platform's command mapping, as the [`Commander`] drives it. Clone: a correction puts
+/// back the mapping as it was before the event it replaces ([`Commander::on_corrected_gesture`]).
+pub trait Mapping: Clone {
     /// What the platform is sent.
     type Command: Copy + PartialEq + std::fmt::Debug;
     /// Apply one recognised gesture.
@@ -206,6 +207,9 @@ pub struct Commander<M: Mapping> {
     /// [`Commander::on_window_gesture`], [`Commander::on_attitude_from`]).
     pub stale: StaleCounts,
     was_tripped: bool,
+    /// The mapping before the last gesture event it applied, and the command that event left:
+    /// what a correction of that event restores, while nothing else has changed the command.
+    undo: Option<(M, M::Command)>,
 }
 
 impl<M: Mapping> Commander<M> {
@@ -218,6 +222,7 @@ impl<M: Mapping> Commander<M> {
             watchdog: Watchdog::new(watchdog),
             stale: StaleCounts::default(),
             was_tripped: true,
+            undo: None,
         }
     }
 
@@ -262,8 +267,33 @@ impl<M: Mapping> Commander<M> {
         if self.watchdog.state(now_s).is_tripped() {
             return false;
         }
+        let before = self.mapping.clone();
         self.mapping.on_gesture(gesture);
+        self.undo = Some((before, self.mapping.current()));
         true
+    }
+
+    /// A gesture event that replaces the last one (the network correcting the onset decider,
+    /// [`crate::hgr::GestureEvent::corrects`]), as [`Commander::on_window_gesture`] judges it:
+    /// the mapping goes back to where it was before the replaced event, if its command is
+    /// still the one that event left (nothing else moved it since: no attitude, no safe state,
+    /// no other gesture), and the gesture is applied. Returns whether it reached the mapping.
+    pub fn on_corrected_gesture(&mut self, data_s: f64, now_s: f64, gesture: Gesture) -> bool {
+        if !self.watchdog.is_fresh(data_s, now_s) || self.watchdog.state(now_s).is_tripped() {
+            return self.on_window_gesture(data_s, now_s, gesture);
+        }
+        if let Some((before, left)) = self.undo.take() {
+            if self.mapping.current() == left {
+                self.mapping = before;
+            }
+        }
+        self.on_window_gesture(data_s, now_s, gesture)
+    }
+
+    /// Forgets what a correction would restore (the mapping was moved otherwise: the safe
+    /// state, the hold, an arming).
+    pub fn forget_undo(&mut self) {
+        self.undo = None;
     }
 
     /// The forearm's attitude at `t_s`; ignored while the watchdog is tripped.
@@ -410,6 +440,44 @@ mod tests {
             c.watchdog.is_fresh(1.1, 1.0),
             "jitter ahead of the clock is fresh"
         );
+    }
+
+    #[test]
+    fn a_correction_undoes_the_event_it_replaces_while_nothing_else_moved_it() {
+        let mut c = heli();
+        assert!(c.on_window(0.0, 0.0, 0.9));
+        // The decider's pinch, then the network's open correcting it: as the open alone.
+        assert!(c.on_window_gesture(0.0, 0.0, Gesture::Pinch));
+        assert!(c.on_corrected_gesture(0.0, 0.0, Gesture::Open));
+        let mut alone = heli();
+        assert!(alone.on_window(0.0, 0.0, 0.9));
+        assert!(alone.on_window_gesture(0.0, 0.0, Gesture::Open));
+        assert_eq!(c.mapping.current(), alone.mapping.current());
+        // A correction replaces the last event, whichever it was: the open once.
+        assert!(c.on_corrected_gesture(0.0, 0.0, Gesture::Open));
+        assert_eq!(c.mapping.current(), alone.mapping.current());
+        // A plain event after it is one more step.
+        assert!(c.on_window_gesture(0.0, 0.0, Gesture::Open));
+        assert_eq!(c.mapping.current().elevation_deg, 10.0);
+        // Something moved the mapping between (the safe state): nothing is undone.
+        let mut moved = heli();
+        assert!(moved.on_window(0.0, 0.0, 0.9));
+        assert!(moved.on_window_gesture(0.0, 0.0, Gesture::WaveIn));
+        moved.mapping.make_safe();
+        let safe = moved.mapping.current();
+        assert!(moved.on_corrected_gesture(0.0, 0.0, Gesture::Open));
+        let mut expected = moved.mapping.clone();
+        expected.make_safe();
+        expected.on_gesture(Gesture::Open);
+        assert_ne!(safe, expected.current());
+        assert_eq!(moved.mapping.current(), expected.current());
+        // Forgotten (an arming): the correction is a plain event.
+        let mut armed = heli();
+        assert!(armed.on_window(0.0, 0.0, 0.9));
+        assert!(armed.on_window_gesture(0.0, 0.0, Gesture::Open));
+        armed.forget_undo();
+        assert!(armed.on_corrected_gesture(0.0, 0.0, Gesture::Open));
+        assert_eq!(armed.mapping.current().elevation_deg, 10.0);
     }
 
     #[test]

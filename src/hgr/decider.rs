@@ -297,6 +297,11 @@ pub struct OnsetSettings {
     pub deadline_points: usize,
     /// The share (0..1) a class needs before the deadline.
     pub min_share: f64,
+    /// At the deadline, a gesture named with a share (0..1) below this is not fired: the
+    /// decider holds until rest and leaves the movement to the network behind it (0.99,
+    /// chosen on the first eight participants: `docs/experiments.md`, 2026-12-25).
+    #[serde(default)]
+    pub abstain_below: f64,
     /// The features the classifier reads.
     #[serde(default)]
     pub features: FeatureSet,
@@ -320,6 +325,7 @@ impl Default for OnsetSettings {
             open_sd: 6.0,
             deadline_points: 60,
             min_share: 0.0,
+            abstain_below: 0.99,
             features: FeatureSet::TdCov,
             train_spread_points: 0,
         }
@@ -549,7 +555,8 @@ impl OnsetDecider {
         } else {
             State::Held { quiet: 0 }
         };
-        (gesture != Gesture::NoGesture).then_some(OnsetEvent {
+        let unsure = f64::from(confidence) < s.abstain_below;
+        (gesture != Gesture::NoGesture && !unsure).then_some(OnsetEvent {
             gesture,
             confidence,
             point,
@@ -567,24 +574,42 @@ pub const CONFIRM_POINTS: u64 = 500;
 /// another gesture than the last event, or the same one more than [`CONFIRM_POINTS`] after it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct OnsetFirst {
-    last: Option<(Gesture, u64)>,
+    /// The last event that passed: its gesture, point, and whether the decider fired it.
+    last: Option<(Gesture, u64, bool)>,
+}
+
+/// What [`OnsetFirst`] makes of the network's event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NetworkEvent {
+    /// It names the decider's gesture for the same movement: it confirms, nothing fires.
+    Confirms,
+    /// It fires, as a new event.
+    New,
+    /// It fires and replaces the decider's event for the same movement, which named another
+    /// gesture: what that event did should be undone first.
+    Corrects,
 }
 
 impl OnsetFirst {
     /// The decider fired `gesture` at `point`: it passes.
     pub fn decider(&mut self, gesture: Gesture, point: u64) {
-        self.last = Some((gesture, point));
+        self.last = Some((gesture, point, true));
     }
 
-    /// The network's recognizer fired `gesture` at `point`: whether it passes.
-    pub fn network(&mut self, gesture: Gesture, point: u64) -> bool {
-        let confirms = self
+    /// The network's recognizer fired `gesture` at `point`: whether it passes, and as what.
+    pub fn network(&mut self, gesture: Gesture, point: u64) -> NetworkEvent {
+        let recent = self
             .last
-            .is_some_and(|(g, at)| g == gesture && point.saturating_sub(at) <= CONFIRM_POINTS);
-        if !confirms {
-            self.last = Some((gesture, point));
+            .filter(|(_, at, _)| point.saturating_sub(*at) <= CONFIRM_POINTS);
+        let verdict = match recent {
+            Some((g, _, _)) if g == gesture => NetworkEvent::Confirms,
+            Some((_, _, true)) => NetworkEvent::Corrects,
+            _ => NetworkEvent::New,
+        };
+        if verdict != NetworkEvent::Confirms {
+            self.last = Some((gesture, point, false));
         }
-        !confirms
+        verdict
     }
 
     /// Forgets the last event (a seek, a new source).
@@ -600,12 +625,16 @@ impl OnsetFirst {
         decider: Option<Gesture>,
         network: Option<Gesture>,
         point: u64,
-    ) -> Option<Gesture> {
+    ) -> Option<(Gesture, NetworkEvent)> {
         if let Some(g) = decider {
             self.decider(g, point);
-            return Some(g);
+            return Some((g, NetworkEvent::New));
         }
-        network.filter(|&g| self.network(g, point))
+        let g = network?;
+        match self.network(g, point) {
+            NetworkEvent::Confirms => None,
+            v => Some((g, v)),
+        }
     }
 }
 
@@ -651,7 +680,7 @@ pub fn onset_first_events(
             next.next();
         }
         let n = next.peek().filter(|(_, p)| *p == point).map(|(g, _)| *g);
-        if let Some(g) = first.frame(d, n, i as u64) {
+        if let Some((g, _)) = first.frame(d, n, i as u64) {
             out.push((g, point));
         }
     }
@@ -664,17 +693,43 @@ mod tests {
 
     #[test]
     fn the_network_confirms_the_deciders_gesture_and_corrects_another() {
+        use NetworkEvent::*;
         let mut f = OnsetFirst::default();
         f.decider(Gesture::Fist, 100);
-        assert!(!f.network(Gesture::Fist, 300), "the same gesture confirms");
-        assert!(f.network(Gesture::Open, 320), "another corrects");
-        assert!(!f.network(Gesture::Open, 400));
+        assert_eq!(
+            f.network(Gesture::Fist, 300),
+            Confirms,
+            "the same gesture confirms"
+        );
+        assert_eq!(
+            f.network(Gesture::Open, 320),
+            Corrects,
+            "another corrects the decider"
+        );
+        assert_eq!(f.network(Gesture::Open, 400), Confirms);
+        assert_eq!(
+            f.network(Gesture::Pinch, 450),
+            New,
+            "the network's own: not a correction"
+        );
         // Long after, the same gesture is a new event.
-        assert!(f.network(Gesture::Open, 400 + CONFIRM_POINTS + 1));
+        assert_eq!(f.network(Gesture::Pinch, 450 + CONFIRM_POINTS + 1), New);
+        f.decider(Gesture::Fist, 2000);
+        assert_eq!(
+            f.network(Gesture::Open, 2000 + CONFIRM_POINTS + 1),
+            New,
+            "too late to correct"
+        );
         f.reset();
-        assert!(
-            f.network(Gesture::Open, 1000),
+        assert_eq!(
+            f.network(Gesture::Open, 3000),
+            New,
             "nothing to confirm after a reset"
+        );
+        // One event a frame: the decider's.
+        assert_eq!(
+            f.frame(Some(Gesture::Fist), Some(Gesture::Open), 4000),
+            Some((Gesture::Fist, New))
         );
     }
 }

@@ -59,6 +59,9 @@ pub struct GestureEvent {
     /// Fired by the onset decider at the movement's onset ([`crate::hgr::decider`]), not by
     /// this recognizer from the network's windows.
     pub at_onset: bool,
+    /// Replaces the onset decider's event for the same movement, which named another gesture
+    /// ([`crate::hgr::decider::NetworkEvent::Corrects`]): the platform undoes that one first.
+    pub corrects: bool,
 }
 
 /// The recognizer's state between windows.
@@ -146,6 +149,7 @@ impl Recognizer {
                 window: w,
                 run_start: self.run_start.unwrap_or(w),
                 at_onset: false,
+                corrects: false,
             });
         }
         None

@@ -42,6 +42,10 @@ pub trait Steer {
     fn on_window(&mut self, data_s: f64, now_s: f64, confidence: f32) -> bool;
     /// A gesture event of that window; returns whether it reached the mapping.
     fn on_window_gesture(&mut self, data_s: f64, now_s: f64, gesture: Gesture) -> bool;
+    /// A gesture event that corrects the last one ([`Commander::on_corrected_gesture`]).
+    fn on_corrected_gesture(&mut self, data_s: f64, now_s: f64, gesture: Gesture) -> bool;
+    /// Forgets what a correction would restore ([`Commander::forget_undo`]).
+    fn forget_undo(&mut self);
     /// The forearm's attitude from an IMU sample that arrived at `data_s`; returns whether it
     /// reached the mapping.
     fn on_attitude_from(&mut self, data_s: f64, now_s: f64, attitude: Attitude) -> bool;
@@ -64,6 +68,12 @@ impl<M: Mapping> Steer for Commander<M> {
     fn on_window_gesture(&mut self, data_s: f64, now_s: f64, gesture: Gesture) -> bool {
         Commander::on_window_gesture(self, data_s, now_s, gesture)
     }
+    fn on_corrected_gesture(&mut self, data_s: f64, now_s: f64, gesture: Gesture) -> bool {
+        Commander::on_corrected_gesture(self, data_s, now_s, gesture)
+    }
+    fn forget_undo(&mut self) {
+        Commander::forget_undo(self)
+    }
     fn on_attitude_from(&mut self, data_s: f64, now_s: f64, attitude: Attitude) -> bool {
         Commander::on_attitude_from(self, data_s, now_s, attitude)
     }
@@ -74,6 +84,7 @@ impl<M: Mapping> Steer for Commander<M> {
         self.watchdog.config.confidence_floor
     }
     fn make_safe(&mut self) {
+        Commander::forget_undo(self);
         self.mapping.make_safe();
     }
     fn stale(&self) -> StaleCounts {

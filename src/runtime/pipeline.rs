@@ -7,7 +7,7 @@
 //! [`crate::profile`] and below the console.
 
 use crate::gesture::{Gesture, GESTURE_COUNT};
-use crate::hgr::decider::{OnsetDecider, OnsetFirst};
+use crate::hgr::decider::{NetworkEvent, OnsetDecider, OnsetFirst};
 use crate::hgr::{q_values, GestureEvent, Recognizer, RecognizerConfig};
 use crate::profile::Profile;
 use crate::signal::{Featurizer, Frame, SignalError};
@@ -162,6 +162,7 @@ impl LivePipeline {
             window: self.windows,
             run_start: self.windows,
             at_onset: true,
+            corrects: false,
         });
         let obs = self.featurizer.push(frame);
         self.pending_s += started.elapsed().as_secs_f64();
@@ -199,7 +200,13 @@ impl LivePipeline {
         let event = match (event, network) {
             (Some(e), _) => Some(e),
             (None, n) if self.decider.is_none() => n,
-            (None, n) => n.filter(|e| self.first.frame(None, Some(e.gesture), point).is_some()),
+            (None, n) => n.and_then(|e| {
+                let (_, verdict) = self.first.frame(None, Some(e.gesture), point)?;
+                Some(GestureEvent {
+                    corrects: verdict == NetworkEvent::Corrects,
+                    ..e
+                })
+            }),
         };
         if self.recent.len() >= RECENT_WINDOWS {
             self.recent.pop_front();

@@ -28,7 +28,7 @@ pub fn merge_events(decider: &[OnsetEvent], network: &[(Gesture, u64)]) -> Vec<O
                 out.push(*e);
             }
         } else if let Some(&(gesture, point)) = n.next() {
-            if first.network(gesture, point) {
+            if first.network(gesture, point) != crate::hgr::decider::NetworkEvent::Confirms {
                 out.push(OnsetEvent {
                     gesture,
                     confidence: 1.0,

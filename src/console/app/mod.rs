@@ -189,8 +189,8 @@ pub struct App {
     pub events: VecDeque<EventPoint>,
     /// The last event's delay after its labelled onset (only when the source has labels).
     pub last_event_delay: Option<EventDelay>,
-    /// The right events' delays (seconds) since the session named here began replaying:
-    /// Operate shows their running median beside the last one.
+    /// The right events' delays (seconds) since the session and profile named here ("SESSION
+    /// with PROFILE") began: Operate shows their running median beside the last one.
     pub session_delays: (Option<String>, Vec<f64>),
     /// Platform chart history.
     pub history: VecDeque<HistoryPoint>,

@@ -41,8 +41,11 @@ impl App {
                 delay_s,
             });
             if let Some(Some(d)) = e.delay_s {
-                // Another session starts its own median.
-                let name = self.player().map(|p| p.name.clone());
+                // Another session, or another profile (another recognizer), starts its own
+                // median.
+                let name = self
+                    .player()
+                    .map(|p| format!("{} with {}", p.name, self.profile_name()));
                 if self.session_delays.0 != name {
                     self.session_delays = (name, Vec::new());
                 }

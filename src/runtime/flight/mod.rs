@@ -437,6 +437,8 @@ impl FlightLoop {
             ));
         }
         self.follow_hold();
+        // A correction never reaches back before the arming (I2).
+        self.steer().forget_undo();
         self.arm = ArmState::Armed;
         Ok(())
     }
@@ -481,6 +483,7 @@ impl FlightLoop {
             self.swapped_unsaid = true;
         }
         self.follow_hold();
+        self.steer().forget_undo();
     }
 
     /// What the operator sees now (I4): hidden while armed disarms.

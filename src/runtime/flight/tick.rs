@@ -181,7 +181,14 @@ impl FlightLoop {
         let fresh = now_s - data_s <= self.steering().timeout_s();
         let active = fresh && !self.steering().safety(now_s).is_tripped();
         // Disarmed, gestures are shown but change nothing (I1).
-        let applied = self.armed() && self.steer().on_window_gesture(data_s, now_s, ev.gesture);
+        // A correction of the onset decider's event undoes that event first (the Commander
+        // checks that nothing else moved the mapping since).
+        let applied = self.armed()
+            && if ev.corrects {
+                self.steer().on_corrected_gesture(data_s, now_s, ev.gesture)
+            } else {
+                self.steer().on_window_gesture(data_s, now_s, ev.gesture)
+            };
         if self.vibrate_on_gesture && active && ev.gesture != Gesture::NoGesture {
             if let Some(l) = &self.live {
                 l.vibrate(crate::myo::protocol::Vibration::Short);
