@@ -30,6 +30,29 @@ impl TakeEvents {
     /// A take's `events` (gesture, 1-based point, as `eval --events` writes them) against its
     /// movement onset, measured against `rest`.
     pub fn of(sample: &EpnSample, events: &[(Gesture, usize)], rest: &RestLevel) -> TakeEvents {
+        let events = events
+            .iter()
+            .map(|&(gesture, point)| {
+                let point = point.saturating_sub(1) as u64;
+                OnsetEvent {
+                    gesture,
+                    confidence: 1.0,
+                    point,
+                    onset_point: point,
+                }
+            })
+            .collect();
+        TakeEvents::from_decider(sample, events, 0, rest)
+    }
+
+    /// A take's events as a decider fired them (0-based points), with its `decisions`,
+    /// against its movement onset, measured against `rest`.
+    pub fn from_decider(
+        sample: &EpnSample,
+        events: Vec<OnsetEvent>,
+        decisions: u64,
+        rest: &RestLevel,
+    ) -> TakeEvents {
         let gesture = sample.gesture.unwrap_or(Gesture::NoGesture);
         let labelled = labelled_onset(sample).filter(|_| gesture != Gesture::NoGesture);
         let onset = labelled.map(|l| movement_onset(&sample.emg, l, rest));
@@ -38,19 +61,8 @@ impl TakeEvents {
             onset,
             labelled,
             rest_points: onset.unwrap_or(sample.emg.len()),
-            events: events
-                .iter()
-                .map(|&(gesture, point)| {
-                    let point = point.saturating_sub(1) as u64;
-                    OnsetEvent {
-                        gesture,
-                        confidence: 1.0,
-                        point,
-                        onset_point: point,
-                    }
-                })
-                .collect(),
-            decisions: 0,
+            events,
+            decisions,
         }
     }
 }

@@ -5,7 +5,7 @@
 use crate::gesture::Gesture;
 use crate::hgr::decider::{OnsetDecider, OnsetEvent, OnsetFirst, OnsetModel};
 use crate::hgr::event_figures::TakeEvents;
-use crate::hgr::onset::{labelled_onset, movement_onset, RestLevel};
+use crate::hgr::onset::RestLevel;
 use crate::session::EpnSample;
 
 /// The two recognizers together on one take, as [`OnsetFirst`] orders them live: `decider`'s
@@ -46,18 +46,7 @@ pub fn merge_events(decider: &[OnsetEvent], network: &[(Gesture, u64)]) -> Vec<O
 pub fn replay(model: &OnsetModel, sample: &EpnSample, rest: &RestLevel) -> TakeEvents {
     let mut d = OnsetDecider::new(model.clone());
     let events: Vec<OnsetEvent> = sample.emg.iter().filter_map(|f| d.push(f)).collect();
-    let decisions = d.decisions();
-    let gesture = sample.gesture.unwrap_or(Gesture::NoGesture);
-    let labelled = labelled_onset(sample).filter(|_| gesture != Gesture::NoGesture);
-    let onset = labelled.map(|l| movement_onset(&sample.emg, l, rest));
-    TakeEvents {
-        gesture,
-        onset,
-        labelled,
-        rest_points: onset.unwrap_or(sample.emg.len()),
-        events,
-        decisions,
-    }
+    TakeEvents::from_decider(sample, events, d.decisions(), rest)
 }
 
 #[cfg(test)]
