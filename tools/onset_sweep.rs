@@ -250,17 +250,24 @@ fn with_network(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Re
     for open_sd in [3.0, 4.0, 5.0, 6.0] {
         for delta_points in [40, 60] {
             for abstain_below in [0.0, 0.9, 0.99, 0.999] {
-                let settings = OnsetSettings {
-                    open_sd,
-                    delta_points,
-                    deadline_points: delta_points,
-                    abstain_below,
-                    ..OnsetSettings::default()
-                };
-                println!(
-                    "open {open_sd} SD, {delta_points} pts after the opening, abstaining below a share of {abstain_below}:"
-                );
-                with_network_at(splits, path, settings)?;
+                // Deciding at the delay when sure (min_share), else looking again until the
+                // deadline, then abstaining below abstain_below.
+                for (deadline_points, min_share) in
+                    [(delta_points, 0.0), (delta_points + 20, 0.99), (delta_points + 40, 0.99)]
+                {
+                    let settings = OnsetSettings {
+                        open_sd,
+                        delta_points,
+                        deadline_points,
+                        min_share,
+                        abstain_below,
+                        ..OnsetSettings::default()
+                    };
+                    println!(
+                        "open {open_sd} SD, {delta_points} pts after the opening (sure: share {min_share}, else up to {deadline_points} pts), abstaining below a share of {abstain_below}:"
+                    );
+                    with_network_at(splits, path, settings)?;
+                }
             }
         }
     }
