@@ -244,6 +244,10 @@ impl ProfileFile {
             c.validate()
                 .map_err(|m| invalid(path, format!("[imu] {m}")))?;
         }
+        if let Some(o) = &self.onset {
+            o.validate()
+                .map_err(|m| invalid(path, format!("[onset] {m}")))?;
+        }
         if let Some(r) = &self.rotation {
             if usize::from(r.shift) >= crate::signal::EMG_CHANNELS {
                 return Err(invalid(

@@ -252,9 +252,11 @@ fn with_network(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Re
             for abstain_below in [0.0, 0.9, 0.99, 0.999] {
                 // Deciding at the delay when sure (min_share), else looking again until the
                 // deadline, then abstaining below abstain_below.
-                for (deadline_points, min_share) in
-                    [(delta_points, 0.0), (delta_points + 20, 0.99), (delta_points + 40, 0.99)]
-                {
+                for (deadline_points, min_share) in [
+                    (delta_points, 0.0),
+                    (delta_points + 20, 0.99),
+                    (delta_points + 40, 0.99),
+                ] {
                     let settings = OnsetSettings {
                         open_sd,
                         delta_points,

@@ -83,6 +83,16 @@ pub enum FeatureSet {
 }
 
 impl FeatureSet {
+    /// The length of the vector [`FeatureSet::of`] gives.
+    pub fn dims(self) -> usize {
+        match self {
+            FeatureSet::Td => FEATURES,
+            FeatureSet::TdCov => FEATURES + PAIRS,
+            FeatureSet::TdHalves => 3 * FEATURES,
+            FeatureSet::TdCovHalves => 3 * FEATURES + PAIRS,
+        }
+    }
+
     /// Every set, for sweeps.
     pub const ALL: [FeatureSet; 4] = [
         FeatureSet::Td,
@@ -361,6 +371,62 @@ impl OnsetModel {
             settings,
             lda,
         })
+    }
+}
+
+impl OnsetModel {
+    /// Whether a model read from a profile can run: the classifier's shapes agree with its
+    /// features, every number is finite, and the settings are in range. Err: what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let s = &self.settings;
+        let dims = s.features.dims();
+        let lda = &self.lda;
+        if lda.classes.is_empty()
+            || lda.weights.len() != lda.classes.len()
+            || lda.bias.len() != lda.classes.len()
+        {
+            return Err(format!(
+                "{} classes, {} weight rows and {} biases: one of each per class",
+                lda.classes.len(),
+                lda.weights.len(),
+                lda.bias.len()
+            ));
+        }
+        if lda.scale.len() != dims || lda.weights.iter().any(|w| w.len() != dims) {
+            return Err(format!(
+                "the {:?} features are {dims} numbers; the classifier's rows are not",
+                s.features
+            ));
+        }
+        let finite = lda
+            .weights
+            .iter()
+            .flatten()
+            .chain(&lda.bias)
+            .all(|v| v.is_finite())
+            && lda
+                .scale
+                .iter()
+                .all(|(m, sd)| m.is_finite() && sd.is_finite() && *sd > 0.0);
+        let rest_ok = self.rest.mean.is_finite() && self.rest.sd.is_finite() && self.rest.sd >= 0.0;
+        if !(finite && rest_ok) {
+            return Err("a number that is not finite (or a zero scale)".into());
+        }
+        if !(2..=400).contains(&s.window_points)
+            || s.delta_points > 400
+            || s.deadline_points > 800
+            || s.release_points > 800
+            || !(0.0..=1.0).contains(&s.shrinkage)
+            || !(0.0..=1.0).contains(&s.min_share)
+            || !(0.0..=1.0).contains(&s.abstain_below)
+            || !(s.open_sd.is_finite() && s.open_sd >= 0.0)
+        {
+            return Err(
+                "a setting out of range (points: window 2..400, delta ≤ 400, deadline and release ≤ 800; shares and shrinkage 0..1)"
+                    .into(),
+            );
+        }
+        Ok(())
     }
 }
 
@@ -690,6 +756,39 @@ pub fn onset_first_events(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_model_read_from_a_profile_is_checked() {
+        let model = |weights: Vec<Vec<f64>>| OnsetModel {
+            rest: RestLevel {
+                mean: 0.01,
+                sd: 0.002,
+            },
+            settings: OnsetSettings::default(),
+            lda: Lda {
+                classes: vec![Gesture::NoGesture, Gesture::Fist],
+                bias: vec![0.0, 0.0],
+                scale: vec![(0.0, 1.0); FeatureSet::TdCov.dims()],
+                weights,
+            },
+        };
+        let dims = FeatureSet::TdCov.dims();
+        assert_eq!(model(vec![vec![0.1; dims]; 2]).validate(), Ok(()));
+        assert!(model(vec![vec![0.1; dims - 1]; 2]).validate().is_err());
+        assert!(model(vec![vec![0.1; dims]; 1]).validate().is_err());
+        assert!(model(vec![vec![f64::NAN; dims]; 2]).validate().is_err());
+        let mut late = model(vec![vec![0.1; dims]; 2]);
+        late.settings.window_points = 0;
+        assert!(late.validate().is_err());
+        assert_eq!(
+            FeatureSet::TdCovHalves.of(&[[0.1; EMG_CHANNELS]; 40]).len(),
+            FeatureSet::TdCovHalves.dims()
+        );
+        assert_eq!(
+            FeatureSet::TdHalves.of(&[[0.1; EMG_CHANNELS]; 40]).len(),
+            FeatureSet::TdHalves.dims()
+        );
+    }
 
     #[test]
     fn the_network_confirms_the_deciders_gesture_and_corrects_another() {
