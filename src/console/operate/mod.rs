@@ -239,7 +239,13 @@ fn draw_gesture(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
             None => format!("event delay {d:.2} s"),
         }),
         Some(_) => Line::from("event delay —"),
-        None => Line::from(""),
+        // No delay to show yet: which recognizer fires the events (the status line's last
+        // part, often left out for room).
+        None => match app.pipeline() {
+            Some(p) if p.decides_at_onset() => Line::styled("events at the onset", t.dim()),
+            Some(_) => Line::styled("events by window", t.dim()),
+            None => Line::from(""),
+        },
     });
     let status = app.flight.platform().status();
     match (status.ur5, status.heli) {
