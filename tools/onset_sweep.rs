@@ -245,7 +245,8 @@ fn dump_rows(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Resul
 }
 
 /// The decider (default settings) and the network's events from `eval --events FILE` on the
-/// same takes: each alone and merged ([`merge_events`]), the figures of each.
+/// same takes: each alone and merged as the console merges them
+/// ([`myopilot::hgr::decider::onset_first_events`]), the figures of each.
 fn with_network(splits: &[(String, Vec<Session>)], path: &std::path::Path) -> Result<()> {
     for open_sd in [3.0, 4.0, 5.0, 6.0] {
         for delta_points in [40, 60] {
@@ -282,7 +283,8 @@ fn with_network_at(
     settings: OnsetSettings,
 ) -> Result<()> {
     use myopilot::gesture::Gesture;
-    use myopilot::study::onset::merge_events;
+    use myopilot::hgr::decider::onset_first_events;
+    use myopilot::hgr::event_figures::TakeEvents;
     type Events = std::collections::HashMap<
         String,
         std::collections::HashMap<
@@ -316,24 +318,19 @@ fn with_network_at(
                     missing += 1;
                     continue;
                 };
-                let network: Vec<(Gesture, u64)> = list
+                let network: Vec<(Gesture, usize)> = list
                     .iter()
                     .filter_map(|e| {
                         let name = e.get("gesture")?.as_str()?;
                         let g = Gesture::ALL.into_iter().find(|g| g.name() == name)?;
                         let p = e.get("point")?.as_u64()?;
-                        Some((g, p.saturating_sub(1)))
+                        Some((g, usize::try_from(p).ok()?))
                     })
                     .collect();
-                let t = replay(&model, s, &rest);
-                alone.add(&t);
-                let as_events = |evs: Vec<myopilot::hgr::decider::OnsetEvent>| {
-                    let mut u = t.clone();
-                    u.events = evs;
-                    u
-                };
-                net.add(&as_events(merge_events(&[], &network)));
-                merged.add(&as_events(merge_events(&t.events, &network)));
+                alone.add(&replay(&model, s, &rest));
+                net.add(&TakeEvents::of(s, &network, &rest));
+                let both = onset_first_events(&model, &s.emg, &network);
+                merged.add(&TakeEvents::of(s, &both, &rest));
             }
         }
     }

@@ -51,6 +51,8 @@ pub trait Steer {
     fn on_attitude_from(&mut self, data_s: f64, now_s: f64, attitude: Attitude) -> bool;
     /// The watchdog's state at `now_s`.
     fn safety(&self, now_s: f64) -> SafetyState;
+    /// Whether data that arrived at `data_s` is still fresh at `now_s` (the watchdog's rule).
+    fn is_fresh(&self, data_s: f64, now_s: f64) -> bool;
     /// The confidence below which the watchdog trips (0..1).
     fn confidence_floor(&self) -> f32;
     /// Move the mapping to its safe state (later gestures start from there).
@@ -79,6 +81,9 @@ impl<M: Mapping> Steer for Commander<M> {
     }
     fn safety(&self, now_s: f64) -> SafetyState {
         self.watchdog.state(now_s)
+    }
+    fn is_fresh(&self, data_s: f64, now_s: f64) -> bool {
+        self.watchdog.is_fresh(data_s, now_s)
     }
     fn confidence_floor(&self) -> f32 {
         self.watchdog.config.confidence_floor

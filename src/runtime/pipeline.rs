@@ -7,7 +7,7 @@
 //! [`crate::profile`] and below the console.
 
 use crate::gesture::{Gesture, GESTURE_COUNT};
-use crate::hgr::decider::{NetworkEvent, OnsetDecider, OnsetFirst};
+use crate::hgr::decider::{NetworkEvent, OnsetDecider, OnsetEvent, OnsetFirst};
 use crate::hgr::{q_values, GestureEvent, Recognizer, RecognizerConfig};
 use crate::profile::Profile;
 use crate::signal::{Featurizer, Frame, SignalError};
@@ -90,7 +90,7 @@ impl LivePipeline {
             .file
             .rotation
             .unwrap_or(crate::hgr::adapt::Rotation::IDENTITY);
-        let profile_onset = profile.file.onset.clone();
+        let decider = profile.file.onset.clone().map(OnsetDecider::new);
         Ok(LivePipeline {
             profile,
             featurizer,
@@ -100,7 +100,7 @@ impl LivePipeline {
             rotation,
             rotation_estimate: None,
             recent: std::collections::VecDeque::new(),
-            decider: profile_decider(&profile_onset),
+            decider,
             first: OnsetFirst::default(),
             points: 0,
         })
@@ -130,6 +130,37 @@ impl LivePipeline {
         }
     }
 
+    /// The event that fires at frame `point`: without a decider the window recognizer's;
+    /// with one, as [`OnsetFirst::frame`] merges them (the decider's first, the network's
+    /// only as a correction, and not on a frame where the decider fired).
+    fn event(
+        &mut self,
+        onset: Option<OnsetEvent>,
+        network: Option<GestureEvent>,
+        point: u64,
+    ) -> Option<GestureEvent> {
+        if self.decider.is_none() {
+            return network;
+        }
+        let (gesture, verdict) =
+            self.first
+                .frame(onset.map(|e| e.gesture), network.map(|e| e.gesture), point)?;
+        Some(match onset {
+            Some(e) => GestureEvent {
+                gesture,
+                confidence: e.confidence,
+                window: self.windows,
+                run_start: self.windows,
+                at_onset: true,
+                corrects: false,
+            },
+            None => GestureEvent {
+                corrects: verdict == NetworkEvent::Corrects,
+                ..network?
+            },
+        })
+    }
+
     /// The last windows' observations (up to [`RECENT_WINDOWS`]), oldest
     /// first: what operator feedback teaches from.
     pub fn recent_windows(&self) -> Vec<crate::signal::Observation> {
@@ -153,23 +184,12 @@ impl LivePipeline {
         let point = self.points;
         self.points += 1;
         let onset_event = self.decider.as_mut().and_then(|d| d.push(&frame.emg));
-        if let Some(e) = onset_event {
-            self.first.decider(e.gesture, point);
-        }
-        let event = onset_event.map(|e| GestureEvent {
-            gesture: e.gesture,
-            confidence: e.confidence,
-            window: self.windows,
-            run_start: self.windows,
-            at_onset: true,
-            corrects: false,
-        });
         let obs = self.featurizer.push(frame);
         self.pending_s += started.elapsed().as_secs_f64();
         let Some(obs) = obs else {
             return FrameOutput {
                 window: None,
-                event,
+                event: self.event(onset_event, None, point),
             };
         };
         let q = q_values(&self.profile.net, &[&obs])
@@ -195,19 +215,7 @@ impl LivePipeline {
             None => (Gesture::NoGesture, [0.0; GESTURE_COUNT], 0.0),
         };
         let network = self.recognizer.push(gesture);
-        // With the decider, the network's event passes only as a correction, and not on a
-        // frame where the decider fired ([`OnsetFirst::frame`]).
-        let event = match (event, network) {
-            (Some(e), _) => Some(e),
-            (None, n) if self.decider.is_none() => n,
-            (None, n) => n.and_then(|e| {
-                let (_, verdict) = self.first.frame(None, Some(e.gesture), point)?;
-                Some(GestureEvent {
-                    corrects: verdict == NetworkEvent::Corrects,
-                    ..e
-                })
-            }),
-        };
+        let event = self.event(onset_event, network, point);
         if self.recent.len() >= RECENT_WINDOWS {
             self.recent.pop_front();
         }
@@ -225,11 +233,6 @@ impl LivePipeline {
             event,
         }
     }
-}
-
-/// The decider of a profile's onset model.
-fn profile_decider(model: &Option<crate::hgr::decider::OnsetModel>) -> Option<OnsetDecider> {
-    model.clone().map(OnsetDecider::new)
 }
 
 #[cfg(test)]

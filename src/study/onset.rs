@@ -1,45 +1,13 @@
-//! The onset decider's figures (issue 30): takes replayed through [`OnsetDecider`] (alone, or
-//! with the network's events as [`OnsetFirst`] merges them live), against each take's movement
-//! onset; `tools/onset_sweep.rs` reports them. The decider itself is in [`crate::hgr::decider`].
+//! The onset decider's figures (issue 30): takes replayed through [`OnsetDecider`] alone,
+//! against each take's movement onset; `tools/onset_sweep.rs` reports them, and the decider
+//! with the network's events as the console merges them
+//! ([`crate::hgr::decider::onset_first_events`]). The decider itself is in
+//! [`crate::hgr::decider`].
 
-use crate::gesture::Gesture;
-use crate::hgr::decider::{OnsetDecider, OnsetEvent, OnsetFirst, OnsetModel};
+use crate::hgr::decider::{OnsetDecider, OnsetEvent, OnsetModel};
 use crate::hgr::event_figures::TakeEvents;
 use crate::hgr::onset::RestLevel;
 use crate::session::EpnSample;
-
-/// The two recognizers together on one take, as [`OnsetFirst`] orders them live: `decider`'s
-/// events and the network's (`network`: gesture, 0-based point), both in time order; at equal
-/// points the decider's first.
-pub fn merge_events(decider: &[OnsetEvent], network: &[(Gesture, u64)]) -> Vec<OnsetEvent> {
-    let mut first = OnsetFirst::default();
-    let mut out: Vec<OnsetEvent> = Vec::new();
-    let (mut d, mut n) = (decider.iter().peekable(), network.iter().peekable());
-    loop {
-        let from_decider = match (d.peek(), n.peek()) {
-            (Some(a), Some(b)) => a.point <= b.1,
-            (Some(_), None) => true,
-            (None, Some(_)) => false,
-            (None, None) => break,
-        };
-        if from_decider {
-            if let Some(e) = d.next() {
-                first.decider(e.gesture, e.point);
-                out.push(*e);
-            }
-        } else if let Some(&(gesture, point)) = n.next() {
-            if first.network(gesture, point) != crate::hgr::decider::NetworkEvent::Confirms {
-                out.push(OnsetEvent {
-                    gesture,
-                    confidence: 1.0,
-                    point,
-                    onset_point: point,
-                });
-            }
-        }
-    }
-    out
-}
 
 /// Replays `sample` from rest through a decider on `model`; `rest` is the level its movement
 /// onset is measured against (the user's, from their calibration takes).
@@ -52,6 +20,7 @@ pub fn replay(model: &OnsetModel, sample: &EpnSample, rest: &RestLevel) -> TakeE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gesture::Gesture;
     use crate::hgr::decider::OnsetSettings;
     use crate::hgr::event_figures::EventFigures;
     use crate::hgr::onset::tests::rest;

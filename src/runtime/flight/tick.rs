@@ -137,9 +137,9 @@ impl FlightLoop {
             return (None, None);
         };
         let out = pipeline.push(&f.frame, f.arrived_s);
-        let labels = self.player.as_ref().filter(|p| !p.labels.is_empty());
-        let truth = labels.map(|p| p.label_at(f.t).map_or(Gesture::NoGesture, |l| l.gesture));
         let window = out.window.map(|w| {
+            let labels = self.player.as_ref().filter(|p| !p.labels.is_empty());
+            let truth = labels.map(|p| p.label_at(f.t).map_or(Gesture::NoGesture, |l| l.gesture));
             // The window's data time: its newest frame's arrival. The watchdog judges by it.
             self.steer().on_window(w.arrived_s, now_s, w.confidence);
             if recording {
@@ -178,8 +178,8 @@ impl FlightLoop {
         let data_s = f.arrived_s;
         let before = self.platform.mode().ok();
         // A stale event never reaches the mapping (nor buzzes the armband).
-        let fresh = now_s - data_s <= self.steering().timeout_s();
-        let active = fresh && !self.steering().safety(now_s).is_tripped();
+        let active =
+            self.steering().is_fresh(data_s, now_s) && !self.steering().safety(now_s).is_tripped();
         // Disarmed, gestures are shown but change nothing (I1).
         // A correction of the onset decider's event undoes that event first (the Commander
         // checks that nothing else moved the mapping since).
