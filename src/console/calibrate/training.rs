@@ -185,9 +185,24 @@ pub(crate) fn save_takes(dir: &Path, p: &NewProfile) -> Result<(), String> {
         labels_path, write_labels, ImuKind, Label, Record, SessionHeader, SessionWriter,
     };
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let stamp = crate::session::rfc3339_utc_now().replace(':', "-");
+    let now = crate::session::rfc3339_utc_now().replace(':', "-");
+    let file = |stamp: &str, t: &Take| {
+        dir.join(format!("{stamp}-{}-{}.jsonl", t.gesture.name(), t.rep + 1))
+    };
+    // Two calibrations saved within one second (a recalibration right after the first) get
+    // their own names: the files are never written over, and the second save never fails.
+    let stamp = (1..)
+        .map(|k| {
+            if k == 1 {
+                now.clone()
+            } else {
+                format!("{now}-{k}")
+            }
+        })
+        .find(|s| p.takes.iter().all(|t| !file(s, t).exists()))
+        .unwrap_or(now);
     for t in &p.takes {
-        let path = dir.join(format!("{stamp}-{}-{}.jsonl", t.gesture.name(), t.rep + 1));
+        let path = file(&stamp, t);
         let mut header = SessionHeader::new_myo(Some(p.name.to_string()), ImuKind::None);
         header.source = Some(serde_json::json!({
             "kind": "calibration",
@@ -217,4 +232,43 @@ pub(crate) fn save_takes(dir: &Path, p: &NewProfile) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_saves_within_a_second_keep_both_sets_of_takes() {
+        let dir = std::env::temp_dir().join(format!("myopilot-takes-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let take = |gesture| Take {
+            gesture,
+            rep: 0,
+            emg: vec![[0.01; crate::signal::EMG_CHANNELS]; 40],
+            span: None,
+            advice: Vec::new(),
+            energy: Vec::new(),
+        };
+        let p = NewProfile {
+            name: "t".into(),
+            takes: vec![take(Gesture::NoGesture), take(Gesture::Fist)],
+            reps: 1,
+            imu: None,
+            hyper: Hyper::default(),
+            heli: HeliMapping::default(),
+            source_name: None,
+        };
+        save_takes(&dir, &p).expect("first save");
+        save_takes(&dir, &p).expect("a second save in the same second");
+        let files = std::fs::read_dir(&dir)
+            .expect("folder")
+            .filter(|e| {
+                e.as_ref()
+                    .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "jsonl"))
+            })
+            .count();
+        assert_eq!(files, 4, "both saves' takes are kept");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
