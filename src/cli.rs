@@ -276,7 +276,9 @@ pub struct EvalArgs {
     /// Write the events the console's recognizer fires on each scored sample, replayed alone:
     /// {"<user>": {"<split>": {"idx_N": [{"gesture": "waveIn", "point": P}, ...]}}}, P the
     /// 1-based point at which it fired (decided from points up to P), in --responses' nesting
-    /// and with the same files per adaptation.
+    /// and with the same files per adaptation. Where the profile (or the adapted one: a
+    /// recalibration refits it on its takes) has an onset model, its decider fires first and
+    /// the window recognizer corrects, as in the console.
     #[arg(long)]
     pub events: Option<PathBuf>,
     /// Time point of each window in the responses and the recognition score.

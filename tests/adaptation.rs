@@ -593,3 +593,82 @@ fn a_session_without_a_gesture_is_left_out_of_a_within_session_recalibration() {
         "{err}"
     );
 }
+
+#[test]
+fn a_recalibration_fires_the_decider_fitted_on_its_takes_first() {
+    use myopilot::hgr::decider::{OnsetDecider, OnsetModel, OnsetSettings};
+    common::portable_kernels();
+    let user = excerpt();
+    let h = tiny();
+    let t = trained(&user, &h);
+    // A new session that starts with copies of the training takes, then the testing ones, so
+    // the recalibration takes the first take of each gesture and scores the rest (the
+    // training split stays: the rotation's reference and the measuring rule's rest).
+    let mut session = user.clone();
+    let copies = user.split(Split::Training).cloned().map(|mut s| {
+        s.split = Split::Testing;
+        s.id = format!("copy_{}", s.id);
+        s
+    });
+    session.samples = user
+        .split(Split::Training)
+        .cloned()
+        .chain(copies)
+        .chain(user.split(Split::Testing).cloned())
+        .collect();
+    let o = adapt_and_score(
+        &session,
+        &t.net,
+        &t.varmap,
+        &h,
+        Adaptation::Recalibrate(1),
+        TimePoint::First,
+        false,
+        &Base::Own,
+    )
+    .unwrap();
+    let turn = o
+        .rotation
+        .filter(|e| e.is_clear())
+        .map_or(myopilot::hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
+    // The takes it recalibrated on: the first of each gesture, turned as the frames are.
+    let mut seen = std::collections::HashSet::new();
+    let takes: Vec<EpnSample> = session
+        .split(Split::Testing)
+        .filter(|s| s.gesture.is_some_and(|g| seen.insert(g)))
+        .map(|s| turn.apply_sample(s))
+        .collect();
+    let model = OnsetModel::fit(&takes.iter().collect::<Vec<_>>(), OnsetSettings::default())
+        .expect("the takes fit a decider");
+    let by_id: std::collections::HashMap<&str, &EpnSample> = session
+        .split(Split::Testing)
+        .map(|s| (s.id.as_str(), s))
+        .collect();
+    let mut decided = 0;
+    for scored in &o.answers {
+        let sample = turn.apply_sample(by_id[scored.answer.id.as_str()]);
+        let mut decider = OnsetDecider::new(model.clone());
+        for (i, frame) in sample.emg.iter().enumerate() {
+            if let Some(e) = decider.push(frame) {
+                decided += 1;
+                assert!(
+                    scored
+                        .answer
+                        .events
+                        .iter()
+                        .any(|f| f.gesture == e.gesture && f.point == i + 1),
+                    "{}: the decider's {:?} at {} is not among the events {:?}",
+                    scored.answer.id,
+                    e.gesture,
+                    i + 1,
+                    scored.answer.events
+                );
+            }
+        }
+    }
+    assert!(decided > 0, "the decider fired on none of the scored takes");
+    assert!(
+        o.console_events.takes > 0,
+        "the figures count the scored gesture takes"
+    );
+}

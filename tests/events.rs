@@ -86,3 +86,23 @@ fn with_an_onset_model_eval_and_the_console_fire_the_decider_first_alike() {
         "the decider fired {at_onset} of {fired} events"
     );
 }
+
+#[test]
+fn a_new_profile_file_brings_its_own_decider_or_none() {
+    use myopilot::runtime::LivePipeline;
+    let scratch = tmpdir("events-set-file");
+    let with = myopilot::profile::Profile::load(&common::onset_profile(&scratch.join("p")))
+        .expect("onset profile");
+    let without = myopilot::profile::Profile::load(std::path::Path::new("profiles/demo"))
+        .expect("demo profile");
+    let mut pipeline = LivePipeline::new(with).expect("pipeline");
+    assert!(pipeline.decides_at_onset());
+    // A version without [onset] (an old one, reverted to): the window recognizer alone.
+    pipeline.set_file(without.file.clone());
+    assert!(!pipeline.decides_at_onset());
+    assert!(pipeline.profile.file.onset.is_none());
+    // And back: the decider is built again from the file's model.
+    let back = myopilot::profile::Profile::load(&scratch.join("p")).expect("onset profile");
+    pipeline.set_file(back.file);
+    assert!(pipeline.decides_at_onset());
+}

@@ -191,6 +191,17 @@ pub fn print_table(
         rows.iter().map(|r| r.adapt_s).sum::<f64>() / rows.len().max(1) as f64,
         rows.iter().map(|r| r.adapt_s).fold(0.0, f64::max),
     )?;
+    let mut events = hgr::event_figures::EventFigures::default();
+    for r in rows {
+        events.merge(&r.console_events);
+    }
+    if events.takes > 0 {
+        writeln!(
+            out,
+            "the console's events after the adaptation (onset decider first, where the adapted profile has one): {}",
+            events.line()
+        )?;
+    }
     Ok(())
 }
 

@@ -151,6 +151,12 @@ pub fn accept_job(
     file.imu = imu.or(file.imu);
     // How sure the new version is of each gesture, from the takes it was recalibrated on.
     file.check = Some(res.check.clone());
+    // The onset decider refitted on today's takes, turned as the frames will be: today's rest
+    // level and skin (an old level fires at rest or never opens on another day). Takes that
+    // cannot fit one (no relax take) keep the one the profile had.
+    if let Some(onset) = super::calibrate::training::onset_model(&new.takes, Some(rotation)) {
+        file.onset = Some(onset);
+    }
     let dir = pl.profile.dir.clone();
     let (net, varmap) = (res.net.clone(), res.varmap.clone());
     move || {

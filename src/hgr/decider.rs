@@ -706,10 +706,10 @@ impl OnsetFirst {
 
 /// Replaces each answer's events (the window recognizer's) with the console's when the
 /// profile has `model`: [`onset_first_events`] on the sample of the same key in `samples`.
-pub fn onset_first_answers<'a>(
+pub fn onset_first_answers<'a, 'b>(
     model: &OnsetModel,
     samples: impl IntoIterator<Item = &'a EpnSample>,
-    answers: &mut [crate::hgr::Answer],
+    answers: impl IntoIterator<Item = &'b mut crate::hgr::Answer>,
 ) {
     let by_id: std::collections::HashMap<&str, &EpnSample> =
         samples.into_iter().map(|s| (s.id.as_str(), s)).collect();

@@ -118,6 +118,26 @@ impl EventFigures {
         }
     }
 
+    /// The figures of `answers`' events, each on the take of the same key in `samples`
+    /// (answers with no such take left out), movement onsets against `rest`.
+    pub fn of_answers<'a, 'b>(
+        samples: impl IntoIterator<Item = &'a EpnSample>,
+        answers: impl IntoIterator<Item = &'b crate::hgr::Answer>,
+        rest: &RestLevel,
+    ) -> EventFigures {
+        let by_id: std::collections::HashMap<&str, &EpnSample> =
+            samples.into_iter().map(|s| (s.id.as_str(), s)).collect();
+        let mut figures = EventFigures::default();
+        for a in answers {
+            if let Some(s) = by_id.get(a.id.as_str()) {
+                let events: Vec<(Gesture, usize)> =
+                    a.events.iter().map(|e| (e.gesture, e.point)).collect();
+                figures.add(&TakeEvents::of(s, &events, rest));
+            }
+        }
+        figures
+    }
+
     /// Pools another set.
     pub fn merge(&mut self, o: &EventFigures) {
         self.takes += o.takes;

@@ -332,25 +332,14 @@ pub fn train_and_score_checked(
 /// The figures of the answers' events on `user`'s testing samples, from each one's movement
 /// onset against the rest level of the training takes (none: no figures).
 fn console_event_figures(user: &EpnUser, answers: &[Answer]) -> super::event_figures::EventFigures {
-    use super::event_figures::{EventFigures, TakeEvents};
-    let mut figures = EventFigures::default();
-    let Some(rest) =
-        super::onset::RestLevel::from_takes(&user.split(Split::Training).collect::<Vec<_>>())
-    else {
-        return figures;
-    };
-    let by_id: std::collections::HashMap<&str, &crate::session::EpnSample> = user
-        .split(Split::Testing)
-        .map(|s| (s.id.as_str(), s))
-        .collect();
-    for a in answers {
-        if let Some(s) = by_id.get(a.id.as_str()) {
-            let events: Vec<(Gesture, usize)> =
-                a.events.iter().map(|e| (e.gesture, e.point)).collect();
-            figures.add(&TakeEvents::of(s, &events, &rest));
-        }
+    match super::onset::RestLevel::from_takes(&user.split(Split::Training).collect::<Vec<_>>()) {
+        Some(rest) => super::event_figures::EventFigures::of_answers(
+            user.split(Split::Testing),
+            answers,
+            &rest,
+        ),
+        None => Default::default(),
     }
-    figures
 }
 
 #[cfg(test)]

@@ -112,6 +112,17 @@ impl LivePipeline {
         self.decider.is_some()
     }
 
+    /// The profile's file from now on (a new model version, a recalibration, a revert): the
+    /// onset decider follows its `[onset]` (rebuilt from rest when it changed, gone when the
+    /// file has none), so the events never come from another version's decider.
+    pub fn set_file(&mut self, file: crate::profile::ProfileFile) {
+        if file.onset != self.profile.file.onset {
+            self.decider = file.onset.clone().map(OnsetDecider::new);
+            self.first.reset();
+        }
+        self.profile.file = file;
+    }
+
     /// Start again from rest (after a seek or a gap in the stream).
     pub fn reset(&mut self) {
         self.featurizer.reset();

@@ -8,7 +8,10 @@ use crate::hgr::adapt::{
     check_with_model, estimate_rotation, recalibrate, reference_from, take_pattern, Recalibration,
     Rotation, RotationEstimate, SyncError, SyncReference,
 };
+use crate::hgr::decider::{onset_first_answers, OnsetModel, OnsetSettings};
+use crate::hgr::event_figures::EventFigures;
 use crate::hgr::feedback::{clone_model, implied_labels, FeedbackLearner, FeedbackLimits};
+use crate::hgr::onset::RestLevel;
 use crate::hgr::{
     answer, channels_for, continue_training, episodes, score, Answer, Episode, Hyper, QNetwork,
     TimePoint, TrainError, UserScore,
@@ -72,6 +75,10 @@ pub struct DayOutcome {
     /// JSON report (the responses file holds them).
     #[serde(skip)]
     pub answers: Vec<ScoredTake>,
+    /// The figures of the console's events on the scored takes (the adapted model's, with the
+    /// onset decider first where the adaptation gives one: [`DayOutcome::fired_as_console`]).
+    #[serde(skip)]
+    pub console_events: EventFigures,
 }
 
 /// One scored take: the answer, and the split the take has in the user's file (its key is
@@ -116,7 +123,33 @@ impl DayOutcome {
             running: None,
             updates: None,
             answers: ScoredTake::testing(answers),
+            console_events: EventFigures::default(),
         }
+    }
+
+    /// The answers' events made the console's, as its profile after this adaptation fires
+    /// them: with `onset` (the adapted profile's `[onset]`), the decider first on each scored
+    /// take as the model saw it (`scored`, turned where the adaptation turns), the network's
+    /// events correcting ([`onset_first_answers`]); without, the network's alone. Their
+    /// figures against `rest`, the measuring rule's rest level (none: no figures).
+    fn fired_as_console(
+        mut self,
+        onset: Option<&OnsetModel>,
+        scored: &[EpnSample],
+        rest: Option<&RestLevel>,
+    ) -> DayOutcome {
+        if let Some(model) = onset {
+            onset_first_answers(
+                model,
+                scored,
+                self.answers.iter_mut().map(|t| &mut t.answer),
+            );
+        }
+        if let Some(rest) = rest {
+            self.console_events =
+                EventFigures::of_answers(scored, self.answers.iter().map(|t| &t.answer), rest);
+        }
+        self
     }
 }
 
@@ -242,6 +275,12 @@ pub fn adapt_and_score(
     };
     let given = matches!(base, Base::Given { .. });
     let data = |e: SyncError| TrainError::Data(format!("user {}: {e}", user.name));
+    // The `[onset]` of the user's own profile (trained on their training split, as `train`
+    // fits it); a given base (a general model) has none.
+    let base_onset = || match base {
+        Base::Own => onset_of(&user.split(Split::Training).cloned().collect::<Vec<_>>()),
+        Base::Given { .. } => None,
+    };
     match adaptation {
         Adaptation::Sync(k) => {
             let (takes, scored) = split_first(user, k, &[Gesture::WaveOut]);
@@ -251,14 +290,17 @@ pub fn adapt_and_score(
             let adapt_s = started.elapsed().as_secs_f64();
             let frozen = score(net, &episodes_of(&scored, &mut f), time_point)?.0;
             let r = est.map_or(Rotation::IDENTITY, |e| e.rotation);
-            let adapted = score(
-                net,
-                &episodes_of(&rotate_all(&scored, r), &mut f),
-                time_point,
-            )?;
-            Ok(DayOutcome::scored(
-                user, adaptation, est, frozen, adapted, adapt_s,
-            ))
+            let turned = rotate_all(&scored, r);
+            let adapted = score(net, &episodes_of(&turned, &mut f), time_point)?;
+            // A turn alone leaves the profile's decider as it was, on turned frames.
+            Ok(
+                DayOutcome::scored(user, adaptation, est, frozen, adapted, adapt_s)
+                    .fired_as_console(
+                        base_onset().as_ref(),
+                        &turned,
+                        measuring_rest(user, &takes).as_ref(),
+                    ),
+            )
         }
         Adaptation::Recalibrate(k) => {
             // A clear rotation from the takes' waveOut is applied to the takes and to what
@@ -280,8 +322,9 @@ pub fn adapt_and_score(
             }
             let (frozen, frozen_answers) = score(net, &scored_eps, time_point)?;
             let started = Instant::now();
-            let (adapted, adapt_s) = if k == 0 {
-                ((frozen.clone(), frozen_answers), 0.0)
+            let rest = measuring_rest(user, &takes);
+            let (adapted, adapt_s, onset, seen) = if k == 0 {
+                ((frozen.clone(), frozen_answers), 0.0, base_onset(), scored)
             } else {
                 let new = episodes_of(&rotate_all(&takes, turn), &mut f);
                 let old = if given {
@@ -300,20 +343,24 @@ pub fn adapt_and_score(
                     |_| {},
                 )?;
                 let s = started.elapsed().as_secs_f64();
-                let adapted = if turn == Rotation::IDENTITY {
-                    score(&n2, &scored_eps, time_point)?
+                let (adapted, seen) = if turn == Rotation::IDENTITY {
+                    (score(&n2, &scored_eps, time_point)?, scored)
                 } else {
-                    score(
-                        &n2,
-                        &episodes_of(&rotate_all(&scored, turn), &mut f),
-                        time_point,
-                    )?
+                    let turned = rotate_all(&scored, turn);
+                    (
+                        score(&n2, &episodes_of(&turned, &mut f), time_point)?,
+                        turned,
+                    )
                 };
-                (adapted, s)
+                // The console's recalibration refits the decider on the new takes, turned as
+                // the frames are; takes that cannot fit one keep the profile's.
+                let onset = onset_of(&rotate_all(&takes, turn)).or_else(base_onset);
+                (adapted, s, onset, seen)
             };
-            Ok(DayOutcome::scored(
-                user, adaptation, est, frozen, adapted, adapt_s,
-            ))
+            Ok(
+                DayOutcome::scored(user, adaptation, est, frozen, adapted, adapt_s)
+                    .fired_as_console(onset.as_ref(), &seen, rest.as_ref()),
+            )
         }
         Adaptation::OwnSessions if !given => Err(TrainError::Setting(
             "fine-tuning on the user's own sessions starts from a given base model (--base or --general)".into(),
@@ -345,13 +392,19 @@ pub fn adapt_and_score(
                 learning_rate: OWN_SESSIONS_LEARNING_RATE,
                 ..*hyper
             };
-            let new = episodes_of(&rotate_all(&takes, turn), &mut f);
+            let turned_takes = rotate_all(&takes, turn);
+            let new = episodes_of(&turned_takes, &mut f);
             continue_training(&n2, &v2, &new, &fine, false, |_| {})?;
             let adapt_s = started.elapsed().as_secs_f64();
             let adapted = score(&n2, &scored_eps, time_point)?;
-            Ok(DayOutcome::scored(
-                user, adaptation, est, frozen, adapted, adapt_s,
-            ))
+            Ok(
+                DayOutcome::scored(user, adaptation, est, frozen, adapted, adapt_s)
+                    .fired_as_console(
+                        onset_of(&turned_takes).as_ref(),
+                        &rotate_all(&scored, turn),
+                        measuring_rest(user, &takes).as_ref(),
+                    ),
+            )
         }
         Adaptation::OnlineFeedback(_) if given => Err(TrainError::Setting(
             "online feedback adapts the user's own model (its calibration takes are its check): not with a given base".into(),
@@ -421,5 +474,25 @@ fn online_feedback(
         running: Some((frozen_curve, adapted_curve)),
         updates: Some((learner.kept, learner.reverted, learner.resets)),
         answers: ScoredTake::testing(answers),
-    })
+        console_events: EventFigures::default(),
+    }
+    .fired_as_console(
+        onset_of(&user.split(Split::Training).cloned().collect::<Vec<_>>()).as_ref(),
+        &user.split(Split::Testing).cloned().collect::<Vec<_>>(),
+        measuring_rest(user, &[]).as_ref(),
+    ))
+}
+
+/// The `[onset]` a profile trained on `takes` carries, fitted as calibration fits it (none
+/// where they hold no relax take or too few windows).
+fn onset_of(takes: &[EpnSample]) -> Option<OnsetModel> {
+    OnsetModel::fit(&takes.iter().collect::<Vec<_>>(), OnsetSettings::default()).ok()
+}
+
+/// The measuring rule's rest level (the movement onsets of the event figures): the user's
+/// training rest takes, as the other modes measure; else the adaptation's `takes` (a
+/// within-session run's sessions have no training split).
+fn measuring_rest(user: &EpnUser, takes: &[EpnSample]) -> Option<RestLevel> {
+    RestLevel::from_takes(&user.split(Split::Training).collect::<Vec<_>>())
+        .or_else(|| RestLevel::from_takes(&takes.iter().collect::<Vec<_>>()))
 }

@@ -435,6 +435,10 @@ pub fn adapt_within(
         adapt_s: parts.iter().map(|o| o.adapt_s).sum(),
         running: None,
         updates: None,
+        console_events: parts.iter().fold(Default::default(), |mut all, o| {
+            all.merge(&o.console_events);
+            all
+        }),
         answers: parts.into_iter().flat_map(|o| o.answers).collect(),
     })
 }

@@ -157,7 +157,7 @@ pub fn save_from_general(
 
 /// The onset decider fitted on the takes, turned as the pipeline turns the frames it sees
 /// (`rotation`, a general model's profile); None when they hold no rest or too few windows.
-fn onset_model(
+pub(crate) fn onset_model(
     takes: &[Take],
     rotation: Option<hgr::adapt::Rotation>,
 ) -> Option<hgr::decider::OnsetModel> {

@@ -666,7 +666,7 @@ impl FlightLoop {
             let changed = f.heli != pl.profile.file.heli
                 || f.ur5 != pl.profile.file.ur5
                 || f.imu != pl.profile.file.imu;
-            pl.profile.file = f.clone();
+            pl.set_file(f.clone());
             changed.then(|| f.clone())
         });
         if let Some(Some(file)) = settings {
