@@ -98,6 +98,21 @@ pub enum ProfileCommand {
         #[arg(long, value_enum, ignore_case = true, default_value = "training")]
         split: Split,
     },
+    /// Fit the onset decider (`[onset]`: the user's rest level and a short-window classifier,
+    /// so the console fires a gesture's event at its onset) and store it in a profile: from
+    /// the profile's own calibration takes (`calibration/`), or from an EPN file's split
+    /// (--data). A profile made before the decider gets it so.
+    Onset {
+        /// The profile folder.
+        #[arg(long)]
+        profile: PathBuf,
+        /// An EPN file of the profile's user (default: the profile's `calibration/` takes).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// With --data: training or testing.
+        #[arg(long, value_enum, ignore_case = true, default_value = "training")]
+        split: Split,
+    },
 }
 
 /// Training settings: a preset, then any value overridden.

@@ -523,3 +523,79 @@ fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), ProfileError> {
         source: e.source,
     })
 }
+
+/// `profile.toml`'s text with its `[NAME]` table (and `[NAME.…]` subtables) replaced by
+/// `value`'s, everything else kept as written: the user's comments and hand edits survive a
+/// `profile sync` or `profile onset`. The new table goes at the end (tables may come in any
+/// order); the result must read back as `expected`, the file with the new table, or nothing is
+/// returned. `path` names the file in the error.
+pub fn with_table<T: Serialize>(
+    path: &Path,
+    text: &str,
+    name: &str,
+    value: &T,
+    expected: &ProfileFile,
+) -> Result<String, ProfileError> {
+    #[derive(Serialize)]
+    struct One<'a, T: Serialize> {
+        #[serde(flatten)]
+        table: std::collections::BTreeMap<&'a str, &'a T>,
+    }
+    let ours = |line: &str| -> Option<bool> {
+        let t = line.trim_start();
+        let header = t.strip_prefix("[[").or_else(|| t.strip_prefix('['))?;
+        let end = header.find(']')?;
+        let h = header[..end].trim();
+        Some(h == name || h.starts_with(&format!("{name}.")))
+    };
+    let mut kept = String::with_capacity(text.len());
+    let mut inside = false;
+    for line in text.split_inclusive('\n') {
+        if let Some(is_ours) = ours(line) {
+            inside = is_ours;
+        }
+        if !inside {
+            kept.push_str(line);
+        }
+    }
+    let table = toml::to_string_pretty(&One {
+        table: std::iter::once((name, value)).collect(),
+    })
+    .map_err(|e| invalid(path, e.to_string()))?;
+    let mut out = kept.trim_end().to_string();
+    out.push_str("\n\n");
+    out.push_str(&table);
+    let back: ProfileFile = toml::from_str(&out).map_err(|e| invalid(path, e.to_string()))?;
+    if &back != expected {
+        return Err(invalid(
+            path,
+            format!("[{name}] could not be replaced without changing the rest of the file"),
+        ));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_replaced_table_keeps_the_comments_and_the_rest_as_written() {
+        let text = crate::console::bundled::DEMO_PROFILE_TOML;
+        let file: ProfileFile = toml::from_str(text).expect("the demo profile");
+        let mut expected = file.clone();
+        // A table that is there (ur5) is replaced; the comment above [heli] survives.
+        let ur5 = crate::control::ur5::Ur5Mapping {
+            angle_limit_deg: 5.0,
+            ..Default::default()
+        };
+        expected.ur5 = Some(ur5);
+        let out = with_table(Path::new("p.toml"), text, "ur5", &ur5, &expected).expect("replaced");
+        assert!(out.contains("# The user's command settings"), "{out}");
+        assert_eq!(out.matches("[ur5]").count(), 1);
+        let back: ProfileFile = toml::from_str(&out).expect("reads back");
+        assert_eq!(back, expected);
+        // Asked to store something other than the file it should become: refused.
+        assert!(with_table(Path::new("p.toml"), text, "ur5", &ur5, &file).is_err());
+    }
+}

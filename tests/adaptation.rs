@@ -595,7 +595,7 @@ fn a_session_without_a_gesture_is_left_out_of_a_within_session_recalibration() {
 }
 
 #[test]
-fn a_recalibration_fires_the_decider_fitted_on_its_takes_first() {
+fn a_recalibration_fires_the_decider_refitted_with_its_takes_first() {
     use myopilot::hgr::decider::{OnsetDecider, OnsetModel, OnsetSettings};
     common::portable_kernels();
     let user = excerpt();
@@ -631,12 +631,18 @@ fn a_recalibration_fires_the_decider_fitted_on_its_takes_first() {
         .rotation
         .filter(|e| e.is_clear())
         .map_or(myopilot::hgr::adapt::Rotation::IDENTITY, |e| e.rotation);
-    // The takes it recalibrated on: the first of each gesture, turned as the frames are.
+    // The profile's own takes (the training split) and the ones it recalibrated on (the first
+    // of each gesture, turned as the frames are).
     let mut seen = std::collections::HashSet::new();
     let takes: Vec<EpnSample> = session
-        .split(Split::Testing)
-        .filter(|s| s.gesture.is_some_and(|g| seen.insert(g)))
-        .map(|s| turn.apply_sample(s))
+        .split(Split::Training)
+        .cloned()
+        .chain(
+            session
+                .split(Split::Testing)
+                .filter(|s| s.gesture.is_some_and(|g| seen.insert(g)))
+                .map(|s| turn.apply_sample(s)),
+        )
         .collect();
     let model = OnsetModel::fit(&takes.iter().collect::<Vec<_>>(), OnsetSettings::default())
         .expect("the takes fit a decider");

@@ -770,3 +770,46 @@ fn a_refused_command_line_is_one_line_and_help_is_not_an_error() {
     assert!(out.status.success());
     assert!(text(&out.stdout).contains("--platform"));
 }
+
+#[test]
+fn profile_onset_gives_an_old_profile_the_decider_and_refuses_a_split_without_takes() {
+    let scratch = tmpdir("profile-onset");
+    let dir = common::old_profile(&scratch.join("old"));
+    let d = dir.display().to_string();
+    // A profile without calibration takes, and none given: one line naming the folder.
+    let err = refused(&["profile", "onset", "--profile", &d]);
+    assert!(err.contains("calibration"), "{err}");
+    let before = std::fs::read(dir.join("profile.toml")).expect("profile.toml");
+    // An EPN file whose split holds no take: refused, the profile as it was.
+    let no_rest = scratch.join("no-takes.json");
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(EXCERPT).expect("excerpt")).expect("JSON");
+    v["trainingSamples"] = serde_json::json!({});
+    std::fs::write(&no_rest, serde_json::to_vec(&v).expect("JSON")).expect("write");
+    let err = refused(&[
+        "profile",
+        "onset",
+        "--profile",
+        &d,
+        "--data",
+        &no_rest.display().to_string(),
+    ]);
+    assert!(
+        err.contains("no-takes.json") && err.contains("no onset decider"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("profile.toml")).expect("profile.toml"),
+        before
+    );
+    // The excerpt's trainingSamples: stored, and the profile loads with it.
+    let out = myopilot(&["profile", "onset", "--profile", &d, "--data", EXCERPT]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("at the onset"),
+        "{}",
+        text(&out.stdout)
+    );
+    let p = myopilot::profile::Profile::load(&dir).expect("loads");
+    assert!(p.file.onset.is_some());
+}

@@ -63,9 +63,10 @@ fn compare(profile_dir: &std::path::Path, scratch: &std::path::Path) -> (usize, 
 fn eval_events_are_the_consoles_events_sample_by_sample() {
     common::portable_kernels();
     let scratch = tmpdir("eval-events");
-    let (compared, fired, at_onset) = compare(std::path::Path::new("profiles/demo"), &scratch);
-    // The check compared something: every testing sample, and some of them fired; the demo
-    // profile has no onset model, so the window recognizer fired them all.
+    let old = common::old_profile(&scratch.join("old"));
+    let (compared, fired, at_onset) = compare(&old, &scratch);
+    // The check compared something: every testing sample, and some of them fired; the profile
+    // has no onset model, so the window recognizer fired them all.
     assert_eq!(compared, 6);
     assert!(fired >= 4, "{fired} events");
     assert_eq!(at_onset, 0);
@@ -93,8 +94,8 @@ fn a_new_profile_file_brings_its_own_decider_or_none() {
     let scratch = tmpdir("events-set-file");
     let with = myopilot::profile::Profile::load(&common::onset_profile(&scratch.join("p")))
         .expect("onset profile");
-    let without = myopilot::profile::Profile::load(std::path::Path::new("profiles/demo"))
-        .expect("demo profile");
+    let without = myopilot::profile::Profile::load(&common::old_profile(&scratch.join("old")))
+        .expect("old profile");
     let mut pipeline = LivePipeline::new(with).expect("pipeline");
     assert!(pipeline.decides_at_onset());
     // A version without [onset] (an old one, reverted to): the window recognizer alone.

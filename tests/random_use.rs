@@ -105,8 +105,8 @@ fn op() -> impl Strategy<Value = Op> {
     ]
 }
 
-/// The source (0..3; 3..6: the same with a profile whose onset decider fires first) and the
-/// platform.
+/// The source (0..3, on the demo profile, whose onset decider fires first; 3..6: the same
+/// with a profile from before the decider, the window recognizer alone) and the platform.
 fn start() -> impl Strategy<Value = (u8, u8)> {
     (0u8..6, 0u8..3)
 }
@@ -116,7 +116,7 @@ fn start() -> impl Strategy<Value = (u8, u8)> {
 fn console(source: u8, platform: u8, scratch: &std::path::Path) -> App {
     let mut options = ConsoleOptions::demo().scripted();
     if source >= 3 {
-        let dir = common::onset_profile(&scratch.join("profiles").join("onset"));
+        let dir = common::old_profile(&scratch.join("profiles").join("old"));
         options.profile = Some(dir.display().to_string());
     }
     options.source = match source % 3 {

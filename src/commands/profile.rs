@@ -15,7 +15,50 @@ pub fn profile(out: &mut impl Write, command: &ProfileCommand) -> Result<()> {
             data,
             split,
         } => sync(out, profile, data, *split),
+        ProfileCommand::Onset {
+            profile,
+            data,
+            split,
+        } => onset(out, profile, data.as_deref(), *split),
     }
+}
+
+/// `profile onset`: the onset decider fitted on the takes (an EPN file's split, or the
+/// profile's `calibration/` takes), turned by the profile's `[rotation]` as the console's
+/// pipeline turns the frames it sees, stored in its profile.toml (atomically).
+fn onset(out: &mut impl Write, dir: &Path, data: Option<&Path>, split: Split) -> Result<()> {
+    use myopilot::hgr::decider::{OnsetModel, OnsetSettings};
+    let p = myopilot::profile::Profile::load(dir)?;
+    let (takes, from) = match data {
+        Some(d) => (
+            read_epn(d)?.split(split).cloned().collect::<Vec<_>>(),
+            format!("{} ({})", d.display(), split.short()),
+        ),
+        None => (
+            myopilot::console::adapt::calibration_samples(dir, None)
+                .map_err(|e| anyhow::anyhow!("{e}"))?,
+            dir.join("calibration").display().to_string(),
+        ),
+    };
+    let turned: Vec<_> = match p.file.rotation {
+        Some(r) => takes.iter().map(|s| r.apply_sample(s)).collect(),
+        None => takes,
+    };
+    let model = OnsetModel::fit(&turned.iter().collect::<Vec<_>>(), OnsetSettings::default())
+        .map_err(|e| anyhow::anyhow!("{from}: no onset decider fitted: {e}"))?;
+    model
+        .validate()
+        .map_err(|e| anyhow::anyhow!("{from}: the fitted decider is unusable: {e}"))?;
+    let mut file = p.file.clone();
+    file.onset = Some(model.clone());
+    store_table(dir, "onset", &model, &file)?;
+    writeln!(
+        out,
+        "{}: onset decider fitted on {} take(s) of {from} stored; the console fires this profile's events at the onset",
+        dir.join("profile.toml").display(),
+        turned.len(),
+    )?;
+    Ok(())
 }
 
 /// `profile sync`: the sync gesture's reference pattern from an EPN file's waveOut takes of a
@@ -40,8 +83,7 @@ fn sync(out: &mut impl Write, dir: &Path, data: &Path, split: Split) -> Result<(
             .map_err(|e| anyhow::anyhow!("{}: {e}", data.display()))?;
     let mut file = p.file.clone();
     file.sync = Some(reference.clone());
-    let text = toml::to_string_pretty(&file)?;
-    myopilot::session::write_atomically(&dir.join("profile.toml"), text.as_bytes())?;
+    store_table(dir, "sync", &reference, &file)?;
     writeln!(
         out,
         "{}: sync reference from {} waveOut take(s) of {} stored",
@@ -49,5 +91,22 @@ fn sync(out: &mut impl Write, dir: &Path, data: &Path, split: Split) -> Result<(
         reference.takes,
         data.display()
     )?;
+    Ok(())
+}
+
+/// Replaces the `[name]` table of `dir`'s profile.toml by `value` (the rest of the file as the
+/// user wrote it, comments included: [`myopilot::profile::with_table`]), atomically; `file` is
+/// what the profile must read as afterwards.
+fn store_table<T: serde::Serialize>(
+    dir: &Path,
+    name: &str,
+    value: &T,
+    file: &myopilot::profile::ProfileFile,
+) -> Result<()> {
+    let path = dir.join("profile.toml");
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let out = myopilot::profile::with_table(&path, &text, name, value, file)?;
+    myopilot::session::write_atomically(&path, out.as_bytes())?;
     Ok(())
 }

@@ -128,15 +128,17 @@ pub fn adaptation_job(
 /// as it), as work for a worker: the frames get the clear rotation the network learned the
 /// takes under, today's IMU pose and range (`imu`, when measured) go with the new model
 /// version, written to the profile's folder with the takes added to its `calibration/` (the
-/// bundled demo profile only changes for this session). The work returns the update for the
+/// bundled demo profile, `bundled` its takes, only changes for this session); the onset
+/// decider is refitted on the old takes and the new. The work returns the update for the
 /// flight loop with the status line's words, or why it was not saved.
 pub fn accept_job(
     res: &RecalResult,
     pl: &LivePipeline,
     imu: Option<ImuCalibration>,
     new: super::calibrate::training::NewProfile,
-    bundled: bool,
+    bundled: Option<&'static [u8]>,
 ) -> impl FnOnce() -> Result<(Box<ModelUpdate>, String), String> + Send + 'static {
+    let earlier_rotation = pl.profile.file.rotation;
     let takes = new.takes.len();
     let name = new.name.clone();
     // The network learned the takes turned by their clear rotation (raw when none was
@@ -151,16 +153,24 @@ pub fn accept_job(
     file.imu = imu.or(file.imu);
     // How sure the new version is of each gesture, from the takes it was recalibrated on.
     file.check = Some(res.check.clone());
-    // The onset decider refitted on today's takes, turned as the frames will be: today's rest
-    // level and skin (an old level fires at rest or never opens on another day). Takes that
-    // cannot fit one (no relax take) keep the one the profile had.
-    if let Some(onset) = super::calibrate::training::onset_model(&new.takes, Some(rotation)) {
-        file.onset = Some(onset);
-    }
     let dir = pl.profile.dir.clone();
     let (net, varmap) = (res.net.clone(), res.varmap.clone());
     move || {
-        let (file, message) = if bundled {
+        // The onset decider refitted on the profile's own calibration takes (turned as its
+        // frames were) and today's, turned as the frames will be: today's rest level and skin
+        // join the old takes (eval --recalibrate measured this ahead of keeping the old decider
+        // and of today's takes alone, docs/results.md). Takes that cannot fit one keep it.
+        let earlier: Vec<_> = super::adapt::calibration_samples(&dir, bundled)
+            .unwrap_or_default()
+            .iter()
+            .map(|s| earlier_rotation.map_or_else(|| s.clone(), |r| r.apply_sample(s)))
+            .collect();
+        if let Some(onset) =
+            super::calibrate::training::onset_model(&new.takes, Some(rotation), earlier)
+        {
+            file.onset = Some(onset);
+        }
+        let (file, message) = if bundled.is_some() {
             (
                 file,
                 format!(

@@ -352,9 +352,20 @@ pub fn adapt_and_score(
                         turned,
                     )
                 };
-                // The console's recalibration refits the decider on the new takes, turned as
-                // the frames are; takes that cannot fit one keep the profile's.
-                let onset = onset_of(&rotate_all(&takes, turn)).or_else(base_onset);
+                // The console's recalibration refits the decider on the profile's own takes
+                // (a given base has none) and the new ones, turned as the frames are.
+                let earlier: Vec<EpnSample> = if given {
+                    Vec::new()
+                } else {
+                    user.split(Split::Training).cloned().collect()
+                };
+                let onset = onset_of(
+                    &earlier
+                        .into_iter()
+                        .chain(rotate_all(&takes, turn))
+                        .collect::<Vec<_>>(),
+                )
+                .or_else(base_onset);
                 (adapted, s, onset, seen)
             };
             Ok(
@@ -484,7 +495,7 @@ fn online_feedback(
 }
 
 /// The `[onset]` a profile trained on `takes` carries, fitted as calibration fits it (none
-/// where they hold no relax take or too few windows).
+/// where they give too few windows).
 fn onset_of(takes: &[EpnSample]) -> Option<OnsetModel> {
     OnsetModel::fit(&takes.iter().collect::<Vec<_>>(), OnsetSettings::default()).ok()
 }

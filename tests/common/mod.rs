@@ -153,6 +153,28 @@ pub fn heli_mapper(app: &myopilot::console::App) -> &myopilot::control::HeliMapp
         .mapper
 }
 
+/// A profile folder `dir` made of the bundled demo profile without its onset model: a profile
+/// from before the decider, whose events the window recognizer fires alone.
+#[allow(dead_code)]
+pub fn old_profile(dir: &std::path::Path) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).expect("profile folder");
+    std::fs::copy(
+        "profiles/demo/model.safetensors",
+        dir.join("model.safetensors"),
+    )
+    .expect("copy");
+    let mut file = myopilot::profile::Profile::load(std::path::Path::new("profiles/demo"))
+        .expect("the demo profile")
+        .file;
+    file.onset = None;
+    std::fs::write(
+        dir.join("profile.toml"),
+        toml::to_string(&file).expect("TOML"),
+    )
+    .expect("profile.toml");
+    dir.to_path_buf()
+}
+
 /// A profile folder `dir` made of the bundled demo profile with an onset model (`[onset]`)
 /// fitted on the excerpt's trainingSamples: the console then fires the decider's events first.
 #[allow(dead_code)]

@@ -137,7 +137,7 @@ pub fn save_from_general(
         general: None,
         rotation,
         check: Some(res.check.clone()),
-        onset: onset_model(&p.takes, rotation),
+        onset: onset_model(&p.takes, rotation, Vec::new()),
         ..general.file.clone()
     };
     let report = serde_json::json!({
@@ -156,20 +156,22 @@ pub fn save_from_general(
 }
 
 /// The onset decider fitted on the takes, turned as the pipeline turns the frames it sees
-/// (`rotation`, a general model's profile); None when they hold no rest or too few windows.
+/// (`rotation`, a general model's profile), with `earlier` (a recalibrated profile's own
+/// calibration takes, already turned as its frames were); None when they give too few windows.
 pub(crate) fn onset_model(
     takes: &[Take],
     rotation: Option<hgr::adapt::Rotation>,
+    earlier: Vec<crate::session::EpnSample>,
 ) -> Option<hgr::decider::OnsetModel> {
-    let samples: Vec<crate::session::EpnSample> = takes
-        .iter()
-        .map(|t| {
+    let samples: Vec<crate::session::EpnSample> = earlier
+        .into_iter()
+        .chain(takes.iter().map(|t| {
             let s = take_as_sample(t, "onset", Split::Training);
             match rotation {
                 Some(r) => r.apply_sample(&s),
                 None => s,
             }
-        })
+        }))
         .collect();
     hgr::decider::OnsetModel::fit(
         &samples.iter().collect::<Vec<_>>(),

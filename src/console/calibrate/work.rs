@@ -298,9 +298,8 @@ impl Calibration {
         fx.push(Effect::Interlock(Change::Profile));
         fx.push(Effect::ForgetFeedbackLearning);
         let name = ctx.profile_name.to_string();
-        let bundled = ctx.bundled_takes.is_some();
         let new = self.new_profile(&name, self.hyper, &ctx);
-        let work = recalibrate::accept_job(&res, pl, self.imu, new, bundled);
+        let work = recalibrate::accept_job(&res, pl, self.imu, new, ctx.bundled_takes);
         let job = JobId::next();
         self.phase = Phase::Saving { job, name };
         fx.push(Effect::Start(Box::new(Worker {
