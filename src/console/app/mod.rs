@@ -105,6 +105,8 @@ pub struct EventPoint {
     pub confidence: f32,
     /// Whether it reached the platform (armed and the watchdog active).
     pub applied: bool,
+    /// The network's correction of the onset decider's event (the platform undid that one).
+    pub corrects: bool,
 }
 
 /// Console settings from the command line.

@@ -56,6 +56,7 @@ impl App {
                 gesture: e.event.gesture,
                 confidence: e.event.confidence,
                 applied: e.applied,
+                corrects: e.event.corrects,
             });
         }
         for s in &report.imu {

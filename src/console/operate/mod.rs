@@ -364,7 +364,9 @@ fn hang_wrap(text: &str, width: usize) -> Vec<String> {
 }
 
 fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
-    let legend = if area.width >= 84 {
+    let legend = if area.width >= 100 {
+        " · relax  i wave in  o wave out  f fist  h open  p pinch  ▲ applied  △ not applied  ▼ correction "
+    } else if area.width >= 84 {
         " · relax  i wave in  o wave out  f fist  h open  p pinch  ▲ applied  △ not applied "
     } else {
         " ·relax i wave in o wave out f fist h open p pinch ▲ applied △ not applied "
@@ -397,7 +399,13 @@ fn draw_timeline(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     for e in &app.events {
         if let Some(pos) = pts.iter().position(|p| p.t <= e.t + 1e-9) {
             let col = w - 1 - pos;
-            marks[col] = if e.applied { '▲' } else { '△' };
+            // A correction (the network replacing the onset decider's gesture) points down.
+            marks[col] = match (e.corrects, e.applied) {
+                (false, true) => '▲',
+                (false, false) => '△',
+                (true, true) => '▼',
+                (true, false) => '▽',
+            };
         }
     }
     let events = Line::from(marks.into_iter().collect::<String>());
