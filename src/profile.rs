@@ -414,7 +414,8 @@ impl Profile {
 }
 
 /// Goes back on disk from the profile in `dir` (whose `profile.toml` is `file`, at version N)
-/// to version N − 1 from `history/`; the model replaced is kept as
+/// to version N − 1 from `history/`: its weights, and its `profile-v(N−1).toml` where kept
+/// (with `file`'s command settings, `[heli]` and `[ur5]`); the model replaced is kept as
 /// `history/model-vN-reverted.safetensors`. Returns the file and the earlier network, built
 /// and loaded, for the caller to put in use; touches nothing in memory, so it runs on a
 /// worker. An error, with nothing changed, when there is no earlier version.
@@ -435,9 +436,23 @@ pub fn revert_version(
         path: previous.clone(),
         source,
     })?;
+    // The earlier version's own profile.toml where it was kept (everything that went with its
+    // model: its decider, its calibration check, its turn, its IMU pose), with the user's
+    // command settings as they are now (hand edits since are not the model's).
+    let previous_toml = history.join(format!("profile-v{}.toml", v - 1));
+    let base = match std::fs::read_to_string(&previous_toml) {
+        Ok(text) => {
+            let mut f: ProfileFile = toml::from_str(&text)
+                .map_err(|e| invalid(&previous_toml, e.to_string().replace('\n', " ")))?;
+            f.heli = file.heli;
+            f.ur5 = file.ur5;
+            f
+        }
+        Err(_) => file.clone(),
+    };
     let earlier = Profile::from_parts(
         dir,
-        &toml::to_string_pretty(file).unwrap_or_default(),
+        &toml::to_string_pretty(&base).unwrap_or_default(),
         &bytes,
     )?;
     let current = dir.join("model.safetensors");
@@ -448,12 +463,13 @@ pub fn revert_version(
         )?;
     }
     write_file(&current, &bytes)?;
-    let mut reverted = file.clone();
+    let mut reverted = base;
     reverted.model_version = v - 1;
     let toml_text = toml::to_string_pretty(&reverted)
         .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
     write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
     let _ = std::fs::remove_file(&previous);
+    let _ = std::fs::remove_file(&previous_toml);
     Ok((reverted, earlier.net, earlier.varmap))
 }
 
@@ -473,8 +489,9 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ProfileError> {
 
 /// Writes `varmap` as the next model version of the profile in `dir` whose `profile.toml`
 /// is `file` (as it should be saved, at its present `model_version` N): the weights in use go
-/// to `history/model-vN.safetensors`, the new ones become `model.safetensors` and the file
-/// says version N + 1, each written through a temporary file. Touches nothing in memory, so it
+/// to `history/model-vN.safetensors` and the `profile.toml` on disk to
+/// `history/profile-vN.toml`, the new ones become `model.safetensors` and the file says
+/// version N + 1, each written through a temporary file. Touches nothing in memory, so it
 /// runs on a worker; the caller puts the returned file (and the weights) in use.
 pub fn write_new_version(
     dir: &Path,
@@ -494,6 +511,13 @@ pub fn write_new_version(
         source,
     })?;
     write_file(&kept, &old)?;
+    // The file that went with those weights, as written (a revert puts it back).
+    if let Ok(text) = std::fs::read(dir.join("profile.toml")) {
+        write_file(
+            &history.join(format!("profile-v{}.toml", file.model_version)),
+            &text,
+        )?;
+    }
     save_weights(varmap, &current)?;
     let mut next = file.clone();
     next.model_version += 1;

@@ -265,17 +265,42 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
     let new = hgr::episodes(&user, Split::Testing, &mut f);
     let old = hgr::episodes(&user, Split::Training, &mut f);
     recalibrate(&n2, &v2, &h, &new, &old, &Recalibration::default(), |_| {}).unwrap();
+    // What goes with the new weights (a recalibration refits the onset decider).
+    let v1_file = p.file.clone();
+    let training: Vec<&EpnSample> = user.split(Split::Training).collect();
+    p.file.onset = Some(
+        myopilot::hgr::decider::OnsetModel::fit(
+            &training,
+            myopilot::hgr::decider::OnsetSettings::default(),
+        )
+        .unwrap(),
+    );
     assert_eq!(p.save_new_version(&v2, "test").unwrap(), 2);
     assert!(dir.join("history/model-v1.safetensors").is_file());
+    assert!(dir.join("history/profile-v1.toml").is_file());
     let reloaded = Profile::load(&dir).unwrap();
     assert_eq!(reloaded.file.model_version, 2);
+    assert!(reloaded.file.onset.is_some());
     assert_ne!(weights(&reloaded), v1);
-    // Revert: v1 again, on disk and in memory.
+    // The user's command settings changed since: a revert keeps them.
+    let mut heli = p.file.heli.unwrap_or_default();
+    heli.travel_step_deg = 12.5;
+    p.file.heli = Some(heli);
+    // Revert: v1 again, on disk and in memory, with what went with it (no decider).
     assert_eq!(p.revert().unwrap(), 1);
     assert_eq!(weights(&p), v1);
     let back = Profile::load(&dir).unwrap();
     assert_eq!(back.file.model_version, 1);
     assert_eq!(weights(&back), v1);
+    assert_eq!(back.file.onset, None, "v1's decider: none");
+    assert_eq!(back.file.trained_on, v1_file.trained_on);
+    assert_eq!(
+        back.file.heli,
+        Some(heli),
+        "the command settings as they are now"
+    );
+    assert_eq!(p.file, back.file);
+    assert!(!dir.join("history/profile-v1.toml").exists());
 }
 
 #[test]

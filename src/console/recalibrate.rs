@@ -159,16 +159,20 @@ pub fn accept_job(
         // The onset decider refitted on the profile's own calibration takes (turned as its
         // frames were) and today's, turned as the frames will be: today's rest level and skin
         // join the old takes (eval --recalibrate measured this ahead of keeping the old decider
-        // and of today's takes alone, docs/results.md). Takes that cannot fit one keep it.
+        // and of today's takes alone, docs/results.md). A profile with no calibration takes
+        // left keeps its decider (today's few takes alone fired three times as often at
+        // rest, and one bad relax take would set its level); one without gets one from them.
         let earlier: Vec<_> = super::adapt::calibration_samples(&dir, bundled)
             .unwrap_or_default()
             .iter()
             .map(|s| earlier_rotation.map_or_else(|| s.clone(), |r| r.apply_sample(s)))
             .collect();
-        if let Some(onset) =
-            super::calibrate::training::onset_model(&new.takes, Some(rotation), earlier)
-        {
-            file.onset = Some(onset);
+        if !earlier.is_empty() || file.onset.is_none() {
+            if let Some(onset) =
+                super::calibrate::training::onset_model(&new.takes, Some(rotation), earlier)
+            {
+                file.onset = Some(onset);
+            }
         }
         let (file, message) = if bundled.is_some() {
             (

@@ -44,6 +44,10 @@ pub struct Take {
     pub energy: Vec<f32>,
 }
 
+/// The longest a relax take's energy may stay well above its quiet level (200 ms at 200 Hz)
+/// before its quality check calls it a movement.
+pub const RELAX_MOVEMENT_POINTS: usize = 40;
+
 /// Energy onset/offset inside the cue window, and quality advice, for one take.
 pub fn analyse_take(
     gesture: Gesture,
@@ -86,6 +90,22 @@ pub fn analyse_take(
         }
     }
     if gesture == Gesture::NoGesture {
+        // A relax take is the rest level the onset decider opens against: a movement in it
+        // (a sustained 200 ms well above its own quiet tenth) would set that level high.
+        let mut sorted = energy.clone();
+        sorted.sort_by(f32::total_cmp);
+        let quiet = sorted.get(sorted.len() / 10).copied().unwrap_or(0.0);
+        let level = 3.0 * quiet + 2.0 / 128.0;
+        let longest = energy
+            .iter()
+            .fold((0usize, 0usize), |(run, best), &e| {
+                let run = if e > level { run + 1 } else { 0 };
+                (run, best.max(run))
+            })
+            .1;
+        if longest >= RELAX_MOVEMENT_POINTS {
+            advice.push("movement in the relax take: keep the hand still and redo it".into());
+        }
         return (None, advice, energy);
     }
     let lead = ((LEAD_IN_S * 200.0) as usize).min(n);
@@ -264,5 +284,35 @@ mod tests {
             advice.iter().any(|a| a.contains("channel 6 saturates")),
             "{advice:?}"
         );
+        // A relax take: quiet is fine, a burst in it is a movement.
+        let (_, advice, _) = analyse_take(Gesture::NoGesture, &quiet);
+        assert!(advice.is_empty(), "{advice:?}");
+        let (_, advice, _) = analyse_take(Gesture::NoGesture, &take_with_burst(300, 700, 0.3));
+        assert!(
+            advice
+                .iter()
+                .any(|a| a.contains("movement in the relax take")),
+            "{advice:?}"
+        );
+    }
+
+    #[test]
+    fn the_recorded_relax_takes_pass_the_relax_check() {
+        // Real rest (the excerpt's noGesture takes, both splits) is not called a movement.
+        let user = crate::session::read_epn(std::path::Path::new(
+            "tests/data/myo-readings/user-12345-excerpt.json",
+        ))
+        .expect("the excerpt");
+        let mut checked = 0;
+        for s in user
+            .samples
+            .iter()
+            .filter(|s| s.gesture == Some(Gesture::NoGesture))
+        {
+            let (_, advice, _) = analyse_take(Gesture::NoGesture, &s.emg);
+            assert!(advice.is_empty(), "{}: {advice:?}", s.id);
+            checked += 1;
+        }
+        assert!(checked >= 2, "{checked} relax takes");
     }
 }
