@@ -109,7 +109,7 @@ pub enum ProfileCommand {
         /// An EPN file of the profile's user (default: the profile's `calibration/` takes).
         #[arg(long)]
         data: Option<PathBuf>,
-        /// With --data: training or testing.
+        /// With --data: the split whose takes it is fitted on (training, testing or sync).
         #[arg(long, value_enum, ignore_case = true, default_value = "training")]
         split: Split,
     },

@@ -778,7 +778,13 @@ fn profile_onset_gives_an_old_profile_the_decider_and_refuses_a_split_without_ta
     let d = dir.display().to_string();
     // A profile without calibration takes, and none given: one line naming the folder.
     let err = refused(&["profile", "onset", "--profile", &d]);
-    assert!(err.contains("calibration"), "{err}");
+    assert!(
+        err.contains("calibration") && err.contains("--data"),
+        "{err}"
+    );
+    std::fs::create_dir_all(dir.join("calibration")).expect("an empty calibration/");
+    let err = refused(&["profile", "onset", "--profile", &d]);
+    assert!(err.contains("no calibration takes"), "{err}");
     let before = std::fs::read(dir.join("profile.toml")).expect("profile.toml");
     // An EPN file whose split holds no take: refused, the profile as it was.
     let no_rest = scratch.join("no-takes.json");

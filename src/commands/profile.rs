@@ -34,11 +34,24 @@ fn onset(out: &mut impl Write, dir: &Path, data: Option<&Path>, split: Split) ->
             read_epn(d)?.split(split).cloned().collect::<Vec<_>>(),
             format!("{} ({})", d.display(), split.short()),
         ),
-        None => (
-            myopilot::console::adapt::calibration_samples(dir, None)
-                .map_err(|e| anyhow::anyhow!("{e}"))?,
-            dir.join("calibration").display().to_string(),
-        ),
+        None => {
+            let folder = dir.join("calibration");
+            let none = || {
+                anyhow::anyhow!(
+                    "{}: no calibration takes to fit the onset decider on; give an EPN file of the user with --data",
+                    folder.display()
+                )
+            };
+            if !folder.is_dir() {
+                return Err(none());
+            }
+            let takes = myopilot::console::adapt::calibration_samples(dir, None)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            if takes.is_empty() {
+                return Err(none());
+            }
+            (takes, folder.display().to_string())
+        }
     };
     let turned: Vec<_> = match p.file.rotation {
         Some(r) => takes.iter().map(|s| r.apply_sample(s)).collect(),
