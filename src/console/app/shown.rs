@@ -41,11 +41,15 @@ impl App {
                 delay_s,
             });
             if let Some(Some(d)) = e.delay_s {
-                // Another session, or another profile (another recognizer), starts its own
-                // median.
+                // Another session, another profile or another model version of it (another
+                // recognizer, another decider) starts its own median.
+                let version = self
+                    .flight
+                    .pipeline()
+                    .map_or(0, |pl| pl.profile.file.model_version);
                 let name = self
                     .player()
-                    .map(|p| format!("{} with {}", p.name, self.profile_name()));
+                    .map(|p| format!("{} with {} v{version}", p.name, self.profile_name()));
                 if self.session_delays.0 != name {
                     self.session_delays = (name, Vec::new());
                 }
