@@ -141,11 +141,17 @@ fn draw_status(app: &App, frame: &mut Frame, area: Rect, t: &Theme) {
     if app.armed() {
         spans.push(Span::styled(" ARMED ", t.alert()));
     } else if let crate::runtime::flight::ArmState::Interlocked(why) = app.flight.arm_state() {
-        // Why, in a word: the message line's sentence may be gone by the time one looks.
-        spans.push(Span::styled(
-            format!(" DISARMED: {} ", why.short()),
-            t.alert(),
-        ));
+        // Why, in a word: the message line's sentence may be gone by the time one looks. A
+        // platform hidden then but shown again says so, lest the word read as the state now.
+        let word = match why {
+            crate::runtime::flight::Change::OutOfSight(_)
+                if app.flight.sight() == crate::runtime::flight::Sight::Shown =>
+            {
+                format!("after {}", why.short())
+            }
+            _ => why.short().to_string(),
+        };
+        spans.push(Span::styled(format!(" DISARMED: {word} "), t.alert()));
     } else if app.stopped() {
         spans.push(Span::styled(" STOPPED ", t.alert()));
     } else {

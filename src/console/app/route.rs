@@ -17,7 +17,7 @@ impl App {
             Action::ToggleArm => {
                 if self.flight.armed() {
                     self.flight.disarm_by_operator();
-                    self.say("disarmed: gestures are shown, no setpoint leaves; the platform holds where it is");
+                    self.say("disarmed: the safe command was sent (as the stop sends it); gestures are shown, no setpoint leaves");
                 } else {
                     let refused = self.arming_refused();
                     match self.flight.arm(refused) {
