@@ -57,6 +57,25 @@ fn trained(user: &myopilot::session::EpnUser, h: &Hyper) -> hgr::Trained {
     hgr::train(&training, net, h, |_| {}).unwrap()
 }
 
+/// One adaptation of `user` from their own model `t` (first time point, no reversed turn).
+fn adapt_own(
+    user: &myopilot::session::EpnUser,
+    t: &hgr::Trained,
+    h: &Hyper,
+    a: Adaptation,
+) -> Result<myopilot::study::day::DayOutcome, hgr::TrainError> {
+    adapt_and_score(
+        user,
+        &t.net,
+        &t.varmap,
+        h,
+        a,
+        TimePoint::First,
+        false,
+        &Base::Own,
+    )
+}
+
 /// The waveOut reference of the training split and the first waveOut take of the testing one.
 fn sync_reference_and_take(user: &myopilot::session::EpnUser) -> (SyncReference, &EpnSample) {
     let training: Vec<&EpnSample> = user.split(Split::Training).collect();
@@ -309,45 +328,16 @@ fn day_experiments_run_end_to_end_on_real_data() {
     let user = excerpt();
     let h = tiny();
     let t = trained(&user, &h);
-    let sync = adapt_and_score(
-        &user,
-        &t.net,
-        &t.varmap,
-        &h,
-        Adaptation::Sync(1),
-        TimePoint::First,
-        false,
-        &Base::Own,
-    )
-    .unwrap();
+    let sync = adapt_own(&user, &t, &h, Adaptation::Sync(1)).unwrap();
     assert_eq!(sync.adapted.samples, 5, "the sync take is not scored");
     assert_eq!(sync.frozen.samples, 5);
     assert!(sync.rotation.is_some());
     // One testing take per gesture in the excerpt: K = 1 leaves nothing to score.
-    let err = adapt_and_score(
-        &user,
-        &t.net,
-        &t.varmap,
-        &h,
-        Adaptation::Recalibrate(1),
-        TimePoint::First,
-        false,
-        &Base::Own,
-    )
-    .expect_err("nothing to score")
-    .to_string();
+    let err = adapt_own(&user, &t, &h, Adaptation::Recalibrate(1))
+        .expect_err("nothing to score")
+        .to_string();
     assert!(err.contains("no testing samples left"), "{err}");
-    let online = adapt_and_score(
-        &user,
-        &t.net,
-        &t.varmap,
-        &h,
-        Adaptation::OnlineFeedback(1.0),
-        TimePoint::First,
-        false,
-        &Base::Own,
-    )
-    .unwrap();
+    let online = adapt_own(&user, &t, &h, Adaptation::OnlineFeedback(1.0)).unwrap();
     let (kept, reverted, resets) = online.updates.unwrap();
     assert_eq!(kept + reverted + resets, 6, "feedback on every sample");
     let (frozen, adapted) = online.running.unwrap();
@@ -641,17 +631,7 @@ fn a_recalibration_fires_the_decider_refitted_with_its_takes_first() {
         .chain(copies)
         .chain(user.split(Split::Testing).cloned())
         .collect();
-    let o = adapt_and_score(
-        &session,
-        &t.net,
-        &t.varmap,
-        &h,
-        Adaptation::Recalibrate(1),
-        TimePoint::First,
-        false,
-        &Base::Own,
-    )
-    .unwrap();
+    let o = adapt_own(&session, &t, &h, Adaptation::Recalibrate(1)).unwrap();
     let turn = o
         .rotation
         .filter(|e| e.is_clear())
