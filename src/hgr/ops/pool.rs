@@ -91,8 +91,39 @@ impl MaxPool3 {
 impl MaxPool3 {
     /// The backward pass: each output's gradient goes to the first input of its 3 × 3 window,
     /// in scan order, that equals the pooled value (the window's first maximum, as
-    /// [`MaxPool3::argmax`] picks it), with branch-free masks over each pixel's channels.
+    /// [`MaxPool3::argmax`] picks it), with branch-free masks over each pixel's channels. With
+    /// AVX2 where the CPU has it (the same bits: only selects and the same additions in the
+    /// same order).
     pub(in crate::hgr) fn route(
+        x: &[f32],
+        pooled: &[f32],
+        g: &[f32],
+        dims: (usize, usize, usize, usize),
+    ) -> Vec<f32> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::signal::has_avx2_fma() {
+            // SAFETY: the CPU was just checked to have AVX2.
+            return unsafe { Self::route_avx2(x, pooled, g, dims) };
+        }
+        Self::route_in(x, pooled, g, dims)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn route_avx2(
+        x: &[f32],
+        pooled: &[f32],
+        g: &[f32],
+        dims: (usize, usize, usize, usize),
+    ) -> Vec<f32> {
+        Self::route_in(x, pooled, g, dims)
+    }
+
+    /// [`MaxPool3::route`]'s work: per output pixel (in scan order, so each input's sum comes
+    /// in the same order as the plain definition's), its window's flat offsets on the stack,
+    /// the same nine for every pixel whose window lies in the image.
+    #[inline(always)]
+    pub(super) fn route_in(
         x: &[f32],
         pooled: &[f32],
         g: &[f32],
@@ -102,25 +133,20 @@ impl MaxPool3 {
         // Per channel, the scan position (0..9) of the window's first input equal to the
         // pooled value: the positions are visited last to first, so the first one writes last.
         let mut first = vec![0.0f32; c];
-        let mut window: Vec<usize> = Vec::with_capacity(9);
+        let mut window = [0usize; 9];
         for b in 0..n {
             for y in 0..h {
                 for xx in 0..w {
                     let o = ((b * h + y) * w + xx) * c;
-                    let (p, gp) = (&pooled[o..o + c], &g[o..o + c]);
-                    window.clear();
+                    let mut len = 0;
                     for sy in y.saturating_sub(1)..(y + 2).min(h) {
                         for sx in xx.saturating_sub(1)..(xx + 2).min(w) {
-                            window.push(((b * h + sy) * w + sx) * c);
+                            window[len] = ((b * h + sy) * w + sx) * c;
+                            len += 1;
                         }
                     }
-                    first.fill(f32::NAN);
-                    for (k, &s) in window.iter().enumerate().rev() {
-                        mark_equal(&mut first, &x[s..s + c], p, k as f32);
-                    }
-                    for (k, &s) in window.iter().enumerate() {
-                        add_where(&mut out[s..s + c], &first, gp, k as f32);
-                    }
+                    let (p, gp) = (&pooled[o..o + c], &g[o..o + c]);
+                    route_pixel(&mut out, x, p, gp, &window[..len], &mut first);
                 }
             }
         }
@@ -128,7 +154,29 @@ impl MaxPool3 {
     }
 }
 
+/// One output pixel's routing: `window` its inputs' flat offsets in scan order, `p` and `gp`
+/// its pooled values and gradients (C each), `first` scratch of C.
+#[inline(always)]
+fn route_pixel(
+    out: &mut [f32],
+    x: &[f32],
+    p: &[f32],
+    gp: &[f32],
+    window: &[usize],
+    first: &mut [f32],
+) {
+    let c = p.len();
+    first.fill(f32::NAN);
+    for (k, &s) in window.iter().enumerate().rev() {
+        mark_equal(first, &x[s..s + c], p, k as f32);
+    }
+    for (k, &s) in window.iter().enumerate() {
+        add_where(&mut out[s..s + c], first, gp, k as f32);
+    }
+}
+
 /// `mark[i] = k` where `x[i] == target[i]` (one select per lane: vectorises).
+#[inline(always)]
 fn mark_equal(mark: &mut [f32], x: &[f32], target: &[f32], k: f32) {
     for ((m, &v), &t) in mark.iter_mut().zip(x).zip(target) {
         *m = if v == t { k } else { *m };
@@ -136,6 +184,7 @@ fn mark_equal(mark: &mut [f32], x: &[f32], target: &[f32], k: f32) {
 }
 
 /// `out[i] += g[i]` where `mark[i] == k` (one select and add per lane: vectorises).
+#[inline(always)]
 fn add_where(out: &mut [f32], mark: &[f32], g: &[f32], k: f32) {
     for ((o, &m), &gv) in out.iter_mut().zip(mark).zip(g) {
         *o += if m == k { gv } else { 0.0 };

@@ -188,6 +188,8 @@ fn separable_maxpool_equals_the_3x3_window_on_every_shape() {
             expect[wi as usize] += gi;
         }
         assert_eq!(MaxPool3::route(&relu, &pooled, &g, (n, h, w, c)), expect);
+        // The plain build gives the same bits as the one this CPU picks (AVX2 where it can).
+        assert_eq!(MaxPool3::route_in(&relu, &pooled, &g, (n, h, w, c)), expect);
         let _ = winners;
     }
 }
