@@ -70,7 +70,7 @@ fn split(p: &[f32], inp: usize, f: usize) -> [&[f32]; 8] {
 fn channels(v: &[f32], width: usize, from: usize, n: usize) -> Vec<f32> {
     let mut out = Vec::with_capacity(v.len() / width.max(1) * n);
     for row in v.chunks_exact(width.max(1)) {
-        out.extend_from_slice(&row[from..from + n]);
+        push_run(&mut out, &row[from..from + n]);
     }
     out
 }
@@ -81,10 +81,20 @@ fn join(parts: &[(&[f32], usize)], rows: usize) -> Vec<f32> {
     let mut out = Vec::with_capacity(rows * width);
     for r in 0..rows {
         for &(v, w) in parts {
-            out.extend_from_slice(&v[r * w..(r + 1) * w]);
+            push_run(&mut out, &v[r * w..(r + 1) * w]);
         }
     }
     out
+}
+
+/// Appends `run` to `out`: runs of eight (a branch's F = 8 channels of a pixel, the copies a
+/// block makes most) as one fixed-size move, not a call to the library's copy per pixel.
+#[inline(always)]
+fn push_run(out: &mut Vec<f32>, run: &[f32]) {
+    match run.first_chunk::<8>() {
+        Some(eight) if run.len() == 8 => out.extend_from_slice(&{ *eight }),
+        _ => out.extend_from_slice(run),
+    }
 }
 
 impl InceptionOp {
