@@ -344,9 +344,7 @@ impl Profile {
         })?;
         let model = dir.join("model.safetensors");
         save_weights(varmap, &model)?;
-        let toml_text = toml::to_string_pretty(file)
-            .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
-        write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
+        write_profile_toml(dir, file)?;
         let report_text = serde_json::to_vec_pretty(report)
             .map_err(|e| invalid(&dir.join("report.json"), e.to_string()))?;
         write_file(&dir.join("report.json"), &report_text)
@@ -465,12 +463,94 @@ pub fn revert_version(
     write_file(&current, &bytes)?;
     let mut reverted = base;
     reverted.model_version = v - 1;
-    let toml_text = toml::to_string_pretty(&reverted)
-        .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
-    write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
+    write_profile_toml(dir, &reverted)?;
     let _ = std::fs::remove_file(&previous);
     let _ = std::fs::remove_file(&previous_toml);
     Ok((reverted, earlier.net, earlier.varmap))
+}
+
+/// Writes `file` as `dir`'s `profile.toml`, atomically, with the comment lines of the file it
+/// replaces kept before the same table or key ([`keep_comments`]): the user's notes survive
+/// a new model version, a revert or a retrain.
+fn write_profile_toml(dir: &Path, file: &ProfileFile) -> Result<(), ProfileError> {
+    let path = dir.join("profile.toml");
+    let text = toml::to_string_pretty(file).map_err(|e| invalid(&path, e.to_string()))?;
+    let text = match std::fs::read_to_string(&path) {
+        Ok(old) => keep_comments(&old, &text),
+        Err(_) => text,
+    };
+    write_file(&path, text.as_bytes())
+}
+
+/// What a TOML line anchors a comment to: a table header (`[heli]`), or a key within the
+/// table it is in (`heli.travel_step_deg`); None for other lines (array items, blanks).
+fn toml_anchor(line: &str, table: &mut String) -> Option<String> {
+    let t = line.trim();
+    if t.starts_with('[') {
+        let name = t
+            .trim_start_matches('[')
+            .split(']')
+            .next()
+            .unwrap_or("")
+            .trim();
+        *table = name.to_string();
+        return Some(format!("[{name}]"));
+    }
+    let key = t.split('=').next().filter(|_| t.contains('='))?.trim();
+    let bare = !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '"');
+    bare.then(|| format!("{table}.{key}"))
+}
+
+/// `new` (a serialised `profile.toml`) with the comment lines of `old` put back: each block of
+/// comment lines before the same table header or key as in `old`; blocks whose anchor is gone,
+/// and those at the end, at the end. Only whole `#` lines are inserted, so `new` reads the same.
+pub fn keep_comments(old: &str, new: &str) -> String {
+    let mut blocks: Vec<(Option<String>, Vec<&str>)> = Vec::new();
+    let mut pending: Vec<&str> = Vec::new();
+    let mut table = String::new();
+    for line in old.lines() {
+        if line.trim_start().starts_with('#') {
+            pending.push(line);
+            continue;
+        }
+        let anchor = toml_anchor(line, &mut table);
+        if anchor.is_some() && !pending.is_empty() {
+            blocks.push((anchor, std::mem::take(&mut pending)));
+        }
+    }
+    if !pending.is_empty() {
+        blocks.push((None, pending));
+    }
+    if blocks.is_empty() {
+        return new.to_string();
+    }
+    let mut out = String::with_capacity(new.len() + old.len() / 4);
+    let mut table = String::new();
+    for line in new.lines() {
+        if let Some(anchor) = toml_anchor(line, &mut table) {
+            if let Some(i) = blocks
+                .iter()
+                .position(|(a, _)| a.as_deref() == Some(&anchor))
+            {
+                for c in blocks.remove(i).1 {
+                    out.push_str(c);
+                    out.push('\n');
+                }
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    for (_, lines) in blocks {
+        for c in lines {
+            out.push_str(c);
+            out.push('\n');
+        }
+    }
+    out
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ProfileError> {
@@ -522,9 +602,7 @@ pub fn write_new_version(
     let mut next = file.clone();
     next.model_version += 1;
     next.trained_on = format!("{} + v{}: {note}", file.trained_on, next.model_version);
-    let toml_text = toml::to_string_pretty(&next)
-        .map_err(|e| invalid(&dir.join("profile.toml"), e.to_string()))?;
-    write_file(&dir.join("profile.toml"), toml_text.as_bytes())?;
+    write_profile_toml(dir, &next)?;
     Ok(next)
 }
 
@@ -602,6 +680,30 @@ pub fn with_table<T: Serialize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_rewritten_profile_keeps_its_comments_before_the_same_table_and_key() {
+        let old = "# top note\nuser = \"a\"\n\n# the helicopter\n[heli]\n# steps\ntravel_step_deg = 30.0\n# at the end\n";
+        let file = crate::console::bundled::DEMO_PROFILE_TOML;
+        let parsed: ProfileFile = toml::from_str(file).expect("demo");
+        let new = toml::to_string_pretty(&parsed).expect("TOML");
+        assert!(!new.contains('#'), "the serialiser writes no comments");
+        let kept = keep_comments(old, &new);
+        let back: ProfileFile = toml::from_str(&kept).expect("still TOML");
+        assert_eq!(back, parsed, "comments change nothing");
+        for c in ["# top note", "# the helicopter", "# steps", "# at the end"] {
+            assert!(kept.contains(c), "{c}: {kept}");
+        }
+        let at = |needle: &str| kept.find(needle).expect(needle);
+        assert!(at("# the helicopter") < at("[heli]"));
+        assert!(at("# steps") < at("travel_step_deg") && at("[heli]") < at("# steps"));
+        assert!(at("# top note") < at("user ="));
+        // The demo's own comments survive its own rewrite.
+        let again = keep_comments(file, &new);
+        for line in file.lines().filter(|l| l.trim_start().starts_with('#')) {
+            assert!(again.contains(line), "{line}");
+        }
+    }
 
     #[test]
     fn a_replaced_table_keeps_the_comments_and_the_rest_as_written() {

@@ -294,7 +294,20 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
         )
         .unwrap(),
     );
+    // A note the user wrote in profile.toml.
+    let toml_path = dir.join("profile.toml");
+    let noted = format!(
+        "# my note: the left pod itches\n{}",
+        std::fs::read_to_string(&toml_path).unwrap()
+    );
+    std::fs::write(&toml_path, noted).unwrap();
     assert_eq!(p.save_new_version(&v2, "test").unwrap(), 2);
+    let note_kept = || {
+        std::fs::read_to_string(&toml_path)
+            .unwrap()
+            .contains("# my note")
+    };
+    assert!(note_kept(), "a new version keeps the user's comments");
     assert!(dir.join("history/model-v1.safetensors").is_file());
     assert!(dir.join("history/profile-v1.toml").is_file());
     let reloaded = Profile::load(&dir).unwrap();
@@ -319,6 +332,7 @@ fn profile_versions_are_kept_and_revert_restores_the_previous_model() {
         "the command settings as they are now"
     );
     assert_eq!(p.file, back.file);
+    assert!(note_kept(), "and so does a revert");
     assert!(!dir.join("history/profile-v1.toml").exists());
 }
 
