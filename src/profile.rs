@@ -482,17 +482,24 @@ fn write_profile_toml(dir: &Path, file: &ProfileFile) -> Result<(), ProfileError
     write_file(&path, text.as_bytes())
 }
 
+/// The table a TOML header line names (`[heli]`, `[[x]]`, `[onset.rest]`), None for any
+/// other line (an array's row such as `[0.1, 0.2],` included).
+fn table_header(line: &str) -> Option<&str> {
+    let t = line.trim_start();
+    let header = t.strip_prefix("[[").or_else(|| t.strip_prefix('['))?;
+    let end = header.find(']')?;
+    let name = header[..end].trim();
+    let rest = header[end..].trim_start_matches(']').trim();
+    let key_chars = |c: char| c.is_ascii_alphanumeric() || "_-.\" ".contains(c);
+    (!name.is_empty() && name.chars().all(key_chars) && (rest.is_empty() || rest.starts_with('#')))
+        .then_some(name)
+}
+
 /// What a TOML line anchors a comment to: a table header (`[heli]`), or a key within the
 /// table it is in (`heli.travel_step_deg`); None for other lines (array items, blanks).
 fn toml_anchor(line: &str, table: &mut String) -> Option<String> {
     let t = line.trim();
-    if t.starts_with('[') {
-        let name = t
-            .trim_start_matches('[')
-            .split(']')
-            .next()
-            .unwrap_or("")
-            .trim();
+    if let Some(name) = table_header(line) {
         *table = name.to_string();
         return Some(format!("[{name}]"));
     }
@@ -644,10 +651,7 @@ pub fn with_table<T: Serialize>(
         table: std::collections::BTreeMap<&'a str, &'a T>,
     }
     let ours = |line: &str| -> Option<bool> {
-        let t = line.trim_start();
-        let header = t.strip_prefix("[[").or_else(|| t.strip_prefix('['))?;
-        let end = header.find(']')?;
-        let h = header[..end].trim();
+        let h = table_header(line)?;
         Some(h == name || h.starts_with(&format!("{name}.")))
     };
     let mut kept = String::with_capacity(text.len());
@@ -721,6 +725,9 @@ mod tests {
         assert_eq!(out.matches("[ur5]").count(), 1);
         let back: ProfileFile = toml::from_str(&out).expect("reads back");
         assert_eq!(back, expected);
+        // An array's rows are not headers.
+        assert_eq!(table_header("    [0.1, 0.2],"), None);
+        assert_eq!(table_header("[onset.rest] # level"), Some("onset.rest"));
         // Asked to store something other than the file it should become: refused.
         assert!(with_table(Path::new("p.toml"), text, "ur5", &ur5, &file).is_err());
     }

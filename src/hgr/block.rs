@@ -91,9 +91,9 @@ fn join(parts: &[(&[f32], usize)], rows: usize) -> Vec<f32> {
 /// block makes most) as one fixed-size move, not a call to the library's copy per pixel.
 #[inline(always)]
 fn push_run(out: &mut Vec<f32>, run: &[f32]) {
-    match run.first_chunk::<8>() {
-        Some(eight) if run.len() == 8 => out.extend_from_slice(&{ *eight }),
-        _ => out.extend_from_slice(run),
+    match <&[f32; 8]>::try_from(run) {
+        Ok(eight) => out.extend_from_slice(eight),
+        Err(_) => out.extend_from_slice(run),
     }
 }
 

@@ -278,7 +278,7 @@ pub fn adapt_and_score(
     // The `[onset]` of the user's own profile (trained on their training split, as `train`
     // fits it); a given base (a general model) has none.
     let base_onset = || match base {
-        Base::Own => onset_of(&user.split(Split::Training).cloned().collect::<Vec<_>>()),
+        Base::Own => onset_of(user.split(Split::Training)),
         Base::Given { .. } => None,
     };
     match adaptation {
@@ -326,7 +326,8 @@ pub fn adapt_and_score(
             let (adapted, adapt_s, onset, seen) = if k == 0 {
                 ((frozen.clone(), frozen_answers), 0.0, base_onset(), scored)
             } else {
-                let new = episodes_of(&rotate_all(&takes, turn), &mut f);
+                let turned_takes = rotate_all(&takes, turn);
+                let new = episodes_of(&turned_takes, &mut f);
                 let old = if given {
                     Vec::new()
                 } else {
@@ -354,18 +355,8 @@ pub fn adapt_and_score(
                 };
                 // The console's recalibration refits the decider on the profile's own takes
                 // (a given base has none) and the new ones, turned as the frames are.
-                let earlier: Vec<EpnSample> = if given {
-                    Vec::new()
-                } else {
-                    user.split(Split::Training).cloned().collect()
-                };
-                let onset = onset_of(
-                    &earlier
-                        .into_iter()
-                        .chain(rotate_all(&takes, turn))
-                        .collect::<Vec<_>>(),
-                )
-                .or_else(base_onset);
+                let earlier = user.split(Split::Training).filter(|_| !given);
+                let onset = onset_of(earlier.chain(&turned_takes)).or_else(base_onset);
                 (adapted, s, onset, seen)
             };
             Ok(
@@ -488,7 +479,7 @@ fn online_feedback(
         console_events: EventFigures::default(),
     }
     .fired_as_console(
-        onset_of(&user.split(Split::Training).cloned().collect::<Vec<_>>()).as_ref(),
+        onset_of(user.split(Split::Training)).as_ref(),
         &user.split(Split::Testing).cloned().collect::<Vec<_>>(),
         measuring_rest(user, &[]).as_ref(),
     ))
@@ -496,8 +487,12 @@ fn online_feedback(
 
 /// The `[onset]` a profile trained on `takes` carries, fitted as calibration fits it (none
 /// where they give too few windows).
-fn onset_of(takes: &[EpnSample]) -> Option<OnsetModel> {
-    OnsetModel::fit(&takes.iter().collect::<Vec<_>>(), OnsetSettings::default()).ok()
+fn onset_of<'a>(takes: impl IntoIterator<Item = &'a EpnSample>) -> Option<OnsetModel> {
+    OnsetModel::fit(
+        &takes.into_iter().collect::<Vec<_>>(),
+        OnsetSettings::default(),
+    )
+    .ok()
 }
 
 /// The measuring rule's rest level (the movement onsets of the event figures): the user's
