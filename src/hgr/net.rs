@@ -384,10 +384,17 @@ mod tests {
         assert!(d <= 1e-4 * scale.max(1.0), "{what}: {d} (scale {scale})");
     }
 
+    /// `a` equals `b` to the bit.
+    fn assert_exact(a: &Tensor, b: &Tensor, what: &str) {
+        let d = super::super::ops::max_abs_diff(a, b);
+        assert!(d == 0.0, "{what}: differs by {d}");
+    }
+
     #[test]
     fn the_fused_blocks_equal_the_graph_forward_and_backward() {
         // The network as it runs (the kernels this process uses), both heads, 12 and 8
         // channels, F = 8 and an odd F: Q-values and every variable's gradient.
+        let mut rng = crate::rng::Rng::new(11);
         for (in_channels, filters, head) in [(12, 8, Head::TimePooled), (8, 3, Head::Dense)] {
             let cfg = NetConfig {
                 in_channels,
@@ -397,7 +404,7 @@ mod tests {
             };
             let (net, varmap) = QNetwork::fresh(cfg).unwrap();
             super::super::train::seed_weights(&varmap, 7).unwrap();
-            let x = Tensor::rand(0f32, 2.0, (3, in_channels, 13, 24), &Device::Cpu).unwrap();
+            let x = uniform(&mut rng, 0.0, 2.0, &[3, in_channels, 13, 24]);
             let (q_fused, q_graph) = (net.forward(&x).unwrap(), net.forward_graph(&x).unwrap());
             assert_close(&q_fused, &q_graph, "Q-values");
             let (g_fused, g_graph) = (
@@ -411,24 +418,63 @@ mod tests {
         }
     }
 
+    /// Values drawn uniformly from `[lo, hi)`, shaped `dims`: seeded, so a failure repeats.
+    fn uniform(rng: &mut crate::rng::Rng, lo: f32, hi: f32, dims: &[usize]) -> Tensor {
+        let n: usize = dims.iter().product();
+        let v: Vec<f32> = (0..n)
+            .map(|_| lo + (hi - lo) * rng.uniform() as f32)
+            .collect();
+        Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
+    }
+
+    /// `n` values `k / 2^bits` for `k` drawn from `lo..=hi`, shaped `dims`.
+    fn dyadic(rng: &mut crate::rng::Rng, lo: i32, hi: i32, bits: i32, dims: &[usize]) -> Tensor {
+        let n: usize = dims.iter().product();
+        let span = (hi - lo + 1) as usize;
+        let v: Vec<f32> = (0..n)
+            .map(|_| (lo + rng.range(0, span) as i32) as f32 / (1 << bits) as f32)
+            .collect();
+        Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
+    }
+
     #[test]
     fn the_fused_block_equals_the_graph_on_both_kernel_paths() {
         // One block's output and gradients, the AVX2 + FMA kernels and the portable ones,
-        // against the graph of candle operations.
+        // against the graph of candle operations, to the bit. Every input, weight and output gradient is a
+        // multiple of a power of two small enough that every sum is exact in f32 in any order,
+        // and every bias an odd multiple of half the step of what it is added to, so no
+        // activation is ever 0: a ReLU's mask is the same on every path and every CPU (with
+        // random floats one pre-activation within rounding of 0 flips one unit's gradient, and
+        // the test failed about once in a few hundred runs). The input's values repeat, so the
+        // max-pool's ties are exercised too.
         let (net, varmap) = QNetwork::fresh(NetConfig {
             in_channels: 12,
             filters: 8,
             ..NetConfig::default()
         })
         .unwrap();
-        super::super::train::seed_weights(&varmap, 3).unwrap();
+        let mut rng = crate::rng::Rng::new(3);
+        for (name, var) in super::super::train::vars_by_name(&varmap).unwrap() {
+            let dims = var.dims().to_vec();
+            let value = if !name.ends_with("bias") {
+                // Weights in [-1/2, 1/2], steps of 1/8.
+                dyadic(&mut rng, -4, 4, 3, &dims)
+            } else if name.contains("conv") {
+                // Added to sums of steps of 2^-9: odd multiples of 2^-10 in (-1, 1).
+                (dyadic(&mut rng, -512, 511, 9, &dims) + 1.0 / 1024.0).unwrap()
+            } else {
+                // Added to sums of steps of 2^-5: odd multiples of 2^-6 in (-1/4, 1/4).
+                (dyadic(&mut rng, -8, 7, 5, &dims) + 1.0 / 64.0).unwrap()
+            };
+            var.set(&value).unwrap();
+        }
         let block = &net.blocks[1];
-        let x = candle_core::Var::from_tensor(
-            &Tensor::rand(0f32, 1.0, (2, 13, 24, 32), &Device::Cpu).unwrap(),
-        )
-        .unwrap();
+        // The input in {0, 1/4, 1/2, 3/4}.
+        let x =
+            candle_core::Var::from_tensor(&dyadic(&mut rng, 0, 3, 2, &[2, 13, 24, 32])).unwrap();
         let y = block.forward_graph(x.as_tensor()).unwrap();
-        let g = Tensor::rand(-1f32, 1.0, y.shape(), &Device::Cpu).unwrap();
+        // The output's gradient in [-1, 1], steps of 1/4.
+        let g = dyadic(&mut rng, -4, 4, 2, y.dims());
         let grads = (&y * &g).unwrap().sum_all().unwrap().backward().unwrap();
         let params = InceptionOp::parameters(block.variables()).unwrap();
         let want_gp =
@@ -449,13 +495,13 @@ mod tests {
             let t = |v: Vec<f32>, like: &Tensor| {
                 Tensor::from_vec(v, like.shape(), &Device::Cpu).unwrap()
             };
-            assert_close(&t(out, &y), &y, "output");
-            assert_close(
+            assert_exact(&t(out, &y), &y, "output");
+            assert_exact(
                 &t(gx.unwrap(), x.as_tensor()),
                 grads.get(x.as_tensor()).unwrap(),
                 "input gradient",
             );
-            assert_close(&t(gp, &want_gp), &want_gp, "parameter gradient");
+            assert_exact(&t(gp, &want_gp), &want_gp, "parameter gradient");
         }
     }
 
@@ -463,13 +509,14 @@ mod tests {
     fn the_portable_product_is_the_matrix_product() {
         // The shapes the network multiplies: a fused 1×1 convolution over pixels, the time
         // mean, the dense head's long sums.
+        let mut rng = crate::rng::Rng::new(5);
         for (m, k, n) in [
             (2 * 13 * 24, 8, 12),
             (26, 24 * 16, 16),
             (3, 13 * 24 * 16, 6),
         ] {
-            let x = Tensor::rand(-1f32, 1.0, (m, k), &Device::Cpu).unwrap();
-            let w = Tensor::rand(-1f32, 1.0, (n, k), &Device::Cpu).unwrap();
+            let x = uniform(&mut rng, -1.0, 1.0, &[m, k]);
+            let w = uniform(&mut rng, -1.0, 1.0, &[n, k]);
             let portable = portable_matmul_t(&x, &w).unwrap();
             let gemm = x.matmul(&w.t().unwrap()).unwrap();
             assert_eq!(portable.dims(), &[m, n]);
@@ -498,10 +545,11 @@ mod tests {
             parameter_count(&dense) - parameter_count(&varmap),
             13 * 24 * 16 * 6 - 13 * 16 * 6
         );
-        let x = Tensor::rand(0f32, 1.0, (3, 8, 13, 24), &Device::Cpu).unwrap();
+        let mut rng = crate::rng::Rng::new(7);
+        let x = uniform(&mut rng, 0.0, 1.0, &[3, 8, 13, 24]);
         assert_eq!(net.forward(&x).unwrap().dims(), &[3, 6]);
         // The pooling matrix gives the mean over frames of NHWC activations.
-        let a = Tensor::rand(0f32, 1.0, (2, 13, 24, 16), &Device::Cpu).unwrap();
+        let a = uniform(&mut rng, 0.0, 1.0, &[2, 13, 24, 16]);
         let m = net.time_mean.as_ref().unwrap();
         let pooled = a.reshape((26, 24 * 16)).unwrap().matmul(m).unwrap();
         let mean = a.mean(2).unwrap().reshape((26, 16)).unwrap();
