@@ -107,18 +107,20 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(net.forward(&x).expect("forward")))
     });
     group.throughput(Throughput::Elements(flops.step(windows as u64)));
+    // One thread, and the minibatch split over two (`Hyper::threads`); the kernels in a
+    // pool of one thread either way, as `myopilot` runs them.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
+        let h = Hyper { threads, ..sup };
         group.bench_function(
             format!("supervised step, batch {windows}, time-pooled, {threads} thread(s)"),
             |b| {
                 b.iter(|| {
                     pool.install(|| {
-                        continue_training(&net, &vars, &one_batch, &sup, false, |_| {})
-                            .expect("step")
+                        continue_training(&net, &vars, &one_batch, &h, false, |_| {}).expect("step")
                     });
                 })
             },
@@ -130,15 +132,27 @@ fn bench(c: &mut Criterion) {
     let replay = episodes(6, 25, &mut rng);
     let (net, vars) = network(Head::Dense);
     let flops = training_flops(net.config());
-    for preset in ["dqn", "paper"] {
-        let h = Hyper::preset(preset).expect("preset");
+    for (preset, threads) in [("dqn", 1usize), ("dqn", 2), ("paper", 1)] {
+        let h = Hyper {
+            threads,
+            ..Hyper::preset(preset).expect("preset")
+        };
         let targets = if h.gamma == 0.0 { 0 } else { flops.forward };
         group.throughput(Throughput::Elements(
             flops.step(h.batch as u64) + targets * h.batch as u64,
         ));
         group.bench_function(
-            format!("DQN update ({preset}), batch {}, dense", h.batch),
-            |b| b.iter(|| black_box(dqn_updates(&net, &vars, &replay, &h, 1).expect("update"))),
+            format!(
+                "DQN update ({preset}), batch {}, dense, {threads} thread(s)",
+                h.batch
+            ),
+            |b| {
+                b.iter(|| {
+                    pool.install(|| {
+                        black_box(dqn_updates(&net, &vars, &replay, &h, 1).expect("update"))
+                    })
+                })
+            },
         );
     }
     group.finish();

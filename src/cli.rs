@@ -199,6 +199,10 @@ pub struct HyperArgs {
     /// this many points (200 Hz) of it inside, besides the half-window rule (0: half only).
     #[arg(long)]
     pub onset_label_points: Option<usize>,
+    /// Split each minibatch (a supervised step, a DQN update) over N threads, their gradients
+    /// summed (1: one thread; the model is the same up to float rounding, its bits depend on N).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Arguments of `train`.

@@ -16,11 +16,11 @@ fn main() -> ExitCode {
     };
     myopilot::alloc::keep_freed_memory();
     if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-        // One thread a job: `eval --train-each` and the general model train users side by
-        // side, and the console keeps a core for its loop. One model trained alone on two
-        // threads was slower still (2026-12-25: 24.6 / 26.7 s against 19.7 / 23.2 s for one
-        // user's `train`, the same bits: docs/experiments.md), though the convolutions split.
-        // Set before candle starts its pool; nothing else runs yet.
+        // One thread a job: `eval --train-each` trains users side by side. One model on two
+        // threads of this pool was slower still (2026-12-25: 24.6 / 26.7 s against
+        // 19.7 / 23.2 s for one user's `train`: docs/experiments.md), though the convolutions
+        // split; `--threads` splits the minibatch instead (`hgr::Hyper::threads`). Set before
+        // candle starts its pool; nothing else runs yet.
         std::env::set_var("RAYON_NUM_THREADS", "1");
     }
     // The console logs to a file of its own (commands::console): stderr is its screen.

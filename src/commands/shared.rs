@@ -113,6 +113,9 @@ pub fn settings_in_words(h: &Hyper) -> String {
             h.onset_label_points
         ));
     }
+    if h.threads > 1 {
+        parts.push(format!("each minibatch split over {} threads", h.threads));
+    }
     parts.push(format!("seed {}", h.seed));
     parts.join(", ")
 }

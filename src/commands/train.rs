@@ -110,7 +110,8 @@ impl HyperArgs {
             augment_gain,
             average_last,
             seed,
-            onset_label_points
+            onset_label_points,
+            threads
         );
         h.validate()
             .map_err(|m| anyhow::anyhow!("bad training setting: {m}"))?;

@@ -95,6 +95,14 @@ pub struct ConsoleOptions {
     pub vibrate_on_gesture: bool,
 }
 
+/// Threads a calibration's training splits each minibatch over: the machine's cores, at most
+/// 4 (the minibatch of 32 in parts of 8 or more; measured on 2 cores: 1.6 times as fast as one
+/// thread, docs/results.md). The user waits for it with nothing else to do; the console's loop
+/// and the armband's reader use little of a core.
+pub fn calibration_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(4))
+}
+
 impl ConsoleOptions {
     /// The bare `myopilot`: demo replay, demo profile, simulated helicopter.
     pub fn demo() -> ConsoleOptions {
@@ -109,7 +117,10 @@ impl ConsoleOptions {
             sessions_dir: "sessions".into(),
             color: std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
             deterministic: false,
-            calibration_hyper: Hyper::preset("supervised").unwrap_or_else(Hyper::paper),
+            calibration_hyper: Hyper {
+                threads: calibration_threads(),
+                ..Hyper::preset("supervised").unwrap_or_else(Hyper::paper)
+            },
             device: None,
             vibrate_on_gesture: false,
         }
@@ -126,6 +137,8 @@ impl ConsoleOptions {
         self.color = false;
         self.calibration_hyper.filters = 4;
         self.calibration_hyper.epochs = 8;
+        // One thread: the same bits on every machine, whatever its cores.
+        self.calibration_hyper.threads = 1;
         self
     }
 }

@@ -49,4 +49,4 @@ pub use train::{
     train, transform_observation, Augmentation, EpochStats, Hyper, Method, Replay, RewardTiming,
     TrainError, Trained, WeightAverage,
 };
-pub(crate) use train::{l2_penalty, vars_by_name};
+pub(crate) use train::{minibatch_gradients, vars_by_name};

@@ -373,15 +373,7 @@ mod tests {
     }
 
     fn assert_close(a: &Tensor, b: &Tensor, what: &str) {
-        let scale = b
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        let d = super::super::ops::max_abs_diff(a, b);
-        assert!(d <= 1e-4 * scale.max(1.0), "{what}: {d} (scale {scale})");
+        super::super::ops::assert_close_to_scale(a, b, 1e-4, 1.0, what);
     }
 
     /// `a` equals `b` to the bit.

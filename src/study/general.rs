@@ -23,13 +23,13 @@
 use crate::gesture::Gesture;
 use crate::hgr::adapt::{estimate_rotation, reference_from, Rotation, SyncError, SyncReference};
 use crate::hgr::{
-    batch_tensor_augmented, l2_penalty, seed_weights, vars_by_name, Augmentation, Episode, Hyper,
-    Method, NetConfig, QNetwork, TrainError,
+    batch_tensor_augmented, minibatch_gradients, seed_weights, vars_by_name, Augmentation, Episode,
+    Hyper, Method, NetConfig, QNetwork, TrainError,
 };
 use crate::rng::Rng;
 use crate::session::{EpnUser, Split};
 use crate::signal::{ChannelSet, Featurizer, FeaturizerConfig, Observation, EMG_CHANNELS};
-use candle_core::{Device, Tensor, D};
+use candle_core::Tensor;
 use candle_nn::VarMap;
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
@@ -238,8 +238,11 @@ struct Adam {
 }
 
 impl Adam {
-    fn step(&mut self, varmap: &VarMap, loss: &Tensor) -> candle_core::Result<()> {
-        let grads = loss.backward()?;
+    fn step(
+        &mut self,
+        varmap: &VarMap,
+        grads: &candle_core::backprop::GradStore,
+    ) -> candle_core::Result<()> {
         self.step += 1;
         let t = self.step as i32;
         let scale_m = 1.0 / (1.0 - self.beta1.powi(t));
@@ -589,16 +592,10 @@ impl GeneralTrainer {
             let labels: Vec<u32> = chunk.iter().map(|(_, g)| g.index() as u32).collect();
             let aug = Augmentation::random(obs.len(), h.augment_shift, h.augment_gain, rng);
             let x = batch_tensor_augmented(&obs, &aug)?;
-            let y = Tensor::from_vec(labels.clone(), labels.len(), &Device::Cpu)?;
-            let logits = self.net.forward(&x)?;
-            let pred = logits.argmax(D::Minus1)?.to_vec1::<u32>()?;
-            right += pred.iter().zip(&labels).filter(|(a, b)| a == b).count();
-            let mut loss = candle_nn::loss::cross_entropy(&logits, &y)?;
-            loss_sum += f64::from(loss.to_scalar::<f32>()?);
-            if let Some(p) = l2_penalty(&self.varmap, h.l2)? {
-                loss = (loss + p)?;
-            }
-            self.adam.step(&self.varmap, &loss)?;
+            let step = minibatch_gradients(&self.net, &self.varmap, &x, &labels, h.l2, h.threads)?;
+            right += step.matching(&labels);
+            loss_sum += step.loss;
+            self.adam.step(&self.varmap, &step.grads)?;
             self.state.steps = self.adam.step;
             batches += 1;
         }

@@ -184,7 +184,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
         (1, 2),
         "stopped at a block boundary"
     );
-    let tensors = candle_core::safetensors::load(&file, &Device::Cpu).unwrap();
+    let tensors = candle_core::safetensors::load(&file, &candle_core::Device::Cpu).unwrap();
     drop(part);
     let mut resumed = GeneralTrainer::resume(Checkpoint { state, tensors }).unwrap();
     let end = resumed

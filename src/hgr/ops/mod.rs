@@ -141,6 +141,28 @@ pub(crate) fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
         .unwrap_or(f32::INFINITY)
 }
 
+/// Asserts |a − b| ≤ `tolerance` · max(|b|, `floor`) everywhere, naming `what` (tests of the
+/// network and its training).
+#[cfg(test)]
+pub(crate) fn assert_close_to_scale(
+    a: &Tensor,
+    b: &Tensor,
+    tolerance: f32,
+    floor: f32,
+    what: &str,
+) {
+    let scale = b
+        .abs()
+        .and_then(|t| t.max_all())
+        .and_then(|t| t.to_scalar::<f32>())
+        .unwrap_or(f32::NAN);
+    let d = max_abs_diff(a, b);
+    assert!(
+        d <= tolerance * scale.max(floor),
+        "{what}: {d} (scale {scale})"
+    );
+}
+
 #[cfg(test)]
 #[path = "tests.rs"]
 mod tests;

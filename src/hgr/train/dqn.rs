@@ -277,17 +277,17 @@ pub(super) fn dqn_update(
         .map(|(t, &qn)| t.reward + if t.done { 0.0 } else { h.gamma as f32 * qn })
         .collect();
     let actions: Vec<u32> = batch.iter().map(|t| t.action as u32).collect();
-    let q = net.forward(&batch_tensor_augmented(&obs, &aug)?)?;
-    let idx = Tensor::from_vec(actions, (h.batch, 1), &Device::Cpu)?;
-    let q_taken = q.gather(&idx, 1)?.squeeze(1)?;
-    let y = Tensor::from_vec(y, h.batch, &Device::Cpu)?;
-    let mut loss = (q_taken - y)?.sqr()?.mean_all()?;
-    let value = f64::from(loss.to_scalar::<f32>()?);
-    if let Some(p) = l2_penalty(varmap, h.l2)? {
-        loss = (loss + p)?;
-    }
-    opt.backward_step(&loss)?;
-    Ok(value)
+    let x = batch_tensor_augmented(&obs, &aug)?;
+    // The squared TD error of the actions taken, on the online network's Q-values.
+    let step =
+        super::parallel::gradients_in_parts(net, varmap, &x, h.l2, h.threads, |q, from, to| {
+            let idx = Tensor::from_vec(actions[from..to].to_vec(), (to - from, 1), &Device::Cpu)?;
+            let q_taken = q.gather(&idx, 1)?.squeeze(1)?;
+            let y = Tensor::from_vec(y[from..to].to_vec(), to - from, &Device::Cpu)?;
+            (q_taken - y)?.sqr()?.mean_all()
+        })?;
+    opt.step(&step.grads)?;
+    Ok(step.loss)
 }
 
 /// Runs `updates` DQN updates of `h` on a replay buffer holding every window of `episodes`

@@ -98,6 +98,16 @@ pub struct Hyper {
     /// DQN: when the recognition reward is paid.
     #[serde(skip_serializing_if = "RewardTiming::is_at_end")]
     pub recognition_timing: RewardTiming,
+    /// Threads each minibatch (a supervised step, a DQN update) is split over, each computing
+    /// the forward and backward passes of its share of the windows, their gradients summed in
+    /// order (1: one thread, as before). The sum is the minibatch's gradient up to float rounding, so the model is the
+    /// same one but its bits depend on this number: it is kept with the other settings.
+    #[serde(skip_serializing_if = "is_one")]
+    pub threads: usize,
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
 }
 
 fn is_zero(v: &usize) -> bool {
@@ -190,6 +200,7 @@ impl Hyper {
             replay: Replay::Uniform,
             interleave_gestures: false,
             recognition_timing: RewardTiming::End,
+            threads: 1,
         }
     }
 
@@ -292,6 +303,7 @@ impl Hyper {
             ("batch", self.batch),
             ("buffer", self.buffer),
             ("train_every", self.train_every),
+            ("threads", self.threads),
         ] {
             if v == 0 {
                 return Err(format!("{name} must be at least 1"));

@@ -30,6 +30,8 @@ use serde::{Deserialize, Serialize};
 mod batch;
 mod dqn;
 mod hyper;
+mod parallel;
+pub(crate) use parallel::minibatch_gradients;
 
 pub use batch::{batch_tensor, batch_tensor_augmented, transform_observation, Augmentation};
 pub use dqn::dqn_updates;
@@ -267,16 +269,10 @@ fn train_supervised(
             let labels: Vec<u32> = chunk.iter().map(|&i| windows[i].1.index() as u32).collect();
             let aug = Augmentation::random(obs.len(), h.augment_shift, h.augment_gain, &mut rng);
             let x = batch_tensor_augmented(&obs, &aug)?;
-            let y = Tensor::from_vec(labels.clone(), labels.len(), &Device::Cpu)?;
-            let logits = net.forward(&x)?;
-            let pred = logits.argmax(D::Minus1)?.to_vec1::<u32>()?;
-            right += pred.iter().zip(&labels).filter(|(a, b)| a == b).count();
-            let mut loss = candle_nn::loss::cross_entropy(&logits, &y)?;
-            loss_sum += f64::from(loss.to_scalar::<f32>()?);
-            if let Some(p) = l2_penalty(varmap, h.l2)? {
-                loss = (loss + p)?;
-            }
-            opt.backward_step(&loss)?;
+            let step = parallel::minibatch_gradients(net, varmap, &x, &labels, h.l2, h.threads)?;
+            right += step.matching(&labels);
+            loss_sum += step.loss;
+            opt.step(&step.grads)?;
             batches += 1;
         }
         let stats = EpochStats {

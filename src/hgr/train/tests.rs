@@ -245,3 +245,81 @@ fn gain_augmentation_scales_emg_powers_after_the_shift() {
     .validate()
     .is_err());
 }
+
+#[test]
+fn a_minibatch_split_over_threads_gives_the_whole_minibatchs_gradient() {
+    // Seven windows (parts of 2, 2, 3 on three threads), the L2 penalty on: every variable's
+    // gradient, the mean loss and the answers as the minibatch computed on one thread.
+    let cfg = NetConfig {
+        in_channels: 8,
+        filters: 3,
+        head: super::super::net::Head::TimePooled,
+        ..NetConfig::default()
+    };
+    let (net, varmap) = QNetwork::fresh(cfg).unwrap();
+    seed_weights(&varmap, 5).unwrap();
+    let mut rng = Rng::new(9);
+    let n = 7;
+    let data: Vec<f32> = (0..n * 8 * 13 * 24)
+        .map(|_| rng.uniform() as f32 * 3.0)
+        .collect();
+    let x = Tensor::from_vec(data, (n, 8, 13, 24), &Device::Cpu).unwrap();
+    let labels: Vec<u32> = (0..n as u32).map(|i| i % 6).collect();
+    let one = minibatch_gradients(&net, &varmap, &x, &labels, 3e-4, 1).unwrap();
+    for threads in [2, 3, 7, 20] {
+        let split = minibatch_gradients(&net, &varmap, &x, &labels, 3e-4, threads).unwrap();
+        assert_eq!(split.predicted, one.predicted, "{threads} threads");
+        assert!(
+            (split.loss - one.loss).abs() < 1e-6 * one.loss,
+            "{threads}: {} against {}",
+            split.loss,
+            one.loss
+        );
+        for (name, var) in vars_by_name(&varmap).unwrap() {
+            let (a, b) = (
+                split.grads.get(var.as_tensor()).unwrap(),
+                one.grads.get(var.as_tensor()).unwrap(),
+            );
+            let what = format!("{threads} threads, {name}");
+            super::super::ops::assert_close_to_scale(a, b, 1e-5, 1e-3, &what);
+        }
+    }
+}
+
+#[test]
+fn training_on_two_threads_learns_what_one_thread_learns() {
+    // Each gesture lights its own channel: both thread counts learn them about as well (the
+    // runs part after the first step's rounding, so not to the same windows).
+    let plane = 13 * 24;
+    let lit = |channel: usize| Observation {
+        data: (0..12)
+            .flat_map(|c| vec![if c == channel { 2.0f32 } else { 0.01 }; plane])
+            .collect(),
+        bins: 13,
+        frames: 24,
+        channels: 12,
+        start_frame: 0,
+    };
+    let mut episodes = Vec::new();
+    for (i, g) in Gesture::ALL.iter().enumerate() {
+        let mut e = episode_of(*g, vec![*g; 4]);
+        e.observations = vec![lit(i); 4];
+        episodes.push(e);
+    }
+    let mut accuracy = Vec::new();
+    for threads in [1, 2] {
+        let h = Hyper {
+            epochs: 30,
+            filters: 2,
+            batch: 8,
+            threads,
+            ..Hyper::preset("supervised").unwrap()
+        };
+        let trained = train(&episodes, h.net_config(12), &h, |_| {}).unwrap();
+        accuracy.push(trained.curve.last().unwrap().window_accuracy);
+    }
+    assert!(
+        accuracy.iter().all(|&a| a >= 0.75) && (accuracy[0] - accuracy[1]).abs() <= 0.2,
+        "{accuracy:?}"
+    );
+}
