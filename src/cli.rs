@@ -706,6 +706,29 @@ pub struct DayArgs {
     /// Draw the running accuracy of --online-feedback (frozen vs adapted, all users) here.
     #[arg(long)]
     pub plot_online: Option<PathBuf>,
+    /// With --base or --general: a recalibration fine-tunes the given model for N passes
+    /// over the takes (default 4, as the console's quick calibration).
+    #[arg(long)]
+    pub fine_tune_epochs: Option<usize>,
+    /// With --base or --general: the fine-tune's Adam learning rate (default 1e-3, as the
+    /// console's quick calibration).
+    #[arg(long)]
+    pub fine_tune_learning_rate: Option<f64>,
+}
+
+impl DayArgs {
+    /// How a recalibration fine-tunes a given base: as the console's quick calibration
+    /// fine-tunes the general model (`Recalibration::from_general`), with these flags' values.
+    pub fn fine_tune(&self) -> myopilot::hgr::adapt::Recalibration {
+        let default = myopilot::hgr::adapt::Recalibration::from_general();
+        myopilot::hgr::adapt::Recalibration {
+            epochs: self.fine_tune_epochs.unwrap_or(default.epochs),
+            learning_rate: self
+                .fine_tune_learning_rate
+                .unwrap_or(default.learning_rate),
+            ..default
+        }
+    }
 }
 
 #[cfg(test)]

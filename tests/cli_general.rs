@@ -233,6 +233,33 @@ fn eval_base_refuses_in_one_line_what_it_cannot_serve() {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         common::refused_in_one_line(&args, named);
     }
+    // A fine-tune's settings need a given model to fine-tune, and values it can use.
+    common::refused_in_one_line(
+        &[
+            "eval",
+            "--train-each",
+            EXCERPT,
+            "--recalibrate",
+            "1",
+            "--fine-tune-epochs",
+            "8",
+        ],
+        &["--fine-tune-epochs", "--base DIR or --general"],
+    );
+    for (bad, said) in [
+        (
+            ["--fine-tune-epochs", "0"],
+            "--fine-tune-epochs must be at least 1",
+        ),
+        (
+            ["--fine-tune-learning-rate", "0"],
+            "--fine-tune-learning-rate a positive number",
+        ),
+    ] {
+        let args = with(&bad);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        common::refused_in_one_line(&args, &[said]);
+    }
     assert!(!Path::new(svg).exists() && !models.exists(), "nothing ran");
 }
 

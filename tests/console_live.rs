@@ -136,3 +136,45 @@ fn an_armband_scan_opens_a_picker_or_says_why_not() {
         .1
         .contains("not available in scripted runs"));
 }
+
+#[test]
+fn operate_marks_the_answer_the_profiles_check_found_unsure() {
+    // A copy of the demo profile whose check read every take as relax: every gesture but relax
+    // was never named right, relax is named for everything. Operate says so beside the answer.
+    let dir = common::tmpdir("operate-unsure");
+    let profile = common::old_profile(&dir.join("doubtful"));
+    let mut file = myopilot::profile::Profile::load(&profile)
+        .expect("the copy")
+        .file;
+    let mut counts = [[0usize; 6]; 6];
+    for row in &mut counts {
+        row[0] = 5;
+    }
+    file.check = Some(myopilot::hgr::check::TakeCheck::new(
+        myopilot::hgr::check::CheckUnit::Windows,
+        false,
+        &counts,
+    ));
+    std::fs::write(
+        profile.join("profile.toml"),
+        toml::to_string(&file).expect("TOML"),
+    )
+    .expect("profile.toml");
+    let mut options = ConsoleOptions::demo().scripted();
+    options.profile = Some(profile.to_string_lossy().into_owned());
+    let mut app = build(&options).expect("console");
+    for _ in 0..800 {
+        app.advance(0.01);
+    }
+    let mut terminal = Terminal::new(TestBackend::new(160, 50)).unwrap();
+    terminal
+        .draw(|f| myopilot::console::draw::draw(&app, f))
+        .unwrap();
+    let screen = myopilot::console::script::screen_text(&terminal);
+    let marked = ["RELAX", "WAVE IN", "WAVE OUT", "FIST", "OPEN", "PINCH"]
+        .iter()
+        .any(|g| {
+            screen.contains(&format!("{g}   unsure")) || screen.contains(&format!("{g} unsure"))
+        });
+    assert!(marked, "{screen}");
+}

@@ -265,15 +265,24 @@ impl LoadedBase {
         })
     }
 
-    /// The base as the adaptations take it.
-    pub fn given(&self) -> GivenBase<'_> {
+    /// The base as the adaptations take it, fine-tuned by `fine_tune` in a recalibration, on
+    /// `threads` threads (this run's `--threads`, not the ones it was trained on).
+    pub fn given(
+        &self,
+        fine_tune: myopilot::hgr::adapt::Recalibration,
+        threads: usize,
+    ) -> GivenBase<'_> {
         let p = &self.profile;
         GivenBase {
             net: &p.net,
             varmap: &p.varmap,
             reference: &self.reference,
             channels: p.file.featurizer.channels,
-            hyper: p.file.training,
+            hyper: Hyper {
+                threads,
+                ..p.file.training
+            },
+            fine_tune,
             what: self.what.clone(),
         }
     }
@@ -290,8 +299,11 @@ pub struct GivenBase<'a> {
     pub reference: &'a myopilot::hgr::adapt::SyncReference,
     /// The channels it takes.
     pub channels: myopilot::signal::ChannelSet,
-    /// The settings it was trained with (recalibration continues with its method).
+    /// The settings it was trained with (recalibration continues with its method), but the
+    /// threads: this run's.
     pub hyper: Hyper,
+    /// How a recalibration fine-tunes it (`--fine-tune-epochs`, `--fine-tune-learning-rate`).
+    pub fine_tune: myopilot::hgr::adapt::Recalibration,
     /// What it is, in words, for the header.
     pub what: String,
 }
@@ -344,6 +356,7 @@ pub fn day_eval(
                     Base::Given {
                         reference: g.reference,
                         channels: g.channels,
+                        fine_tune: g.fine_tune,
                     },
                 ),
                 (None, Some((own, _, _))) => (&own.net, &own.varmap, h, Base::Own),
@@ -453,6 +466,7 @@ pub fn within_eval(
     let base = Base::Given {
         reference: given.reference,
         channels: given.channels,
+        fine_tune: given.fine_tune,
     };
     let done = std::sync::atomic::AtomicUsize::new(0);
     let per_user = for_each_file(files, jobs, |path| {

@@ -384,7 +384,10 @@ fn within_session_base_eval(
     // `--sync N` when given (checked as any run checks it), then the recalibration at K.
     let mut adaptations = args.day.adaptations()?;
     adaptations.push(Adaptation::Recalibrate(k));
-    let given = base.given();
+    let given = base.given(
+        args.day.fine_tune(),
+        args.hyper.resolve(None)?.hyper.threads,
+    );
     writeln!(
         out,
         "within-session adaptation of a given base model: {}; per recording session, recalibrated on its first {k} take(s) of each gesture, the rest of the session scored (the takes eval --within-session {k} scores){}",
@@ -474,6 +477,19 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             })
             .clamp(1, files.len().max(1));
         let adaptations = args.day.adaptations()?;
+        let fine_tune_flags =
+            args.day.fine_tune_epochs.is_some() || args.day.fine_tune_learning_rate.is_some();
+        if fine_tune_flags && args.base.is_none() && !args.general {
+            bail!("--fine-tune-epochs and --fine-tune-learning-rate set how a given model is fine-tuned: they need --base DIR or --general");
+        }
+        if args.day.fine_tune_epochs == Some(0)
+            || args
+                .day
+                .fine_tune_learning_rate
+                .is_some_and(|r| !(r.is_finite() && r > 0.0))
+        {
+            bail!("--fine-tune-epochs must be at least 1 and --fine-tune-learning-rate a positive number");
+        }
         if let Some(dir) = &args.base {
             refuse_with_base(args, dir)?;
             if adaptations.is_empty() && args.within_session.is_none() {
@@ -503,7 +519,9 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
         if args.day.own_sessions && args.base.is_none() {
             bail!("--own-sessions fine-tunes a given base model: with --base PROFILE or --general");
         }
-        let given = base.as_ref().map(super::adapt::LoadedBase::given);
+        let given = base
+            .as_ref()
+            .map(|b| b.given(args.day.fine_tune(), h.threads));
         if !adaptations.is_empty() {
             let per_user = super::adapt::day_eval(
                 out,

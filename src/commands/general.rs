@@ -556,7 +556,11 @@ pub fn fold_eval(
             varmap: &m.varmap,
             reference: &m.reference,
             channels: GENERAL_CHANNELS,
-            hyper: m.hyper,
+            hyper: Hyper {
+                threads: settings.hyper.threads,
+                ..m.hyper
+            },
+            fine_tune: day.fine_tune(),
             what: format!("fold {}'s general model", k + 1),
         };
         let per_user = super::adapt::day_eval(

@@ -98,7 +98,11 @@ pub fn adaptation_job(
                 &hyper,
                 &new,
                 &old,
-                &Default::default(),
+                &if general {
+                    hgr::adapt::Recalibration::from_general()
+                } else {
+                    hgr::adapt::Recalibration::default()
+                },
                 |_| {},
             )
             .map_err(|e| e.to_string())?;

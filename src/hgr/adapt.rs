@@ -468,6 +468,23 @@ pub struct Recalibration {
     pub seed: u64,
 }
 
+impl Recalibration {
+    /// How a general model (or any given base a new user has no old takes for) is fine-tuned
+    /// to a user's takes: 4 passes over them at the learning rate of training from scratch
+    /// (1e-3), not the short refinement of a user's own model (at most 3 passes within 24
+    /// episodes at 3e-4). Chosen on user-disjoint folds 1–2 of the 16 over that, 8 passes at
+    /// 1e-3 (what training from scratch gets) and 8 at 3e-4, and reported on folds 3–4
+    /// (docs/results.md, "User-disjoint folds").
+    pub fn from_general() -> Recalibration {
+        Recalibration {
+            epochs: 4,
+            budget_episodes: usize::MAX / 2,
+            learning_rate: 1e-3,
+            ..Recalibration::default()
+        }
+    }
+}
+
 impl Default for Recalibration {
     fn default() -> Self {
         Recalibration {

@@ -245,6 +245,8 @@ pub enum Base<'a> {
         reference: &'a SyncReference,
         /// The channels its network takes.
         channels: ChannelSet,
+        /// How a recalibration fine-tunes it.
+        fine_tune: Recalibration,
     },
 }
 
@@ -340,7 +342,10 @@ pub fn adapt_and_score(
                     hyper,
                     &new,
                     &old,
-                    &Recalibration::default(),
+                    &match base {
+                        Base::Given { fine_tune, .. } => *fine_tune,
+                        Base::Own => Recalibration::default(),
+                    },
                     |_| {},
                 )?;
                 let s = started.elapsed().as_secs_f64();

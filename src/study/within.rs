@@ -642,6 +642,7 @@ mod tests {
         let base = Base::Given {
             reference: &reference,
             channels,
+            fine_tune: Default::default(),
         };
         // Session 1 is the file's training split, session 2 its testing split: each scores
         // the two takes of each gesture after its first, under the split they have in the file.
