@@ -145,7 +145,7 @@ impl CalibrationMode {
     pub fn describe(self) -> &'static str {
         match self {
             CalibrationMode::Full => {
-                "full: N takes of each gesture, a model of your own trained (about 1–3 min)"
+                "full: N takes of each gesture (1–3 min in all), then your own model trained"
             }
             CalibrationMode::Quick => {
                 "quick: one take of each gesture; the general model, turned to you by the wave-out take, fine-tuned for a few seconds"

@@ -2,7 +2,7 @@
 //! take's cue, its review with the energy and span, the IMU hold and sweep, training's
 //! progress, the held-out report, a recalibration's result, saved or failed).
 
-use super::{named, Calibration, Keys, Phase, Take};
+use super::{named, Calibration, CalibrationMode, Keys, Phase, Take};
 use super::{CUE_S, HOLD_S, HOLD_SETTLE_S, LEAD_IN_S, MAX_REPS, SWEEP_S, TAKE_POINTS, TAKE_S};
 use crate::console::keymap::{Key, Keymap, Scope};
 use crate::console::recalibrate;
@@ -365,15 +365,24 @@ pub fn draw(cal: &Calibration, ctx: &ViewCtx<'_>, frame: &mut Frame, area: Rect)
             ..
         } => {
             let total = cal.hyper.epochs.max(1);
-            let mut lines = vec![
-                Line::from(format!(
+            let what = if cal.mode == CalibrationMode::Full {
+                format!(
                     "training {}'s model on {} takes ({:?}, {} epochs)…",
                     cal.name,
                     cal.takes.len(),
                     cal.hyper.method,
                     total
-                )),
-            ];
+                )
+            } else {
+                // The quick fine-tune runs on the worker in one go (`from_general`'s passes).
+                format!(
+                    "fine-tuning the general model to {}'s {} takes ({} passes)…",
+                    cal.name,
+                    cal.takes.len(),
+                    crate::hgr::adapt::Recalibration::from_general().epochs
+                )
+            };
+            let mut lines = vec![Line::from(what)];
             if !ctx.deterministic && *done > 0 {
                 let per = (ctx.clock_s - started_s) / *done as f64;
                 lines.push(Line::from(format!(
@@ -715,6 +724,27 @@ mod tests {
         assert!(
             setup.contains("(←/→), then Enter starts · Tab recalibrates"),
             "{setup}"
+        );
+    }
+
+    #[test]
+    fn the_training_line_names_what_each_mode_trains() {
+        let mut cal = Calibration::new(crate::hgr::Hyper::default());
+        cal.name = "bo".into();
+        cal.phase = Phase::Training {
+            done: 0,
+            curve: Vec::new(),
+            started_s: 0.0,
+            job: crate::console::job_result::JobId::next(),
+        };
+        cal.mode = CalibrationMode::Full;
+        let full = screen(&cal, &Keymap::default_keymap(), 100, 12);
+        assert!(full.contains("training bo's model on 0 takes"), "{full}");
+        cal.mode = CalibrationMode::Quick;
+        let quick = screen(&cal, &Keymap::default_keymap(), 100, 12);
+        assert!(
+            quick.contains("fine-tuning the general model to bo's 0 takes (4 passes)"),
+            "{quick}"
         );
     }
 
