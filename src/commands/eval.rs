@@ -379,15 +379,13 @@ fn within_session_base_eval(
     files: &[PathBuf],
     jobs: usize,
     base: &super::adapt::LoadedBase,
+    threads: usize,
 ) -> Result<()> {
     use study::day::Adaptation;
     // `--sync N` when given (checked as any run checks it), then the recalibration at K.
     let mut adaptations = args.day.adaptations()?;
     adaptations.push(Adaptation::Recalibrate(k));
-    let given = base.given(
-        args.day.fine_tune(),
-        args.hyper.resolve(None)?.hyper.threads,
-    );
+    let given = base.given(args.day.fine_tune(), threads);
     writeln!(
         out,
         "within-session adaptation of a given base model: {}; per recording session, recalibrated on its first {k} take(s) of each gesture, the rest of the session scored (the takes eval --within-session {k} scores){}",
@@ -506,7 +504,7 @@ pub fn eval(out: &mut impl Write, args: &EvalArgs) -> Result<()> {
             .transpose()?;
         if let Some(k) = args.within_session {
             return match &base {
-                Some(base) => within_session_base_eval(out, args, k, &files, jobs, base),
+                Some(base) => within_session_base_eval(out, args, k, &files, jobs, base, h.threads),
                 None if !adaptations.is_empty() => bail!(
                     "--within-session trains each session anew: it takes no adaptation (--base DIR adapts a given model instead)"
                 ),

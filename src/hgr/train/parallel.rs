@@ -1,4 +1,5 @@
-//! One supervised minibatch's gradients, on one thread or split over several.
+//! One minibatch's gradients (a supervised step's, a DQN update's), on one thread or split
+//! over several.
 //!
 //! Why: a model trained alone leaves the machine's other cores idle. Splitting each operation
 //! over a thread pool was measured slower (the kernels are a few milliseconds each and the
